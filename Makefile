@@ -1,0 +1,43 @@
+# isocast: `make demo` renders the built-in volume to isocast.png; `make test` runs the suite.
+# One cargo profile (release) serves demo, tests and benches: shaderc is built from
+# source once per profile (about 7 minutes on 2 cores).
+
+CARGO_TARGET_DIR ?= $(HOME)/.cache/isocast/target
+export CARGO_TARGET_DIR
+CARGO ?= cargo
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+RUN_PACKAGES := libvulkan1 mesa-vulkan-drivers
+BUILD_PACKAGES := cmake python3 g++ ninja-build
+TEST_PACKAGES := vulkan-validationlayers
+
+.PHONY: demo test deps test-deps bench check
+
+# Installs the Debian packages that are missing (dpkg decides), nothing else.
+define install_missing
+	@missing=""; for p in $(1); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing:$$missing"; \
+	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
+	fi
+endef
+
+deps:
+	$(call install_missing,$(RUN_PACKAGES) $(BUILD_PACKAGES))
+
+test-deps: deps
+	$(call install_missing,$(TEST_PACKAGES))
+
+demo: deps
+	$(CARGO) build --release --bin isocast
+	$(CARGO_TARGET_DIR)/release/isocast render --builtin bucky --force --out isocast.png
+
+test: test-deps
+	ISOCAST_VALIDATION=1 $(CARGO) test --release --all-targets -- --test-threads=2
+	ISOCAST_VALIDATION=1 $(CARGO) test --release --doc
+
+bench: deps
+	$(CARGO) bench --bench bisections
+
+check:
+	$(CARGO) fmt --check
+	$(CARGO) clippy --release --all-targets -- -D warnings

@@ -1,0 +1,84 @@
+//! Compiles every `glsl/*.comp` kernel to SPIR-V with shaderc at build time.
+//!
+//! Includes (`#include "ray.glsl"`) resolve against `glsl/`; every file read is
+//! recorded for `rerun-if-changed`. A compile error fails the build with the
+//! compiler's file:line messages. The SPIR-V lands in `OUT_DIR` and is embedded
+//! with `include_bytes!` by `src/shaders.rs`, so nothing is read at run time.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+fn main() {
+    let glsl_dir = PathBuf::from(env("CARGO_MANIFEST_DIR")).join("glsl");
+    let out_dir = PathBuf::from(env("OUT_DIR"));
+    println!("cargo:rerun-if-changed={}", glsl_dir.display());
+
+    let mut entries: Vec<PathBuf> = fs::read_dir(&glsl_dir)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", glsl_dir.display()))
+        .map(|entry| entry.expect("listing glsl/").path())
+        .collect();
+    entries.sort();
+    for path in &entries {
+        println!("cargo:rerun-if-changed={}", path.display());
+    }
+
+    let compiler = shaderc::Compiler::new().expect("initialising shaderc");
+    let mut failures = Vec::new();
+    for path in entries.iter().filter(|p| p.extension().is_some_and(|e| e == "comp")) {
+        if let Err(message) = compile(&compiler, &glsl_dir, path, &out_dir) {
+            failures.push(message);
+        }
+    }
+    if !failures.is_empty() {
+        for message in &failures {
+            for line in message.lines() {
+                println!("cargo:warning={line}");
+            }
+        }
+        panic!("GLSL compilation failed:\n{}", failures.join("\n"));
+    }
+}
+
+fn env(name: &str) -> String {
+    std::env::var(name).unwrap_or_else(|_| panic!("{name} is not set"))
+}
+
+fn compile(
+    compiler: &shaderc::Compiler,
+    glsl_dir: &Path,
+    path: &Path,
+    out_dir: &Path,
+) -> Result<(), String> {
+    let source = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut options = shaderc::CompileOptions::new().ok_or("shaderc options")?;
+    options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_1 as u32);
+    options.set_target_spirv(shaderc::SpirvVersion::V1_3);
+    options.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    let include_root = glsl_dir.to_path_buf();
+    options.set_include_callback(move |requested, _kind, requesting, _depth| {
+        let base = Path::new(requesting).parent().map(Path::to_path_buf);
+        let candidates = [base.map(|b| b.join(requested)), Some(include_root.join(requested))];
+        for candidate in candidates.into_iter().flatten() {
+            if let Ok(content) = fs::read_to_string(&candidate) {
+                println!("cargo:rerun-if-changed={}", candidate.display());
+                return Ok(shaderc::ResolvedInclude {
+                    resolved_name: candidate.display().to_string(),
+                    content,
+                });
+            }
+        }
+        Err(format!("include \"{requested}\" not found (from {requesting})"))
+    });
+    let name = path.display().to_string();
+    let artifact = compiler
+        .compile_into_spirv(&source, shaderc::ShaderKind::Compute, &name, "main", Some(&options))
+        .map_err(|e| e.to_string())?;
+    if artifact.get_num_warnings() > 0 {
+        for line in artifact.get_warning_messages().lines() {
+            println!("cargo:warning={line}");
+        }
+    }
+    let stem = path.file_stem().and_then(|s| s.to_str()).ok_or("bad kernel file name")?;
+    let out = out_dir.join(format!("{stem}.spv"));
+    fs::write(&out, artifact.as_binary_u8()).map_err(|e| format!("{}: {e}", out.display()))
+}

@@ -1,0 +1,48 @@
+// Ray casting of the trilinear isosurface: one invocation per pixel (Hagan & Braley, Alg. 1).
+#version 450
+
+layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z = 1) in;
+
+#include "common.glsl"
+#include "ray.glsl"
+#include "intersect.glsl"
+#include "traversal.glsl"
+#include "normals.glsl"
+#include "shading.glsl"
+
+void main() {
+    uvec2 pixel = gl_GlobalInvocationID.xy;
+    if (pixel.x >= P.image_size.x || pixel.y >= P.image_size.y) {
+        return;
+    }
+    Ray r = camera_ray(pixel);
+    Hit hit;
+    hit.t = INF;
+    Stats st = Stats(0u, 0u, 0u, 0u);
+    bool found = false;
+    if (all(greaterThanEqual(P.dims.xyz, ivec3(2)))) {
+        vec2 span = intersect_box(r, vec3(0.0), vec3(P.dims.xyz - 1));
+        float t_enter = max(span.x, 0.0);
+        if (t_enter <= span.y) {
+            found = traverse(r, t_enter, span.y, hit, st);
+        }
+    }
+    vec4 color = P.background;
+    float depth = INF;
+    if (found) {
+        vec3 p = r.origin + r.dir * hit.t;
+        vec3 g = surface_gradient(p, hit.cell, hit.c);
+        color = vec4(phong(g, r.dir_world), 1.0);
+        depth = hit.t;
+    }
+    imageStore(out_color, ivec2(pixel), clamp(color, 0.0, 1.0));
+    imageStore(out_depth, ivec2(pixel), vec4(depth));
+    if (COUNTERS) {
+        atomicAdd(C.rays, 1u);
+        atomicAdd(C.cells_visited, st.cells_visited);
+        atomicAdd(C.cells_tested, st.cells_tested);
+        atomicAdd(C.samples, st.samples);
+        atomicAdd(C.macro_steps, st.macro_steps);
+        atomicAdd(C.hits, found ? 1u : 0u);
+    }
+}

@@ -1,0 +1,17 @@
+// Phong shading of a hit, two-sided: the normal faces the viewer.
+
+vec3 phong(vec3 gradient, vec3 dir_world) {
+    vec3 v = -dir_world;
+    float len = length(gradient);
+    // Values rise into the object, so the outward normal is against the gradient.
+    vec3 n = len > 0.0 ? -gradient / len : v;
+    if (dot(n, v) < 0.0) {
+        n = -n;
+    }
+    vec3 l = P.light_dir.w > 0.5 ? v : P.light_dir.xyz;
+    float diffuse = max(dot(n, l), 0.0);
+    vec3 refl = reflect(-l, n);
+    float spec = diffuse > 0.0 ? pow(max(dot(refl, v), 0.0), P.specular.w) : 0.0;
+    vec3 base = P.diffuse_color.rgb;
+    return base * (P.diffuse_color.w + (1.0 - P.diffuse_color.w) * diffuse) + P.specular.rgb * spec;
+}

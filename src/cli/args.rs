@@ -1,0 +1,180 @@
+//! Flags shared by the subcommands: which volume, which camera, which method.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context as _, Result};
+use glam::Vec3;
+
+use super::parse_triple;
+use crate::render::{Camera, Light, Method, Normals, RangeTest, RenderSettings};
+use crate::volume::builtin::Builtin;
+use crate::volume::raw::{self, Endian};
+use crate::volume::{Volume, VoxelType};
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct VolumeArgs {
+    /// A raw volume file (dims and type from --dims/--type or a NAME_XxYxZ_TYPE.raw name).
+    #[arg(long, conflicts_with = "builtin")]
+    pub volume: Option<PathBuf>,
+    /// Dimensions X,Y,Z of a raw file.
+    #[arg(long)]
+    pub dims: Option<String>,
+    /// Voxel type of a raw file: u8, u16, i16, f32.
+    #[arg(long = "type")]
+    pub voxel_type: Option<String>,
+    /// Byte order of a raw file: little or big.
+    #[arg(long, default_value = "little")]
+    pub endian: String,
+    /// Voxel spacing X,Y,Z.
+    #[arg(long, default_value = "1,1,1")]
+    pub spacing: String,
+    /// A built-in volume: sphere, marschner-lobb, bucky, torus.
+    #[arg(long)]
+    pub builtin: Option<String>,
+}
+
+impl VolumeArgs {
+    /// The volume and an iso value that suits it.
+    pub fn load(&self) -> Result<(Volume, f32)> {
+        if let Some(path) = &self.volume {
+            let dims = self.dims.as_deref().map(parse_dims).transpose()?;
+            let ty = self.voxel_type.as_deref().map(VoxelType::parse).transpose()?;
+            let endian = match self.endian.as_str() {
+                "little" => Endian::Little,
+                "big" => Endian::Big,
+                other => bail!("--endian '{other}': expected little or big"),
+            };
+            let spacing = parse_triple(&self.spacing).context("--spacing")?;
+            let volume = raw::load(path, dims, ty, endian, spacing)?;
+            let (lo, hi) = volume.value_range();
+            return Ok((volume, ((lo + hi) * 0.5) as f32));
+        }
+        let builtin = Builtin::parse(self.builtin.as_deref().unwrap_or("bucky"))?;
+        Ok((builtin.volume(), builtin.default_iso()))
+    }
+}
+
+fn parse_dims(text: &str) -> Result<[u32; 3]> {
+    let parts: Vec<&str> = text.split([',', 'x']).map(str::trim).collect();
+    if parts.len() != 3 {
+        bail!("--dims '{text}': expected X,Y,Z");
+    }
+    let mut dims = [0u32; 3];
+    for (d, p) in dims.iter_mut().zip(parts) {
+        *d = p.parse().with_context(|| format!("--dims '{text}': '{p}' is not a whole number"))?;
+        if *d == 0 {
+            bail!("--dims '{text}': a dimension is zero");
+        }
+    }
+    Ok(dims)
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct CameraArgs {
+    /// Eye position x,y,z (world units); default: framing the whole volume.
+    #[arg(long)]
+    pub eye: Option<String>,
+    /// Point looked at x,y,z; default: the volume's center.
+    #[arg(long = "look-at")]
+    pub look_at: Option<String>,
+    /// Up vector x,y,z.
+    #[arg(long, default_value = "0,0,1")]
+    pub up: String,
+    /// Vertical field of view in degrees.
+    #[arg(long, default_value_t = 40.0)]
+    pub fov: f32,
+}
+
+impl CameraArgs {
+    pub fn camera(&self, extent: [f32; 3]) -> Result<Camera> {
+        let framing = Camera::orbit(extent, -60.0, 25.0, self.fov);
+        let eye = self.eye.as_deref().map(parse_triple).transpose().context("--eye")?;
+        let look_at = self.look_at.as_deref().map(parse_triple).transpose().context("--look-at")?;
+        let up = parse_triple(&self.up).context("--up")?;
+        Ok(Camera {
+            eye: eye.map_or(framing.eye, Vec3::from),
+            look_at: look_at.map_or(framing.look_at, Vec3::from),
+            up: Vec3::from(up),
+            fov_y_deg: self.fov,
+        })
+    }
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct ShadingArgs {
+    /// Iso value in data units (0-255 for 8-bit data); default: the volume's suggestion.
+    #[arg(long)]
+    pub iso: Option<f32>,
+    /// Intersection method: midpoint, neubauer, neubauer-soft, parker.
+    #[arg(long, default_value = "neubauer")]
+    pub method: String,
+    /// Refinement steps of Neubauer's and Parker's methods.
+    #[arg(long, default_value_t = 6)]
+    pub bisections: u32,
+    /// Normals: central2, central4, gradient.
+    #[arg(long, default_value = "central2")]
+    pub normals: String,
+    /// Per-cell range test: corners or entry-exit (the paper's).
+    #[arg(long = "range-test", default_value = "corners")]
+    pub range_test: String,
+    /// Empty-space skipping: on or off.
+    #[arg(long, default_value = "on")]
+    pub skipping: String,
+    /// Stop refining once |f - iso| is at most this (data units).
+    #[arg(long, default_value_t = 0.0)]
+    pub tolerance: f32,
+    /// Light direction x,y,z (towards the light), or "headlight".
+    #[arg(long, default_value = "headlight")]
+    pub light: String,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 500)]
+    pub width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 500)]
+    pub height: u32,
+}
+
+impl ShadingArgs {
+    pub fn settings(&self, default_iso: f32) -> Result<RenderSettings> {
+        let light = if self.light == "headlight" {
+            Light::Headlight
+        } else {
+            Light::Direction(parse_triple(&self.light).context("--light")?)
+        };
+        let settings = RenderSettings {
+            width: self.width,
+            height: self.height,
+            iso: self.iso.unwrap_or(default_iso),
+            method: Method::parse(&self.method)?,
+            bisections: self.bisections,
+            normals: Normals::parse(&self.normals)?,
+            range_test: match self.range_test.as_str() {
+                "corners" => RangeTest::Corners,
+                "entry-exit" => RangeTest::EntryExit,
+                other => bail!("--range-test '{other}': expected corners or entry-exit"),
+            },
+            skipping: parse_switch(&self.skipping).context("--skipping")?,
+            tolerance: self.tolerance,
+            light,
+            ..RenderSettings::default()
+        };
+        settings.validate()?;
+        Ok(settings)
+    }
+}
+
+pub fn parse_switch(text: &str) -> Result<bool> {
+    match text {
+        "on" | "true" | "1" => Ok(true),
+        "off" | "false" | "0" => Ok(false),
+        other => bail!("'{other}': expected on or off"),
+    }
+}
+
+/// Warns when no cell of the volume contains the iso value.
+pub fn warn_if_iso_outside(volume: &Volume, iso: f32) {
+    let (lo, hi) = volume.value_range();
+    if f64::from(iso) < lo || f64::from(iso) > hi {
+        eprintln!("warning: iso {iso} is outside the volume's range [{lo}, {hi}]: no surface can be hit");
+    }
+}

@@ -1,0 +1,67 @@
+//! The library's error type: one variant for each failure a caller may want to tell apart.
+
+use ash::vk;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The Vulkan loader could not be loaded.
+    #[error("no Vulkan loader found ({0}); install one, e.g. `apt-get install libvulkan1 mesa-vulkan-drivers`")]
+    NoLoader(String),
+    /// No physical device matches (or none exists).
+    #[error("no usable Vulkan device: {0}")]
+    NoDevice(String),
+    /// Validation was required but the Khronos layer is not installed.
+    #[error("the Khronos validation layer is not installed; `apt-get install vulkan-validationlayers`")]
+    NoValidationLayer,
+    /// The device lacks a feature isocast needs.
+    #[error("the device {device} lacks {what}")]
+    MissingFeature { device: String, what: String },
+    /// The queue family cannot write timestamps.
+    #[error("queue family {family} of {device} cannot write timestamps (timestampValidBits = 0)")]
+    NoTimestamps { device: String, family: u32 },
+    /// Bad volume data or header.
+    #[error("bad volume: {0}")]
+    BadVolume(String),
+    /// Bad render settings or camera.
+    #[error("invalid {what}: {why}")]
+    InvalidInput { what: &'static str, why: String },
+    /// A size over a device limit.
+    #[error("{what} is {value}, over the device limit of {limit}")]
+    OverLimit { what: String, value: u64, limit: u64 },
+    /// A fence wait exceeded its timeout.
+    #[error("GPU work did not finish within {0:?}")]
+    Timeout(std::time::Duration),
+    /// A Vulkan call failed.
+    #[error("{context}: {result}")]
+    Vulkan { context: String, result: vk::Result },
+    /// A memory allocation failed.
+    #[error("{context}: {source}")]
+    Allocation {
+        context: String,
+        #[source]
+        source: gpu_allocator::AllocationError,
+    },
+    #[error("{context}: {source}")]
+    Io {
+        context: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Adds "what was being done" to a raw `vk::Result`.
+pub(crate) trait VkContext<T> {
+    fn context(self, what: impl FnOnce() -> String) -> Result<T>;
+}
+
+impl<T> VkContext<T> for std::result::Result<T, vk::Result> {
+    fn context(self, what: impl FnOnce() -> String) -> Result<T> {
+        self.map_err(|result| Error::Vulkan { context: what(), result })
+    }
+}
+
+pub(crate) fn invalid(what: &'static str, why: impl Into<String>) -> Error {
+    Error::InvalidInput { what, why: why.into() }
+}

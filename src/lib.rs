@@ -1,0 +1,29 @@
+//! isocast: isosurfaces of 3D volumes by ray casting in Vulkan compute shaders, with
+//! the GPU cost of each numerical method measured by timestamps.
+//!
+//! ```no_run
+//! use isocast::{Builtin, Camera, Context, ContextOptions, Renderer, RenderSettings};
+//! # fn main() -> anyhow::Result<()> {
+//! let ctx = Context::new(&ContextOptions::from_env())?;
+//! let mut renderer = Renderer::new(&ctx)?;
+//! let volume = Builtin::Sphere.volume();
+//! renderer.set_volume(&volume)?;
+//! let settings = RenderSettings { iso: 0.0, ..Default::default() };
+//! let frame = renderer.render(&Camera::framing(volume.extent()), &settings)?;
+//! frame.save_png(std::path::Path::new("sphere.png"))?;
+//! # Ok(()) }
+//! ```
+
+pub mod cli;
+pub mod error;
+pub mod reference;
+pub mod render;
+mod shaders;
+pub mod vk;
+pub mod volume;
+
+pub use error::{Error, Result};
+pub use render::{Camera, Frame, Light, Method, Normals, RangeTest, RenderSettings, Renderer};
+pub use vk::{Context, ContextOptions};
+pub use volume::builtin::Builtin;
+pub use volume::{Volume, VoxelData, VoxelType};

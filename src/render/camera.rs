@@ -1,0 +1,84 @@
+//! The pinhole camera, shared by the GPU kernel and the float64 reference: eye, look-at,
+//! up and a vertical field of view; pixel row 0 is the top and each ray passes through
+//! its pixel's center.
+
+use glam::{DVec3, Vec3};
+
+use crate::error::{invalid, Result};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub eye: Vec3,
+    pub look_at: Vec3,
+    pub up: Vec3,
+    /// Vertical field of view in degrees, in (0, 180).
+    pub fov_y_deg: f32,
+}
+
+/// The camera's frame for one image size (f64: the reference builds rays from it).
+#[derive(Clone, Copy, Debug)]
+pub struct CameraBasis {
+    pub eye: DVec3,
+    pub forward: DVec3,
+    /// Right vector scaled by tan(fov/2) · aspect.
+    pub right: DVec3,
+    /// Up vector scaled by tan(fov/2).
+    pub up: DVec3,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Camera {
+    /// A camera on a sphere around the box [0, extent], looking at its center, with the
+    /// box filling the view. `azimuth_deg` turns around +z, `elevation_deg` lifts.
+    pub fn orbit(extent: [f32; 3], azimuth_deg: f32, elevation_deg: f32, fov_y_deg: f32) -> Self {
+        let center = Vec3::from(extent) * 0.5;
+        let radius = (Vec3::from(extent) * 0.5).length().max(1e-3);
+        let (az, el) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
+        let direction = Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+        let distance = radius / (fov_y_deg.to_radians() * 0.5).sin() * 1.02;
+        Self { eye: center + direction * distance, look_at: center, up: Vec3::Z, fov_y_deg }
+    }
+
+    /// The default view of a volume: from the front-right, slightly above.
+    pub fn framing(extent: [f32; 3]) -> Self {
+        Self::orbit(extent, -60.0, 25.0, 40.0)
+    }
+
+    /// Checks the camera and builds its frame for a `width`×`height` image.
+    pub fn basis(&self, width: u32, height: u32) -> Result<CameraBasis> {
+        if !(self.fov_y_deg > 0.0 && self.fov_y_deg < 180.0) {
+            return Err(invalid("camera", format!("field of view {}° must be in (0, 180)", self.fov_y_deg)));
+        }
+        if width == 0 || height == 0 {
+            return Err(invalid("image size", format!("{width}x{height} has a zero side")));
+        }
+        let [eye, look_at, up] = [self.eye, self.look_at, self.up].map(|v| v.as_dvec3());
+        if !(eye.is_finite() && look_at.is_finite() && up.is_finite()) {
+            return Err(invalid("camera", "eye, look-at and up must be finite"));
+        }
+        let view = look_at - eye;
+        if view.length() < 1e-9 {
+            return Err(invalid("camera", "eye and look-at are the same point"));
+        }
+        let forward = view.normalize();
+        let side = forward.cross(up);
+        if side.length() < 1e-6 * up.length().max(1e-30) || up.length() < 1e-12 {
+            return Err(invalid("camera", "the up vector is parallel to the view direction (or zero)"));
+        }
+        let right = side.normalize();
+        let true_up = right.cross(forward);
+        let half = (f64::from(self.fov_y_deg).to_radians() * 0.5).tan();
+        let aspect = f64::from(width) / f64::from(height);
+        Ok(CameraBasis { eye, forward, right: right * half * aspect, up: true_up * half, width, height })
+    }
+}
+
+impl CameraBasis {
+    /// The unit direction of the ray through pixel (x, y), row 0 at the top.
+    pub fn ray_direction(&self, x: u32, y: u32) -> DVec3 {
+        let ndc_x = (f64::from(x) + 0.5) / f64::from(self.width) * 2.0 - 1.0;
+        let ndc_y = (f64::from(y) + 0.5) / f64::from(self.height) * 2.0 - 1.0;
+        (self.forward + self.right * ndc_x - self.up * ndc_y).normalize()
+    }
+}

@@ -1,0 +1,80 @@
+//! A rendered frame: pixels, hit distances, timings, and optional counters.
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Duration;
+
+use crate::error::{Error, Result};
+
+/// Totals from the kernel's counters mode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct FrameCounters {
+    pub rays: u64,
+    /// Cells the traversal entered.
+    pub cells_visited: u64,
+    /// Cells whose range test passed, handed to the intersection method.
+    pub cells_tested: u64,
+    /// Volume samples or cubic evaluations the method took.
+    pub samples: u64,
+    pub macro_steps: u64,
+    pub hits: u64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// RGBA8, row 0 at the top.
+    pub rgba: Vec<u8>,
+    /// Distance from the eye to the hit along the unit ray (world units); `+inf` for a miss.
+    pub depth: Vec<f32>,
+    /// GPU time of the ray-cast dispatch, from timestamps (`None` where the queue has none).
+    pub gpu_time: Option<Duration>,
+    /// Host time from submit to fence.
+    pub wall_time: Duration,
+    pub counters: Option<FrameCounters>,
+}
+
+impl Frame {
+    pub fn depth_at(&self, x: u32, y: u32) -> f32 {
+        self.depth[(y * self.width + x) as usize]
+    }
+
+    pub fn hit_count(&self) -> usize {
+        self.depth.iter().filter(|d| d.is_finite()).count()
+    }
+
+    /// Writes the colour image as PNG.
+    pub fn save_png(&self, path: &Path) -> Result<()> {
+        image::save_buffer(path, &self.rgba, self.width, self.height, image::ColorType::Rgba8)
+            .map_err(|e| Error::Io { context: format!("writing {}", path.display()), source: std::io::Error::other(e) })
+    }
+
+    /// Writes the depth as an H×W float32 NumPy array.
+    pub fn save_depth_npy(&self, path: &Path) -> Result<()> {
+        write_npy(path, &self.depth, &[self.height as usize, self.width as usize])
+    }
+}
+
+/// Writes a little-endian float32 `.npy` (format version 1.0).
+pub fn write_npy(path: &Path, values: &[f32], shape: &[usize]) -> Result<()> {
+    let shape_text = match shape {
+        [n] => format!("({n},)"),
+        _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")),
+    };
+    let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape_text}, }}");
+    // Magic (6) + version (2) + length (2) + header + '\n' is padded to a multiple of 64.
+    let unpadded = 10 + header.len() + 1;
+    header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
+    header.push('\n');
+    let mut bytes = Vec::with_capacity(10 + header.len() + values.len() * 4);
+    bytes.extend_from_slice(b"\x93NUMPY\x01\x00");
+    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    bytes.extend_from_slice(header.as_bytes());
+    for v in values {
+        bytes.extend_from_slice(&v.to_le_bytes());
+    }
+    let io = |e| Error::Io { context: format!("writing {}", path.display()), source: e };
+    let mut file = std::fs::File::create(path).map_err(io)?;
+    file.write_all(&bytes).map_err(io)
+}

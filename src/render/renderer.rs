@@ -1,0 +1,348 @@
+//! The `Renderer`: owns a volume on the GPU, its min/max macrocells, the kernel variants
+//! and the output images; renders a `Frame` per call.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+use super::camera::Camera;
+use super::frame::{Frame, FrameCounters};
+use super::params::{self, VolumeLayout, PARAMS_BYTES};
+use super::settings::{RangeTest, RenderSettings};
+use crate::error::{invalid, Error, Result};
+use crate::shaders;
+use crate::vk::buffer::Buffer;
+use crate::vk::commands::{Commands, DEFAULT_TIMEOUT};
+use crate::vk::image::{image_barrier, Image2d, Image3d, Sampler};
+use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
+use crate::vk::timer::GpuTimer;
+use crate::vk::Context;
+use crate::volume::Volume;
+
+/// Cells per macrocell edge of the empty-space-skipping grid.
+pub const MACROCELL_CELLS: u32 = 8;
+const COUNTER_WORDS: u64 = 6;
+const RAYCAST_BINDINGS: [Binding; 6] =
+    [Binding::Uniform, Binding::SampledImage, Binding::StorageImage, Binding::StorageImage, Binding::Storage, Binding::Storage];
+const MINMAX_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
+
+/// What set_volume built on the GPU, for the record.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct VolumeStats {
+    /// Bytes of the 3D image.
+    pub image_bytes: u64,
+    /// Bytes of the macrocell min/max buffer.
+    pub macro_bytes: u64,
+    pub macro_dims: [u32; 3],
+    /// GPU time of the min/max kernel.
+    #[serde(serialize_with = "crate::render::serialize_ms")]
+    pub minmax_gpu_time: Option<Duration>,
+    /// Host time of the whole upload and build.
+    #[serde(serialize_with = "crate::render::serialize_ms_plain")]
+    pub upload_wall_time: Duration,
+}
+
+struct GpuVolume {
+    image: Image3d,
+    macro_ranges: Buffer,
+    layout: VolumeLayout,
+    stats: VolumeStats,
+}
+
+struct Targets {
+    color: Image2d,
+    depth: Image2d,
+    color_readback: Buffer,
+    depth_readback: Buffer,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+struct Variant {
+    method: u32,
+    normals: u32,
+    range_test: u32,
+    skipping: bool,
+    counters: bool,
+    secant: bool,
+    workgroup: [u32; 2],
+}
+
+/// A ray caster bound to one [`Context`]. One renderer is used by one thread at a time;
+/// several renderers may share a context across threads.
+pub struct Renderer {
+    // Declared first so it drops first: waiting for in-flight work before anything it uses.
+    commands: Commands,
+    timer: Option<GpuTimer>,
+    set: DescriptorSet,
+    minmax_set: DescriptorSet,
+    pipelines: HashMap<Variant, ComputePipeline>,
+    minmax: ComputePipeline,
+    minmax_layout: PipelineLayout,
+    layout: PipelineLayout,
+    params: Buffer,
+    counters: Buffer,
+    volume: Option<GpuVolume>,
+    targets: Option<Targets>,
+    sampler: Sampler,
+    descriptors_dirty: bool,
+    timeout: Duration,
+    ctx: Context,
+}
+
+impl Renderer {
+    pub fn new(ctx: &Context) -> Result<Self> {
+        let device = &ctx.device;
+        let layout = PipelineLayout::new(device, &RAYCAST_BINDINGS, 0)?;
+        let minmax_layout = PipelineLayout::new(device, &MINMAX_BINDINGS, 32)?;
+        let minmax = ComputePipeline::new(device, &minmax_layout, "minmax", shaders::MINMAX, &[])?;
+        let timer = match GpuTimer::new(device) {
+            Ok(t) => Some(t),
+            Err(e) => {
+                log::warn!("{e}; frames will carry no GPU time");
+                None
+            }
+        };
+        Ok(Self {
+            commands: Commands::new(device)?,
+            timer,
+            set: DescriptorSet::new(device, &layout)?,
+            minmax_set: DescriptorSet::new(device, &minmax_layout)?,
+            pipelines: HashMap::new(),
+            minmax,
+            minmax_layout,
+            layout,
+            params: Buffer::new(device, "params", PARAMS_BYTES, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu)?,
+            counters: Buffer::new(
+                device,
+                "counters",
+                COUNTER_WORDS * 4,
+                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )?,
+            volume: None,
+            targets: None,
+            sampler: Sampler::linear_clamp(device)?,
+            descriptors_dirty: true,
+            timeout: DEFAULT_TIMEOUT,
+            ctx: ctx.clone(),
+        })
+    }
+
+    pub fn context(&self) -> &Context {
+        &self.ctx
+    }
+
+    /// How long a submission may take before it becomes [`Error::Timeout`].
+    pub fn set_timeout(&mut self, timeout: Duration) {
+        self.timeout = timeout;
+    }
+
+    /// The statistics of the current volume's upload, if one is set.
+    pub fn volume_stats(&self) -> Option<VolumeStats> {
+        self.volume.as_ref().map(|v| v.stats)
+    }
+
+    /// Uploads a volume (streamed through a bounded staging buffer) and builds its
+    /// macrocell min/max grid on the GPU.
+    pub fn set_volume(&mut self, volume: &Volume) -> Result<VolumeStats> {
+        let started = Instant::now();
+        if volume.dims.iter().any(|&d| d < 2) {
+            return Err(Error::BadVolume(format!("{:?} needs at least 2 samples along every axis", volume.dims)));
+        }
+        let device = self.ctx.device.clone();
+        let encoding = volume.encoding();
+        let image_bytes = volume.sample_count() as u64 * encoding.texel_bytes;
+        let heap = device.info.device_local_heap_bytes;
+        if heap > 0 && image_bytes > heap {
+            return Err(Error::OverLimit { what: "volume image size in bytes".into(), value: image_bytes, limit: heap });
+        }
+        // The old volume's descriptors point at resources we are about to replace.
+        self.commands.wait(self.timeout)?;
+        self.volume = None;
+        self.descriptors_dirty = true;
+        let name = format!("volume {} {}x{}x{}", volume.name, volume.dims[0], volume.dims[1], volume.dims[2]);
+        let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
+        let slice = volume.dims[0] as usize * volume.dims[1] as usize;
+        image.upload(&mut self.commands, encoding.texel_bytes, self.timeout, |z0, _z1, out| {
+            volume.encode_into(z0 as usize * slice, out)
+        })?;
+
+        let macro_size = MACROCELL_CELLS;
+        let macro_dims = volume.dims.map(|d| (d - 1).div_ceil(macro_size));
+        let macro_count = macro_dims.iter().map(|&d| u64::from(d)).product::<u64>();
+        let macro_bytes = macro_count * 8;
+        let macro_ranges = Buffer::new(&device, "macrocell ranges", macro_bytes, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::GpuOnly)?;
+        self.minmax_set.write(&[(0, Resource::SampledImage(image.view(), self.sampler.raw)), (1, Resource::Buffer(&macro_ranges))]);
+        let mut push = Vec::with_capacity(32);
+        for v in [volume.dims[0], volume.dims[1], volume.dims[2], 0, macro_dims[0], macro_dims[1], macro_dims[2], macro_size] {
+            push.extend_from_slice(&v.to_ne_bytes());
+        }
+        let cmd = self.commands.begin()?;
+        if let Some(timer) = &self.timer {
+            timer.record_start(cmd);
+        }
+        self.minmax.record_dispatch(cmd, &self.minmax_layout, &self.minmax_set, &push, macro_dims.map(|d| d.div_ceil(4)));
+        if let Some(timer) = &self.timer {
+            timer.record_end(cmd);
+        }
+        buffer_barrier(&self.ctx, cmd, &macro_ranges, (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE), (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ));
+        self.commands.submit_and_wait(self.timeout)?;
+        let minmax_gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
+        let stats = VolumeStats { image_bytes, macro_bytes, macro_dims, minmax_gpu_time, upload_wall_time: started.elapsed() };
+        let layout = VolumeLayout { dims: volume.dims, spacing: volume.spacing, encoding, macro_dims, macro_size };
+        self.volume = Some(GpuVolume { image, macro_ranges, layout, stats });
+        Ok(stats)
+    }
+
+    fn ensure_targets(&mut self, width: u32, height: u32) -> Result<()> {
+        if self.targets.as_ref().is_some_and(|t| t.color.width == width && t.color.height == height) {
+            return Ok(());
+        }
+        let device = self.ctx.device.clone();
+        self.commands.wait(self.timeout)?;
+        self.targets = None;
+        self.descriptors_dirty = true;
+        let bytes = u64::from(width) * u64::from(height) * 4;
+        let readback = |name: &str| Buffer::new(&device, name, bytes, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu);
+        self.targets = Some(Targets {
+            color: Image2d::new_storage(&device, "colour target", width, height, vk::Format::R8G8B8A8_UNORM)?,
+            depth: Image2d::new_storage(&device, "depth target", width, height, vk::Format::R32_SFLOAT)?,
+            color_readback: readback("colour readback")?,
+            depth_readback: readback("depth readback")?,
+        });
+        Ok(())
+    }
+
+    fn ensure_pipeline(&mut self, s: &RenderSettings) -> Result<Variant> {
+        let variant = Variant {
+            method: s.method.constant(),
+            normals: s.normals as u32,
+            range_test: match s.range_test {
+                RangeTest::Corners => 0,
+                RangeTest::EntryExit => 1,
+            },
+            skipping: s.skipping,
+            counters: s.counters,
+            secant: s.secant_finish,
+            workgroup: s.workgroup,
+        };
+        if !self.pipelines.contains_key(&variant) {
+            let constants = [
+                (0, variant.method),
+                (1, variant.normals),
+                (2, variant.range_test),
+                (3, u32::from(variant.skipping)),
+                (4, u32::from(variant.counters)),
+                (5, u32::from(variant.secant)),
+                (10, variant.workgroup[0]),
+                (11, variant.workgroup[1]),
+            ];
+            let pipeline = ComputePipeline::new(&self.ctx.device, &self.layout, "raycast", shaders::RAYCAST, &constants)?;
+            self.pipelines.insert(variant, pipeline);
+        }
+        Ok(variant)
+    }
+
+    /// Renders one frame and reads it back.
+    pub fn render(&mut self, camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
+        settings.validate()?;
+        let basis = camera.basis(settings.width, settings.height)?;
+        let layout = self.volume.as_ref().map(|v| v.layout).ok_or_else(|| invalid("renderer", "no volume: call set_volume first"))?;
+        let groups = [settings.width.div_ceil(settings.workgroup[0]), settings.height.div_ceil(settings.workgroup[1]), 1];
+        let max_groups = self.ctx.info().max_compute_work_group_count;
+        if groups[0] > max_groups[0] || groups[1] > max_groups[1] {
+            return Err(Error::OverLimit { what: "workgroups per dispatch".into(), value: groups[0].max(groups[1]).into(), limit: max_groups[0].min(max_groups[1]).into() });
+        }
+        self.ensure_targets(settings.width, settings.height)?;
+        self.commands.wait(self.timeout)?;
+        if self.descriptors_dirty {
+            self.write_descriptors();
+        }
+        self.params.write(&params::encode(&basis, settings, &layout));
+        let variant = self.ensure_pipeline(settings)?;
+
+        let device = self.ctx.device.clone();
+        let targets = self.targets.as_ref().expect("targets ensured above");
+        let cmd = self.commands.begin()?;
+        for image in [&targets.color, &targets.depth] {
+            // The previous frame's copy read these images: order it before the new writes.
+            image_barrier(
+                &device,
+                cmd,
+                image.raw(),
+                vk::ImageLayout::UNDEFINED,
+                vk::ImageLayout::GENERAL,
+                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::empty()),
+                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+            );
+        }
+        if settings.counters {
+            crate::vk::buffer::record_fill_zero(&device, cmd, &self.counters);
+            buffer_barrier(&self.ctx, cmd, &self.counters, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE));
+        }
+        let pipeline = &self.pipelines[&variant];
+        if let Some(timer) = &self.timer {
+            timer.record_start(cmd);
+        }
+        pipeline.record_dispatch(cmd, &self.layout, &self.set, &[], groups);
+        if let Some(timer) = &self.timer {
+            timer.record_end(cmd);
+        }
+        for image in [&targets.color, &targets.depth] {
+            image_barrier(
+                &device,
+                cmd,
+                image.raw(),
+                vk::ImageLayout::GENERAL,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ),
+            );
+        }
+        targets.color.record_copy_to(cmd, &targets.color_readback);
+        targets.depth.record_copy_to(cmd, &targets.depth_readback);
+        for buffer in [&targets.color_readback, &targets.depth_readback] {
+            buffer_barrier(&self.ctx, cmd, buffer, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
+        }
+        if settings.counters {
+            buffer_barrier(&self.ctx, cmd, &self.counters, (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
+        }
+        let submitted = Instant::now();
+        self.commands.submit_and_wait(self.timeout)?;
+        let wall_time = submitted.elapsed();
+        let gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
+        let targets = self.targets.as_ref().expect("targets ensured above");
+        let rgba = targets.color_readback.mapped()[..(settings.width * settings.height * 4) as usize].to_vec();
+        let depth = targets.depth_readback.mapped()[..(settings.width * settings.height * 4) as usize]
+            .chunks_exact(4)
+            .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        let counters = settings.counters.then(|| {
+            let words: Vec<u64> = self.counters.mapped()[..(COUNTER_WORDS * 4) as usize]
+                .chunks_exact(4)
+                .map(|b| u64::from(u32::from_ne_bytes([b[0], b[1], b[2], b[3]])))
+                .collect();
+            FrameCounters { rays: words[0], cells_visited: words[1], cells_tested: words[2], samples: words[3], macro_steps: words[4], hits: words[5] }
+        });
+        Ok(Frame { width: settings.width, height: settings.height, rgba, depth, gpu_time, wall_time, counters })
+    }
+
+    fn write_descriptors(&mut self) {
+        let (Some(volume), Some(targets)) = (&self.volume, &self.targets) else { return };
+        self.set.write(&[
+            (0, Resource::Buffer(&self.params)),
+            (1, Resource::SampledImage(volume.image.view(), self.sampler.raw)),
+            (2, Resource::StorageImage(targets.color.view())),
+            (3, Resource::StorageImage(targets.depth.view())),
+            (4, Resource::Buffer(&self.counters)),
+            (5, Resource::Buffer(&volume.macro_ranges)),
+        ]);
+        self.descriptors_dirty = false;
+    }
+}
+
+fn buffer_barrier(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, src: (vk::PipelineStageFlags, vk::AccessFlags), dst: (vk::PipelineStageFlags, vk::AccessFlags)) {
+    crate::vk::buffer::record_barrier(&ctx.device, cmd, buffer, src, dst);
+}

@@ -1,0 +1,192 @@
+//! What to render: iso value, intersection method, normals, shading and image size.
+
+use crate::error::{invalid, Result};
+
+/// Ray–isosurface intersection inside a cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The midpoint of the cell segment whose ends bracket the iso value.
+    Midpoint,
+    /// Neubauer et al.: N steps of repeated linear interpolation on hardware trilinear samples.
+    Neubauer,
+    /// The same on software trilinear (8 fetches + lerps in float).
+    NeubauerSoft,
+    /// Parker et al.: the cubic along the ray, roots isolated by its extrema, then N bisections.
+    Parker,
+}
+
+impl Method {
+    pub const ALL: [Method; 4] = [Method::Midpoint, Method::Neubauer, Method::NeubauerSoft, Method::Parker];
+
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "midpoint" => Ok(Self::Midpoint),
+            "neubauer" => Ok(Self::Neubauer),
+            "neubauer-soft" => Ok(Self::NeubauerSoft),
+            "parker" => Ok(Self::Parker),
+            other => Err(invalid("method", format!("'{other}' (expected midpoint, neubauer, neubauer-soft or parker)"))),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Midpoint => "midpoint",
+            Self::Neubauer => "neubauer",
+            Self::NeubauerSoft => "neubauer-soft",
+            Self::Parker => "parker",
+        }
+    }
+
+    /// Whether the bisection count changes what this method does.
+    pub fn uses_bisections(self) -> bool {
+        self != Self::Midpoint
+    }
+
+    pub(crate) fn constant(self) -> u32 {
+        self as u32
+    }
+}
+
+/// How the normal at a hit is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Normals {
+    /// O(h²) central difference, 6 hardware samples.
+    Central2,
+    /// O(h⁴) five-point central difference, 12 hardware samples.
+    Central4,
+    /// The analytic gradient of the cell's trilinear interpolant.
+    Gradient,
+}
+
+impl Normals {
+    pub const ALL: [Normals; 3] = [Normals::Central2, Normals::Central4, Normals::Gradient];
+
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "central2" => Ok(Self::Central2),
+            "central4" => Ok(Self::Central4),
+            "gradient" => Ok(Self::Gradient),
+            other => Err(invalid("normals", format!("'{other}' (expected central2, central4 or gradient)"))),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Central2 => "central2",
+            Self::Central4 => "central4",
+            Self::Gradient => "gradient",
+        }
+    }
+}
+
+/// The per-cell test that decides whether a cell may hold the surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RangeTest {
+    /// Min and max of the 8 corners: exact, the interpolant never leaves that range.
+    Corners,
+    /// The paper's test on the values where the ray enters and leaves the cell; misses a
+    /// ray that enters and leaves on the same side of the iso value.
+    EntryExit,
+}
+
+/// Where the light comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Light {
+    /// From the eye, along each ray.
+    Headlight,
+    /// Towards the light, in world space (normalized when used).
+    Direction([f32; 3]),
+}
+
+/// The most bisections a render accepts: beyond it no method changes its result in f32.
+pub const MAX_BISECTIONS: u32 = 1000;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    /// Iso value in data units (0–255 for 8-bit data).
+    pub iso: f32,
+    pub method: Method,
+    /// Refinement steps of Neubauer's and Parker's methods.
+    pub bisections: u32,
+    pub normals: Normals,
+    pub range_test: RangeTest,
+    /// Leap over macrocells whose min/max excludes the iso value.
+    pub skipping: bool,
+    /// Stop refining once |f − iso| is at most this (data units); 0 runs all N steps.
+    pub tolerance: f32,
+    /// Finish Parker's bisection with one secant step instead of the midpoint.
+    pub secant_finish: bool,
+    /// Normal step for the central differences, in voxels.
+    pub normal_step: f32,
+    pub light: Light,
+    pub diffuse: [f32; 3],
+    pub ambient: f32,
+    pub specular: [f32; 3],
+    pub shininess: f32,
+    pub background: [f32; 4],
+    /// Count cells, samples and hits per frame (slower; for the performance note).
+    pub counters: bool,
+    /// Workgroup shape of the ray-cast kernel.
+    pub workgroup: [u32; 2],
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            width: 500,
+            height: 500,
+            iso: 0.5,
+            method: Method::Neubauer,
+            bisections: 6,
+            normals: Normals::Central2,
+            range_test: RangeTest::Corners,
+            skipping: true,
+            tolerance: 0.0,
+            secant_finish: false,
+            normal_step: 1.0,
+            light: Light::Headlight,
+            diffuse: [0.85, 0.72, 0.45],
+            ambient: 0.15,
+            specular: [0.35, 0.35, 0.35],
+            shininess: 32.0,
+            background: [0.08, 0.09, 0.11, 1.0],
+            counters: false,
+            workgroup: [8, 8],
+        }
+    }
+}
+
+impl RenderSettings {
+    pub fn validate(&self) -> Result<()> {
+        if !self.iso.is_finite() {
+            return Err(invalid("iso value", format!("{} is not a finite number", self.iso)));
+        }
+        if self.width == 0 || self.height == 0 {
+            return Err(invalid("image size", format!("{}x{} has a zero side", self.width, self.height)));
+        }
+        if self.bisections > MAX_BISECTIONS {
+            return Err(invalid("bisections", format!("{} is over the maximum of {MAX_BISECTIONS}", self.bisections)));
+        }
+        if !(self.tolerance >= 0.0 && self.tolerance.is_finite()) {
+            return Err(invalid("tolerance", format!("{} must be a finite number ≥ 0", self.tolerance)));
+        }
+        if !(self.normal_step > 0.0 && self.normal_step.is_finite()) {
+            return Err(invalid("normal step", format!("{} must be positive", self.normal_step)));
+        }
+        let [wx, wy] = self.workgroup;
+        if wx == 0 || wy == 0 || wx * wy > 1024 {
+            return Err(invalid("workgroup", format!("{wx}x{wy} must be non-empty and at most 1024 invocations")));
+        }
+        if let Light::Direction(d) = self.light {
+            if !d.iter().all(|v| v.is_finite()) || d.iter().all(|&v| v == 0.0) {
+                return Err(invalid("light direction", format!("{d:?} must be finite and non-zero")));
+            }
+        }
+        Ok(())
+    }
+}

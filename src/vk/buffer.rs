@@ -1,0 +1,117 @@
+//! Buffers with gpu-allocator memory: device-local, or host-visible for upload and readback.
+
+use std::sync::Arc;
+
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+
+use super::context::Device;
+use crate::error::{Error, Result, VkContext};
+
+pub struct Buffer {
+    device: Arc<Device>,
+    pub(crate) raw: vk::Buffer,
+    allocation: Option<Allocation>,
+    size: u64,
+    usage: vk::BufferUsageFlags,
+}
+
+impl Buffer {
+    /// A buffer of `size` bytes; `location` decides whether the host can map it.
+    pub(crate) fn new(
+        device: &Arc<Device>,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Self> {
+        let size = size.max(4);
+        let info = vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: the create info is valid; the buffer is destroyed in Drop.
+        let raw = unsafe { device.raw.create_buffer(&info, None) }.context(|| format!("creating buffer {name} ({size} bytes)"))?;
+        let mut buffer = Self { device: device.clone(), raw, allocation: None, size, usage };
+        // SAFETY: `raw` is a buffer of this device.
+        let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
+        let allocation = device
+            .allocator()
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear: true,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .map_err(|source| Error::Allocation { context: format!("allocating {size} bytes for buffer {name}"), source })?;
+        // SAFETY: the allocation satisfies the buffer's requirements and is unbound.
+        unsafe { device.raw.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
+            .context(|| format!("binding memory of buffer {name}"))?;
+        buffer.allocation = Some(allocation);
+        Ok(buffer)
+    }
+
+    pub(crate) fn is_uniform(&self) -> bool {
+        self.usage.contains(vk::BufferUsageFlags::UNIFORM_BUFFER)
+    }
+
+    pub fn size(&self) -> u64 {
+        self.size
+    }
+
+    /// The mapped bytes of a host-visible buffer.
+    pub(crate) fn mapped(&self) -> &[u8] {
+        self.allocation.as_ref().and_then(|a| a.mapped_slice()).expect("buffer is host-visible")
+    }
+
+    pub(crate) fn mapped_mut(&mut self) -> &mut [u8] {
+        self.allocation.as_mut().and_then(|a| a.mapped_slice_mut()).expect("buffer is host-visible")
+    }
+
+    /// Copies `bytes` to the start of a host-visible buffer.
+    pub(crate) fn write(&mut self, bytes: &[u8]) {
+        self.mapped_mut()[..bytes.len()].copy_from_slice(bytes);
+    }
+
+    pub(crate) fn descriptor(&self) -> vk::DescriptorBufferInfo {
+        vk::DescriptorBufferInfo::default().buffer(self.raw).offset(0).range(vk::WHOLE_SIZE)
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        if let Some(allocation) = self.allocation.take() {
+            if let Err(e) = self.device.allocator().free(allocation) {
+                log::error!("freeing buffer memory: {e}");
+            }
+        }
+        // SAFETY: the owner guarantees no pending GPU work uses this buffer (submissions
+        // are waited for before their resources drop).
+        unsafe { self.device.raw.destroy_buffer(self.raw, None) };
+    }
+}
+
+/// Records a memory barrier over the whole buffer.
+pub(crate) fn record_barrier(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    buffer: &Buffer,
+    src: (vk::PipelineStageFlags, vk::AccessFlags),
+    dst: (vk::PipelineStageFlags, vk::AccessFlags),
+) {
+    let barrier = vk::BufferMemoryBarrier::default()
+        .src_access_mask(src.1)
+        .dst_access_mask(dst.1)
+        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .buffer(buffer.raw)
+        .offset(0)
+        .size(vk::WHOLE_SIZE);
+    // SAFETY: `cmd` is recording and the buffer belongs to this device.
+    unsafe { device.raw.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &[], &[barrier], &[]) };
+}
+
+/// Records a zero fill of the whole buffer (it needs TRANSFER_DST usage).
+pub(crate) fn record_fill_zero(device: &Device, cmd: vk::CommandBuffer, buffer: &Buffer) {
+    // SAFETY: `cmd` is recording; the size is a multiple of 4 (buffers are made so).
+    unsafe { device.raw.cmd_fill_buffer(cmd, buffer.raw, 0, vk::WHOLE_SIZE, 0) };
+}

@@ -1,0 +1,202 @@
+//! Volume data on the host: samples, dimensions, spacing, and how each voxel type is
+//! encoded on the GPU. Loaders for files live in submodules; procedural volumes in
+//! [`builtin`].
+
+pub mod builtin;
+pub mod raw;
+
+use crate::error::{Error, Result};
+
+/// The samples of a volume, x fastest, then y, then z.
+#[derive(Clone, Debug, PartialEq)]
+pub enum VoxelData {
+    U8(Vec<u8>),
+    U16(Vec<u16>),
+    I16(Vec<i16>),
+    F32(Vec<f32>),
+}
+
+/// A voxel type, as named on the command line and in raw file names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VoxelType {
+    U8,
+    U16,
+    I16,
+    F32,
+}
+
+impl VoxelType {
+    pub fn parse(name: &str) -> Result<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "u8" | "uint8" | "uchar" | "unsigned char" => Ok(Self::U8),
+            "u16" | "uint16" | "ushort" | "unsigned short" => Ok(Self::U16),
+            "i16" | "int16" | "short" => Ok(Self::I16),
+            "f32" | "float32" | "float" => Ok(Self::F32),
+            other => Err(Error::BadVolume(format!("unknown voxel type '{other}' (expected u8, u16, i16 or f32)"))),
+        }
+    }
+
+    pub fn bytes(self) -> usize {
+        match self {
+            Self::U8 => 1,
+            Self::U16 | Self::I16 => 2,
+            Self::F32 => 4,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::U8 => "u8",
+            Self::U16 => "u16",
+            Self::I16 => "i16",
+            Self::F32 => "f32",
+        }
+    }
+}
+
+/// How samples are stored on the GPU: `gpu = scale * value + offset`.
+///
+/// 8-bit data is widened to R16_UNORM because hardware linear filtering of R8_UNORM
+/// returns results quantized to 8 bits on lavapipe (a step function between two
+/// texels); R16_UNORM filters with full precision and is no slower.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpuEncoding {
+    pub format: ash::vk::Format,
+    pub texel_bytes: u64,
+    pub scale: f64,
+    pub offset: f64,
+}
+
+impl GpuEncoding {
+    /// A data-unit value (an iso value, say) in the units the kernel sees.
+    pub fn to_gpu(&self, value: f64) -> f32 {
+        (self.scale * value + self.offset) as f32
+    }
+}
+
+/// A scalar volume: sample (i, j, k) sits at world position (i·sx, j·sy, k·sz).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Volume {
+    pub name: String,
+    pub dims: [u32; 3],
+    pub spacing: [f32; 3],
+    pub data: VoxelData,
+}
+
+impl Volume {
+    /// Checks that the sample count matches the dimensions and the spacing is positive.
+    pub fn new(name: impl Into<String>, dims: [u32; 3], spacing: [f32; 3], data: VoxelData) -> Result<Self> {
+        let count = dims.iter().map(|&d| d as u64).product::<u64>();
+        if dims.contains(&0) {
+            return Err(Error::BadVolume(format!("dimensions {}x{}x{} contain a zero", dims[0], dims[1], dims[2])));
+        }
+        if count != data.len() as u64 {
+            return Err(Error::BadVolume(format!(
+                "{}x{}x{} needs {count} samples, the data has {}",
+                dims[0],
+                dims[1],
+                dims[2],
+                data.len()
+            )));
+        }
+        if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
+            return Err(Error::BadVolume(format!("spacing {spacing:?} must be positive and finite")));
+        }
+        if let VoxelData::F32(v) = &data {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(Error::BadVolume("the data contains NaN or infinite samples".into()));
+            }
+        }
+        Ok(Self { name: name.into(), dims, spacing, data })
+    }
+
+    pub fn voxel_type(&self) -> VoxelType {
+        match self.data {
+            VoxelData::U8(_) => VoxelType::U8,
+            VoxelData::U16(_) => VoxelType::U16,
+            VoxelData::I16(_) => VoxelType::I16,
+            VoxelData::F32(_) => VoxelType::F32,
+        }
+    }
+
+    pub fn sample_count(&self) -> usize {
+        self.data.len()
+    }
+
+    /// Sample (i, j, k) in data units.
+    pub fn value(&self, i: u32, j: u32, k: u32) -> f64 {
+        let index = i as usize + self.dims[0] as usize * (j as usize + self.dims[1] as usize * k as usize);
+        self.data.get(index)
+    }
+
+    /// Smallest and largest sample.
+    pub fn value_range(&self) -> (f64, f64) {
+        (0..self.data.len()).map(|i| self.data.get(i)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+    }
+
+    /// The world-space box the surface lives in: [0, (n-1)·s] per axis.
+    pub fn extent(&self) -> [f32; 3] {
+        [0, 1, 2].map(|a| (self.dims[a].saturating_sub(1)) as f32 * self.spacing[a])
+    }
+
+    pub fn encoding(&self) -> GpuEncoding {
+        use ash::vk::Format;
+        match self.data {
+            VoxelData::U8(_) => GpuEncoding { format: Format::R16_UNORM, texel_bytes: 2, scale: 1.0 / 255.0, offset: 0.0 },
+            VoxelData::U16(_) => GpuEncoding { format: Format::R16_UNORM, texel_bytes: 2, scale: 1.0 / 65535.0, offset: 0.0 },
+            VoxelData::I16(_) => GpuEncoding { format: Format::R16_UNORM, texel_bytes: 2, scale: 1.0 / 65535.0, offset: 32768.0 / 65535.0 },
+            VoxelData::F32(_) => GpuEncoding { format: Format::R32_SFLOAT, texel_bytes: 4, scale: 1.0, offset: 0.0 },
+        }
+    }
+
+    /// Writes samples `first..first + out.len() / texel_bytes` in the GPU encoding.
+    pub(crate) fn encode_into(&self, first: usize, out: &mut [u8]) {
+        match &self.data {
+            VoxelData::U8(v) => {
+                for (dst, &x) in out.chunks_exact_mut(2).zip(&v[first..]) {
+                    // x * 257 maps 0..255 onto 0..65535 exactly, so texel / 65535 == x / 255.
+                    dst.copy_from_slice(&(u16::from(x) * 257).to_ne_bytes());
+                }
+            }
+            VoxelData::U16(v) => {
+                for (dst, &x) in out.chunks_exact_mut(2).zip(&v[first..]) {
+                    dst.copy_from_slice(&x.to_ne_bytes());
+                }
+            }
+            VoxelData::I16(v) => {
+                for (dst, &x) in out.chunks_exact_mut(2).zip(&v[first..]) {
+                    dst.copy_from_slice(&((i32::from(x) + 32768) as u16).to_ne_bytes());
+                }
+            }
+            VoxelData::F32(v) => {
+                for (dst, &x) in out.chunks_exact_mut(4).zip(&v[first..]) {
+                    dst.copy_from_slice(&x.to_ne_bytes());
+                }
+            }
+        }
+    }
+}
+
+impl VoxelData {
+    pub fn len(&self) -> usize {
+        match self {
+            Self::U8(v) => v.len(),
+            Self::U16(v) => v.len(),
+            Self::I16(v) => v.len(),
+            Self::F32(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn get(&self, index: usize) -> f64 {
+        match self {
+            Self::U8(v) => f64::from(v[index]),
+            Self::U16(v) => f64::from(v[index]),
+            Self::I16(v) => f64::from(v[index]),
+            Self::F32(v) => f64::from(v[index]),
+        }
+    }
+}

@@ -1,0 +1,92 @@
+//! Headerless raw volumes: dimensions and type given, or parsed from a name such as
+//! `bonsai_256x256x256_uint8.raw`.
+
+use std::path::Path;
+
+use super::{Volume, VoxelData, VoxelType};
+use crate::error::{Error, Result};
+
+/// Byte order of multi-byte samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Endian {
+    #[default]
+    Little,
+    Big,
+}
+
+/// Dimensions and type from a file name of the form `NAME_XxYxZ_TYPE.raw`.
+pub fn parse_name(path: &Path) -> Option<([u32; 3], VoxelType)> {
+    let stem = path.file_stem()?.to_str()?;
+    let mut parts = stem.rsplit('_');
+    let ty = VoxelType::parse(parts.next()?).ok()?;
+    let dims_part = parts.next()?;
+    let dims: Vec<u32> = dims_part.split('x').map(|d| d.parse().ok()).collect::<Option<_>>()?;
+    let dims: [u32; 3] = dims.try_into().ok()?;
+    Some((dims, ty))
+}
+
+/// Decodes `bytes` as `dims` samples of `ty`.
+pub fn decode(name: &str, bytes: &[u8], dims: [u32; 3], ty: VoxelType, endian: Endian, spacing: [f32; 3]) -> Result<Volume> {
+    let count = dims.iter().try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)))
+        .ok_or_else(|| Error::BadVolume(format!("dimensions {dims:?} overflow")))?;
+    let expected = count.checked_mul(ty.bytes() as u64).ok_or_else(|| Error::BadVolume(format!("dimensions {dims:?} overflow")))?;
+    if bytes.len() as u64 != expected {
+        return Err(Error::BadVolume(format!(
+            "{name}: {}x{}x{} {} needs {expected} bytes, the file has {}",
+            dims[0],
+            dims[1],
+            dims[2],
+            ty.name(),
+            bytes.len()
+        )));
+    }
+    let data = match ty {
+        VoxelType::U8 => VoxelData::U8(bytes.to_vec()),
+        VoxelType::U16 => VoxelData::U16(bytes.chunks_exact(2).map(|b| order16(b, endian)).collect()),
+        VoxelType::I16 => VoxelData::I16(bytes.chunks_exact(2).map(|b| order16(b, endian) as i16).collect()),
+        VoxelType::F32 => VoxelData::F32(
+            bytes
+                .chunks_exact(4)
+                .map(|b| {
+                    let a = [b[0], b[1], b[2], b[3]];
+                    f32::from_bits(if endian == Endian::Little { u32::from_le_bytes(a) } else { u32::from_be_bytes(a) })
+                })
+                .collect(),
+        ),
+    };
+    Volume::new(name, dims, spacing, data)
+}
+
+fn order16(b: &[u8], endian: Endian) -> u16 {
+    let a = [b[0], b[1]];
+    if endian == Endian::Little {
+        u16::from_le_bytes(a)
+    } else {
+        u16::from_be_bytes(a)
+    }
+}
+
+/// Loads a raw file; `dims`/`ty` default to what the file name says.
+pub fn load(path: &Path, dims: Option<[u32; 3]>, ty: Option<VoxelType>, endian: Endian, spacing: [f32; 3]) -> Result<Volume> {
+    let from_name = parse_name(path);
+    let dims = dims.or(from_name.map(|(d, _)| d)).ok_or_else(|| {
+        Error::BadVolume(format!("{}: give --dims X,Y,Z (the name does not follow NAME_XxYxZ_TYPE.raw)", path.display()))
+    })?;
+    let ty = ty.or(from_name.map(|(_, t)| t)).unwrap_or(VoxelType::U8);
+    let meta = std::fs::metadata(path).map_err(|e| Error::Io { context: format!("reading {}", path.display()), source: e })?;
+    let expected = dims.iter().map(|&d| u64::from(d)).product::<u64>() * ty.bytes() as u64;
+    if meta.len() != expected {
+        return Err(Error::BadVolume(format!(
+            "{}: {}x{}x{} {} needs {expected} bytes, the file has {}",
+            path.display(),
+            dims[0],
+            dims[1],
+            dims[2],
+            ty.name(),
+            meta.len()
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::Io { context: format!("reading {}", path.display()), source: e })?;
+    let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("volume").to_string();
+    decode(&name, &bytes, dims, ty, endian, spacing)
+}
