@@ -19,6 +19,7 @@ layout(constant_id = 2) const int RANGE_TEST = RANGE_CORNERS;
 layout(constant_id = 3) const bool SKIPPING = false;
 layout(constant_id = 4) const bool COUNTERS = false;
 layout(constant_id = 5) const bool SECANT_FINISH = false;
+layout(constant_id = 6) const bool WRITE_NORMALS = false;
 
 // Mirrors `GpuParams` in src/render/params.rs (std140).
 layout(std140, set = 0, binding = 0) uniform Params {
@@ -55,6 +56,9 @@ layout(std430, set = 0, binding = 4) buffer Counters {
 layout(std430, set = 0, binding = 5) readonly buffer MacroRanges {
     vec2 range[];
 } M;
+
+// Unit gradient direction (world) at each hit, for accuracy measurements.
+layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D out_normal;
 
 const float INF = 1.0 / 0.0;
 

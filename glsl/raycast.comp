@@ -29,11 +29,16 @@ void main() {
     }
     vec4 color = P.background;
     float depth = INF;
+    vec3 g = vec3(0.0);
     if (found) {
         vec3 p = r.origin + r.dir * hit.t;
-        vec3 g = surface_gradient(p, hit.cell, hit.c);
+        g = surface_gradient(p, hit.cell, hit.c);
         color = vec4(phong(g, r.dir_world), 1.0);
         depth = hit.t;
+    }
+    if (WRITE_NORMALS) {
+        float len = length(g);
+        imageStore(out_normal, ivec2(pixel), vec4(len > 0.0 ? g / len : vec3(0.0), 0.0));
     }
     imageStore(out_color, ivec2(pixel), clamp(color, 0.0, 1.0));
     imageStore(out_depth, ivec2(pixel), vec4(depth));

@@ -2,3 +2,5 @@
 
 pub(crate) const RAYCAST: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/raycast.spv"));
 pub(crate) const MINMAX: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/minmax.spv"));
+pub(crate) const PROBE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/probe.spv"));
+pub(crate) const CUBIC_PROBE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cubic_probe.spv"));

@@ -33,6 +33,8 @@ pub struct Frame {
     /// Host time from submit to fence.
     pub wall_time: Duration,
     pub counters: Option<FrameCounters>,
+    /// Unit gradient direction (world) per pixel, zero for a miss, when asked for.
+    pub normals: Option<Vec<[f32; 3]>>,
 }
 
 impl Frame {
@@ -48,6 +50,13 @@ impl Frame {
     pub fn save_png(&self, path: &Path) -> Result<()> {
         image::save_buffer(path, &self.rgba, self.width, self.height, image::ColorType::Rgba8)
             .map_err(|e| Error::Io { context: format!("writing {}", path.display()), source: std::io::Error::other(e) })
+    }
+
+    /// Writes the normals as an H×W×3 float32 NumPy array.
+    pub fn save_normals_npy(&self, path: &Path) -> Result<()> {
+        let normals = self.normals.as_ref().ok_or_else(|| crate::error::invalid("normals output", "the frame was rendered without output_normals"))?;
+        let flat: Vec<f32> = normals.iter().flatten().copied().collect();
+        write_npy(path, &flat, &[self.height as usize, self.width as usize, 3])
     }
 
     /// Writes the depth as an H×W float32 NumPy array.

@@ -3,6 +3,7 @@
 pub mod camera;
 pub mod frame;
 pub(crate) mod params;
+pub mod probe;
 pub mod renderer;
 pub mod settings;
 

@@ -24,8 +24,15 @@ use crate::volume::Volume;
 /// Cells per macrocell edge of the empty-space-skipping grid.
 pub const MACROCELL_CELLS: u32 = 8;
 const COUNTER_WORDS: u64 = 6;
-const RAYCAST_BINDINGS: [Binding; 6] =
-    [Binding::Uniform, Binding::SampledImage, Binding::StorageImage, Binding::StorageImage, Binding::Storage, Binding::Storage];
+const RAYCAST_BINDINGS: [Binding; 7] = [
+    Binding::Uniform,
+    Binding::SampledImage,
+    Binding::StorageImage,
+    Binding::StorageImage,
+    Binding::Storage,
+    Binding::Storage,
+    Binding::StorageImage,
+];
 const MINMAX_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
 
 /// What set_volume built on the GPU, for the record.
@@ -54,8 +61,10 @@ struct GpuVolume {
 struct Targets {
     color: Image2d,
     depth: Image2d,
+    normal: Image2d,
     color_readback: Buffer,
     depth_readback: Buffer,
+    normal_readback: Buffer,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
@@ -66,6 +75,7 @@ struct Variant {
     skipping: bool,
     counters: bool,
     secant: bool,
+    normals_out: bool,
     workgroup: [u32; 2],
 }
 
@@ -205,12 +215,14 @@ impl Renderer {
         self.targets = None;
         self.descriptors_dirty = true;
         let bytes = u64::from(width) * u64::from(height) * 4;
-        let readback = |name: &str| Buffer::new(&device, name, bytes, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu);
+        let readback = |name: &str, bytes: u64| Buffer::new(&device, name, bytes, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu);
         self.targets = Some(Targets {
             color: Image2d::new_storage(&device, "colour target", width, height, vk::Format::R8G8B8A8_UNORM)?,
             depth: Image2d::new_storage(&device, "depth target", width, height, vk::Format::R32_SFLOAT)?,
-            color_readback: readback("colour readback")?,
-            depth_readback: readback("depth readback")?,
+            normal: Image2d::new_storage(&device, "normal target", width, height, vk::Format::R32G32B32A32_SFLOAT)?,
+            color_readback: readback("colour readback", bytes)?,
+            depth_readback: readback("depth readback", bytes)?,
+            normal_readback: readback("normal readback", bytes * 4)?,
         });
         Ok(())
     }
@@ -226,6 +238,7 @@ impl Renderer {
             skipping: s.skipping,
             counters: s.counters,
             secant: s.secant_finish,
+            normals_out: s.output_normals,
             workgroup: s.workgroup,
         };
         if !self.pipelines.contains_key(&variant) {
@@ -236,6 +249,7 @@ impl Renderer {
                 (3, u32::from(variant.skipping)),
                 (4, u32::from(variant.counters)),
                 (5, u32::from(variant.secant)),
+                (6, u32::from(variant.normals_out)),
                 (10, variant.workgroup[0]),
                 (11, variant.workgroup[1]),
             ];
@@ -266,7 +280,7 @@ impl Renderer {
         let device = self.ctx.device.clone();
         let targets = self.targets.as_ref().expect("targets ensured above");
         let cmd = self.commands.begin()?;
-        for image in [&targets.color, &targets.depth] {
+        for image in [&targets.color, &targets.depth, &targets.normal] {
             // The previous frame's copy read these images: order it before the new writes.
             image_barrier(
                 &device,
@@ -290,7 +304,8 @@ impl Renderer {
         if let Some(timer) = &self.timer {
             timer.record_end(cmd);
         }
-        for image in [&targets.color, &targets.depth] {
+        let written: &[&Image2d] = if settings.output_normals { &[&targets.color, &targets.depth, &targets.normal] } else { &[&targets.color, &targets.depth] };
+        for image in written {
             image_barrier(
                 &device,
                 cmd,
@@ -303,7 +318,10 @@ impl Renderer {
         }
         targets.color.record_copy_to(cmd, &targets.color_readback);
         targets.depth.record_copy_to(cmd, &targets.depth_readback);
-        for buffer in [&targets.color_readback, &targets.depth_readback] {
+        if settings.output_normals {
+            targets.normal.record_copy_to(cmd, &targets.normal_readback);
+        }
+        for buffer in [&targets.color_readback, &targets.depth_readback, &targets.normal_readback] {
             buffer_barrier(&self.ctx, cmd, buffer, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
         }
         if settings.counters {
@@ -326,7 +344,13 @@ impl Renderer {
                 .collect();
             FrameCounters { rays: words[0], cells_visited: words[1], cells_tested: words[2], samples: words[3], macro_steps: words[4], hits: words[5] }
         });
-        Ok(Frame { width: settings.width, height: settings.height, rgba, depth, gpu_time, wall_time, counters })
+        let normals = settings.output_normals.then(|| {
+            targets.normal_readback.mapped()[..(settings.width * settings.height * 16) as usize]
+                .chunks_exact(16)
+                .map(|b| std::array::from_fn(|i| f32::from_ne_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]])))
+                .collect()
+        });
+        Ok(Frame { width: settings.width, height: settings.height, rgba, depth, gpu_time, wall_time, counters, normals })
     }
 
     fn write_descriptors(&mut self) {
@@ -338,6 +362,7 @@ impl Renderer {
             (3, Resource::StorageImage(targets.depth.view())),
             (4, Resource::Buffer(&self.counters)),
             (5, Resource::Buffer(&volume.macro_ranges)),
+            (6, Resource::StorageImage(targets.normal.view())),
         ]);
         self.descriptors_dirty = false;
     }

@@ -133,6 +133,8 @@ pub struct RenderSettings {
     pub counters: bool,
     /// Workgroup shape of the ray-cast kernel.
     pub workgroup: [u32; 2],
+    /// Also write and read back the unit gradient direction at each hit.
+    pub output_normals: bool,
 }
 
 impl Default for RenderSettings {
@@ -157,6 +159,7 @@ impl Default for RenderSettings {
             background: [0.08, 0.09, 0.11, 1.0],
             counters: false,
             workgroup: [8, 8],
+            output_normals: false,
         }
     }
 }

@@ -115,3 +115,11 @@ pub(crate) fn record_fill_zero(device: &Device, cmd: vk::CommandBuffer, buffer: 
     // SAFETY: `cmd` is recording; the size is a multiple of 4 (buffers are made so).
     unsafe { device.raw.cmd_fill_buffer(cmd, buffer.raw, 0, vk::WHOLE_SIZE, 0) };
 }
+
+/// Records a copy of the first `size` bytes of `src` into `dst`.
+pub(crate) fn record_copy(device: &Device, cmd: vk::CommandBuffer, src: &Buffer, dst: &Buffer, size: u64) {
+    let region = vk::BufferCopy::default().size(size);
+    // SAFETY: `cmd` is recording; both buffers hold at least `size` bytes with the
+    // TRANSFER_SRC / TRANSFER_DST usages.
+    unsafe { device.raw.cmd_copy_buffer(cmd, src.raw, dst.raw, &[region]) };
+}

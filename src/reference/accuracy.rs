@@ -1,0 +1,134 @@
+//! Accuracy of GPU frames against the float64 reference: depth error, hit/miss
+//! disagreement, wrong crossings and normal angle error.
+
+use glam::DVec3;
+
+use super::ReferenceFrame;
+use crate::render::{Frame, Method, Normals};
+
+/// The bisection counts of the paper's sweep.
+pub const BISECTION_COUNTS: [u32; 8] = [1, 2, 4, 6, 10, 20, 60, 100];
+
+/// A pixel where both hit but the depths differ by more than this (voxels) hit another crossing.
+pub const WRONG_CROSSING_VOXELS: f64 = 0.5;
+
+/// One line of the accuracy table.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct AccuracyRow {
+    pub method: Method,
+    pub bisections: u32,
+    pub normals: Normals,
+    /// Pixels where both the GPU and the reference hit, wrong crossings excluded.
+    pub hits_compared: usize,
+    /// Mean |t − t_exact| over those pixels, in voxels.
+    pub mean_depth_error: f64,
+    pub max_depth_error: f64,
+    /// Pixels where exactly one of GPU and reference hit.
+    pub hit_miss_disagree: usize,
+    /// Pixels where both hit with |Δt| > 0.5 voxel.
+    pub wrong_crossing: usize,
+    /// Angle between the GPU normal and the reference's exact trilinear gradient.
+    pub mean_angle_deg: f64,
+    pub p99_angle_deg: f64,
+}
+
+/// Depth and hit statistics; `voxel` is the world size of one voxel (min spacing).
+pub struct DepthStats {
+    pub hits_compared: usize,
+    pub mean: f64,
+    pub max: f64,
+    pub hit_miss_disagree: usize,
+    pub wrong_crossing: usize,
+    /// Pixels counted in `hits_compared`.
+    pub compared: Vec<usize>,
+}
+
+pub fn depth_stats(frame: &Frame, reference: &ReferenceFrame, voxel: f64) -> DepthStats {
+    let mut stats = DepthStats { hits_compared: 0, mean: 0.0, max: 0.0, hit_miss_disagree: 0, wrong_crossing: 0, compared: Vec::new() };
+    let mut sum = 0.0;
+    for (i, (&gpu, &exact)) in frame.depth.iter().zip(&reference.depth).enumerate() {
+        match (gpu.is_finite(), exact.is_finite()) {
+            (true, true) => {
+                let err = (f64::from(gpu) - exact).abs() / voxel;
+                if err > WRONG_CROSSING_VOXELS {
+                    stats.wrong_crossing += 1;
+                } else {
+                    stats.hits_compared += 1;
+                    sum += err;
+                    stats.max = stats.max.max(err);
+                    stats.compared.push(i);
+                }
+            }
+            (false, false) => {}
+            _ => stats.hit_miss_disagree += 1,
+        }
+    }
+    stats.mean = if stats.hits_compared > 0 { sum / stats.hits_compared as f64 } else { 0.0 };
+    stats
+}
+
+/// Mean and 99th-percentile angle (degrees) between the frame's normals and `truth(pixel)`
+/// over `pixels`.
+pub fn angle_stats(frame: &Frame, pixels: &[usize], truth: impl Fn(usize) -> DVec3) -> (f64, f64) {
+    let Some(normals) = &frame.normals else { return (f64::NAN, f64::NAN) };
+    let mut angles: Vec<f64> = pixels
+        .iter()
+        .filter_map(|&i| {
+            let n = DVec3::from(normals[i].map(f64::from));
+            let t = truth(i);
+            if n.length() == 0.0 || t.length() == 0.0 {
+                return None;
+            }
+            Some(n.normalize().dot(t.normalize()).clamp(-1.0, 1.0).acos().to_degrees())
+        })
+        .collect();
+    if angles.is_empty() {
+        return (0.0, 0.0);
+    }
+    angles.sort_by(f64::total_cmp);
+    let mean = angles.iter().sum::<f64>() / angles.len() as f64;
+    let p99 = angles[((angles.len() as f64 * 0.99).ceil() as usize).clamp(1, angles.len()) - 1];
+    (mean, p99)
+}
+
+/// One table row for a GPU frame rendered with `method`, `bisections`, `normals`.
+pub fn row(frame: &Frame, reference: &ReferenceFrame, voxel: f64, method: Method, bisections: u32, normals: Normals) -> AccuracyRow {
+    let depth = depth_stats(frame, reference, voxel);
+    let (mean_angle_deg, p99_angle_deg) = angle_stats(frame, &depth.compared, |i| reference.gradient[i]);
+    AccuracyRow {
+        method,
+        bisections,
+        normals,
+        hits_compared: depth.hits_compared,
+        mean_depth_error: depth.mean,
+        max_depth_error: depth.max,
+        hit_miss_disagree: depth.hit_miss_disagree,
+        wrong_crossing: depth.wrong_crossing,
+        mean_angle_deg,
+        p99_angle_deg,
+    }
+}
+
+/// The table as fixed-width text.
+pub fn format_table(rows: &[AccuracyRow]) -> String {
+    let mut out = format!(
+        "{:<14} {:>5} {:<9} {:>8} {:>11} {:>11} {:>9} {:>7} {:>9} {:>9}\n",
+        "method", "N", "normals", "hits", "mean|dt|", "max|dt|", "hit/miss", "wrong", "mean°", "p99°"
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "{:<14} {:>5} {:<9} {:>8} {:>11.3e} {:>11.3e} {:>9} {:>7} {:>9.4} {:>9.4}\n",
+            r.method.name(),
+            r.bisections,
+            r.normals.name(),
+            r.hits_compared,
+            r.mean_depth_error,
+            r.max_depth_error,
+            r.hit_miss_disagree,
+            r.wrong_crossing,
+            r.mean_angle_deg,
+            r.p99_angle_deg
+        ));
+    }
+    out
+}

@@ -1,0 +1,42 @@
+//! Shared test setup: a validated context whose teardown must leave the layer silent.
+#![allow(dead_code)] // each test binary uses a different subset
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use isocast::vk::ValidationReport;
+use isocast::{Context, ContextOptions};
+
+/// A context with the Khronos validation layer (and synchronization validation) on.
+/// `finish` drops it and fails on any validation message, leaked objects included.
+pub struct Validated {
+    ctx: Option<Context>,
+    report: Arc<ValidationReport>,
+}
+
+impl Validated {
+    pub fn new() -> Self {
+        let options = ContextOptions { validation: true, device: std::env::var("ISOCAST_DEVICE").ok() };
+        let ctx = Context::new(&options).expect("a Vulkan device with the validation layer");
+        let report = ctx.validation().expect("validation is on");
+        Self { ctx: Some(ctx), report }
+    }
+
+    pub fn ctx(&self) -> &Context {
+        self.ctx.as_ref().expect("context alive until finish")
+    }
+
+    pub fn finish(mut self) {
+        drop(self.ctx.take());
+        let messages = self.report.messages();
+        assert!(messages.is_empty(), "validation reported {} message(s):\n{}", messages.len(), messages.join("\n"));
+    }
+}
+
+/// A fresh, empty directory under the target dir for a test's files.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("isocast-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("creating a scratch directory");
+    dir
+}
