@@ -7,7 +7,7 @@ export CARGO_TARGET_DIR
 CARGO ?= cargo
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 RUN_PACKAGES := libvulkan1 mesa-vulkan-drivers
-BUILD_PACKAGES := cmake python3 g++ ninja-build
+BUILD_PACKAGES := cmake python3 g++ ninja-build fonts-dejavu-core
 TEST_PACKAGES := vulkan-validationlayers
 
 .PHONY: demo test deps test-deps bench check

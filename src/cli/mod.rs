@@ -1,6 +1,7 @@
 //! Command-line front end, kept in the library so tests and benches share its parsing.
 
 mod args;
+mod bench;
 mod output;
 
 use std::path::PathBuf;
@@ -26,6 +27,12 @@ pub enum Command {
     /// Render an isosurface to a PNG.
     #[command(after_help = "Example:\n  isocast render --builtin marschner-lobb --iso 0.5 --method parker --bisections 20 --out ml.png")]
     Render(RenderArgs),
+    /// Compare every method, bisection count and normal scheme with the float64 reference.
+    #[command(after_help = "Example:\n  isocast accuracy --builtin marschner-lobb --width 500 --height 500 --json ml.json")]
+    Accuracy(bench::AccuracyArgs),
+    /// GPU time across datasets, methods and bisection counts (the paper's Table I / Figure 4).
+    #[command(after_help = "Example:\n  isocast bench --quick --plot fig4.png --json lavapipe.json")]
+    Bench(bench::BenchArgs),
     /// List the Vulkan devices (ISOCAST_DEVICE=<index|name> picks one).
     #[command(after_help = "Example:\n  isocast devices")]
     Devices,
@@ -57,6 +64,8 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render(args),
         Command::Devices => devices(),
+        Command::Accuracy(args) => bench::accuracy(args),
+        Command::Bench(args) => bench::bench(args),
     }
 }
 

@@ -32,12 +32,26 @@ impl Camera {
     /// A camera on a sphere around the box [0, extent], looking at its center, with the
     /// box filling the view. `azimuth_deg` turns around +z, `elevation_deg` lifts.
     pub fn orbit(extent: [f32; 3], azimuth_deg: f32, elevation_deg: f32, fov_y_deg: f32) -> Self {
+        Self::orbit_about(extent, 2, azimuth_deg, elevation_deg, fov_y_deg)
+    }
+
+    /// Like [`orbit`](Self::orbit), turning around world axis `up_axis` (0 = x, 1 = y, 2 = z),
+    /// which is also the camera's up.
+    pub fn orbit_about(extent: [f32; 3], up_axis: usize, azimuth_deg: f32, elevation_deg: f32, fov_y_deg: f32) -> Self {
         let center = Vec3::from(extent) * 0.5;
         let radius = (Vec3::from(extent) * 0.5).length().max(1e-3);
         let (az, el) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
-        let direction = Vec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+        let local = [el.cos() * az.cos(), el.cos() * az.sin(), el.sin()];
+        // Rotate the axes so that local z becomes `up_axis` (a cyclic permutation keeps handedness).
+        let a = up_axis % 3;
+        let mut direction = Vec3::ZERO;
+        direction[(a + 1) % 3] = local[0];
+        direction[(a + 2) % 3] = local[1];
+        direction[a] = local[2];
+        let mut up = Vec3::ZERO;
+        up[a] = 1.0;
         let distance = radius / (fov_y_deg.to_radians() * 0.5).sin() * 1.02;
-        Self { eye: center + direction * distance, look_at: center, up: Vec3::Z, fov_y_deg }
+        Self { eye: center + direction * distance, look_at: center, up, fov_y_deg }
     }
 
     /// The default view of a volume: from the front-right, slightly above.

@@ -1,0 +1,126 @@
+//! The paper's datasets, where to find them, and the iso value that shows each one.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::Result;
+use crate::volume::builtin::Builtin;
+use crate::volume::raw::{self, Endian};
+use crate::volume::{Volume, VoxelType};
+
+/// A benchmark dataset: one of the paper's three, or a built-in volume.
+#[derive(Clone, Copy, Debug)]
+pub struct Dataset {
+    pub name: &'static str,
+    /// File under the data directory; `None` for built-ins.
+    pub file: Option<&'static str>,
+    pub dims: [u32; 3],
+    /// Iso value (data units) chosen to show the object's surface.
+    pub iso: f32,
+    /// World axis the cameras orbit around (and use as up).
+    pub up_axis: usize,
+    /// The paper's Table I figure for Neubauer with 6 bisections (ms per 500×500 frame), the
+    /// only value of the paper's table quoted in this project's brief.
+    pub paper_neubauer6_ms: Option<f64>,
+    /// The built-in measured instead when the file is absent.
+    pub substitute: Option<Builtin>,
+}
+
+pub const PAPER_DATASETS: [Dataset; 3] = [
+    Dataset {
+        name: "bonsai",
+        file: Some("bonsai_256x256x256_uint8.raw"),
+        dims: [256, 256, 256],
+        iso: 40.0, // leaves, branches and trunk; the pot shows too
+        up_axis: 1,
+        paper_neubauer6_ms: Some(83.0),
+        substitute: Some(Builtin::MarschnerLobb),
+    },
+    Dataset {
+        name: "teapot",
+        file: Some("teapot_256x256x178_uint8.raw"),
+        dims: [256, 256, 178],
+        iso: 40.0, // the teapot's shell (the lobster inside is denser)
+        up_axis: 2,
+        paper_neubauer6_ms: Some(57.0),
+        substitute: Some(Builtin::Torus),
+    },
+    Dataset {
+        name: "bucky",
+        file: Some("bucky_32x32x32_uint8.raw"),
+        dims: [32, 32, 32],
+        iso: 128.0, // the ball's shell of bonds
+        up_axis: 2,
+        paper_neubauer6_ms: Some(14.0),
+        substitute: Some(Builtin::Bucky),
+    },
+];
+
+/// Dataset by name: the paper's three or a built-in.
+pub fn find(name: &str) -> Result<Dataset> {
+    if let Some(d) = PAPER_DATASETS.iter().find(|d| d.name == name) {
+        return Ok(*d);
+    }
+    let builtin = Builtin::parse(name)?;
+    Ok(Dataset {
+        name: builtin.name(),
+        file: None,
+        dims: builtin.dims(),
+        iso: builtin.default_iso(),
+        up_axis: 2,
+        paper_neubauer6_ms: None,
+        substitute: None,
+    })
+}
+
+/// The default data directory: `../shared/datasets` beside the crate, if present.
+pub fn default_data_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/datasets")
+}
+
+/// What was actually loaded for a dataset.
+pub struct Loaded {
+    pub volume: Volume,
+    /// The dataset name a record carries (the substitute's, when one stood in).
+    pub measured: String,
+    /// `Some(original)` when a built-in stood in for a missing file.
+    pub substitute_for: Option<String>,
+    pub source: String,
+    pub iso: f32,
+    pub up_axis: usize,
+}
+
+pub fn load(dataset: &Dataset, data_dir: &Path) -> Result<Loaded> {
+    if let Some(file) = dataset.file {
+        let path = data_dir.join(file);
+        if path.exists() {
+            let volume = raw::load(&path, Some(dataset.dims), Some(VoxelType::U8), Endian::Little, [1.0; 3])?;
+            return Ok(Loaded {
+                volume,
+                measured: dataset.name.into(),
+                substitute_for: None,
+                source: path.display().to_string(),
+                iso: dataset.iso,
+                up_axis: dataset.up_axis,
+            });
+        }
+        let builtin = dataset.substitute.unwrap_or(Builtin::MarschnerLobb);
+        log::warn!("{} not found: measuring the built-in {} instead", path.display(), builtin.name());
+        return Ok(Loaded {
+            volume: builtin.volume(),
+            measured: builtin.name().into(),
+            substitute_for: Some(dataset.name.into()),
+            source: format!("built-in {} ({} absent)", builtin.name(), path.display()),
+            iso: builtin.default_iso(),
+            up_axis: 2,
+        });
+    }
+    let builtin = Builtin::parse(dataset.name)?;
+    Ok(Loaded {
+        volume: builtin.volume(),
+        measured: dataset.name.into(),
+        substitute_for: None,
+        source: format!("built-in {}", builtin.name()),
+        iso: dataset.iso,
+        up_axis: 2,
+    })
+}

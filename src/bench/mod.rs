@@ -1,0 +1,223 @@
+//! The GPU timing benchmark: per-dispatch GPU time across datasets, methods and
+//! bisection counts (the paper's Table I and Figure 4), with accuracy beside each point.
+//! `isocast bench` and `cargo bench` both run [`run`].
+
+pub mod datasets;
+pub mod plot;
+pub mod report;
+
+use std::path::PathBuf;
+
+use crate::error::Result;
+use crate::reference::{self, accuracy};
+use crate::render::{Camera, FrameCounters, Method, Normals, RenderSettings, Renderer};
+use crate::vk::Context;
+
+/// What to sweep.
+#[derive(Clone, Debug)]
+pub struct SweepConfig {
+    pub datasets: Vec<String>,
+    pub methods: Vec<Method>,
+    pub bisections: Vec<u32>,
+    pub normals: Vec<Normals>,
+    pub skipping: Vec<bool>,
+    pub width: u32,
+    pub height: u32,
+    /// Timed frames per camera (after warm-up).
+    pub repeats: u32,
+    pub warmup: u32,
+    /// Camera positions around each volume.
+    pub cameras: u32,
+    pub data_dir: PathBuf,
+    /// Compare camera 0's frame with the float64 reference.
+    pub accuracy: bool,
+    /// Also render camera 0 once in counters mode.
+    pub counters: bool,
+}
+
+impl SweepConfig {
+    /// The paper's full sweep.
+    pub fn full() -> Self {
+        Self {
+            datasets: datasets::PAPER_DATASETS.iter().map(|d| d.name.to_string()).collect(),
+            methods: Method::ALL.to_vec(),
+            bisections: accuracy::BISECTION_COUNTS.to_vec(),
+            normals: vec![Normals::Central2],
+            skipping: vec![false, true],
+            width: 500,
+            height: 500,
+            repeats: 3,
+            warmup: 1,
+            cameras: 4,
+            data_dir: datasets::default_data_dir(),
+            accuracy: true,
+            counters: false,
+        }
+    }
+
+    /// A sweep that finishes in under two minutes on two lavapipe threads.
+    pub fn quick() -> Self {
+        Self { bisections: vec![1, 6, 20], skipping: vec![true], repeats: 1, warmup: 0, accuracy: false, ..Self::full() }
+    }
+
+    /// The (method, bisections) pairs: the midpoint has no bisection count (recorded as 0).
+    pub fn method_points(&self) -> Vec<(Method, u32)> {
+        let mut points = Vec::new();
+        for &m in &self.methods {
+            if m.uses_bisections() {
+                points.extend(self.bisections.iter().map(|&n| (m, n)));
+            } else {
+                points.push((m, 0));
+            }
+        }
+        points
+    }
+
+    pub fn total_configs(&self) -> usize {
+        self.datasets.len() * self.method_points().len() * self.normals.len() * self.skipping.len()
+    }
+}
+
+/// One measured configuration.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Record {
+    pub dataset: String,
+    /// The paper dataset this built-in stood in for, when its file was absent.
+    pub substitute_for: Option<String>,
+    pub source: String,
+    pub iso: f32,
+    pub method: Method,
+    pub bisections: u32,
+    pub normals: Normals,
+    pub skipping: bool,
+    pub width: u32,
+    pub height: u32,
+    pub cameras: u32,
+    pub frames: usize,
+    pub gpu_ms_median: f64,
+    pub gpu_ms_min: f64,
+    pub wall_ms_median: f64,
+    pub device: String,
+    pub driver: String,
+    /// Mean |t − t_exact| (voxels) of camera 0's frame against the f64 reference.
+    pub mean_depth_error: Option<f64>,
+    pub max_depth_error: Option<f64>,
+    pub wrong_crossing: Option<usize>,
+    pub hit_miss_disagree: Option<usize>,
+    /// GPU time and size of the min/max macrocell build for this volume.
+    pub minmax_ms: Option<f64>,
+    pub macro_bytes: u64,
+    pub counters: Option<FrameCounters>,
+}
+
+pub fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// Cameras evenly spaced in azimuth around the volume, 20° above its equator.
+pub fn cameras(extent: [f32; 3], up_axis: usize, count: u32) -> Vec<Camera> {
+    (0..count).map(|i| Camera::orbit_about(extent, up_axis, 360.0 * i as f32 / count as f32 + 30.0, 20.0, 40.0)).collect()
+}
+
+/// Runs the sweep; `progress(done, total, label)` is called after each configuration.
+pub fn run(ctx: &Context, config: &SweepConfig, mut progress: impl FnMut(usize, usize, &str)) -> Result<Vec<Record>> {
+    let total = config.total_configs();
+    let mut done = 0;
+    let mut records = Vec::new();
+    let mut renderer = Renderer::new(ctx)?;
+    let info = ctx.info().clone();
+    for name in &config.datasets {
+        let dataset = datasets::find(name)?;
+        let loaded = datasets::load(&dataset, &config.data_dir)?;
+        let stats = renderer.set_volume(&loaded.volume)?;
+        let views = cameras(loaded.volume.extent(), loaded.up_axis, config.cameras);
+        let exact = if config.accuracy {
+            Some(reference::render(&loaded.volume, &views[0], config.width, config.height, f64::from(loaded.iso))?)
+        } else {
+            None
+        };
+        let voxel = f64::from(loaded.volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
+        for &skipping in &config.skipping {
+            for &normals in &config.normals {
+                for (method, bisections) in config.method_points() {
+                    let settings = RenderSettings {
+                        width: config.width,
+                        height: config.height,
+                        iso: loaded.iso,
+                        method,
+                        bisections,
+                        normals,
+                        skipping,
+                        ..RenderSettings::default()
+                    };
+                    let mut gpu = Vec::new();
+                    let mut wall = Vec::new();
+                    let mut first = None;
+                    for (c, camera) in views.iter().enumerate() {
+                        for _ in 0..config.warmup {
+                            renderer.render(camera, &settings)?;
+                        }
+                        for _ in 0..config.repeats.max(1) {
+                            let frame = renderer.render(camera, &settings)?;
+                            gpu.push(frame.gpu_time.map_or(f64::NAN, |d| d.as_secs_f64() * 1e3));
+                            wall.push(frame.wall_time.as_secs_f64() * 1e3);
+                            if c == 0 && first.is_none() {
+                                first = Some(frame);
+                            }
+                        }
+                    }
+                    let accuracy = match (&exact, &first) {
+                        (Some(exact), Some(frame)) => Some(accuracy::depth_stats(frame, exact, voxel)),
+                        _ => None,
+                    };
+                    let counters = if config.counters {
+                        renderer.render(&views[0], &RenderSettings { counters: true, ..settings })?.counters
+                    } else {
+                        None
+                    };
+                    let frames = gpu.len();
+                    let gpu_min = gpu.iter().cloned().fold(f64::INFINITY, f64::min);
+                    records.push(Record {
+                        dataset: loaded.measured.clone(),
+                        substitute_for: loaded.substitute_for.clone(),
+                        source: loaded.source.clone(),
+                        iso: loaded.iso,
+                        method,
+                        bisections,
+                        normals,
+                        skipping,
+                        width: config.width,
+                        height: config.height,
+                        cameras: config.cameras,
+                        frames,
+                        gpu_ms_median: median(&mut gpu),
+                        gpu_ms_min: gpu_min,
+                        wall_ms_median: median(&mut wall),
+                        device: info.name.clone(),
+                        driver: info.driver.clone(),
+                        mean_depth_error: accuracy.as_ref().map(|a| a.mean),
+                        max_depth_error: accuracy.as_ref().map(|a| a.max),
+                        wrong_crossing: accuracy.as_ref().map(|a| a.wrong_crossing),
+                        hit_miss_disagree: accuracy.as_ref().map(|a| a.hit_miss_disagree),
+                        minmax_ms: stats.minmax_gpu_time.map(|d| d.as_secs_f64() * 1e3),
+                        macro_bytes: stats.macro_bytes,
+                        counters,
+                    });
+                    done += 1;
+                    let label = format!("{} {} N={} {}", loaded.measured, method.name(), bisections, if skipping { "skip" } else { "plain" });
+                    progress(done, total, &label);
+                }
+            }
+        }
+    }
+    Ok(records)
+}

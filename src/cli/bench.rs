@@ -1,0 +1,217 @@
+//! `isocast bench` and `isocast accuracy`.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context as _, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::args::{parse_switch, CameraArgs, VolumeArgs};
+use super::output::{write_atomically, OutputPolicy};
+use crate::bench::{self, plot, report, SweepConfig};
+use crate::reference::{self, accuracy};
+use crate::render::{Method, Normals, RenderSettings, Renderer};
+use crate::vk::{Context, ContextOptions};
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// A short sweep (bisections 1, 6, 20; one frame per camera; skipping on; no accuracy).
+    #[arg(long)]
+    pub quick: bool,
+    /// Datasets: bonsai, teapot, bucky, or built-in names (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub datasets: Option<Vec<String>>,
+    /// Methods (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Option<Vec<String>>,
+    /// Bisection counts (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub bisections: Option<Vec<u32>>,
+    /// Normal schemes (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub normals: Option<Vec<String>>,
+    /// Empty-space skipping settings to measure: on, off or on,off.
+    #[arg(long, value_delimiter = ',')]
+    pub skipping: Option<Vec<String>>,
+    /// Image size WxH.
+    #[arg(long, default_value = "500x500")]
+    pub size: String,
+    /// Timed frames per camera.
+    #[arg(long)]
+    pub repeats: Option<u32>,
+    /// Camera positions around each volume (at least 4 for the paper's setup).
+    #[arg(long)]
+    pub cameras: Option<u32>,
+    /// Directory holding the paper's raw files (default ../shared/datasets).
+    #[arg(long = "data-dir")]
+    pub data_dir: Option<PathBuf>,
+    /// Skip the float64 reference comparison.
+    #[arg(long = "no-accuracy")]
+    pub no_accuracy: bool,
+    /// Also record cells/samples per frame from the kernel's counters mode.
+    #[arg(long)]
+    pub counters: bool,
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    #[arg(long)]
+    pub markdown: Option<PathBuf>,
+    /// Figure 4 as PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Error against time as PNG (needs accuracy).
+    #[arg(long = "plot-error")]
+    pub plot_error: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    pub force: bool,
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32)> {
+    let (w, h) = text.split_once('x').with_context(|| format!("--size '{text}': expected WxH"))?;
+    let (w, h): (u32, u32) = (w.trim().parse()?, h.trim().parse()?);
+    if w == 0 || h == 0 {
+        bail!("--size '{text}' has a zero side");
+    }
+    Ok((w, h))
+}
+
+impl BenchArgs {
+    pub fn config(&self) -> Result<SweepConfig> {
+        let mut c = if self.quick { SweepConfig::quick() } else { SweepConfig::full() };
+        if let Some(d) = &self.datasets {
+            for name in d {
+                bench::datasets::find(name)?;
+            }
+            c.datasets = d.clone();
+        }
+        if let Some(m) = &self.methods {
+            c.methods = m.iter().map(|m| Method::parse(m)).collect::<crate::Result<_>>()?;
+        }
+        if let Some(b) = &self.bisections {
+            c.bisections = b.clone();
+        }
+        if let Some(n) = &self.normals {
+            c.normals = n.iter().map(|n| Normals::parse(n)).collect::<crate::Result<_>>()?;
+        }
+        if let Some(s) = &self.skipping {
+            c.skipping = s.iter().map(|s| parse_switch(s)).collect::<Result<_>>()?;
+        }
+        (c.width, c.height) = parse_size(&self.size)?;
+        if let Some(r) = self.repeats {
+            c.repeats = r.max(1);
+        }
+        if let Some(n) = self.cameras {
+            c.cameras = n.max(1);
+        }
+        if let Some(d) = &self.data_dir {
+            c.data_dir = d.clone();
+        }
+        if self.no_accuracy {
+            c.accuracy = false;
+        }
+        c.counters = self.counters;
+        for &n in &c.bisections {
+            RenderSettings { bisections: n, ..RenderSettings::default() }.validate()?;
+        }
+        Ok(c)
+    }
+}
+
+pub fn bench(args: BenchArgs) -> Result<()> {
+    let outputs: Vec<PathBuf> = [&args.json, &args.csv, &args.markdown, &args.plot, &args.plot_error].into_iter().flatten().cloned().collect();
+    OutputPolicy { force: args.force }.check(&outputs)?;
+    let config = args.config()?;
+    let ctx = Context::new(&ContextOptions::from_env())?;
+    eprintln!("benchmarking on {}", ctx.info().describe());
+    let bar = ProgressBar::new(config.total_configs() as u64);
+    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed_precise} {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let records = bench::run(&ctx, &config, |done, _, label| {
+        bar.set_position(done as u64);
+        bar.set_message(label.to_string());
+    })?;
+    bar.finish_and_clear();
+    print!("{}", report::table(&records, false));
+    print!("{}", report::parker_vs_neubauer(&records));
+    if let Some(path) = &args.json {
+        write_atomically(path, |p| Ok(std::fs::write(p, serde_json::to_string_pretty(&records)?)?))?;
+    }
+    if let Some(path) = &args.csv {
+        write_atomically(path, |p| Ok(std::fs::write(p, report::csv(&records))?))?;
+    }
+    if let Some(path) = &args.markdown {
+        let text = format!("{}\n```\n{}```\n", report::table(&records, true), report::parker_vs_neubauer(&records));
+        write_atomically(path, |p| Ok(std::fs::write(p, text)?))?;
+    }
+    let device = ctx.info().name.clone();
+    if let Some(path) = &args.plot {
+        write_atomically(path, |p| Ok(plot::figure4(&records, p, &format!("Frames per second vs bisections, 500x500, {device}"))?))?;
+    }
+    if let Some(path) = &args.plot_error {
+        write_atomically(path, |p| Ok(plot::error_vs_time(&records, p, &format!("Depth error vs GPU time, {device}"))?))?;
+    }
+    Ok(())
+}
+
+#[derive(clap::Args, Debug)]
+pub struct AccuracyArgs {
+    #[command(flatten)]
+    pub volume: VolumeArgs,
+    #[command(flatten)]
+    pub camera: CameraArgs,
+    /// Iso value (data units); default: the volume's suggestion.
+    #[arg(long)]
+    pub iso: Option<f32>,
+    #[arg(long, default_value_t = 500)]
+    pub width: u32,
+    #[arg(long, default_value_t = 500)]
+    pub height: u32,
+    /// Bisection counts (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,6,10,20,60,100")]
+    pub bisections: Vec<u32>,
+    /// Write the rows as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    #[arg(long)]
+    pub force: bool,
+}
+
+pub fn accuracy(args: AccuracyArgs) -> Result<()> {
+    let outputs: Vec<PathBuf> = args.json.iter().cloned().collect();
+    OutputPolicy { force: args.force }.check(&outputs)?;
+    let (volume, default_iso) = args.volume.load()?;
+    let iso = args.iso.unwrap_or(default_iso);
+    let camera = args.camera.camera(volume.extent())?;
+    let base = RenderSettings { width: args.width, height: args.height, iso, output_normals: true, ..RenderSettings::default() };
+    base.validate()?;
+    super::args::warn_if_iso_outside(&volume, iso);
+    let exact = reference::render(&volume, &camera, args.width, args.height, f64::from(iso))?;
+    let ctx = Context::new(&ContextOptions::from_env())?;
+    let mut renderer = Renderer::new(&ctx)?;
+    renderer.set_volume(&volume)?;
+    let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
+    let mut rows = Vec::new();
+    for method in Method::ALL {
+        let counts: Vec<u32> = if method.uses_bisections() { args.bisections.clone() } else { vec![0] };
+        for n in counts {
+            RenderSettings { bisections: n, ..base }.validate()?;
+            for normals in Normals::ALL {
+                let frame = renderer.render(&camera, &RenderSettings { method, bisections: n, normals, ..base })?;
+                rows.push(accuracy::row(&frame, &exact, voxel, method, n, normals));
+            }
+        }
+    }
+    println!(
+        "{} at iso {iso}, {}x{}, {} reference hits, on {}",
+        volume.name,
+        args.width,
+        args.height,
+        exact.hit_count(),
+        ctx.info().describe()
+    );
+    print!("{}", accuracy::format_table(&rows));
+    if let Some(path) = &args.json {
+        write_atomically(path, |p| Ok(std::fs::write(p, serde_json::to_string_pretty(&rows)?)?))?;
+    }
+    Ok(())
+}
