@@ -20,6 +20,8 @@ layout(constant_id = 3) const bool SKIPPING = false;
 layout(constant_id = 4) const bool COUNTERS = false;
 layout(constant_id = 5) const bool SECANT_FINISH = false;
 layout(constant_id = 6) const bool WRITE_NORMALS = false;
+// Cell ranges packed as two 16-bit unorm values per word (else two floats per cell).
+layout(constant_id = 7) const bool RANGES_PACKED16 = true;
 
 // Mirrors `GpuParams` in src/render/params.rs (std140).
 layout(std140, set = 0, binding = 0) uniform Params {
@@ -56,6 +58,11 @@ layout(std430, set = 0, binding = 4) buffer Counters {
 layout(std430, set = 0, binding = 5) readonly buffer MacroRanges {
     vec2 range[];
 } M;
+
+// Min/max of each cell's 8 corners, for the range test when skipping is on.
+layout(std430, set = 0, binding = 7) readonly buffer CellRanges {
+    uint word[];
+} CR;
 
 // Unit gradient direction (world) at each hit, for accuracy measurements.
 layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D out_normal;

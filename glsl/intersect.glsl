@@ -1,6 +1,27 @@
-// Ray-isosurface intersection inside one cell: midpoint, Neubauer's repeated linear
-// interpolation (hardware or software trilinear), and Parker's cubic with Marmitt's
-// root isolation. Each returns true and the hit distance when the cell holds a crossing.
+// Ray-isosurface intersection inside one cell, in two phases so that the expensive part
+// runs once per ray, after the traversal loop, instead of diverging inside it:
+//   bracket_cell: does this cell hold a crossing? (inside the loop)
+//   refine:       where exactly? (after the loop)
+// Methods: midpoint, Neubauer's repeated linear interpolation (hardware or software
+// trilinear), and Parker's cubic with Marmitt's root isolation.
+
+#include "cubic.glsl"
+
+// Corners are needed by the software trilinear, by Parker's cubic and by gradient normals.
+const bool NEEDS_CORNERS = METHOD == METHOD_NEUBAUER_SOFT || METHOD == METHOD_PARKER
+                           || NORMALS == NORMALS_GRADIENT;
+
+// A cell known to hold a crossing, and the bracket around its first root.
+struct Bracket {
+    ivec3 cell;
+    float c[8];
+    float t_in;  // cell entry: Parker's parameter s is t - t_in
+    float a;     // bracket [a, b]: t for the sampling methods, s for Parker
+    float b;
+    float fa;
+    float fb;
+    vec4 k;      // Parker's cubic (D - iso, C, B, A)
+};
 
 // Software trilinear from the 8 corners; u is the cell-local position in [0,1]^3.
 // Corner index: bit 0 = +x, bit 1 = +y, bit 2 = +z.
@@ -12,6 +33,12 @@ float trilinear(float c[8], vec3 u) {
     return mix(mix(x00, x10, u.y), mix(x01, x11, u.y), u.z);
 }
 
+void fetch_corners(ivec3 cell, out float c[8]) {
+    for (int k = 0; k < 8; ++k) {
+        c[k] = fetch(cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1));
+    }
+}
+
 // f(t) - iso along the ray, by the method's sampling path.
 float field(Ray r, ivec3 cell, float c[8], float t) {
     vec3 p = r.origin + r.dir * t;
@@ -21,14 +48,97 @@ float field(Ray r, ivec3 cell, float c[8], float t) {
     return sample_hw(p) - iso_value();
 }
 
-// Neubauer et al. 2002: split [ta, tb] at the linearly interpolated crossing N times,
-// keeping the half that still brackets the iso value; stop early once |f| <= tolerance.
-float refine_linear(Ray r, ivec3 cell, float c[8], float ta, float tb, float fa, float fb,
-                    inout uint samples) {
+// Real roots of the cubic's derivative inside (0, len), sorted: Marmitt et al. 2004.
+int cubic_extrema(vec4 k, float len, out float e0, out float e1) {
+    float qa = 3.0 * k.w, qb = 2.0 * k.z, qc = k.y;
+    float r0 = len, r1 = len;
+    if (abs(qa) > 1e-12) {
+        float disc = qb * qb - 4.0 * qa * qc;
+        if (disc > 0.0) {
+            float q = -0.5 * (qb + (qb >= 0.0 ? sqrt(disc) : -sqrt(disc)));
+            r0 = q / qa;
+            r1 = (q != 0.0) ? qc / q : r0;
+        }
+    } else if (abs(qb) > 1e-12) {
+        r0 = -qc / qb;
+    }
+    float lo = min(r0, r1), hi = max(r0, r1);
+    int n = 0;
+    e0 = len;
+    e1 = len;
+    if (lo > 0.0 && lo < len) {
+        e0 = lo;
+        n = 1;
+    }
+    if (hi > 0.0 && hi < len && hi != lo) {
+        if (n == 0) {
+            e0 = hi;
+        } else {
+            e1 = hi;
+        }
+        n += 1;
+    }
+    return n;
+}
+
+// Whether [t_in, t_out] of this cell holds a crossing; fills the bracket when it does.
+bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, inout uint samples) {
+    br.cell = cell;
+    br.t_in = t_in;
+    if (NEEDS_CORNERS) {
+        fetch_corners(cell, br.c);
+    }
+    if (METHOD == METHOD_PARKER) {
+        vec3 qa = r.origin + r.dir * t_in - vec3(cell);
+        vec4 k = parker_cubic(br.c, qa, r.dir);
+        k.x -= iso_value();
+        br.k = k;
+        float len = t_out - t_in;
+        float e0, e1;
+        int n = cubic_extrema(k, len, e0, e1);
+        // Pieces [0, e0], [e0, e1], [e1, len] (only the first n + 1 are real).
+        float a = 0.0;
+        float ga = k.x;
+        for (int i = 0; i <= n; ++i) {
+            float b = i == n ? len : (i == 0 ? e0 : e1);
+            float gb = eval_cubic(k, b);
+            samples += 1u;
+            if (ga == 0.0 || (ga < 0.0) != (gb < 0.0) || gb == 0.0) {
+                br.a = a;
+                br.b = b;
+                br.fa = ga;
+                br.fb = gb;
+                return true;
+            }
+            a = b;
+            ga = gb;
+        }
+        return false;
+    }
+    float fa = field(r, cell, br.c, t_in);
+    float fb = field(r, cell, br.c, t_out);
+    samples += 2u;
+    if ((fa < 0.0) == (fb < 0.0) && fa != 0.0 && fb != 0.0) {
+        return false;
+    }
+    br.a = t_in;
+    br.b = t_out;
+    br.fa = fa;
+    br.fb = fb;
+    return true;
+}
+
+// Neubauer et al. 2002: split [a, b] at the linearly interpolated crossing N times,
+// keeping the part that still brackets the iso value; stop early once |f| <= tolerance.
+float refine_linear(Ray r, Bracket br, inout uint samples) {
+    float ta = br.a, tb = br.b, fa = br.fa, fb = br.fb;
+    if (fa == 0.0) {
+        return ta;
+    }
     int n = P.dims.w;
     for (int i = 0; i < n; ++i) {
         float tm = ta + (tb - ta) * (fa / (fa - fb));
-        float fm = field(r, cell, c, tm);
+        float fm = field(r, br.cell, br.c, tm);
         samples += 1u;
         if (abs(fm) <= P.tuning.x) {
             return tm;
@@ -44,95 +154,39 @@ float refine_linear(Ray r, ivec3 cell, float c[8], float ta, float tb, float fa,
     return ta + (tb - ta) * (fa / (fa - fb));
 }
 
-#include "cubic.glsl"
-
-// First root of the cubic in [0, len]: the derivative's real roots split the segment into
-// monotonic pieces (Marmitt et al. 2004); the first piece whose ends bracket zero is bisected.
-bool parker_root(vec4 k, float len, out float s_hit, inout uint samples) {
-    float split[4];
-    int count = 0;
-    split[count++] = 0.0;
-    float qa = 3.0 * k.w, qb = 2.0 * k.z, qc = k.y;
-    float e0 = len, e1 = len;
-    if (abs(qa) > 1e-12) {
-        float disc = qb * qb - 4.0 * qa * qc;
-        if (disc > 0.0) {
-            float q = -0.5 * (qb + (qb >= 0.0 ? sqrt(disc) : -sqrt(disc)));
-            e0 = q / qa;
-            e1 = (q != 0.0) ? qc / q : e0;
-        }
-    } else if (abs(qb) > 1e-12) {
-        e0 = -qc / qb;
+// Parker: N bisections of the cubic on its bracketing piece, then the midpoint (or a
+// secant step between the final ends).
+float refine_parker(Bracket br, inout uint samples) {
+    float a = br.a, b = br.b, ga = br.fa, gb = br.fb;
+    if (ga == 0.0) {
+        return br.t_in + a;
     }
-    float lo = min(e0, e1), hi = max(e0, e1);
-    if (lo > 0.0 && lo < len) split[count++] = lo;
-    if (hi > 0.0 && hi < len && hi != lo) split[count++] = hi;
-    split[count++] = len;
-
-    float a = split[0];
-    float ga = eval_cubic(k, a);
-    for (int i = 1; i < count; ++i) {
-        float b = split[i];
-        float gb = eval_cubic(k, b);
-        if (ga == 0.0) {
-            s_hit = a;
-            return true;
+    int n = P.dims.w;
+    for (int j = 0; j < n; ++j) {
+        float m = 0.5 * (a + b);
+        float gm = eval_cubic(br.k, m);
+        samples += 1u;
+        if (abs(gm) <= P.tuning.x) {
+            return br.t_in + m;
         }
-        if ((ga < 0.0) != (gb < 0.0)) {
-            int n = P.dims.w;
-            for (int j = 0; j < n; ++j) {
-                float m = 0.5 * (a + b);
-                float gm = eval_cubic(k, m);
-                samples += 1u;
-                if (abs(gm) <= P.tuning.x) {
-                    s_hit = m;
-                    return true;
-                }
-                if ((gm < 0.0) == (ga < 0.0)) {
-                    a = m;
-                    ga = gm;
-                } else {
-                    b = m;
-                    gb = gm;
-                }
-            }
-            s_hit = SECANT_FINISH ? a + (b - a) * (ga / (ga - gb)) : 0.5 * (a + b);
-            return true;
+        if ((gm < 0.0) == (ga < 0.0)) {
+            a = m;
+            ga = gm;
+        } else {
+            b = m;
+            gb = gm;
         }
-        a = b;
-        ga = gb;
     }
-    return false;
+    float s = SECANT_FINISH && ga != gb ? a + (b - a) * (ga / (ga - gb)) : 0.5 * (a + b);
+    return br.t_in + s;
 }
 
-bool intersect_cell(Ray r, ivec3 cell, float c[8], float ta, float tb, out float t_hit,
-                    inout uint samples) {
-    t_hit = INF;
+float refine(Ray r, Bracket br, inout uint samples) {
     if (METHOD == METHOD_PARKER) {
-        vec3 qa = r.origin + r.dir * ta - vec3(cell);
-        vec4 k = parker_cubic(c, qa, r.dir);
-        k.x -= iso_value();
-        float s;
-        if (parker_root(k, tb - ta, s, samples)) {
-            t_hit = ta + s;
-            return true;
-        }
-        return false;
-    }
-    float fa = field(r, cell, c, ta);
-    float fb = field(r, cell, c, tb);
-    samples += 2u;
-    if (fa == 0.0) {
-        t_hit = ta;
-        return true;
-    }
-    if ((fa < 0.0) == (fb < 0.0) && fb != 0.0) {
-        return false;
+        return refine_parker(br, samples);
     }
     if (METHOD == METHOD_MIDPOINT) {
-        t_hit = 0.5 * (ta + tb);
-    } else {
-        t_hit = refine_linear(r, cell, c, ta, tb, fa, fb, samples);
+        return 0.5 * (br.a + br.b);
     }
-    return true;
+    return refine_linear(r, br, samples);
 }

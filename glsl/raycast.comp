@@ -16,25 +16,27 @@ void main() {
         return;
     }
     Ray r = camera_ray(pixel);
-    Hit hit;
-    hit.t = INF;
+    Bracket br;
     Stats st = Stats(0u, 0u, 0u, 0u);
     bool found = false;
     if (all(greaterThanEqual(P.dims.xyz, ivec3(2)))) {
         vec2 span = intersect_box(r, vec3(0.0), vec3(P.dims.xyz - 1));
         float t_enter = max(span.x, 0.0);
         if (t_enter <= span.y) {
-            found = traverse(r, t_enter, span.y, hit, st);
+            found = traverse(r, t_enter, span.y, br, st);
         }
     }
     vec4 color = P.background;
     float depth = INF;
     vec3 g = vec3(0.0);
+    // Refinement and shading after the loop: all rays of a SIMD group that found a
+    // bracket refine together instead of each at its own loop iteration.
     if (found) {
-        vec3 p = r.origin + r.dir * hit.t;
-        g = surface_gradient(p, hit.cell, hit.c);
+        float t = refine(r, br, st.samples);
+        vec3 p = r.origin + r.dir * t;
+        g = surface_gradient(p, br.cell, br.c);
         color = vec4(phong(g, r.dir_world), 1.0);
-        depth = hit.t;
+        depth = t;
     }
     if (WRITE_NORMALS) {
         float len = length(g);

@@ -1,15 +1,10 @@
 // Amanatides & Woo voxel traversal over cells, optionally inside a macrocell DDA that
-// leaps over macrocells whose min/max excludes the iso value.
+// leaps over macrocells whose min/max excludes the iso value. With skipping on, the
+// per-cell range test reads one precomputed min/max word instead of 8 corners.
 //
 // Every cell and macrocell boundary crossing is computed the same way, as
 // (plane - origin) * inv_dir, so the plain and the skipping traversal hand the methods
 // bit-identical segments [t_in, t_out].
-
-struct Hit {
-    float t;
-    ivec3 cell;
-    float c[8];
-};
 
 struct Stats {
     uint cells_visited;
@@ -34,10 +29,38 @@ vec3 next_crossings(Ray r, vec3 inv_d, ivec3 stp, ivec3 index, int size) {
     return vec3(stp.x != 0 ? t.x : INF, stp.y != 0 ? t.y : INF, stp.z != 0 ? t.z : INF);
 }
 
-// March cells lo..hi (inclusive) over [t_begin, t_end]; true and the hit when found.
-bool march_cells(Ray r, vec3 inv_d, ivec3 stp, ivec3 lo, ivec3 hi, float t_begin, float t_end,
-                 inout Hit hit, inout Stats st) {
+// Min and max of a cell's 8 corners.
+vec2 cell_range(ivec3 cell) {
+    if (SKIPPING) {
+        int i = cell.x + (P.dims.x - 1) * (cell.y + (P.dims.y - 1) * cell.z);
+        if (RANGES_PACKED16) {
+            uint v = CR.word[i];
+            return vec2(float(v & 0xffffu), float(v >> 16u)) / 65535.0;
+        }
+        return vec2(uintBitsToFloat(CR.word[2 * i]), uintBitsToFloat(CR.word[2 * i + 1]));
+    }
+    float c[8];
+    fetch_corners(cell, c);
+    float lo = min(min(min(c[0], c[1]), min(c[2], c[3])), min(min(c[4], c[5]), min(c[6], c[7])));
+    float hi = max(max(max(c[0], c[1]), max(c[2], c[3])), max(max(c[4], c[5]), max(c[6], c[7])));
+    return vec2(lo, hi);
+}
+
+bool may_cross(Ray r, ivec3 cell, float t_in, float t_out, inout Stats st) {
     float iso = iso_value();
+    if (RANGE_TEST == RANGE_ENTRY_EXIT) {
+        float fa = sample_hw(r.origin + r.dir * t_in);
+        float fb = sample_hw(r.origin + r.dir * t_out);
+        st.samples += 2u;
+        return min(fa, fb) <= iso && iso <= max(fa, fb);
+    }
+    vec2 range = cell_range(cell);
+    return range.x <= iso && iso <= range.y;
+}
+
+// March cells lo..hi (inclusive) over [t_begin, t_end]; true and the bracket when found.
+bool march_cells(Ray r, vec3 inv_d, ivec3 stp, ivec3 lo, ivec3 hi, float t_begin, float t_end,
+                 inout Bracket br, inout Stats st) {
     ivec3 cell = clamp(ivec3(floor(r.origin + r.dir * t_begin)), lo, hi);
     float t_in = t_begin;
     int guard = (hi.x - lo.x) + (hi.y - lo.y) + (hi.z - lo.z) + 4;
@@ -45,33 +68,10 @@ bool march_cells(Ray r, vec3 inv_d, ivec3 stp, ivec3 lo, ivec3 hi, float t_begin
         vec3 t_next = next_crossings(r, inv_d, stp, cell, 1);
         float t_out = min(min(t_next.x, t_next.y), min(t_next.z, t_end));
         st.cells_visited += 1u;
-        if (t_out >= t_in) {
-            float c[8];
-            for (int k = 0; k < 8; ++k) {
-                c[k] = fetch(cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1));
-            }
-            bool candidate;
-            if (RANGE_TEST == RANGE_ENTRY_EXIT) {
-                float fa = sample_hw(r.origin + r.dir * t_in);
-                float fb = sample_hw(r.origin + r.dir * t_out);
-                st.samples += 2u;
-                candidate = min(fa, fb) <= iso && iso <= max(fa, fb);
-            } else {
-                float lo_v = min(min(min(c[0], c[1]), min(c[2], c[3])),
-                                 min(min(c[4], c[5]), min(c[6], c[7])));
-                float hi_v = max(max(max(c[0], c[1]), max(c[2], c[3])),
-                                 max(max(c[4], c[5]), max(c[6], c[7])));
-                candidate = lo_v <= iso && iso <= hi_v;
-            }
-            if (candidate) {
-                st.cells_tested += 1u;
-                float t;
-                if (intersect_cell(r, cell, c, t_in, t_out, t, st.samples)) {
-                    hit.t = t;
-                    hit.cell = cell;
-                    hit.c = c;
-                    return true;
-                }
+        if (t_out >= t_in && may_cross(r, cell, t_in, t_out, st)) {
+            st.cells_tested += 1u;
+            if (bracket_cell(r, cell, t_in, t_out, br, st.samples)) {
+                return true;
             }
         }
         if (t_out >= t_end) {
@@ -87,12 +87,12 @@ bool march_cells(Ray r, vec3 inv_d, ivec3 stp, ivec3 lo, ivec3 hi, float t_begin
     return false;
 }
 
-bool traverse(Ray r, float t_enter, float t_leave, inout Hit hit, inout Stats st) {
+bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats st) {
     vec3 inv_d = safe_inverse(r.dir);
     ivec3 stp = ivec3(sign(r.dir));
     ivec3 last_cell = P.dims.xyz - 2;
     if (!SKIPPING) {
-        return march_cells(r, inv_d, stp, ivec3(0), last_cell, t_enter, t_leave, hit, st);
+        return march_cells(r, inv_d, stp, ivec3(0), last_cell, t_enter, t_leave, br, st);
     }
     int size = P.macro_dims.w;
     ivec3 last_macro = P.macro_dims.xyz - 1;
@@ -110,7 +110,7 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Hit hit, inout Stats st
         if (t_out >= t_in && range.x <= iso && iso <= range.y) {
             ivec3 lo = macro * size;
             ivec3 hi = min(lo + size - 1, last_cell);
-            if (march_cells(r, inv_d, stp, lo, hi, t_in, t_out, hit, st)) {
+            if (march_cells(r, inv_d, stp, lo, hi, t_in, t_out, br, st)) {
                 return true;
             }
         }

@@ -126,6 +126,9 @@ pub struct ShadingArgs {
     /// Light direction x,y,z (towards the light), or "headlight".
     #[arg(long, default_value = "headlight")]
     pub light: String,
+    /// Workgroup shape WxH of the ray-cast kernel.
+    #[arg(long, default_value = "8x8")]
+    pub workgroup: String,
     /// Image width in pixels.
     #[arg(long, default_value_t = 500)]
     pub width: u32,
@@ -156,6 +159,7 @@ impl ShadingArgs {
             skipping: parse_switch(&self.skipping).context("--skipping")?,
             tolerance: self.tolerance,
             light,
+            workgroup: parse_pair(&self.workgroup).context("--workgroup")?,
             ..RenderSettings::default()
         };
         settings.validate()?;
@@ -177,4 +181,12 @@ pub fn warn_if_iso_outside(volume: &Volume, iso: f32) {
     if f64::from(iso) < lo || f64::from(iso) > hi {
         eprintln!("warning: iso {iso} is outside the volume's range [{lo}, {hi}]: no surface can be hit");
     }
+}
+
+/// Parses `"WxH"`.
+pub fn parse_pair(text: &str) -> Result<[u32; 2]> {
+    let (a, b) = text.split_once('x').with_context(|| format!("'{text}': expected WxH"))?;
+    let a: u32 = a.trim().parse().with_context(|| format!("'{text}': expected WxH"))?;
+    let b: u32 = b.trim().parse().with_context(|| format!("'{text}': expected WxH"))?;
+    Ok([a, b])
 }

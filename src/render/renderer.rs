@@ -24,7 +24,7 @@ use crate::volume::Volume;
 /// Cells per macrocell edge of the empty-space-skipping grid.
 pub const MACROCELL_CELLS: u32 = 8;
 const COUNTER_WORDS: u64 = 6;
-const RAYCAST_BINDINGS: [Binding; 7] = [
+const RAYCAST_BINDINGS: [Binding; 8] = [
     Binding::Uniform,
     Binding::SampledImage,
     Binding::StorageImage,
@@ -32,6 +32,7 @@ const RAYCAST_BINDINGS: [Binding; 7] = [
     Binding::Storage,
     Binding::Storage,
     Binding::StorageImage,
+    Binding::Storage,
 ];
 const MINMAX_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
 
@@ -42,8 +43,10 @@ pub struct VolumeStats {
     pub image_bytes: u64,
     /// Bytes of the macrocell min/max buffer.
     pub macro_bytes: u64,
+    /// Bytes of the per-cell min/max buffer.
+    pub cell_range_bytes: u64,
     pub macro_dims: [u32; 3],
-    /// GPU time of the min/max kernel.
+    /// GPU time of the two min/max kernels (cells and macrocells).
     #[serde(serialize_with = "crate::render::serialize_ms")]
     pub minmax_gpu_time: Option<Duration>,
     /// Host time of the whole upload and build.
@@ -54,6 +57,8 @@ pub struct VolumeStats {
 struct GpuVolume {
     image: Image3d,
     macro_ranges: Buffer,
+    cell_ranges: Buffer,
+    packed16: bool,
     layout: VolumeLayout,
     stats: VolumeStats,
 }
@@ -76,6 +81,7 @@ struct Variant {
     counters: bool,
     secant: bool,
     normals_out: bool,
+    packed16: bool,
     workgroup: [u32; 2],
 }
 
@@ -89,7 +95,10 @@ pub struct Renderer {
     minmax_set: DescriptorSet,
     pipelines: HashMap<Variant, ComputePipeline>,
     minmax: ComputePipeline,
+    cell_ranges16: ComputePipeline,
+    cell_ranges32: ComputePipeline,
     minmax_layout: PipelineLayout,
+    cell_set: DescriptorSet,
     layout: PipelineLayout,
     params: Buffer,
     counters: Buffer,
@@ -107,6 +116,8 @@ impl Renderer {
         let layout = PipelineLayout::new(device, &RAYCAST_BINDINGS, 0)?;
         let minmax_layout = PipelineLayout::new(device, &MINMAX_BINDINGS, 32)?;
         let minmax = ComputePipeline::new(device, &minmax_layout, "minmax", shaders::MINMAX, &[])?;
+        let cell_ranges16 = ComputePipeline::new(device, &minmax_layout, "cell ranges 16", shaders::CELL_RANGES, &[(0, 1)])?;
+        let cell_ranges32 = ComputePipeline::new(device, &minmax_layout, "cell ranges 32", shaders::CELL_RANGES, &[(0, 0)])?;
         let timer = match GpuTimer::new(device) {
             Ok(t) => Some(t),
             Err(e) => {
@@ -120,7 +131,10 @@ impl Renderer {
             set: DescriptorSet::new(device, &layout)?,
             minmax_set: DescriptorSet::new(device, &minmax_layout)?,
             pipelines: HashMap::new(),
+            cell_set: DescriptorSet::new(device, &minmax_layout)?,
             minmax,
+            cell_ranges16,
+            cell_ranges32,
             minmax_layout,
             layout,
             params: Buffer::new(device, "params", PARAMS_BYTES, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu)?,
@@ -184,7 +198,17 @@ impl Renderer {
         let macro_count = macro_dims.iter().map(|&d| u64::from(d)).product::<u64>();
         let macro_bytes = macro_count * 8;
         let macro_ranges = Buffer::new(&device, "macrocell ranges", macro_bytes, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::GpuOnly)?;
+        let cells = volume.dims.map(|d| d - 1);
+        let cell_count = cells.iter().map(|&c| u64::from(c)).product::<u64>();
+        let packed16 = encoding.texel_bytes == 2;
+        let cell_range_bytes = cell_count * if packed16 { 4 } else { 8 };
+        let max_range = u64::from(device.info.max_storage_buffer_range);
+        if cell_range_bytes > max_range {
+            return Err(Error::OverLimit { what: "per-cell min/max buffer in bytes".into(), value: cell_range_bytes, limit: max_range });
+        }
+        let cell_ranges = Buffer::new(&device, "cell ranges", cell_range_bytes, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::GpuOnly)?;
         self.minmax_set.write(&[(0, Resource::SampledImage(image.view(), self.sampler.raw)), (1, Resource::Buffer(&macro_ranges))]);
+        self.cell_set.write(&[(0, Resource::SampledImage(image.view(), self.sampler.raw)), (1, Resource::Buffer(&cell_ranges))]);
         let mut push = Vec::with_capacity(32);
         for v in [volume.dims[0], volume.dims[1], volume.dims[2], 0, macro_dims[0], macro_dims[1], macro_dims[2], macro_size] {
             push.extend_from_slice(&v.to_ne_bytes());
@@ -194,15 +218,19 @@ impl Renderer {
             timer.record_start(cmd);
         }
         self.minmax.record_dispatch(cmd, &self.minmax_layout, &self.minmax_set, &push, macro_dims.map(|d| d.div_ceil(4)));
+        let cell_kernel = if packed16 { &self.cell_ranges16 } else { &self.cell_ranges32 };
+        cell_kernel.record_dispatch(cmd, &self.minmax_layout, &self.cell_set, &push[..16], cells.map(|d| d.div_ceil(4)));
         if let Some(timer) = &self.timer {
             timer.record_end(cmd);
         }
-        buffer_barrier(&self.ctx, cmd, &macro_ranges, (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE), (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ));
+        for written in [&macro_ranges, &cell_ranges] {
+            buffer_barrier(&self.ctx, cmd, written, (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE), (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ));
+        }
         self.commands.submit_and_wait(self.timeout)?;
         let minmax_gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
-        let stats = VolumeStats { image_bytes, macro_bytes, macro_dims, minmax_gpu_time, upload_wall_time: started.elapsed() };
+        let stats = VolumeStats { image_bytes, macro_bytes, cell_range_bytes, macro_dims, minmax_gpu_time, upload_wall_time: started.elapsed() };
         let layout = VolumeLayout { dims: volume.dims, spacing: volume.spacing, encoding, macro_dims, macro_size };
-        self.volume = Some(GpuVolume { image, macro_ranges, layout, stats });
+        self.volume = Some(GpuVolume { image, macro_ranges, cell_ranges, packed16, layout, stats });
         Ok(stats)
     }
 
@@ -239,6 +267,7 @@ impl Renderer {
             counters: s.counters,
             secant: s.secant_finish,
             normals_out: s.output_normals,
+            packed16: self.volume.as_ref().is_none_or(|v| v.packed16),
             workgroup: s.workgroup,
         };
         if !self.pipelines.contains_key(&variant) {
@@ -250,6 +279,7 @@ impl Renderer {
                 (4, u32::from(variant.counters)),
                 (5, u32::from(variant.secant)),
                 (6, u32::from(variant.normals_out)),
+                (7, u32::from(variant.packed16)),
                 (10, variant.workgroup[0]),
                 (11, variant.workgroup[1]),
             ];
@@ -363,6 +393,7 @@ impl Renderer {
             (4, Resource::Buffer(&self.counters)),
             (5, Resource::Buffer(&volume.macro_ranges)),
             (6, Resource::StorageImage(targets.normal.view())),
+            (7, Resource::Buffer(&volume.cell_ranges)),
         ]);
         self.descriptors_dirty = false;
     }
