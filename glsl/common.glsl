@@ -35,9 +35,10 @@ layout(std140, set = 0, binding = 0) uniform Params {
     vec4 specular;       // rgb: specular colour; w: shininess
     vec4 background;     // rgba for rays that miss
     ivec4 dims;          // xyz: samples per axis; w: bisections
-    uvec4 image_size;    // x: width, y: height
+    uvec4 image_size;    // x: width, y: height; zw: first pixel of the dispatched rectangle
     vec4 tuning;         // x: tolerance on |f - iso| (GPU units); y: normal step in voxels
     ivec4 macro_dims;    // xyz: macrocells per axis; w: cells per macrocell edge
+    uvec4 rect_end;      // xy: one past the last pixel of the dispatched rectangle
 } P;
 
 layout(set = 0, binding = 1) uniform sampler3D volume_tex;
@@ -54,13 +55,9 @@ layout(std430, set = 0, binding = 4) buffer Counters {
     uint hits;
 } C;
 
-// Min/max per macrocell (x = min, y = max), for empty-space skipping.
-layout(std430, set = 0, binding = 5) readonly buffer MacroRanges {
-    vec2 range[];
-} M;
-
-// Min/max of each cell's 8 corners, for the range test when skipping is on.
-layout(std430, set = 0, binding = 7) readonly buffer CellRanges {
+// The skipping structure: min/max of each cell's 8 corners, then of each macrocell's
+// samples (one-sample border included), in one buffer.
+layout(std430, set = 0, binding = 5) readonly buffer Ranges {
     uint word[];
 } CR;
 

@@ -11,8 +11,9 @@ layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z = 1) in;
 #include "shading.glsl"
 
 void main() {
-    uvec2 pixel = gl_GlobalInvocationID.xy;
-    if (pixel.x >= P.image_size.x || pixel.y >= P.image_size.y) {
+    // Only the rectangle the volume's box projects to is dispatched; the rest was cleared.
+    uvec2 pixel = gl_GlobalInvocationID.xy + P.image_size.zw;
+    if (pixel.x >= P.rect_end.x || pixel.y >= P.rect_end.y) {
         return;
     }
     Ray r = camera_ray(pixel);

@@ -1,10 +1,14 @@
-// Amanatides & Woo voxel traversal over cells, optionally inside a macrocell DDA that
-// leaps over macrocells whose min/max excludes the iso value. With skipping on, the
-// per-cell range test reads one precomputed min/max word instead of 8 corners.
+// Amanatides & Woo voxel traversal over cells, optionally with a macrocell level that
+// leaps over macrocells whose min/max excludes the iso value.
 //
 // Every cell and macrocell boundary crossing is computed the same way, as
 // (plane - origin) * inv_dir, so the plain and the skipping traversal hand the methods
 // bit-identical segments [t_in, t_out].
+//
+// The loop body is the same for both levels (one DDA step, one range load, one
+// compare) and holds nothing expensive: on SIMD CPUs such as lavapipe an `if` costs its
+// body whether or not a lane takes it, so the per-method work (bracket, refinement) runs
+// outside the loop, once per candidate cell.
 
 struct Stats {
     uint cells_visited;
@@ -18,8 +22,12 @@ vec3 safe_inverse(vec3 d) {
                 d.z != 0.0 ? 1.0 / d.z : INF);
 }
 
-int argmin3(vec3 v) {
-    return v.x <= v.y ? (v.x <= v.z ? 0 : 2) : (v.y <= v.z ? 1 : 2);
+// One-hot mask of the smallest component (ties to the lowest axis). Vector masks instead of
+// a dynamic component index: per-lane dynamic indexing spills vectors to memory on SIMD CPUs.
+ivec3 argmin_mask(vec3 v) {
+    bool x = v.x <= v.y && v.x <= v.z;
+    bool y = !x && v.y <= v.z;
+    return ivec3(x ? 1 : 0, y ? 1 : 0, (!x && !y) ? 1 : 0);
 }
 
 // Distances at which the ray crosses the next plane of a grid with `size`-wide cells.
@@ -29,16 +37,17 @@ vec3 next_crossings(Ray r, vec3 inv_d, ivec3 stp, ivec3 index, int size) {
     return vec3(stp.x != 0 ? t.x : INF, stp.y != 0 ? t.y : INF, stp.z != 0 ? t.z : INF);
 }
 
-// Min and max of a cell's 8 corners.
-vec2 cell_range(ivec3 cell) {
-    if (SKIPPING) {
-        int i = cell.x + (P.dims.x - 1) * (cell.y + (P.dims.y - 1) * cell.z);
-        if (RANGES_PACKED16) {
-            uint v = CR.word[i];
-            return vec2(float(v & 0xffffu), float(v >> 16u)) / 65535.0;
-        }
-        return vec2(uintBitsToFloat(CR.word[2 * i]), uintBitsToFloat(CR.word[2 * i + 1]));
+// Range entry `index` of the skipping structure (cells first, then macrocells).
+vec2 stored_range(int index) {
+    if (RANGES_PACKED16) {
+        uint v = CR.word[index];
+        return vec2(float(v & 0xffffu), float(v >> 16u)) / 65535.0;
     }
+    return vec2(uintBitsToFloat(CR.word[2 * index]), uintBitsToFloat(CR.word[2 * index + 1]));
+}
+
+// Min and max of a cell's 8 corners, fetched (the paper's per-cell test).
+vec2 corner_range(ivec3 cell) {
     float c[8];
     fetch_corners(cell, c);
     float lo = min(min(min(c[0], c[1]), min(c[2], c[3])), min(min(c[4], c[5]), min(c[6], c[7])));
@@ -46,43 +55,102 @@ vec2 cell_range(ivec3 cell) {
     return vec2(lo, hi);
 }
 
-bool may_cross(Ray r, ivec3 cell, float t_in, float t_out, inout Stats st) {
-    float iso = iso_value();
-    if (RANGE_TEST == RANGE_ENTRY_EXIT) {
-        float fa = sample_hw(r.origin + r.dir * t_in);
-        float fb = sample_hw(r.origin + r.dir * t_out);
-        st.samples += 2u;
-        return min(fa, fb) <= iso && iso <= max(fa, fb);
+// Where a ray is in the grid hierarchy.
+struct Walk {
+    ivec3 pos;      // cell, or macrocell when size > 1
+    int size;       // cells per edge of pos: 1, or the macrocell size
+    ivec3 lo;       // bounds of pos at this level
+    ivec3 hi;
+    ivec3 macro;    // the macrocell holding pos, when size == 1 and skipping
+    float t_in;     // where the ray entered pos
+    float t_limit;  // where it leaves the enclosing macrocell (or the volume)
+    float t_out;    // where it leaves pos (valid after a candidate is found)
+};
+
+Walk start_walk(Ray r, float t_enter, float t_leave) {
+    Walk w;
+    vec3 p = r.origin + r.dir * t_enter;
+    if (SKIPPING) {
+        w.size = P.macro_dims.w;
+        w.lo = ivec3(0);
+        w.hi = P.macro_dims.xyz - 1;
+        w.pos = clamp(ivec3(floor(p / float(w.size))), w.lo, w.hi);
+    } else {
+        w.size = 1;
+        w.lo = ivec3(0);
+        w.hi = P.dims.xyz - 2;
+        w.pos = clamp(ivec3(floor(p)), w.lo, w.hi);
     }
-    vec2 range = cell_range(cell);
-    return range.x <= iso && iso <= range.y;
+    w.macro = w.pos;
+    w.t_in = t_enter;
+    w.t_limit = t_leave;
+    w.t_out = t_enter;
+    return w;
 }
 
-// March cells lo..hi (inclusive) over [t_begin, t_end]; true and the bracket when found.
-bool march_cells(Ray r, vec3 inv_d, ivec3 stp, ivec3 lo, ivec3 hi, float t_begin, float t_end,
-                 inout Bracket br, inout Stats st) {
-    ivec3 cell = clamp(ivec3(floor(r.origin + r.dir * t_begin)), lo, hi);
-    float t_in = t_begin;
-    int guard = (hi.x - lo.x) + (hi.y - lo.y) + (hi.z - lo.z) + 4;
+// Moves past `w.pos`, which the ray leaves at t_out; back up to the macrocell level
+// when the cells of a macrocell are done. False once the ray has left the volume.
+bool advance(Ray r, vec3 inv_d, ivec3 stp, float t_leave, vec3 t_next, float t_out, bool at_cell, inout Walk w) {
+    w.pos += stp * argmin_mask(t_next);
+    w.t_in = t_out;
+    bool outside = any(lessThan(w.pos, w.lo)) || any(greaterThan(w.pos, w.hi)) || t_out >= w.t_limit;
+    if (outside && SKIPPING && at_cell && w.t_limit < t_leave) {
+        w.size = P.macro_dims.w;
+        w.lo = ivec3(0);
+        w.hi = P.macro_dims.xyz - 1;
+        vec3 macro_next = next_crossings(r, inv_d, stp, w.macro, w.size);
+        w.pos = w.macro + stp * argmin_mask(macro_next);
+        w.t_in = w.t_limit;
+        w.t_limit = t_leave;
+        outside = any(lessThan(w.pos, w.lo)) || any(greaterThan(w.pos, w.hi));
+    }
+    return !outside;
+}
+
+// Steps to the next candidate cell: one whose range contains the iso value. False when
+// the ray leaves the volume first.
+bool next_candidate(Ray r, vec3 inv_d, ivec3 stp, float t_leave, inout Walk w, inout Stats st) {
+    float iso = iso_value();
+    ivec3 cells = P.dims.xyz - 1;
+    int cell_count = cells.x * cells.y * cells.z;
+    int guard = (cells.x + cells.y + cells.z) * 2 + 3 * (P.macro_dims.x + P.macro_dims.y + P.macro_dims.z) + 8;
     for (int i = 0; i < guard; ++i) {
-        vec3 t_next = next_crossings(r, inv_d, stp, cell, 1);
-        float t_out = min(min(t_next.x, t_next.y), min(t_next.z, t_end));
-        st.cells_visited += 1u;
-        if (t_out >= t_in && may_cross(r, cell, t_in, t_out, st)) {
-            st.cells_tested += 1u;
-            if (bracket_cell(r, cell, t_in, t_out, br, st.samples)) {
-                return true;
-            }
+        bool at_cell = w.size == 1;
+        vec3 t_next = next_crossings(r, inv_d, stp, w.pos, w.size);
+        float t_out = min(min(t_next.x, t_next.y), min(t_next.z, w.t_limit));
+        vec2 range;
+        if (RANGE_TEST == RANGE_ENTRY_EXIT) {
+            // The paper's test: values where the ray enters and leaves the cell.
+            float fa = sample_hw(r.origin + r.dir * w.t_in);
+            float fb = sample_hw(r.origin + r.dir * t_out);
+            range = at_cell ? vec2(min(fa, fb), max(fa, fb)) : stored_range(cell_count + w.pos.x + P.macro_dims.x * (w.pos.y + P.macro_dims.y * w.pos.z));
+        } else if (SKIPPING) {
+            int index = at_cell ? w.pos.x + cells.x * (w.pos.y + cells.y * w.pos.z)
+                                : cell_count + w.pos.x + P.macro_dims.x * (w.pos.y + P.macro_dims.y * w.pos.z);
+            range = stored_range(index);
+        } else {
+            range = corner_range(w.pos);
         }
-        if (t_out >= t_end) {
-            break;
+        bool hit_range = t_out >= w.t_in && range.x <= iso && iso <= range.y;
+        st.cells_visited += at_cell ? 1u : 0u;
+        st.macro_steps += at_cell ? 0u : 1u;
+        if (hit_range && at_cell) {
+            w.t_out = t_out;
+            return true;
         }
-        int axis = argmin3(t_next);
-        cell[axis] += stp[axis];
-        if (cell[axis] < lo[axis] || cell[axis] > hi[axis]) {
-            break;
+        if (hit_range) {
+            // Descend into the macrocell's cells.
+            w.macro = w.pos;
+            w.lo = w.pos * w.size;
+            w.hi = min(w.lo + w.size - 1, P.dims.xyz - 2);
+            w.t_limit = t_out;
+            w.pos = clamp(ivec3(floor(r.origin + r.dir * w.t_in)), w.lo, w.hi);
+            w.size = 1;
+            continue;
         }
-        t_in = t_out;
+        if (!advance(r, inv_d, stp, t_leave, t_next, t_out, at_cell, w)) {
+            return false;
+        }
     }
     return false;
 }
@@ -90,39 +158,22 @@ bool march_cells(Ray r, vec3 inv_d, ivec3 stp, ivec3 lo, ivec3 hi, float t_begin
 bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats st) {
     vec3 inv_d = safe_inverse(r.dir);
     ivec3 stp = ivec3(sign(r.dir));
-    ivec3 last_cell = P.dims.xyz - 2;
-    if (!SKIPPING) {
-        return march_cells(r, inv_d, stp, ivec3(0), last_cell, t_enter, t_leave, br, st);
-    }
-    int size = P.macro_dims.w;
-    ivec3 last_macro = P.macro_dims.xyz - 1;
-    vec3 p = r.origin + r.dir * t_enter;
-    ivec3 macro = clamp(ivec3(floor(p / float(size))), ivec3(0), last_macro);
-    float t_in = t_enter;
-    float iso = iso_value();
-    int guard = P.macro_dims.x + P.macro_dims.y + P.macro_dims.z + 4;
-    for (int i = 0; i < guard; ++i) {
-        vec3 t_next = next_crossings(r, inv_d, stp, macro, size);
-        float t_out = min(min(t_next.x, t_next.y), min(t_next.z, t_leave));
-        st.macro_steps += 1u;
-        int index = macro.x + P.macro_dims.x * (macro.y + P.macro_dims.y * macro.z);
-        vec2 range = M.range[index];
-        if (t_out >= t_in && range.x <= iso && iso <= range.y) {
-            ivec3 lo = macro * size;
-            ivec3 hi = min(lo + size - 1, last_cell);
-            if (march_cells(r, inv_d, stp, lo, hi, t_in, t_out, br, st)) {
-                return true;
-            }
+    Walk w = start_walk(r, t_enter, t_leave);
+    // Each round: walk to a candidate cell, then ask the method whether it crosses there.
+    int rounds = P.dims.x + P.dims.y + P.dims.z;
+    for (int i = 0; i < rounds; ++i) {
+        if (!next_candidate(r, inv_d, stp, t_leave, w, st)) {
+            return false;
         }
-        if (t_out >= t_leave) {
-            break;
+        st.cells_tested += 1u;
+        if (bracket_cell(r, w.pos, w.t_in, w.t_out, br, st.samples)) {
+            return true;
         }
-        int axis = argmin3(t_next);
-        macro[axis] += stp[axis];
-        if (macro[axis] < 0 || macro[axis] > last_macro[axis]) {
-            break;
+        // No crossing in this candidate: move on to the next cell.
+        vec3 t_next = next_crossings(r, inv_d, stp, w.pos, 1);
+        if (!advance(r, inv_d, stp, t_leave, t_next, w.t_out, true, w)) {
+            return false;
         }
-        t_in = t_out;
     }
     return false;
 }

@@ -1,7 +1,6 @@
 //! SPIR-V compiled from glsl/ by build.rs, embedded in the binary.
 
 pub(crate) const RAYCAST: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/raycast.spv"));
-pub(crate) const MINMAX: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/minmax.spv"));
 pub(crate) const PROBE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/probe.spv"));
 pub(crate) const CUBIC_PROBE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cubic_probe.spv"));
-pub(crate) const CELL_RANGES: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cellranges.spv"));
+pub(crate) const RANGES: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/ranges.spv"));

@@ -89,6 +89,47 @@ impl Camera {
 }
 
 impl CameraBasis {
+    /// The pixel rectangle `[x0, y0, x1, y1)` outside which no ray meets the box
+    /// `[lo, hi]`: the bounds of its projected corners, grown by one pixel. The whole
+    /// image when a corner is not in front of the eye.
+    pub fn box_rectangle(&self, lo: DVec3, hi: DVec3) -> [u32; 4] {
+        let full = [0, 0, self.width, self.height];
+        let (rx, ry) = (self.right.length_squared(), self.up.length_squared());
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for n in 0..8 {
+            let corner = DVec3::new(
+                if n & 1 == 1 { hi.x } else { lo.x },
+                if n & 2 == 2 { hi.y } else { lo.y },
+                if n & 4 == 4 { hi.z } else { lo.z },
+            );
+            let v = corner - self.eye;
+            let z = v.dot(self.forward);
+            if z <= 1e-6 * v.length().max(1.0) {
+                return full;
+            }
+            // Inverse of ray_direction: dir ∝ forward + right·ndc_x − up·ndc_y.
+            let ndc_x = v.dot(self.right) / rx / z;
+            let ndc_y = -v.dot(self.up) / ry / z;
+            let px = (ndc_x + 1.0) * 0.5 * f64::from(self.width) - 0.5;
+            let py = (ndc_y + 1.0) * 0.5 * f64::from(self.height) - 0.5;
+            x0 = x0.min(px);
+            x1 = x1.max(px);
+            y0 = y0.min(py);
+            y1 = y1.max(py);
+        }
+        let clamp = |v: f64, n: u32| v.clamp(0.0, f64::from(n)) as u32;
+        let rect = [
+            clamp((x0 - 1.0).floor(), self.width),
+            clamp((y0 - 1.0).floor(), self.height),
+            clamp((x1 + 2.0).ceil(), self.width),
+            clamp((y1 + 2.0).ceil(), self.height),
+        ];
+        if rect[0] >= rect[2] || rect[1] >= rect[3] {
+            return [0, 0, 0, 0];
+        }
+        rect
+    }
+
     /// The unit direction of the ray through pixel (x, y), row 0 at the top.
     pub fn ray_direction(&self, x: u32, y: u32) -> DVec3 {
         let ndc_x = (f64::from(x) + 0.5) / f64::from(self.width) * 2.0 - 1.0;

@@ -24,7 +24,7 @@ use crate::volume::Volume;
 /// Cells per macrocell edge of the empty-space-skipping grid.
 pub const MACROCELL_CELLS: u32 = 8;
 const COUNTER_WORDS: u64 = 6;
-const RAYCAST_BINDINGS: [Binding; 8] = [
+const RAYCAST_BINDINGS: [Binding; 7] = [
     Binding::Uniform,
     Binding::SampledImage,
     Binding::StorageImage,
@@ -32,9 +32,8 @@ const RAYCAST_BINDINGS: [Binding; 8] = [
     Binding::Storage,
     Binding::Storage,
     Binding::StorageImage,
-    Binding::Storage,
 ];
-const MINMAX_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
+const RANGES_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
 
 /// What set_volume built on the GPU, for the record.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -56,8 +55,7 @@ pub struct VolumeStats {
 
 struct GpuVolume {
     image: Image3d,
-    macro_ranges: Buffer,
-    cell_ranges: Buffer,
+    ranges: Buffer,
     packed16: bool,
     layout: VolumeLayout,
     stats: VolumeStats,
@@ -92,13 +90,11 @@ pub struct Renderer {
     commands: Commands,
     timer: Option<GpuTimer>,
     set: DescriptorSet,
-    minmax_set: DescriptorSet,
+    ranges_set: DescriptorSet,
     pipelines: HashMap<Variant, ComputePipeline>,
-    minmax: ComputePipeline,
-    cell_ranges16: ComputePipeline,
-    cell_ranges32: ComputePipeline,
-    minmax_layout: PipelineLayout,
-    cell_set: DescriptorSet,
+    ranges16: ComputePipeline,
+    ranges32: ComputePipeline,
+    ranges_layout: PipelineLayout,
     layout: PipelineLayout,
     params: Buffer,
     counters: Buffer,
@@ -107,6 +103,7 @@ pub struct Renderer {
     sampler: Sampler,
     descriptors_dirty: bool,
     timeout: Duration,
+    macrocell_cells: u32,
     ctx: Context,
 }
 
@@ -114,10 +111,9 @@ impl Renderer {
     pub fn new(ctx: &Context) -> Result<Self> {
         let device = &ctx.device;
         let layout = PipelineLayout::new(device, &RAYCAST_BINDINGS, 0)?;
-        let minmax_layout = PipelineLayout::new(device, &MINMAX_BINDINGS, 32)?;
-        let minmax = ComputePipeline::new(device, &minmax_layout, "minmax", shaders::MINMAX, &[])?;
-        let cell_ranges16 = ComputePipeline::new(device, &minmax_layout, "cell ranges 16", shaders::CELL_RANGES, &[(0, 1)])?;
-        let cell_ranges32 = ComputePipeline::new(device, &minmax_layout, "cell ranges 32", shaders::CELL_RANGES, &[(0, 0)])?;
+        let ranges_layout = PipelineLayout::new(device, &RANGES_BINDINGS, 36)?;
+        let ranges16 = ComputePipeline::new(device, &ranges_layout, "ranges (16-bit)", shaders::RANGES, &[(0, 1)])?;
+        let ranges32 = ComputePipeline::new(device, &ranges_layout, "ranges (f32)", shaders::RANGES, &[(0, 0)])?;
         let timer = match GpuTimer::new(device) {
             Ok(t) => Some(t),
             Err(e) => {
@@ -129,13 +125,11 @@ impl Renderer {
             commands: Commands::new(device)?,
             timer,
             set: DescriptorSet::new(device, &layout)?,
-            minmax_set: DescriptorSet::new(device, &minmax_layout)?,
+            ranges_set: DescriptorSet::new(device, &ranges_layout)?,
             pipelines: HashMap::new(),
-            cell_set: DescriptorSet::new(device, &minmax_layout)?,
-            minmax,
-            cell_ranges16,
-            cell_ranges32,
-            minmax_layout,
+            ranges16,
+            ranges32,
+            ranges_layout,
             layout,
             params: Buffer::new(device, "params", PARAMS_BYTES, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu)?,
             counters: Buffer::new(
@@ -150,6 +144,7 @@ impl Renderer {
             sampler: Sampler::linear_clamp(device)?,
             descriptors_dirty: true,
             timeout: DEFAULT_TIMEOUT,
+            macrocell_cells: MACROCELL_CELLS,
             ctx: ctx.clone(),
         })
     }
@@ -193,45 +188,64 @@ impl Renderer {
             volume.encode_into(z0 as usize * slice, out)
         })?;
 
-        let macro_size = MACROCELL_CELLS;
+        let macro_size = self.macrocell_cells;
         let macro_dims = volume.dims.map(|d| (d - 1).div_ceil(macro_size));
-        let macro_count = macro_dims.iter().map(|&d| u64::from(d)).product::<u64>();
-        let macro_bytes = macro_count * 8;
-        let macro_ranges = Buffer::new(&device, "macrocell ranges", macro_bytes, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::GpuOnly)?;
         let cells = volume.dims.map(|d| d - 1);
-        let cell_count = cells.iter().map(|&c| u64::from(c)).product::<u64>();
+        let count = |g: [u32; 3]| g.iter().map(|&c| u64::from(c)).product::<u64>();
+        let (cell_count, macro_count) = (count(cells), count(macro_dims));
+        // 16-bit data packs min | max into one word per entry; f32 data takes two.
         let packed16 = encoding.texel_bytes == 2;
-        let cell_range_bytes = cell_count * if packed16 { 4 } else { 8 };
+        let entry_bytes = if packed16 { 4 } else { 8 };
+        let range_bytes = (cell_count + macro_count) * entry_bytes;
         let max_range = u64::from(device.info.max_storage_buffer_range);
-        if cell_range_bytes > max_range {
-            return Err(Error::OverLimit { what: "per-cell min/max buffer in bytes".into(), value: cell_range_bytes, limit: max_range });
+        if range_bytes > max_range {
+            return Err(Error::OverLimit { what: "min/max buffer in bytes".into(), value: range_bytes, limit: max_range });
         }
-        let cell_ranges = Buffer::new(&device, "cell ranges", cell_range_bytes, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::GpuOnly)?;
-        self.minmax_set.write(&[(0, Resource::SampledImage(image.view(), self.sampler.raw)), (1, Resource::Buffer(&macro_ranges))]);
-        self.cell_set.write(&[(0, Resource::SampledImage(image.view(), self.sampler.raw)), (1, Resource::Buffer(&cell_ranges))]);
-        let mut push = Vec::with_capacity(32);
-        for v in [volume.dims[0], volume.dims[1], volume.dims[2], 0, macro_dims[0], macro_dims[1], macro_dims[2], macro_size] {
-            push.extend_from_slice(&v.to_ne_bytes());
-        }
+        let ranges = Buffer::new(&device, "cell and macrocell ranges", range_bytes, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::GpuOnly)?;
+        self.ranges_set.write(&[(0, Resource::SampledImage(image.view(), self.sampler.raw)), (1, Resource::Buffer(&ranges))]);
+        let kernel = if packed16 { &self.ranges16 } else { &self.ranges32 };
         let cmd = self.commands.begin()?;
         if let Some(timer) = &self.timer {
             timer.record_start(cmd);
         }
-        self.minmax.record_dispatch(cmd, &self.minmax_layout, &self.minmax_set, &push, macro_dims.map(|d| d.div_ceil(4)));
-        let cell_kernel = if packed16 { &self.cell_ranges16 } else { &self.cell_ranges32 };
-        cell_kernel.record_dispatch(cmd, &self.minmax_layout, &self.cell_set, &push[..16], cells.map(|d| d.div_ceil(4)));
+        for (grid, size, first) in [(cells, 1, 0), (macro_dims, macro_size, cell_count as u32)] {
+            let words = [volume.dims[0], volume.dims[1], volume.dims[2], 0, grid[0], grid[1], grid[2], size, first];
+            let push: Vec<u8> = words.iter().flat_map(|w| w.to_ne_bytes()).collect();
+            kernel.record_dispatch(cmd, &self.ranges_layout, &self.ranges_set, &push, grid.map(|d| d.div_ceil(4)));
+            // The two levels write disjoint entries; the barrier also orders them before the reads.
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                &ranges,
+                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE),
+            );
+        }
         if let Some(timer) = &self.timer {
             timer.record_end(cmd);
         }
-        for written in [&macro_ranges, &cell_ranges] {
-            buffer_barrier(&self.ctx, cmd, written, (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE), (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ));
-        }
         self.commands.submit_and_wait(self.timeout)?;
         let minmax_gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
-        let stats = VolumeStats { image_bytes, macro_bytes, cell_range_bytes, macro_dims, minmax_gpu_time, upload_wall_time: started.elapsed() };
+        let stats = VolumeStats {
+            image_bytes,
+            macro_bytes: macro_count * entry_bytes,
+            cell_range_bytes: cell_count * entry_bytes,
+            macro_dims,
+            minmax_gpu_time,
+            upload_wall_time: started.elapsed(),
+        };
         let layout = VolumeLayout { dims: volume.dims, spacing: volume.spacing, encoding, macro_dims, macro_size };
-        self.volume = Some(GpuVolume { image, macro_ranges, cell_ranges, packed16, layout, stats });
+        self.volume = Some(GpuVolume { image, ranges, packed16, layout, stats });
         Ok(stats)
+    }
+
+    /// Cells per macrocell edge for the next `set_volume` (default [`MACROCELL_CELLS`]).
+    pub fn set_macrocell_cells(&mut self, cells: u32) -> Result<()> {
+        if !(1..=64).contains(&cells) {
+            return Err(invalid("macrocell size", format!("{cells} must be in 1..=64")));
+        }
+        self.macrocell_cells = cells;
+        Ok(())
     }
 
     fn ensure_targets(&mut self, width: u32, height: u32) -> Result<()> {
@@ -294,7 +308,10 @@ impl Renderer {
         settings.validate()?;
         let basis = camera.basis(settings.width, settings.height)?;
         let layout = self.volume.as_ref().map(|v| v.layout).ok_or_else(|| invalid("renderer", "no volume: call set_volume first"))?;
-        let groups = [settings.width.div_ceil(settings.workgroup[0]), settings.height.div_ceil(settings.workgroup[1]), 1];
+        let hi = glam::DVec3::from(layout.dims.map(|d| f64::from(d - 1))) * glam::DVec3::from(layout.spacing.map(f64::from));
+        let rect = basis.box_rectangle(glam::DVec3::ZERO, hi);
+        let full = rect == [0, 0, settings.width, settings.height];
+        let groups = [(rect[2] - rect[0]).div_ceil(settings.workgroup[0]), (rect[3] - rect[1]).div_ceil(settings.workgroup[1]), 1];
         let max_groups = self.ctx.info().max_compute_work_group_count;
         if groups[0] > max_groups[0] || groups[1] > max_groups[1] {
             return Err(Error::OverLimit { what: "workgroups per dispatch".into(), value: groups[0].max(groups[1]).into(), limit: max_groups[0].min(max_groups[1]).into() });
@@ -304,7 +321,7 @@ impl Renderer {
         if self.descriptors_dirty {
             self.write_descriptors();
         }
-        self.params.write(&params::encode(&basis, settings, &layout));
+        self.params.write(&params::encode(&basis, settings, &layout, rect));
         let variant = self.ensure_pipeline(settings)?;
 
         let device = self.ctx.device.clone();
@@ -319,7 +336,7 @@ impl Renderer {
                 vk::ImageLayout::UNDEFINED,
                 vk::ImageLayout::GENERAL,
                 (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::empty()),
-                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                (vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE),
             );
         }
         if settings.counters {
@@ -330,7 +347,28 @@ impl Renderer {
         if let Some(timer) = &self.timer {
             timer.record_start(cmd);
         }
-        pipeline.record_dispatch(cmd, &self.layout, &self.set, &[], groups);
+        if !full {
+            // Pixels outside the box's rectangle are background: clear, then dispatch the rest.
+            targets.color.record_clear(cmd, settings.background);
+            targets.depth.record_clear(cmd, [f32::INFINITY; 4]);
+            if settings.output_normals {
+                targets.normal.record_clear(cmd, [0.0; 4]);
+            }
+            for image in [&targets.color, &targets.depth, &targets.normal] {
+                image_barrier(
+                    &device,
+                    cmd,
+                    image.raw(),
+                    vk::ImageLayout::GENERAL,
+                    vk::ImageLayout::GENERAL,
+                    (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                );
+            }
+        }
+        if groups[0] > 0 && groups[1] > 0 {
+            pipeline.record_dispatch(cmd, &self.layout, &self.set, &[], groups);
+        }
         if let Some(timer) = &self.timer {
             timer.record_end(cmd);
         }
@@ -391,9 +429,8 @@ impl Renderer {
             (2, Resource::StorageImage(targets.color.view())),
             (3, Resource::StorageImage(targets.depth.view())),
             (4, Resource::Buffer(&self.counters)),
-            (5, Resource::Buffer(&volume.macro_ranges)),
+            (5, Resource::Buffer(&volume.ranges)),
             (6, Resource::StorageImage(targets.normal.view())),
-            (7, Resource::Buffer(&volume.cell_ranges)),
         ]);
         self.descriptors_dirty = false;
     }

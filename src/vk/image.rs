@@ -232,7 +232,7 @@ impl Image2d {
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(vk::ImageTiling::OPTIMAL)
-            .usage(vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC)
+            .usage(vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC | vk::ImageUsageFlags::TRANSFER_DST)
             .initial_layout(vk::ImageLayout::UNDEFINED);
         Ok(Self { core: ImageCore::new(device, name, &info, vk::ImageViewType::TYPE_2D)?, width, height })
     }
@@ -243,6 +243,13 @@ impl Image2d {
 
     pub(crate) fn view(&self) -> vk::ImageView {
         self.core.view
+    }
+
+    /// Records a clear of the whole image (in `GENERAL` layout) to `value`.
+    pub(crate) fn record_clear(&self, cmd: vk::CommandBuffer, value: [f32; 4]) {
+        let clear = vk::ClearColorValue { float32: value };
+        // SAFETY: `cmd` is recording, the image has TRANSFER_DST usage and is in GENERAL layout.
+        unsafe { self.core.device.raw.cmd_clear_color_image(cmd, self.core.raw, vk::ImageLayout::GENERAL, &clear, &[color_range()]) };
     }
 
     /// Records a copy of the whole image (in `TRANSFER_SRC_OPTIMAL` layout) into `buffer`.

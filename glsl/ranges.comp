@@ -1,0 +1,46 @@
+// The skipping structure: min/max of the samples of each cell (level 0: its 8 corners) or
+// of each macrocell (level 1: its cells' corners, one-sample border included).
+#version 450
+
+layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
+
+// 16-bit unorm data: pack min | max << 16 (exact); otherwise two float words per entry.
+layout(constant_id = 0) const bool PACKED16 = true;
+
+layout(set = 0, binding = 0) uniform sampler3D volume_tex;
+layout(std430, set = 0, binding = 1) writeonly buffer Ranges {
+    uint word[];
+} R;
+
+layout(push_constant) uniform Push {
+    ivec4 dims;   // xyz: samples per axis
+    ivec4 grid;   // xyz: entries per axis at this level; w: cells per entry edge (1 or macro size)
+    int first;    // index of this level's first entry in the buffer
+} PC;
+
+void main() {
+    ivec3 entry = ivec3(gl_GlobalInvocationID);
+    if (any(greaterThanEqual(entry, PC.grid.xyz))) {
+        return;
+    }
+    ivec3 lo = entry * PC.grid.w;
+    ivec3 hi = min(lo + PC.grid.w, PC.dims.xyz - 1);
+    float vmin = 1.0 / 0.0;
+    float vmax = -1.0 / 0.0;
+    for (int z = lo.z; z <= hi.z; ++z) {
+        for (int y = lo.y; y <= hi.y; ++y) {
+            for (int x = lo.x; x <= hi.x; ++x) {
+                float v = texelFetch(volume_tex, ivec3(x, y, z), 0).r;
+                vmin = min(vmin, v);
+                vmax = max(vmax, v);
+            }
+        }
+    }
+    int i = PC.first + entry.x + PC.grid.x * (entry.y + PC.grid.y * entry.z);
+    if (PACKED16) {
+        R.word[i] = uint(round(vmin * 65535.0)) | (uint(round(vmax * 65535.0)) << 16u);
+    } else {
+        R.word[2 * i] = floatBitsToUint(vmin);
+        R.word[2 * i + 1] = floatBitsToUint(vmax);
+    }
+}
