@@ -39,6 +39,8 @@ layout(std140, set = 0, binding = 0) uniform Params {
     vec4 tuning;         // x: tolerance on |f - iso| (GPU units); y: normal step in voxels
     ivec4 macro_dims;    // xyz: macrocells per axis; w: cells per macrocell edge
     uvec4 rect_end;      // xy: one past the last pixel of the dispatched rectangle
+    vec4 box_lo;         // xyz: the traced box in voxel-index units: the whole volume, or with
+    vec4 box_hi;         //      skipping the bounds of the macrocells that hold the iso value
 } P;
 
 layout(set = 0, binding = 1) uniform sampler3D volume_tex;

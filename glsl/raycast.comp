@@ -21,7 +21,7 @@ void main() {
     Stats st = Stats(0u, 0u, 0u, 0u);
     bool found = false;
     if (all(greaterThanEqual(P.dims.xyz, ivec3(2)))) {
-        vec2 span = intersect_box(r, vec3(0.0), vec3(P.dims.xyz - 1));
+        vec2 span = intersect_box(r, P.box_lo.xyz, P.box_hi.xyz);
         float t_enter = max(span.x, 0.0);
         if (t_enter <= span.y) {
             found = traverse(r, t_enter, span.y, br, st);

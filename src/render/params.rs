@@ -5,7 +5,7 @@ use super::camera::CameraBasis;
 use super::settings::{Light, RenderSettings};
 use crate::volume::GpuEncoding;
 
-pub(crate) const PARAMS_BYTES: u64 = 14 * 16;
+pub(crate) const PARAMS_BYTES: u64 = 16 * 16;
 
 #[derive(Default)]
 struct Std140(Vec<u8>);
@@ -31,8 +31,9 @@ pub(crate) struct VolumeLayout {
     pub macro_size: u32,
 }
 
-/// `rect` is the dispatched pixel rectangle `[x0, y0, x1, y1)`.
-pub(crate) fn encode(basis: &CameraBasis, s: &RenderSettings, v: &VolumeLayout, rect: [u32; 4]) -> Vec<u8> {
+/// `rect` is the dispatched pixel rectangle `[x0, y0, x1, y1)`; `traced` the box the rays
+/// are clipped to, in voxel-index units.
+pub(crate) fn encode(basis: &CameraBasis, s: &RenderSettings, v: &VolumeLayout, rect: [u32; 4], traced: [[u32; 3]; 2]) -> Vec<u8> {
     let f = |d: glam::DVec3| [d.x as f32, d.y as f32, d.z as f32, 0.0];
     let (light, headlight) = match s.light {
         Light::Headlight => ([0.0; 3], 1.0),
@@ -53,7 +54,9 @@ pub(crate) fn encode(basis: &CameraBasis, s: &RenderSettings, v: &VolumeLayout, 
         .ivec4([i(s.width), i(s.height), i(rect[0]), i(rect[1])])
         .vec4([(v.encoding.scale * f64::from(s.tolerance)) as f32, s.normal_step, 0.0, 0.0])
         .ivec4([i(v.macro_dims[0]), i(v.macro_dims[1]), i(v.macro_dims[2]), i(v.macro_size)])
-        .ivec4([i(rect[2]), i(rect[3]), 0, 0]);
+        .ivec4([i(rect[2]), i(rect[3]), 0, 0])
+        .vec4([traced[0][0] as f32, traced[0][1] as f32, traced[0][2] as f32, 0.0])
+        .vec4([traced[1][0] as f32, traced[1][1] as f32, traced[1][2] as f32, 0.0]);
     debug_assert_eq!(w.0.len() as u64, PARAMS_BYTES);
     w.0
 }

@@ -57,6 +57,8 @@ struct GpuVolume {
     image: Image3d,
     ranges: Buffer,
     packed16: bool,
+    /// Macrocell (min, max) in GPU units, decoded exactly as the kernel decodes them.
+    macro_ranges: Vec<[f32; 2]>,
     layout: VolumeLayout,
     stats: VolumeStats,
 }
@@ -201,7 +203,7 @@ impl Renderer {
         if range_bytes > max_range {
             return Err(Error::OverLimit { what: "min/max buffer in bytes".into(), value: range_bytes, limit: max_range });
         }
-        let ranges = Buffer::new(&device, "cell and macrocell ranges", range_bytes, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::GpuOnly)?;
+        let ranges = Buffer::new(&device, "cell and macrocell ranges", range_bytes, vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly)?;
         self.ranges_set.write(&[(0, Resource::SampledImage(image.view(), self.sampler.raw)), (1, Resource::Buffer(&ranges))]);
         let kernel = if packed16 { &self.ranges16 } else { &self.ranges32 };
         let cmd = self.commands.begin()?;
@@ -218,14 +220,31 @@ impl Renderer {
                 cmd,
                 &ranges,
                 (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
-                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE),
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_READ,
+                ),
             );
         }
         if let Some(timer) = &self.timer {
             timer.record_end(cmd);
         }
+        // The host keeps the macrocell level to bound each frame's rays (a few KiB).
+        let macro_offset = cell_count * entry_bytes;
+        let macro_readback = Buffer::new(&device, "macrocell readback", macro_count * entry_bytes, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
+        crate::vk::buffer::record_copy_range(&device, cmd, &ranges, macro_offset, &macro_readback, macro_count * entry_bytes);
+        buffer_barrier(&self.ctx, cmd, &macro_readback, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
         self.commands.submit_and_wait(self.timeout)?;
         let minmax_gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
+        let words: Vec<u32> = macro_readback.mapped()[..(macro_count * entry_bytes) as usize]
+            .chunks_exact(4)
+            .map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        let macro_ranges: Vec<[f32; 2]> = if packed16 {
+            words.iter().map(|&v| [(v & 0xffff) as f32 / 65535.0, (v >> 16) as f32 / 65535.0]).collect()
+        } else {
+            words.chunks_exact(2).map(|w| [f32::from_bits(w[0]), f32::from_bits(w[1])]).collect()
+        };
         let stats = VolumeStats {
             image_bytes,
             macro_bytes: macro_count * entry_bytes,
@@ -235,7 +254,7 @@ impl Renderer {
             upload_wall_time: started.elapsed(),
         };
         let layout = VolumeLayout { dims: volume.dims, spacing: volume.spacing, encoding, macro_dims, macro_size };
-        self.volume = Some(GpuVolume { image, ranges, packed16, layout, stats });
+        self.volume = Some(GpuVolume { image, ranges, packed16, macro_ranges, layout, stats });
         Ok(stats)
     }
 
@@ -308,8 +327,16 @@ impl Renderer {
         settings.validate()?;
         let basis = camera.basis(settings.width, settings.height)?;
         let layout = self.volume.as_ref().map(|v| v.layout).ok_or_else(|| invalid("renderer", "no volume: call set_volume first"))?;
-        let hi = glam::DVec3::from(layout.dims.map(|d| f64::from(d - 1))) * glam::DVec3::from(layout.spacing.map(f64::from));
-        let rect = basis.box_rectangle(glam::DVec3::ZERO, hi);
+        let traced = self.traced_box(settings);
+        let rect = match traced {
+            Some([lo, hi]) => {
+                let spacing = glam::DVec3::from(layout.spacing.map(f64::from));
+                let corner = |c: [u32; 3]| glam::DVec3::from(c.map(f64::from)) * spacing;
+                basis.box_rectangle(corner(lo), corner(hi))
+            }
+            None => [0, 0, 0, 0],
+        };
+        let traced = traced.unwrap_or([[0; 3]; 2]);
         let full = rect == [0, 0, settings.width, settings.height];
         let groups = [(rect[2] - rect[0]).div_ceil(settings.workgroup[0]), (rect[3] - rect[1]).div_ceil(settings.workgroup[1]), 1];
         let max_groups = self.ctx.info().max_compute_work_group_count;
@@ -321,7 +348,7 @@ impl Renderer {
         if self.descriptors_dirty {
             self.write_descriptors();
         }
-        self.params.write(&params::encode(&basis, settings, &layout, rect));
+        self.params.write(&params::encode(&basis, settings, &layout, rect, traced));
         let variant = self.ensure_pipeline(settings)?;
 
         let device = self.ctx.device.clone();
@@ -419,6 +446,37 @@ impl Renderer {
                 .collect()
         });
         Ok(Frame { width: settings.width, height: settings.height, rgba, depth, gpu_time, wall_time, counters, normals })
+    }
+
+    /// The box the rays are clipped to (voxel-index units): the whole volume, or with
+    /// skipping the bounds of the macrocells whose range holds the iso value (`None` when
+    /// none does: no ray can hit). Rays meet the surface only inside such macrocells, so
+    /// the clip changes no hit, and its planes are cell planes, so no segment changes.
+    fn traced_box(&self, settings: &RenderSettings) -> Option<[[u32; 3]; 2]> {
+        let volume = self.volume.as_ref()?;
+        let dims = volume.layout.dims;
+        let whole = [[0; 3], dims.map(|d| d - 1)];
+        if !settings.skipping || settings.range_test == RangeTest::EntryExit {
+            return Some(whole);
+        }
+        let iso = volume.layout.encoding.to_gpu(f64::from(settings.iso));
+        let [mx, my, _] = volume.layout.macro_dims;
+        let size = volume.layout.macro_size;
+        let mut bounds: Option<[[u32; 3]; 2]> = None;
+        for (index, range) in volume.macro_ranges.iter().enumerate() {
+            if !(range[0] <= iso && iso <= range[1]) {
+                continue;
+            }
+            let index = index as u32;
+            let m = [index % mx, (index / mx) % my, index / (mx * my)];
+            let lo = m.map(|c| c * size);
+            let hi = [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1));
+            bounds = Some(match bounds {
+                None => [lo, hi],
+                Some([blo, bhi]) => [[0, 1, 2].map(|a| blo[a].min(lo[a])), [0, 1, 2].map(|a| bhi[a].max(hi[a]))],
+            });
+        }
+        bounds
     }
 
     fn write_descriptors(&mut self) {

@@ -118,8 +118,13 @@ pub(crate) fn record_fill_zero(device: &Device, cmd: vk::CommandBuffer, buffer: 
 
 /// Records a copy of the first `size` bytes of `src` into `dst`.
 pub(crate) fn record_copy(device: &Device, cmd: vk::CommandBuffer, src: &Buffer, dst: &Buffer, size: u64) {
-    let region = vk::BufferCopy::default().size(size);
-    // SAFETY: `cmd` is recording; both buffers hold at least `size` bytes with the
+    record_copy_range(device, cmd, src, 0, dst, size);
+}
+
+/// Records a copy of `size` bytes from `src` at `src_offset` to the start of `dst`.
+pub(crate) fn record_copy_range(device: &Device, cmd: vk::CommandBuffer, src: &Buffer, src_offset: u64, dst: &Buffer, size: u64) {
+    let region = vk::BufferCopy::default().src_offset(src_offset).size(size);
+    // SAFETY: `cmd` is recording; the range lies inside both buffers, which have the
     // TRANSFER_SRC / TRANSFER_DST usages.
     unsafe { device.raw.cmd_copy_buffer(cmd, src.raw, dst.raw, &[region]) };
 }
