@@ -41,6 +41,7 @@ layout(std140, set = 0, binding = 0) uniform Params {
     uvec4 rect_end;      // xy: one past the last pixel of the dispatched rectangle
     vec4 box_lo;         // xyz: the traced box in voxel-index units: the whole volume, or with
     vec4 box_hi;         //      skipping the bounds of the macrocells that hold the iso value
+    vec4 inv_dims;       // xyz: 1 / samples per axis; w: iso value in 16-bit units (iso * 65535)
 } P;
 
 layout(set = 0, binding = 1) uniform sampler3D volume_tex;
@@ -73,7 +74,7 @@ float iso_value() { return P.inv_spacing.w; }
 // Hardware trilinear sample at a position in voxel-index coordinates
 // (sample (i,j,k) sits at (i,j,k); texel centers are at +0.5 in texel space).
 float sample_hw(vec3 p) {
-    return texture(volume_tex, (p + 0.5) / vec3(P.dims.xyz)).r;
+    return texture(volume_tex, (p + 0.5) * P.inv_dims.xyz).r;
 }
 
 float fetch(ivec3 c) {

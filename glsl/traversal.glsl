@@ -37,13 +37,18 @@ vec3 next_crossings(Ray r, vec3 inv_d, ivec3 stp, ivec3 index, int size) {
     return vec3(stp.x != 0 ? t.x : INF, stp.y != 0 ? t.y : INF, stp.z != 0 ? t.z : INF);
 }
 
-// Range entry `index` of the skipping structure (cells first, then macrocells).
-vec2 stored_range(int index) {
+// Whether range entry `index` of the skipping structure (cells first, then macrocells)
+// holds the iso value. Packed 16-bit entries compare in 16-bit units with a slack of 1e-3
+// unit, so they never reject what the plain traversal's float test accepts
+// (src/render/params.rs mirrors this test on the host).
+bool stored_range_holds(int index) {
     if (RANGES_PACKED16) {
         uint v = CR.word[index];
-        return vec2(float(v & 0xffffu), float(v >> 16u)) / 65535.0;
+        float iso16 = P.inv_dims.w;
+        return float(v & 0xffffu) <= iso16 + 1e-3 && iso16 - 1e-3 <= float(v >> 16u);
     }
-    return vec2(uintBitsToFloat(CR.word[2 * index]), uintBitsToFloat(CR.word[2 * index + 1]));
+    float iso = iso_value();
+    return uintBitsToFloat(CR.word[2 * index]) <= iso && iso <= uintBitsToFloat(CR.word[2 * index + 1]);
 }
 
 // Min and max of a cell's 8 corners, fetched (the paper's per-cell test).
@@ -65,23 +70,41 @@ struct Walk {
     float t_in;     // where the ray entered pos
     float t_limit;  // where it leaves the enclosing macrocell (or the volume)
     float t_out;    // where it leaves pos (valid after a candidate is found)
+    int base;       // range entry of pos = base + dot(pos, stride)
+    ivec3 stride;
+    vec3 macro_next;  // the enclosing macrocell's next crossings, for backing up to it
 };
+
+void set_macro_level(inout Walk w) {
+    ivec3 cells = P.dims.xyz - 1;
+    w.size = P.macro_dims.w;
+    w.lo = ivec3(0);
+    w.hi = P.macro_dims.xyz - 1;
+    w.base = cells.x * cells.y * cells.z;
+    w.stride = ivec3(1, P.macro_dims.x, P.macro_dims.x * P.macro_dims.y);
+}
+
+void set_cell_level(inout Walk w, ivec3 lo, ivec3 hi) {
+    ivec3 cells = P.dims.xyz - 1;
+    w.size = 1;
+    w.lo = lo;
+    w.hi = hi;
+    w.base = 0;
+    w.stride = ivec3(1, cells.x, cells.x * cells.y);
+}
 
 Walk start_walk(Ray r, float t_enter, float t_leave) {
     Walk w;
     vec3 p = r.origin + r.dir * t_enter;
     if (SKIPPING) {
-        w.size = P.macro_dims.w;
-        w.lo = ivec3(0);
-        w.hi = P.macro_dims.xyz - 1;
+        set_macro_level(w);
         w.pos = clamp(ivec3(floor(p / float(w.size))), w.lo, w.hi);
     } else {
-        w.size = 1;
-        w.lo = ivec3(0);
-        w.hi = P.dims.xyz - 2;
+        set_cell_level(w, ivec3(0), P.dims.xyz - 2);
         w.pos = clamp(ivec3(floor(p)), w.lo, w.hi);
     }
     w.macro = w.pos;
+    w.macro_next = vec3(INF);
     w.t_in = t_enter;
     w.t_limit = t_leave;
     w.t_out = t_enter;
@@ -95,11 +118,8 @@ bool advance(Ray r, vec3 inv_d, ivec3 stp, float t_leave, vec3 t_next, float t_o
     w.t_in = t_out;
     bool outside = any(lessThan(w.pos, w.lo)) || any(greaterThan(w.pos, w.hi)) || t_out >= w.t_limit;
     if (outside && SKIPPING && at_cell && w.t_limit < t_leave) {
-        w.size = P.macro_dims.w;
-        w.lo = ivec3(0);
-        w.hi = P.macro_dims.xyz - 1;
-        vec3 macro_next = next_crossings(r, inv_d, stp, w.macro, w.size);
-        w.pos = w.macro + stp * argmin_mask(macro_next);
+        set_macro_level(w);
+        w.pos = w.macro + stp * argmin_mask(w.macro_next);
         w.t_in = w.t_limit;
         w.t_limit = t_leave;
         outside = any(lessThan(w.pos, w.lo)) || any(greaterThan(w.pos, w.hi));
@@ -110,28 +130,26 @@ bool advance(Ray r, vec3 inv_d, ivec3 stp, float t_leave, vec3 t_next, float t_o
 // Steps to the next candidate cell: one whose range contains the iso value. False when
 // the ray leaves the volume first.
 bool next_candidate(Ray r, vec3 inv_d, ivec3 stp, float t_leave, inout Walk w, inout Stats st) {
-    float iso = iso_value();
     ivec3 cells = P.dims.xyz - 1;
-    int cell_count = cells.x * cells.y * cells.z;
     int guard = (cells.x + cells.y + cells.z) * 2 + 3 * (P.macro_dims.x + P.macro_dims.y + P.macro_dims.z) + 8;
     for (int i = 0; i < guard; ++i) {
         bool at_cell = w.size == 1;
         vec3 t_next = next_crossings(r, inv_d, stp, w.pos, w.size);
         float t_out = min(min(t_next.x, t_next.y), min(t_next.z, w.t_limit));
-        vec2 range;
+        bool holds;
         if (RANGE_TEST == RANGE_ENTRY_EXIT) {
             // The paper's test: values where the ray enters and leaves the cell.
             float fa = sample_hw(r.origin + r.dir * w.t_in);
             float fb = sample_hw(r.origin + r.dir * t_out);
-            range = at_cell ? vec2(min(fa, fb), max(fa, fb)) : stored_range(cell_count + w.pos.x + P.macro_dims.x * (w.pos.y + P.macro_dims.y * w.pos.z));
+            float iso = iso_value();
+            holds = at_cell ? min(fa, fb) <= iso && iso <= max(fa, fb) : stored_range_holds(w.base + w.pos.x + w.pos.y * w.stride.y + w.pos.z * w.stride.z);
         } else if (SKIPPING) {
-            int index = at_cell ? w.pos.x + cells.x * (w.pos.y + cells.y * w.pos.z)
-                                : cell_count + w.pos.x + P.macro_dims.x * (w.pos.y + P.macro_dims.y * w.pos.z);
-            range = stored_range(index);
+            holds = stored_range_holds(w.base + w.pos.x + w.pos.y * w.stride.y + w.pos.z * w.stride.z);
         } else {
-            range = corner_range(w.pos);
+            vec2 range = corner_range(w.pos);
+            holds = range.x <= iso_value() && iso_value() <= range.y;
         }
-        bool hit_range = t_out >= w.t_in && range.x <= iso && iso <= range.y;
+        bool hit_range = t_out >= w.t_in && holds;
         st.cells_visited += at_cell ? 1u : 0u;
         st.macro_steps += at_cell ? 0u : 1u;
         if (hit_range && at_cell) {
@@ -141,11 +159,11 @@ bool next_candidate(Ray r, vec3 inv_d, ivec3 stp, float t_leave, inout Walk w, i
         if (hit_range) {
             // Descend into the macrocell's cells.
             w.macro = w.pos;
-            w.lo = w.pos * w.size;
-            w.hi = min(w.lo + w.size - 1, P.dims.xyz - 2);
+            w.macro_next = t_next;
+            ivec3 lo = w.pos * w.size;
+            set_cell_level(w, lo, min(lo + w.size - 1, P.dims.xyz - 2));
             w.t_limit = t_out;
             w.pos = clamp(ivec3(floor(r.origin + r.dir * w.t_in)), w.lo, w.hi);
-            w.size = 1;
             continue;
         }
         if (!advance(r, inv_d, stp, t_leave, t_next, t_out, at_cell, w)) {

@@ -33,6 +33,8 @@ pub struct SweepConfig {
     pub accuracy: bool,
     /// Also render camera 0 once in counters mode.
     pub counters: bool,
+    /// Cells per macrocell edge; `None`: the renderer's choice for each volume.
+    pub macrocell: Option<u32>,
 }
 
 impl SweepConfig {
@@ -52,6 +54,7 @@ impl SweepConfig {
             data_dir: datasets::default_data_dir(),
             accuracy: true,
             counters: false,
+            macrocell: None,
         }
     }
 
@@ -107,6 +110,8 @@ pub struct Record {
     /// GPU time and size of the min/max macrocell build for this volume.
     pub minmax_ms: Option<f64>,
     pub macro_bytes: u64,
+    pub cell_range_bytes: u64,
+    pub macrocell_cells: u32,
     pub counters: Option<FrameCounters>,
 }
 
@@ -134,6 +139,9 @@ pub fn run(ctx: &Context, config: &SweepConfig, mut progress: impl FnMut(usize, 
     let mut done = 0;
     let mut records = Vec::new();
     let mut renderer = Renderer::new(ctx)?;
+    if let Some(cells) = config.macrocell {
+        renderer.set_macrocell_cells(Some(cells))?;
+    }
     let info = ctx.info().clone();
     for name in &config.datasets {
         let dataset = datasets::find(name)?;
@@ -210,6 +218,8 @@ pub fn run(ctx: &Context, config: &SweepConfig, mut progress: impl FnMut(usize, 
                         hit_miss_disagree: accuracy.as_ref().map(|a| a.hit_miss_disagree),
                         minmax_ms: stats.minmax_gpu_time.map(|d| d.as_secs_f64() * 1e3),
                         macro_bytes: stats.macro_bytes,
+                        cell_range_bytes: stats.cell_range_bytes,
+                        macrocell_cells: stats.macrocell_cells,
                         counters,
                     });
                     done += 1;

@@ -47,6 +47,9 @@ pub struct BenchArgs {
     /// Skip the float64 reference comparison.
     #[arg(long = "no-accuracy")]
     pub no_accuracy: bool,
+    /// Cells per macrocell edge (default: chosen per volume).
+    #[arg(long)]
+    pub macrocell: Option<u32>,
     /// Also record cells/samples per frame from the kernel's counters mode.
     #[arg(long)]
     pub counters: bool,
@@ -111,6 +114,7 @@ impl BenchArgs {
             c.accuracy = false;
         }
         c.counters = self.counters;
+        c.macrocell = self.macrocell;
         for &n in &c.bisections {
             RenderSettings { bisections: n, ..RenderSettings::default() }.validate()?;
         }

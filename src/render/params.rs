@@ -5,7 +5,7 @@ use super::camera::CameraBasis;
 use super::settings::{Light, RenderSettings};
 use crate::volume::GpuEncoding;
 
-pub(crate) const PARAMS_BYTES: u64 = 16 * 16;
+pub(crate) const PARAMS_BYTES: u64 = 17 * 16;
 
 #[derive(Default)]
 struct Std140(Vec<u8>);
@@ -56,7 +56,22 @@ pub(crate) fn encode(basis: &CameraBasis, s: &RenderSettings, v: &VolumeLayout, 
         .ivec4([i(v.macro_dims[0]), i(v.macro_dims[1]), i(v.macro_dims[2]), i(v.macro_size)])
         .ivec4([i(rect[2]), i(rect[3]), 0, 0])
         .vec4([traced[0][0] as f32, traced[0][1] as f32, traced[0][2] as f32, 0.0])
-        .vec4([traced[1][0] as f32, traced[1][1] as f32, traced[1][2] as f32, 0.0]);
+        .vec4([traced[1][0] as f32, traced[1][1] as f32, traced[1][2] as f32, 0.0])
+        .vec4([1.0 / v.dims[0] as f32, 1.0 / v.dims[1] as f32, 1.0 / v.dims[2] as f32, iso_16bit(v.encoding.to_gpu(f64::from(s.iso)))]);
     debug_assert_eq!(w.0.len() as u64, PARAMS_BYTES);
     w.0
+}
+
+/// The iso value in 16-bit units, as the packed range test compares it (f32, like the kernel).
+pub(crate) fn iso_16bit(iso_gpu: f32) -> f32 {
+    iso_gpu * 65535.0
+}
+
+/// Slack of the packed 16-bit range test: a little wider than exact, so it never rejects a
+/// range that the float comparison of the plain traversal would accept.
+pub(crate) const RANGE_SLACK_16BIT: f32 = 1e-3;
+
+/// The kernel's packed range test (glsl/traversal.glsl `stored_range_holds`), bit for bit.
+pub(crate) fn packed_range_holds(word: u32, iso16: f32) -> bool {
+    ((word & 0xffff) as f32) <= iso16 + RANGE_SLACK_16BIT && iso16 - RANGE_SLACK_16BIT <= ((word >> 16) as f32)
 }

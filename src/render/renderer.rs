@@ -21,8 +21,17 @@ use crate::vk::timer::GpuTimer;
 use crate::vk::Context;
 use crate::volume::Volume;
 
-/// Cells per macrocell edge of the empty-space-skipping grid.
+/// Cells per macrocell edge of the empty-space-skipping grid for large volumes.
 pub const MACROCELL_CELLS: u32 = 8;
+
+/// The macrocell edge (in cells) used for a volume of `dims` samples.
+pub fn macrocell_cells_for(dims: [u32; 3]) -> u32 {
+    if dims.iter().all(|&d| d <= 64) {
+        MACROCELL_CELLS / 2
+    } else {
+        MACROCELL_CELLS
+    }
+}
 const COUNTER_WORDS: u64 = 6;
 const RAYCAST_BINDINGS: [Binding; 7] = [
     Binding::Uniform,
@@ -45,6 +54,7 @@ pub struct VolumeStats {
     /// Bytes of the per-cell min/max buffer.
     pub cell_range_bytes: u64,
     pub macro_dims: [u32; 3],
+    pub macrocell_cells: u32,
     /// GPU time of the two min/max kernels (cells and macrocells).
     #[serde(serialize_with = "crate::render::serialize_ms")]
     pub minmax_gpu_time: Option<Duration>,
@@ -57,8 +67,8 @@ struct GpuVolume {
     image: Image3d,
     ranges: Buffer,
     packed16: bool,
-    /// Macrocell (min, max) in GPU units, decoded exactly as the kernel decodes them.
-    macro_ranges: Vec<[f32; 2]>,
+    /// The macrocell level as the kernel stores it (one word per entry when packed, else two).
+    macro_words: Vec<u32>,
     layout: VolumeLayout,
     stats: VolumeStats,
 }
@@ -105,7 +115,7 @@ pub struct Renderer {
     sampler: Sampler,
     descriptors_dirty: bool,
     timeout: Duration,
-    macrocell_cells: u32,
+    macrocell_cells: Option<u32>,
     ctx: Context,
 }
 
@@ -146,7 +156,7 @@ impl Renderer {
             sampler: Sampler::linear_clamp(device)?,
             descriptors_dirty: true,
             timeout: DEFAULT_TIMEOUT,
-            macrocell_cells: MACROCELL_CELLS,
+            macrocell_cells: None,
             ctx: ctx.clone(),
         })
     }
@@ -190,7 +200,7 @@ impl Renderer {
             volume.encode_into(z0 as usize * slice, out)
         })?;
 
-        let macro_size = self.macrocell_cells;
+        let macro_size = self.macrocell_cells.unwrap_or_else(|| macrocell_cells_for(volume.dims));
         let macro_dims = volume.dims.map(|d| (d - 1).div_ceil(macro_size));
         let cells = volume.dims.map(|d| d - 1);
         let count = |g: [u32; 3]| g.iter().map(|&c| u64::from(c)).product::<u64>();
@@ -236,32 +246,31 @@ impl Renderer {
         buffer_barrier(&self.ctx, cmd, &macro_readback, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
         self.commands.submit_and_wait(self.timeout)?;
         let minmax_gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
-        let words: Vec<u32> = macro_readback.mapped()[..(macro_count * entry_bytes) as usize]
+        let macro_words: Vec<u32> = macro_readback.mapped()[..(macro_count * entry_bytes) as usize]
             .chunks_exact(4)
             .map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
             .collect();
-        let macro_ranges: Vec<[f32; 2]> = if packed16 {
-            words.iter().map(|&v| [(v & 0xffff) as f32 / 65535.0, (v >> 16) as f32 / 65535.0]).collect()
-        } else {
-            words.chunks_exact(2).map(|w| [f32::from_bits(w[0]), f32::from_bits(w[1])]).collect()
-        };
         let stats = VolumeStats {
             image_bytes,
             macro_bytes: macro_count * entry_bytes,
             cell_range_bytes: cell_count * entry_bytes,
             macro_dims,
+            macrocell_cells: macro_size,
             minmax_gpu_time,
             upload_wall_time: started.elapsed(),
         };
         let layout = VolumeLayout { dims: volume.dims, spacing: volume.spacing, encoding, macro_dims, macro_size };
-        self.volume = Some(GpuVolume { image, ranges, packed16, macro_ranges, layout, stats });
+        self.volume = Some(GpuVolume { image, ranges, packed16, macro_words, layout, stats });
         Ok(stats)
     }
 
-    /// Cells per macrocell edge for the next `set_volume` (default [`MACROCELL_CELLS`]).
-    pub fn set_macrocell_cells(&mut self, cells: u32) -> Result<()> {
-        if !(1..=64).contains(&cells) {
-            return Err(invalid("macrocell size", format!("{cells} must be in 1..=64")));
+    /// Cells per macrocell edge for the next `set_volume`; `None` lets the renderer choose
+    /// from the volume's size ([`macrocell_cells_for`]).
+    pub fn set_macrocell_cells(&mut self, cells: Option<u32>) -> Result<()> {
+        if let Some(cells) = cells {
+            if !(2..=64).contains(&cells) {
+                return Err(invalid("macrocell size", format!("{cells} must be in 2..=64")));
+            }
         }
         self.macrocell_cells = cells;
         Ok(())
@@ -460,11 +469,21 @@ impl Renderer {
             return Some(whole);
         }
         let iso = volume.layout.encoding.to_gpu(f64::from(settings.iso));
+        let iso16 = params::iso_16bit(iso);
         let [mx, my, _] = volume.layout.macro_dims;
         let size = volume.layout.macro_size;
+        let holds = |index: usize| {
+            if volume.packed16 {
+                params::packed_range_holds(volume.macro_words[index], iso16)
+            } else {
+                let (lo, hi) = (f32::from_bits(volume.macro_words[2 * index]), f32::from_bits(volume.macro_words[2 * index + 1]));
+                lo <= iso && iso <= hi
+            }
+        };
+        let count = (volume.layout.macro_dims.iter().product::<u32>()) as usize;
         let mut bounds: Option<[[u32; 3]; 2]> = None;
-        for (index, range) in volume.macro_ranges.iter().enumerate() {
-            if !(range[0] <= iso && iso <= range[1]) {
+        for index in 0..count {
+            if !holds(index) {
                 continue;
             }
             let index = index as u32;
