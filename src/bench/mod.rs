@@ -35,6 +35,8 @@ pub struct SweepConfig {
     pub counters: bool,
     /// Cells per macrocell edge; `None`: the renderer's choice for each volume.
     pub macrocell: Option<u32>,
+    /// Workgroup shape of the ray-cast kernel.
+    pub workgroup: [u32; 2],
 }
 
 impl SweepConfig {
@@ -55,6 +57,7 @@ impl SweepConfig {
             accuracy: true,
             counters: false,
             macrocell: None,
+            workgroup: RenderSettings::default().workgroup,
         }
     }
 
@@ -82,7 +85,7 @@ impl SweepConfig {
 }
 
 /// One measured configuration.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Record {
     pub dataset: String,
     /// The paper dataset this built-in stood in for, when its file was absent.
@@ -110,7 +113,9 @@ pub struct Record {
     /// GPU time and size of the min/max macrocell build for this volume.
     pub minmax_ms: Option<f64>,
     pub macro_bytes: u64,
+    #[serde(default)]
     pub cell_range_bytes: u64,
+    #[serde(default)]
     pub macrocell_cells: u32,
     pub counters: Option<FrameCounters>,
 }
@@ -165,6 +170,7 @@ pub fn run(ctx: &Context, config: &SweepConfig, mut progress: impl FnMut(usize, 
                         bisections,
                         normals,
                         skipping,
+                        workgroup: config.workgroup,
                         ..RenderSettings::default()
                     };
                     let mut gpu = Vec::new();

@@ -8,12 +8,14 @@ use glam::Vec3;
 use super::parse_triple;
 use crate::render::{Camera, Light, Method, Normals, RangeTest, RenderSettings};
 use crate::volume::builtin::Builtin;
-use crate::volume::raw::{self, Endian};
-use crate::volume::{Volume, VoxelType};
+use crate::volume::raw::Endian;
+use crate::volume::stats::summarize;
+use crate::volume::{load_file, RawOptions, Volume, VoxelType};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct VolumeArgs {
-    /// A raw volume file (dims and type from --dims/--type or a NAME_XxYxZ_TYPE.raw name).
+    /// A volume file: .nrrd/.nhdr, .nii/.nii.gz, or raw (dims and type from --dims/--type
+    /// or a NAME_XxYxZ_TYPE.raw name).
     #[arg(long, conflicts_with = "builtin")]
     pub volume: Option<PathBuf>,
     /// Dimensions X,Y,Z of a raw file.
@@ -25,29 +27,36 @@ pub struct VolumeArgs {
     /// Byte order of a raw file: little or big.
     #[arg(long, default_value = "little")]
     pub endian: String,
-    /// Voxel spacing X,Y,Z.
-    #[arg(long, default_value = "1,1,1")]
-    pub spacing: String,
+    /// Voxel spacing X,Y,Z (default: the file's, or 1,1,1).
+    #[arg(long)]
+    pub spacing: Option<String>,
     /// A built-in volume: sphere, marschner-lobb, bucky, torus.
     #[arg(long)]
     pub builtin: Option<String>,
 }
 
 impl VolumeArgs {
+    pub fn raw_options(&self) -> Result<RawOptions> {
+        let endian = match self.endian.as_str() {
+            "little" => Endian::Little,
+            "big" => Endian::Big,
+            other => bail!("--endian '{other}': expected little or big"),
+        };
+        Ok(RawOptions {
+            dims: self.dims.as_deref().map(parse_dims).transpose()?,
+            voxel_type: self.voxel_type.as_deref().map(VoxelType::parse).transpose()?,
+            endian,
+            spacing: self.spacing.as_deref().map(parse_triple).transpose().context("--spacing")?,
+        })
+    }
+
     /// The volume and an iso value that suits it.
     pub fn load(&self) -> Result<(Volume, f32)> {
         if let Some(path) = &self.volume {
-            let dims = self.dims.as_deref().map(parse_dims).transpose()?;
-            let ty = self.voxel_type.as_deref().map(VoxelType::parse).transpose()?;
-            let endian = match self.endian.as_str() {
-                "little" => Endian::Little,
-                "big" => Endian::Big,
-                other => bail!("--endian '{other}': expected little or big"),
-            };
-            let spacing = parse_triple(&self.spacing).context("--spacing")?;
-            let volume = raw::load(path, dims, ty, endian, spacing)?;
-            let (lo, hi) = volume.value_range();
-            return Ok((volume, ((lo + hi) * 0.5) as f32));
+            let options = self.raw_options()?;
+            let volume = load_file(path, &options)?;
+            let iso = summarize(&volume, 16).suggested_iso as f32;
+            return Ok((volume, iso));
         }
         let builtin = Builtin::parse(self.builtin.as_deref().unwrap_or("bucky"))?;
         Ok((builtin.volume(), builtin.default_iso()))
@@ -129,6 +138,27 @@ pub struct ShadingArgs {
     /// Workgroup shape WxH of the ray-cast kernel.
     #[arg(long, default_value = "8x8")]
     pub workgroup: String,
+    /// Diffuse colour r,g,b in [0,1].
+    #[arg(long, default_value = "0.85,0.72,0.45")]
+    pub diffuse: String,
+    /// Specular colour r,g,b in [0,1].
+    #[arg(long, default_value = "0.35,0.35,0.35")]
+    pub specular: String,
+    /// Ambient fraction of the diffuse colour, in [0,1].
+    #[arg(long, default_value_t = 0.15)]
+    pub ambient: f32,
+    /// Phong shininess exponent.
+    #[arg(long, default_value_t = 32.0)]
+    pub shininess: f32,
+    /// Background r,g,b,a in [0,1].
+    #[arg(long, default_value = "0.08,0.09,0.11,1")]
+    pub background: String,
+    /// Finish Parker's bisection with a secant step.
+    #[arg(long = "secant-finish")]
+    pub secant_finish: bool,
+    /// Step of the central-difference normals, in voxels.
+    #[arg(long = "normal-step", default_value_t = 1.0)]
+    pub normal_step: f32,
     /// Image width in pixels.
     #[arg(long, default_value_t = 500)]
     pub width: u32,
@@ -160,6 +190,13 @@ impl ShadingArgs {
             tolerance: self.tolerance,
             light,
             workgroup: parse_pair(&self.workgroup).context("--workgroup")?,
+            diffuse: unit_colour(&parse_triple(&self.diffuse).context("--diffuse")?).context("--diffuse")?,
+            specular: unit_colour(&parse_triple(&self.specular).context("--specular")?).context("--specular")?,
+            ambient: self.ambient,
+            shininess: self.shininess,
+            background: parse_background(&self.background)?,
+            secant_finish: self.secant_finish,
+            normal_step: self.normal_step,
             ..RenderSettings::default()
         };
         settings.validate()?;
@@ -189,4 +226,20 @@ pub fn parse_pair(text: &str) -> Result<[u32; 2]> {
     let a: u32 = a.trim().parse().with_context(|| format!("'{text}': expected WxH"))?;
     let b: u32 = b.trim().parse().with_context(|| format!("'{text}': expected WxH"))?;
     Ok([a, b])
+}
+
+fn unit_colour(c: &[f32; 3]) -> Result<[f32; 3]> {
+    if c.iter().any(|v| !(0.0..=1.0).contains(v)) {
+        bail!("colour {c:?} must have components in [0, 1]");
+    }
+    Ok(*c)
+}
+
+fn parse_background(text: &str) -> Result<[f32; 4]> {
+    let parts: Vec<f32> = text.split(',').map(|p| p.trim().parse::<f32>()).collect::<std::result::Result<_, _>>().with_context(|| format!("--background '{text}' is not r,g,b,a"))?;
+    let rgba: [f32; 4] = parts.try_into().map_err(|_| anyhow::anyhow!("--background '{text}' needs four numbers r,g,b,a"))?;
+    if rgba.iter().any(|v| !(0.0..=1.0).contains(v)) {
+        bail!("--background {rgba:?} must have components in [0, 1]");
+    }
+    Ok(rgba)
 }

@@ -47,6 +47,9 @@ pub struct BenchArgs {
     /// Skip the float64 reference comparison.
     #[arg(long = "no-accuracy")]
     pub no_accuracy: bool,
+    /// Workgroup shape WxH of the ray-cast kernel.
+    #[arg(long, default_value = "8x8")]
+    pub workgroup: String,
     /// Cells per macrocell edge (default: chosen per volume).
     #[arg(long)]
     pub macrocell: Option<u32>,
@@ -65,6 +68,9 @@ pub struct BenchArgs {
     /// Error against time as PNG (needs accuracy).
     #[arg(long = "plot-error")]
     pub plot_error: Option<PathBuf>,
+    /// Report (table, plots, files) from an earlier run's JSON instead of measuring.
+    #[arg(long = "from-json")]
+    pub from_json: Option<PathBuf>,
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
@@ -115,6 +121,7 @@ impl BenchArgs {
         }
         c.counters = self.counters;
         c.macrocell = self.macrocell;
+        c.workgroup = super::args::parse_pair(&self.workgroup).context("--workgroup")?;
         for &n in &c.bisections {
             RenderSettings { bisections: n, ..RenderSettings::default() }.validate()?;
         }
@@ -125,16 +132,25 @@ impl BenchArgs {
 pub fn bench(args: BenchArgs) -> Result<()> {
     let outputs: Vec<PathBuf> = [&args.json, &args.csv, &args.markdown, &args.plot, &args.plot_error].into_iter().flatten().cloned().collect();
     OutputPolicy { force: args.force }.check(&outputs)?;
-    let config = args.config()?;
-    let ctx = Context::new(&ContextOptions::from_env())?;
-    eprintln!("benchmarking on {}", ctx.info().describe());
-    let bar = ProgressBar::new(config.total_configs() as u64);
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed_precise} {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
-    let records = bench::run(&ctx, &config, |done, _, label| {
-        bar.set_position(done as u64);
-        bar.set_message(label.to_string());
-    })?;
-    bar.finish_and_clear();
+    let records: Vec<bench::Record> = match &args.from_json {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            serde_json::from_str(&text).with_context(|| format!("{} is not a benchmark JSON", path.display()))?
+        }
+        None => {
+            let config = args.config()?;
+            let ctx = Context::new(&ContextOptions::from_env())?;
+            eprintln!("benchmarking on {}", ctx.info().describe());
+            let bar = ProgressBar::new(config.total_configs() as u64);
+            bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed_precise} {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+            let records = bench::run(&ctx, &config, |done, _, label| {
+                bar.set_position(done as u64);
+                bar.set_message(label.to_string());
+            })?;
+            bar.finish_and_clear();
+            records
+        }
+    };
     print!("{}", report::table(&records, false));
     print!("{}", report::parker_vs_neubauer(&records));
     if let Some(path) = &args.json {
@@ -147,7 +163,7 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         let text = format!("{}\n```\n{}```\n", report::table(&records, true), report::parker_vs_neubauer(&records));
         write_atomically(path, |p| Ok(std::fs::write(p, text)?))?;
     }
-    let device = ctx.info().name.clone();
+    let device = records.first().map(|r| r.device.clone()).unwrap_or_default();
     if let Some(path) = &args.plot {
         write_atomically(path, |p| Ok(plot::figure4(&records, p, &format!("Frames per second vs bisections, 500x500, {device}"))?))?;
     }

@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand};
 pub use args::{CameraArgs, ShadingArgs, VolumeArgs};
 pub use output::{write_atomically, OutputPolicy};
 
-use crate::render::Renderer;
+use crate::render::{Camera, Renderer};
 use crate::vk::{list_devices, Context, ContextOptions};
 
 #[derive(Parser, Debug)]
@@ -33,6 +33,9 @@ pub enum Command {
     /// GPU time across datasets, methods and bisection counts (the paper's Table I / Figure 4).
     #[command(after_help = "Example:\n  isocast bench --quick --plot fig4.png --json lavapipe.json")]
     Bench(bench::BenchArgs),
+    /// Describe a volume file: dims, type, spacing, value range, histogram, a suggested iso.
+    #[command(after_help = "Example:\n  isocast info ../shared/datasets/bonsai_256x256x256_uint8.raw")]
+    Info(InfoArgs),
     /// List the Vulkan devices (ISOCAST_DEVICE=<index|name> picks one).
     #[command(after_help = "Example:\n  isocast devices")]
     Devices,
@@ -46,12 +49,18 @@ pub struct RenderArgs {
     pub camera: CameraArgs,
     #[command(flatten)]
     pub shading: ShadingArgs,
-    /// Output PNG.
+    /// Output PNG (with --orbit, frames go to OUT_0000.png, OUT_0001.png, …).
     #[arg(long, default_value = "isocast.png")]
     pub out: PathBuf,
-    /// Also write the per-pixel hit distance as an HxW float32 .npy (+inf = miss).
+    /// Also write the per-pixel hit distance: HxW float32 .npy, or .exr (+inf = miss).
     #[arg(long)]
     pub depth: Option<PathBuf>,
+    /// Also write the unit gradient direction per pixel as an HxWx3 float32 .npy.
+    #[arg(long = "normals-out")]
+    pub normals_out: Option<PathBuf>,
+    /// Render N frames of a turntable around the volume instead of one view.
+    #[arg(long)]
+    pub orbit: Option<u32>,
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
@@ -60,13 +69,65 @@ pub struct RenderArgs {
     pub json: bool,
 }
 
+/// `OUT.png` → `OUT_0007.png`.
+fn numbered(path: &std::path::Path, index: u32) -> PathBuf {
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("frame");
+    let ext = path.extension().and_then(|s| s.to_str()).unwrap_or("png");
+    path.with_file_name(format!("{stem}_{index:04}.{ext}"))
+}
+
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render(args),
         Command::Devices => devices(),
+        Command::Info(args) => info(args),
         Command::Accuracy(args) => bench::accuracy(args),
         Command::Bench(args) => bench::bench(args),
     }
+}
+
+#[derive(clap::Args, Debug)]
+pub struct InfoArgs {
+    /// The volume file.
+    pub file: PathBuf,
+    #[arg(long)]
+    pub dims: Option<String>,
+    #[arg(long = "type")]
+    pub voxel_type: Option<String>,
+    #[arg(long, default_value = "little")]
+    pub endian: String,
+    #[arg(long)]
+    pub spacing: Option<String>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn info(args: InfoArgs) -> Result<()> {
+    let volume_args = VolumeArgs { volume: Some(args.file.clone()), dims: args.dims, voxel_type: args.voxel_type, endian: args.endian, spacing: args.spacing, builtin: None };
+    let volume = crate::volume::load_file(&args.file, &volume_args.raw_options()?)?;
+    let summary = crate::volume::stats::summarize(&volume, 16);
+    if args.json {
+        let record = serde_json::json!({
+            "file": args.file, "dims": volume.dims, "type": volume.voxel_type().name(), "spacing": volume.spacing,
+            "min": summary.min, "max": summary.max, "histogram": summary.histogram, "suggested_iso": summary.suggested_iso,
+        });
+        println!("{}", serde_json::to_string_pretty(&record)?);
+        return Ok(());
+    }
+    println!("{}", args.file.display());
+    println!("  dims     {} x {} x {} ({} samples)", volume.dims[0], volume.dims[1], volume.dims[2], volume.sample_count());
+    println!("  type     {}", volume.voxel_type().name());
+    println!("  spacing  {} {} {}", volume.spacing[0], volume.spacing[1], volume.spacing[2]);
+    println!("  range    [{}, {}]", summary.min, summary.max);
+    let peak = summary.histogram.iter().copied().max().unwrap_or(1).max(1);
+    let bin = (summary.max - summary.min) / summary.histogram.len() as f64;
+    for (i, &c) in summary.histogram.iter().enumerate() {
+        let bar = "#".repeat(((c as f64 / peak as f64) * 40.0).ceil() as usize);
+        println!("  {:>12.2} {:>10} {bar}", summary.min + bin * i as f64, c);
+    }
+    println!("  suggested iso {:.2} (Otsu threshold)", summary.suggested_iso);
+    Ok(())
 }
 
 fn devices() -> Result<()> {
@@ -89,56 +150,110 @@ fn devices() -> Result<()> {
 
 fn render(args: RenderArgs) -> Result<()> {
     let policy = OutputPolicy { force: args.force };
-    let mut outputs = vec![args.out.clone()];
-    outputs.extend(args.depth.clone());
+    let frames = args.orbit.unwrap_or(1);
+    if args.orbit == Some(0) {
+        bail!("--orbit needs at least 1 frame");
+    }
+    let name = |path: &PathBuf, i: u32| if args.orbit.is_some() { numbered(path, i) } else { path.clone() };
+    let mut outputs = Vec::new();
+    for i in 0..frames {
+        outputs.push(name(&args.out, i));
+        outputs.extend(args.depth.as_ref().map(|p| name(p, i)));
+        outputs.extend(args.normals_out.as_ref().map(|p| name(p, i)));
+    }
+    for path in outputs.iter().filter_map(|p| p.extension()) {
+        let ext = path.to_string_lossy().to_ascii_lowercase();
+        if !matches!(ext.as_str(), "png" | "npy" | "exr") {
+            bail!("output extension .{ext} is not supported (png for images, npy or exr for depth, npy for normals)");
+        }
+    }
     policy.check(&outputs)?;
     let (volume, default_iso) = args.volume.load()?;
-    let settings = args.shading.settings(default_iso)?;
+    let mut settings = args.shading.settings(default_iso)?;
+    settings.output_normals = args.normals_out.is_some();
     let camera = args.camera.camera(volume.extent())?;
     let ctx = Context::new(&ContextOptions::from_env())?;
     let mut renderer = Renderer::new(&ctx)?;
     renderer.set_volume(&volume).with_context(|| format!("uploading {}", volume.name))?;
     args::warn_if_iso_outside(&volume, settings.iso);
-    let frame = renderer.render(&camera, &settings)?;
-    write_atomically(&args.out, |path| Ok(frame.save_png(path)?))?;
-    if let Some(depth) = &args.depth {
-        write_atomically(depth, |path| Ok(frame.save_depth_npy(path)?))?;
+    let interrupted = output::interrupt_flag();
+    let bar = (frames > 1).then(|| indicatif::ProgressBar::new(u64::from(frames)));
+    let mut records = Vec::new();
+    for i in 0..frames {
+        if interrupted.load(std::sync::atomic::Ordering::SeqCst) {
+            bail!("interrupted after {i} of {frames} frames (every file written is complete)");
+        }
+        let view = match args.orbit {
+            // Turn the eye around the look-at point about the up axis.
+            Some(n) => {
+                let angle = 2.0 * std::f32::consts::PI * i as f32 / n as f32;
+                let axis = camera.up.normalize();
+                let rotation = glam::Quat::from_axis_angle(axis, angle);
+                Camera { eye: camera.look_at + rotation * (camera.eye - camera.look_at), ..camera }
+            }
+            None => camera,
+        };
+        let frame = renderer.render(&view, &settings)?;
+        let out = name(&args.out, i);
+        write_atomically(&out, |path| Ok(frame.save_png(path)?))?;
+        if let Some(depth) = &args.depth {
+            let path = name(depth, i);
+            let exr = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+            write_atomically(&path, |p| Ok(if exr { frame.save_depth_exr(p)? } else { frame.save_depth_npy(p)? }))?;
+        }
+        if let Some(normals) = &args.normals_out {
+            write_atomically(&name(normals, i), |p| Ok(frame.save_normals_npy(p)?))?;
+        }
+        records.push(serde_json::json!({
+            "out": out,
+            "gpu_ms": frame.gpu_time.map(|d| d.as_secs_f64() * 1e3),
+            "wall_ms": frame.wall_time.as_secs_f64() * 1e3,
+            "hits": frame.hit_count(),
+            "eye": view.eye.to_array(),
+        }));
+        if let Some(bar) = &bar {
+            bar.inc(1);
+        }
+        if !args.json {
+            match frame.gpu_time {
+                Some(d) => eprintln!(
+                    "wrote {} ({}x{}, {} hits) — GPU {:.2} ms on {}",
+                    out.display(),
+                    frame.width,
+                    frame.height,
+                    frame.hit_count(),
+                    d.as_secs_f64() * 1e3,
+                    ctx.info().describe()
+                ),
+                None => eprintln!("wrote {} — no GPU timestamps on {}", out.display(), ctx.info().describe()),
+            }
+        }
+        if frame.hit_count() == 0 {
+            eprintln!("warning: no ray hit the surface at iso {}", settings.iso);
+        }
     }
-    let gpu_ms = frame.gpu_time.map(|d| d.as_secs_f64() * 1e3);
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
     if args.json {
         let record = serde_json::json!({
             "volume": volume.name,
             "dims": volume.dims,
+            "spacing": volume.spacing,
             "iso": settings.iso,
             "method": settings.method,
             "bisections": settings.bisections,
             "normals": settings.normals,
+            "range_test": settings.range_test,
             "skipping": settings.skipping,
             "width": settings.width,
             "height": settings.height,
-            "gpu_ms": gpu_ms,
-            "wall_ms": frame.wall_time.as_secs_f64() * 1e3,
-            "hits": frame.hit_count(),
+            "fov": camera.fov_y_deg,
             "device": ctx.info().name,
             "driver": ctx.info().driver,
-            "out": args.out,
+            "frames": records,
         });
         println!("{}", serde_json::to_string_pretty(&record)?);
-    } else {
-        match gpu_ms {
-            Some(ms) => eprintln!(
-                "wrote {} ({}x{}, {} hits) — GPU {ms:.2} ms on {}",
-                args.out.display(),
-                frame.width,
-                frame.height,
-                frame.hit_count(),
-                ctx.info().describe()
-            ),
-            None => eprintln!("wrote {} — no GPU timestamps on {}", args.out.display(), ctx.info().describe()),
-        }
-    }
-    if frame.hit_count() == 0 && settings.iso.is_finite() {
-        log::warn!("no ray hit the surface at iso {}", settings.iso);
     }
     Ok(())
 }

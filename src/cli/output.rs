@@ -31,11 +31,32 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) ->
     let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("tmp");
     // Keep the extension last: the image crate picks the encoder from it.
     let temp = path.with_file_name(format!(".{name}.{}.partial.{extension}", std::process::id()));
+    let interrupted = interrupt_flag();
     let result = write(&temp).and_then(|()| {
+        if interrupted.load(std::sync::atomic::Ordering::SeqCst) {
+            bail!("interrupted: {} was not written", path.display());
+        }
         std::fs::rename(&temp, path).with_context(|| format!("moving {} into place", path.display()))
     });
     if result.is_err() {
         let _ = std::fs::remove_file(&temp);
     }
     result
+}
+
+/// A flag set by SIGINT/SIGTERM. The first call installs the handler; long commands check
+/// the flag between frames, so an interrupt never leaves a half-written file.
+pub fn interrupt_flag() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, OnceLock};
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let handler_flag = flag.clone();
+        if let Err(e) = ctrlc::set_handler(move || handler_flag.store(true, Ordering::SeqCst)) {
+            log::warn!("cannot install the interrupt handler: {e}");
+        }
+        flag
+    })
+    .clone()
 }

@@ -7,7 +7,7 @@ use std::time::Duration;
 use crate::error::{Error, Result};
 
 /// Totals from the kernel's counters mode.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct FrameCounters {
     pub rays: u64,
     /// Cells the traversal entered.
@@ -57,6 +57,14 @@ impl Frame {
         let normals = self.normals.as_ref().ok_or_else(|| crate::error::invalid("normals output", "the frame was rendered without output_normals"))?;
         let flat: Vec<f32> = normals.iter().flatten().copied().collect();
         write_npy(path, &flat, &[self.height as usize, self.width as usize, 3])
+    }
+
+    /// Writes the depth as a one-channel float32 OpenEXR image (+inf for misses).
+    pub fn save_depth_exr(&self, path: &Path) -> Result<()> {
+        // EXR through the image crate takes RGB(A) f32; store depth in every channel.
+        let rgb: Vec<f32> = self.depth.iter().flat_map(|&d| [d, d, d]).collect();
+        let buffer = image::Rgb32FImage::from_raw(self.width, self.height, rgb).ok_or_else(|| crate::error::invalid("depth image", "size mismatch"))?;
+        buffer.save_with_format(path, image::ImageFormat::OpenExr).map_err(|e| Error::Io { context: format!("writing {}", path.display()), source: std::io::Error::other(e) })
     }
 
     /// Writes the depth as an H×W float32 NumPy array.

@@ -9,7 +9,7 @@ pub mod settings;
 
 pub use camera::{Camera, CameraBasis};
 pub use frame::{Frame, FrameCounters};
-pub use renderer::{macrocell_cells_for, Renderer, VolumeStats, MACROCELL_CELLS};
+pub use renderer::{macrocell_cells_for, HostTarget, Renderer, VolumeStats, MACROCELL_CELLS};
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 
 pub(crate) fn serialize_ms<S: serde::Serializer>(d: &Option<std::time::Duration>, s: S) -> Result<S::Ok, S::Error> {

@@ -19,7 +19,7 @@ use crate::vk::image::{image_barrier, Image2d, Image3d, Sampler};
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
 use crate::vk::timer::GpuTimer;
 use crate::vk::Context;
-use crate::volume::Volume;
+use crate::volume::{GpuEncoding, Volume};
 
 /// Cells per macrocell edge of the empty-space-skipping grid for large volumes.
 pub const MACROCELL_CELLS: u32 = 8;
@@ -63,14 +63,59 @@ pub struct VolumeStats {
     pub upload_wall_time: Duration,
 }
 
+/// The volume's 3D image: uploaded by isocast, or the host's own.
+enum VolumeImage {
+    Owned(Image3d),
+    Host(vk::ImageView),
+}
+
+impl VolumeImage {
+    fn view(&self) -> vk::ImageView {
+        match self {
+            VolumeImage::Owned(image) => image.view(),
+            VolumeImage::Host(view) => *view,
+        }
+    }
+}
+
 struct GpuVolume {
-    image: Image3d,
+    image: VolumeImage,
     ranges: Buffer,
     packed16: bool,
     /// The macrocell level as the kernel stores it (one word per entry when packed, else two).
     macro_words: Vec<u32>,
     layout: VolumeLayout,
     stats: VolumeStats,
+}
+
+/// One frame's dispatch, worked out by `plan`.
+struct Plan {
+    params: Vec<u8>,
+    variant: Variant,
+    groups: [u32; 3],
+    /// Only the box's rectangle is dispatched.
+    clipped: bool,
+}
+
+/// Host-owned storage images that [`Renderer::record`] writes.
+#[derive(Clone, Copy, Debug)]
+pub struct HostTarget {
+    /// View of an `R8G8B8A8_UNORM` storage image: the shaded colour.
+    pub color: vk::ImageView,
+    /// View of an `R32_SFLOAT` storage image: distance to the hit, `+inf` for a miss.
+    pub depth: vk::ImageView,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// What the renderer keeps for recording into host command buffers: its own descriptor
+/// set, parameters and timer, so the standalone path can run in between.
+struct HostRecording {
+    set: DescriptorSet,
+    params: Buffer,
+    timer: Option<GpuTimer>,
+    placeholder_normals: Image2d,
+    timed: bool,
 }
 
 struct Targets {
@@ -101,6 +146,7 @@ pub struct Renderer {
     // Declared first so it drops first: waiting for in-flight work before anything it uses.
     commands: Commands,
     timer: Option<GpuTimer>,
+    host: HostRecording,
     set: DescriptorSet,
     ranges_set: DescriptorSet,
     pipelines: HashMap<Variant, ComputePipeline>,
@@ -133,9 +179,29 @@ impl Renderer {
                 None
             }
         };
+        let host = HostRecording {
+            set: DescriptorSet::new(device, &layout)?,
+            params: Buffer::new(device, "host params", PARAMS_BYTES, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu)?,
+            timer: GpuTimer::new(device).ok(),
+            placeholder_normals: Image2d::new_storage(device, "unused normals", 1, 1, vk::Format::R32G32B32A32_SFLOAT)?,
+            timed: false,
+        };
+        let mut commands = Commands::new(device)?;
+        let cmd = commands.begin()?;
+        image_barrier(
+            device,
+            cmd,
+            host.placeholder_normals.raw(),
+            vk::ImageLayout::UNDEFINED,
+            vk::ImageLayout::GENERAL,
+            (vk::PipelineStageFlags::TOP_OF_PIPE, vk::AccessFlags::empty()),
+            (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+        );
+        commands.submit_and_wait(DEFAULT_TIMEOUT)?;
         Ok(Self {
-            commands: Commands::new(device)?,
+            commands,
             timer,
+            host,
             set: DescriptorSet::new(device, &layout)?,
             ranges_set: DescriptorSet::new(device, &ranges_layout)?,
             pipelines: HashMap::new(),
@@ -199,14 +265,50 @@ impl Renderer {
         image.upload(&mut self.commands, encoding.texel_bytes, self.timeout, |z0, _z1, out| {
             volume.encode_into(z0 as usize * slice, out)
         })?;
+        self.build_structure(VolumeImage::Owned(image), volume.dims, volume.spacing, encoding, image_bytes, started)
+    }
 
-        let macro_size = self.macrocell_cells.unwrap_or_else(|| macrocell_cells_for(volume.dims));
-        let macro_dims = volume.dims.map(|d| (d - 1).div_ceil(macro_size));
-        let cells = volume.dims.map(|d| d - 1);
+    /// Uses the host's own 3D image as the volume instead of uploading one, and builds
+    /// the min/max structure from it. `encoding` says how its texels map to data units
+    /// (`gpu = scale · value + offset`, as [`GpuEncoding`] for isocast's own uploads).
+    ///
+    /// # Safety
+    /// - `view` is a 3D view of an image of this context's device with `dims` texels,
+    ///   `SAMPLED` usage and a format that supports linear filtering, equal to
+    ///   `encoding.format`; the image is in `SHADER_READ_ONLY_OPTIMAL` layout, with its
+    ///   writes made visible to compute-shader reads, whenever isocast's work runs.
+    /// - The view outlives the renderer's use of it (until the next `set_volume*` or drop).
+    pub unsafe fn set_volume_image(&mut self, view: vk::ImageView, dims: [u32; 3], spacing: [f32; 3], encoding: GpuEncoding) -> Result<VolumeStats> {
+        let started = Instant::now();
+        if dims.iter().any(|&d| d < 2) {
+            return Err(Error::BadVolume(format!("{dims:?} needs at least 2 samples along every axis")));
+        }
+        if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
+            return Err(Error::BadVolume(format!("spacing {spacing:?} must be positive and finite")));
+        }
+        self.commands.wait(self.timeout)?;
+        self.volume = None;
+        self.descriptors_dirty = true;
+        self.build_structure(VolumeImage::Host(view), dims, spacing, encoding, 0, started)
+    }
+
+    fn build_structure(
+        &mut self,
+        image: VolumeImage,
+        dims: [u32; 3],
+        spacing: [f32; 3],
+        encoding: GpuEncoding,
+        image_bytes: u64,
+        started: Instant,
+    ) -> Result<VolumeStats> {
+        let device = self.ctx.device.clone();
+        let macro_size = self.macrocell_cells.unwrap_or_else(|| macrocell_cells_for(dims));
+        let macro_dims = dims.map(|d| (d - 1).div_ceil(macro_size));
+        let cells = dims.map(|d| d - 1);
         let count = |g: [u32; 3]| g.iter().map(|&c| u64::from(c)).product::<u64>();
         let (cell_count, macro_count) = (count(cells), count(macro_dims));
         // 16-bit data packs min | max into one word per entry; f32 data takes two.
-        let packed16 = encoding.texel_bytes == 2;
+        let packed16 = encoding.format == vk::Format::R16_UNORM;
         let entry_bytes = if packed16 { 4 } else { 8 };
         let range_bytes = (cell_count + macro_count) * entry_bytes;
         let max_range = u64::from(device.info.max_storage_buffer_range);
@@ -221,7 +323,7 @@ impl Renderer {
             timer.record_start(cmd);
         }
         for (grid, size, first) in [(cells, 1, 0), (macro_dims, macro_size, cell_count as u32)] {
-            let words = [volume.dims[0], volume.dims[1], volume.dims[2], 0, grid[0], grid[1], grid[2], size, first];
+            let words = [dims[0], dims[1], dims[2], 0, grid[0], grid[1], grid[2], size, first];
             let push: Vec<u8> = words.iter().flat_map(|w| w.to_ne_bytes()).collect();
             kernel.record_dispatch(cmd, &self.ranges_layout, &self.ranges_set, &push, grid.map(|d| d.div_ceil(4)));
             // The two levels write disjoint entries; the barrier also orders them before the reads.
@@ -246,10 +348,7 @@ impl Renderer {
         buffer_barrier(&self.ctx, cmd, &macro_readback, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
         self.commands.submit_and_wait(self.timeout)?;
         let minmax_gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
-        let macro_words: Vec<u32> = macro_readback.mapped()[..(macro_count * entry_bytes) as usize]
-            .chunks_exact(4)
-            .map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-            .collect();
+        let macro_words = read_u32s(&macro_readback.mapped()[..(macro_count * entry_bytes) as usize]);
         let stats = VolumeStats {
             image_bytes,
             macro_bytes: macro_count * entry_bytes,
@@ -259,7 +358,7 @@ impl Renderer {
             minmax_gpu_time,
             upload_wall_time: started.elapsed(),
         };
-        let layout = VolumeLayout { dims: volume.dims, spacing: volume.spacing, encoding, macro_dims, macro_size };
+        let layout = VolumeLayout { dims, spacing, encoding, macro_dims, macro_size };
         self.volume = Some(GpuVolume { image, ranges, packed16, macro_words, layout, stats });
         Ok(stats)
     }
@@ -331,34 +430,62 @@ impl Renderer {
         Ok(variant)
     }
 
-    /// Renders one frame and reads it back.
-    pub fn render(&mut self, camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
+    /// Checks the inputs and works out one frame's dispatch. `clip` allows dispatching
+    /// only the box's rectangle (the caller then clears the rest).
+    fn plan(&mut self, camera: &Camera, settings: &RenderSettings, clip: bool) -> Result<Plan> {
         settings.validate()?;
         let basis = camera.basis(settings.width, settings.height)?;
         let layout = self.volume.as_ref().map(|v| v.layout).ok_or_else(|| invalid("renderer", "no volume: call set_volume first"))?;
         let traced = self.traced_box(settings);
-        let rect = match traced {
-            Some([lo, hi]) => {
+        let full = [0, 0, settings.width, settings.height];
+        let rect = match (clip, traced) {
+            (false, _) => full,
+            (true, Some([lo, hi])) => {
                 let spacing = glam::DVec3::from(layout.spacing.map(f64::from));
                 let corner = |c: [u32; 3]| glam::DVec3::from(c.map(f64::from)) * spacing;
                 basis.box_rectangle(corner(lo), corner(hi))
             }
-            None => [0, 0, 0, 0],
+            (true, None) => [0, 0, 0, 0],
         };
+        // An empty box (no macrocell holds the iso value) is traced as a degenerate one.
         let traced = traced.unwrap_or([[0; 3]; 2]);
-        let full = rect == [0, 0, settings.width, settings.height];
         let groups = [(rect[2] - rect[0]).div_ceil(settings.workgroup[0]), (rect[3] - rect[1]).div_ceil(settings.workgroup[1]), 1];
         let max_groups = self.ctx.info().max_compute_work_group_count;
         if groups[0] > max_groups[0] || groups[1] > max_groups[1] {
-            return Err(Error::OverLimit { what: "workgroups per dispatch".into(), value: groups[0].max(groups[1]).into(), limit: max_groups[0].min(max_groups[1]).into() });
+            return Err(Error::OverLimit {
+                what: "workgroups per dispatch".into(),
+                value: groups[0].max(groups[1]).into(),
+                limit: max_groups[0].min(max_groups[1]).into(),
+            });
         }
+        let variant = self.ensure_pipeline(settings)?;
+        Ok(Plan { params: params::encode(&basis, settings, &layout, rect, traced), variant, groups, clipped: rect != full })
+    }
+
+    /// Records the ray-cast dispatch between its timestamps: the one implementation
+    /// behind [`render`](Self::render) and [`record`](Self::record).
+    fn record_raycast(&self, cmd: vk::CommandBuffer, set: &DescriptorSet, timer: Option<&GpuTimer>, plan: &Plan, before_dispatch: impl FnOnce()) {
+        if let Some(timer) = timer {
+            timer.record_start(cmd);
+        }
+        before_dispatch();
+        if plan.groups[0] > 0 && plan.groups[1] > 0 {
+            self.pipelines[&plan.variant].record_dispatch(cmd, &self.layout, set, &[], plan.groups);
+        }
+        if let Some(timer) = timer {
+            timer.record_end(cmd);
+        }
+    }
+
+    /// Renders one frame and reads it back.
+    pub fn render(&mut self, camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
+        let plan = self.plan(camera, settings, true)?;
         self.ensure_targets(settings.width, settings.height)?;
         self.commands.wait(self.timeout)?;
         if self.descriptors_dirty {
             self.write_descriptors();
         }
-        self.params.write(&params::encode(&basis, settings, &layout, rect, traced));
-        let variant = self.ensure_pipeline(settings)?;
+        self.params.write(&plan.params);
 
         let device = self.ctx.device.clone();
         let targets = self.targets.as_ref().expect("targets ensured above");
@@ -379,35 +506,27 @@ impl Renderer {
             crate::vk::buffer::record_fill_zero(&device, cmd, &self.counters);
             buffer_barrier(&self.ctx, cmd, &self.counters, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE));
         }
-        let pipeline = &self.pipelines[&variant];
-        if let Some(timer) = &self.timer {
-            timer.record_start(cmd);
-        }
-        if !full {
-            // Pixels outside the box's rectangle are background: clear, then dispatch the rest.
-            targets.color.record_clear(cmd, settings.background);
-            targets.depth.record_clear(cmd, [f32::INFINITY; 4]);
-            if settings.output_normals {
-                targets.normal.record_clear(cmd, [0.0; 4]);
+        self.record_raycast(cmd, &self.set, self.timer.as_ref(), &plan, || {
+            if plan.clipped {
+                // Pixels outside the box's rectangle are background: clear, then dispatch the rest.
+                targets.color.record_clear(cmd, settings.background);
+                targets.depth.record_clear(cmd, [f32::INFINITY; 4]);
+                if settings.output_normals {
+                    targets.normal.record_clear(cmd, [0.0; 4]);
+                }
+                for image in [&targets.color, &targets.depth, &targets.normal] {
+                    image_barrier(
+                        &device,
+                        cmd,
+                        image.raw(),
+                        vk::ImageLayout::GENERAL,
+                        vk::ImageLayout::GENERAL,
+                        (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+                        (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                    );
+                }
             }
-            for image in [&targets.color, &targets.depth, &targets.normal] {
-                image_barrier(
-                    &device,
-                    cmd,
-                    image.raw(),
-                    vk::ImageLayout::GENERAL,
-                    vk::ImageLayout::GENERAL,
-                    (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
-                );
-            }
-        }
-        if groups[0] > 0 && groups[1] > 0 {
-            pipeline.record_dispatch(cmd, &self.layout, &self.set, &[], groups);
-        }
-        if let Some(timer) = &self.timer {
-            timer.record_end(cmd);
-        }
+        });
         let written: &[&Image2d] = if settings.output_normals { &[&targets.color, &targets.depth, &targets.normal] } else { &[&targets.color, &targets.depth] };
         for image in written {
             image_barrier(
@@ -435,26 +554,75 @@ impl Renderer {
         self.commands.submit_and_wait(self.timeout)?;
         let wall_time = submitted.elapsed();
         let gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
-        let targets = self.targets.as_ref().expect("targets ensured above");
-        let rgba = targets.color_readback.mapped()[..(settings.width * settings.height * 4) as usize].to_vec();
-        let depth = targets.depth_readback.mapped()[..(settings.width * settings.height * 4) as usize]
-            .chunks_exact(4)
-            .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-            .collect();
+        let pixels = (settings.width * settings.height) as usize;
+        let rgba = targets.color_readback.mapped()[..pixels * 4].to_vec();
+        let depth = read_f32s(&targets.depth_readback.mapped()[..pixels * 4]);
         let counters = settings.counters.then(|| {
-            let words: Vec<u64> = self.counters.mapped()[..(COUNTER_WORDS * 4) as usize]
-                .chunks_exact(4)
-                .map(|b| u64::from(u32::from_ne_bytes([b[0], b[1], b[2], b[3]])))
-                .collect();
+            let words: Vec<u64> = read_u32s(&self.counters.mapped()[..(COUNTER_WORDS * 4) as usize]).into_iter().map(u64::from).collect();
             FrameCounters { rays: words[0], cells_visited: words[1], cells_tested: words[2], samples: words[3], macro_steps: words[4], hits: words[5] }
         });
-        let normals = settings.output_normals.then(|| {
-            targets.normal_readback.mapped()[..(settings.width * settings.height * 16) as usize]
-                .chunks_exact(16)
-                .map(|b| std::array::from_fn(|i| f32::from_ne_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]])))
-                .collect()
-        });
+        let normals = settings.output_normals.then(|| read_f32s(&targets.normal_readback.mapped()[..pixels * 16]).chunks_exact(4).map(|n| [n[0], n[1], n[2]]).collect());
         Ok(Frame { width: settings.width, height: settings.height, rgba, depth, gpu_time, wall_time, counters, normals })
+    }
+
+    /// Records the ray-cast dispatch into the host's command buffer, writing the host's
+    /// images; the host submits it. Shares its implementation with [`render`](Self::render).
+    ///
+    /// Every pixel of the target is written (background where no ray hits). `timed`
+    /// records timestamps around the dispatch; read them with
+    /// [`recorded_gpu_time`](Self::recorded_gpu_time) once the host's fence has signalled.
+    /// `settings.counters` and `settings.output_normals` must be off.
+    ///
+    /// Synchronization the caller provides: before these commands, a barrier that makes
+    /// both images `GENERAL` and orders earlier access before
+    /// `COMPUTE_SHADER` / `SHADER_WRITE`; after them, a barrier from
+    /// `COMPUTE_SHADER` / `SHADER_WRITE` to the stage and access that read the images.
+    /// Timestamps, when asked for, are reset and written inside these commands.
+    ///
+    /// # Safety
+    /// - `cmd` is a primary command buffer in the recording state, from a pool of this
+    ///   context's device for a queue family that supports compute.
+    /// - `target.color` is a view of an `R8G8B8A8_UNORM` image and `target.depth` of an
+    ///   `R32_SFLOAT` image, both `width`×`height` with `STORAGE` usage, and both in
+    ///   `GENERAL` layout when the commands execute.
+    /// - Until that submission has completed, the renderer and the views stay alive and the
+    ///   renderer's `record`, `set_volume` and `set_volume_image` are not called again.
+    pub unsafe fn record(&mut self, cmd: vk::CommandBuffer, target: &HostTarget, camera: &Camera, settings: &RenderSettings, timed: bool) -> Result<()> {
+        if settings.counters || settings.output_normals {
+            return Err(invalid("settings", "counters and output_normals are not available when recording into a host command buffer"));
+        }
+        if (target.width, target.height) != (settings.width, settings.height) {
+            return Err(invalid("host target", format!("{}x{} does not match the settings' {}x{}", target.width, target.height, settings.width, settings.height)));
+        }
+        let plan = self.plan(camera, settings, false)?;
+        let Some(volume) = &self.volume else {
+            return Err(invalid("renderer", "no volume: call set_volume first"));
+        };
+        let host = &mut self.host;
+        host.params.write(&plan.params);
+        host.set.write(&[
+            (0, Resource::Buffer(&host.params)),
+            (1, Resource::SampledImage(volume.image.view(), self.sampler.raw)),
+            (2, Resource::StorageImage(target.color)),
+            (3, Resource::StorageImage(target.depth)),
+            (4, Resource::Buffer(&self.counters)),
+            (5, Resource::Buffer(&volume.ranges)),
+            (6, Resource::StorageImage(host.placeholder_normals.view())),
+        ]);
+        host.timed = timed && host.timer.is_some();
+        let host = &self.host;
+        let timer = if host.timed { host.timer.as_ref() } else { None };
+        self.record_raycast(cmd, &host.set, timer, &plan, || {});
+        Ok(())
+    }
+
+    /// GPU time of the last [`record`](Self::record)ed dispatch, after the host's fence
+    /// for that submission has signalled (`None` if it was not timed).
+    pub fn recorded_gpu_time(&self) -> Result<Option<Duration>> {
+        if !self.host.timed {
+            return Ok(None);
+        }
+        self.host.timer.as_ref().map(|t| t.read()).transpose()
     }
 
     /// The box the rays are clipped to (voxel-index units): the whole volume, or with
@@ -515,4 +683,12 @@ impl Renderer {
 
 fn buffer_barrier(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, src: (vk::PipelineStageFlags, vk::AccessFlags), dst: (vk::PipelineStageFlags, vk::AccessFlags)) {
     crate::vk::buffer::record_barrier(&ctx.device, cmd, buffer, src, dst);
+}
+
+fn read_f32s(bytes: &[u8]) -> Vec<f32> {
+    bytes.chunks_exact(4).map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]])).collect()
+}
+
+fn read_u32s(bytes: &[u8]) -> Vec<u32> {
+    bytes.chunks_exact(4).map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]])).collect()
 }

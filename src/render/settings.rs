@@ -3,7 +3,7 @@
 use crate::error::{invalid, Result};
 
 /// Ray–isosurface intersection inside a cell.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// The midpoint of the cell segment whose ends bracket the iso value.
@@ -49,7 +49,7 @@ impl Method {
 }
 
 /// How the normal at a hit is computed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Normals {
     /// O(h²) central difference, 6 hardware samples.
@@ -82,7 +82,7 @@ impl Normals {
 }
 
 /// The per-cell test that decides whether a cell may hold the surface.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RangeTest {
     /// Min and max of the 8 corners: exact, the interpolant never leaves that range.

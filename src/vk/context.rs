@@ -114,6 +114,8 @@ pub(crate) struct Device {
     allocator: ManuallyDrop<Mutex<Allocator>>,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     report: Option<Arc<ValidationReport>>,
+    /// False for a device the host application made: isocast then destroys only its own objects.
+    owned: bool,
     _entry: ash::Entry,
 }
 
@@ -131,6 +133,13 @@ impl Device {
 
 impl Drop for Device {
     fn drop(&mut self) {
+        if !self.owned {
+            // The host owns device and instance (and synchronizes its queue): free only the
+            // allocator's memory. Every isocast resource already waited for its own work.
+            // SAFETY: the allocator is dropped exactly once; the device outlives it.
+            unsafe { ManuallyDrop::drop(&mut self.allocator) };
+            return;
+        }
         // SAFETY: every resource holds an Arc<Device>, so none is alive now; waiting idle
         // makes sure no submitted work still uses memory we are about to free.
         unsafe {
@@ -408,9 +417,85 @@ impl Context {
                 allocator: ManuallyDrop::new(Mutex::new(allocator)),
                 debug,
                 report,
+                owned: true,
                 _entry: entry,
             }),
         })
+    }
+
+    /// A context on the host application's own instance, device and queue. isocast
+    /// never destroys them; it creates (and destroys) only its own objects on them.
+    ///
+    /// Requirements: the physical device supports Vulkan 1.2 and the device was created
+    /// with API version ≥ 1.2 from `instance`; `queue_family` supports compute and
+    /// `queue_index` was requested in it. No extension or feature beyond core is needed.
+    /// Timestamps are used when the family has `timestampValidBits > 0`.
+    ///
+    /// # Safety
+    /// - `entry`, `instance`, `physical` and `device` are valid and belong together, and
+    ///   outlive the returned context and everything made from it.
+    /// - While isocast submits (standalone `Renderer::render`, `set_volume`), no other
+    ///   thread submits to the same queue: Vulkan requires queue access to be externally
+    ///   synchronized. Work the host records with `Renderer::record` is submitted by the host.
+    pub unsafe fn from_raw(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        physical: vk::PhysicalDevice,
+        device: ash::Device,
+        queue_family: u32,
+        queue_index: u32,
+    ) -> Result<Self> {
+        // SAFETY: the caller guarantees the instance is valid.
+        let physicals = unsafe { instance.enumerate_physical_devices() }.context(|| "enumerating physical devices".into())?;
+        let index = physicals.iter().position(|&p| p == physical).unwrap_or(0);
+        let info = describe_physical(&instance, physical, index);
+        if info.api_version < vk::API_VERSION_1_2 {
+            return Err(Error::NoDevice(format!("{} supports only Vulkan {}; isocast needs 1.2", info.name, version(info.api_version))));
+        }
+        // SAFETY: `physical` belongs to `instance` (caller's contract).
+        let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
+        let family = families.get(queue_family as usize).ok_or_else(|| Error::MissingFeature {
+            device: info.name.clone(),
+            what: format!("queue family {queue_family} (it has {})", families.len()),
+        })?;
+        if !family.queue_flags.contains(vk::QueueFlags::COMPUTE) {
+            return Err(Error::MissingFeature { device: info.name.clone(), what: format!("compute support in queue family {queue_family}") });
+        }
+        if queue_index >= family.queue_count {
+            return Err(Error::MissingFeature { device: info.name.clone(), what: format!("queue {queue_index} in family {queue_family}") });
+        }
+        let info = DeviceInfo { timestamp_valid_bits: family.timestamp_valid_bits, ..info };
+        // SAFETY: the queue was requested at device creation (caller's contract).
+        let queue = unsafe { device.get_device_queue(queue_family, queue_index) };
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device: physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        })
+        .map_err(|source| Error::Allocation { context: "creating the memory allocator".into(), source })?;
+        Ok(Self {
+            device: Arc::new(Device {
+                raw: device,
+                instance,
+                physical,
+                queue_family,
+                queue: Mutex::new(queue),
+                info,
+                allocator: ManuallyDrop::new(Mutex::new(allocator)),
+                debug: None,
+                report: None,
+                owned: false,
+                _entry: entry,
+            }),
+        })
+    }
+
+    /// The queue family isocast records and submits for.
+    pub fn queue_family(&self) -> u32 {
+        self.device.queue_family
     }
 
     /// The chosen device.

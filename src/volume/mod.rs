@@ -3,9 +3,49 @@
 //! [`builtin`].
 
 pub mod builtin;
+pub mod nifti;
+pub mod nrrd;
 pub mod raw;
+pub mod stats;
+
+use std::path::Path;
 
 use crate::error::{Error, Result};
+
+/// How to read a headerless raw file (ignored for formats with a header).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RawOptions {
+    pub dims: Option<[u32; 3]>,
+    pub voxel_type: Option<VoxelType>,
+    pub endian: raw::Endian,
+    pub spacing: Option<[f32; 3]>,
+}
+
+/// Loads a volume file by its extension: `.nrrd`/`.nhdr` (NRRD), `.nii`/`.nii.gz`
+/// (NIfTI-1), anything else as raw. A given spacing overrides the file's.
+pub fn load_file(path: &Path, raw_options: &RawOptions) -> Result<Volume> {
+    if !path.exists() {
+        return Err(Error::Io { context: format!("reading {}", path.display()), source: std::io::Error::from(std::io::ErrorKind::NotFound) });
+    }
+    if !path.is_file() {
+        return Err(Error::BadVolume(format!("{} is not a regular file", path.display())));
+    }
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("").to_ascii_lowercase();
+    let mut volume = if name.ends_with(".nrrd") || name.ends_with(".nhdr") {
+        nrrd::load(path)?
+    } else if name.ends_with(".nii") || name.ends_with(".nii.gz") {
+        nifti::load(path)?
+    } else {
+        raw::load(path, raw_options.dims, raw_options.voxel_type, raw_options.endian, raw_options.spacing.unwrap_or([1.0; 3]))?
+    };
+    if let Some(spacing) = raw_options.spacing {
+        if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
+            return Err(Error::BadVolume(format!("spacing {spacing:?} must be positive and finite")));
+        }
+        volume.spacing = spacing;
+    }
+    Ok(volume)
+}
 
 /// The samples of a volume, x fastest, then y, then z.
 #[derive(Clone, Debug, PartialEq)]

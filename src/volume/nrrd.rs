@@ -1,0 +1,257 @@
+//! NRRD (Teem's "nearly raw raster data"), read by hand: attached and detached headers,
+//! raw and gzip encodings, u8/u16/i16/f32, either endianness, `spacings` or axis-aligned
+//! `space directions`. Comments, `key:=value` pairs and unknown fields are ignored, as the
+//! format asks.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use super::raw::{decode, Endian};
+use super::{Volume, VoxelType};
+use crate::error::{Error, Result};
+
+/// A parsed NRRD header.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Header {
+    pub voxel_type: VoxelType,
+    pub dims: [u32; 3],
+    pub gzip: bool,
+    pub endian: Endian,
+    pub spacing: [f32; 3],
+    /// Detached data file, relative to the header's folder.
+    pub data_file: Option<String>,
+    /// Bytes from the start of the file to the data, for attached headers.
+    pub data_offset: usize,
+}
+
+fn bad(what: impl Into<String>) -> Error {
+    Error::BadVolume(what.into())
+}
+
+fn nrrd_type(name: &str) -> Result<VoxelType> {
+    match name.trim() {
+        "uchar" | "unsigned char" | "uint8" | "uint8_t" => Ok(VoxelType::U8),
+        "ushort" | "unsigned short" | "unsigned short int" | "uint16" | "uint16_t" => Ok(VoxelType::U16),
+        "short" | "short int" | "signed short" | "signed short int" | "int16" | "int16_t" => Ok(VoxelType::I16),
+        "float" => Ok(VoxelType::F32),
+        other => Err(bad(format!("NRRD type '{other}' is not supported (u8, u16, i16 or float)"))),
+    }
+}
+
+fn parse_vector(text: &str) -> Result<[f64; 3]> {
+    let inner = text.trim().strip_prefix('(').and_then(|t| t.strip_suffix(')')).ok_or_else(|| bad(format!("NRRD space direction '{text}' is not (x,y,z)")))?;
+    let parts: Vec<f64> = inner.split(',').map(|p| p.trim().parse::<f64>()).collect::<std::result::Result<_, _>>().map_err(|_| bad(format!("NRRD space direction '{text}' has a non-number")))?;
+    parts.try_into().map_err(|_| bad(format!("NRRD space direction '{text}' needs 3 components")))
+}
+
+/// Parses the header at the start of `bytes` (up to the blank line).
+pub fn parse_header(bytes: &[u8]) -> Result<Header> {
+    let magic = bytes.get(..8).ok_or_else(|| bad("not a NRRD file: too short"))?;
+    if !magic.starts_with(b"NRRD000") {
+        return Err(bad("not a NRRD file: it does not start with NRRD000x"));
+    }
+    let mut voxel_type = None;
+    let mut dims = None;
+    let mut dimension = None;
+    let mut gzip = false;
+    let mut endian = None;
+    let mut spacing = None;
+    let mut directions = None;
+    let mut data_file = None;
+    let mut offset = 0usize;
+    let mut first = true;
+    let mut ended = false;
+    while offset < bytes.len() {
+        let end = bytes[offset..].iter().position(|&b| b == b'\n').map_or(bytes.len(), |p| offset + p);
+        let line = std::str::from_utf8(&bytes[offset..end]).map_err(|_| bad("NRRD header line is not text"))?;
+        let line = line.strip_suffix('\r').unwrap_or(line);
+        offset = (end + 1).min(bytes.len());
+        if first {
+            first = false;
+            continue;
+        }
+        if line.is_empty() {
+            ended = true;
+            break;
+        }
+        if line.starts_with('#') {
+            continue;
+        }
+        if let Some((_key, _value)) = line.split_once(":=") {
+            continue;
+        }
+        let (key, value) = line.split_once(": ").ok_or_else(|| bad(format!("malformed NRRD header line '{line}' (expected 'field: value')")))?;
+        let value = value.trim();
+        match key.trim() {
+            "type" => voxel_type = Some(nrrd_type(value)?),
+            "dimension" => dimension = Some(value.parse::<u32>().map_err(|_| bad(format!("NRRD dimension '{value}'")))?),
+            "sizes" => {
+                let sizes: Vec<u32> = value.split_whitespace().map(|s| s.parse::<u32>()).collect::<std::result::Result<_, _>>().map_err(|_| bad(format!("NRRD sizes '{value}'")))?;
+                let sizes: [u32; 3] = sizes.try_into().map_err(|_| bad(format!("NRRD sizes '{value}': isocast reads 3D volumes")))?;
+                if sizes.contains(&0) {
+                    return Err(bad(format!("NRRD sizes '{value}' contain a zero")));
+                }
+                dims = Some(sizes);
+            }
+            "encoding" => {
+                gzip = match value {
+                    "raw" => false,
+                    "gzip" | "gz" => true,
+                    other => return Err(bad(format!("NRRD encoding '{other}' is not supported (raw or gzip)"))),
+                }
+            }
+            "endian" => {
+                endian = Some(match value {
+                    "little" => Endian::Little,
+                    "big" => Endian::Big,
+                    other => return Err(bad(format!("NRRD endian '{other}'"))),
+                })
+            }
+            "spacings" => {
+                let s: Vec<f32> = value.split_whitespace().map(|s| s.parse::<f32>()).collect::<std::result::Result<_, _>>().map_err(|_| bad(format!("NRRD spacings '{value}'")))?;
+                spacing = Some(<[f32; 3]>::try_from(s).map_err(|_| bad(format!("NRRD spacings '{value}' need 3 values")))?);
+            }
+            "space directions" => {
+                let vectors: Vec<&str> = value.split_whitespace().collect();
+                if vectors.len() != 3 {
+                    return Err(bad(format!("NRRD space directions '{value}' need 3 vectors")));
+                }
+                let mut s = [0f32; 3];
+                for (axis, v) in vectors.iter().enumerate() {
+                    let d = parse_vector(v)?;
+                    let off_axis = (0..3).filter(|&k| k != axis).any(|k| d[k] != 0.0);
+                    if off_axis || d[axis] == 0.0 {
+                        return Err(bad(format!("NRRD space direction {v} of axis {axis} is oblique; isocast needs axis-aligned volumes")));
+                    }
+                    s[axis] = d[axis].abs() as f32;
+                }
+                directions = Some(s);
+            }
+            "data file" | "datafile" => data_file = Some(value.to_string()),
+            _ => {}
+        }
+    }
+    if !ended && data_file.is_none() {
+        return Err(bad("NRRD header has no blank line before the data"));
+    }
+    if let Some(d) = dimension {
+        if d != 3 {
+            return Err(bad(format!("NRRD dimension {d}: isocast reads 3D volumes")));
+        }
+    }
+    let voxel_type = voxel_type.ok_or_else(|| bad("NRRD header has no 'type' field"))?;
+    let dims = dims.ok_or_else(|| bad("NRRD header has no 'sizes' field"))?;
+    let endian = match (endian, voxel_type) {
+        (Some(e), _) => e,
+        (None, VoxelType::U8) => Endian::Little,
+        (None, _) => return Err(bad("NRRD header has no 'endian' field for multi-byte samples")),
+    };
+    let spacing = spacing.or(directions).unwrap_or([1.0; 3]);
+    if spacing.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err(bad(format!("NRRD spacing {spacing:?} must be positive")));
+    }
+    Ok(Header { voxel_type, dims, gzip, endian, spacing, data_file, data_offset: offset })
+}
+
+fn expected_bytes(h: &Header) -> Result<u64> {
+    h.dims
+        .iter()
+        .try_fold(h.voxel_type.bytes() as u64, |acc, &d| acc.checked_mul(u64::from(d)))
+        .ok_or_else(|| bad(format!("NRRD sizes {:?} overflow", h.dims)))
+}
+
+/// Decodes the payload (raw or gzip) and checks its size against the header before
+/// allocating the volume.
+pub fn decode_payload(name: &str, header: &Header, payload: &[u8]) -> Result<Volume> {
+    let expected = expected_bytes(header)?;
+    let bytes: std::borrow::Cow<'_, [u8]> = if header.gzip {
+        let mut out = Vec::new();
+        // Read at most one byte past the expected size: enough to tell "too long".
+        flate2::read::MultiGzDecoder::new(payload)
+            .take(expected + 1)
+            .read_to_end(&mut out)
+            .map_err(|e| bad(format!("{name}: corrupt or truncated gzip data ({e})")))?;
+        out.into()
+    } else {
+        payload.into()
+    };
+    if bytes.len() as u64 != expected {
+        return Err(bad(format!(
+            "{name}: the header says {}x{}x{} {} = {expected} bytes, the data has {}{}",
+            header.dims[0],
+            header.dims[1],
+            header.dims[2],
+            header.voxel_type.name(),
+            if header.gzip && bytes.len() as u64 > expected { "more".to_string() } else { bytes.len().to_string() },
+            if header.gzip { " after gunzip" } else { "" }
+        )));
+    }
+    decode(name, &bytes, header.dims, header.voxel_type, header.endian, header.spacing)
+}
+
+/// Loads a `.nrrd` (attached) or `.nhdr` (detached) file.
+pub fn load(path: &Path) -> Result<Volume> {
+    let io = |e| Error::Io { context: format!("reading {}", path.display()), source: e };
+    let file = std::fs::read(path).map_err(io)?;
+    let header = parse_header(&file)?;
+    let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("volume").to_string();
+    match &header.data_file {
+        Some(data) => {
+            let data_path: PathBuf = path.parent().unwrap_or(Path::new(".")).join(data);
+            let payload = std::fs::read(&data_path).map_err(|e| Error::Io { context: format!("reading NRRD data file {}", data_path.display()), source: e })?;
+            decode_payload(&name, &header, &payload)
+        }
+        None => decode_payload(&name, &header, &file[header.data_offset..]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn attached(header: &str, payload: &[u8]) -> Vec<u8> {
+        let mut v = header.as_bytes().to_vec();
+        v.extend_from_slice(payload);
+        v
+    }
+
+    #[test]
+    fn reads_an_attached_raw_header_with_comments_and_unknown_fields() {
+        let file = attached("NRRD0004\n# made by a test\ntype: uint16\ndimension: 3\nsizes: 2 1 1\nencoding: raw\nendian: big\nspacings: 0.5 1 2\nkind:=value\ncontent: test\n\n", &[0, 1, 1, 0]);
+        let h = parse_header(&file).unwrap();
+        assert_eq!(h.dims, [2, 1, 1]);
+        assert_eq!(h.spacing, [0.5, 1.0, 2.0]);
+        let v = decode_payload("t", &h, &file[h.data_offset..]).unwrap();
+        assert_eq!(v.data, super::super::VoxelData::U16(vec![1, 256]));
+    }
+
+    #[test]
+    fn reads_gzip_and_space_directions() {
+        use std::io::Write;
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        gz.write_all(&[1, 2, 3, 4, 5, 6, 7, 8]).unwrap();
+        let payload = gz.finish().unwrap();
+        let file = attached("NRRD0005\ntype: uchar\nsizes: 2 2 2\nencoding: gzip\nspace directions: (2,0,0) (0,3,0) (0,0,-1)\n\n", &payload);
+        let h = parse_header(&file).unwrap();
+        assert_eq!(h.spacing, [2.0, 3.0, 1.0]);
+        let v = decode_payload("t", &h, &file[h.data_offset..]).unwrap();
+        assert_eq!(v.value(1, 1, 1), 8.0);
+    }
+
+    #[test]
+    fn rejects_bad_input_with_a_clear_message() {
+        let cases: [(&str, &[u8], &str); 6] = [
+            ("NRRD0004\ntype: uchar\nsizes 2 2 2\n\n", &[0; 8], "malformed"),
+            ("NRRD0004\ntype: double\nsizes: 2 2 2\n\n", &[0; 64], "not supported"),
+            ("NRRD0004\ntype: uchar\nsizes: 2 2 2\n\n", &[0; 7], "the data has 7"),
+            ("NRRD0004\ntype: uchar\nsizes: 2 2 2\nencoding: gzip\n\n", b"not gzip", "gzip"),
+            ("NRRD0004\ntype: uchar\nsizes: 2 2 2\nspace directions: (1,1,0) (0,1,0) (0,0,1)\n\n", &[0; 8], "oblique"),
+            ("NRRD0004\ntype: short\nsizes: 2 2 2\n\n", &[0; 16], "endian"),
+        ];
+        for (header, payload, expected) in cases {
+            let file = attached(header, payload);
+            let err = parse_header(&file).and_then(|h| decode_payload("t", &h, &file[h.data_offset..])).unwrap_err();
+            assert!(err.to_string().contains(expected), "{header:?}: {err}");
+        }
+    }
+}
