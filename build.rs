@@ -24,7 +24,10 @@ fn main() {
 
     let compiler = shaderc::Compiler::new().expect("initialising shaderc");
     let mut failures = Vec::new();
-    for path in entries.iter().filter(|p| p.extension().is_some_and(|e| e == "comp")) {
+    for path in entries
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "comp"))
+    {
         if let Err(message) = compile(&compiler, &glsl_dir, path, &out_dir) {
             failures.push(message);
         }
@@ -51,13 +54,19 @@ fn compile(
 ) -> Result<(), String> {
     let source = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut options = shaderc::CompileOptions::new().ok_or("shaderc options")?;
-    options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_1 as u32);
+    options.set_target_env(
+        shaderc::TargetEnv::Vulkan,
+        shaderc::EnvVersion::Vulkan1_1 as u32,
+    );
     options.set_target_spirv(shaderc::SpirvVersion::V1_3);
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
     let include_root = glsl_dir.to_path_buf();
     options.set_include_callback(move |requested, _kind, requesting, _depth| {
         let base = Path::new(requesting).parent().map(Path::to_path_buf);
-        let candidates = [base.map(|b| b.join(requested)), Some(include_root.join(requested))];
+        let candidates = [
+            base.map(|b| b.join(requested)),
+            Some(include_root.join(requested)),
+        ];
         for candidate in candidates.into_iter().flatten() {
             if let Ok(content) = fs::read_to_string(&candidate) {
                 println!("cargo:rerun-if-changed={}", candidate.display());
@@ -67,18 +76,29 @@ fn compile(
                 });
             }
         }
-        Err(format!("include \"{requested}\" not found (from {requesting})"))
+        Err(format!(
+            "include \"{requested}\" not found (from {requesting})"
+        ))
     });
     let name = path.display().to_string();
     let artifact = compiler
-        .compile_into_spirv(&source, shaderc::ShaderKind::Compute, &name, "main", Some(&options))
+        .compile_into_spirv(
+            &source,
+            shaderc::ShaderKind::Compute,
+            &name,
+            "main",
+            Some(&options),
+        )
         .map_err(|e| e.to_string())?;
     if artifact.get_num_warnings() > 0 {
         for line in artifact.get_warning_messages().lines() {
             println!("cargo:warning={line}");
         }
     }
-    let stem = path.file_stem().and_then(|s| s.to_str()).ok_or("bad kernel file name")?;
+    let stem = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .ok_or("bad kernel file name")?;
     let out = out_dir.join(format!("{stem}.spv"));
     fs::write(&out, artifact.as_binary_u8()).map_err(|e| format!("{}: {e}", out.display()))
 }

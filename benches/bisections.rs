@@ -41,25 +41,51 @@ fn main() -> Result<()> {
             ..SweepConfig::full()
         }
     };
-    eprintln!("{} configurations on {}", config.total_configs(), ctx.info().describe());
-    let records = bench::run(&ctx, &config, |done, total, label| eprintln!("[{done}/{total}] {label}"))?;
+    eprintln!(
+        "{} configurations on {}",
+        config.total_configs(),
+        ctx.info().describe()
+    );
+    let records = bench::run(&ctx, &config, |done, total, label| {
+        eprintln!("[{done}/{total}] {label}")
+    })?;
     print!("{}", report::table(&records, false));
     print!("{}", report::parker_vs_neubauer(&records));
     if !benchmarking {
         assert_eq!(records.len(), config.total_configs());
-        assert!(records.iter().all(|r| r.gpu_ms_median > 0.0 && r.frames == 2));
+        assert!(records
+            .iter()
+            .all(|r| r.gpu_ms_median > 0.0 && r.frames == 2));
         println!("bench smoke sweep: {} passed, 0 failed", records.len());
         return Ok(());
     }
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/results");
     std::fs::create_dir_all(&dir)?;
     let stem = slug(&ctx.info().name);
-    std::fs::write(dir.join(format!("{stem}.json")), serde_json::to_string_pretty(&records)?)?;
+    std::fs::write(
+        dir.join(format!("{stem}.json")),
+        serde_json::to_string_pretty(&records)?,
+    )?;
     std::fs::write(dir.join(format!("{stem}.csv")), report::csv(&records))?;
-    std::fs::write(dir.join(format!("{stem}.md")), format!("{}\n```\n{}```\n", report::table(&records, true), report::parker_vs_neubauer(&records)))?;
+    std::fs::write(
+        dir.join(format!("{stem}.md")),
+        format!(
+            "{}\n```\n{}```\n",
+            report::table(&records, true),
+            report::parker_vs_neubauer(&records)
+        ),
+    )?;
     let name = &ctx.info().name;
-    plot::figure4(&records, &dir.join(format!("{stem}-figure4.png")), &format!("Frames per second vs bisections, 500x500, {name}"))?;
-    plot::error_vs_time(&records, &dir.join(format!("{stem}-error-vs-time.png")), &format!("Depth error vs GPU time, {name}"))?;
+    plot::figure4(
+        &records,
+        &dir.join(format!("{stem}-figure4.png")),
+        &format!("Frames per second vs bisections, 500x500, {name}"),
+    )?;
+    plot::error_vs_time(
+        &records,
+        &dir.join(format!("{stem}-error-vs-time.png")),
+        &format!("Depth error vs GPU time, {name}"),
+    )?;
     eprintln!("results in {}", dir.display());
     Ok(())
 }

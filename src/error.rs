@@ -11,7 +11,9 @@ pub enum Error {
     #[error("no usable Vulkan device: {0}")]
     NoDevice(String),
     /// Validation was required but the Khronos layer is not installed.
-    #[error("the Khronos validation layer is not installed; `apt-get install vulkan-validationlayers`")]
+    #[error(
+        "the Khronos validation layer is not installed; `apt-get install vulkan-validationlayers`"
+    )]
     NoValidationLayer,
     /// The device lacks a feature isocast needs.
     #[error("the device {device} lacks {what}")]
@@ -27,7 +29,11 @@ pub enum Error {
     InvalidInput { what: &'static str, why: String },
     /// A size over a device limit.
     #[error("{what} is {value}, over the device limit of {limit}")]
-    OverLimit { what: String, value: u64, limit: u64 },
+    OverLimit {
+        what: String,
+        value: u64,
+        limit: u64,
+    },
     /// A fence wait exceeded its timeout.
     #[error("GPU work did not finish within {0:?}")]
     Timeout(std::time::Duration),
@@ -58,10 +64,16 @@ pub(crate) trait VkContext<T> {
 
 impl<T> VkContext<T> for std::result::Result<T, vk::Result> {
     fn context(self, what: impl FnOnce() -> String) -> Result<T> {
-        self.map_err(|result| Error::Vulkan { context: what(), result })
+        self.map_err(|result| Error::Vulkan {
+            context: what(),
+            result,
+        })
     }
 }
 
 pub(crate) fn invalid(what: &'static str, why: impl Into<String>) -> Error {
-    Error::InvalidInput { what, why: why.into() }
+    Error::InvalidInput {
+        what,
+        why: why.into(),
+    }
 }

@@ -11,21 +11,49 @@ struct Outcome {
 }
 
 fn isocast(args: &[&str]) -> Outcome {
-    let out = Command::new(env!("CARGO_BIN_EXE_isocast")).args(args).env_remove("ISOCAST_VALIDATION").output().expect("running isocast");
-    Outcome { code: out.status.code(), stderr: String::from_utf8_lossy(&out.stderr).into_owned() }
+    let out = Command::new(env!("CARGO_BIN_EXE_isocast"))
+        .args(args)
+        .env_remove("ISOCAST_VALIDATION")
+        .output()
+        .expect("running isocast");
+    Outcome {
+        code: out.status.code(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
 }
 
 fn assert_error(args: &[&str], expected: &str) {
     let o = isocast(args);
-    assert!(!o.stderr.contains("panicked"), "{args:?} panicked: {}", o.stderr);
-    assert_eq!(o.code, Some(1), "{args:?}: exit {:?}, stderr: {}", o.code, o.stderr);
-    assert!(o.stderr.contains(expected), "{args:?}: expected '{expected}' in: {}", o.stderr);
-    assert!(o.stderr.trim().lines().count() <= 2, "{args:?}: error is not short: {}", o.stderr);
+    assert!(
+        !o.stderr.contains("panicked"),
+        "{args:?} panicked: {}",
+        o.stderr
+    );
+    assert_eq!(
+        o.code,
+        Some(1),
+        "{args:?}: exit {:?}, stderr: {}",
+        o.code,
+        o.stderr
+    );
+    assert!(
+        o.stderr.contains(expected),
+        "{args:?}: expected '{expected}' in: {}",
+        o.stderr
+    );
+    assert!(
+        o.stderr.trim().lines().count() <= 2,
+        "{args:?}: error is not short: {}",
+        o.stderr
+    );
 }
 
 fn write(dir: &std::path::Path, name: &str, bytes: &[u8]) -> String {
     let path = dir.join(name);
-    std::fs::File::create(&path).unwrap().write_all(bytes).unwrap();
+    std::fs::File::create(&path)
+        .unwrap()
+        .write_all(bytes)
+        .unwrap();
     path.display().to_string()
 }
 
@@ -33,22 +61,70 @@ fn write(dir: &std::path::Path, name: &str, bytes: &[u8]) -> String {
 fn bad_files_are_refused_with_the_reason() {
     let dir = common::scratch_dir("cli-errors-files");
     let out = dir.join("out.png").display().to_string();
-    assert_error(&["render", "--volume", "/nonexistent/volume.raw", "--out", &out], "/nonexistent/volume.raw");
-    assert_error(&["render", "--volume", &dir.display().to_string(), "--dims", "2,2,2", "--out", &out], "not a regular file");
+    assert_error(
+        &[
+            "render",
+            "--volume",
+            "/nonexistent/volume.raw",
+            "--out",
+            &out,
+        ],
+        "/nonexistent/volume.raw",
+    );
+    assert_error(
+        &[
+            "render",
+            "--volume",
+            &dir.display().to_string(),
+            "--dims",
+            "2,2,2",
+            "--out",
+            &out,
+        ],
+        "not a regular file",
+    );
     let short = write(&dir, "short.raw", &[0; 7]);
-    assert_error(&["render", "--volume", &short, "--dims", "2,2,2", "--type", "u8", "--out", &out], "the file has 7");
-    assert_error(&["render", "--volume", &short, "--dims", "0,2,2", "--out", &out], "zero");
-    assert_error(&["render", "--volume", &short, "--dims", "2,2,2", "--type", "u64", "--out", &out], "unknown voxel type");
+    assert_error(
+        &[
+            "render", "--volume", &short, "--dims", "2,2,2", "--type", "u8", "--out", &out,
+        ],
+        "the file has 7",
+    );
+    assert_error(
+        &[
+            "render", "--volume", &short, "--dims", "0,2,2", "--out", &out,
+        ],
+        "zero",
+    );
+    assert_error(
+        &[
+            "render", "--volume", &short, "--dims", "2,2,2", "--type", "u64", "--out", &out,
+        ],
+        "unknown voxel type",
+    );
     let big = write(&dir, "big_5000x2x2_uint8.raw", &vec![7u8; 20_000]);
-    assert_error(&["render", "--volume", &big, "--out", &out], "over the device limit");
+    assert_error(
+        &["render", "--volume", &big, "--out", &out],
+        "over the device limit",
+    );
     let mut gz = b"NRRD0004\ntype: uchar\nsizes: 4 4 4\nencoding: gzip\n\n".to_vec();
     gz.extend_from_slice(&[0x1f, 0x8b, 8, 0, 0, 0, 0, 0, 0, 3, 1, 2]);
     let truncated = write(&dir, "truncated.nrrd", &gz);
     assert_error(&["render", "--volume", &truncated, "--out", &out], "gzip");
-    let malformed = write(&dir, "malformed.nrrd", b"NRRD0004\ntype uchar\nsizes: 2 2 2\n\n\0\0\0\0\0\0\0\0");
-    assert_error(&["render", "--volume", &malformed, "--out", &out], "malformed NRRD header line");
+    let malformed = write(
+        &dir,
+        "malformed.nrrd",
+        b"NRRD0004\ntype uchar\nsizes: 2 2 2\n\n\0\0\0\0\0\0\0\0",
+    );
+    assert_error(
+        &["render", "--volume", &malformed, "--out", &out],
+        "malformed NRRD header line",
+    );
     assert_error(&["info", &malformed], "malformed NRRD header line");
-    assert!(!dir.join("out.png").exists(), "no output may be written on error");
+    assert!(
+        !dir.join("out.png").exists(),
+        "no output may be written on error"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -57,16 +133,25 @@ fn bad_settings_and_cameras_are_refused() {
     let dir = common::scratch_dir("cli-errors-settings");
     let out = dir.join("out.png").display().to_string();
     let r = |extra: &[&str]| -> Vec<String> {
-        let mut v: Vec<String> = ["render", "--builtin", "sphere", "--out", &out].iter().map(|s| s.to_string()).collect();
+        let mut v: Vec<String> = ["render", "--builtin", "sphere", "--out", &out]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };
     let cases: [(&[&str], &str); 9] = [
         (&["--iso", "NaN"], "not a finite number"),
-        (&["--eye", "31.5,31.5,120", "--look-at", "31.5,31.5,31.5"], "parallel"),
+        (
+            &["--eye", "31.5,31.5,120", "--look-at", "31.5,31.5,31.5"],
+            "parallel",
+        ),
         (&["--eye", "5,5,5", "--look-at", "5,5,5"], "same point"),
         (&["--width", "0"], "zero side"),
-        (&["--width", "40000", "--height", "1"], "over the device limit"),
+        (
+            &["--width", "40000", "--height", "1"],
+            "over the device limit",
+        ),
         (&["--fov", "0"], "field of view"),
         (&["--fov", "180"], "field of view"),
         (&["--bisections", "5000"], "over the maximum of 1000"),
@@ -78,7 +163,10 @@ fn bad_settings_and_cameras_are_refused() {
         assert_error(&refs, expected);
     }
     let bmp = dir.join("x.bmp").display().to_string();
-    assert_error(&["render", "--builtin", "sphere", "--out", &bmp], "not supported");
+    assert_error(
+        &["render", "--builtin", "sphere", "--out", &bmp],
+        "not supported",
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -86,9 +174,25 @@ fn bad_settings_and_cameras_are_refused() {
 fn an_iso_value_outside_the_data_warns_and_still_renders() {
     let dir = common::scratch_dir("cli-iso-range");
     let out = dir.join("out.png");
-    let o = isocast(&["render", "--builtin", "bucky", "--iso", "1000", "--width", "32", "--height", "32", "--out", &out.display().to_string()]);
+    let o = isocast(&[
+        "render",
+        "--builtin",
+        "bucky",
+        "--iso",
+        "1000",
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--out",
+        &out.display().to_string(),
+    ]);
     assert_eq!(o.code, Some(0), "{}", o.stderr);
-    assert!(o.stderr.contains("outside the volume's range"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("outside the volume's range"),
+        "{}",
+        o.stderr
+    );
     assert!(out.exists());
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -96,8 +200,14 @@ fn an_iso_value_outside_the_data_warns_and_still_renders() {
 #[test]
 fn every_subcommand_has_help_with_an_example() {
     for sub in ["render", "accuracy", "bench", "info", "devices"] {
-        let out = Command::new(env!("CARGO_BIN_EXE_isocast")).args([sub, "--help"]).output().unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_isocast"))
+            .args([sub, "--help"])
+            .output()
+            .unwrap();
         let text = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success() && text.contains("Example:"), "{sub} --help: {text}");
+        assert!(
+            out.status.success() && text.contains("Example:"),
+            "{sub} --help: {text}"
+        );
     }
 }

@@ -15,9 +15,19 @@ fn recording_into_a_host_command_buffer_matches_render() {
     let volume = builtin.volume();
     let camera = Camera::framing(volume.extent());
     for method in [Method::Neubauer, Method::Parker] {
-        let settings = RenderSettings { width: 160, height: 120, iso: builtin.default_iso(), method, ..Default::default() };
+        let settings = RenderSettings {
+            width: 160,
+            height: 120,
+            iso: builtin.default_iso(),
+            method,
+            ..Default::default()
+        };
         let host = embed::run(builtin, &camera, &settings).unwrap();
-        assert!(host.validation_messages.is_empty(), "validation: {:?}", host.validation_messages);
+        assert!(
+            host.validation_messages.is_empty(),
+            "validation: {:?}",
+            host.validation_messages
+        );
         assert!(host.gpu_ms.is_some_and(|ms| ms > 0.0));
 
         let v = common::Validated::new();
@@ -28,7 +38,10 @@ fn recording_into_a_host_command_buffer_matches_render() {
         v.finish();
         assert_eq!(frame.depth.len(), host.depth.len());
         for (i, (a, b)) in frame.depth.iter().zip(&host.depth).enumerate() {
-            assert!(a == b || (a.is_infinite() && b.is_infinite()), "{method:?}: depth differs at pixel {i}: {a} vs {b}");
+            assert!(
+                a == b || (a.is_infinite() && b.is_infinite()),
+                "{method:?}: depth differs at pixel {i}: {a} vs {b}"
+            );
         }
         assert_eq!(frame.rgba, host.rgba, "{method:?}: colour differs");
         assert!(frame.hit_count() > 1000);

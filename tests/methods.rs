@@ -7,7 +7,9 @@ use common::Validated;
 use glam::{DVec3, Vec3};
 use isocast::reference::{self, accuracy};
 use isocast::render::probe::{evaluate_parker_cubic, CubicCase};
-use isocast::{Builtin, Camera, Method, Normals, RangeTest, RenderSettings, Renderer, Volume, VoxelData};
+use isocast::{
+    Builtin, Camera, Method, Normals, RangeTest, RenderSettings, Renderer, Volume, VoxelData,
+};
 use rand::{Rng, SeedableRng};
 
 fn trilinear_f64(c: &[f32; 8], u: DVec3) -> f64 {
@@ -27,20 +29,37 @@ fn parker_cubic_equals_the_trilinear_interpolant_along_the_ray() {
         .map(|_| {
             let corners = std::array::from_fn(|_| rng.gen_range(-1.0..1.0f32));
             let entry = [rng.gen::<f32>(), rng.gen(), rng.gen()];
-            let dir = [rng.gen_range(-1.0..1.0f32), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)];
-            CubicCase { corners, entry, dir, s: rng.gen_range(0.0..1.0) }
+            let dir = [
+                rng.gen_range(-1.0..1.0f32),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+            ];
+            CubicCase {
+                corners,
+                entry,
+                dir,
+                s: rng.gen_range(0.0..1.0),
+            }
         })
         .collect();
     let values = evaluate_parker_cubic(v.ctx(), &cases).unwrap();
     let mut worst: f64 = 0.0;
     for (case, &gpu) in cases.iter().zip(&values) {
-        let u = DVec3::from(case.entry.map(f64::from)) + DVec3::from(case.dir.map(f64::from)) * f64::from(case.s);
+        let u = DVec3::from(case.entry.map(f64::from))
+            + DVec3::from(case.dir.map(f64::from)) * f64::from(case.s);
         let truth = trilinear_f64(&case.corners, u);
         // Relative to the cell's scale (corners in [-1, 1]), since truth may be near zero.
-        let scale = case.corners.iter().fold(0.0f64, |m, &c| m.max(f64::from(c).abs())).max(1e-3);
+        let scale = case
+            .corners
+            .iter()
+            .fold(0.0f64, |m, &c| m.max(f64::from(c).abs()))
+            .max(1e-3);
         let err = (f64::from(gpu) - truth).abs() / scale;
         worst = worst.max(err);
-        assert!(err <= 1e-5, "cubic {gpu} vs trilinear {truth} (rel {err}) for {case:?}");
+        assert!(
+            err <= 1e-5,
+            "cubic {gpu} vs trilinear {truth} (rel {err}) for {case:?}"
+        );
     }
     eprintln!("worst relative cubic error {worst:.2e}");
     v.finish();
@@ -61,21 +80,73 @@ fn parker_finds_the_first_of_two_crossings_in_one_cell() {
     let v = Validated::new();
     let volume = saddle_cell();
     let eye = Vec3::splat(-2.0);
-    let camera = Camera { eye, look_at: Vec3::splat(0.5), up: Vec3::Z, fov_y_deg: 10.0 };
+    let camera = Camera {
+        eye,
+        look_at: Vec3::splat(0.5),
+        up: Vec3::Z,
+        fov_y_deg: 10.0,
+    };
     let s_first = (3.0 - 3f64.sqrt()) / 6.0;
     let expected = (s_first + 2.0) * 3f64.sqrt();
     let exact = reference::render(&volume, &camera, 1, 1, 0.5).unwrap();
-    assert!((exact.depth[0] - expected).abs() < 1e-9, "reference {} vs {expected}", exact.depth[0]);
+    assert!(
+        (exact.depth[0] - expected).abs() < 1e-9,
+        "reference {} vs {expected}",
+        exact.depth[0]
+    );
     let mut renderer = Renderer::new(v.ctx()).unwrap();
     renderer.set_volume(&volume).unwrap();
-    let base = RenderSettings { width: 1, height: 1, iso: 0.5, bisections: 30, ..Default::default() };
-    let parker = renderer.render(&camera, &RenderSettings { method: Method::Parker, ..base }).unwrap();
-    assert!((f64::from(parker.depth[0]) - expected).abs() < 1e-4, "Parker {} vs {expected}", parker.depth[0]);
+    let base = RenderSettings {
+        width: 1,
+        height: 1,
+        iso: 0.5,
+        bisections: 30,
+        ..Default::default()
+    };
+    let parker = renderer
+        .render(
+            &camera,
+            &RenderSettings {
+                method: Method::Parker,
+                ..base
+            },
+        )
+        .unwrap();
+    assert!(
+        (f64::from(parker.depth[0]) - expected).abs() < 1e-4,
+        "Parker {} vs {expected}",
+        parker.depth[0]
+    );
     // The entry/exit test (the paper's) and the sign-change methods cannot see it.
-    let entry_exit = renderer.render(&camera, &RenderSettings { method: Method::Parker, range_test: RangeTest::EntryExit, ..base }).unwrap();
-    assert!(entry_exit.depth[0].is_infinite(), "entry/exit range test should miss, got {}", entry_exit.depth[0]);
-    let neubauer = renderer.render(&camera, &RenderSettings { method: Method::Neubauer, ..base }).unwrap();
-    assert!(neubauer.depth[0].is_infinite(), "Neubauer has no bracket here, got {}", neubauer.depth[0]);
+    let entry_exit = renderer
+        .render(
+            &camera,
+            &RenderSettings {
+                method: Method::Parker,
+                range_test: RangeTest::EntryExit,
+                ..base
+            },
+        )
+        .unwrap();
+    assert!(
+        entry_exit.depth[0].is_infinite(),
+        "entry/exit range test should miss, got {}",
+        entry_exit.depth[0]
+    );
+    let neubauer = renderer
+        .render(
+            &camera,
+            &RenderSettings {
+                method: Method::Neubauer,
+                ..base
+            },
+        )
+        .unwrap();
+    assert!(
+        neubauer.depth[0].is_infinite(),
+        "Neubauer has no bracket here, got {}",
+        neubauer.depth[0]
+    );
     drop(renderer);
     v.finish();
 }
@@ -86,10 +157,23 @@ fn every_method_finds_the_plane_of_a_linear_field() {
     let n = 17u32;
     let (a, b, c) = (0.6f64, -0.3, 0.74);
     let f = |p: DVec3| a * p.x + b * p.y + c * p.z;
-    let data: Vec<f32> = (0..n * n * n).map(|i| f(DVec3::new((i % n) as f64, (i / n % n) as f64, (i / (n * n)) as f64)) as f32).collect();
+    let data: Vec<f32> = (0..n * n * n)
+        .map(|i| {
+            f(DVec3::new(
+                (i % n) as f64,
+                (i / n % n) as f64,
+                (i / (n * n)) as f64,
+            )) as f32
+        })
+        .collect();
     let volume = Volume::new("linear", [n; 3], [1.0; 3], VoxelData::F32(data)).unwrap();
     let iso = f(DVec3::splat(8.0));
-    let camera = Camera { eye: Vec3::new(30.0, -20.0, 25.0), look_at: Vec3::splat(8.0), up: Vec3::Z, fov_y_deg: 30.0 };
+    let camera = Camera {
+        eye: Vec3::new(30.0, -20.0, 25.0),
+        look_at: Vec3::splat(8.0),
+        up: Vec3::Z,
+        fov_y_deg: 30.0,
+    };
     let (w, h) = (96, 96);
     let basis = camera.basis(w, h).unwrap();
     let mut renderer = Renderer::new(v.ctx()).unwrap();
@@ -104,7 +188,19 @@ fn every_method_finds_the_plane_of_a_linear_field() {
     };
     let normal = DVec3::new(a, b, c);
     for method in Method::ALL {
-        let frame = renderer.render(&camera, &RenderSettings { width: w, height: h, iso: iso as f32, method, bisections: 20, ..Default::default() }).unwrap();
+        let frame = renderer
+            .render(
+                &camera,
+                &RenderSettings {
+                    width: w,
+                    height: h,
+                    iso: iso as f32,
+                    method,
+                    bisections: 20,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
         let mut worst: f64 = 0.0;
         let mut hits = 0;
         for y in 0..h {
@@ -123,7 +219,11 @@ fn every_method_finds_the_plane_of_a_linear_field() {
             }
         }
         eprintln!("{method:?}: {hits} plane pixels, max depth error {worst:.2e} voxels");
-        assert!(worst <= tolerance(method), "{method:?}: error {worst} > {}", tolerance(method));
+        assert!(
+            worst <= tolerance(method),
+            "{method:?}: error {worst} > {}",
+            tolerance(method)
+        );
         assert!(hits > 1000);
     }
     drop(renderer);
@@ -139,7 +239,16 @@ fn check_against_reference(builtin: Builtin, camera: Camera) {
     let mut renderer = Renderer::new(v.ctx()).unwrap();
     renderer.set_volume(&volume).unwrap();
     let mut mean_angle = |normals| {
-        let settings = RenderSettings { width: w, height: h, iso, method: Method::Parker, bisections: 20, normals, output_normals: true, ..Default::default() };
+        let settings = RenderSettings {
+            width: w,
+            height: h,
+            iso,
+            method: Method::Parker,
+            bisections: 20,
+            normals,
+            output_normals: true,
+            ..Default::default()
+        };
         let frame = renderer.render(&camera, &settings).unwrap();
         let stats = accuracy::depth_stats(&frame, &exact, 1.0);
         eprintln!(
@@ -147,7 +256,11 @@ fn check_against_reference(builtin: Builtin, camera: Camera) {
             stats.hits_compared, stats.max, stats.hit_miss_disagree, stats.wrong_crossing
         );
         assert_eq!(stats.wrong_crossing, 0, "{builtin:?}: wrong crossings");
-        assert!(stats.max <= 1e-3, "{builtin:?}: max depth error {} voxels", stats.max);
+        assert!(
+            stats.max <= 1e-3,
+            "{builtin:?}: max depth error {} voxels",
+            stats.max
+        );
         assert!(stats.hits_compared > 2000);
         // Against the gradient of the smooth function the volume samples.
         let (mean, _) = accuracy::angle_stats(&frame, &stats.compared, |i| {
@@ -159,7 +272,10 @@ fn check_against_reference(builtin: Builtin, camera: Camera) {
     let central2 = mean_angle(Normals::Central2);
     let central4 = mean_angle(Normals::Central4);
     eprintln!("{builtin:?}: mean normal error O(h²) {central2:.4}°, O(h⁴) {central4:.4}°");
-    assert!(central4 < central2, "{builtin:?}: O(h⁴) {central4}° is not below O(h²) {central2}°");
+    assert!(
+        central4 < central2,
+        "{builtin:?}: O(h⁴) {central4}° is not below O(h²) {central2}°"
+    );
     drop(renderer);
     v.finish();
 }
@@ -167,7 +283,10 @@ fn check_against_reference(builtin: Builtin, camera: Camera) {
 #[test]
 fn parker_matches_the_reference_on_marschner_lobb() {
     let extent = Builtin::MarschnerLobb.volume().extent();
-    check_against_reference(Builtin::MarschnerLobb, Camera::orbit(extent, -50.0, 30.0, 40.0));
+    check_against_reference(
+        Builtin::MarschnerLobb,
+        Camera::orbit(extent, -50.0, 30.0, 40.0),
+    );
 }
 
 #[test]

@@ -11,11 +11,18 @@ use isocast::{Builtin, Camera, Error, Method, RenderSettings, Renderer, Volume, 
 
 fn rss_kib() -> u64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status.lines().find(|l| l.starts_with("VmRSS:")).and_then(|l| l.split_whitespace().nth(1)).and_then(|v| v.parse().ok()).unwrap_or(0)
+    status
+        .lines()
+        .find(|l| l.starts_with("VmRSS:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
 }
 
 fn ramp(n: u32) -> Volume {
-    let data = (0..n * n * n).map(|i| ((i % n) as f32 - n as f32 / 2.0).abs() + (i / (n * n)) as f32 * 0.5).collect();
+    let data = (0..n * n * n)
+        .map(|i| ((i % n) as f32 - n as f32 / 2.0).abs() + (i / (n * n)) as f32 * 0.5)
+        .collect();
     Volume::new("ramp", [n; 3], [1.0; 3], VoxelData::F32(data)).unwrap()
 }
 
@@ -25,13 +32,21 @@ fn ramp(n: u32) -> Volume {
 #[test]
 fn two_hundred_renderer_cycles_leak_nothing() {
     let v = Validated::new();
-    let settings = RenderSettings { width: 48, height: 32, iso: 4.0, bisections: 2, ..Default::default() };
+    let settings = RenderSettings {
+        width: 48,
+        height: 32,
+        iso: 4.0,
+        bisections: 2,
+        ..Default::default()
+    };
     let mut warm = 0;
     for cycle in 0..200u32 {
         let volume = ramp(8 + cycle % 9);
         let mut renderer = Renderer::new(v.ctx()).unwrap();
         renderer.set_volume(&volume).unwrap();
-        let frame = renderer.render(&Camera::framing(volume.extent()), &settings).unwrap();
+        let frame = renderer
+            .render(&Camera::framing(volume.extent()), &settings)
+            .unwrap();
         assert!(frame.hit_count() > 0);
         drop(renderer);
         if cycle == 19 {
@@ -53,15 +68,33 @@ fn renderers_on_threads_sharing_a_context_match_one_thread() {
     let ctx = v.ctx().clone();
     let volume = Arc::new(Builtin::Torus.volume());
     let jobs: Vec<(Method, Camera)> = (0..3)
-        .map(|i| ([Method::Neubauer, Method::Parker, Method::Midpoint][i], Camera::orbit(volume.extent(), 40.0 * i as f32, 30.0, 40.0)))
+        .map(|i| {
+            (
+                [Method::Neubauer, Method::Parker, Method::Midpoint][i],
+                Camera::orbit(volume.extent(), 40.0 * i as f32, 30.0, 40.0),
+            )
+        })
         .collect();
-    let settings = RenderSettings { width: 96, height: 64, iso: 0.0, ..Default::default() };
+    let settings = RenderSettings {
+        width: 96,
+        height: 64,
+        iso: 0.0,
+        ..Default::default()
+    };
     let serial: Vec<Vec<u8>> = jobs
         .iter()
         .map(|(m, c)| {
             let mut r = Renderer::new(&ctx).unwrap();
             r.set_volume(&volume).unwrap();
-            r.render(c, &RenderSettings { method: *m, ..settings }).unwrap().rgba
+            r.render(
+                c,
+                &RenderSettings {
+                    method: *m,
+                    ..settings
+                },
+            )
+            .unwrap()
+            .rgba
         })
         .collect();
     let handles: Vec<_> = jobs
@@ -73,7 +106,19 @@ fn renderers_on_threads_sharing_a_context_match_one_thread() {
             std::thread::spawn(move || {
                 let mut r = Renderer::new(&ctx).unwrap();
                 r.set_volume(&volume).unwrap();
-                (0..3).map(|_| r.render(&c, &RenderSettings { method: m, ..settings }).unwrap().rgba).collect::<Vec<_>>()
+                (0..3)
+                    .map(|_| {
+                        r.render(
+                            &c,
+                            &RenderSettings {
+                                method: m,
+                                ..settings
+                            },
+                        )
+                        .unwrap()
+                        .rgba
+                    })
+                    .collect::<Vec<_>>()
             })
         })
         .collect();
@@ -98,7 +143,14 @@ fn the_same_inputs_render_the_same_bytes() {
     let v = Validated::new();
     let volume = Builtin::MarschnerLobb.volume();
     let camera = Camera::framing(volume.extent());
-    let settings = RenderSettings { width: 120, height: 90, iso: 0.5, method: Method::Parker, bisections: 10, ..Default::default() };
+    let settings = RenderSettings {
+        width: 120,
+        height: 90,
+        iso: 0.5,
+        method: Method::Parker,
+        bisections: 10,
+        ..Default::default()
+    };
     let mut a = Renderer::new(v.ctx()).unwrap();
     a.set_volume(&volume).unwrap();
     let first = a.render(&camera, &settings).unwrap();
@@ -108,7 +160,11 @@ fn the_same_inputs_render_the_same_bytes() {
     let other = b.render(&camera, &settings).unwrap();
     assert_eq!(first.rgba, again.rgba);
     assert_eq!(first.rgba, other.rgba);
-    assert!(first.depth.iter().zip(&other.depth).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(first
+        .depth
+        .iter()
+        .zip(&other.depth)
+        .all(|(x, y)| x.to_bits() == y.to_bits()));
     drop((a, b));
     v.finish();
 }
@@ -121,21 +177,50 @@ fn a_timed_out_frame_is_an_error_and_the_renderer_recovers() {
     let v = Validated::new();
     let volume = Builtin::Sphere.volume();
     let camera = Camera::framing(volume.extent());
-    let heavy = RenderSettings { width: 1200, height: 1200, iso: 0.0, method: Method::Neubauer, bisections: 200, skipping: false, ..Default::default() };
+    let heavy = RenderSettings {
+        width: 1200,
+        height: 1200,
+        iso: 0.0,
+        method: Method::Neubauer,
+        bisections: 200,
+        skipping: false,
+        ..Default::default()
+    };
     let mut renderer = Renderer::new(v.ctx()).unwrap();
     renderer.set_volume(&volume).unwrap();
-    renderer.render(&camera, &RenderSettings { width: 16, height: 16, ..heavy }).unwrap();
+    renderer
+        .render(
+            &camera,
+            &RenderSettings {
+                width: 16,
+                height: 16,
+                ..heavy
+            },
+        )
+        .unwrap();
     renderer.set_timeout(Duration::from_nanos(1));
     match renderer.render(&camera, &heavy) {
         Err(Error::Timeout(d)) => assert_eq!(d, Duration::from_nanos(1)),
         other => panic!("expected a timeout, got {:?}", other.map(|f| f.gpu_time)),
     }
     renderer.set_timeout(Duration::from_secs(120));
-    let frame = renderer.render(&camera, &RenderSettings { width: 64, height: 64, ..heavy }).unwrap();
+    let frame = renderer
+        .render(
+            &camera,
+            &RenderSettings {
+                width: 64,
+                height: 64,
+                ..heavy
+            },
+        )
+        .unwrap();
     assert!(frame.hit_count() > 0);
     // Leave a frame in flight and drop the renderer at once.
     renderer.set_timeout(Duration::from_nanos(1));
-    assert!(matches!(renderer.render(&camera, &heavy), Err(Error::Timeout(_))));
+    assert!(matches!(
+        renderer.render(&camera, &heavy),
+        Err(Error::Timeout(_))
+    ));
     drop(renderer);
     v.finish();
 }
@@ -146,7 +231,20 @@ fn a_timed_out_frame_is_an_error_and_the_renderer_recovers() {
 fn an_interrupted_orbit_leaves_no_partial_files() {
     let dir = common::scratch_dir("sigint");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isocast"))
-        .args(["render", "--builtin", "sphere", "--iso", "0", "--orbit", "400", "--width", "300", "--height", "300", "--out"])
+        .args([
+            "render",
+            "--builtin",
+            "sphere",
+            "--iso",
+            "0",
+            "--orbit",
+            "400",
+            "--width",
+            "300",
+            "--height",
+            "300",
+            "--out",
+        ])
         .arg(dir.join("turn.png"))
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -156,15 +254,24 @@ fn an_interrupted_orbit_leaves_no_partial_files() {
         std::thread::sleep(Duration::from_millis(20));
     }
     // SAFETY-free: kill(1) with SIGINT through the shell's kill command.
-    std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     let status = child.wait().unwrap();
     assert!(!status.success(), "the interrupted orbit must fail");
-    let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     assert!(names.len() < 400, "the orbit was not interrupted");
     for name in &names {
         assert!(!name.contains("partial"), "temporary file left: {name}");
         let bytes = std::fs::read(dir.join(name)).unwrap();
-        assert!(image::load_from_memory(&bytes).is_ok(), "{name} is not a complete PNG");
+        assert!(
+            image::load_from_memory(&bytes).is_ok(),
+            "{name} is not a complete PNG"
+        );
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -13,9 +13,25 @@ fn cameras(extent: [f32; 3]) -> Vec<(&'static str, Camera)> {
         ("outside", Camera::orbit(extent, -60.0, 25.0, 40.0)),
         ("below", Camera::orbit(extent, 140.0, -50.0, 30.0)),
         // Inside the box, looking across it: rays start inside the volume.
-        ("inside", Camera { eye: center * Vec3::new(0.4, 0.5, 0.6), look_at: center * 1.5, up: Vec3::Z, fov_y_deg: 70.0 }),
+        (
+            "inside",
+            Camera {
+                eye: center * Vec3::new(0.4, 0.5, 0.6),
+                look_at: center * 1.5,
+                up: Vec3::Z,
+                fov_y_deg: 70.0,
+            },
+        ),
         // Axis-aligned view: rays parallel to two grid planes at the image center.
-        ("axis", Camera { eye: center + Vec3::new(0.0, 0.0, extent[2] * 2.0), look_at: center, up: Vec3::Y, fov_y_deg: 40.0 }),
+        (
+            "axis",
+            Camera {
+                eye: center + Vec3::new(0.0, 0.0, extent[2] * 2.0),
+                look_at: center,
+                up: Vec3::Y,
+                fov_y_deg: 40.0,
+            },
+        ),
     ]
 }
 
@@ -28,19 +44,52 @@ fn skipping_on_and_off_give_the_same_depth() {
         renderer.set_volume(&volume).unwrap();
         for (name, camera) in cameras(volume.extent()) {
             for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {
-                let base = RenderSettings { width: 128, height: 96, iso: builtin.default_iso(), method, bisections: 8, ..Default::default() };
-                let plain = renderer.render(&camera, &RenderSettings { skipping: false, ..base }).unwrap();
-                let skip = renderer.render(&camera, &RenderSettings { skipping: true, ..base }).unwrap();
+                let base = RenderSettings {
+                    width: 128,
+                    height: 96,
+                    iso: builtin.default_iso(),
+                    method,
+                    bisections: 8,
+                    ..Default::default()
+                };
+                let plain = renderer
+                    .render(
+                        &camera,
+                        &RenderSettings {
+                            skipping: false,
+                            ..base
+                        },
+                    )
+                    .unwrap();
+                let skip = renderer
+                    .render(
+                        &camera,
+                        &RenderSettings {
+                            skipping: true,
+                            ..base
+                        },
+                    )
+                    .unwrap();
                 let mut hits = 0;
                 for (i, (&a, &b)) in plain.depth.iter().zip(&skip.depth).enumerate() {
-                    assert_eq!(a.is_finite(), b.is_finite(), "{builtin:?} {name} {method:?}: pixel {i} hit/miss changed ({a} vs {b})");
+                    assert_eq!(
+                        a.is_finite(),
+                        b.is_finite(),
+                        "{builtin:?} {name} {method:?}: pixel {i} hit/miss changed ({a} vs {b})"
+                    );
                     if a.is_finite() {
                         hits += 1;
                         let rel = (a - b).abs() / a.abs().max(1e-6);
-                        assert!(rel <= 1e-5, "{builtin:?} {name} {method:?}: pixel {i} depth {a} vs {b}");
+                        assert!(
+                            rel <= 1e-5,
+                            "{builtin:?} {name} {method:?}: pixel {i} depth {a} vs {b}"
+                        );
                     }
                 }
-                assert!(hits > 0 || name == "inside", "{builtin:?} {name}: nothing hit");
+                assert!(
+                    hits > 0 || name == "inside",
+                    "{builtin:?} {name}: nothing hit"
+                );
             }
         }
     }
@@ -55,11 +104,22 @@ fn an_iso_value_outside_the_data_renders_background_only() {
     let volume = Builtin::Torus.volume();
     renderer.set_volume(&volume).unwrap();
     for skipping in [false, true] {
-        let settings = RenderSettings { width: 64, height: 64, iso: 1000.0, skipping, ..Default::default() };
-        let frame = renderer.render(&Camera::framing(volume.extent()), &settings).unwrap();
+        let settings = RenderSettings {
+            width: 64,
+            height: 64,
+            iso: 1000.0,
+            skipping,
+            ..Default::default()
+        };
+        let frame = renderer
+            .render(&Camera::framing(volume.extent()), &settings)
+            .unwrap();
         assert_eq!(frame.hit_count(), 0);
         let bg = settings.background.map(|c| (c * 255.0).round() as u8);
-        assert!(frame.rgba.chunks_exact(4).all(|p| p == bg), "background colour expected everywhere");
+        assert!(
+            frame.rgba.chunks_exact(4).all(|p| p == bg),
+            "background colour expected everywhere"
+        );
     }
     drop(renderer);
     v.finish();

@@ -93,7 +93,13 @@ pub fn load(dataset: &Dataset, data_dir: &Path) -> Result<Loaded> {
     if let Some(file) = dataset.file {
         let path = data_dir.join(file);
         if path.exists() {
-            let volume = raw::load(&path, Some(dataset.dims), Some(VoxelType::U8), Endian::Little, [1.0; 3])?;
+            let volume = raw::load(
+                &path,
+                Some(dataset.dims),
+                Some(VoxelType::U8),
+                Endian::Little,
+                [1.0; 3],
+            )?;
             return Ok(Loaded {
                 volume,
                 measured: dataset.name.into(),
@@ -104,7 +110,11 @@ pub fn load(dataset: &Dataset, data_dir: &Path) -> Result<Loaded> {
             });
         }
         let builtin = dataset.substitute.unwrap_or(Builtin::MarschnerLobb);
-        log::warn!("{} not found: measuring the built-in {} instead", path.display(), builtin.name());
+        log::warn!(
+            "{} not found: measuring the built-in {} instead",
+            path.display(),
+            builtin.name()
+        );
         return Ok(Loaded {
             volume: builtin.volume(),
             measured: builtin.name().into(),

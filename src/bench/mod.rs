@@ -43,7 +43,10 @@ impl SweepConfig {
     /// The paper's full sweep.
     pub fn full() -> Self {
         Self {
-            datasets: datasets::PAPER_DATASETS.iter().map(|d| d.name.to_string()).collect(),
+            datasets: datasets::PAPER_DATASETS
+                .iter()
+                .map(|d| d.name.to_string())
+                .collect(),
             methods: Method::ALL.to_vec(),
             bisections: accuracy::BISECTION_COUNTS.to_vec(),
             normals: vec![Normals::Central2],
@@ -63,7 +66,14 @@ impl SweepConfig {
 
     /// A sweep that finishes in under two minutes on two lavapipe threads.
     pub fn quick() -> Self {
-        Self { bisections: vec![1, 6, 20], skipping: vec![true], repeats: 1, warmup: 0, accuracy: false, ..Self::full() }
+        Self {
+            bisections: vec![1, 6, 20],
+            skipping: vec![true],
+            repeats: 1,
+            warmup: 0,
+            accuracy: false,
+            ..Self::full()
+        }
     }
 
     /// The (method, bisections) pairs: the midpoint has no bisection count (recorded as 0).
@@ -135,11 +145,25 @@ pub fn median(values: &mut [f64]) -> f64 {
 
 /// Cameras evenly spaced in azimuth around the volume, 20° above its equator.
 pub fn cameras(extent: [f32; 3], up_axis: usize, count: u32) -> Vec<Camera> {
-    (0..count).map(|i| Camera::orbit_about(extent, up_axis, 360.0 * i as f32 / count as f32 + 30.0, 20.0, 40.0)).collect()
+    (0..count)
+        .map(|i| {
+            Camera::orbit_about(
+                extent,
+                up_axis,
+                360.0 * i as f32 / count as f32 + 30.0,
+                20.0,
+                40.0,
+            )
+        })
+        .collect()
 }
 
 /// Runs the sweep; `progress(done, total, label)` is called after each configuration.
-pub fn run(ctx: &Context, config: &SweepConfig, mut progress: impl FnMut(usize, usize, &str)) -> Result<Vec<Record>> {
+pub fn run(
+    ctx: &Context,
+    config: &SweepConfig,
+    mut progress: impl FnMut(usize, usize, &str),
+) -> Result<Vec<Record>> {
     let total = config.total_configs();
     let mut done = 0;
     let mut records = Vec::new();
@@ -154,11 +178,24 @@ pub fn run(ctx: &Context, config: &SweepConfig, mut progress: impl FnMut(usize, 
         let stats = renderer.set_volume(&loaded.volume)?;
         let views = cameras(loaded.volume.extent(), loaded.up_axis, config.cameras);
         let exact = if config.accuracy {
-            Some(reference::render(&loaded.volume, &views[0], config.width, config.height, f64::from(loaded.iso))?)
+            Some(reference::render(
+                &loaded.volume,
+                &views[0],
+                config.width,
+                config.height,
+                f64::from(loaded.iso),
+            )?)
         } else {
             None
         };
-        let voxel = f64::from(loaded.volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
+        let voxel = f64::from(
+            loaded
+                .volume
+                .spacing
+                .iter()
+                .cloned()
+                .fold(f32::INFINITY, f32::min),
+        );
         for &skipping in &config.skipping {
             for &normals in &config.normals {
                 for (method, bisections) in config.method_points() {
@@ -190,11 +227,21 @@ pub fn run(ctx: &Context, config: &SweepConfig, mut progress: impl FnMut(usize, 
                         }
                     }
                     let accuracy = match (&exact, &first) {
-                        (Some(exact), Some(frame)) => Some(accuracy::depth_stats(frame, exact, voxel)),
+                        (Some(exact), Some(frame)) => {
+                            Some(accuracy::depth_stats(frame, exact, voxel))
+                        }
                         _ => None,
                     };
                     let counters = if config.counters {
-                        renderer.render(&views[0], &RenderSettings { counters: true, ..settings })?.counters
+                        renderer
+                            .render(
+                                &views[0],
+                                &RenderSettings {
+                                    counters: true,
+                                    ..settings
+                                },
+                            )?
+                            .counters
                     } else {
                         None
                     };
@@ -229,7 +276,13 @@ pub fn run(ctx: &Context, config: &SweepConfig, mut progress: impl FnMut(usize, 
                         counters,
                     });
                     done += 1;
-                    let label = format!("{} {} N={} {}", loaded.measured, method.name(), bisections, if skipping { "skip" } else { "plain" });
+                    let label = format!(
+                        "{} {} N={} {}",
+                        loaded.measured,
+                        method.name(),
+                        bisections,
+                        if skipping { "skip" } else { "plain" }
+                    );
                     progress(done, total, &label);
                 }
             }

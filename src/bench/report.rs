@@ -26,15 +26,21 @@ fn rows_in(records: &[Record]) -> Vec<(Method, u32)> {
 }
 
 fn paper_value(dataset: &str, method: Method, bisections: u32) -> Option<f64> {
-    let d = datasets::PAPER_DATASETS.iter().find(|d| d.name == dataset)?;
-    (method == Method::Neubauer && bisections == 6).then_some(d.paper_neubauer6_ms).flatten()
+    let d = datasets::PAPER_DATASETS
+        .iter()
+        .find(|d| d.name == dataset)?;
+    (method == Method::Neubauer && bisections == 6)
+        .then_some(d.paper_neubauer6_ms)
+        .flatten()
 }
 
 /// Table I: rows method/bisections, columns datasets, GPU ms per frame (median), one
 /// table per skipping setting. `markdown` picks the format.
 pub fn table(records: &[Record], markdown: bool) -> String {
     let names = datasets_in(records);
-    let Some(first) = records.first() else { return "no records\n".into() };
+    let Some(first) = records.first() else {
+        return "no records\n".into();
+    };
     let mut out = String::new();
     for skipping in [false, true] {
         let subset: Vec<&Record> = records.iter().filter(|r| r.skipping == skipping).collect();
@@ -67,7 +73,11 @@ pub fn table(records: &[Record], markdown: bool) -> String {
             out.push('\n');
         }
         for (method, bisections) in rows {
-            let n_text = if method.uses_bisections() { bisections.to_string() } else { "-".into() };
+            let n_text = if method.uses_bisections() {
+                bisections.to_string()
+            } else {
+                "-".into()
+            };
             if markdown {
                 out.push_str(&format!("| {} | {n_text} |", method.name()));
             } else {
@@ -76,10 +86,14 @@ pub fn table(records: &[Record], markdown: bool) -> String {
             for name in &names {
                 let cell = subset
                     .iter()
-                    .find(|r| &r.dataset == name && r.method == method && r.bisections == bisections)
+                    .find(|r| {
+                        &r.dataset == name && r.method == method && r.bisections == bisections
+                    })
                     .map(|r| {
                         let paper_name = r.substitute_for.as_deref().unwrap_or(&r.dataset);
-                        match paper_value(paper_name, method, bisections).filter(|_| r.substitute_for.is_none()) {
+                        match paper_value(paper_name, method, bisections)
+                            .filter(|_| r.substitute_for.is_none())
+                        {
                             Some(p) => format!("{:.1} (paper {p:.0})", r.gpu_ms_median),
                             None => format!("{:.1}", r.gpu_ms_median),
                         }
@@ -95,8 +109,16 @@ pub fn table(records: &[Record], markdown: bool) -> String {
         }
         out.push('\n');
     }
-    for r in records.iter().filter(|r| r.substitute_for.is_some()).take(1) {
-        out.push_str(&format!("note: {} was absent; {} was measured instead\n", r.substitute_for.as_deref().unwrap_or(""), r.source));
+    for r in records
+        .iter()
+        .filter(|r| r.substitute_for.is_some())
+        .take(1)
+    {
+        out.push_str(&format!(
+            "note: {} was absent; {} was measured instead\n",
+            r.substitute_for.as_deref().unwrap_or(""),
+            r.source
+        ));
     }
     out
 }
@@ -104,10 +126,17 @@ pub fn table(records: &[Record], markdown: bool) -> String {
 /// For each dataset and bisection count: Neubauer's and Parker's GPU ms and their ratio.
 pub fn parker_vs_neubauer(records: &[Record]) -> String {
     let mut out = String::from("Parker / Neubauer GPU time (below 1: Parker is faster)\n");
-    out.push_str(&format!("{:<16} {:>8} {:>4} {:>12} {:>12} {:>8}\n", "dataset", "skipping", "N", "neubauer ms", "parker ms", "ratio"));
+    out.push_str(&format!(
+        "{:<16} {:>8} {:>4} {:>12} {:>12} {:>8}\n",
+        "dataset", "skipping", "N", "neubauer ms", "parker ms", "ratio"
+    ));
     for r in records.iter().filter(|r| r.method == Method::Neubauer) {
         if let Some(p) = records.iter().find(|p| {
-            p.method == Method::Parker && p.dataset == r.dataset && p.bisections == r.bisections && p.skipping == r.skipping && p.normals == r.normals
+            p.method == Method::Parker
+                && p.dataset == r.dataset
+                && p.bisections == r.bisections
+                && p.skipping == r.skipping
+                && p.normals == r.normals
         }) {
             out.push_str(&format!(
                 "{:<16} {:>8} {:>4} {:>12.1} {:>12.1} {:>8.2}\n",

@@ -44,9 +44,18 @@ impl VolumeArgs {
         };
         Ok(RawOptions {
             dims: self.dims.as_deref().map(parse_dims).transpose()?,
-            voxel_type: self.voxel_type.as_deref().map(VoxelType::parse).transpose()?,
+            voxel_type: self
+                .voxel_type
+                .as_deref()
+                .map(VoxelType::parse)
+                .transpose()?,
             endian,
-            spacing: self.spacing.as_deref().map(parse_triple).transpose().context("--spacing")?,
+            spacing: self
+                .spacing
+                .as_deref()
+                .map(parse_triple)
+                .transpose()
+                .context("--spacing")?,
         })
     }
 
@@ -70,7 +79,9 @@ fn parse_dims(text: &str) -> Result<[u32; 3]> {
     }
     let mut dims = [0u32; 3];
     for (d, p) in dims.iter_mut().zip(parts) {
-        *d = p.parse().with_context(|| format!("--dims '{text}': '{p}' is not a whole number"))?;
+        *d = p
+            .parse()
+            .with_context(|| format!("--dims '{text}': '{p}' is not a whole number"))?;
         if *d == 0 {
             bail!("--dims '{text}': a dimension is zero");
         }
@@ -97,8 +108,18 @@ pub struct CameraArgs {
 impl CameraArgs {
     pub fn camera(&self, extent: [f32; 3]) -> Result<Camera> {
         let framing = Camera::orbit(extent, -60.0, 25.0, self.fov);
-        let eye = self.eye.as_deref().map(parse_triple).transpose().context("--eye")?;
-        let look_at = self.look_at.as_deref().map(parse_triple).transpose().context("--look-at")?;
+        let eye = self
+            .eye
+            .as_deref()
+            .map(parse_triple)
+            .transpose()
+            .context("--eye")?;
+        let look_at = self
+            .look_at
+            .as_deref()
+            .map(parse_triple)
+            .transpose()
+            .context("--look-at")?;
         let up = parse_triple(&self.up).context("--up")?;
         Ok(Camera {
             eye: eye.map_or(framing.eye, Vec3::from),
@@ -138,19 +159,19 @@ pub struct ShadingArgs {
     /// Workgroup shape WxH of the ray-cast kernel.
     #[arg(long, default_value = "8x8")]
     pub workgroup: String,
-    /// Diffuse colour r,g,b in [0,1].
+    /// Diffuse colour r,g,b in 0..=1.
     #[arg(long, default_value = "0.85,0.72,0.45")]
     pub diffuse: String,
-    /// Specular colour r,g,b in [0,1].
+    /// Specular colour r,g,b in 0..=1.
     #[arg(long, default_value = "0.35,0.35,0.35")]
     pub specular: String,
-    /// Ambient fraction of the diffuse colour, in [0,1].
+    /// Ambient fraction of the diffuse colour, in 0..=1.
     #[arg(long, default_value_t = 0.15)]
     pub ambient: f32,
     /// Phong shininess exponent.
     #[arg(long, default_value_t = 32.0)]
     pub shininess: f32,
-    /// Background r,g,b,a in [0,1].
+    /// Background r,g,b,a in 0..=1.
     #[arg(long, default_value = "0.08,0.09,0.11,1")]
     pub background: String,
     /// Finish Parker's bisection with a secant step.
@@ -190,8 +211,10 @@ impl ShadingArgs {
             tolerance: self.tolerance,
             light,
             workgroup: parse_pair(&self.workgroup).context("--workgroup")?,
-            diffuse: unit_colour(&parse_triple(&self.diffuse).context("--diffuse")?).context("--diffuse")?,
-            specular: unit_colour(&parse_triple(&self.specular).context("--specular")?).context("--specular")?,
+            diffuse: unit_colour(&parse_triple(&self.diffuse).context("--diffuse")?)
+                .context("--diffuse")?,
+            specular: unit_colour(&parse_triple(&self.specular).context("--specular")?)
+                .context("--specular")?,
             ambient: self.ambient,
             shininess: self.shininess,
             background: parse_background(&self.background)?,
@@ -216,15 +239,25 @@ pub fn parse_switch(text: &str) -> Result<bool> {
 pub fn warn_if_iso_outside(volume: &Volume, iso: f32) {
     let (lo, hi) = volume.value_range();
     if f64::from(iso) < lo || f64::from(iso) > hi {
-        eprintln!("warning: iso {iso} is outside the volume's range [{lo}, {hi}]: no surface can be hit");
+        eprintln!(
+            "warning: iso {iso} is outside the volume's range [{lo}, {hi}]: no surface can be hit"
+        );
     }
 }
 
 /// Parses `"WxH"`.
 pub fn parse_pair(text: &str) -> Result<[u32; 2]> {
-    let (a, b) = text.split_once('x').with_context(|| format!("'{text}': expected WxH"))?;
-    let a: u32 = a.trim().parse().with_context(|| format!("'{text}': expected WxH"))?;
-    let b: u32 = b.trim().parse().with_context(|| format!("'{text}': expected WxH"))?;
+    let (a, b) = text
+        .split_once('x')
+        .with_context(|| format!("'{text}': expected WxH"))?;
+    let a: u32 = a
+        .trim()
+        .parse()
+        .with_context(|| format!("'{text}': expected WxH"))?;
+    let b: u32 = b
+        .trim()
+        .parse()
+        .with_context(|| format!("'{text}': expected WxH"))?;
     Ok([a, b])
 }
 
@@ -236,8 +269,14 @@ fn unit_colour(c: &[f32; 3]) -> Result<[f32; 3]> {
 }
 
 fn parse_background(text: &str) -> Result<[f32; 4]> {
-    let parts: Vec<f32> = text.split(',').map(|p| p.trim().parse::<f32>()).collect::<std::result::Result<_, _>>().with_context(|| format!("--background '{text}' is not r,g,b,a"))?;
-    let rgba: [f32; 4] = parts.try_into().map_err(|_| anyhow::anyhow!("--background '{text}' needs four numbers r,g,b,a"))?;
+    let parts: Vec<f32> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<std::result::Result<_, _>>()
+        .with_context(|| format!("--background '{text}' is not r,g,b,a"))?;
+    let rgba: [f32; 4] = parts
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--background '{text}' needs four numbers r,g,b,a"))?;
     if rgba.iter().any(|v| !(0.0..=1.0).contains(v)) {
         bail!("--background {rgba:?} must have components in [0, 1]");
     }

@@ -77,7 +77,9 @@ pub struct BenchArgs {
 }
 
 fn parse_size(text: &str) -> Result<(u32, u32)> {
-    let (w, h) = text.split_once('x').with_context(|| format!("--size '{text}': expected WxH"))?;
+    let (w, h) = text
+        .split_once('x')
+        .with_context(|| format!("--size '{text}': expected WxH"))?;
     let (w, h): (u32, u32) = (w.trim().parse()?, h.trim().parse()?);
     if w == 0 || h == 0 {
         bail!("--size '{text}' has a zero side");
@@ -87,7 +89,11 @@ fn parse_size(text: &str) -> Result<(u32, u32)> {
 
 impl BenchArgs {
     pub fn config(&self) -> Result<SweepConfig> {
-        let mut c = if self.quick { SweepConfig::quick() } else { SweepConfig::full() };
+        let mut c = if self.quick {
+            SweepConfig::quick()
+        } else {
+            SweepConfig::full()
+        };
         if let Some(d) = &self.datasets {
             for name in d {
                 bench::datasets::find(name)?;
@@ -95,13 +101,19 @@ impl BenchArgs {
             c.datasets = d.clone();
         }
         if let Some(m) = &self.methods {
-            c.methods = m.iter().map(|m| Method::parse(m)).collect::<crate::Result<_>>()?;
+            c.methods = m
+                .iter()
+                .map(|m| Method::parse(m))
+                .collect::<crate::Result<_>>()?;
         }
         if let Some(b) = &self.bisections {
             c.bisections = b.clone();
         }
         if let Some(n) = &self.normals {
-            c.normals = n.iter().map(|n| Normals::parse(n)).collect::<crate::Result<_>>()?;
+            c.normals = n
+                .iter()
+                .map(|n| Normals::parse(n))
+                .collect::<crate::Result<_>>()?;
         }
         if let Some(s) = &self.skipping {
             c.skipping = s.iter().map(|s| parse_switch(s)).collect::<Result<_>>()?;
@@ -123,26 +135,45 @@ impl BenchArgs {
         c.macrocell = self.macrocell;
         c.workgroup = super::args::parse_pair(&self.workgroup).context("--workgroup")?;
         for &n in &c.bisections {
-            RenderSettings { bisections: n, ..RenderSettings::default() }.validate()?;
+            RenderSettings {
+                bisections: n,
+                ..RenderSettings::default()
+            }
+            .validate()?;
         }
         Ok(c)
     }
 }
 
 pub fn bench(args: BenchArgs) -> Result<()> {
-    let outputs: Vec<PathBuf> = [&args.json, &args.csv, &args.markdown, &args.plot, &args.plot_error].into_iter().flatten().cloned().collect();
+    let outputs: Vec<PathBuf> = [
+        &args.json,
+        &args.csv,
+        &args.markdown,
+        &args.plot,
+        &args.plot_error,
+    ]
+    .into_iter()
+    .flatten()
+    .cloned()
+    .collect();
     OutputPolicy { force: args.force }.check(&outputs)?;
     let records: Vec<bench::Record> = match &args.from_json {
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            serde_json::from_str(&text).with_context(|| format!("{} is not a benchmark JSON", path.display()))?
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            serde_json::from_str(&text)
+                .with_context(|| format!("{} is not a benchmark JSON", path.display()))?
         }
         None => {
             let config = args.config()?;
             let ctx = Context::new(&ContextOptions::from_env())?;
             eprintln!("benchmarking on {}", ctx.info().describe());
             let bar = ProgressBar::new(config.total_configs() as u64);
-            bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed_precise} {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+            bar.set_style(
+                ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed_precise} {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
             let records = bench::run(&ctx, &config, |done, _, label| {
                 bar.set_position(done as u64);
                 bar.set_message(label.to_string());
@@ -154,21 +185,42 @@ pub fn bench(args: BenchArgs) -> Result<()> {
     print!("{}", report::table(&records, false));
     print!("{}", report::parker_vs_neubauer(&records));
     if let Some(path) = &args.json {
-        write_atomically(path, |p| Ok(std::fs::write(p, serde_json::to_string_pretty(&records)?)?))?;
+        write_atomically(path, |p| {
+            Ok(std::fs::write(p, serde_json::to_string_pretty(&records)?)?)
+        })?;
     }
     if let Some(path) = &args.csv {
         write_atomically(path, |p| Ok(std::fs::write(p, report::csv(&records))?))?;
     }
     if let Some(path) = &args.markdown {
-        let text = format!("{}\n```\n{}```\n", report::table(&records, true), report::parker_vs_neubauer(&records));
+        let text = format!(
+            "{}\n```\n{}```\n",
+            report::table(&records, true),
+            report::parker_vs_neubauer(&records)
+        );
         write_atomically(path, |p| Ok(std::fs::write(p, text)?))?;
     }
-    let device = records.first().map(|r| r.device.clone()).unwrap_or_default();
+    let device = records
+        .first()
+        .map(|r| r.device.clone())
+        .unwrap_or_default();
     if let Some(path) = &args.plot {
-        write_atomically(path, |p| Ok(plot::figure4(&records, p, &format!("Frames per second vs bisections, 500x500, {device}"))?))?;
+        write_atomically(path, |p| {
+            Ok(plot::figure4(
+                &records,
+                p,
+                &format!("Frames per second vs bisections, 500x500, {device}"),
+            )?)
+        })?;
     }
     if let Some(path) = &args.plot_error {
-        write_atomically(path, |p| Ok(plot::error_vs_time(&records, p, &format!("Depth error vs GPU time, {device}"))?))?;
+        write_atomically(path, |p| {
+            Ok(plot::error_vs_time(
+                &records,
+                p,
+                &format!("Depth error vs GPU time, {device}"),
+            )?)
+        })?;
     }
     Ok(())
 }
@@ -202,7 +254,13 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     let (volume, default_iso) = args.volume.load()?;
     let iso = args.iso.unwrap_or(default_iso);
     let camera = args.camera.camera(volume.extent())?;
-    let base = RenderSettings { width: args.width, height: args.height, iso, output_normals: true, ..RenderSettings::default() };
+    let base = RenderSettings {
+        width: args.width,
+        height: args.height,
+        iso,
+        output_normals: true,
+        ..RenderSettings::default()
+    };
     base.validate()?;
     super::args::warn_if_iso_outside(&volume, iso);
     let exact = reference::render(&volume, &camera, args.width, args.height, f64::from(iso))?;
@@ -212,11 +270,27 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
     let mut rows = Vec::new();
     for method in Method::ALL {
-        let counts: Vec<u32> = if method.uses_bisections() { args.bisections.clone() } else { vec![0] };
+        let counts: Vec<u32> = if method.uses_bisections() {
+            args.bisections.clone()
+        } else {
+            vec![0]
+        };
         for n in counts {
-            RenderSettings { bisections: n, ..base }.validate()?;
+            RenderSettings {
+                bisections: n,
+                ..base
+            }
+            .validate()?;
             for normals in Normals::ALL {
-                let frame = renderer.render(&camera, &RenderSettings { method, bisections: n, normals, ..base })?;
+                let frame = renderer.render(
+                    &camera,
+                    &RenderSettings {
+                        method,
+                        bisections: n,
+                        normals,
+                        ..base
+                    },
+                )?;
                 rows.push(accuracy::row(&frame, &exact, voxel, method, n, normals));
             }
         }
@@ -231,7 +305,9 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     );
     print!("{}", accuracy::format_table(&rows));
     if let Some(path) = &args.json {
-        write_atomically(path, |p| Ok(std::fs::write(p, serde_json::to_string_pretty(&rows)?)?))?;
+        write_atomically(path, |p| {
+            Ok(std::fs::write(p, serde_json::to_string_pretty(&rows)?)?)
+        })?;
     }
     Ok(())
 }

@@ -16,7 +16,11 @@ use crate::render::{Camera, Renderer};
 use crate::vk::{list_devices, Context, ContextOptions};
 
 #[derive(Parser, Debug)]
-#[command(name = "isocast", version, about = "Isosurface ray casting of 3D volumes in Vulkan compute shaders")]
+#[command(
+    name = "isocast",
+    version,
+    about = "Isosurface ray casting of 3D volumes in Vulkan compute shaders"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -25,16 +29,24 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Render an isosurface to a PNG.
-    #[command(after_help = "Example:\n  isocast render --builtin marschner-lobb --iso 0.5 --method parker --bisections 20 --out ml.png")]
+    #[command(
+        after_help = "Example:\n  isocast render --builtin marschner-lobb --iso 0.5 --method parker --bisections 20 --out ml.png"
+    )]
     Render(RenderArgs),
     /// Compare every method, bisection count and normal scheme with the float64 reference.
-    #[command(after_help = "Example:\n  isocast accuracy --builtin marschner-lobb --width 500 --height 500 --json ml.json")]
+    #[command(
+        after_help = "Example:\n  isocast accuracy --builtin marschner-lobb --width 500 --height 500 --json ml.json"
+    )]
     Accuracy(bench::AccuracyArgs),
     /// GPU time across datasets, methods and bisection counts (the paper's Table I / Figure 4).
-    #[command(after_help = "Example:\n  isocast bench --quick --plot fig4.png --json lavapipe.json")]
+    #[command(
+        after_help = "Example:\n  isocast bench --quick --plot fig4.png --json lavapipe.json"
+    )]
     Bench(bench::BenchArgs),
     /// Describe a volume file: dims, type, spacing, value range, histogram, a suggested iso.
-    #[command(after_help = "Example:\n  isocast info ../shared/datasets/bonsai_256x256x256_uint8.raw")]
+    #[command(
+        after_help = "Example:\n  isocast info ../shared/datasets/bonsai_256x256x256_uint8.raw"
+    )]
     Info(InfoArgs),
     /// List the Vulkan devices (ISOCAST_DEVICE=<index|name> picks one).
     #[command(after_help = "Example:\n  isocast devices")]
@@ -104,7 +116,14 @@ pub struct InfoArgs {
 }
 
 fn info(args: InfoArgs) -> Result<()> {
-    let volume_args = VolumeArgs { volume: Some(args.file.clone()), dims: args.dims, voxel_type: args.voxel_type, endian: args.endian, spacing: args.spacing, builtin: None };
+    let volume_args = VolumeArgs {
+        volume: Some(args.file.clone()),
+        dims: args.dims,
+        voxel_type: args.voxel_type,
+        endian: args.endian,
+        spacing: args.spacing,
+        builtin: None,
+    };
     let volume = crate::volume::load_file(&args.file, &volume_args.raw_options()?)?;
     let summary = crate::volume::stats::summarize(&volume, 16);
     if args.json {
@@ -116,9 +135,18 @@ fn info(args: InfoArgs) -> Result<()> {
         return Ok(());
     }
     println!("{}", args.file.display());
-    println!("  dims     {} x {} x {} ({} samples)", volume.dims[0], volume.dims[1], volume.dims[2], volume.sample_count());
+    println!(
+        "  dims     {} x {} x {} ({} samples)",
+        volume.dims[0],
+        volume.dims[1],
+        volume.dims[2],
+        volume.sample_count()
+    );
     println!("  type     {}", volume.voxel_type().name());
-    println!("  spacing  {} {} {}", volume.spacing[0], volume.spacing[1], volume.spacing[2]);
+    println!(
+        "  spacing  {} {} {}",
+        volume.spacing[0], volume.spacing[1], volume.spacing[2]
+    );
     println!("  range    [{}, {}]", summary.min, summary.max);
     let peak = summary.histogram.iter().copied().max().unwrap_or(1).max(1);
     let bin = (summary.max - summary.min) / summary.histogram.len() as f64;
@@ -126,7 +154,10 @@ fn info(args: InfoArgs) -> Result<()> {
         let bar = "#".repeat(((c as f64 / peak as f64) * 40.0).ceil() as usize);
         println!("  {:>12.2} {:>10} {bar}", summary.min + bin * i as f64, c);
     }
-    println!("  suggested iso {:.2} (Otsu threshold)", summary.suggested_iso);
+    println!(
+        "  suggested iso {:.2} (Otsu threshold)",
+        summary.suggested_iso
+    );
     Ok(())
 }
 
@@ -154,7 +185,13 @@ fn render(args: RenderArgs) -> Result<()> {
     if args.orbit == Some(0) {
         bail!("--orbit needs at least 1 frame");
     }
-    let name = |path: &PathBuf, i: u32| if args.orbit.is_some() { numbered(path, i) } else { path.clone() };
+    let name = |path: &PathBuf, i: u32| {
+        if args.orbit.is_some() {
+            numbered(path, i)
+        } else {
+            path.clone()
+        }
+    };
     let mut outputs = Vec::new();
     for i in 0..frames {
         outputs.push(name(&args.out, i));
@@ -174,7 +211,9 @@ fn render(args: RenderArgs) -> Result<()> {
     let camera = args.camera.camera(volume.extent())?;
     let ctx = Context::new(&ContextOptions::from_env())?;
     let mut renderer = Renderer::new(&ctx)?;
-    renderer.set_volume(&volume).with_context(|| format!("uploading {}", volume.name))?;
+    renderer
+        .set_volume(&volume)
+        .with_context(|| format!("uploading {}", volume.name))?;
     args::warn_if_iso_outside(&volume, settings.iso);
     let interrupted = output::interrupt_flag();
     let bar = (frames > 1).then(|| indicatif::ProgressBar::new(u64::from(frames)));
@@ -189,7 +228,10 @@ fn render(args: RenderArgs) -> Result<()> {
                 let angle = 2.0 * std::f32::consts::PI * i as f32 / n as f32;
                 let axis = camera.up.normalize();
                 let rotation = glam::Quat::from_axis_angle(axis, angle);
-                Camera { eye: camera.look_at + rotation * (camera.eye - camera.look_at), ..camera }
+                Camera {
+                    eye: camera.look_at + rotation * (camera.eye - camera.look_at),
+                    ..camera
+                }
             }
             None => camera,
         };
@@ -198,8 +240,17 @@ fn render(args: RenderArgs) -> Result<()> {
         write_atomically(&out, |path| Ok(frame.save_png(path)?))?;
         if let Some(depth) = &args.depth {
             let path = name(depth, i);
-            let exr = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-            write_atomically(&path, |p| Ok(if exr { frame.save_depth_exr(p)? } else { frame.save_depth_npy(p)? }))?;
+            let exr = path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+            write_atomically(&path, |p| {
+                if exr {
+                    frame.save_depth_exr(p)?;
+                } else {
+                    frame.save_depth_npy(p)?;
+                }
+                Ok(())
+            })?;
         }
         if let Some(normals) = &args.normals_out {
             write_atomically(&name(normals, i), |p| Ok(frame.save_normals_npy(p)?))?;
@@ -225,7 +276,11 @@ fn render(args: RenderArgs) -> Result<()> {
                     d.as_secs_f64() * 1e3,
                     ctx.info().describe()
                 ),
-                None => eprintln!("wrote {} — no GPU timestamps on {}", out.display(), ctx.info().describe()),
+                None => eprintln!(
+                    "wrote {} — no GPU timestamps on {}",
+                    out.display(),
+                    ctx.info().describe()
+                ),
             }
         }
         if frame.hit_count() == 0 {
@@ -266,7 +321,9 @@ pub fn parse_triple(text: &str) -> Result<[f32; 3]> {
     }
     let mut out = [0f32; 3];
     for (o, p) in out.iter_mut().zip(parts) {
-        *o = p.parse().with_context(|| format!("'{p}' in '{text}' is not a number"))?;
+        *o = p
+            .parse()
+            .with_context(|| format!("'{p}' in '{text}' is not a number"))?;
         if !o.is_finite() {
             bail!("'{p}' in '{text}' is not finite");
         }

@@ -44,7 +44,14 @@ pub struct DepthStats {
 }
 
 pub fn depth_stats(frame: &Frame, reference: &ReferenceFrame, voxel: f64) -> DepthStats {
-    let mut stats = DepthStats { hits_compared: 0, mean: 0.0, max: 0.0, hit_miss_disagree: 0, wrong_crossing: 0, compared: Vec::new() };
+    let mut stats = DepthStats {
+        hits_compared: 0,
+        mean: 0.0,
+        max: 0.0,
+        hit_miss_disagree: 0,
+        wrong_crossing: 0,
+        compared: Vec::new(),
+    };
     let mut sum = 0.0;
     for (i, (&gpu, &exact)) in frame.depth.iter().zip(&reference.depth).enumerate() {
         match (gpu.is_finite(), exact.is_finite()) {
@@ -63,14 +70,20 @@ pub fn depth_stats(frame: &Frame, reference: &ReferenceFrame, voxel: f64) -> Dep
             _ => stats.hit_miss_disagree += 1,
         }
     }
-    stats.mean = if stats.hits_compared > 0 { sum / stats.hits_compared as f64 } else { 0.0 };
+    stats.mean = if stats.hits_compared > 0 {
+        sum / stats.hits_compared as f64
+    } else {
+        0.0
+    };
     stats
 }
 
 /// Mean and 99th-percentile angle (degrees) between the frame's normals and `truth(pixel)`
 /// over `pixels`.
 pub fn angle_stats(frame: &Frame, pixels: &[usize], truth: impl Fn(usize) -> DVec3) -> (f64, f64) {
-    let Some(normals) = &frame.normals else { return (f64::NAN, f64::NAN) };
+    let Some(normals) = &frame.normals else {
+        return (f64::NAN, f64::NAN);
+    };
     let mut angles: Vec<f64> = pixels
         .iter()
         .filter_map(|&i| {
@@ -79,7 +92,13 @@ pub fn angle_stats(frame: &Frame, pixels: &[usize], truth: impl Fn(usize) -> DVe
             if n.length() == 0.0 || t.length() == 0.0 {
                 return None;
             }
-            Some(n.normalize().dot(t.normalize()).clamp(-1.0, 1.0).acos().to_degrees())
+            Some(
+                n.normalize()
+                    .dot(t.normalize())
+                    .clamp(-1.0, 1.0)
+                    .acos()
+                    .to_degrees(),
+            )
         })
         .collect();
     if angles.is_empty() {
@@ -92,9 +111,17 @@ pub fn angle_stats(frame: &Frame, pixels: &[usize], truth: impl Fn(usize) -> DVe
 }
 
 /// One table row for a GPU frame rendered with `method`, `bisections`, `normals`.
-pub fn row(frame: &Frame, reference: &ReferenceFrame, voxel: f64, method: Method, bisections: u32, normals: Normals) -> AccuracyRow {
+pub fn row(
+    frame: &Frame,
+    reference: &ReferenceFrame,
+    voxel: f64,
+    method: Method,
+    bisections: u32,
+    normals: Normals,
+) -> AccuracyRow {
     let depth = depth_stats(frame, reference, voxel);
-    let (mean_angle_deg, p99_angle_deg) = angle_stats(frame, &depth.compared, |i| reference.gradient[i]);
+    let (mean_angle_deg, p99_angle_deg) =
+        angle_stats(frame, &depth.compared, |i| reference.gradient[i]);
     AccuracyRow {
         method,
         bisections,
@@ -113,7 +140,16 @@ pub fn row(frame: &Frame, reference: &ReferenceFrame, voxel: f64, method: Method
 pub fn format_table(rows: &[AccuracyRow]) -> String {
     let mut out = format!(
         "{:<14} {:>5} {:<9} {:>8} {:>11} {:>11} {:>9} {:>7} {:>9} {:>9}\n",
-        "method", "N", "normals", "hits", "mean|dt|", "max|dt|", "hit/miss", "wrong", "mean°", "p99°"
+        "method",
+        "N",
+        "normals",
+        "hits",
+        "mean|dt|",
+        "max|dt|",
+        "hit/miss",
+        "wrong",
+        "mean°",
+        "p99°"
     );
     for r in rows {
         out.push_str(&format!(

@@ -47,7 +47,13 @@ impl<'a> Trilinear<'a> {
 
     fn corners(&self, cell: [u32; 3]) -> [f64; 8] {
         let [i, j, k] = cell;
-        std::array::from_fn(|n| self.volume.value(i + (n as u32 & 1), j + (n as u32 >> 1 & 1), k + (n as u32 >> 2 & 1)))
+        std::array::from_fn(|n| {
+            self.volume.value(
+                i + (n as u32 & 1),
+                j + (n as u32 >> 1 & 1),
+                k + (n as u32 >> 2 & 1),
+            )
+        })
     }
 
     fn cell_of(&self, p: DVec3) -> [u32; 3] {
@@ -86,7 +92,13 @@ impl<'a> Trilinear<'a> {
 }
 
 /// Renders the exact first hits for `width`×`height` pixels.
-pub fn render(volume: &Volume, camera: &Camera, width: u32, height: u32, iso: f64) -> Result<ReferenceFrame> {
+pub fn render(
+    volume: &Volume,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    iso: f64,
+) -> Result<ReferenceFrame> {
     let basis = camera.basis(width, height)?;
     let field = Trilinear::new(volume);
     let spacing = DVec3::from(volume.spacing.map(f64::from));
@@ -111,11 +123,23 @@ pub fn render(volume: &Volume, camera: &Camera, width: u32, height: u32, iso: f6
         gradient.push(g);
         direction.push(d);
     }
-    Ok(ReferenceFrame { width, height, depth, gradient, direction })
+    Ok(ReferenceFrame {
+        width,
+        height,
+        depth,
+        gradient,
+        direction,
+    })
 }
 
 /// The first t ≥ 0 where the ray meets the iso surface: (t, cell, index position).
-pub fn first_hit(field: &Trilinear<'_>, volume: &Volume, origin: DVec3, dir: DVec3, iso: f64) -> Option<(f64, [u32; 3], DVec3)> {
+pub fn first_hit(
+    field: &Trilinear<'_>,
+    volume: &Volume,
+    origin: DVec3,
+    dir: DVec3,
+    iso: f64,
+) -> Option<(f64, [u32; 3], DVec3)> {
     let hi = DVec3::from(volume.dims.map(|d| f64::from(d - 1)));
     // Slab test, axis by axis.
     let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
@@ -162,8 +186,14 @@ pub fn first_hit(field: &Trilinear<'_>, volume: &Volume, origin: DVec3, dir: DVe
         // Step every axis whose face is reached at t_exit (a corner crossing steps several).
         let mut moved = false;
         for a in 0..3 {
-            let face = if dir[a] > 0.0 { f64::from(cell[a] + 1) } else { f64::from(cell[a]) };
-            if dir[a] != 0.0 && ((face - origin[a]) / dir[a] - t_exit).abs() <= 1e-12 * t_exit.abs().max(1.0) {
+            let face = if dir[a] > 0.0 {
+                f64::from(cell[a] + 1)
+            } else {
+                f64::from(cell[a])
+            };
+            if dir[a] != 0.0
+                && ((face - origin[a]) / dir[a] - t_exit).abs() <= 1e-12 * t_exit.abs().max(1.0)
+            {
                 if dir[a] > 0.0 {
                     if cell[a] + 2 >= volume.dims[a] {
                         return None;
@@ -187,7 +217,15 @@ pub fn first_hit(field: &Trilinear<'_>, volume: &Volume, origin: DVec3, dir: DVe
 }
 
 /// First root of trilinear − iso along the ray within [ta, tb] of one cell.
-fn first_root_in_cell(field: &Trilinear<'_>, cell: [u32; 3], origin: DVec3, dir: DVec3, ta: f64, tb: f64, iso: f64) -> Option<f64> {
+fn first_root_in_cell(
+    field: &Trilinear<'_>,
+    cell: [u32; 3],
+    origin: DVec3,
+    dir: DVec3,
+    ta: f64,
+    tb: f64,
+    iso: f64,
+) -> Option<f64> {
     let corners = field.corners(cell);
     let lo = corners.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = corners.iter().cloned().fold(f64::NEG_INFINITY, f64::max);

@@ -37,7 +37,13 @@ impl Camera {
 
     /// Like [`orbit`](Self::orbit), turning around world axis `up_axis` (0 = x, 1 = y, 2 = z),
     /// which is also the camera's up.
-    pub fn orbit_about(extent: [f32; 3], up_axis: usize, azimuth_deg: f32, elevation_deg: f32, fov_y_deg: f32) -> Self {
+    pub fn orbit_about(
+        extent: [f32; 3],
+        up_axis: usize,
+        azimuth_deg: f32,
+        elevation_deg: f32,
+        fov_y_deg: f32,
+    ) -> Self {
         let center = Vec3::from(extent) * 0.5;
         let radius = (Vec3::from(extent) * 0.5).length().max(1e-3);
         let (az, el) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
@@ -51,7 +57,12 @@ impl Camera {
         let mut up = Vec3::ZERO;
         up[a] = 1.0;
         let distance = radius / (fov_y_deg.to_radians() * 0.5).sin() * 1.02;
-        Self { eye: center + direction * distance, look_at: center, up, fov_y_deg }
+        Self {
+            eye: center + direction * distance,
+            look_at: center,
+            up,
+            fov_y_deg,
+        }
     }
 
     /// The default view of a volume: from the front-right, slightly above.
@@ -62,10 +73,16 @@ impl Camera {
     /// Checks the camera and builds its frame for a `width`×`height` image.
     pub fn basis(&self, width: u32, height: u32) -> Result<CameraBasis> {
         if !(self.fov_y_deg > 0.0 && self.fov_y_deg < 180.0) {
-            return Err(invalid("camera", format!("field of view {}° must be in (0, 180)", self.fov_y_deg)));
+            return Err(invalid(
+                "camera",
+                format!("field of view {}° must be in (0, 180)", self.fov_y_deg),
+            ));
         }
         if width == 0 || height == 0 {
-            return Err(invalid("image size", format!("{width}x{height} has a zero side")));
+            return Err(invalid(
+                "image size",
+                format!("{width}x{height} has a zero side"),
+            ));
         }
         let [eye, look_at, up] = [self.eye, self.look_at, self.up].map(|v| v.as_dvec3());
         if !(eye.is_finite() && look_at.is_finite() && up.is_finite()) {
@@ -78,13 +95,23 @@ impl Camera {
         let forward = view.normalize();
         let side = forward.cross(up);
         if side.length() < 1e-6 * up.length().max(1e-30) || up.length() < 1e-12 {
-            return Err(invalid("camera", "the up vector is parallel to the view direction (or zero)"));
+            return Err(invalid(
+                "camera",
+                "the up vector is parallel to the view direction (or zero)",
+            ));
         }
         let right = side.normalize();
         let true_up = right.cross(forward);
         let half = (f64::from(self.fov_y_deg).to_radians() * 0.5).tan();
         let aspect = f64::from(width) / f64::from(height);
-        Ok(CameraBasis { eye, forward, right: right * half * aspect, up: true_up * half, width, height })
+        Ok(CameraBasis {
+            eye,
+            forward,
+            right: right * half * aspect,
+            up: true_up * half,
+            width,
+            height,
+        })
     }
 }
 
@@ -95,7 +122,12 @@ impl CameraBasis {
     pub fn box_rectangle(&self, lo: DVec3, hi: DVec3) -> [u32; 4] {
         let full = [0, 0, self.width, self.height];
         let (rx, ry) = (self.right.length_squared(), self.up.length_squared());
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut y0, mut x1, mut y1) = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
         for n in 0..8 {
             let corner = DVec3::new(
                 if n & 1 == 1 { hi.x } else { lo.x },

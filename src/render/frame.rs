@@ -48,13 +48,27 @@ impl Frame {
 
     /// Writes the colour image as PNG.
     pub fn save_png(&self, path: &Path) -> Result<()> {
-        image::save_buffer(path, &self.rgba, self.width, self.height, image::ColorType::Rgba8)
-            .map_err(|e| Error::Io { context: format!("writing {}", path.display()), source: std::io::Error::other(e) })
+        image::save_buffer(
+            path,
+            &self.rgba,
+            self.width,
+            self.height,
+            image::ColorType::Rgba8,
+        )
+        .map_err(|e| Error::Io {
+            context: format!("writing {}", path.display()),
+            source: std::io::Error::other(e),
+        })
     }
 
     /// Writes the normals as an H×W×3 float32 NumPy array.
     pub fn save_normals_npy(&self, path: &Path) -> Result<()> {
-        let normals = self.normals.as_ref().ok_or_else(|| crate::error::invalid("normals output", "the frame was rendered without output_normals"))?;
+        let normals = self.normals.as_ref().ok_or_else(|| {
+            crate::error::invalid(
+                "normals output",
+                "the frame was rendered without output_normals",
+            )
+        })?;
         let flat: Vec<f32> = normals.iter().flatten().copied().collect();
         write_npy(path, &flat, &[self.height as usize, self.width as usize, 3])
     }
@@ -63,13 +77,23 @@ impl Frame {
     pub fn save_depth_exr(&self, path: &Path) -> Result<()> {
         // EXR through the image crate takes RGB(A) f32; store depth in every channel.
         let rgb: Vec<f32> = self.depth.iter().flat_map(|&d| [d, d, d]).collect();
-        let buffer = image::Rgb32FImage::from_raw(self.width, self.height, rgb).ok_or_else(|| crate::error::invalid("depth image", "size mismatch"))?;
-        buffer.save_with_format(path, image::ImageFormat::OpenExr).map_err(|e| Error::Io { context: format!("writing {}", path.display()), source: std::io::Error::other(e) })
+        let buffer = image::Rgb32FImage::from_raw(self.width, self.height, rgb)
+            .ok_or_else(|| crate::error::invalid("depth image", "size mismatch"))?;
+        buffer
+            .save_with_format(path, image::ImageFormat::OpenExr)
+            .map_err(|e| Error::Io {
+                context: format!("writing {}", path.display()),
+                source: std::io::Error::other(e),
+            })
     }
 
     /// Writes the depth as an H×W float32 NumPy array.
     pub fn save_depth_npy(&self, path: &Path) -> Result<()> {
-        write_npy(path, &self.depth, &[self.height as usize, self.width as usize])
+        write_npy(
+            path,
+            &self.depth,
+            &[self.height as usize, self.width as usize],
+        )
     }
 }
 
@@ -77,7 +101,14 @@ impl Frame {
 pub fn write_npy(path: &Path, values: &[f32], shape: &[usize]) -> Result<()> {
     let shape_text = match shape {
         [n] => format!("({n},)"),
-        _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     };
     let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape_text}, }}");
     // Magic (6) + version (2) + length (2) + header + '\n' is padded to a multiple of 64.
@@ -91,7 +122,10 @@ pub fn write_npy(path: &Path, values: &[f32], shape: &[usize]) -> Result<()> {
     for v in values {
         bytes.extend_from_slice(&v.to_le_bytes());
     }
-    let io = |e| Error::Io { context: format!("writing {}", path.display()), source: e };
+    let io = |e| Error::Io {
+        context: format!("writing {}", path.display()),
+        source: e,
+    };
     let mut file = std::fs::File::create(path).map_err(io)?;
     file.write_all(&bytes).map_err(io)
 }

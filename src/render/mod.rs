@@ -12,13 +12,19 @@ pub use frame::{Frame, FrameCounters};
 pub use renderer::{macrocell_cells_for, HostTarget, Renderer, VolumeStats, MACROCELL_CELLS};
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 
-pub(crate) fn serialize_ms<S: serde::Serializer>(d: &Option<std::time::Duration>, s: S) -> Result<S::Ok, S::Error> {
+pub(crate) fn serialize_ms<S: serde::Serializer>(
+    d: &Option<std::time::Duration>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
     match d {
         Some(d) => s.serialize_f64(d.as_secs_f64() * 1e3),
         None => s.serialize_none(),
     }
 }
 
-pub(crate) fn serialize_ms_plain<S: serde::Serializer>(d: &std::time::Duration, s: S) -> Result<S::Ok, S::Error> {
+pub(crate) fn serialize_ms_plain<S: serde::Serializer>(
+    d: &std::time::Duration,
+    s: S,
+) -> Result<S::Ok, S::Error> {
     s.serialize_f64(d.as_secs_f64() * 1e3)
 }

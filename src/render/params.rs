@@ -12,11 +12,13 @@ struct Std140(Vec<u8>);
 
 impl Std140 {
     fn vec4(&mut self, v: [f32; 4]) -> &mut Self {
-        v.iter().for_each(|x| self.0.extend_from_slice(&x.to_ne_bytes()));
+        v.iter()
+            .for_each(|x| self.0.extend_from_slice(&x.to_ne_bytes()));
         self
     }
     fn ivec4(&mut self, v: [i32; 4]) -> &mut Self {
-        v.iter().for_each(|x| self.0.extend_from_slice(&x.to_ne_bytes()));
+        v.iter()
+            .for_each(|x| self.0.extend_from_slice(&x.to_ne_bytes()));
         self
     }
 }
@@ -33,7 +35,13 @@ pub(crate) struct VolumeLayout {
 
 /// `rect` is the dispatched pixel rectangle `[x0, y0, x1, y1)`; `traced` the box the rays
 /// are clipped to, in voxel-index units.
-pub(crate) fn encode(basis: &CameraBasis, s: &RenderSettings, v: &VolumeLayout, rect: [u32; 4], traced: [[u32; 3]; 2]) -> Vec<u8> {
+pub(crate) fn encode(
+    basis: &CameraBasis,
+    s: &RenderSettings,
+    v: &VolumeLayout,
+    rect: [u32; 4],
+    traced: [[u32; 3]; 2],
+) -> Vec<u8> {
     let f = |d: glam::DVec3| [d.x as f32, d.y as f32, d.z as f32, 0.0];
     let (light, headlight) = match s.light {
         Light::Headlight => ([0.0; 3], 1.0),
@@ -45,19 +53,49 @@ pub(crate) fn encode(basis: &CameraBasis, s: &RenderSettings, v: &VolumeLayout, 
         .vec4(f(basis.right))
         .vec4(f(basis.up))
         .vec4(f(basis.forward))
-        .vec4([1.0 / v.spacing[0], 1.0 / v.spacing[1], 1.0 / v.spacing[2], v.encoding.to_gpu(f64::from(s.iso))])
+        .vec4([
+            1.0 / v.spacing[0],
+            1.0 / v.spacing[1],
+            1.0 / v.spacing[2],
+            v.encoding.to_gpu(f64::from(s.iso)),
+        ])
         .vec4([light[0], light[1], light[2], headlight])
         .vec4([s.diffuse[0], s.diffuse[1], s.diffuse[2], s.ambient])
         .vec4([s.specular[0], s.specular[1], s.specular[2], s.shininess])
         .vec4(s.background)
         .ivec4([i(v.dims[0]), i(v.dims[1]), i(v.dims[2]), i(s.bisections)])
         .ivec4([i(s.width), i(s.height), i(rect[0]), i(rect[1])])
-        .vec4([(v.encoding.scale * f64::from(s.tolerance)) as f32, s.normal_step, 0.0, 0.0])
-        .ivec4([i(v.macro_dims[0]), i(v.macro_dims[1]), i(v.macro_dims[2]), i(v.macro_size)])
+        .vec4([
+            (v.encoding.scale * f64::from(s.tolerance)) as f32,
+            s.normal_step,
+            0.0,
+            0.0,
+        ])
+        .ivec4([
+            i(v.macro_dims[0]),
+            i(v.macro_dims[1]),
+            i(v.macro_dims[2]),
+            i(v.macro_size),
+        ])
         .ivec4([i(rect[2]), i(rect[3]), 0, 0])
-        .vec4([traced[0][0] as f32, traced[0][1] as f32, traced[0][2] as f32, 0.0])
-        .vec4([traced[1][0] as f32, traced[1][1] as f32, traced[1][2] as f32, 0.0])
-        .vec4([1.0 / v.dims[0] as f32, 1.0 / v.dims[1] as f32, 1.0 / v.dims[2] as f32, iso_16bit(v.encoding.to_gpu(f64::from(s.iso)))]);
+        .vec4([
+            traced[0][0] as f32,
+            traced[0][1] as f32,
+            traced[0][2] as f32,
+            0.0,
+        ])
+        .vec4([
+            traced[1][0] as f32,
+            traced[1][1] as f32,
+            traced[1][2] as f32,
+            0.0,
+        ])
+        .vec4([
+            1.0 / v.dims[0] as f32,
+            1.0 / v.dims[1] as f32,
+            1.0 / v.dims[2] as f32,
+            iso_16bit(v.encoding.to_gpu(f64::from(s.iso))),
+        ]);
     debug_assert_eq!(w.0.len() as u64, PARAMS_BYTES);
     w.0
 }
@@ -73,5 +111,6 @@ pub(crate) const RANGE_SLACK_16BIT: f32 = 1e-3;
 
 /// The kernel's packed range test (glsl/traversal.glsl `stored_range_holds`), bit for bit.
 pub(crate) fn packed_range_holds(word: u32, iso16: f32) -> bool {
-    ((word & 0xffff) as f32) <= iso16 + RANGE_SLACK_16BIT && iso16 - RANGE_SLACK_16BIT <= ((word >> 16) as f32)
+    ((word & 0xffff) as f32) <= iso16 + RANGE_SLACK_16BIT
+        && iso16 - RANGE_SLACK_16BIT <= ((word >> 16) as f32)
 }

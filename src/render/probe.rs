@@ -31,34 +31,96 @@ pub struct ProbeSample {
 }
 
 /// Samples `volume` on the GPU at index-space `positions`.
-pub fn sample_volume(ctx: &Context, volume: &Volume, positions: &[[f32; 3]], format: ProbeFormat) -> Result<Vec<ProbeSample>> {
+pub fn sample_volume(
+    ctx: &Context,
+    volume: &Volume,
+    positions: &[[f32; 3]],
+    format: ProbeFormat,
+) -> Result<Vec<ProbeSample>> {
     let device = &ctx.device;
     let encoding = match (format, &volume.data) {
-        (ProbeFormat::R8Unorm, VoxelData::U8(_)) => GpuEncoding { format: vk::Format::R8_UNORM, texel_bytes: 1, scale: 1.0 / 255.0, offset: 0.0 },
-        (ProbeFormat::R8Unorm, _) => return Err(crate::error::invalid("probe format", "R8_UNORM needs an 8-bit volume")),
+        (ProbeFormat::R8Unorm, VoxelData::U8(_)) => GpuEncoding {
+            format: vk::Format::R8_UNORM,
+            texel_bytes: 1,
+            scale: 1.0 / 255.0,
+            offset: 0.0,
+        },
+        (ProbeFormat::R8Unorm, _) => {
+            return Err(crate::error::invalid(
+                "probe format",
+                "R8_UNORM needs an 8-bit volume",
+            ))
+        }
         (ProbeFormat::Chosen, _) => volume.encoding(),
     };
     let mut commands = Commands::new(device)?;
     let image = Image3d::new(device, "probe volume", volume.dims, encoding.format)?;
     let slice = volume.dims[0] as usize * volume.dims[1] as usize;
-    image.upload(&mut commands, encoding.texel_bytes, DEFAULT_TIMEOUT, |z0, _z1, out| match (&volume.data, encoding.texel_bytes) {
-        (VoxelData::U8(v), 1) => out.copy_from_slice(&v[z0 as usize * slice..][..out.len()]),
-        _ => volume.encode_into(z0 as usize * slice, out),
-    })?;
+    image.upload(
+        &mut commands,
+        encoding.texel_bytes,
+        DEFAULT_TIMEOUT,
+        |z0, _z1, out| match (&volume.data, encoding.texel_bytes) {
+            (VoxelData::U8(v), 1) => out.copy_from_slice(&v[z0 as usize * slice..][..out.len()]),
+            _ => volume.encode_into(z0 as usize * slice, out),
+        },
+    )?;
     let sampler = Sampler::linear_clamp(device)?;
     let count = positions.len() as u64;
-    let mut input = Buffer::new(device, "probe positions", count * 16, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::CpuToGpu)?;
-    let bytes: Vec<u8> = positions.iter().flat_map(|p| [p[0], p[1], p[2], 0.0]).flat_map(f32::to_ne_bytes).collect();
+    let mut input = Buffer::new(
+        device,
+        "probe positions",
+        count * 16,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::CpuToGpu,
+    )?;
+    let bytes: Vec<u8> = positions
+        .iter()
+        .flat_map(|p| [p[0], p[1], p[2], 0.0])
+        .flat_map(f32::to_ne_bytes)
+        .collect();
     input.write(&bytes);
-    let output = Buffer::new(device, "probe samples", count * 8, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::GpuToCpu)?;
-    let layout = PipelineLayout::new(device, &[Binding::SampledImage, Binding::Storage, Binding::Storage], 16)?;
+    let output = Buffer::new(
+        device,
+        "probe samples",
+        count * 8,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuToCpu,
+    )?;
+    let layout = PipelineLayout::new(
+        device,
+        &[Binding::SampledImage, Binding::Storage, Binding::Storage],
+        16,
+    )?;
     let pipeline = ComputePipeline::new(device, &layout, "probe", shaders::PROBE, &[])?;
     let set = DescriptorSet::new(device, &layout)?;
-    set.write(&[(0, Resource::SampledImage(image.view(), sampler.raw)), (1, Resource::Buffer(&input)), (2, Resource::Buffer(&output))]);
-    let push: Vec<u8> = [volume.dims[0], volume.dims[1], volume.dims[2], count as u32].iter().flat_map(|v| v.to_ne_bytes()).collect();
+    set.write(&[
+        (0, Resource::SampledImage(image.view(), sampler.raw)),
+        (1, Resource::Buffer(&input)),
+        (2, Resource::Buffer(&output)),
+    ]);
+    let push: Vec<u8> = [volume.dims[0], volume.dims[1], volume.dims[2], count as u32]
+        .iter()
+        .flat_map(|v| v.to_ne_bytes())
+        .collect();
     let cmd = commands.begin()?;
-    pipeline.record_dispatch(cmd, &layout, &set, &push, [(count as u32).div_ceil(64), 1, 1]);
-    crate::vk::buffer::record_barrier(device, cmd, &output, (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
+    pipeline.record_dispatch(
+        cmd,
+        &layout,
+        &set,
+        &push,
+        [(count as u32).div_ceil(64), 1, 1],
+    );
+    crate::vk::buffer::record_barrier(
+        device,
+        cmd,
+        &output,
+        (
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+        ),
+        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+    );
     commands.submit_and_wait(DEFAULT_TIMEOUT)?;
     let to_data = |g: f32| (f64::from(g) - encoding.offset) / encoding.scale;
     Ok(output.mapped()[..(count * 8) as usize]
@@ -74,16 +136,55 @@ pub fn sample_volume(ctx: &Context, volume: &Volume, positions: &[[f32; 3]], for
 pub fn buffer_round_trip(ctx: &Context, bytes: &[u8]) -> Result<Vec<u8>> {
     let device = &ctx.device;
     let size = bytes.len() as u64;
-    let mut upload = Buffer::new(device, "round-trip upload", size, vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::CpuToGpu)?;
+    let mut upload = Buffer::new(
+        device,
+        "round-trip upload",
+        size,
+        vk::BufferUsageFlags::TRANSFER_SRC,
+        MemoryLocation::CpuToGpu,
+    )?;
     upload.write(bytes);
-    let middle = Buffer::new(device, "round-trip device", size, vk::BufferUsageFlags::TRANSFER_SRC | vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuOnly)?;
-    let readback = Buffer::new(device, "round-trip readback", size, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
+    let middle = Buffer::new(
+        device,
+        "round-trip device",
+        size,
+        vk::BufferUsageFlags::TRANSFER_SRC | vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuOnly,
+    )?;
+    let readback = Buffer::new(
+        device,
+        "round-trip readback",
+        size,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )?;
     let mut commands = Commands::new(device)?;
     let cmd = commands.begin()?;
     crate::vk::buffer::record_copy(device, cmd, &upload, &middle, size);
-    crate::vk::buffer::record_barrier(device, cmd, &middle, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ));
+    crate::vk::buffer::record_barrier(
+        device,
+        cmd,
+        &middle,
+        (
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_WRITE,
+        ),
+        (
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_READ,
+        ),
+    );
     crate::vk::buffer::record_copy(device, cmd, &middle, &readback, size);
-    crate::vk::buffer::record_barrier(device, cmd, &readback, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
+    crate::vk::buffer::record_barrier(
+        device,
+        cmd,
+        &readback,
+        (
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_WRITE,
+        ),
+        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+    );
     commands.submit_and_wait(DEFAULT_TIMEOUT)?;
     Ok(readback.mapped()[..bytes.len()].to_vec())
 }
@@ -102,26 +203,61 @@ pub struct CubicCase {
 pub fn evaluate_parker_cubic(ctx: &Context, cases: &[CubicCase]) -> Result<Vec<f32>> {
     let device = &ctx.device;
     let count = cases.len() as u64;
-    let mut input = Buffer::new(device, "cubic cases", count * 64, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::CpuToGpu)?;
+    let mut input = Buffer::new(
+        device,
+        "cubic cases",
+        count * 64,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::CpuToGpu,
+    )?;
     let bytes: Vec<u8> = cases
         .iter()
         .flat_map(|c| {
             let mut v = c.corners.to_vec();
-            v.extend([c.entry[0], c.entry[1], c.entry[2], 0.0, c.dir[0], c.dir[1], c.dir[2], c.s]);
+            v.extend([
+                c.entry[0], c.entry[1], c.entry[2], 0.0, c.dir[0], c.dir[1], c.dir[2], c.s,
+            ]);
             v
         })
         .flat_map(f32::to_ne_bytes)
         .collect();
     input.write(&bytes);
-    let output = Buffer::new(device, "cubic values", count * 4, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::GpuToCpu)?;
+    let output = Buffer::new(
+        device,
+        "cubic values",
+        count * 4,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuToCpu,
+    )?;
     let layout = PipelineLayout::new(device, &[Binding::Storage, Binding::Storage], 4)?;
     let pipeline = ComputePipeline::new(device, &layout, "cubic probe", shaders::CUBIC_PROBE, &[])?;
     let set = DescriptorSet::new(device, &layout)?;
-    set.write(&[(0, Resource::Buffer(&input)), (1, Resource::Buffer(&output))]);
+    set.write(&[
+        (0, Resource::Buffer(&input)),
+        (1, Resource::Buffer(&output)),
+    ]);
     let mut commands = Commands::new(device)?;
     let cmd = commands.begin()?;
-    pipeline.record_dispatch(cmd, &layout, &set, &(count as u32).to_ne_bytes(), [(count as u32).div_ceil(64), 1, 1]);
-    crate::vk::buffer::record_barrier(device, cmd, &output, (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
+    pipeline.record_dispatch(
+        cmd,
+        &layout,
+        &set,
+        &(count as u32).to_ne_bytes(),
+        [(count as u32).div_ceil(64), 1, 1],
+    );
+    crate::vk::buffer::record_barrier(
+        device,
+        cmd,
+        &output,
+        (
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+        ),
+        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+    );
     commands.submit_and_wait(DEFAULT_TIMEOUT)?;
-    Ok(output.mapped()[..(count * 4) as usize].chunks_exact(4).map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]])).collect())
+    Ok(output.mapped()[..(count * 4) as usize]
+        .chunks_exact(4)
+        .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+        .collect())
 }

@@ -170,8 +170,20 @@ impl Renderer {
         let device = &ctx.device;
         let layout = PipelineLayout::new(device, &RAYCAST_BINDINGS, 0)?;
         let ranges_layout = PipelineLayout::new(device, &RANGES_BINDINGS, 36)?;
-        let ranges16 = ComputePipeline::new(device, &ranges_layout, "ranges (16-bit)", shaders::RANGES, &[(0, 1)])?;
-        let ranges32 = ComputePipeline::new(device, &ranges_layout, "ranges (f32)", shaders::RANGES, &[(0, 0)])?;
+        let ranges16 = ComputePipeline::new(
+            device,
+            &ranges_layout,
+            "ranges (16-bit)",
+            shaders::RANGES,
+            &[(0, 1)],
+        )?;
+        let ranges32 = ComputePipeline::new(
+            device,
+            &ranges_layout,
+            "ranges (f32)",
+            shaders::RANGES,
+            &[(0, 0)],
+        )?;
         let timer = match GpuTimer::new(device) {
             Ok(t) => Some(t),
             Err(e) => {
@@ -181,9 +193,21 @@ impl Renderer {
         };
         let host = HostRecording {
             set: DescriptorSet::new(device, &layout)?,
-            params: Buffer::new(device, "host params", PARAMS_BYTES, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu)?,
+            params: Buffer::new(
+                device,
+                "host params",
+                PARAMS_BYTES,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?,
             timer: GpuTimer::new(device).ok(),
-            placeholder_normals: Image2d::new_storage(device, "unused normals", 1, 1, vk::Format::R32G32B32A32_SFLOAT)?,
+            placeholder_normals: Image2d::new_storage(
+                device,
+                "unused normals",
+                1,
+                1,
+                vk::Format::R32G32B32A32_SFLOAT,
+            )?,
             timed: false,
         };
         let mut commands = Commands::new(device)?;
@@ -194,8 +218,14 @@ impl Renderer {
             host.placeholder_normals.raw(),
             vk::ImageLayout::UNDEFINED,
             vk::ImageLayout::GENERAL,
-            (vk::PipelineStageFlags::TOP_OF_PIPE, vk::AccessFlags::empty()),
-            (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+            (
+                vk::PipelineStageFlags::TOP_OF_PIPE,
+                vk::AccessFlags::empty(),
+            ),
+            (
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::AccessFlags::SHADER_WRITE,
+            ),
         );
         commands.submit_and_wait(DEFAULT_TIMEOUT)?;
         Ok(Self {
@@ -209,7 +239,13 @@ impl Renderer {
             ranges32,
             ranges_layout,
             layout,
-            params: Buffer::new(device, "params", PARAMS_BYTES, vk::BufferUsageFlags::UNIFORM_BUFFER, MemoryLocation::CpuToGpu)?,
+            params: Buffer::new(
+                device,
+                "params",
+                PARAMS_BYTES,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?,
             counters: Buffer::new(
                 device,
                 "counters",
@@ -246,26 +282,46 @@ impl Renderer {
     pub fn set_volume(&mut self, volume: &Volume) -> Result<VolumeStats> {
         let started = Instant::now();
         if volume.dims.iter().any(|&d| d < 2) {
-            return Err(Error::BadVolume(format!("{:?} needs at least 2 samples along every axis", volume.dims)));
+            return Err(Error::BadVolume(format!(
+                "{:?} needs at least 2 samples along every axis",
+                volume.dims
+            )));
         }
         let device = self.ctx.device.clone();
         let encoding = volume.encoding();
         let image_bytes = volume.sample_count() as u64 * encoding.texel_bytes;
         let heap = device.info.device_local_heap_bytes;
         if heap > 0 && image_bytes > heap {
-            return Err(Error::OverLimit { what: "volume image size in bytes".into(), value: image_bytes, limit: heap });
+            return Err(Error::OverLimit {
+                what: "volume image size in bytes".into(),
+                value: image_bytes,
+                limit: heap,
+            });
         }
         // The old volume's descriptors point at resources we are about to replace.
         self.commands.wait(self.timeout)?;
         self.volume = None;
         self.descriptors_dirty = true;
-        let name = format!("volume {} {}x{}x{}", volume.name, volume.dims[0], volume.dims[1], volume.dims[2]);
+        let name = format!(
+            "volume {} {}x{}x{}",
+            volume.name, volume.dims[0], volume.dims[1], volume.dims[2]
+        );
         let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
         let slice = volume.dims[0] as usize * volume.dims[1] as usize;
-        image.upload(&mut self.commands, encoding.texel_bytes, self.timeout, |z0, _z1, out| {
-            volume.encode_into(z0 as usize * slice, out)
-        })?;
-        self.build_structure(VolumeImage::Owned(image), volume.dims, volume.spacing, encoding, image_bytes, started)
+        image.upload(
+            &mut self.commands,
+            encoding.texel_bytes,
+            self.timeout,
+            |z0, _z1, out| volume.encode_into(z0 as usize * slice, out),
+        )?;
+        self.build_structure(
+            VolumeImage::Owned(image),
+            volume.dims,
+            volume.spacing,
+            encoding,
+            image_bytes,
+            started,
+        )
     }
 
     /// Uses the host's own 3D image as the volume instead of uploading one, and builds
@@ -278,13 +334,23 @@ impl Renderer {
     ///   `encoding.format`; the image is in `SHADER_READ_ONLY_OPTIMAL` layout, with its
     ///   writes made visible to compute-shader reads, whenever isocast's work runs.
     /// - The view outlives the renderer's use of it (until the next `set_volume*` or drop).
-    pub unsafe fn set_volume_image(&mut self, view: vk::ImageView, dims: [u32; 3], spacing: [f32; 3], encoding: GpuEncoding) -> Result<VolumeStats> {
+    pub unsafe fn set_volume_image(
+        &mut self,
+        view: vk::ImageView,
+        dims: [u32; 3],
+        spacing: [f32; 3],
+        encoding: GpuEncoding,
+    ) -> Result<VolumeStats> {
         let started = Instant::now();
         if dims.iter().any(|&d| d < 2) {
-            return Err(Error::BadVolume(format!("{dims:?} needs at least 2 samples along every axis")));
+            return Err(Error::BadVolume(format!(
+                "{dims:?} needs at least 2 samples along every axis"
+            )));
         }
         if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
-            return Err(Error::BadVolume(format!("spacing {spacing:?} must be positive and finite")));
+            return Err(Error::BadVolume(format!(
+                "spacing {spacing:?} must be positive and finite"
+            )));
         }
         self.commands.wait(self.timeout)?;
         self.volume = None;
@@ -302,7 +368,9 @@ impl Renderer {
         started: Instant,
     ) -> Result<VolumeStats> {
         let device = self.ctx.device.clone();
-        let macro_size = self.macrocell_cells.unwrap_or_else(|| macrocell_cells_for(dims));
+        let macro_size = self
+            .macrocell_cells
+            .unwrap_or_else(|| macrocell_cells_for(dims));
         let macro_dims = dims.map(|d| (d - 1).div_ceil(macro_size));
         let cells = dims.map(|d| d - 1);
         let count = |g: [u32; 3]| g.iter().map(|&c| u64::from(c)).product::<u64>();
@@ -313,28 +381,58 @@ impl Renderer {
         let range_bytes = (cell_count + macro_count) * entry_bytes;
         let max_range = u64::from(device.info.max_storage_buffer_range);
         if range_bytes > max_range {
-            return Err(Error::OverLimit { what: "min/max buffer in bytes".into(), value: range_bytes, limit: max_range });
+            return Err(Error::OverLimit {
+                what: "min/max buffer in bytes".into(),
+                value: range_bytes,
+                limit: max_range,
+            });
         }
-        let ranges = Buffer::new(&device, "cell and macrocell ranges", range_bytes, vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly)?;
-        self.ranges_set.write(&[(0, Resource::SampledImage(image.view(), self.sampler.raw)), (1, Resource::Buffer(&ranges))]);
-        let kernel = if packed16 { &self.ranges16 } else { &self.ranges32 };
+        let ranges = Buffer::new(
+            &device,
+            "cell and macrocell ranges",
+            range_bytes,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        self.ranges_set.write(&[
+            (0, Resource::SampledImage(image.view(), self.sampler.raw)),
+            (1, Resource::Buffer(&ranges)),
+        ]);
+        let kernel = if packed16 {
+            &self.ranges16
+        } else {
+            &self.ranges32
+        };
         let cmd = self.commands.begin()?;
         if let Some(timer) = &self.timer {
             timer.record_start(cmd);
         }
         for (grid, size, first) in [(cells, 1, 0), (macro_dims, macro_size, cell_count as u32)] {
-            let words = [dims[0], dims[1], dims[2], 0, grid[0], grid[1], grid[2], size, first];
+            let words = [
+                dims[0], dims[1], dims[2], 0, grid[0], grid[1], grid[2], size, first,
+            ];
             let push: Vec<u8> = words.iter().flat_map(|w| w.to_ne_bytes()).collect();
-            kernel.record_dispatch(cmd, &self.ranges_layout, &self.ranges_set, &push, grid.map(|d| d.div_ceil(4)));
+            kernel.record_dispatch(
+                cmd,
+                &self.ranges_layout,
+                &self.ranges_set,
+                &push,
+                grid.map(|d| d.div_ceil(4)),
+            );
             // The two levels write disjoint entries; the barrier also orders them before the reads.
             buffer_barrier(
                 &self.ctx,
                 cmd,
                 &ranges,
-                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_WRITE,
+                ),
                 (
                     vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_READ,
+                    vk::AccessFlags::SHADER_READ
+                        | vk::AccessFlags::SHADER_WRITE
+                        | vk::AccessFlags::TRANSFER_READ,
                 ),
             );
         }
@@ -343,12 +441,35 @@ impl Renderer {
         }
         // The host keeps the macrocell level to bound each frame's rays (a few KiB).
         let macro_offset = cell_count * entry_bytes;
-        let macro_readback = Buffer::new(&device, "macrocell readback", macro_count * entry_bytes, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
-        crate::vk::buffer::record_copy_range(&device, cmd, &ranges, macro_offset, &macro_readback, macro_count * entry_bytes);
-        buffer_barrier(&self.ctx, cmd, &macro_readback, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
+        let macro_readback = Buffer::new(
+            &device,
+            "macrocell readback",
+            macro_count * entry_bytes,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        crate::vk::buffer::record_copy_range(
+            &device,
+            cmd,
+            &ranges,
+            macro_offset,
+            &macro_readback,
+            macro_count * entry_bytes,
+        );
+        buffer_barrier(
+            &self.ctx,
+            cmd,
+            &macro_readback,
+            (
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+            ),
+            (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+        );
         self.commands.submit_and_wait(self.timeout)?;
         let minmax_gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
-        let macro_words = read_u32s(&macro_readback.mapped()[..(macro_count * entry_bytes) as usize]);
+        let macro_words =
+            read_u32s(&macro_readback.mapped()[..(macro_count * entry_bytes) as usize]);
         let stats = VolumeStats {
             image_bytes,
             macro_bytes: macro_count * entry_bytes,
@@ -358,8 +479,21 @@ impl Renderer {
             minmax_gpu_time,
             upload_wall_time: started.elapsed(),
         };
-        let layout = VolumeLayout { dims, spacing, encoding, macro_dims, macro_size };
-        self.volume = Some(GpuVolume { image, ranges, packed16, macro_words, layout, stats });
+        let layout = VolumeLayout {
+            dims,
+            spacing,
+            encoding,
+            macro_dims,
+            macro_size,
+        };
+        self.volume = Some(GpuVolume {
+            image,
+            ranges,
+            packed16,
+            macro_words,
+            layout,
+            stats,
+        });
         Ok(stats)
     }
 
@@ -368,7 +502,10 @@ impl Renderer {
     pub fn set_macrocell_cells(&mut self, cells: Option<u32>) -> Result<()> {
         if let Some(cells) = cells {
             if !(2..=64).contains(&cells) {
-                return Err(invalid("macrocell size", format!("{cells} must be in 2..=64")));
+                return Err(invalid(
+                    "macrocell size",
+                    format!("{cells} must be in 2..=64"),
+                ));
             }
         }
         self.macrocell_cells = cells;
@@ -376,7 +513,11 @@ impl Renderer {
     }
 
     fn ensure_targets(&mut self, width: u32, height: u32) -> Result<()> {
-        if self.targets.as_ref().is_some_and(|t| t.color.width == width && t.color.height == height) {
+        if self
+            .targets
+            .as_ref()
+            .is_some_and(|t| t.color.width == width && t.color.height == height)
+        {
             return Ok(());
         }
         let device = self.ctx.device.clone();
@@ -384,11 +525,37 @@ impl Renderer {
         self.targets = None;
         self.descriptors_dirty = true;
         let bytes = u64::from(width) * u64::from(height) * 4;
-        let readback = |name: &str, bytes: u64| Buffer::new(&device, name, bytes, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu);
+        let readback = |name: &str, bytes: u64| {
+            Buffer::new(
+                &device,
+                name,
+                bytes,
+                vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )
+        };
         self.targets = Some(Targets {
-            color: Image2d::new_storage(&device, "colour target", width, height, vk::Format::R8G8B8A8_UNORM)?,
-            depth: Image2d::new_storage(&device, "depth target", width, height, vk::Format::R32_SFLOAT)?,
-            normal: Image2d::new_storage(&device, "normal target", width, height, vk::Format::R32G32B32A32_SFLOAT)?,
+            color: Image2d::new_storage(
+                &device,
+                "colour target",
+                width,
+                height,
+                vk::Format::R8G8B8A8_UNORM,
+            )?,
+            depth: Image2d::new_storage(
+                &device,
+                "depth target",
+                width,
+                height,
+                vk::Format::R32_SFLOAT,
+            )?,
+            normal: Image2d::new_storage(
+                &device,
+                "normal target",
+                width,
+                height,
+                vk::Format::R32G32B32A32_SFLOAT,
+            )?,
             color_readback: readback("colour readback", bytes)?,
             depth_readback: readback("depth readback", bytes)?,
             normal_readback: readback("normal readback", bytes * 4)?,
@@ -424,7 +591,13 @@ impl Renderer {
                 (10, variant.workgroup[0]),
                 (11, variant.workgroup[1]),
             ];
-            let pipeline = ComputePipeline::new(&self.ctx.device, &self.layout, "raycast", shaders::RAYCAST, &constants)?;
+            let pipeline = ComputePipeline::new(
+                &self.ctx.device,
+                &self.layout,
+                "raycast",
+                shaders::RAYCAST,
+                &constants,
+            )?;
             self.pipelines.insert(variant, pipeline);
         }
         Ok(variant)
@@ -435,7 +608,11 @@ impl Renderer {
     fn plan(&mut self, camera: &Camera, settings: &RenderSettings, clip: bool) -> Result<Plan> {
         settings.validate()?;
         let basis = camera.basis(settings.width, settings.height)?;
-        let layout = self.volume.as_ref().map(|v| v.layout).ok_or_else(|| invalid("renderer", "no volume: call set_volume first"))?;
+        let layout = self
+            .volume
+            .as_ref()
+            .map(|v| v.layout)
+            .ok_or_else(|| invalid("renderer", "no volume: call set_volume first"))?;
         let traced = self.traced_box(settings);
         let full = [0, 0, settings.width, settings.height];
         let rect = match (clip, traced) {
@@ -449,7 +626,11 @@ impl Renderer {
         };
         // An empty box (no macrocell holds the iso value) is traced as a degenerate one.
         let traced = traced.unwrap_or([[0; 3]; 2]);
-        let groups = [(rect[2] - rect[0]).div_ceil(settings.workgroup[0]), (rect[3] - rect[1]).div_ceil(settings.workgroup[1]), 1];
+        let groups = [
+            (rect[2] - rect[0]).div_ceil(settings.workgroup[0]),
+            (rect[3] - rect[1]).div_ceil(settings.workgroup[1]),
+            1,
+        ];
         let max_groups = self.ctx.info().max_compute_work_group_count;
         if groups[0] > max_groups[0] || groups[1] > max_groups[1] {
             return Err(Error::OverLimit {
@@ -459,12 +640,24 @@ impl Renderer {
             });
         }
         let variant = self.ensure_pipeline(settings)?;
-        Ok(Plan { params: params::encode(&basis, settings, &layout, rect, traced), variant, groups, clipped: rect != full })
+        Ok(Plan {
+            params: params::encode(&basis, settings, &layout, rect, traced),
+            variant,
+            groups,
+            clipped: rect != full,
+        })
     }
 
     /// Records the ray-cast dispatch between its timestamps: the one implementation
     /// behind [`render`](Self::render) and [`record`](Self::record).
-    fn record_raycast(&self, cmd: vk::CommandBuffer, set: &DescriptorSet, timer: Option<&GpuTimer>, plan: &Plan, before_dispatch: impl FnOnce()) {
+    fn record_raycast(
+        &self,
+        cmd: vk::CommandBuffer,
+        set: &DescriptorSet,
+        timer: Option<&GpuTimer>,
+        plan: &Plan,
+        before_dispatch: impl FnOnce(),
+    ) {
         if let Some(timer) = timer {
             timer.record_start(cmd);
         }
@@ -499,12 +692,27 @@ impl Renderer {
                 vk::ImageLayout::UNDEFINED,
                 vk::ImageLayout::GENERAL,
                 (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::empty()),
-                (vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE),
+                (
+                    vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE,
+                ),
             );
         }
         if settings.counters {
             crate::vk::buffer::record_fill_zero(&device, cmd, &self.counters);
-            buffer_barrier(&self.ctx, cmd, &self.counters, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE));
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                &self.counters,
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                ),
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                ),
+            );
         }
         self.record_raycast(cmd, &self.set, self.timer.as_ref(), &plan, || {
             if plan.clipped {
@@ -521,13 +729,23 @@ impl Renderer {
                         image.raw(),
                         vk::ImageLayout::GENERAL,
                         vk::ImageLayout::GENERAL,
-                        (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-                        (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                        (
+                            vk::PipelineStageFlags::TRANSFER,
+                            vk::AccessFlags::TRANSFER_WRITE,
+                        ),
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::SHADER_WRITE,
+                        ),
                     );
                 }
             }
         });
-        let written: &[&Image2d] = if settings.output_normals { &[&targets.color, &targets.depth, &targets.normal] } else { &[&targets.color, &targets.depth] };
+        let written: &[&Image2d] = if settings.output_normals {
+            &[&targets.color, &targets.depth, &targets.normal]
+        } else {
+            &[&targets.color, &targets.depth]
+        };
         for image in written {
             image_barrier(
                 &device,
@@ -535,8 +753,14 @@ impl Renderer {
                 image.raw(),
                 vk::ImageLayout::GENERAL,
                 vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
-                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ),
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_WRITE,
+                ),
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_READ,
+                ),
             );
         }
         targets.color.record_copy_to(cmd, &targets.color_readback);
@@ -544,11 +768,33 @@ impl Renderer {
         if settings.output_normals {
             targets.normal.record_copy_to(cmd, &targets.normal_readback);
         }
-        for buffer in [&targets.color_readback, &targets.depth_readback, &targets.normal_readback] {
-            buffer_barrier(&self.ctx, cmd, buffer, (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
+        for buffer in [
+            &targets.color_readback,
+            &targets.depth_readback,
+            &targets.normal_readback,
+        ] {
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                buffer,
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                ),
+                (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+            );
         }
         if settings.counters {
-            buffer_barrier(&self.ctx, cmd, &self.counters, (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE), (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                &self.counters,
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_WRITE,
+                ),
+                (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+            );
         }
         let submitted = Instant::now();
         self.commands.submit_and_wait(self.timeout)?;
@@ -558,11 +804,36 @@ impl Renderer {
         let rgba = targets.color_readback.mapped()[..pixels * 4].to_vec();
         let depth = read_f32s(&targets.depth_readback.mapped()[..pixels * 4]);
         let counters = settings.counters.then(|| {
-            let words: Vec<u64> = read_u32s(&self.counters.mapped()[..(COUNTER_WORDS * 4) as usize]).into_iter().map(u64::from).collect();
-            FrameCounters { rays: words[0], cells_visited: words[1], cells_tested: words[2], samples: words[3], macro_steps: words[4], hits: words[5] }
+            let words: Vec<u64> =
+                read_u32s(&self.counters.mapped()[..(COUNTER_WORDS * 4) as usize])
+                    .into_iter()
+                    .map(u64::from)
+                    .collect();
+            FrameCounters {
+                rays: words[0],
+                cells_visited: words[1],
+                cells_tested: words[2],
+                samples: words[3],
+                macro_steps: words[4],
+                hits: words[5],
+            }
         });
-        let normals = settings.output_normals.then(|| read_f32s(&targets.normal_readback.mapped()[..pixels * 16]).chunks_exact(4).map(|n| [n[0], n[1], n[2]]).collect());
-        Ok(Frame { width: settings.width, height: settings.height, rgba, depth, gpu_time, wall_time, counters, normals })
+        let normals = settings.output_normals.then(|| {
+            read_f32s(&targets.normal_readback.mapped()[..pixels * 16])
+                .chunks_exact(4)
+                .map(|n| [n[0], n[1], n[2]])
+                .collect()
+        });
+        Ok(Frame {
+            width: settings.width,
+            height: settings.height,
+            rgba,
+            depth,
+            gpu_time,
+            wall_time,
+            counters,
+            normals,
+        })
     }
 
     /// Records the ray-cast dispatch into the host's command buffer, writing the host's
@@ -587,12 +858,25 @@ impl Renderer {
     ///   `GENERAL` layout when the commands execute.
     /// - Until that submission has completed, the renderer and the views stay alive and the
     ///   renderer's `record`, `set_volume` and `set_volume_image` are not called again.
-    pub unsafe fn record(&mut self, cmd: vk::CommandBuffer, target: &HostTarget, camera: &Camera, settings: &RenderSettings, timed: bool) -> Result<()> {
+    pub unsafe fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        target: &HostTarget,
+        camera: &Camera,
+        settings: &RenderSettings,
+        timed: bool,
+    ) -> Result<()> {
         if settings.counters || settings.output_normals {
             return Err(invalid("settings", "counters and output_normals are not available when recording into a host command buffer"));
         }
         if (target.width, target.height) != (settings.width, settings.height) {
-            return Err(invalid("host target", format!("{}x{} does not match the settings' {}x{}", target.width, target.height, settings.width, settings.height)));
+            return Err(invalid(
+                "host target",
+                format!(
+                    "{}x{} does not match the settings' {}x{}",
+                    target.width, target.height, settings.width, settings.height
+                ),
+            ));
         }
         let plan = self.plan(camera, settings, false)?;
         let Some(volume) = &self.volume else {
@@ -602,7 +886,10 @@ impl Renderer {
         host.params.write(&plan.params);
         host.set.write(&[
             (0, Resource::Buffer(&host.params)),
-            (1, Resource::SampledImage(volume.image.view(), self.sampler.raw)),
+            (
+                1,
+                Resource::SampledImage(volume.image.view(), self.sampler.raw),
+            ),
             (2, Resource::StorageImage(target.color)),
             (3, Resource::StorageImage(target.depth)),
             (4, Resource::Buffer(&self.counters)),
@@ -611,7 +898,11 @@ impl Renderer {
         ]);
         host.timed = timed && host.timer.is_some();
         let host = &self.host;
-        let timer = if host.timed { host.timer.as_ref() } else { None };
+        let timer = if host.timed {
+            host.timer.as_ref()
+        } else {
+            None
+        };
         self.record_raycast(cmd, &host.set, timer, &plan, || {});
         Ok(())
     }
@@ -644,7 +935,10 @@ impl Renderer {
             if volume.packed16 {
                 params::packed_range_holds(volume.macro_words[index], iso16)
             } else {
-                let (lo, hi) = (f32::from_bits(volume.macro_words[2 * index]), f32::from_bits(volume.macro_words[2 * index + 1]));
+                let (lo, hi) = (
+                    f32::from_bits(volume.macro_words[2 * index]),
+                    f32::from_bits(volume.macro_words[2 * index + 1]),
+                );
                 lo <= iso && iso <= hi
             }
         };
@@ -660,17 +954,25 @@ impl Renderer {
             let hi = [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1));
             bounds = Some(match bounds {
                 None => [lo, hi],
-                Some([blo, bhi]) => [[0, 1, 2].map(|a| blo[a].min(lo[a])), [0, 1, 2].map(|a| bhi[a].max(hi[a]))],
+                Some([blo, bhi]) => [
+                    [0, 1, 2].map(|a| blo[a].min(lo[a])),
+                    [0, 1, 2].map(|a| bhi[a].max(hi[a])),
+                ],
             });
         }
         bounds
     }
 
     fn write_descriptors(&mut self) {
-        let (Some(volume), Some(targets)) = (&self.volume, &self.targets) else { return };
+        let (Some(volume), Some(targets)) = (&self.volume, &self.targets) else {
+            return;
+        };
         self.set.write(&[
             (0, Resource::Buffer(&self.params)),
-            (1, Resource::SampledImage(volume.image.view(), self.sampler.raw)),
+            (
+                1,
+                Resource::SampledImage(volume.image.view(), self.sampler.raw),
+            ),
             (2, Resource::StorageImage(targets.color.view())),
             (3, Resource::StorageImage(targets.depth.view())),
             (4, Resource::Buffer(&self.counters)),
@@ -681,14 +983,26 @@ impl Renderer {
     }
 }
 
-fn buffer_barrier(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, src: (vk::PipelineStageFlags, vk::AccessFlags), dst: (vk::PipelineStageFlags, vk::AccessFlags)) {
+fn buffer_barrier(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    buffer: &Buffer,
+    src: (vk::PipelineStageFlags, vk::AccessFlags),
+    dst: (vk::PipelineStageFlags, vk::AccessFlags),
+) {
     crate::vk::buffer::record_barrier(&ctx.device, cmd, buffer, src, dst);
 }
 
 fn read_f32s(bytes: &[u8]) -> Vec<f32> {
-    bytes.chunks_exact(4).map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]])).collect()
+    bytes
+        .chunks_exact(4)
+        .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
 }
 
 fn read_u32s(bytes: &[u8]) -> Vec<u32> {
-    bytes.chunks_exact(4).map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]])).collect()
+    bytes
+        .chunks_exact(4)
+        .map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
 }

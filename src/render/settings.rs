@@ -17,7 +17,12 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 4] = [Method::Midpoint, Method::Neubauer, Method::NeubauerSoft, Method::Parker];
+    pub const ALL: [Method; 4] = [
+        Method::Midpoint,
+        Method::Neubauer,
+        Method::NeubauerSoft,
+        Method::Parker,
+    ];
 
     pub fn parse(name: &str) -> Result<Self> {
         match name {
@@ -25,7 +30,10 @@ impl Method {
             "neubauer" => Ok(Self::Neubauer),
             "neubauer-soft" => Ok(Self::NeubauerSoft),
             "parker" => Ok(Self::Parker),
-            other => Err(invalid("method", format!("'{other}' (expected midpoint, neubauer, neubauer-soft or parker)"))),
+            other => Err(invalid(
+                "method",
+                format!("'{other}' (expected midpoint, neubauer, neubauer-soft or parker)"),
+            )),
         }
     }
 
@@ -68,7 +76,10 @@ impl Normals {
             "central2" => Ok(Self::Central2),
             "central4" => Ok(Self::Central4),
             "gradient" => Ok(Self::Gradient),
-            other => Err(invalid("normals", format!("'{other}' (expected central2, central4 or gradient)"))),
+            other => Err(invalid(
+                "normals",
+                format!("'{other}' (expected central2, central4 or gradient)"),
+            )),
         }
     }
 
@@ -167,27 +178,51 @@ impl Default for RenderSettings {
 impl RenderSettings {
     pub fn validate(&self) -> Result<()> {
         if !self.iso.is_finite() {
-            return Err(invalid("iso value", format!("{} is not a finite number", self.iso)));
+            return Err(invalid(
+                "iso value",
+                format!("{} is not a finite number", self.iso),
+            ));
         }
         if self.width == 0 || self.height == 0 {
-            return Err(invalid("image size", format!("{}x{} has a zero side", self.width, self.height)));
+            return Err(invalid(
+                "image size",
+                format!("{}x{} has a zero side", self.width, self.height),
+            ));
         }
         if self.bisections > MAX_BISECTIONS {
-            return Err(invalid("bisections", format!("{} is over the maximum of {MAX_BISECTIONS}", self.bisections)));
+            return Err(invalid(
+                "bisections",
+                format!(
+                    "{} is over the maximum of {MAX_BISECTIONS}",
+                    self.bisections
+                ),
+            ));
         }
         if !(self.tolerance >= 0.0 && self.tolerance.is_finite()) {
-            return Err(invalid("tolerance", format!("{} must be a finite number ≥ 0", self.tolerance)));
+            return Err(invalid(
+                "tolerance",
+                format!("{} must be a finite number ≥ 0", self.tolerance),
+            ));
         }
         if !(self.normal_step > 0.0 && self.normal_step.is_finite()) {
-            return Err(invalid("normal step", format!("{} must be positive", self.normal_step)));
+            return Err(invalid(
+                "normal step",
+                format!("{} must be positive", self.normal_step),
+            ));
         }
         let [wx, wy] = self.workgroup;
         if wx == 0 || wy == 0 || wx * wy > 1024 {
-            return Err(invalid("workgroup", format!("{wx}x{wy} must be non-empty and at most 1024 invocations")));
+            return Err(invalid(
+                "workgroup",
+                format!("{wx}x{wy} must be non-empty and at most 1024 invocations"),
+            ));
         }
         if let Light::Direction(d) = self.light {
             if !d.iter().all(|v| v.is_finite()) || d.iter().all(|&v| v == 0.0) {
-                return Err(invalid("light direction", format!("{d:?} must be finite and non-zero")));
+                return Err(invalid(
+                    "light direction",
+                    format!("{d:?} must be finite and non-zero"),
+                ));
             }
         }
         Ok(())

@@ -27,10 +27,20 @@ impl Buffer {
         location: MemoryLocation,
     ) -> Result<Self> {
         let size = size.max(4);
-        let info = vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let info = vk::BufferCreateInfo::default()
+            .size(size)
+            .usage(usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: the create info is valid; the buffer is destroyed in Drop.
-        let raw = unsafe { device.raw.create_buffer(&info, None) }.context(|| format!("creating buffer {name} ({size} bytes)"))?;
-        let mut buffer = Self { device: device.clone(), raw, allocation: None, size, usage };
+        let raw = unsafe { device.raw.create_buffer(&info, None) }
+            .context(|| format!("creating buffer {name} ({size} bytes)"))?;
+        let mut buffer = Self {
+            device: device.clone(),
+            raw,
+            allocation: None,
+            size,
+            usage,
+        };
         // SAFETY: `raw` is a buffer of this device.
         let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
         let allocation = device
@@ -42,10 +52,17 @@ impl Buffer {
                 linear: true,
                 allocation_scheme: AllocationScheme::GpuAllocatorManaged,
             })
-            .map_err(|source| Error::Allocation { context: format!("allocating {size} bytes for buffer {name}"), source })?;
+            .map_err(|source| Error::Allocation {
+                context: format!("allocating {size} bytes for buffer {name}"),
+                source,
+            })?;
         // SAFETY: the allocation satisfies the buffer's requirements and is unbound.
-        unsafe { device.raw.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
-            .context(|| format!("binding memory of buffer {name}"))?;
+        unsafe {
+            device
+                .raw
+                .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
+        }
+        .context(|| format!("binding memory of buffer {name}"))?;
         buffer.allocation = Some(allocation);
         Ok(buffer)
     }
@@ -60,11 +77,17 @@ impl Buffer {
 
     /// The mapped bytes of a host-visible buffer.
     pub(crate) fn mapped(&self) -> &[u8] {
-        self.allocation.as_ref().and_then(|a| a.mapped_slice()).expect("buffer is host-visible")
+        self.allocation
+            .as_ref()
+            .and_then(|a| a.mapped_slice())
+            .expect("buffer is host-visible")
     }
 
     pub(crate) fn mapped_mut(&mut self) -> &mut [u8] {
-        self.allocation.as_mut().and_then(|a| a.mapped_slice_mut()).expect("buffer is host-visible")
+        self.allocation
+            .as_mut()
+            .and_then(|a| a.mapped_slice_mut())
+            .expect("buffer is host-visible")
     }
 
     /// Copies `bytes` to the start of a host-visible buffer.
@@ -73,7 +96,10 @@ impl Buffer {
     }
 
     pub(crate) fn descriptor(&self) -> vk::DescriptorBufferInfo {
-        vk::DescriptorBufferInfo::default().buffer(self.raw).offset(0).range(vk::WHOLE_SIZE)
+        vk::DescriptorBufferInfo::default()
+            .buffer(self.raw)
+            .offset(0)
+            .range(vk::WHOLE_SIZE)
     }
 }
 
@@ -107,22 +133,49 @@ pub(crate) fn record_barrier(
         .offset(0)
         .size(vk::WHOLE_SIZE);
     // SAFETY: `cmd` is recording and the buffer belongs to this device.
-    unsafe { device.raw.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &[], &[barrier], &[]) };
+    unsafe {
+        device.raw.cmd_pipeline_barrier(
+            cmd,
+            src.0,
+            dst.0,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[barrier],
+            &[],
+        )
+    };
 }
 
 /// Records a zero fill of the whole buffer (it needs TRANSFER_DST usage).
 pub(crate) fn record_fill_zero(device: &Device, cmd: vk::CommandBuffer, buffer: &Buffer) {
     // SAFETY: `cmd` is recording; the size is a multiple of 4 (buffers are made so).
-    unsafe { device.raw.cmd_fill_buffer(cmd, buffer.raw, 0, vk::WHOLE_SIZE, 0) };
+    unsafe {
+        device
+            .raw
+            .cmd_fill_buffer(cmd, buffer.raw, 0, vk::WHOLE_SIZE, 0)
+    };
 }
 
 /// Records a copy of the first `size` bytes of `src` into `dst`.
-pub(crate) fn record_copy(device: &Device, cmd: vk::CommandBuffer, src: &Buffer, dst: &Buffer, size: u64) {
+pub(crate) fn record_copy(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    src: &Buffer,
+    dst: &Buffer,
+    size: u64,
+) {
     record_copy_range(device, cmd, src, 0, dst, size);
 }
 
 /// Records a copy of `size` bytes from `src` at `src_offset` to the start of `dst`.
-pub(crate) fn record_copy_range(device: &Device, cmd: vk::CommandBuffer, src: &Buffer, src_offset: u64, dst: &Buffer, size: u64) {
+pub(crate) fn record_copy_range(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    src: &Buffer,
+    src_offset: u64,
+    dst: &Buffer,
+    size: u64,
+) {
     let region = vk::BufferCopy::default().src_offset(src_offset).size(size);
     // SAFETY: `cmd` is recording; the range lies inside both buffers, which have the
     // TRANSFER_SRC / TRANSFER_DST usages.

@@ -26,40 +26,63 @@ impl Commands {
             .queue_family_index(device.queue_family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
         // SAFETY: valid create info; the pool is destroyed in Drop.
-        let pool = unsafe { device.raw.create_command_pool(&pool_info, None) }.context(|| "creating a command pool".into())?;
-        let mut commands = Self { device: device.clone(), pool, raw: vk::CommandBuffer::null(), fence: vk::Fence::null(), pending: false };
-        let alloc = vk::CommandBufferAllocateInfo::default().command_pool(pool).level(vk::CommandBufferLevel::PRIMARY).command_buffer_count(1);
+        let pool = unsafe { device.raw.create_command_pool(&pool_info, None) }
+            .context(|| "creating a command pool".into())?;
+        let mut commands = Self {
+            device: device.clone(),
+            pool,
+            raw: vk::CommandBuffer::null(),
+            fence: vk::Fence::null(),
+            pending: false,
+        };
+        let alloc = vk::CommandBufferAllocateInfo::default()
+            .command_pool(pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
         // SAFETY: the pool belongs to this device.
-        commands.raw = unsafe { device.raw.allocate_command_buffers(&alloc) }.context(|| "allocating a command buffer".into())?[0];
+        commands.raw = unsafe { device.raw.allocate_command_buffers(&alloc) }
+            .context(|| "allocating a command buffer".into())?[0];
         // SAFETY: valid create info; the fence is destroyed in Drop.
-        commands.fence = unsafe { device.raw.create_fence(&vk::FenceCreateInfo::default(), None) }.context(|| "creating a fence".into())?;
+        commands.fence = unsafe {
+            device
+                .raw
+                .create_fence(&vk::FenceCreateInfo::default(), None)
+        }
+        .context(|| "creating a fence".into())?;
         Ok(commands)
     }
 
     /// Resets and begins recording. Waits for a previous submission first.
     pub fn begin(&mut self) -> Result<vk::CommandBuffer> {
         self.wait(DEFAULT_TIMEOUT)?;
-        let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        let begin = vk::CommandBufferBeginInfo::default()
+            .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
         // SAFETY: the buffer is not pending (waited above) and belongs to a resettable pool.
         unsafe {
-            self.device.raw.reset_command_buffer(self.raw, vk::CommandBufferResetFlags::empty()).context(|| "resetting a command buffer".into())?;
+            self.device
+                .raw
+                .reset_command_buffer(self.raw, vk::CommandBufferResetFlags::empty())
+                .context(|| "resetting a command buffer".into())?;
         }
         // SAFETY: the buffer is in the initial state.
-        unsafe { self.device.raw.begin_command_buffer(self.raw, &begin) }.context(|| "beginning a command buffer".into())?;
+        unsafe { self.device.raw.begin_command_buffer(self.raw, &begin) }
+            .context(|| "beginning a command buffer".into())?;
         Ok(self.raw)
     }
 
     /// Ends recording, submits, and waits up to `timeout`.
     pub fn submit_and_wait(&mut self, timeout: Duration) -> Result<()> {
         // SAFETY: the buffer is recording (begun by `begin`).
-        unsafe { self.device.raw.end_command_buffer(self.raw) }.context(|| "ending a command buffer".into())?;
+        unsafe { self.device.raw.end_command_buffer(self.raw) }
+            .context(|| "ending a command buffer".into())?;
         // SAFETY: the fence is unsignalled (reset after each wait).
         let buffers = [self.raw];
         let submit = [vk::SubmitInfo::default().command_buffers(&buffers)];
         {
             let queue = self.device.queue();
             // SAFETY: the queue is externally synchronised by the mutex guard.
-            unsafe { self.device.raw.queue_submit(*queue, &submit, self.fence) }.context(|| "submitting to the compute queue".into())?;
+            unsafe { self.device.raw.queue_submit(*queue, &submit, self.fence) }
+                .context(|| "submitting to the compute queue".into())?;
         }
         self.pending = true;
         self.wait(timeout)
@@ -75,11 +98,17 @@ impl Commands {
         match unsafe { self.device.raw.wait_for_fences(&[self.fence], true, nanos) } {
             Ok(()) => {}
             Err(vk::Result::TIMEOUT) => return Err(Error::Timeout(timeout)),
-            Err(result) => return Err(Error::Vulkan { context: "waiting for the GPU".into(), result }),
+            Err(result) => {
+                return Err(Error::Vulkan {
+                    context: "waiting for the GPU".into(),
+                    result,
+                })
+            }
         }
         self.pending = false;
         // SAFETY: the fence is signalled and no longer in use by a submission.
-        unsafe { self.device.raw.reset_fences(&[self.fence]) }.context(|| "resetting a fence".into())
+        unsafe { self.device.raw.reset_fences(&[self.fence]) }
+            .context(|| "resetting a fence".into())
     }
 }
 
@@ -88,7 +117,11 @@ impl Drop for Commands {
         if self.pending {
             // Work in flight still uses this buffer and its resources: wait for it however long.
             // SAFETY: the fence belongs to this device.
-            let _ = unsafe { self.device.raw.wait_for_fences(&[self.fence], true, u64::MAX) };
+            let _ = unsafe {
+                self.device
+                    .raw
+                    .wait_for_fences(&[self.fence], true, u64::MAX)
+            };
         }
         // SAFETY: nothing is pending; destroying the pool frees its command buffer.
         unsafe {

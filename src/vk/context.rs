@@ -31,8 +31,11 @@ pub struct ContextOptions {
 impl ContextOptions {
     /// Options from the environment: `ISOCAST_VALIDATION=1` and `ISOCAST_DEVICE=<index|name>`.
     pub fn from_env() -> Self {
-        let validation = std::env::var("ISOCAST_VALIDATION").is_ok_and(|v| v != "0" && !v.is_empty());
-        let device = std::env::var("ISOCAST_DEVICE").ok().filter(|v| !v.is_empty());
+        let validation =
+            std::env::var("ISOCAST_VALIDATION").is_ok_and(|v| v != "0" && !v.is_empty());
+        let device = std::env::var("ISOCAST_DEVICE")
+            .ok()
+            .filter(|v| !v.is_empty());
         Self { validation, device }
     }
 }
@@ -79,7 +82,12 @@ pub struct DeviceInfo {
 impl DeviceInfo {
     /// `"NAME (TYPE, DRIVER)"`: the tag printed beside every timing figure.
     pub fn describe(&self) -> String {
-        format!("{} ({}, {})", self.name, type_name(self.device_type), self.driver)
+        format!(
+            "{} ({}, {})",
+            self.name,
+            type_name(self.device_type),
+            self.driver
+        )
     }
 }
 
@@ -166,7 +174,9 @@ pub struct Context {
 
 impl std::fmt::Debug for Context {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Context").field("device", &self.device.info.describe()).finish()
+        f.debug_struct("Context")
+            .field("device", &self.device.info.describe())
+            .finish()
     }
 }
 
@@ -213,12 +223,17 @@ pub fn list_devices() -> Result<Vec<DeviceInfo>> {
     let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_2);
     let create = vk::InstanceCreateInfo::default().application_info(&app);
     // SAFETY: the create info is fully initialised and outlives the call.
-    let instance = unsafe { entry.create_instance(&create, None) }.context(|| "creating a Vulkan instance".into())?;
+    let instance = unsafe { entry.create_instance(&create, None) }
+        .context(|| "creating a Vulkan instance".into())?;
     let result = (|| {
         // SAFETY: the instance is valid for the duration of this closure.
         let physicals = unsafe { instance.enumerate_physical_devices() }
             .context(|| "enumerating physical devices".into())?;
-        Ok(physicals.iter().enumerate().map(|(i, &pd)| describe_physical(&instance, pd, i)).collect())
+        Ok(physicals
+            .iter()
+            .enumerate()
+            .map(|(i, &pd)| describe_physical(&instance, pd, i))
+            .collect())
     })();
     // SAFETY: no child object of this instance was created.
     unsafe { instance.destroy_instance(None) };
@@ -233,8 +248,14 @@ fn describe_physical(instance: &ash::Instance, pd: vk::PhysicalDevice, index: us
     let props = props2.properties;
     let driver_name = format!(
         "{} {}",
-        driver.driver_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
-        driver.driver_info_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+        driver
+            .driver_name_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        driver
+            .driver_info_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
     )
     .trim()
     .to_string();
@@ -255,7 +276,10 @@ fn describe_physical(instance: &ash::Instance, pd: vk::PhysicalDevice, index: us
     let limits = props.limits;
     DeviceInfo {
         index,
-        name: props.device_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        name: props
+            .device_name_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         device_type: props.device_type,
         driver: driver_name,
         api_version: props.api_version,
@@ -282,15 +306,27 @@ fn pick_device(infos: &[DeviceInfo], wanted: Option<&str>) -> Result<usize> {
             Ok(i) => infos.get(i),
             Err(_) => {
                 let needle = wanted.to_lowercase();
-                infos.iter().find(|d| d.name.to_lowercase().contains(&needle))
+                infos
+                    .iter()
+                    .find(|d| d.name.to_lowercase().contains(&needle))
             }
         };
-        let names: Vec<String> = infos.iter().map(|d| format!("{}: {}", d.index, d.name)).collect();
+        let names: Vec<String> = infos
+            .iter()
+            .map(|d| format!("{}: {}", d.index, d.name))
+            .collect();
         let found = found.ok_or_else(|| {
-            Error::NoDevice(format!("ISOCAST_DEVICE={wanted} matches none of [{}]", names.join(", ")))
+            Error::NoDevice(format!(
+                "ISOCAST_DEVICE={wanted} matches none of [{}]",
+                names.join(", ")
+            ))
         })?;
         if !usable(found) {
-            return Err(Error::NoDevice(format!("{} supports only Vulkan {}; isocast needs 1.2", found.name, version(found.api_version))));
+            return Err(Error::NoDevice(format!(
+                "{} supports only Vulkan {}; isocast needs 1.2",
+                found.name,
+                version(found.api_version)
+            )));
         }
         return Ok(found.index);
     }
@@ -303,7 +339,12 @@ fn pick_device(infos: &[DeviceInfo], wanted: Option<&str>) -> Result<usize> {
 }
 
 fn version(v: u32) -> String {
-    format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+    format!(
+        "{}.{}.{}",
+        vk::api_version_major(v),
+        vk::api_version_minor(v),
+        vk::api_version_patch(v)
+    )
 }
 
 impl Context {
@@ -315,14 +356,19 @@ impl Context {
     pub fn new(options: &ContextOptions) -> Result<Self> {
         // SAFETY: loading the system Vulkan loader; it is a genuine loader or fails to load.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| Error::NoLoader(e.to_string()))?;
-        let report = options.validation.then(|| Arc::new(ValidationReport::default()));
+        let report = options
+            .validation
+            .then(|| Arc::new(ValidationReport::default()));
         let mut layers: Vec<*const std::ffi::c_char> = Vec::new();
         let mut extensions: Vec<*const std::ffi::c_char> = Vec::new();
         if report.is_some() {
             // SAFETY: enumerating layers has no preconditions.
             let available = unsafe { entry.enumerate_instance_layer_properties() }
                 .context(|| "listing Vulkan layers".into())?;
-            if !available.iter().any(|l| l.layer_name_as_c_str() == Ok(VALIDATION_LAYER)) {
+            if !available
+                .iter()
+                .any(|l| l.layer_name_as_c_str() == Ok(VALIDATION_LAYER))
+            {
                 return Err(Error::NoValidationLayer);
             }
             layers.push(VALIDATION_LAYER.as_ptr());
@@ -333,29 +379,39 @@ impl Context {
             .application_name(&app_name)
             .engine_name(&app_name)
             .api_version(vk::API_VERSION_1_2);
-        let severity = vk::DebugUtilsMessageSeverityFlagsEXT::ERROR | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING;
+        let severity = vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+            | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING;
         let kinds = vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
             | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
             | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE;
-        let user_data = report.as_ref().map_or(std::ptr::null_mut(), |r| Arc::as_ptr(r) as *mut c_void);
+        let user_data = report
+            .as_ref()
+            .map_or(std::ptr::null_mut(), |r| Arc::as_ptr(r) as *mut c_void);
         let mut messenger_info = vk::DebugUtilsMessengerCreateInfoEXT::default()
             .message_severity(severity)
             .message_type(kinds)
             .pfn_user_callback(Some(on_validation_message))
             .user_data(user_data);
         let enabled_features = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
-        let mut validation_features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_features);
+        let mut validation_features =
+            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_features);
         let mut create = vk::InstanceCreateInfo::default()
             .application_info(&app)
             .enabled_layer_names(&layers)
             .enabled_extension_names(&extensions);
         if report.is_some() {
-            create = create.push_next(&mut messenger_info).push_next(&mut validation_features);
+            create = create
+                .push_next(&mut messenger_info)
+                .push_next(&mut validation_features);
         }
         // SAFETY: every pointer in the create info points at data alive for this call.
-        let instance = unsafe { entry.create_instance(&create, None) }.context(|| "creating a Vulkan instance".into())?;
+        let instance = unsafe { entry.create_instance(&create, None) }
+            .context(|| "creating a Vulkan instance".into())?;
         // From here on, a failure must destroy what was made: build a partial Device-like guard.
-        let guard = InstanceGuard { instance: Some(instance.clone()), debug: None };
+        let guard = InstanceGuard {
+            instance: Some(instance.clone()),
+            debug: None,
+        };
         let mut guard = guard;
         if report.is_some() {
             let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
@@ -366,8 +422,13 @@ impl Context {
         }
 
         // SAFETY: the instance is valid.
-        let physicals = unsafe { instance.enumerate_physical_devices() }.context(|| "enumerating physical devices".into())?;
-        let infos: Vec<DeviceInfo> = physicals.iter().enumerate().map(|(i, &pd)| describe_physical(&instance, pd, i)).collect();
+        let physicals = unsafe { instance.enumerate_physical_devices() }
+            .context(|| "enumerating physical devices".into())?;
+        let infos: Vec<DeviceInfo> = physicals
+            .iter()
+            .enumerate()
+            .map(|(i, &pd)| describe_physical(&instance, pd, i))
+            .collect();
         let index = pick_device(&infos, options.device.as_deref())?;
         let physical = physicals[index];
         let info = infos[index].clone();
@@ -377,11 +438,18 @@ impl Context {
         let queue_family = families
             .iter()
             .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE))
-            .ok_or_else(|| Error::MissingFeature { device: info.name.clone(), what: "a compute queue".into() })?
-            as u32;
-        let info = DeviceInfo { timestamp_valid_bits: families[queue_family as usize].timestamp_valid_bits, ..info };
+            .ok_or_else(|| Error::MissingFeature {
+                device: info.name.clone(),
+                what: "a compute queue".into(),
+            })? as u32;
+        let info = DeviceInfo {
+            timestamp_valid_bits: families[queue_family as usize].timestamp_valid_bits,
+            ..info
+        };
         let priorities = [1.0f32];
-        let queue_infos = [vk::DeviceQueueCreateInfo::default().queue_family_index(queue_family).queue_priorities(&priorities)];
+        let queue_infos = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(queue_family)
+            .queue_priorities(&priorities)];
         let device_create = vk::DeviceCreateInfo::default().queue_create_infos(&queue_infos);
         // SAFETY: the create info is valid and `physical` belongs to this instance.
         let raw = unsafe { instance.create_device(physical, &device_create, None) }
@@ -401,7 +469,10 @@ impl Context {
             Err(source) => {
                 // SAFETY: the device has no children yet.
                 unsafe { raw.destroy_device(None) };
-                return Err(Error::Allocation { context: "creating the memory allocator".into(), source });
+                return Err(Error::Allocation {
+                    context: "creating the memory allocator".into(),
+                    source,
+                });
             }
         };
         let (instance, debug) = guard.release();
@@ -446,25 +517,41 @@ impl Context {
         queue_index: u32,
     ) -> Result<Self> {
         // SAFETY: the caller guarantees the instance is valid.
-        let physicals = unsafe { instance.enumerate_physical_devices() }.context(|| "enumerating physical devices".into())?;
+        let physicals = unsafe { instance.enumerate_physical_devices() }
+            .context(|| "enumerating physical devices".into())?;
         let index = physicals.iter().position(|&p| p == physical).unwrap_or(0);
         let info = describe_physical(&instance, physical, index);
         if info.api_version < vk::API_VERSION_1_2 {
-            return Err(Error::NoDevice(format!("{} supports only Vulkan {}; isocast needs 1.2", info.name, version(info.api_version))));
+            return Err(Error::NoDevice(format!(
+                "{} supports only Vulkan {}; isocast needs 1.2",
+                info.name,
+                version(info.api_version)
+            )));
         }
         // SAFETY: `physical` belongs to `instance` (caller's contract).
         let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
-        let family = families.get(queue_family as usize).ok_or_else(|| Error::MissingFeature {
-            device: info.name.clone(),
-            what: format!("queue family {queue_family} (it has {})", families.len()),
-        })?;
+        let family = families
+            .get(queue_family as usize)
+            .ok_or_else(|| Error::MissingFeature {
+                device: info.name.clone(),
+                what: format!("queue family {queue_family} (it has {})", families.len()),
+            })?;
         if !family.queue_flags.contains(vk::QueueFlags::COMPUTE) {
-            return Err(Error::MissingFeature { device: info.name.clone(), what: format!("compute support in queue family {queue_family}") });
+            return Err(Error::MissingFeature {
+                device: info.name.clone(),
+                what: format!("compute support in queue family {queue_family}"),
+            });
         }
         if queue_index >= family.queue_count {
-            return Err(Error::MissingFeature { device: info.name.clone(), what: format!("queue {queue_index} in family {queue_family}") });
+            return Err(Error::MissingFeature {
+                device: info.name.clone(),
+                what: format!("queue {queue_index} in family {queue_family}"),
+            });
         }
-        let info = DeviceInfo { timestamp_valid_bits: family.timestamp_valid_bits, ..info };
+        let info = DeviceInfo {
+            timestamp_valid_bits: family.timestamp_valid_bits,
+            ..info
+        };
         // SAFETY: the queue was requested at device creation (caller's contract).
         let queue = unsafe { device.get_device_queue(queue_family, queue_index) };
         let allocator = Allocator::new(&AllocatorCreateDesc {
@@ -475,7 +562,10 @@ impl Context {
             buffer_device_address: false,
             allocation_sizes: Default::default(),
         })
-        .map_err(|source| Error::Allocation { context: "creating the memory allocator".into(), source })?;
+        .map_err(|source| Error::Allocation {
+            context: "creating the memory allocator".into(),
+            source,
+        })?;
         Ok(Self {
             device: Arc::new(Device {
                 raw: device,
@@ -516,7 +606,12 @@ struct InstanceGuard {
 }
 
 impl InstanceGuard {
-    fn release(mut self) -> (ash::Instance, Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>) {
+    fn release(
+        mut self,
+    ) -> (
+        ash::Instance,
+        Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    ) {
         let instance = self.instance.take().expect("instance released once");
         (instance, self.debug.take())
     }

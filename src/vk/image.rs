@@ -37,11 +37,24 @@ pub(crate) fn image_barrier(
         .image(image)
         .subresource_range(color_range());
     // SAFETY: `cmd` is recording and `image` belongs to this device.
-    unsafe { device.raw.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &[], &[], &[barrier]) };
+    unsafe {
+        device.raw.cmd_pipeline_barrier(
+            cmd,
+            src.0,
+            dst.0,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[],
+            &[barrier],
+        )
+    };
 }
 
 fn color_range() -> vk::ImageSubresourceRange {
-    vk::ImageSubresourceRange::default().aspect_mask(vk::ImageAspectFlags::COLOR).level_count(1).layer_count(1)
+    vk::ImageSubresourceRange::default()
+        .aspect_mask(vk::ImageAspectFlags::COLOR)
+        .level_count(1)
+        .layer_count(1)
 }
 
 /// An image, its memory and its view.
@@ -53,10 +66,21 @@ struct ImageCore {
 }
 
 impl ImageCore {
-    fn new(device: &Arc<Device>, name: &str, info: &vk::ImageCreateInfo, view_type: vk::ImageViewType) -> Result<Self> {
+    fn new(
+        device: &Arc<Device>,
+        name: &str,
+        info: &vk::ImageCreateInfo,
+        view_type: vk::ImageViewType,
+    ) -> Result<Self> {
         // SAFETY: valid create info; destroyed in Drop.
-        let raw = unsafe { device.raw.create_image(info, None) }.context(|| format!("creating image {name}"))?;
-        let mut core = Self { device: device.clone(), raw, view: vk::ImageView::null(), allocation: None };
+        let raw = unsafe { device.raw.create_image(info, None) }
+            .context(|| format!("creating image {name}"))?;
+        let mut core = Self {
+            device: device.clone(),
+            raw,
+            view: vk::ImageView::null(),
+            allocation: None,
+        };
         // SAFETY: `raw` is an image of this device.
         let requirements = unsafe { device.raw.get_image_memory_requirements(raw) };
         let allocation = device
@@ -68,13 +92,26 @@ impl ImageCore {
                 linear: false,
                 allocation_scheme: AllocationScheme::GpuAllocatorManaged,
             })
-            .map_err(|source| Error::Allocation { context: format!("allocating {} bytes for image {name}", requirements.size), source })?;
+            .map_err(|source| Error::Allocation {
+                context: format!("allocating {} bytes for image {name}", requirements.size),
+                source,
+            })?;
         // SAFETY: the allocation meets the image's requirements and the image is unbound.
-        unsafe { device.raw.bind_image_memory(raw, allocation.memory(), allocation.offset()) }.context(|| format!("binding memory of image {name}"))?;
+        unsafe {
+            device
+                .raw
+                .bind_image_memory(raw, allocation.memory(), allocation.offset())
+        }
+        .context(|| format!("binding memory of image {name}"))?;
         core.allocation = Some(allocation);
-        let view_info = vk::ImageViewCreateInfo::default().image(raw).view_type(view_type).format(info.format).subresource_range(color_range());
+        let view_info = vk::ImageViewCreateInfo::default()
+            .image(raw)
+            .view_type(view_type)
+            .format(info.format)
+            .subresource_range(color_range());
         // SAFETY: the image is bound to memory and the view matches its type and format.
-        core.view = unsafe { device.raw.create_image_view(&view_info, None) }.context(|| format!("creating a view of image {name}"))?;
+        core.view = unsafe { device.raw.create_image_view(&view_info, None) }
+            .context(|| format!("creating a view of image {name}"))?;
         Ok(core)
     }
 }
@@ -97,11 +134,23 @@ impl Drop for ImageCore {
     }
 }
 
-fn check_format(device: &Device, format: vk::Format, needed: vk::FormatFeatureFlags, what: &str) -> Result<()> {
+fn check_format(
+    device: &Device,
+    format: vk::Format,
+    needed: vk::FormatFeatureFlags,
+    what: &str,
+) -> Result<()> {
     // SAFETY: `physical` belongs to this instance.
-    let props = unsafe { device.instance.get_physical_device_format_properties(device.physical, format) };
+    let props = unsafe {
+        device
+            .instance
+            .get_physical_device_format_properties(device.physical, format)
+    };
     if !props.optimal_tiling_features.contains(needed) {
-        return Err(Error::MissingFeature { device: device.info.name.clone(), what: format!("{what} for {format:?} ({needed:?})") });
+        return Err(Error::MissingFeature {
+            device: device.info.name.clone(),
+            what: format!("{what} for {format:?} ({needed:?})"),
+        });
     }
     Ok(())
 }
@@ -113,30 +162,48 @@ pub struct Image3d {
 }
 
 impl Image3d {
-    pub(crate) fn new(device: &Arc<Device>, name: &str, extent: [u32; 3], format: vk::Format) -> Result<Self> {
+    pub(crate) fn new(
+        device: &Arc<Device>,
+        name: &str,
+        extent: [u32; 3],
+        format: vk::Format,
+    ) -> Result<Self> {
         let limit = device.info.max_image_dimension_3d;
         for (axis, &n) in ["x", "y", "z"].iter().zip(&extent) {
             if n > limit {
-                return Err(Error::OverLimit { what: format!("volume size along {axis}"), value: n.into(), limit: limit.into() });
+                return Err(Error::OverLimit {
+                    what: format!("volume size along {axis}"),
+                    value: n.into(),
+                    limit: limit.into(),
+                });
             }
         }
         check_format(
             device,
             format,
-            vk::FormatFeatureFlags::SAMPLED_IMAGE | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR | vk::FormatFeatureFlags::TRANSFER_DST,
+            vk::FormatFeatureFlags::SAMPLED_IMAGE
+                | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR
+                | vk::FormatFeatureFlags::TRANSFER_DST,
             "linear filtering",
         )?;
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_3D)
             .format(format)
-            .extent(vk::Extent3D { width: extent[0], height: extent[1], depth: extent[2] })
+            .extent(vk::Extent3D {
+                width: extent[0],
+                height: extent[1],
+                depth: extent[2],
+            })
             .mip_levels(1)
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(vk::ImageTiling::OPTIMAL)
             .usage(vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST)
             .initial_layout(vk::ImageLayout::UNDEFINED);
-        Ok(Self { core: ImageCore::new(device, name, &info, vk::ImageViewType::TYPE_3D)?, extent })
+        Ok(Self {
+            core: ImageCore::new(device, name, &info, vk::ImageViewType::TYPE_3D)?,
+            extent,
+        })
     }
 
     pub(crate) fn view(&self) -> vk::ImageView {
@@ -170,24 +237,52 @@ impl Image3d {
             let bytes = (slice_bytes * u64::from(z1 - z0)) as usize;
             fill(z0, z1, &mut staging.mapped_mut()[..bytes]);
             let cmd = commands.begin()?;
-            let old = if z0 == 0 { vk::ImageLayout::UNDEFINED } else { vk::ImageLayout::TRANSFER_DST_OPTIMAL };
+            let old = if z0 == 0 {
+                vk::ImageLayout::UNDEFINED
+            } else {
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL
+            };
             image_barrier(
                 device,
                 cmd,
                 self.core.raw,
                 old,
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                ),
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                ),
             );
             let region = vk::BufferImageCopy::default()
-                .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1))
-                .image_offset(vk::Offset3D { x: 0, y: 0, z: z0 as i32 })
-                .image_extent(vk::Extent3D { width: nx, height: ny, depth: z1 - z0 });
+                .image_subresource(
+                    vk::ImageSubresourceLayers::default()
+                        .aspect_mask(vk::ImageAspectFlags::COLOR)
+                        .layer_count(1),
+                )
+                .image_offset(vk::Offset3D {
+                    x: 0,
+                    y: 0,
+                    z: z0 as i32,
+                })
+                .image_extent(vk::Extent3D {
+                    width: nx,
+                    height: ny,
+                    depth: z1 - z0,
+                });
             // SAFETY: the staging buffer holds `bytes` tightly packed texels; the image is in
             // TRANSFER_DST_OPTIMAL.
             unsafe {
-                device.raw.cmd_copy_buffer_to_image(cmd, staging.raw, self.core.raw, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &[region])
+                device.raw.cmd_copy_buffer_to_image(
+                    cmd,
+                    staging.raw,
+                    self.core.raw,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &[region],
+                )
             };
             if z1 == nz {
                 image_barrier(
@@ -196,8 +291,14 @@ impl Image3d {
                     self.core.raw,
                     vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                     vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ),
+                    (
+                        vk::PipelineStageFlags::TRANSFER,
+                        vk::AccessFlags::TRANSFER_WRITE,
+                    ),
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_READ,
+                    ),
                 );
             }
             // The staging memory is rewritten next round, so each chunk completes first.
@@ -216,25 +317,52 @@ pub struct Image2d {
 }
 
 impl Image2d {
-    pub(crate) fn new_storage(device: &Arc<Device>, name: &str, width: u32, height: u32, format: vk::Format) -> Result<Self> {
+    pub(crate) fn new_storage(
+        device: &Arc<Device>,
+        name: &str,
+        width: u32,
+        height: u32,
+        format: vk::Format,
+    ) -> Result<Self> {
         let limit = device.info.max_image_dimension_2d;
         for (what, n) in [("image width", width), ("image height", height)] {
             if n > limit {
-                return Err(Error::OverLimit { what: what.into(), value: n.into(), limit: limit.into() });
+                return Err(Error::OverLimit {
+                    what: what.into(),
+                    value: n.into(),
+                    limit: limit.into(),
+                });
             }
         }
-        check_format(device, format, vk::FormatFeatureFlags::STORAGE_IMAGE | vk::FormatFeatureFlags::TRANSFER_SRC, "storage image writes")?;
+        check_format(
+            device,
+            format,
+            vk::FormatFeatureFlags::STORAGE_IMAGE | vk::FormatFeatureFlags::TRANSFER_SRC,
+            "storage image writes",
+        )?;
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
             .format(format)
-            .extent(vk::Extent3D { width, height, depth: 1 })
+            .extent(vk::Extent3D {
+                width,
+                height,
+                depth: 1,
+            })
             .mip_levels(1)
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(vk::ImageTiling::OPTIMAL)
-            .usage(vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC | vk::ImageUsageFlags::TRANSFER_DST)
+            .usage(
+                vk::ImageUsageFlags::STORAGE
+                    | vk::ImageUsageFlags::TRANSFER_SRC
+                    | vk::ImageUsageFlags::TRANSFER_DST,
+            )
             .initial_layout(vk::ImageLayout::UNDEFINED);
-        Ok(Self { core: ImageCore::new(device, name, &info, vk::ImageViewType::TYPE_2D)?, width, height })
+        Ok(Self {
+            core: ImageCore::new(device, name, &info, vk::ImageViewType::TYPE_2D)?,
+            width,
+            height,
+        })
     }
 
     pub(crate) fn raw(&self) -> vk::Image {
@@ -249,17 +377,41 @@ impl Image2d {
     pub(crate) fn record_clear(&self, cmd: vk::CommandBuffer, value: [f32; 4]) {
         let clear = vk::ClearColorValue { float32: value };
         // SAFETY: `cmd` is recording, the image has TRANSFER_DST usage and is in GENERAL layout.
-        unsafe { self.core.device.raw.cmd_clear_color_image(cmd, self.core.raw, vk::ImageLayout::GENERAL, &clear, &[color_range()]) };
+        unsafe {
+            self.core.device.raw.cmd_clear_color_image(
+                cmd,
+                self.core.raw,
+                vk::ImageLayout::GENERAL,
+                &clear,
+                &[color_range()],
+            )
+        };
     }
 
     /// Records a copy of the whole image (in `TRANSFER_SRC_OPTIMAL` layout) into `buffer`.
     pub(crate) fn record_copy_to(&self, cmd: vk::CommandBuffer, buffer: &Buffer) {
         let region = vk::BufferImageCopy::default()
-            .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1))
-            .image_extent(vk::Extent3D { width: self.width, height: self.height, depth: 1 });
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .layer_count(1),
+            )
+            .image_extent(vk::Extent3D {
+                width: self.width,
+                height: self.height,
+                depth: 1,
+            });
         // SAFETY: `cmd` is recording, the buffer is large enough for the tightly packed image,
         // and the image is in TRANSFER_SRC_OPTIMAL layout.
-        unsafe { self.core.device.raw.cmd_copy_image_to_buffer(cmd, self.core.raw, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buffer.raw, &[region]) };
+        unsafe {
+            self.core.device.raw.cmd_copy_image_to_buffer(
+                cmd,
+                self.core.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer.raw,
+                &[region],
+            )
+        };
     }
 }
 
@@ -280,8 +432,12 @@ impl Sampler {
             .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .max_lod(0.0);
         // SAFETY: valid create info; destroyed in Drop.
-        let raw = unsafe { device.raw.create_sampler(&info, None) }.context(|| "creating the trilinear sampler".into())?;
-        Ok(Self { device: device.clone(), raw })
+        let raw = unsafe { device.raw.create_sampler(&info, None) }
+            .context(|| "creating the trilinear sampler".into())?;
+        Ok(Self {
+            device: device.clone(),
+            raw,
+        })
     }
 }
 

@@ -38,7 +38,11 @@ pub(crate) struct PipelineLayout {
 }
 
 impl PipelineLayout {
-    pub fn new(device: &Arc<Device>, bindings: &[Binding], push_constant_bytes: u32) -> Result<Self> {
+    pub fn new(
+        device: &Arc<Device>,
+        bindings: &[Binding],
+        push_constant_bytes: u32,
+    ) -> Result<Self> {
         let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = bindings
             .iter()
             .enumerate()
@@ -52,16 +56,25 @@ impl PipelineLayout {
             .collect();
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings);
         // SAFETY: valid create info; destroyed in Drop.
-        let set_layout = unsafe { device.raw.create_descriptor_set_layout(&info, None) }.context(|| "creating a descriptor set layout".into())?;
-        let mut layout = Self { device: device.clone(), set_layout, raw: vk::PipelineLayout::null(), bindings: bindings.to_vec() };
-        let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(push_constant_bytes)];
+        let set_layout = unsafe { device.raw.create_descriptor_set_layout(&info, None) }
+            .context(|| "creating a descriptor set layout".into())?;
+        let mut layout = Self {
+            device: device.clone(),
+            set_layout,
+            raw: vk::PipelineLayout::null(),
+            bindings: bindings.to_vec(),
+        };
+        let ranges = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            .size(push_constant_bytes)];
         let set_layouts = [set_layout];
         let mut info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
         if push_constant_bytes > 0 {
             info = info.push_constant_ranges(&ranges);
         }
         // SAFETY: valid create info; destroyed in Drop.
-        layout.raw = unsafe { device.raw.create_pipeline_layout(&info, None) }.context(|| "creating a pipeline layout".into())?;
+        layout.raw = unsafe { device.raw.create_pipeline_layout(&info, None) }
+            .context(|| "creating a pipeline layout".into())?;
         Ok(layout)
     }
 }
@@ -73,7 +86,11 @@ impl Drop for PipelineLayout {
             self.device.raw.destroy_pipeline_layout(self.raw, None);
         }
         // SAFETY: as above.
-        unsafe { self.device.raw.destroy_descriptor_set_layout(self.set_layout, None) };
+        unsafe {
+            self.device
+                .raw
+                .destroy_descriptor_set_layout(self.set_layout, None)
+        };
     }
 }
 
@@ -85,30 +102,63 @@ pub(crate) struct ComputePipeline {
 
 impl ComputePipeline {
     /// `spirv` is the kernel; `constants` are `(constant_id, value)` pairs.
-    pub fn new(device: &Arc<Device>, layout: &PipelineLayout, name: &str, spirv: &[u8], constants: &[(u32, u32)]) -> Result<Self> {
-        let code = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| crate::Error::Io { context: format!("reading SPIR-V of {name}"), source: e })?;
+    pub fn new(
+        device: &Arc<Device>,
+        layout: &PipelineLayout,
+        name: &str,
+        spirv: &[u8],
+        constants: &[(u32, u32)],
+    ) -> Result<Self> {
+        let code = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).map_err(|e| {
+            crate::Error::Io {
+                context: format!("reading SPIR-V of {name}"),
+                source: e,
+            }
+        })?;
         let module_info = vk::ShaderModuleCreateInfo::default().code(&code);
         // SAFETY: `code` is SPIR-V compiled by build.rs; the module is destroyed below.
-        let module = unsafe { device.raw.create_shader_module(&module_info, None) }.context(|| format!("creating shader module {name}"))?;
+        let module = unsafe { device.raw.create_shader_module(&module_info, None) }
+            .context(|| format!("creating shader module {name}"))?;
         let entries: Vec<vk::SpecializationMapEntry> = constants
             .iter()
             .enumerate()
-            .map(|(i, &(id, _))| vk::SpecializationMapEntry::default().constant_id(id).offset(4 * i as u32).size(4))
+            .map(|(i, &(id, _))| {
+                vk::SpecializationMapEntry::default()
+                    .constant_id(id)
+                    .offset(4 * i as u32)
+                    .size(4)
+            })
             .collect();
-        let data: Vec<u8> = constants.iter().flat_map(|&(_, v)| v.to_ne_bytes()).collect();
-        let specialization = vk::SpecializationInfo::default().map_entries(&entries).data(&data);
+        let data: Vec<u8> = constants
+            .iter()
+            .flat_map(|&(_, v)| v.to_ne_bytes())
+            .collect();
+        let specialization = vk::SpecializationInfo::default()
+            .map_entries(&entries)
+            .data(&data);
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)
             .name(c"main")
             .specialization_info(&specialization);
-        let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout.raw)];
+        let info = [vk::ComputePipelineCreateInfo::default()
+            .stage(stage)
+            .layout(layout.raw)];
         // SAFETY: the create info and everything it points to are alive for the call.
-        let result = unsafe { device.raw.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
+        let result = unsafe {
+            device
+                .raw
+                .create_compute_pipelines(vk::PipelineCache::null(), &info, None)
+        };
         // SAFETY: the module is no longer needed once the pipeline exists (or failed).
         unsafe { device.raw.destroy_shader_module(module, None) };
-        let raw = result.map_err(|(_, e)| e).context(|| format!("creating compute pipeline {name}"))?[0];
-        Ok(Self { device: device.clone(), raw })
+        let raw = result
+            .map_err(|(_, e)| e)
+            .context(|| format!("creating compute pipeline {name}"))?[0];
+        Ok(Self {
+            device: device.clone(),
+            raw,
+        })
     }
 }
 
@@ -135,16 +185,33 @@ pub(crate) struct DescriptorSet {
 
 impl DescriptorSet {
     pub fn new(device: &Arc<Device>, layout: &PipelineLayout) -> Result<Self> {
-        let sizes: Vec<vk::DescriptorPoolSize> =
-            layout.bindings.iter().map(|b| vk::DescriptorPoolSize::default().ty(b.descriptor_type()).descriptor_count(1)).collect();
-        let info = vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes);
+        let sizes: Vec<vk::DescriptorPoolSize> = layout
+            .bindings
+            .iter()
+            .map(|b| {
+                vk::DescriptorPoolSize::default()
+                    .ty(b.descriptor_type())
+                    .descriptor_count(1)
+            })
+            .collect();
+        let info = vk::DescriptorPoolCreateInfo::default()
+            .max_sets(1)
+            .pool_sizes(&sizes);
         // SAFETY: valid create info; destroyed in Drop.
-        let pool = unsafe { device.raw.create_descriptor_pool(&info, None) }.context(|| "creating a descriptor pool".into())?;
-        let mut set = Self { device: device.clone(), pool, raw: vk::DescriptorSet::null() };
+        let pool = unsafe { device.raw.create_descriptor_pool(&info, None) }
+            .context(|| "creating a descriptor pool".into())?;
+        let mut set = Self {
+            device: device.clone(),
+            pool,
+            raw: vk::DescriptorSet::null(),
+        };
         let layouts = [layout.set_layout];
-        let alloc = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+        let alloc = vk::DescriptorSetAllocateInfo::default()
+            .descriptor_pool(pool)
+            .set_layouts(&layouts);
         // SAFETY: the pool has room for this one set.
-        set.raw = unsafe { device.raw.allocate_descriptor_sets(&alloc) }.context(|| "allocating a descriptor set".into())?[0];
+        set.raw = unsafe { device.raw.allocate_descriptor_sets(&alloc) }
+            .context(|| "allocating a descriptor set".into())?[0];
         Ok(set)
     }
 
@@ -164,7 +231,9 @@ impl DescriptorSet {
                     .image_view(view)
                     .sampler(sampler)
                     .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)],
-                Resource::StorageImage(view) => [vk::DescriptorImageInfo::default().image_view(view).image_layout(vk::ImageLayout::GENERAL)],
+                Resource::StorageImage(view) => [vk::DescriptorImageInfo::default()
+                    .image_view(view)
+                    .image_layout(vk::ImageLayout::GENERAL)],
                 Resource::Buffer(_) => [vk::DescriptorImageInfo::default()],
             })
             .collect();
@@ -172,14 +241,24 @@ impl DescriptorSet {
             .iter()
             .enumerate()
             .map(|(i, (binding, r))| {
-                let w = vk::WriteDescriptorSet::default().dst_set(self.raw).dst_binding(*binding);
+                let w = vk::WriteDescriptorSet::default()
+                    .dst_set(self.raw)
+                    .dst_binding(*binding);
                 match r {
                     Resource::Buffer(b) => {
-                        let ty = if b.is_uniform() { vk::DescriptorType::UNIFORM_BUFFER } else { vk::DescriptorType::STORAGE_BUFFER };
+                        let ty = if b.is_uniform() {
+                            vk::DescriptorType::UNIFORM_BUFFER
+                        } else {
+                            vk::DescriptorType::STORAGE_BUFFER
+                        };
                         w.descriptor_type(ty).buffer_info(&buffer_infos[i])
                     }
-                    Resource::SampledImage(..) => w.descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&image_infos[i]),
-                    Resource::StorageImage(_) => w.descriptor_type(vk::DescriptorType::STORAGE_IMAGE).image_info(&image_infos[i]),
+                    Resource::SampledImage(..) => w
+                        .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                        .image_info(&image_infos[i]),
+                    Resource::StorageImage(_) => w
+                        .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
+                        .image_info(&image_infos[i]),
                 }
             })
             .collect();
@@ -198,13 +277,27 @@ impl Drop for DescriptorSet {
 
 impl ComputePipeline {
     /// Records bind + push constants + dispatch of `groups` workgroups.
-    pub fn record_dispatch(&self, cmd: vk::CommandBuffer, layout: &PipelineLayout, set: &DescriptorSet, push: &[u8], groups: [u32; 3]) {
+    pub fn record_dispatch(
+        &self,
+        cmd: vk::CommandBuffer,
+        layout: &PipelineLayout,
+        set: &DescriptorSet,
+        push: &[u8],
+        groups: [u32; 3],
+    ) {
         let device = &self.device.raw;
         // SAFETY: `cmd` is recording; pipeline, layout and set are compatible and alive
         // until the submission's fence signals (the owner waits before dropping them).
         unsafe {
             device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.raw);
-            device.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout.raw, 0, &[set.raw], &[]);
+            device.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                layout.raw,
+                0,
+                &[set.raw],
+                &[],
+            );
             if !push.is_empty() {
                 device.cmd_push_constants(cmd, layout.raw, vk::ShaderStageFlags::COMPUTE, 0, push);
             }

@@ -20,13 +20,28 @@ impl GpuTimer {
     pub fn new(device: &Arc<Device>) -> Result<Self> {
         let bits = device.info.timestamp_valid_bits;
         if bits == 0 {
-            return Err(Error::NoTimestamps { device: device.info.name.clone(), family: device.queue_family });
+            return Err(Error::NoTimestamps {
+                device: device.info.name.clone(),
+                family: device.queue_family,
+            });
         }
-        let info = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(2);
+        let info = vk::QueryPoolCreateInfo::default()
+            .query_type(vk::QueryType::TIMESTAMP)
+            .query_count(2);
         // SAFETY: valid create info; destroyed in Drop.
-        let pool = unsafe { device.raw.create_query_pool(&info, None) }.context(|| "creating a timestamp query pool".into())?;
-        let mask = if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 };
-        Ok(Self { device: device.clone(), pool, period_ns: f64::from(device.info.timestamp_period_ns), mask })
+        let pool = unsafe { device.raw.create_query_pool(&info, None) }
+            .context(|| "creating a timestamp query pool".into())?;
+        let mask = if bits >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << bits) - 1
+        };
+        Ok(Self {
+            device: device.clone(),
+            pool,
+            period_ns: f64::from(device.info.timestamp_period_ns),
+            mask,
+        })
     }
 
     /// Records the pool reset and the start timestamp.
@@ -36,12 +51,26 @@ impl GpuTimer {
             self.device.raw.cmd_reset_query_pool(cmd, self.pool, 0, 2);
         }
         // SAFETY: as above; query 0 was just reset.
-        unsafe { self.device.raw.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, self.pool, 0) };
+        unsafe {
+            self.device.raw.cmd_write_timestamp(
+                cmd,
+                vk::PipelineStageFlags::TOP_OF_PIPE,
+                self.pool,
+                0,
+            )
+        };
     }
 
     pub fn record_end(&self, cmd: vk::CommandBuffer) {
         // SAFETY: `cmd` is recording; query 1 was reset by `record_start`.
-        unsafe { self.device.raw.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, self.pool, 1) };
+        unsafe {
+            self.device.raw.cmd_write_timestamp(
+                cmd,
+                vk::PipelineStageFlags::BOTTOM_OF_PIPE,
+                self.pool,
+                1,
+            )
+        };
     }
 
     /// Reads both timestamps (after the submission's fence) and returns the elapsed time.
@@ -49,11 +78,18 @@ impl GpuTimer {
         let mut ticks = [0u64; 2];
         // SAFETY: the two queries were written by a submission whose fence has signalled.
         unsafe {
-            self.device.raw.get_query_pool_results(self.pool, 0, &mut ticks, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)
+            self.device.raw.get_query_pool_results(
+                self.pool,
+                0,
+                &mut ticks,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
         }
         .context(|| "reading timestamps".into())?;
         let elapsed = ticks[1].wrapping_sub(ticks[0]) & self.mask;
-        Ok(Duration::from_nanos((elapsed as f64 * self.period_ns).round() as u64))
+        Ok(Duration::from_nanos(
+            (elapsed as f64 * self.period_ns).round() as u64,
+        ))
     }
 }
 

@@ -26,7 +26,12 @@ const BUCKY_SIGMA: f64 = 1.5;
 const BUCKY_RADIUS: f64 = 11.0;
 
 impl Builtin {
-    pub const ALL: [Builtin; 4] = [Builtin::Sphere, Builtin::MarschnerLobb, Builtin::Bucky, Builtin::Torus];
+    pub const ALL: [Builtin; 4] = [
+        Builtin::Sphere,
+        Builtin::MarschnerLobb,
+        Builtin::Bucky,
+        Builtin::Torus,
+    ];
 
     pub fn parse(name: &str) -> Result<Self> {
         match name.to_ascii_lowercase().as_str() {
@@ -68,7 +73,11 @@ impl Builtin {
     /// The smooth function at a world position (spacing 1), in data units.
     pub fn field(self, p: DVec3) -> f64 {
         let dims = self.dims();
-        let center = DVec3::new(f64::from(dims[0] - 1), f64::from(dims[1] - 1), f64::from(dims[2] - 1)) * 0.5;
+        let center = DVec3::new(
+            f64::from(dims[0] - 1),
+            f64::from(dims[1] - 1),
+            f64::from(dims[2] - 1),
+        ) * 0.5;
         match self {
             Self::Sphere => SPHERE_RADIUS - (p - center).length(),
             Self::MarschnerLobb => {
@@ -76,10 +85,13 @@ impl Builtin {
                 marschner_lobb(q)
             }
             Self::Bucky => {
-                let sum: f64 = c60_atoms().iter().map(|a| {
-                    let d2 = (p - (center + *a * BUCKY_RADIUS)).length_squared();
-                    (-d2 / (2.0 * BUCKY_SIGMA * BUCKY_SIGMA)).exp()
-                }).sum();
+                let sum: f64 = c60_atoms()
+                    .iter()
+                    .map(|a| {
+                        let d2 = (p - (center + *a * BUCKY_RADIUS)).length_squared();
+                        (-d2 / (2.0 * BUCKY_SIGMA * BUCKY_SIGMA)).exp()
+                    })
+                    .sum();
                 (sum * 255.0).min(255.0)
             }
             Self::Torus => {
@@ -107,7 +119,11 @@ impl Builtin {
             DVec3::new(i as f64, j as f64, k as f64)
         };
         let data = match self {
-            Self::Bucky => VoxelData::U8((0..count).map(|n| self.field(position(n)).round().clamp(0.0, 255.0) as u8).collect()),
+            Self::Bucky => VoxelData::U8(
+                (0..count)
+                    .map(|n| self.field(position(n)).round().clamp(0.0, 255.0) as u8)
+                    .collect(),
+            ),
             _ => VoxelData::F32((0..count).map(|n| self.field(position(n)) as f32).collect()),
         };
         Volume::new(self.name(), dims, [1.0; 3], data).expect("built-in volumes are well formed")
@@ -126,17 +142,31 @@ pub fn marschner_lobb(q: DVec3) -> f64 {
 /// permutations of (0, ±1, ±3φ), (±1, ±(2+φ), ±2φ) and (±φ, ±2, ±(2φ+1)).
 pub fn c60_atoms() -> Vec<DVec3> {
     let phi = (1.0 + 5f64.sqrt()) / 2.0;
-    let bases = [[0.0, 1.0, 3.0 * phi], [1.0, 2.0 + phi, 2.0 * phi], [phi, 2.0, 2.0 * phi + 1.0]];
+    let bases = [
+        [0.0, 1.0, 3.0 * phi],
+        [1.0, 2.0 + phi, 2.0 * phi],
+        [phi, 2.0, 2.0 * phi + 1.0],
+    ];
     let mut atoms = Vec::with_capacity(60);
     for base in bases {
         for signs in 0..8u32 {
-            let v: [f64; 3] = [0, 1, 2].map(|a| if signs >> a & 1 == 1 { -base[a] } else { base[a] });
+            let v: [f64; 3] = [0, 1, 2].map(|a| {
+                if signs >> a & 1 == 1 {
+                    -base[a]
+                } else {
+                    base[a]
+                }
+            });
             // Skip sign flips of a zero coordinate (they would duplicate a vertex).
             if (0..3).any(|a| base[a] == 0.0 && signs >> a & 1 == 1) {
                 continue;
             }
             for shift in 0..3 {
-                atoms.push(DVec3::new(v[shift % 3], v[(shift + 1) % 3], v[(shift + 2) % 3]));
+                atoms.push(DVec3::new(
+                    v[shift % 3],
+                    v[(shift + 1) % 3],
+                    v[(shift + 2) % 3],
+                ));
             }
         }
     }

@@ -25,22 +25,40 @@ pub struct RawOptions {
 /// (NIfTI-1), anything else as raw. A given spacing overrides the file's.
 pub fn load_file(path: &Path, raw_options: &RawOptions) -> Result<Volume> {
     if !path.exists() {
-        return Err(Error::Io { context: format!("reading {}", path.display()), source: std::io::Error::from(std::io::ErrorKind::NotFound) });
+        return Err(Error::Io {
+            context: format!("reading {}", path.display()),
+            source: std::io::Error::from(std::io::ErrorKind::NotFound),
+        });
     }
     if !path.is_file() {
-        return Err(Error::BadVolume(format!("{} is not a regular file", path.display())));
+        return Err(Error::BadVolume(format!(
+            "{} is not a regular file",
+            path.display()
+        )));
     }
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("").to_ascii_lowercase();
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     let mut volume = if name.ends_with(".nrrd") || name.ends_with(".nhdr") {
         nrrd::load(path)?
     } else if name.ends_with(".nii") || name.ends_with(".nii.gz") {
         nifti::load(path)?
     } else {
-        raw::load(path, raw_options.dims, raw_options.voxel_type, raw_options.endian, raw_options.spacing.unwrap_or([1.0; 3]))?
+        raw::load(
+            path,
+            raw_options.dims,
+            raw_options.voxel_type,
+            raw_options.endian,
+            raw_options.spacing.unwrap_or([1.0; 3]),
+        )?
     };
     if let Some(spacing) = raw_options.spacing {
         if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
-            return Err(Error::BadVolume(format!("spacing {spacing:?} must be positive and finite")));
+            return Err(Error::BadVolume(format!(
+                "spacing {spacing:?} must be positive and finite"
+            )));
         }
         volume.spacing = spacing;
     }
@@ -72,7 +90,9 @@ impl VoxelType {
             "u16" | "uint16" | "ushort" | "unsigned short" => Ok(Self::U16),
             "i16" | "int16" | "short" => Ok(Self::I16),
             "f32" | "float32" | "float" => Ok(Self::F32),
-            other => Err(Error::BadVolume(format!("unknown voxel type '{other}' (expected u8, u16, i16 or f32)"))),
+            other => Err(Error::BadVolume(format!(
+                "unknown voxel type '{other}' (expected u8, u16, i16 or f32)"
+            ))),
         }
     }
 
@@ -125,10 +145,18 @@ pub struct Volume {
 
 impl Volume {
     /// Checks that the sample count matches the dimensions and the spacing is positive.
-    pub fn new(name: impl Into<String>, dims: [u32; 3], spacing: [f32; 3], data: VoxelData) -> Result<Self> {
+    pub fn new(
+        name: impl Into<String>,
+        dims: [u32; 3],
+        spacing: [f32; 3],
+        data: VoxelData,
+    ) -> Result<Self> {
         let count = dims.iter().map(|&d| d as u64).product::<u64>();
         if dims.contains(&0) {
-            return Err(Error::BadVolume(format!("dimensions {}x{}x{} contain a zero", dims[0], dims[1], dims[2])));
+            return Err(Error::BadVolume(format!(
+                "dimensions {}x{}x{} contain a zero",
+                dims[0], dims[1], dims[2]
+            )));
         }
         if count != data.len() as u64 {
             return Err(Error::BadVolume(format!(
@@ -140,14 +168,23 @@ impl Volume {
             )));
         }
         if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
-            return Err(Error::BadVolume(format!("spacing {spacing:?} must be positive and finite")));
+            return Err(Error::BadVolume(format!(
+                "spacing {spacing:?} must be positive and finite"
+            )));
         }
         if let VoxelData::F32(v) = &data {
             if v.iter().any(|x| !x.is_finite()) {
-                return Err(Error::BadVolume("the data contains NaN or infinite samples".into()));
+                return Err(Error::BadVolume(
+                    "the data contains NaN or infinite samples".into(),
+                ));
             }
         }
-        Ok(Self { name: name.into(), dims, spacing, data })
+        Ok(Self {
+            name: name.into(),
+            dims,
+            spacing,
+            data,
+        })
     }
 
     pub fn voxel_type(&self) -> VoxelType {
@@ -165,13 +202,18 @@ impl Volume {
 
     /// Sample (i, j, k) in data units.
     pub fn value(&self, i: u32, j: u32, k: u32) -> f64 {
-        let index = i as usize + self.dims[0] as usize * (j as usize + self.dims[1] as usize * k as usize);
+        let index =
+            i as usize + self.dims[0] as usize * (j as usize + self.dims[1] as usize * k as usize);
         self.data.get(index)
     }
 
     /// Smallest and largest sample.
     pub fn value_range(&self) -> (f64, f64) {
-        (0..self.data.len()).map(|i| self.data.get(i)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+        (0..self.data.len())
+            .map(|i| self.data.get(i))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
     }
 
     /// The world-space box the surface lives in: [0, (n-1)·s] per axis.
@@ -182,10 +224,30 @@ impl Volume {
     pub fn encoding(&self) -> GpuEncoding {
         use ash::vk::Format;
         match self.data {
-            VoxelData::U8(_) => GpuEncoding { format: Format::R16_UNORM, texel_bytes: 2, scale: 1.0 / 255.0, offset: 0.0 },
-            VoxelData::U16(_) => GpuEncoding { format: Format::R16_UNORM, texel_bytes: 2, scale: 1.0 / 65535.0, offset: 0.0 },
-            VoxelData::I16(_) => GpuEncoding { format: Format::R16_UNORM, texel_bytes: 2, scale: 1.0 / 65535.0, offset: 32768.0 / 65535.0 },
-            VoxelData::F32(_) => GpuEncoding { format: Format::R32_SFLOAT, texel_bytes: 4, scale: 1.0, offset: 0.0 },
+            VoxelData::U8(_) => GpuEncoding {
+                format: Format::R16_UNORM,
+                texel_bytes: 2,
+                scale: 1.0 / 255.0,
+                offset: 0.0,
+            },
+            VoxelData::U16(_) => GpuEncoding {
+                format: Format::R16_UNORM,
+                texel_bytes: 2,
+                scale: 1.0 / 65535.0,
+                offset: 0.0,
+            },
+            VoxelData::I16(_) => GpuEncoding {
+                format: Format::R16_UNORM,
+                texel_bytes: 2,
+                scale: 1.0 / 65535.0,
+                offset: 32768.0 / 65535.0,
+            },
+            VoxelData::F32(_) => GpuEncoding {
+                format: Format::R32_SFLOAT,
+                texel_bytes: 4,
+                scale: 1.0,
+                offset: 0.0,
+            },
         }
     }
 

@@ -16,45 +16,68 @@ fn bad(what: impl Into<String>) -> Error {
 /// Parses a NIfTI-1 file already in memory (gunzipped).
 pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
     if bytes.len() < 352 {
-        return Err(bad(format!("{name}: {} bytes is too short for a NIfTI-1 header", bytes.len())));
+        return Err(bad(format!(
+            "{name}: {} bytes is too short for a NIfTI-1 header",
+            bytes.len()
+        )));
     }
     let endian = if i32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) == 348 {
         Endian::Little
     } else if i32::from_be_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) == 348 {
         Endian::Big
     } else {
-        return Err(bad(format!("{name}: not a NIfTI-1 file (sizeof_hdr is not 348)")));
+        return Err(bad(format!(
+            "{name}: not a NIfTI-1 file (sizeof_hdr is not 348)"
+        )));
     };
     if &bytes[344..347] != b"n+1" && &bytes[344..347] != b"ni1" {
         return Err(bad(format!("{name}: NIfTI magic is not n+1")));
     }
     let i16_at = |o: usize| {
         let a = [bytes[o], bytes[o + 1]];
-        if endian == Endian::Little { i16::from_le_bytes(a) } else { i16::from_be_bytes(a) }
+        if endian == Endian::Little {
+            i16::from_le_bytes(a)
+        } else {
+            i16::from_be_bytes(a)
+        }
     };
     let f32_at = |o: usize| {
         let a = [bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]];
-        if endian == Endian::Little { f32::from_le_bytes(a) } else { f32::from_be_bytes(a) }
+        if endian == Endian::Little {
+            f32::from_le_bytes(a)
+        } else {
+            f32::from_be_bytes(a)
+        }
     };
     let rank = i16_at(40);
     if !(3..=7).contains(&rank) {
-        return Err(bad(format!("{name}: NIfTI dim[0] = {rank}: isocast reads 3D volumes")));
+        return Err(bad(format!(
+            "{name}: NIfTI dim[0] = {rank}: isocast reads 3D volumes"
+        )));
     }
     for extra in 4..=rank as usize {
         if i16_at(40 + 2 * extra) > 1 {
-            return Err(bad(format!("{name}: NIfTI volume has {rank} dimensions; isocast reads one 3D volume")));
+            return Err(bad(format!(
+                "{name}: NIfTI volume has {rank} dimensions; isocast reads one 3D volume"
+            )));
         }
     }
     let dims: [u32; 3] = std::array::from_fn(|a| i16_at(42 + 2 * a).max(0) as u32);
     if dims.contains(&0) {
-        return Err(bad(format!("{name}: NIfTI dimensions {dims:?} contain a zero")));
+        return Err(bad(format!(
+            "{name}: NIfTI dimensions {dims:?} contain a zero"
+        )));
     }
     let voxel_type = match i16_at(70) {
         2 => VoxelType::U8,
         4 => VoxelType::I16,
         16 => VoxelType::F32,
         512 => VoxelType::U16,
-        other => return Err(bad(format!("{name}: NIfTI datatype {other} is not supported (u8, i16, u16, f32)"))),
+        other => {
+            return Err(bad(format!(
+                "{name}: NIfTI datatype {other} is not supported (u8, i16, u16, f32)"
+            )))
+        }
     };
     let spacing: [f32; 3] = std::array::from_fn(|a| f32_at(80 + 4 * a).abs());
     let spacing = spacing.map(|s| if s.is_finite() && s > 0.0 { s } else { 1.0 });
@@ -66,25 +89,53 @@ pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
     let expected = dims.iter().map(|&d| d as usize).product::<usize>() * voxel_type.bytes();
     let payload = bytes.get(offset..).unwrap_or(&[]);
     if payload.len() < expected {
-        return Err(bad(format!("{name}: NIfTI header says {expected} bytes of data, the file has {}", payload.len())));
+        return Err(bad(format!(
+            "{name}: NIfTI header says {expected} bytes of data, the file has {}",
+            payload.len()
+        )));
     }
-    let volume = decode(name, &payload[..expected], dims, voxel_type, endian, spacing)?;
+    let volume = decode(
+        name,
+        &payload[..expected],
+        dims,
+        voxel_type,
+        endian,
+        spacing,
+    )?;
     let (slope, inter) = (f32_at(112), f32_at(116));
     if slope != 0.0 && slope.is_finite() && inter.is_finite() && (slope != 1.0 || inter != 0.0) {
-        let scaled: Vec<f32> = (0..volume.sample_count()).map(|i| (volume.data.get(i) * f64::from(slope) + f64::from(inter)) as f32).collect();
+        let scaled: Vec<f32> = (0..volume.sample_count())
+            .map(|i| (volume.data.get(i) * f64::from(slope) + f64::from(inter)) as f32)
+            .collect();
         return Volume::new(name, dims, spacing, VoxelData::F32(scaled));
     }
     Ok(volume)
 }
 
 pub fn load(path: &Path) -> Result<Volume> {
-    let io = |e| Error::Io { context: format!("reading {}", path.display()), source: e };
+    let io = |e| Error::Io {
+        context: format!("reading {}", path.display()),
+        source: e,
+    };
     let raw = std::fs::read(path).map_err(io)?;
-    let name = path.file_name().and_then(|s| s.to_str()).unwrap_or("volume");
-    let name = name.trim_end_matches(".gz").trim_end_matches(".nii").to_string();
+    let name = path
+        .file_name()
+        .and_then(|s| s.to_str())
+        .unwrap_or("volume");
+    let name = name
+        .trim_end_matches(".gz")
+        .trim_end_matches(".nii")
+        .to_string();
     if raw.starts_with(&[0x1f, 0x8b]) {
         let mut bytes = Vec::new();
-        flate2::read::MultiGzDecoder::new(&raw[..]).read_to_end(&mut bytes).map_err(|e| bad(format!("{}: corrupt or truncated gzip data ({e})", path.display())))?;
+        flate2::read::MultiGzDecoder::new(&raw[..])
+            .read_to_end(&mut bytes)
+            .map_err(|e| {
+                bad(format!(
+                    "{}: corrupt or truncated gzip data ({e})",
+                    path.display()
+                ))
+            })?;
         return parse(&name, &bytes);
     }
     parse(&name, &raw)
@@ -123,7 +174,13 @@ mod tests {
     fn rejects_truncated_data_and_unknown_types() {
         let mut t = tiny(4, 2);
         t.truncate(360);
-        assert!(parse("t", &t).unwrap_err().to_string().contains("the file has 8"));
-        assert!(parse("t", &tiny(64, 8)).unwrap_err().to_string().contains("datatype 64"));
+        assert!(parse("t", &t)
+            .unwrap_err()
+            .to_string()
+            .contains("the file has 8"));
+        assert!(parse("t", &tiny(64, 8))
+            .unwrap_err()
+            .to_string()
+            .contains("datatype 64"));
     }
 }

@@ -31,22 +31,40 @@ fn bad(what: impl Into<String>) -> Error {
 fn nrrd_type(name: &str) -> Result<VoxelType> {
     match name.trim() {
         "uchar" | "unsigned char" | "uint8" | "uint8_t" => Ok(VoxelType::U8),
-        "ushort" | "unsigned short" | "unsigned short int" | "uint16" | "uint16_t" => Ok(VoxelType::U16),
-        "short" | "short int" | "signed short" | "signed short int" | "int16" | "int16_t" => Ok(VoxelType::I16),
+        "ushort" | "unsigned short" | "unsigned short int" | "uint16" | "uint16_t" => {
+            Ok(VoxelType::U16)
+        }
+        "short" | "short int" | "signed short" | "signed short int" | "int16" | "int16_t" => {
+            Ok(VoxelType::I16)
+        }
         "float" => Ok(VoxelType::F32),
-        other => Err(bad(format!("NRRD type '{other}' is not supported (u8, u16, i16 or float)"))),
+        other => Err(bad(format!(
+            "NRRD type '{other}' is not supported (u8, u16, i16 or float)"
+        ))),
     }
 }
 
 fn parse_vector(text: &str) -> Result<[f64; 3]> {
-    let inner = text.trim().strip_prefix('(').and_then(|t| t.strip_suffix(')')).ok_or_else(|| bad(format!("NRRD space direction '{text}' is not (x,y,z)")))?;
-    let parts: Vec<f64> = inner.split(',').map(|p| p.trim().parse::<f64>()).collect::<std::result::Result<_, _>>().map_err(|_| bad(format!("NRRD space direction '{text}' has a non-number")))?;
-    parts.try_into().map_err(|_| bad(format!("NRRD space direction '{text}' needs 3 components")))
+    let inner = text
+        .trim()
+        .strip_prefix('(')
+        .and_then(|t| t.strip_suffix(')'))
+        .ok_or_else(|| bad(format!("NRRD space direction '{text}' is not (x,y,z)")))?;
+    let parts: Vec<f64> = inner
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| bad(format!("NRRD space direction '{text}' has a non-number")))?;
+    parts
+        .try_into()
+        .map_err(|_| bad(format!("NRRD space direction '{text}' needs 3 components")))
 }
 
 /// Parses the header at the start of `bytes` (up to the blank line).
 pub fn parse_header(bytes: &[u8]) -> Result<Header> {
-    let magic = bytes.get(..8).ok_or_else(|| bad("not a NRRD file: too short"))?;
+    let magic = bytes
+        .get(..8)
+        .ok_or_else(|| bad("not a NRRD file: too short"))?;
     if !magic.starts_with(b"NRRD000") {
         return Err(bad("not a NRRD file: it does not start with NRRD000x"));
     }
@@ -62,8 +80,12 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
     let mut first = true;
     let mut ended = false;
     while offset < bytes.len() {
-        let end = bytes[offset..].iter().position(|&b| b == b'\n').map_or(bytes.len(), |p| offset + p);
-        let line = std::str::from_utf8(&bytes[offset..end]).map_err(|_| bad("NRRD header line is not text"))?;
+        let end = bytes[offset..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(bytes.len(), |p| offset + p);
+        let line = std::str::from_utf8(&bytes[offset..end])
+            .map_err(|_| bad("NRRD header line is not text"))?;
         let line = line.strip_suffix('\r').unwrap_or(line);
         offset = (end + 1).min(bytes.len());
         if first {
@@ -80,14 +102,30 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
         if let Some((_key, _value)) = line.split_once(":=") {
             continue;
         }
-        let (key, value) = line.split_once(": ").ok_or_else(|| bad(format!("malformed NRRD header line '{line}' (expected 'field: value')")))?;
+        let (key, value) = line.split_once(": ").ok_or_else(|| {
+            bad(format!(
+                "malformed NRRD header line '{line}' (expected 'field: value')"
+            ))
+        })?;
         let value = value.trim();
         match key.trim() {
             "type" => voxel_type = Some(nrrd_type(value)?),
-            "dimension" => dimension = Some(value.parse::<u32>().map_err(|_| bad(format!("NRRD dimension '{value}'")))?),
+            "dimension" => {
+                dimension = Some(
+                    value
+                        .parse::<u32>()
+                        .map_err(|_| bad(format!("NRRD dimension '{value}'")))?,
+                )
+            }
             "sizes" => {
-                let sizes: Vec<u32> = value.split_whitespace().map(|s| s.parse::<u32>()).collect::<std::result::Result<_, _>>().map_err(|_| bad(format!("NRRD sizes '{value}'")))?;
-                let sizes: [u32; 3] = sizes.try_into().map_err(|_| bad(format!("NRRD sizes '{value}': isocast reads 3D volumes")))?;
+                let sizes: Vec<u32> = value
+                    .split_whitespace()
+                    .map(|s| s.parse::<u32>())
+                    .collect::<std::result::Result<_, _>>()
+                    .map_err(|_| bad(format!("NRRD sizes '{value}'")))?;
+                let sizes: [u32; 3] = sizes
+                    .try_into()
+                    .map_err(|_| bad(format!("NRRD sizes '{value}': isocast reads 3D volumes")))?;
                 if sizes.contains(&0) {
                     return Err(bad(format!("NRRD sizes '{value}' contain a zero")));
                 }
@@ -97,7 +135,11 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
                 gzip = match value {
                     "raw" => false,
                     "gzip" | "gz" => true,
-                    other => return Err(bad(format!("NRRD encoding '{other}' is not supported (raw or gzip)"))),
+                    other => {
+                        return Err(bad(format!(
+                            "NRRD encoding '{other}' is not supported (raw or gzip)"
+                        )))
+                    }
                 }
             }
             "endian" => {
@@ -108,13 +150,22 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
                 })
             }
             "spacings" => {
-                let s: Vec<f32> = value.split_whitespace().map(|s| s.parse::<f32>()).collect::<std::result::Result<_, _>>().map_err(|_| bad(format!("NRRD spacings '{value}'")))?;
-                spacing = Some(<[f32; 3]>::try_from(s).map_err(|_| bad(format!("NRRD spacings '{value}' need 3 values")))?);
+                let s: Vec<f32> = value
+                    .split_whitespace()
+                    .map(|s| s.parse::<f32>())
+                    .collect::<std::result::Result<_, _>>()
+                    .map_err(|_| bad(format!("NRRD spacings '{value}'")))?;
+                spacing = Some(
+                    <[f32; 3]>::try_from(s)
+                        .map_err(|_| bad(format!("NRRD spacings '{value}' need 3 values")))?,
+                );
             }
             "space directions" => {
                 let vectors: Vec<&str> = value.split_whitespace().collect();
                 if vectors.len() != 3 {
-                    return Err(bad(format!("NRRD space directions '{value}' need 3 vectors")));
+                    return Err(bad(format!(
+                        "NRRD space directions '{value}' need 3 vectors"
+                    )));
                 }
                 let mut s = [0f32; 3];
                 for (axis, v) in vectors.iter().enumerate() {
@@ -144,19 +195,33 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
     let endian = match (endian, voxel_type) {
         (Some(e), _) => e,
         (None, VoxelType::U8) => Endian::Little,
-        (None, _) => return Err(bad("NRRD header has no 'endian' field for multi-byte samples")),
+        (None, _) => {
+            return Err(bad(
+                "NRRD header has no 'endian' field for multi-byte samples",
+            ))
+        }
     };
     let spacing = spacing.or(directions).unwrap_or([1.0; 3]);
     if spacing.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
         return Err(bad(format!("NRRD spacing {spacing:?} must be positive")));
     }
-    Ok(Header { voxel_type, dims, gzip, endian, spacing, data_file, data_offset: offset })
+    Ok(Header {
+        voxel_type,
+        dims,
+        gzip,
+        endian,
+        spacing,
+        data_file,
+        data_offset: offset,
+    })
 }
 
 fn expected_bytes(h: &Header) -> Result<u64> {
     h.dims
         .iter()
-        .try_fold(h.voxel_type.bytes() as u64, |acc, &d| acc.checked_mul(u64::from(d)))
+        .try_fold(h.voxel_type.bytes() as u64, |acc, &d| {
+            acc.checked_mul(u64::from(d))
+        })
         .ok_or_else(|| bad(format!("NRRD sizes {:?} overflow", h.dims)))
 }
 
@@ -182,23 +247,44 @@ pub fn decode_payload(name: &str, header: &Header, payload: &[u8]) -> Result<Vol
             header.dims[1],
             header.dims[2],
             header.voxel_type.name(),
-            if header.gzip && bytes.len() as u64 > expected { "more".to_string() } else { bytes.len().to_string() },
+            if header.gzip && bytes.len() as u64 > expected {
+                "more".to_string()
+            } else {
+                bytes.len().to_string()
+            },
             if header.gzip { " after gunzip" } else { "" }
         )));
     }
-    decode(name, &bytes, header.dims, header.voxel_type, header.endian, header.spacing)
+    decode(
+        name,
+        &bytes,
+        header.dims,
+        header.voxel_type,
+        header.endian,
+        header.spacing,
+    )
 }
 
 /// Loads a `.nrrd` (attached) or `.nhdr` (detached) file.
 pub fn load(path: &Path) -> Result<Volume> {
-    let io = |e| Error::Io { context: format!("reading {}", path.display()), source: e };
+    let io = |e| Error::Io {
+        context: format!("reading {}", path.display()),
+        source: e,
+    };
     let file = std::fs::read(path).map_err(io)?;
     let header = parse_header(&file)?;
-    let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("volume").to_string();
+    let name = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("volume")
+        .to_string();
     match &header.data_file {
         Some(data) => {
             let data_path: PathBuf = path.parent().unwrap_or(Path::new(".")).join(data);
-            let payload = std::fs::read(&data_path).map_err(|e| Error::Io { context: format!("reading NRRD data file {}", data_path.display()), source: e })?;
+            let payload = std::fs::read(&data_path).map_err(|e| Error::Io {
+                context: format!("reading NRRD data file {}", data_path.display()),
+                source: e,
+            })?;
             decode_payload(&name, &header, &payload)
         }
         None => decode_payload(&name, &header, &file[header.data_offset..]),
@@ -250,7 +336,9 @@ mod tests {
         ];
         for (header, payload, expected) in cases {
             let file = attached(header, payload);
-            let err = parse_header(&file).and_then(|h| decode_payload("t", &h, &file[h.data_offset..])).unwrap_err();
+            let err = parse_header(&file)
+                .and_then(|h| decode_payload("t", &h, &file[h.data_offset..]))
+                .unwrap_err();
             assert!(err.to_string().contains(expected), "{header:?}: {err}");
         }
     }

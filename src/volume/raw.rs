@@ -15,21 +15,42 @@ pub enum Endian {
 }
 
 /// Dimensions and type from a file name of the form `NAME_XxYxZ_TYPE.raw`.
+///
+/// ```
+/// use isocast::volume::{raw::parse_name, VoxelType};
+/// let parsed = parse_name(std::path::Path::new("bonsai_256x256x256_uint8.raw"));
+/// assert_eq!(parsed, Some(([256, 256, 256], VoxelType::U8)));
+/// assert_eq!(parse_name(std::path::Path::new("notes.txt")), None);
+/// ```
 pub fn parse_name(path: &Path) -> Option<([u32; 3], VoxelType)> {
     let stem = path.file_stem()?.to_str()?;
     let mut parts = stem.rsplit('_');
     let ty = VoxelType::parse(parts.next()?).ok()?;
     let dims_part = parts.next()?;
-    let dims: Vec<u32> = dims_part.split('x').map(|d| d.parse().ok()).collect::<Option<_>>()?;
+    let dims: Vec<u32> = dims_part
+        .split('x')
+        .map(|d| d.parse().ok())
+        .collect::<Option<_>>()?;
     let dims: [u32; 3] = dims.try_into().ok()?;
     Some((dims, ty))
 }
 
 /// Decodes `bytes` as `dims` samples of `ty`.
-pub fn decode(name: &str, bytes: &[u8], dims: [u32; 3], ty: VoxelType, endian: Endian, spacing: [f32; 3]) -> Result<Volume> {
-    let count = dims.iter().try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)))
+pub fn decode(
+    name: &str,
+    bytes: &[u8],
+    dims: [u32; 3],
+    ty: VoxelType,
+    endian: Endian,
+    spacing: [f32; 3],
+) -> Result<Volume> {
+    let count = dims
+        .iter()
+        .try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)))
         .ok_or_else(|| Error::BadVolume(format!("dimensions {dims:?} overflow")))?;
-    let expected = count.checked_mul(ty.bytes() as u64).ok_or_else(|| Error::BadVolume(format!("dimensions {dims:?} overflow")))?;
+    let expected = count
+        .checked_mul(ty.bytes() as u64)
+        .ok_or_else(|| Error::BadVolume(format!("dimensions {dims:?} overflow")))?;
     if bytes.len() as u64 != expected {
         return Err(Error::BadVolume(format!(
             "{name}: {}x{}x{} {} needs {expected} bytes, the file has {}",
@@ -42,14 +63,25 @@ pub fn decode(name: &str, bytes: &[u8], dims: [u32; 3], ty: VoxelType, endian: E
     }
     let data = match ty {
         VoxelType::U8 => VoxelData::U8(bytes.to_vec()),
-        VoxelType::U16 => VoxelData::U16(bytes.chunks_exact(2).map(|b| order16(b, endian)).collect()),
-        VoxelType::I16 => VoxelData::I16(bytes.chunks_exact(2).map(|b| order16(b, endian) as i16).collect()),
+        VoxelType::U16 => {
+            VoxelData::U16(bytes.chunks_exact(2).map(|b| order16(b, endian)).collect())
+        }
+        VoxelType::I16 => VoxelData::I16(
+            bytes
+                .chunks_exact(2)
+                .map(|b| order16(b, endian) as i16)
+                .collect(),
+        ),
         VoxelType::F32 => VoxelData::F32(
             bytes
                 .chunks_exact(4)
                 .map(|b| {
                     let a = [b[0], b[1], b[2], b[3]];
-                    f32::from_bits(if endian == Endian::Little { u32::from_le_bytes(a) } else { u32::from_be_bytes(a) })
+                    f32::from_bits(if endian == Endian::Little {
+                        u32::from_le_bytes(a)
+                    } else {
+                        u32::from_be_bytes(a)
+                    })
                 })
                 .collect(),
         ),
@@ -67,13 +99,25 @@ fn order16(b: &[u8], endian: Endian) -> u16 {
 }
 
 /// Loads a raw file; `dims`/`ty` default to what the file name says.
-pub fn load(path: &Path, dims: Option<[u32; 3]>, ty: Option<VoxelType>, endian: Endian, spacing: [f32; 3]) -> Result<Volume> {
+pub fn load(
+    path: &Path,
+    dims: Option<[u32; 3]>,
+    ty: Option<VoxelType>,
+    endian: Endian,
+    spacing: [f32; 3],
+) -> Result<Volume> {
     let from_name = parse_name(path);
     let dims = dims.or(from_name.map(|(d, _)| d)).ok_or_else(|| {
-        Error::BadVolume(format!("{}: give --dims X,Y,Z (the name does not follow NAME_XxYxZ_TYPE.raw)", path.display()))
+        Error::BadVolume(format!(
+            "{}: give --dims X,Y,Z (the name does not follow NAME_XxYxZ_TYPE.raw)",
+            path.display()
+        ))
     })?;
     let ty = ty.or(from_name.map(|(_, t)| t)).unwrap_or(VoxelType::U8);
-    let meta = std::fs::metadata(path).map_err(|e| Error::Io { context: format!("reading {}", path.display()), source: e })?;
+    let meta = std::fs::metadata(path).map_err(|e| Error::Io {
+        context: format!("reading {}", path.display()),
+        source: e,
+    })?;
     let expected = dims.iter().map(|&d| u64::from(d)).product::<u64>() * ty.bytes() as u64;
     if meta.len() != expected {
         return Err(Error::BadVolume(format!(
@@ -86,7 +130,14 @@ pub fn load(path: &Path, dims: Option<[u32; 3]>, ty: Option<VoxelType>, endian: 
             meta.len()
         )));
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::Io { context: format!("reading {}", path.display()), source: e })?;
-    let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("volume").to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::Io {
+        context: format!("reading {}", path.display()),
+        source: e,
+    })?;
+    let name = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("volume")
+        .to_string();
     decode(&name, &bytes, dims, ty, endian, spacing)
 }

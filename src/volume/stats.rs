@@ -23,7 +23,11 @@ pub fn summarize(volume: &Volume, bins: usize) -> VolumeSummary {
         counts[b.min(fine - 1)] += 1;
     }
     let total: u64 = counts.iter().sum();
-    let weighted: f64 = counts.iter().enumerate().map(|(i, &c)| i as f64 * c as f64).sum();
+    let weighted: f64 = counts
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| i as f64 * c as f64)
+        .sum();
     // Otsu: the split maximising the between-class variance.
     let (mut best, mut best_score) = (fine / 2, -1.0);
     let (mut w0, mut sum0) = (0.0, 0.0);
@@ -42,6 +46,13 @@ pub fn summarize(volume: &Volume, bins: usize) -> VolumeSummary {
         }
     }
     let suggested_iso = min + (best as f64 + 1.0) / fine as f64 * width;
-    let histogram = (0..bins).map(|b| counts[b * fine / bins..(b + 1) * fine / bins].iter().sum()).collect();
-    VolumeSummary { min, max, histogram, suggested_iso }
+    let histogram = (0..bins)
+        .map(|b| counts[b * fine / bins..(b + 1) * fine / bins].iter().sum())
+        .collect();
+    VolumeSummary {
+        min,
+        max,
+        histogram,
+        suggested_iso,
+    }
 }

@@ -16,10 +16,16 @@ pub struct Validated {
 
 impl Validated {
     pub fn new() -> Self {
-        let options = ContextOptions { validation: true, device: std::env::var("ISOCAST_DEVICE").ok() };
+        let options = ContextOptions {
+            validation: true,
+            device: std::env::var("ISOCAST_DEVICE").ok(),
+        };
         let ctx = Context::new(&options).expect("a Vulkan device with the validation layer");
         let report = ctx.validation().expect("validation is on");
-        Self { ctx: Some(ctx), report }
+        Self {
+            ctx: Some(ctx),
+            report,
+        }
     }
 
     pub fn ctx(&self) -> &Context {
@@ -29,7 +35,12 @@ impl Validated {
     pub fn finish(mut self) {
         drop(self.ctx.take());
         let messages = self.report.messages();
-        assert!(messages.is_empty(), "validation reported {} message(s):\n{}", messages.len(), messages.join("\n"));
+        assert!(
+            messages.is_empty(),
+            "validation reported {} message(s):\n{}",
+            messages.len(),
+            messages.join("\n")
+        );
     }
 }
 
