@@ -22,6 +22,9 @@ layout(constant_id = 5) const bool SECANT_FINISH = false;
 layout(constant_id = 6) const bool WRITE_NORMALS = false;
 // Cell ranges packed as two 16-bit unorm values per word (else two floats per cell).
 layout(constant_id = 7) const bool RANGES_PACKED16 = true;
+// The skipping structure holds the per-cell level (false when it would exceed
+// maxStorageBufferRange: cells inside active macrocells then test their corners).
+layout(constant_id = 8) const bool CELL_RANGES = true;
 
 // Mirrors `GpuParams` in src/render/params.rs (std140).
 layout(std140, set = 0, binding = 0) uniform Params {

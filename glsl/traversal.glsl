@@ -80,7 +80,7 @@ void set_macro_level(inout Walk w) {
     w.size = P.macro_dims.w;
     w.lo = ivec3(0);
     w.hi = P.macro_dims.xyz - 1;
-    w.base = cells.x * cells.y * cells.z;
+    w.base = CELL_RANGES ? cells.x * cells.y * cells.z : 0;
     w.stride = ivec3(1, P.macro_dims.x, P.macro_dims.x * P.macro_dims.y);
 }
 
@@ -143,7 +143,7 @@ bool next_candidate(Ray r, vec3 inv_d, ivec3 stp, float t_leave, inout Walk w, i
             float fb = sample_hw(r.origin + r.dir * t_out);
             float iso = iso_value();
             holds = at_cell ? min(fa, fb) <= iso && iso <= max(fa, fb) : stored_range_holds(w.base + w.pos.x + w.pos.y * w.stride.y + w.pos.z * w.stride.z);
-        } else if (SKIPPING) {
+        } else if (SKIPPING && (CELL_RANGES || !at_cell)) {
             holds = stored_range_holds(w.base + w.pos.x + w.pos.y * w.stride.y + w.pos.z * w.stride.z);
         } else {
             vec2 range = corner_range(w.pos);

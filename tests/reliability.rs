@@ -275,3 +275,67 @@ fn an_interrupted_orbit_leaves_no_partial_files() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+fn peak_rss_kib() -> u64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
+}
+
+/// A 128 MiB volume is streamed through the bounded staging buffer: the peak resident
+/// memory of the upload is the device objects (on lavapipe device memory is host memory)
+/// plus at most one staging buffer, not a second copy of the volume.
+#[test]
+fn a_large_upload_streams_through_bounded_staging() {
+    let v = Validated::new();
+    let dims = [512u32, 512, 256];
+    let samples = dims.iter().map(|&d| d as usize).product::<usize>();
+    let data: Vec<u16> = (0..samples).map(|i| (i % 4093) as u16).collect();
+    let volume = Volume::new("large", dims, [1.0; 3], VoxelData::U16(data)).unwrap();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    // Reset the peak to the current resident size (Linux: write 5 to clear_refs).
+    let resettable = std::fs::write("/proc/self/clear_refs", "5").is_ok();
+    let before = if resettable {
+        peak_rss_kib()
+    } else {
+        rss_kib()
+    };
+    let stats = renderer.set_volume(&volume).unwrap();
+    let peak = if resettable {
+        peak_rss_kib()
+    } else {
+        rss_kib()
+    };
+    let device_bytes = stats.image_bytes + stats.cell_range_bytes + stats.macro_bytes;
+    let grown = (peak.saturating_sub(before)) * 1024;
+    let bound = device_bytes + isocast::vk::STAGING_BYTES + (48 << 20);
+    eprintln!(
+        "volume {} MiB: peak RSS grew {} MiB; device objects {} MiB + staging {} MiB (bound {} MiB)",
+        samples * 2 >> 20,
+        grown >> 20,
+        device_bytes >> 20,
+        isocast::vk::STAGING_BYTES >> 20,
+        bound >> 20
+    );
+    assert!(grown <= bound, "upload peak {grown} bytes over {bound}");
+    // Past maxStorageBufferRange the per-cell level is left out, and rendering still works.
+    let frame = renderer
+        .render(
+            &Camera::framing(volume.extent()),
+            &RenderSettings {
+                width: 64,
+                height: 64,
+                iso: 2000.0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+    assert!(frame.hit_count() > 0);
+    drop(renderer);
+    drop(volume);
+    v.finish();
+}

@@ -39,8 +39,10 @@ fn cameras(extent: [f32; 3]) -> Vec<(&'static str, Camera)> {
 fn skipping_on_and_off_give_the_same_depth() {
     let v = Validated::new();
     let mut renderer = Renderer::new(v.ctx()).unwrap();
-    for builtin in Builtin::ALL {
+    // With and without the per-cell level (left out for volumes past maxStorageBufferRange).
+    for (builtin, cell_level) in Builtin::ALL.iter().flat_map(|&b| [(b, true), (b, false)]) {
         let volume = builtin.volume();
+        renderer.set_cell_ranges(cell_level);
         renderer.set_volume(&volume).unwrap();
         for (name, camera) in cameras(volume.extent()) {
             for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {

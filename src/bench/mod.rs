@@ -70,7 +70,7 @@ impl SweepConfig {
             bisections: vec![1, 6, 20],
             skipping: vec![true],
             repeats: 1,
-            warmup: 0,
+            warmup: 1,
             accuracy: false,
             ..Self::full()
         }

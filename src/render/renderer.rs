@@ -82,6 +82,8 @@ struct GpuVolume {
     image: VolumeImage,
     ranges: Buffer,
     packed16: bool,
+    /// The ranges buffer holds the per-cell level.
+    cell_level: bool,
     /// The macrocell level as the kernel stores it (one word per entry when packed, else two).
     macro_words: Vec<u32>,
     layout: VolumeLayout,
@@ -137,6 +139,7 @@ struct Variant {
     secant: bool,
     normals_out: bool,
     packed16: bool,
+    cell_level: bool,
     workgroup: [u32; 2],
 }
 
@@ -162,6 +165,7 @@ pub struct Renderer {
     descriptors_dirty: bool,
     timeout: Duration,
     macrocell_cells: Option<u32>,
+    cell_ranges_wanted: bool,
     ctx: Context,
 }
 
@@ -259,6 +263,7 @@ impl Renderer {
             descriptors_dirty: true,
             timeout: DEFAULT_TIMEOUT,
             macrocell_cells: None,
+            cell_ranges_wanted: true,
             ctx: ctx.clone(),
         })
     }
@@ -378,14 +383,21 @@ impl Renderer {
         // 16-bit data packs min | max into one word per entry; f32 data takes two.
         let packed16 = encoding.format == vk::Format::R16_UNORM;
         let entry_bytes = if packed16 { 4 } else { 8 };
-        let range_bytes = (cell_count + macro_count) * entry_bytes;
         let max_range = u64::from(device.info.max_storage_buffer_range);
+        // The cell level is left out when the buffer would exceed the device's limit.
+        let cell_level =
+            self.cell_ranges_wanted && (cell_count + macro_count) * entry_bytes <= max_range;
+        let stored_cells = if cell_level { cell_count } else { 0 };
+        let range_bytes = (stored_cells + macro_count) * entry_bytes;
         if range_bytes > max_range {
             return Err(Error::OverLimit {
-                what: "min/max buffer in bytes".into(),
+                what: "macrocell min/max buffer in bytes".into(),
                 value: range_bytes,
                 limit: max_range,
             });
+        }
+        if !cell_level {
+            log::info!("per-cell ranges ({} bytes) exceed maxStorageBufferRange ({max_range}): cells test their corners", cell_count * entry_bytes);
         }
         let ranges = Buffer::new(
             &device,
@@ -407,7 +419,8 @@ impl Renderer {
         if let Some(timer) = &self.timer {
             timer.record_start(cmd);
         }
-        for (grid, size, first) in [(cells, 1, 0), (macro_dims, macro_size, cell_count as u32)] {
+        let levels = [(cells, 1, 0), (macro_dims, macro_size, stored_cells as u32)];
+        for (grid, size, first) in levels.into_iter().skip(usize::from(!cell_level)) {
             let words = [
                 dims[0], dims[1], dims[2], 0, grid[0], grid[1], grid[2], size, first,
             ];
@@ -440,7 +453,7 @@ impl Renderer {
             timer.record_end(cmd);
         }
         // The host keeps the macrocell level to bound each frame's rays (a few KiB).
-        let macro_offset = cell_count * entry_bytes;
+        let macro_offset = stored_cells * entry_bytes;
         let macro_readback = Buffer::new(
             &device,
             "macrocell readback",
@@ -473,7 +486,7 @@ impl Renderer {
         let stats = VolumeStats {
             image_bytes,
             macro_bytes: macro_count * entry_bytes,
-            cell_range_bytes: cell_count * entry_bytes,
+            cell_range_bytes: stored_cells * entry_bytes,
             macro_dims,
             macrocell_cells: macro_size,
             minmax_gpu_time,
@@ -490,11 +503,19 @@ impl Renderer {
             image,
             ranges,
             packed16,
+            cell_level,
             macro_words,
             layout,
             stats,
         });
         Ok(stats)
+    }
+
+    /// Whether the next `set_volume` stores the per-cell min/max level (default true;
+    /// it is left out anyway when it would exceed `maxStorageBufferRange`). Without it,
+    /// cells inside active macrocells test their 8 corners.
+    pub fn set_cell_ranges(&mut self, wanted: bool) {
+        self.cell_ranges_wanted = wanted;
     }
 
     /// Cells per macrocell edge for the next `set_volume`; `None` lets the renderer choose
@@ -576,6 +597,7 @@ impl Renderer {
             secant: s.secant_finish,
             normals_out: s.output_normals,
             packed16: self.volume.as_ref().is_none_or(|v| v.packed16),
+            cell_level: self.volume.as_ref().is_none_or(|v| v.cell_level),
             workgroup: s.workgroup,
         };
         if !self.pipelines.contains_key(&variant) {
@@ -588,6 +610,7 @@ impl Renderer {
                 (5, u32::from(variant.secant)),
                 (6, u32::from(variant.normals_out)),
                 (7, u32::from(variant.packed16)),
+                (8, u32::from(variant.cell_level)),
                 (10, variant.workgroup[0]),
                 (11, variant.workgroup[1]),
             ];
