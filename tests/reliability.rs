@@ -315,7 +315,7 @@ fn a_large_upload_streams_through_bounded_staging() {
     let bound = device_bytes + isocast::vk::STAGING_BYTES + (48 << 20);
     eprintln!(
         "volume {} MiB: peak RSS grew {} MiB; device objects {} MiB + staging {} MiB (bound {} MiB)",
-        samples * 2 >> 20,
+        (samples * 2) >> 20,
         grown >> 20,
         device_bytes >> 20,
         isocast::vk::STAGING_BYTES >> 20,
