@@ -2,6 +2,7 @@
 
 use ash::vk;
 
+/// Everything that can go wrong in isocast.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The Vulkan loader could not be loaded.
@@ -17,21 +18,39 @@ pub enum Error {
     NoValidationLayer,
     /// The device lacks a feature isocast needs.
     #[error("the device {device} lacks {what}")]
-    MissingFeature { device: String, what: String },
+    MissingFeature {
+        /// Name of the device.
+        device: String,
+        /// What the device lacks.
+        what: String,
+    },
     /// The queue family cannot write timestamps.
     #[error("queue family {family} of {device} cannot write timestamps (timestampValidBits = 0)")]
-    NoTimestamps { device: String, family: u32 },
+    NoTimestamps {
+        /// Name of the device.
+        device: String,
+        /// Index of the queue family.
+        family: u32,
+    },
     /// Bad volume data or header.
     #[error("bad volume: {0}")]
     BadVolume(String),
     /// Bad render settings or camera.
     #[error("invalid {what}: {why}")]
-    InvalidInput { what: &'static str, why: String },
+    InvalidInput {
+        /// Which input was rejected, e.g. "camera" or "settings".
+        what: &'static str,
+        /// Why it was rejected.
+        why: String,
+    },
     /// A size over a device limit.
     #[error("{what} is {value}, over the device limit of {limit}")]
     OverLimit {
+        /// The quantity that was too large.
         what: String,
+        /// Its requested value.
         value: u64,
+        /// The device's limit for it.
         limit: u64,
     },
     /// A fence wait exceeded its timeout.
@@ -39,22 +58,33 @@ pub enum Error {
     Timeout(std::time::Duration),
     /// A Vulkan call failed.
     #[error("{context}: {result}")]
-    Vulkan { context: String, result: vk::Result },
+    Vulkan {
+        /// What was being done.
+        context: String,
+        /// The result code the call returned.
+        result: vk::Result,
+    },
     /// A memory allocation failed.
     #[error("{context}: {source}")]
     Allocation {
+        /// What was being done.
         context: String,
+        /// The allocator's error.
         #[source]
         source: gpu_allocator::AllocationError,
     },
+    /// An I/O operation failed, e.g. reading or writing a file.
     #[error("{context}: {source}")]
     Io {
+        /// What was being done.
         context: String,
+        /// The underlying I/O error.
         #[source]
         source: std::io::Error,
     },
 }
 
+/// `std::result::Result` with isocast's `Error` as the default error type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Adds "what was being done" to a raw `vk::Result`.

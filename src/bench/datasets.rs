@@ -10,9 +10,11 @@ use crate::volume::{Volume, VoxelType};
 /// A benchmark dataset: one of the paper's three, or a built-in volume.
 #[derive(Clone, Copy, Debug)]
 pub struct Dataset {
+    /// Dataset name, e.g. `bonsai`.
     pub name: &'static str,
     /// File under the data directory; `None` for built-ins.
     pub file: Option<&'static str>,
+    /// Samples along x, y and z.
     pub dims: [u32; 3],
     /// Iso value (data units) chosen to show the object's surface.
     pub iso: f32,
@@ -25,6 +27,7 @@ pub struct Dataset {
     pub substitute: Option<Builtin>,
 }
 
+/// The paper's three datasets: bonsai, teapot and bucky.
 pub const PAPER_DATASETS: [Dataset; 3] = [
     Dataset {
         name: "bonsai",
@@ -79,16 +82,22 @@ pub fn default_data_dir() -> PathBuf {
 
 /// What was actually loaded for a dataset.
 pub struct Loaded {
+    /// The volume loaded (or built) for the dataset.
     pub volume: Volume,
     /// The dataset name a record carries (the substitute's, when one stood in).
     pub measured: String,
     /// `Some(original)` when a built-in stood in for a missing file.
     pub substitute_for: Option<String>,
+    /// Where the volume came from: the file's path or the built-in.
     pub source: String,
+    /// Iso value to render at (data units).
     pub iso: f32,
+    /// World axis the cameras orbit around (and use as up).
     pub up_axis: usize,
 }
 
+/// Loads a dataset's raw file from `data_dir` (8-bit, little-endian, spacing 1), or its
+/// built-in substitute when the file is absent.
 pub fn load(dataset: &Dataset, data_dir: &Path) -> Result<Loaded> {
     if let Some(file) = dataset.file {
         let path = data_dir.join(file);

@@ -16,18 +16,27 @@ use crate::vk::Context;
 /// What to sweep.
 #[derive(Clone, Debug)]
 pub struct SweepConfig {
+    /// Dataset names: the paper's or built-ins.
     pub datasets: Vec<String>,
+    /// Intersection methods to measure.
     pub methods: Vec<Method>,
+    /// Bisection counts to measure (the midpoint ignores them).
     pub bisections: Vec<u32>,
+    /// Normal schemes to measure.
     pub normals: Vec<Normals>,
+    /// Empty-space skipping settings to measure.
     pub skipping: Vec<bool>,
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
     /// Timed frames per camera (after warm-up).
     pub repeats: u32,
+    /// Untimed frames per camera before the timed ones.
     pub warmup: u32,
     /// Camera positions around each volume.
     pub cameras: u32,
+    /// Directory holding the paper's raw files.
     pub data_dir: PathBuf,
     /// Compare camera 0's frame with the float64 reference.
     pub accuracy: bool,
@@ -89,6 +98,7 @@ impl SweepConfig {
         points
     }
 
+    /// Number of configurations the sweep measures.
     pub fn total_configs(&self) -> usize {
         self.datasets.len() * self.method_points().len() * self.normals.len() * self.skipping.len()
     }
@@ -97,39 +107,63 @@ impl SweepConfig {
 /// One measured configuration.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Record {
+    /// Name of the dataset measured (the substitute's, when one stood in).
     pub dataset: String,
     /// The paper dataset this built-in stood in for, when its file was absent.
     pub substitute_for: Option<String>,
+    /// Where the volume came from: the file's path or the built-in.
     pub source: String,
+    /// Iso value rendered at (data units).
     pub iso: f32,
+    /// Intersection method.
     pub method: Method,
+    /// Bisection count (0 for the midpoint).
     pub bisections: u32,
+    /// Normal scheme.
     pub normals: Normals,
+    /// Whether empty-space skipping was on.
     pub skipping: bool,
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
+    /// Camera positions around the volume.
     pub cameras: u32,
+    /// Timed frames over all cameras.
     pub frames: usize,
+    /// Median GPU time of the ray-cast dispatch over the timed frames, in ms.
     pub gpu_ms_median: f64,
+    /// Shortest GPU time of those frames, in ms.
     pub gpu_ms_min: f64,
+    /// Median host time from submit to fence over the timed frames, in ms.
     pub wall_ms_median: f64,
+    /// Name of the device measured on.
     pub device: String,
+    /// Driver name and info.
     pub driver: String,
     /// Mean |t − t_exact| (voxels) of camera 0's frame against the f64 reference.
     pub mean_depth_error: Option<f64>,
+    /// Largest |t − t_exact| (voxels) of camera 0's frame against the f64 reference.
     pub max_depth_error: Option<f64>,
+    /// Pixels of camera 0's frame that hit a different crossing from the reference's.
     pub wrong_crossing: Option<usize>,
+    /// Pixels of camera 0's frame where exactly one of it and the reference hit.
     pub hit_miss_disagree: Option<usize>,
     /// GPU time and size of the min/max macrocell build for this volume.
     pub minmax_ms: Option<f64>,
+    /// Bytes of the macrocell min/max buffer.
     pub macro_bytes: u64,
+    /// Bytes of the per-cell min/max buffer.
     #[serde(default)]
     pub cell_range_bytes: u64,
+    /// Cells per macrocell edge.
     #[serde(default)]
     pub macrocell_cells: u32,
+    /// Counter totals of one extra frame from camera 0, when the sweep asked for counters.
     pub counters: Option<FrameCounters>,
 }
 
+/// The median of `values`, which it sorts in place; NaN when empty.
 pub fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     let n = values.len();

@@ -152,6 +152,7 @@ pub fn parker_vs_neubauer(records: &[Record]) -> String {
     out
 }
 
+/// The records as CSV: a header line, then one line per record.
 pub fn csv(records: &[Record]) -> String {
     let mut out = String::from(
         "dataset,substitute_for,method,bisections,normals,skipping,width,height,cameras,frames,gpu_ms_median,gpu_ms_min,wall_ms_median,mean_depth_error,device,driver\n",

@@ -12,6 +12,7 @@ use crate::volume::raw::Endian;
 use crate::volume::stats::summarize;
 use crate::volume::{load_file, RawOptions, Volume, VoxelType};
 
+/// Flags that choose the volume: a file (with options for raw files) or a built-in.
 #[derive(clap::Args, Debug, Clone)]
 pub struct VolumeArgs {
     /// A volume file: .nrrd/.nhdr, .nii/.nii.gz, or raw (dims and type from --dims/--type
@@ -36,6 +37,7 @@ pub struct VolumeArgs {
 }
 
 impl VolumeArgs {
+    /// Parses the raw-file flags into `RawOptions`.
     pub fn raw_options(&self) -> Result<RawOptions> {
         let endian = match self.endian.as_str() {
             "little" => Endian::Little,
@@ -89,6 +91,7 @@ fn parse_dims(text: &str) -> Result<[u32; 3]> {
     Ok(dims)
 }
 
+/// Flags that place the camera.
 #[derive(clap::Args, Debug, Clone)]
 pub struct CameraArgs {
     /// Eye position x,y,z (world units); default: framing the whole volume.
@@ -106,6 +109,8 @@ pub struct CameraArgs {
 }
 
 impl CameraArgs {
+    /// Builds the camera; `--eye` and `--look-at` default to an orbit view framing a
+    /// volume of `extent` (world units).
     pub fn camera(&self, extent: [f32; 3]) -> Result<Camera> {
         let framing = Camera::orbit(extent, -60.0, 25.0, self.fov);
         let eye = self
@@ -130,6 +135,7 @@ impl CameraArgs {
     }
 }
 
+/// Flags for the render settings: iso, method, normals, shading and image size.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ShadingArgs {
     /// Iso value in data units (0-255 for 8-bit data); default: the volume's suggestion.
@@ -189,6 +195,7 @@ pub struct ShadingArgs {
 }
 
 impl ShadingArgs {
+    /// Parses and validates the render settings; `default_iso` is used when `--iso` is not given.
     pub fn settings(&self, default_iso: f32) -> Result<RenderSettings> {
         let light = if self.light == "headlight" {
             Light::Headlight
@@ -227,6 +234,7 @@ impl ShadingArgs {
     }
 }
 
+/// Parses an on/off switch: on, true or 1, or off, false or 0.
 pub fn parse_switch(text: &str) -> Result<bool> {
     match text {
         "on" | "true" | "1" => Ok(true),

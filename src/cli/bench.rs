@@ -12,6 +12,7 @@ use crate::reference::{self, accuracy};
 use crate::render::{Method, Normals, RenderSettings, Renderer};
 use crate::vk::{Context, ContextOptions};
 
+/// Options of `isocast bench`.
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
     /// A short sweep (bisections 1, 6, 20; one frame per camera; skipping on; no accuracy).
@@ -56,10 +57,13 @@ pub struct BenchArgs {
     /// Also record cells/samples per frame from the kernel's counters mode.
     #[arg(long)]
     pub counters: bool,
+    /// Write the records as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Write the records as CSV.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Write the results table as Markdown.
     #[arg(long)]
     pub markdown: Option<PathBuf>,
     /// Figure 4 as PNG.
@@ -88,6 +92,7 @@ fn parse_size(text: &str) -> Result<(u32, u32)> {
 }
 
 impl BenchArgs {
+    /// The sweep to run: the quick or full default, overridden by each flag given.
     pub fn config(&self) -> Result<SweepConfig> {
         let mut c = if self.quick {
             SweepConfig::quick()
@@ -145,6 +150,8 @@ impl BenchArgs {
     }
 }
 
+/// Runs `isocast bench`: measures the sweep (or reads `--from-json`), prints the table
+/// and writes the requested files.
 pub fn bench(args: BenchArgs) -> Result<()> {
     let outputs: Vec<PathBuf> = [
         &args.json,
@@ -225,17 +232,22 @@ pub fn bench(args: BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// Options of `isocast accuracy`.
 #[derive(clap::Args, Debug)]
 pub struct AccuracyArgs {
+    /// Which volume to load.
     #[command(flatten)]
     pub volume: VolumeArgs,
+    /// Where the camera is.
     #[command(flatten)]
     pub camera: CameraArgs,
     /// Iso value (data units); default: the volume's suggestion.
     #[arg(long)]
     pub iso: Option<f32>,
+    /// Image width in pixels.
     #[arg(long, default_value_t = 500)]
     pub width: u32,
+    /// Image height in pixels.
     #[arg(long, default_value_t = 500)]
     pub height: u32,
     /// Bisection counts (comma-separated).
@@ -244,10 +256,13 @@ pub struct AccuracyArgs {
     /// Write the rows as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
 }
 
+/// Runs `isocast accuracy`: renders every method, bisection count and normal scheme and
+/// compares each frame with the float64 reference.
 pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     let outputs: Vec<PathBuf> = args.json.iter().cloned().collect();
     OutputPolicy { force: args.force }.check(&outputs)?;

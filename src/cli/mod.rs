@@ -15,6 +15,7 @@ pub use output::{write_atomically, OutputPolicy};
 use crate::render::{Camera, Renderer};
 use crate::vk::{list_devices, Context, ContextOptions};
 
+/// The `isocast` command line.
 #[derive(Parser, Debug)]
 #[command(
     name = "isocast",
@@ -22,10 +23,12 @@ use crate::vk::{list_devices, Context, ContextOptions};
     about = "Isosurface ray casting of 3D volumes in Vulkan compute shaders"
 )]
 pub struct Cli {
+    /// The subcommand to run.
     #[command(subcommand)]
     pub command: Command,
 }
 
+/// The `isocast` subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Render an isosurface to a PNG.
@@ -53,12 +56,16 @@ pub enum Command {
     Devices,
 }
 
+/// Options of `isocast render`.
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
+    /// Which volume to load.
     #[command(flatten)]
     pub volume: VolumeArgs,
+    /// Where the camera is.
     #[command(flatten)]
     pub camera: CameraArgs,
+    /// Iso value, method, shading and image size.
     #[command(flatten)]
     pub shading: ShadingArgs,
     /// Output PNG (with --orbit, frames go to OUT_0000.png, OUT_0001.png, …).
@@ -88,6 +95,7 @@ fn numbered(path: &std::path::Path, index: u32) -> PathBuf {
     path.with_file_name(format!("{stem}_{index:04}.{ext}"))
 }
 
+/// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render(args),
@@ -98,16 +106,21 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// Options of `isocast info`.
 #[derive(clap::Args, Debug)]
 pub struct InfoArgs {
     /// The volume file.
     pub file: PathBuf,
+    /// Dimensions X,Y,Z of a raw file.
     #[arg(long)]
     pub dims: Option<String>,
+    /// Voxel type of a raw file: u8, u16, i16, f32.
     #[arg(long = "type")]
     pub voxel_type: Option<String>,
+    /// Byte order of a raw file: little or big.
     #[arg(long, default_value = "little")]
     pub endian: String,
+    /// Voxel spacing X,Y,Z (default: the file's, or 1,1,1).
     #[arg(long)]
     pub spacing: Option<String>,
     /// Print JSON instead of text.

@@ -5,8 +5,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context as _, Result};
 
+/// Whether a command may overwrite existing output files.
 #[derive(Clone, Copy, Debug)]
 pub struct OutputPolicy {
+    /// Overwrite existing outputs (--force).
     pub force: bool,
 }
 

@@ -15,13 +15,17 @@ pub const WRONG_CROSSING_VOXELS: f64 = 0.5;
 /// One line of the accuracy table.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct AccuracyRow {
+    /// Intersection method of the GPU frame.
     pub method: Method,
+    /// Bisection count of the GPU frame.
     pub bisections: u32,
+    /// Normal scheme of the GPU frame.
     pub normals: Normals,
     /// Pixels where both the GPU and the reference hit, wrong crossings excluded.
     pub hits_compared: usize,
     /// Mean |t − t_exact| over those pixels, in voxels.
     pub mean_depth_error: f64,
+    /// Largest |t − t_exact| over those pixels, in voxels.
     pub max_depth_error: f64,
     /// Pixels where exactly one of GPU and reference hit.
     pub hit_miss_disagree: usize,
@@ -29,20 +33,27 @@ pub struct AccuracyRow {
     pub wrong_crossing: usize,
     /// Angle between the GPU normal and the reference's exact trilinear gradient.
     pub mean_angle_deg: f64,
+    /// 99th percentile of that angle, in degrees.
     pub p99_angle_deg: f64,
 }
 
 /// Depth and hit statistics; `voxel` is the world size of one voxel (min spacing).
 pub struct DepthStats {
+    /// Pixels where both hit, wrong crossings excluded.
     pub hits_compared: usize,
+    /// Mean |t − t_exact| over those pixels, in voxels.
     pub mean: f64,
+    /// Largest |t − t_exact| over those pixels, in voxels.
     pub max: f64,
+    /// Pixels where exactly one of frame and reference hit.
     pub hit_miss_disagree: usize,
+    /// Pixels where both hit but the depths differ by more than `WRONG_CROSSING_VOXELS` voxels.
     pub wrong_crossing: usize,
     /// Pixels counted in `hits_compared`.
     pub compared: Vec<usize>,
 }
 
+/// Compares the frame's depths with the reference's; `voxel` is the world size of one voxel.
 pub fn depth_stats(frame: &Frame, reference: &ReferenceFrame, voxel: f64) -> DepthStats {
     let mut stats = DepthStats {
         hits_compared: 0,

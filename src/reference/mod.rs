@@ -19,7 +19,9 @@ use crate::volume::Volume;
 /// Exact hits for one image.
 #[derive(Clone, Debug)]
 pub struct ReferenceFrame {
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
     /// Distance from the eye (world units); `+inf` for a miss.
     pub depth: Vec<f64>,
@@ -30,6 +32,7 @@ pub struct ReferenceFrame {
 }
 
 impl ReferenceFrame {
+    /// The number of pixels whose ray hit the surface.
     pub fn hit_count(&self) -> usize {
         self.depth.iter().filter(|d| d.is_finite()).count()
     }
@@ -41,6 +44,7 @@ pub struct Trilinear<'a> {
 }
 
 impl<'a> Trilinear<'a> {
+    /// The interpolant of `volume`.
     pub fn new(volume: &'a Volume) -> Self {
         Self { volume }
     }

@@ -6,10 +6,14 @@ use glam::{DVec3, Vec3};
 
 use crate::error::{invalid, Result};
 
+/// A pinhole camera: eye, look-at point, up vector and vertical field of view.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
+    /// Eye position (world units).
     pub eye: Vec3,
+    /// Point the camera looks at (world units).
     pub look_at: Vec3,
+    /// Up direction; need not be unit length or perpendicular to the view.
     pub up: Vec3,
     /// Vertical field of view in degrees, in (0, 180).
     pub fov_y_deg: f32,
@@ -18,13 +22,17 @@ pub struct Camera {
 /// The camera's frame for one image size (f64: the reference builds rays from it).
 #[derive(Clone, Copy, Debug)]
 pub struct CameraBasis {
+    /// Eye position (world units).
     pub eye: DVec3,
+    /// Unit view direction.
     pub forward: DVec3,
     /// Right vector scaled by tan(fov/2) · aspect.
     pub right: DVec3,
     /// Up vector scaled by tan(fov/2).
     pub up: DVec3,
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
 }
 

@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 /// Totals from the kernel's counters mode.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct FrameCounters {
+    /// Rays cast.
     pub rays: u64,
     /// Cells the traversal entered.
     pub cells_visited: u64,
@@ -16,13 +17,18 @@ pub struct FrameCounters {
     pub cells_tested: u64,
     /// Volume samples or cubic evaluations the method took.
     pub samples: u64,
+    /// Macrocells the traversal stepped through.
     pub macro_steps: u64,
+    /// Rays that hit the surface.
     pub hits: u64,
 }
 
+/// A rendered image with its per-pixel depth, timings and optional counters and normals.
 #[derive(Clone, Debug)]
 pub struct Frame {
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
     /// RGBA8, row 0 at the top.
     pub rgba: Vec<u8>,
@@ -32,16 +38,19 @@ pub struct Frame {
     pub gpu_time: Option<Duration>,
     /// Host time from submit to fence.
     pub wall_time: Duration,
+    /// Counter totals, when the frame was rendered with `counters` on.
     pub counters: Option<FrameCounters>,
     /// Unit gradient direction (world) per pixel, zero for a miss, when asked for.
     pub normals: Option<Vec<[f32; 3]>>,
 }
 
 impl Frame {
+    /// The depth at pixel (x, y), row 0 at the top: world units, `+inf` for a miss.
     pub fn depth_at(&self, x: u32, y: u32) -> f32 {
         self.depth[(y * self.width + x) as usize]
     }
 
+    /// The number of pixels whose ray hit the surface.
     pub fn hit_count(&self) -> usize {
         self.depth.iter().filter(|d| d.is_finite()).count()
     }

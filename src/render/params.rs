@@ -26,10 +26,15 @@ impl Std140 {
 /// What the kernel needs to know about the volume.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct VolumeLayout {
+    /// Samples along x, y and z.
     pub dims: [u32; 3],
+    /// Voxel spacing along x, y and z (world units).
     pub spacing: [f32; 3],
+    /// How the samples are stored on the GPU.
     pub encoding: GpuEncoding,
+    /// Macrocells along x, y and z.
     pub macro_dims: [u32; 3],
+    /// Cells per macrocell edge.
     pub macro_size: u32,
 }
 

@@ -26,7 +26,9 @@ pub enum ProbeFormat {
 /// both in data units.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ProbeSample {
+    /// Hardware trilinear sample at the position, in data units.
     pub filtered: f64,
+    /// The texel at the position's floor, in data units.
     pub fetched: f64,
 }
 
@@ -193,9 +195,13 @@ pub fn buffer_round_trip(ctx: &Context, bytes: &[u8]) -> Result<Vec<u8>> {
 /// bit 2 = +z), the cell-local entry point, the direction per unit parameter, and s.
 #[derive(Clone, Copy, Debug)]
 pub struct CubicCase {
+    /// Values at the cell's 8 corners (bit 0 = +x, bit 1 = +y, bit 2 = +z).
     pub corners: [f32; 8],
+    /// Cell-local entry point of the ray.
     pub entry: [f32; 3],
+    /// Ray direction per unit of the parameter s, cell-local.
     pub dir: [f32; 3],
+    /// The parameter at which the cubic is evaluated.
     pub s: f32,
 }
 

@@ -53,7 +53,9 @@ pub struct VolumeStats {
     pub macro_bytes: u64,
     /// Bytes of the per-cell min/max buffer.
     pub cell_range_bytes: u64,
+    /// Macrocells along x, y and z.
     pub macro_dims: [u32; 3],
+    /// Cells per macrocell edge.
     pub macrocell_cells: u32,
     /// GPU time of the two min/max kernels (cells and macrocells).
     #[serde(serialize_with = "crate::render::serialize_ms")]
@@ -106,7 +108,9 @@ pub struct HostTarget {
     pub color: vk::ImageView,
     /// View of an `R32_SFLOAT` storage image: distance to the hit, `+inf` for a miss.
     pub depth: vk::ImageView,
+    /// Width of both images in pixels.
     pub width: u32,
+    /// Height of both images in pixels.
     pub height: u32,
 }
 
@@ -170,6 +174,8 @@ pub struct Renderer {
 }
 
 impl Renderer {
+    /// Creates the pipelines, buffers and GPU timer on `ctx`; without timestamps, frames
+    /// carry no GPU time.
     pub fn new(ctx: &Context) -> Result<Self> {
         let device = &ctx.device;
         let layout = PipelineLayout::new(device, &RAYCAST_BINDINGS, 0)?;
@@ -268,6 +274,7 @@ impl Renderer {
         })
     }
 
+    /// The context this renderer was made on.
     pub fn context(&self) -> &Context {
         &self.ctx
     }

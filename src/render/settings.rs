@@ -17,6 +17,7 @@ pub enum Method {
 }
 
 impl Method {
+    /// All four methods, in declaration order.
     pub const ALL: [Method; 4] = [
         Method::Midpoint,
         Method::Neubauer,
@@ -24,6 +25,7 @@ impl Method {
         Method::Parker,
     ];
 
+    /// Parses a method's command-line name: midpoint, neubauer, neubauer-soft or parker.
     pub fn parse(name: &str) -> Result<Self> {
         match name {
             "midpoint" => Ok(Self::Midpoint),
@@ -37,6 +39,7 @@ impl Method {
         }
     }
 
+    /// The method's command-line name, e.g. `neubauer-soft`.
     pub fn name(self) -> &'static str {
         match self {
             Self::Midpoint => "midpoint",
@@ -69,8 +72,10 @@ pub enum Normals {
 }
 
 impl Normals {
+    /// All three normal schemes, in declaration order.
     pub const ALL: [Normals; 3] = [Normals::Central2, Normals::Central4, Normals::Gradient];
 
+    /// Parses a normal scheme's name: central2, central4 or gradient.
     pub fn parse(name: &str) -> Result<Self> {
         match name {
             "central2" => Ok(Self::Central2),
@@ -83,6 +88,7 @@ impl Normals {
         }
     }
 
+    /// The scheme's command-line name, e.g. `central2`.
     pub fn name(self) -> &'static str {
         match self {
             Self::Central2 => "central2",
@@ -115,16 +121,22 @@ pub enum Light {
 /// The most bisections a render accepts: beyond it no method changes its result in f32.
 pub const MAX_BISECTIONS: u32 = 1000;
 
+/// What to render: iso value, intersection method, normals, shading and image size.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
     /// Iso value in data units (0–255 for 8-bit data).
     pub iso: f32,
+    /// Ray–isosurface intersection method.
     pub method: Method,
     /// Refinement steps of Neubauer's and Parker's methods.
     pub bisections: u32,
+    /// How the normal at a hit is computed.
     pub normals: Normals,
+    /// The per-cell test that decides whether a cell may hold the surface.
     pub range_test: RangeTest,
     /// Leap over macrocells whose min/max excludes the iso value.
     pub skipping: bool,
@@ -134,11 +146,17 @@ pub struct RenderSettings {
     pub secant_finish: bool,
     /// Normal step for the central differences, in voxels.
     pub normal_step: f32,
+    /// Where the light comes from.
     pub light: Light,
+    /// Diffuse colour r, g, b in 0..=1.
     pub diffuse: [f32; 3],
+    /// Fraction of the diffuse colour shown regardless of the light, in 0..=1.
     pub ambient: f32,
+    /// Specular colour r, g, b in 0..=1.
     pub specular: [f32; 3],
+    /// Phong shininess exponent.
     pub shininess: f32,
+    /// Colour r, g, b, a of pixels whose ray misses, in 0..=1.
     pub background: [f32; 4],
     /// Count cells, samples and hits per frame (slower; for the performance note).
     pub counters: bool,
@@ -176,6 +194,8 @@ impl Default for RenderSettings {
 }
 
 impl RenderSettings {
+    /// Checks that every setting is usable, e.g. a finite iso value and at most
+    /// `MAX_BISECTIONS` bisections.
     pub fn validate(&self) -> Result<()> {
         if !self.iso.is_finite() {
             return Err(invalid(

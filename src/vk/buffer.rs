@@ -9,6 +9,7 @@ use gpu_allocator::MemoryLocation;
 use super::context::Device;
 use crate::error::{Error, Result, VkContext};
 
+/// A Vulkan buffer with its gpu-allocator memory, freed on drop.
 pub struct Buffer {
     device: Arc<Device>,
     pub(crate) raw: vk::Buffer,
@@ -71,6 +72,7 @@ impl Buffer {
         self.usage.contains(vk::BufferUsageFlags::UNIFORM_BUFFER)
     }
 
+    /// Size of the buffer in bytes.
     pub fn size(&self) -> u64 {
         self.size
     }

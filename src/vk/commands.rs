@@ -14,6 +14,7 @@ pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(60);
 pub(crate) struct Commands {
     device: Arc<Device>,
     pool: vk::CommandPool,
+    /// The command buffer.
     pub raw: vk::CommandBuffer,
     fence: vk::Fence,
     /// True from submit until the fence was seen signalled.
@@ -21,6 +22,7 @@ pub(crate) struct Commands {
 }
 
 impl Commands {
+    /// Creates a resettable command pool with one primary command buffer and a fence.
     pub fn new(device: &Arc<Device>) -> Result<Self> {
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(device.queue_family)

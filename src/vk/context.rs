@@ -49,9 +49,11 @@ pub struct ValidationReport {
 }
 
 impl ValidationReport {
+    /// Number of validation errors so far.
     pub fn errors(&self) -> u32 {
         self.errors.load(Ordering::SeqCst)
     }
+    /// Number of validation warnings so far.
     pub fn warnings(&self) -> u32 {
         self.warnings.load(Ordering::SeqCst)
     }
@@ -64,18 +66,31 @@ impl ValidationReport {
 /// What isocast needs to know about the chosen device.
 #[derive(Clone, Debug)]
 pub struct DeviceInfo {
+    /// Index of the device in the loader's enumeration.
     pub index: usize,
+    /// Device name as the driver reports it.
     pub name: String,
+    /// Kind of device: discrete, integrated or virtual GPU, or CPU.
     pub device_type: vk::PhysicalDeviceType,
+    /// Driver name and driver info, space-separated.
     pub driver: String,
+    /// Highest Vulkan version the device supports, packed as by `vk::make_api_version`.
     pub api_version: u32,
+    /// Nanoseconds per timestamp tick.
     pub timestamp_period_ns: f32,
+    /// Valid bits in a timestamp of the compute queue family; 0 means no timestamps.
     pub timestamp_valid_bits: u32,
+    /// Bits of sub-texel precision the sampler uses when filtering.
     pub sub_texel_precision_bits: u32,
+    /// Largest side of a 2D image, in texels.
     pub max_image_dimension_2d: u32,
+    /// Largest side of a 3D image, in texels.
     pub max_image_dimension_3d: u32,
+    /// Most work groups one dispatch may have along x, y and z.
     pub max_compute_work_group_count: [u32; 3],
+    /// Largest storage-buffer binding, in bytes.
     pub max_storage_buffer_range: u32,
+    /// Size of the largest device-local memory heap, in bytes (0 if none).
     pub device_local_heap_bytes: u64,
 }
 
@@ -91,6 +106,7 @@ impl DeviceInfo {
     }
 }
 
+/// Human-readable name of a physical device type, e.g. "discrete GPU".
 pub fn type_name(t: vk::PhysicalDeviceType) -> &'static str {
     match t {
         vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
@@ -113,11 +129,16 @@ fn type_rank(t: vk::PhysicalDeviceType) -> u32 {
 
 /// The shared device. Fields drop in the order `Drop` spells out.
 pub(crate) struct Device {
+    /// The logical device.
     pub raw: ash::Device,
+    /// The instance the device was made from.
     pub instance: ash::Instance,
+    /// The physical device.
     pub physical: vk::PhysicalDevice,
+    /// The compute queue family isocast submits to.
     pub queue_family: u32,
     queue: Mutex<vk::Queue>,
+    /// What isocast knows about the device.
     pub info: DeviceInfo,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
@@ -128,12 +149,14 @@ pub(crate) struct Device {
 }
 
 impl Device {
+    /// Locks the memory allocator.
     pub fn allocator(&self) -> MutexGuard<'_, Allocator> {
         // A panic while holding the allocator leaves it consistent (it only appends or
         // removes whole blocks), so a poisoned lock is still usable.
         self.allocator.lock().unwrap_or_else(|p| p.into_inner())
     }
 
+    /// Locks the compute queue for a submission.
     pub fn queue(&self) -> MutexGuard<'_, vk::Queue> {
         self.queue.lock().unwrap_or_else(|p| p.into_inner())
     }
@@ -353,6 +376,8 @@ impl Context {
         Self::new(&ContextOptions::from_env())
     }
 
+    /// Creates an instance, picks a device and makes a logical device on its first
+    /// compute queue family, with a memory allocator.
     pub fn new(options: &ContextOptions) -> Result<Self> {
         // SAFETY: loading the system Vulkan loader; it is a genuine loader or fails to load.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| Error::NoLoader(e.to_string()))?;

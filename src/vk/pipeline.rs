@@ -32,12 +32,16 @@ impl Binding {
 /// The descriptor set layout and pipeline layout shared by every variant of a kernel.
 pub(crate) struct PipelineLayout {
     device: Arc<Device>,
+    /// The descriptor set layout.
     pub set_layout: vk::DescriptorSetLayout,
+    /// The pipeline layout.
     pub raw: vk::PipelineLayout,
     bindings: Vec<Binding>,
 }
 
 impl PipelineLayout {
+    /// A set layout with one compute descriptor per binding, in order, and a pipeline
+    /// layout with `push_constant_bytes` of push constants.
     pub fn new(
         device: &Arc<Device>,
         bindings: &[Binding],
@@ -97,6 +101,7 @@ impl Drop for PipelineLayout {
 /// A compute pipeline: one kernel with fixed specialization constants.
 pub(crate) struct ComputePipeline {
     device: Arc<Device>,
+    /// The compute pipeline.
     pub raw: vk::Pipeline,
 }
 
@@ -180,10 +185,12 @@ pub(crate) enum Resource<'a> {
 pub(crate) struct DescriptorSet {
     device: Arc<Device>,
     pool: vk::DescriptorPool,
+    /// The descriptor set.
     pub raw: vk::DescriptorSet,
 }
 
 impl DescriptorSet {
+    /// Creates a pool and allocates from it one set for `layout`.
     pub fn new(device: &Arc<Device>, layout: &PipelineLayout) -> Result<Self> {
         let sizes: Vec<vk::DescriptorPoolSize> = layout
             .bindings

@@ -17,6 +17,7 @@ pub(crate) struct GpuTimer {
 }
 
 impl GpuTimer {
+    /// Creates a two-query timestamp pool; an error if the queue family has no timestamp bits.
     pub fn new(device: &Arc<Device>) -> Result<Self> {
         let bits = device.info.timestamp_valid_bits;
         if bits == 0 {
@@ -61,6 +62,7 @@ impl GpuTimer {
         };
     }
 
+    /// Records the end timestamp.
     pub fn record_end(&self, cmd: vk::CommandBuffer) {
         // SAFETY: `cmd` is recording; query 1 was reset by `record_start`.
         unsafe {

@@ -6,6 +6,7 @@ use glam::DVec3;
 use super::{Volume, VoxelData};
 use crate::error::{Error, Result};
 
+/// A procedural volume built into isocast.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Builtin {
     /// Signed distance to a sphere of radius 24 in a 64³ grid (positive inside).
@@ -26,6 +27,7 @@ const BUCKY_SIGMA: f64 = 1.5;
 const BUCKY_RADIUS: f64 = 11.0;
 
 impl Builtin {
+    /// Every built-in volume.
     pub const ALL: [Builtin; 4] = [
         Builtin::Sphere,
         Builtin::MarschnerLobb,
@@ -33,6 +35,7 @@ impl Builtin {
         Builtin::Torus,
     ];
 
+    /// Parses a built-in's name: sphere, marschner-lobb (or ml), bucky (or c60) or torus.
     pub fn parse(name: &str) -> Result<Self> {
         match name.to_ascii_lowercase().as_str() {
             "sphere" => Ok(Self::Sphere),
@@ -43,6 +46,7 @@ impl Builtin {
         }
     }
 
+    /// The name the generated volume carries, e.g. `marschner-lobb`.
     pub fn name(self) -> &'static str {
         match self {
             Self::Sphere => "sphere",
@@ -61,6 +65,7 @@ impl Builtin {
         }
     }
 
+    /// Samples along x, y and z.
     pub fn dims(self) -> [u32; 3] {
         match self {
             Self::Sphere => [SPHERE_N; 3],
@@ -109,6 +114,7 @@ impl Builtin {
         DVec3::new(d(DVec3::X), d(DVec3::Y), d(DVec3::Z))
     }
 
+    /// Samples the function on the grid with spacing 1: 8-bit for Bucky, f32 otherwise.
     pub fn volume(self) -> Volume {
         let dims = self.dims();
         let count = dims.iter().map(|&d| d as usize).product::<usize>();

@@ -15,9 +15,13 @@ use crate::error::{Error, Result};
 /// How to read a headerless raw file (ignored for formats with a header).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RawOptions {
+    /// Samples along x, y and z; `None` takes them from the file name.
     pub dims: Option<[u32; 3]>,
+    /// Sample type; `None` takes it from the file name, else u8.
     pub voxel_type: Option<VoxelType>,
+    /// Byte order of multi-byte samples.
     pub endian: raw::Endian,
+    /// Voxel spacing (world units); `None` keeps the file's, or 1 for raw files.
     pub spacing: Option<[f32; 3]>,
 }
 
@@ -68,22 +72,31 @@ pub fn load_file(path: &Path, raw_options: &RawOptions) -> Result<Volume> {
 /// The samples of a volume, x fastest, then y, then z.
 #[derive(Clone, Debug, PartialEq)]
 pub enum VoxelData {
+    /// Unsigned 8-bit samples.
     U8(Vec<u8>),
+    /// Unsigned 16-bit samples.
     U16(Vec<u16>),
+    /// Signed 16-bit samples.
     I16(Vec<i16>),
+    /// 32-bit float samples.
     F32(Vec<f32>),
 }
 
 /// A voxel type, as named on the command line and in raw file names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VoxelType {
+    /// Unsigned 8-bit.
     U8,
+    /// Unsigned 16-bit.
     U16,
+    /// Signed 16-bit.
     I16,
+    /// 32-bit float.
     F32,
 }
 
 impl VoxelType {
+    /// Parses a type name such as `u8`, `uint16`, `short` or `float` (case-insensitive).
     pub fn parse(name: &str) -> Result<Self> {
         match name.to_ascii_lowercase().as_str() {
             "u8" | "uint8" | "uchar" | "unsigned char" => Ok(Self::U8),
@@ -96,6 +109,7 @@ impl VoxelType {
         }
     }
 
+    /// Bytes per sample.
     pub fn bytes(self) -> usize {
         match self {
             Self::U8 => 1,
@@ -104,6 +118,7 @@ impl VoxelType {
         }
     }
 
+    /// The short name: u8, u16, i16 or f32.
     pub fn name(self) -> &'static str {
         match self {
             Self::U8 => "u8",
@@ -121,9 +136,13 @@ impl VoxelType {
 /// texels); R16_UNORM filters with full precision and is no slower.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GpuEncoding {
+    /// Vulkan format of the 3D image.
     pub format: ash::vk::Format,
+    /// Bytes per texel.
     pub texel_bytes: u64,
+    /// Factor from data units to GPU units.
     pub scale: f64,
+    /// Offset added after scaling, in GPU units.
     pub offset: f64,
 }
 
@@ -137,9 +156,13 @@ impl GpuEncoding {
 /// A scalar volume: sample (i, j, k) sits at world position (i·sx, j·sy, k·sz).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Volume {
+    /// Name used in messages and reports, e.g. the file stem.
     pub name: String,
+    /// Samples along x, y and z.
     pub dims: [u32; 3],
+    /// Distance between samples along x, y and z (world units).
     pub spacing: [f32; 3],
+    /// The samples, x fastest.
     pub data: VoxelData,
 }
 
@@ -187,6 +210,7 @@ impl Volume {
         })
     }
 
+    /// The type of the samples.
     pub fn voxel_type(&self) -> VoxelType {
         match self.data {
             VoxelData::U8(_) => VoxelType::U8,
@@ -196,6 +220,7 @@ impl Volume {
         }
     }
 
+    /// Number of samples.
     pub fn sample_count(&self) -> usize {
         self.data.len()
     }
@@ -221,6 +246,7 @@ impl Volume {
         [0, 1, 2].map(|a| (self.dims[a].saturating_sub(1)) as f32 * self.spacing[a])
     }
 
+    /// How this volume's samples are stored on the GPU.
     pub fn encoding(&self) -> GpuEncoding {
         use ash::vk::Format;
         match self.data {
@@ -280,6 +306,7 @@ impl Volume {
 }
 
 impl VoxelData {
+    /// Number of samples.
     pub fn len(&self) -> usize {
         match self {
             Self::U8(v) => v.len(),
@@ -289,10 +316,12 @@ impl VoxelData {
         }
     }
 
+    /// Whether there are no samples.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 
+    /// Sample `index` as f64, in data units.
     pub fn get(&self, index: usize) -> f64 {
         match self {
             Self::U8(v) => f64::from(v[index]),

@@ -112,6 +112,7 @@ pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
     Ok(volume)
 }
 
+/// Loads a NIfTI-1 file, gunzipping it first when it is gzip-compressed.
 pub fn load(path: &Path) -> Result<Volume> {
     let io = |e| Error::Io {
         context: format!("reading {}", path.display()),

@@ -13,10 +13,15 @@ use crate::error::{Error, Result};
 /// A parsed NRRD header.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Header {
+    /// Sample type.
     pub voxel_type: VoxelType,
+    /// Samples along x, y and z.
     pub dims: [u32; 3],
+    /// Whether the data is gzip-encoded (else raw).
     pub gzip: bool,
+    /// Byte order of multi-byte samples.
     pub endian: Endian,
+    /// Spacing along x, y and z from `spacings` or `space directions` (1 when absent).
     pub spacing: [f32; 3],
     /// Detached data file, relative to the header's folder.
     pub data_file: Option<String>,

@@ -9,8 +9,10 @@ use crate::error::{Error, Result};
 /// Byte order of multi-byte samples.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Endian {
+    /// Least significant byte first (the default).
     #[default]
     Little,
+    /// Most significant byte first.
     Big,
 }
 

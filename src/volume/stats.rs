@@ -3,15 +3,20 @@
 
 use super::Volume;
 
+/// What `summarize` finds about a volume.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct VolumeSummary {
+    /// Smallest sample, in data units.
     pub min: f64,
+    /// Largest sample, in data units.
     pub max: f64,
     /// Counts of samples in equal-width bins over [min, max].
     pub histogram: Vec<u64>,
+    /// Otsu's threshold over a 256-bin histogram, in data units.
     pub suggested_iso: f64,
 }
 
+/// A volume's value range, a histogram of `bins` bins and Otsu's threshold.
 pub fn summarize(volume: &Volume, bins: usize) -> VolumeSummary {
     let (min, max) = volume.value_range();
     let fine = 256;
