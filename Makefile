@@ -27,9 +27,10 @@ deps:
 test-deps: deps
 	$(call install_missing,$(TEST_PACKAGES))
 
+# An existing isocast.png is kept (isocast refuses to overwrite it); `make demo FORCE=1` replaces it.
 demo: deps
 	$(CARGO) build --release --bin isocast
-	$(CARGO_TARGET_DIR)/release/isocast render --builtin bucky --force --out isocast.png
+	$(CARGO_TARGET_DIR)/release/isocast render --builtin bucky --out isocast.png $(if $(FORCE),--force,)
 
 test: test-deps
 	ISOCAST_VALIDATION=1 $(CARGO) test --release --all-targets -- --test-threads=2
