@@ -25,6 +25,8 @@ layout(constant_id = 7) const bool RANGES_PACKED16 = true;
 // The skipping structure holds the per-cell level (false when it would exceed
 // maxStorageBufferRange: cells inside active macrocells then test their corners).
 layout(constant_id = 8) const bool CELL_RANGES = true;
+// One workgroup per listed tile (tiles that see no active macrocell are not dispatched).
+layout(constant_id = 9) const bool TILED = false;
 
 // Mirrors `GpuParams` in src/render/params.rs (std140).
 layout(std140, set = 0, binding = 0) uniform Params {
@@ -41,7 +43,7 @@ layout(std140, set = 0, binding = 0) uniform Params {
     uvec4 image_size;    // x: width, y: height; zw: first pixel of the dispatched rectangle
     vec4 tuning;         // x: tolerance on |f - iso| (GPU units); y: normal step in voxels
     ivec4 macro_dims;    // xyz: macrocells per axis; w: cells per macrocell edge
-    uvec4 rect_end;      // xy: one past the last pixel of the dispatched rectangle
+    uvec4 rect_end;      // xy: one past the last pixel of the dispatched rectangle; z: tiles listed
     vec4 box_lo;         // xyz: the traced box in voxel-index units: the whole volume, or with
     vec4 box_hi;         //      skipping the bounds of the macrocells that hold the iso value
     vec4 inv_dims;       // xyz: 1 / samples per axis; w: iso value in 16-bit units (iso * 65535)
@@ -69,6 +71,11 @@ layout(std430, set = 0, binding = 5) readonly buffer Ranges {
 
 // Unit gradient direction (world) at each hit, for accuracy measurements.
 layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D out_normal;
+
+// Tiles of a tiled dispatch: x | y << 16, in workgroup units.
+layout(std430, set = 0, binding = 7) readonly buffer Tiles {
+    uint tile[];
+} TL;
 
 const float INF = 1.0 / 0.0;
 

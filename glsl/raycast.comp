@@ -13,6 +13,14 @@ layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z = 1) in;
 void main() {
     // Only the rectangle the volume's box projects to is dispatched; the rest was cleared.
     uvec2 pixel = gl_GlobalInvocationID.xy + P.image_size.zw;
+    if (TILED) {
+        uint index = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
+        if (index >= P.rect_end.z) {
+            return;
+        }
+        uint packed = TL.tile[index];
+        pixel = uvec2(packed & 0xffffu, packed >> 16u) * gl_WorkGroupSize.xy + gl_LocalInvocationID.xy;
+    }
     if (pixel.x >= P.rect_end.x || pixel.y >= P.rect_end.y) {
         return;
     }

@@ -39,13 +39,14 @@ pub(crate) struct VolumeLayout {
 }
 
 /// `rect` is the dispatched pixel rectangle `[x0, y0, x1, y1)`; `traced` the box the rays
-/// are clipped to, in voxel-index units.
+/// are clipped to, in voxel-index units; `tiles` the length of a tiled dispatch's list.
 pub(crate) fn encode(
     basis: &CameraBasis,
     s: &RenderSettings,
     v: &VolumeLayout,
     rect: [u32; 4],
     traced: [[u32; 3]; 2],
+    tiles: u32,
 ) -> Vec<u8> {
     let f = |d: glam::DVec3| [d.x as f32, d.y as f32, d.z as f32, 0.0];
     let (light, headlight) = match s.light {
@@ -82,7 +83,7 @@ pub(crate) fn encode(
             i(v.macro_dims[2]),
             i(v.macro_size),
         ])
-        .ivec4([i(rect[2]), i(rect[3]), 0, 0])
+        .ivec4([i(rect[2]), i(rect[3]), i(tiles), 0])
         .vec4([
             traced[0][0] as f32,
             traced[0][1] as f32,

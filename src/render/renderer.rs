@@ -33,7 +33,7 @@ pub fn macrocell_cells_for(dims: [u32; 3]) -> u32 {
     }
 }
 const COUNTER_WORDS: u64 = 6;
-const RAYCAST_BINDINGS: [Binding; 7] = [
+const RAYCAST_BINDINGS: [Binding; 8] = [
     Binding::Uniform,
     Binding::SampledImage,
     Binding::StorageImage,
@@ -41,7 +41,10 @@ const RAYCAST_BINDINGS: [Binding; 7] = [
     Binding::Storage,
     Binding::Storage,
     Binding::StorageImage,
+    Binding::Storage,
 ];
+/// Tiles per row of a tiled dispatch (under every device's maxComputeWorkGroupCount.x).
+const TILES_PER_ROW: u32 = 4096;
 const RANGES_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
 
 /// What set_volume built on the GPU, for the record.
@@ -97,8 +100,10 @@ struct Plan {
     params: Vec<u8>,
     variant: Variant,
     groups: [u32; 3],
-    /// Only the box's rectangle is dispatched.
+    /// Only the box's rectangle (or the listed tiles) is dispatched.
     clipped: bool,
+    /// Tiles to dispatch, one workgroup each, when culling per tile pays.
+    tiles: Option<Vec<u32>>,
 }
 
 /// Host-owned storage images that [`Renderer::record`] writes.
@@ -131,6 +136,8 @@ struct Targets {
     color_readback: Buffer,
     depth_readback: Buffer,
     normal_readback: Buffer,
+    /// The tile list of a tiled dispatch (host-written each frame).
+    tiles: Buffer,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
@@ -144,6 +151,7 @@ struct Variant {
     normals_out: bool,
     packed16: bool,
     cell_level: bool,
+    tiled: bool,
     workgroup: [u32; 2],
 }
 
@@ -587,11 +595,19 @@ impl Renderer {
             color_readback: readback("colour readback", bytes)?,
             depth_readback: readback("depth readback", bytes)?,
             normal_readback: readback("normal readback", bytes * 4)?,
+            // One word per tile; `bytes` covers even 1×1 workgroups.
+            tiles: Buffer::new(
+                &device,
+                "tile list",
+                bytes,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?,
         });
         Ok(())
     }
 
-    fn ensure_pipeline(&mut self, s: &RenderSettings) -> Result<Variant> {
+    fn ensure_pipeline(&mut self, s: &RenderSettings, tiled: bool) -> Result<Variant> {
         let variant = Variant {
             method: s.method.constant(),
             normals: s.normals as u32,
@@ -605,6 +621,7 @@ impl Renderer {
             normals_out: s.output_normals,
             packed16: self.volume.as_ref().is_none_or(|v| v.packed16),
             cell_level: self.volume.as_ref().is_none_or(|v| v.cell_level),
+            tiled,
             workgroup: s.workgroup,
         };
         if !self.pipelines.contains_key(&variant) {
@@ -618,6 +635,7 @@ impl Renderer {
                 (6, u32::from(variant.normals_out)),
                 (7, u32::from(variant.packed16)),
                 (8, u32::from(variant.cell_level)),
+                (9, u32::from(variant.tiled)),
                 (10, variant.workgroup[0]),
                 (11, variant.workgroup[1]),
             ];
@@ -656,11 +674,21 @@ impl Renderer {
         };
         // An empty box (no macrocell holds the iso value) is traced as a degenerate one.
         let traced = traced.unwrap_or([[0; 3]; 2]);
-        let groups = [
+        // Per-tile culling only where there is a rectangle to cull within.
+        let tiles = if clip && rect[2] > rect[0] {
+            self.active_tiles(&basis, settings)
+        } else {
+            None
+        };
+        let mut groups = [
             (rect[2] - rect[0]).div_ceil(settings.workgroup[0]),
             (rect[3] - rect[1]).div_ceil(settings.workgroup[1]),
             1,
         ];
+        if let Some(tiles) = &tiles {
+            let n = tiles.len() as u32;
+            groups = [n.min(TILES_PER_ROW), n.div_ceil(TILES_PER_ROW), 1];
+        }
         let max_groups = self.ctx.info().max_compute_work_group_count;
         if groups[0] > max_groups[0] || groups[1] > max_groups[1] {
             return Err(Error::OverLimit {
@@ -669,12 +697,14 @@ impl Renderer {
                 limit: max_groups[0].min(max_groups[1]).into(),
             });
         }
-        let variant = self.ensure_pipeline(settings)?;
+        let variant = self.ensure_pipeline(settings, tiles.is_some())?;
+        let tile_count = tiles.as_ref().map_or(0, |t| t.len() as u32);
         Ok(Plan {
-            params: params::encode(&basis, settings, &layout, rect, traced),
+            params: params::encode(&basis, settings, &layout, rect, traced, tile_count),
             variant,
             groups,
-            clipped: rect != full,
+            clipped: rect != full || tiles.is_some(),
+            tiles,
         })
     }
 
@@ -709,6 +739,14 @@ impl Renderer {
             self.write_descriptors();
         }
         self.params.write(&plan.params);
+        if let Some(tiles) = &plan.tiles {
+            let words: Vec<u8> = tiles.iter().flat_map(|t| t.to_ne_bytes()).collect();
+            self.targets
+                .as_mut()
+                .expect("targets ensured above")
+                .tiles
+                .write(&words);
+        }
 
         let device = self.ctx.device.clone();
         let targets = self.targets.as_ref().expect("targets ensured above");
@@ -925,6 +963,7 @@ impl Renderer {
             (4, Resource::Buffer(&self.counters)),
             (5, Resource::Buffer(&volume.ranges)),
             (6, Resource::StorageImage(host.placeholder_normals.view())),
+            (7, Resource::Buffer(&self.counters)),
         ]);
         host.timed = timed && host.timer.is_some();
         let host = &self.host;
@@ -953,44 +992,60 @@ impl Renderer {
     fn traced_box(&self, settings: &RenderSettings) -> Option<[[u32; 3]; 2]> {
         let volume = self.volume.as_ref()?;
         let dims = volume.layout.dims;
-        let whole = [[0; 3], dims.map(|d| d - 1)];
         if !settings.skipping || settings.range_test == RangeTest::EntryExit {
-            return Some(whole);
+            return Some([[0; 3], dims.map(|d| d - 1)]);
         }
-        let iso = volume.layout.encoding.to_gpu(f64::from(settings.iso));
-        let iso16 = params::iso_16bit(iso);
-        let [mx, my, _] = volume.layout.macro_dims;
-        let size = volume.layout.macro_size;
-        let holds = |index: usize| {
-            if volume.packed16 {
-                params::packed_range_holds(volume.macro_words[index], iso16)
-            } else {
-                let (lo, hi) = (
-                    f32::from_bits(volume.macro_words[2 * index]),
-                    f32::from_bits(volume.macro_words[2 * index + 1]),
-                );
-                lo <= iso && iso <= hi
+        active_macrocells(volume, settings.iso).reduce(|[alo, ahi], [lo, hi]| {
+            [
+                [0, 1, 2].map(|a| alo[a].min(lo[a])),
+                [0, 1, 2].map(|a| ahi[a].max(hi[a])),
+            ]
+        })
+    }
+
+    /// The workgroup tiles of the image that can see an active macrocell, as packed
+    /// `x | y << 16` tile coordinates; `None` when culling would not pay (a macrocell is
+    /// beside or behind the eye, or nothing is culled).
+    fn active_tiles(
+        &self,
+        basis: &super::camera::CameraBasis,
+        settings: &RenderSettings,
+    ) -> Option<Vec<u32>> {
+        let volume = self.volume.as_ref()?;
+        if !settings.skipping
+            || settings.range_test == RangeTest::EntryExit
+            || std::env::var_os("ISOCAST_NO_TILES").is_some()
+        {
+            return None;
+        }
+        let [wx, wy] = settings.workgroup;
+        let (tw, th) = (settings.width.div_ceil(wx), settings.height.div_ceil(wy));
+        if tw > 0xffff || th > 0xffff {
+            return None;
+        }
+        let spacing = glam::DVec3::from(volume.layout.spacing.map(f64::from));
+        let world = |c: [u32; 3]| glam::DVec3::from(c.map(f64::from)) * spacing;
+        let full = [0, 0, settings.width, settings.height];
+        let mut mask = vec![false; (tw * th) as usize];
+        for [lo, hi] in active_macrocells(volume, settings.iso) {
+            let rect = basis.box_rectangle(world(lo), world(hi));
+            if rect == full {
+                return None;
             }
-        };
-        let count = (volume.layout.macro_dims.iter().product::<u32>()) as usize;
-        let mut bounds: Option<[[u32; 3]; 2]> = None;
-        for index in 0..count {
-            if !holds(index) {
+            if rect[0] >= rect[2] || rect[1] >= rect[3] {
                 continue;
             }
-            let index = index as u32;
-            let m = [index % mx, (index / mx) % my, index / (mx * my)];
-            let lo = m.map(|c| c * size);
-            let hi = [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1));
-            bounds = Some(match bounds {
-                None => [lo, hi],
-                Some([blo, bhi]) => [
-                    [0, 1, 2].map(|a| blo[a].min(lo[a])),
-                    [0, 1, 2].map(|a| bhi[a].max(hi[a])),
-                ],
-            });
+            for ty in rect[1] / wy..=(rect[3] - 1) / wy {
+                for tx in rect[0] / wx..=(rect[2] - 1) / wx {
+                    mask[(ty * tw + tx) as usize] = true;
+                }
+            }
         }
-        bounds
+        let tiles: Vec<u32> = (0..tw * th)
+            .filter(|&t| mask[t as usize])
+            .map(|t| (t % tw) | ((t / tw) << 16))
+            .collect();
+        (tiles.len() < mask.len()).then_some(tiles)
     }
 
     fn write_descriptors(&mut self) {
@@ -1008,6 +1063,7 @@ impl Renderer {
             (4, Resource::Buffer(&self.counters)),
             (5, Resource::Buffer(&volume.ranges)),
             (6, Resource::StorageImage(targets.normal.view())),
+            (7, Resource::Buffer(&targets.tiles)),
         ]);
         self.descriptors_dirty = false;
     }
@@ -1035,4 +1091,31 @@ fn read_u32s(bytes: &[u8]) -> Vec<u32> {
         .chunks_exact(4)
         .map(|b| u32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
         .collect()
+}
+
+/// The boxes (voxel-index corners) of the macrocells whose range holds `iso`, tested
+/// exactly as the kernel tests them.
+fn active_macrocells(volume: &GpuVolume, iso: f32) -> impl Iterator<Item = [[u32; 3]; 2]> + '_ {
+    let iso = volume.layout.encoding.to_gpu(f64::from(iso));
+    let iso16 = params::iso_16bit(iso);
+    let dims = volume.layout.dims;
+    let [mx, my, mz] = volume.layout.macro_dims;
+    let size = volume.layout.macro_size;
+    (0..mx * my * mz).filter_map(move |index| {
+        let i = index as usize;
+        let holds = if volume.packed16 {
+            params::packed_range_holds(volume.macro_words[i], iso16)
+        } else {
+            let (lo, hi) = (
+                f32::from_bits(volume.macro_words[2 * i]),
+                f32::from_bits(volume.macro_words[2 * i + 1]),
+            );
+            lo <= iso && iso <= hi
+        };
+        holds.then(|| {
+            let m = [index % mx, (index / mx) % my, index / (mx * my)];
+            let lo = m.map(|c| c * size);
+            [lo, [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1))]
+        })
+    })
 }
