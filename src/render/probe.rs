@@ -89,41 +89,24 @@ pub fn sample_volume(
         vk::BufferUsageFlags::STORAGE_BUFFER,
         MemoryLocation::GpuToCpu,
     )?;
-    let layout = PipelineLayout::new(
-        device,
-        &[Binding::SampledImage, Binding::Storage, Binding::Storage],
-        16,
-    )?;
-    let pipeline = ComputePipeline::new(device, &layout, "probe", shaders::PROBE, &[])?;
-    let set = DescriptorSet::new(device, &layout)?;
-    set.write(&[
-        (0, Resource::SampledImage(image.view(), sampler.raw)),
-        (1, Resource::Buffer(&input)),
-        (2, Resource::Buffer(&output)),
-    ]);
     let push: Vec<u8> = [volume.dims[0], volume.dims[1], volume.dims[2], count as u32]
         .iter()
         .flat_map(|v| v.to_ne_bytes())
         .collect();
-    let cmd = commands.begin()?;
-    pipeline.record_dispatch(
-        cmd,
-        &layout,
-        &set,
+    run_probe(
+        ctx,
+        &mut commands,
+        ("probe", shaders::PROBE),
+        &[Binding::SampledImage, Binding::Storage, Binding::Storage],
+        &[
+            (0, Resource::SampledImage(image.view(), sampler.raw)),
+            (1, Resource::Buffer(&input)),
+            (2, Resource::Buffer(&output)),
+        ],
         &push,
-        [(count as u32).div_ceil(64), 1, 1],
-    );
-    crate::vk::buffer::record_barrier(
-        device,
-        cmd,
+        count,
         &output,
-        (
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_WRITE,
-        ),
-        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
-    );
-    commands.submit_and_wait(DEFAULT_TIMEOUT)?;
+    )?;
     let to_data = |g: f32| (f64::from(g) - encoding.offset) / encoding.scale;
     Ok(output.mapped()[..(count * 8) as usize]
         .chunks_exact(8)
@@ -235,35 +218,60 @@ pub fn evaluate_parker_cubic(ctx: &Context, cases: &[CubicCase]) -> Result<Vec<f
         vk::BufferUsageFlags::STORAGE_BUFFER,
         MemoryLocation::GpuToCpu,
     )?;
-    let layout = PipelineLayout::new(device, &[Binding::Storage, Binding::Storage], 4)?;
-    let pipeline = ComputePipeline::new(device, &layout, "cubic probe", shaders::CUBIC_PROBE, &[])?;
+    run_probe(
+        ctx,
+        &mut Commands::new(device)?,
+        ("cubic probe", shaders::CUBIC_PROBE),
+        &[Binding::Storage, Binding::Storage],
+        &[
+            (0, Resource::Buffer(&input)),
+            (1, Resource::Buffer(&output)),
+        ],
+        &(count as u32).to_ne_bytes(),
+        count,
+        &output,
+    )?;
+    Ok(output.mapped()[..(count * 4) as usize]
+        .chunks_exact(4)
+        .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+        .collect())
+}
+
+/// Runs a one-dimensional probe kernel (64 invocations per workgroup) over `count` items
+/// and waits; `output` is then readable by the host.
+#[allow(clippy::too_many_arguments)] // one argument per part of the dispatch
+fn run_probe(
+    ctx: &Context,
+    commands: &mut Commands,
+    (name, spirv): (&str, &[u8]),
+    bindings: &[Binding],
+    resources: &[(u32, Resource<'_>)],
+    push: &[u8],
+    count: u64,
+    output: &Buffer,
+) -> Result<()> {
+    let device = &ctx.device;
+    let layout = PipelineLayout::new(device, bindings, push.len() as u32)?;
+    let pipeline = ComputePipeline::new(device, &layout, name, spirv, &[])?;
     let set = DescriptorSet::new(device, &layout)?;
-    set.write(&[
-        (0, Resource::Buffer(&input)),
-        (1, Resource::Buffer(&output)),
-    ]);
-    let mut commands = Commands::new(device)?;
+    set.write(resources);
     let cmd = commands.begin()?;
     pipeline.record_dispatch(
         cmd,
         &layout,
         &set,
-        &(count as u32).to_ne_bytes(),
+        push,
         [(count as u32).div_ceil(64), 1, 1],
     );
     crate::vk::buffer::record_barrier(
         device,
         cmd,
-        &output,
+        output,
         (
             vk::PipelineStageFlags::COMPUTE_SHADER,
             vk::AccessFlags::SHADER_WRITE,
         ),
         (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
     );
-    commands.submit_and_wait(DEFAULT_TIMEOUT)?;
-    Ok(output.mapped()[..(count * 4) as usize]
-        .chunks_exact(4)
-        .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-        .collect())
+    commands.submit_and_wait(DEFAULT_TIMEOUT)
 }

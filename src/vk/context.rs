@@ -481,23 +481,12 @@ impl Context {
             .context(|| format!("creating a logical device on {}", info.name))?;
         // SAFETY: queue 0 of this family was requested above.
         let queue = unsafe { raw.get_device_queue(queue_family, 0) };
-        let allocator = Allocator::new(&AllocatorCreateDesc {
-            instance: instance.clone(),
-            device: raw.clone(),
-            physical_device: physical,
-            debug_settings: Default::default(),
-            buffer_device_address: false,
-            allocation_sizes: Default::default(),
-        });
-        let allocator = match allocator {
+        let allocator = match make_allocator(&instance, &raw, physical) {
             Ok(a) => a,
-            Err(source) => {
+            Err(e) => {
                 // SAFETY: the device has no children yet.
                 unsafe { raw.destroy_device(None) };
-                return Err(Error::Allocation {
-                    context: "creating the memory allocator".into(),
-                    source,
-                });
+                return Err(e);
             }
         };
         let (instance, debug) = guard.release();
@@ -579,18 +568,7 @@ impl Context {
         };
         // SAFETY: the queue was requested at device creation (caller's contract).
         let queue = unsafe { device.get_device_queue(queue_family, queue_index) };
-        let allocator = Allocator::new(&AllocatorCreateDesc {
-            instance: instance.clone(),
-            device: device.clone(),
-            physical_device: physical,
-            debug_settings: Default::default(),
-            buffer_device_address: false,
-            allocation_sizes: Default::default(),
-        })
-        .map_err(|source| Error::Allocation {
-            context: "creating the memory allocator".into(),
-            source,
-        })?;
+        let allocator = make_allocator(&instance, &device, physical)?;
         Ok(Self {
             device: Arc::new(Device {
                 raw: device,
@@ -653,4 +631,24 @@ impl Drop for InstanceGuard {
             unsafe { instance.destroy_instance(None) };
         }
     }
+}
+
+/// The gpu-allocator for a device (isocast's own memory, also on a host's device).
+fn make_allocator(
+    instance: &ash::Instance,
+    device: &ash::Device,
+    physical: vk::PhysicalDevice,
+) -> Result<Allocator> {
+    Allocator::new(&AllocatorCreateDesc {
+        instance: instance.clone(),
+        device: device.clone(),
+        physical_device: physical,
+        debug_settings: Default::default(),
+        buffer_device_address: false,
+        allocation_sizes: Default::default(),
+    })
+    .map_err(|source| Error::Allocation {
+        context: "creating the memory allocator".into(),
+        source,
+    })
 }
