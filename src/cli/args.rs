@@ -19,6 +19,17 @@ pub struct VolumeArgs {
     /// or a NAME_XxYxZ_TYPE.raw name).
     #[arg(long, conflicts_with = "builtin")]
     pub volume: Option<PathBuf>,
+    /// How to read a raw file.
+    #[command(flatten)]
+    pub raw: RawFileArgs,
+    /// A built-in volume: sphere, marschner-lobb, bucky, torus.
+    #[arg(long)]
+    pub builtin: Option<String>,
+}
+
+/// How to read a raw file, and a spacing that overrides any file's.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RawFileArgs {
     /// Dimensions X,Y,Z of a raw file.
     #[arg(long)]
     pub dims: Option<String>,
@@ -31,12 +42,9 @@ pub struct VolumeArgs {
     /// Voxel spacing X,Y,Z (default: the file's, or 1,1,1).
     #[arg(long)]
     pub spacing: Option<String>,
-    /// A built-in volume: sphere, marschner-lobb, bucky, torus.
-    #[arg(long)]
-    pub builtin: Option<String>,
 }
 
-impl VolumeArgs {
+impl RawFileArgs {
     /// Parses the raw-file flags into `RawOptions`.
     pub fn raw_options(&self) -> Result<RawOptions> {
         let endian = match self.endian.as_str() {
@@ -60,11 +68,13 @@ impl VolumeArgs {
                 .context("--spacing")?,
         })
     }
+}
 
+impl VolumeArgs {
     /// The volume and an iso value that suits it.
     pub fn load(&self) -> Result<(Volume, f32)> {
         if let Some(path) = &self.volume {
-            let options = self.raw_options()?;
+            let options = self.raw.raw_options()?;
             let volume = load_file(path, &options)?;
             let iso = summarize(&volume, 16).suggested_iso as f32;
             return Ok((volume, iso));

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context as _, Result};
 use clap::{Parser, Subcommand};
 
-pub use args::{CameraArgs, ShadingArgs, VolumeArgs};
+pub use args::{CameraArgs, RawFileArgs, ShadingArgs, VolumeArgs};
 pub use output::{write_atomically, OutputPolicy};
 
 use crate::render::{Camera, Renderer};
@@ -111,33 +111,16 @@ pub fn run(cli: Cli) -> Result<()> {
 pub struct InfoArgs {
     /// The volume file.
     pub file: PathBuf,
-    /// Dimensions X,Y,Z of a raw file.
-    #[arg(long)]
-    pub dims: Option<String>,
-    /// Voxel type of a raw file: u8, u16, i16, f32.
-    #[arg(long = "type")]
-    pub voxel_type: Option<String>,
-    /// Byte order of a raw file: little or big.
-    #[arg(long, default_value = "little")]
-    pub endian: String,
-    /// Voxel spacing X,Y,Z (default: the file's, or 1,1,1).
-    #[arg(long)]
-    pub spacing: Option<String>,
+    /// How to read a raw file.
+    #[command(flatten)]
+    pub raw: args::RawFileArgs,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
 }
 
 fn info(args: InfoArgs) -> Result<()> {
-    let volume_args = VolumeArgs {
-        volume: Some(args.file.clone()),
-        dims: args.dims,
-        voxel_type: args.voxel_type,
-        endian: args.endian,
-        spacing: args.spacing,
-        builtin: None,
-    };
-    let volume = crate::volume::load_file(&args.file, &volume_args.raw_options()?)?;
+    let volume = crate::volume::load_file(&args.file, &args.raw.raw_options()?)?;
     let summary = crate::volume::stats::summarize(&volume, 16);
     if args.json {
         let record = serde_json::json!({
