@@ -75,9 +75,21 @@ pub fn find(name: &str) -> Result<Dataset> {
     })
 }
 
-/// The default data directory: `../shared/datasets` beside the crate, if present.
+/// The default data directory, found at run time: `ISOCAST_DATA_DIR`, else
+/// `../shared/datasets` from the working directory, else beside the crate's source.
 pub fn default_data_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/datasets")
+    if let Some(dir) = std::env::var_os("ISOCAST_DATA_DIR") {
+        return PathBuf::from(dir);
+    }
+    let candidates = [
+        PathBuf::from("../shared/datasets"),
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/datasets"),
+    ];
+    candidates
+        .iter()
+        .find(|d| d.is_dir())
+        .cloned()
+        .unwrap_or_else(|| candidates[1].clone())
 }
 
 /// What was actually loaded for a dataset.

@@ -42,7 +42,8 @@ pub struct BenchArgs {
     /// Camera positions around each volume (at least 4 for the paper's setup).
     #[arg(long)]
     pub cameras: Option<u32>,
-    /// Directory holding the paper's raw files (default ../shared/datasets).
+    /// Directory holding the paper's raw files (default: ISOCAST_DATA_DIR, else
+    /// ../shared/datasets).
     #[arg(long = "data-dir")]
     pub data_dir: Option<PathBuf>,
     /// Skip the float64 reference comparison.
