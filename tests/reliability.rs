@@ -253,9 +253,9 @@ fn an_interrupted_orbit_leaves_no_partial_files() {
     while !dir.join("turn_0001.png").exists() && started.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(20));
     }
-    // SAFETY-free: kill(1) with SIGINT through the shell's kill command.
-    std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+    // The shell's built-in kill, so the test needs no procps.
+    std::process::Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", child.id())])
         .status()
         .unwrap();
     let status = child.wait().unwrap();
