@@ -1,6 +1,6 @@
 # isocast: `make demo` renders the built-in volume to isocast.png; `make test` runs the suite.
 # One cargo profile (release) serves demo, tests and benches: shaderc is built from
-# source once per profile (about 7 minutes on 2 cores).
+# source once per profile (a clean build took 9 minutes on 2 cores).
 
 CARGO_TARGET_DIR ?= $(HOME)/.cache/isocast/target
 export CARGO_TARGET_DIR
