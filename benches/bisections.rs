@@ -9,6 +9,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use isocast::bench::{self, plot, report, SweepConfig};
+use isocast::cli::write_atomically;
 use isocast::{Context, ContextOptions, Method};
 
 fn slug(name: &str) -> String {
@@ -62,13 +63,18 @@ fn main() -> Result<()> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/results");
     std::fs::create_dir_all(&dir)?;
     let stem = slug(&ctx.info().name);
-    std::fs::write(
-        dir.join(format!("{stem}.json")),
+    // Each file is written whole through a temporary file, so an interrupted bench
+    // leaves the previous results intact.
+    let text = |name: String, content: String| {
+        write_atomically(&dir.join(name), |p| Ok(std::fs::write(p, &content)?))
+    };
+    text(
+        format!("{stem}.json"),
         serde_json::to_string_pretty(&records)?,
     )?;
-    std::fs::write(dir.join(format!("{stem}.csv")), report::csv(&records))?;
-    std::fs::write(
-        dir.join(format!("{stem}.md")),
+    text(format!("{stem}.csv"), report::csv(&records))?;
+    text(
+        format!("{stem}.md"),
         format!(
             "{}\n```\n{}```\n",
             report::table(&records, true),
@@ -76,16 +82,20 @@ fn main() -> Result<()> {
         ),
     )?;
     let name = &ctx.info().name;
-    plot::figure4(
-        &records,
-        &dir.join(format!("{stem}-figure4.png")),
-        &format!("Frames per second vs bisections, 500x500, {name}"),
-    )?;
-    plot::error_vs_time(
-        &records,
-        &dir.join(format!("{stem}-error-vs-time.png")),
-        &format!("Depth error vs GPU time, {name}"),
-    )?;
+    write_atomically(&dir.join(format!("{stem}-figure4.png")), |p| {
+        Ok(plot::figure4(
+            &records,
+            p,
+            &format!("Frames per second vs bisections, 500x500, {name}"),
+        )?)
+    })?;
+    write_atomically(&dir.join(format!("{stem}-error-vs-time.png")), |p| {
+        Ok(plot::error_vs_time(
+            &records,
+            p,
+            &format!("Depth error vs GPU time, {name}"),
+        )?)
+    })?;
     eprintln!("results in {}", dir.display());
     Ok(())
 }
