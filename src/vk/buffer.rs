@@ -3,11 +3,11 @@
 use std::sync::Arc;
 
 use ash::vk;
-use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 
 use super::context::Device;
-use crate::error::{Error, Result, VkContext};
+use crate::error::{Result, VkContext};
 
 /// A Vulkan buffer with its gpu-allocator memory, freed on drop.
 pub struct Buffer {
@@ -44,19 +44,8 @@ impl Buffer {
         };
         // SAFETY: `raw` is a buffer of this device.
         let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
-        let allocation = device
-            .allocator()
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location,
-                linear: true,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            })
-            .map_err(|source| Error::Allocation {
-                context: format!("allocating {size} bytes for buffer {name}"),
-                source,
-            })?;
+        let allocation =
+            device.allocate(&format!("buffer {name}"), requirements, location, true)?;
         // SAFETY: the allocation satisfies the buffer's requirements and is unbound.
         unsafe {
             device

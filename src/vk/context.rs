@@ -156,6 +156,28 @@ impl Device {
         self.allocator.lock().unwrap_or_else(|p| p.into_inner())
     }
 
+    /// Allocates memory for a buffer (`linear`) or an optimal-tiling image named `what`.
+    pub fn allocate(
+        &self,
+        what: &str,
+        requirements: vk::MemoryRequirements,
+        location: gpu_allocator::MemoryLocation,
+        linear: bool,
+    ) -> Result<gpu_allocator::vulkan::Allocation> {
+        self.allocator()
+            .allocate(&gpu_allocator::vulkan::AllocationCreateDesc {
+                name: what,
+                requirements,
+                location,
+                linear,
+                allocation_scheme: gpu_allocator::vulkan::AllocationScheme::GpuAllocatorManaged,
+            })
+            .map_err(|source| Error::Allocation {
+                context: format!("allocating {} bytes for {what}", requirements.size),
+                source,
+            })
+    }
+
     /// Locks the compute queue for a submission.
     pub fn queue(&self) -> MutexGuard<'_, vk::Queue> {
         self.queue.lock().unwrap_or_else(|p| p.into_inner())

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use ash::vk;
-use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 
 use super::buffer::Buffer;
@@ -83,19 +83,12 @@ impl ImageCore {
         };
         // SAFETY: `raw` is an image of this device.
         let requirements = unsafe { device.raw.get_image_memory_requirements(raw) };
-        let allocation = device
-            .allocator()
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location: MemoryLocation::GpuOnly,
-                linear: false,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            })
-            .map_err(|source| Error::Allocation {
-                context: format!("allocating {} bytes for image {name}", requirements.size),
-                source,
-            })?;
+        let allocation = device.allocate(
+            &format!("image {name}"),
+            requirements,
+            MemoryLocation::GpuOnly,
+            false,
+        )?;
         // SAFETY: the allocation meets the image's requirements and the image is unbound.
         unsafe {
             device
