@@ -20,11 +20,10 @@ layout(constant_id = 3) const bool SKIPPING = false;
 layout(constant_id = 4) const bool COUNTERS = false;
 layout(constant_id = 5) const bool SECANT_FINISH = false;
 layout(constant_id = 6) const bool WRITE_NORMALS = false;
-// Cell ranges packed as two 16-bit unorm values per word (else two floats per cell).
-layout(constant_id = 7) const bool RANGES_PACKED16 = true;
-// The skipping structure holds the per-cell level (false when it would exceed
-// maxStorageBufferRange: cells inside active macrocells then test their corners).
-layout(constant_id = 8) const bool CELL_RANGES = true;
+// Skipping has the per-cell distance map (false when it would exceed
+// maxStorageBufferRange: cells then take their macrocell's bound, and cells inside active
+// macrocells test their corners). Constant 7 is unused.
+layout(constant_id = 8) const bool DISTANCE_CELLS = true;
 // One workgroup per listed tile (tiles that see no active macrocell are not dispatched).
 layout(constant_id = 9) const bool TILED = false;
 
@@ -59,15 +58,15 @@ layout(std430, set = 0, binding = 4) buffer Counters {
     uint cells_visited;
     uint cells_tested;   // cells whose range contains the iso value
     uint samples;        // volume samples (hardware or fetch) taken by the method
-    uint macro_steps;
+    uint leaps;          // traversal steps over more than one cell
     uint hits;
 } C;
 
-// The skipping structure: min/max of each cell's 8 corners, then of each macrocell's
-// samples (one-sample border included), in one buffer.
-layout(std430, set = 0, binding = 5) readonly buffer Ranges {
+// Skipping: each cell's chessboard distance to the nearest candidate cell, one byte per
+// cell, 4 cells per word along x, rows padded to whole words (distance.comp).
+layout(std430, set = 0, binding = 5) readonly buffer Distance {
     uint word[];
-} CR;
+} DIST;
 
 // Unit gradient direction (world) at each hit, for accuracy measurements.
 layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D out_normal;
@@ -76,6 +75,12 @@ layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D out_normal;
 layout(std430, set = 0, binding = 7) readonly buffer Tiles {
     uint tile[];
 } TL;
+
+// Skipping: each macrocell's chessboard distance (macrocells) to the nearest macrocell
+// whose range holds the iso value.
+layout(std430, set = 0, binding = 8) readonly buffer MacroDistance {
+    uint d[];
+} MD;
 
 const float INF = 1.0 / 0.0;
 

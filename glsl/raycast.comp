@@ -58,7 +58,7 @@ void main() {
         atomicAdd(C.cells_visited, st.cells_visited);
         atomicAdd(C.cells_tested, st.cells_tested);
         atomicAdd(C.samples, st.samples);
-        atomicAdd(C.macro_steps, st.macro_steps);
+        atomicAdd(C.leaps, st.leaps);
         atomicAdd(C.hits, found ? 1u : 0u);
     }
 }

@@ -4,3 +4,4 @@ pub(crate) const RAYCAST: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/rayc
 pub(crate) const PROBE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/probe.spv"));
 pub(crate) const CUBIC_PROBE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cubic_probe.spv"));
 pub(crate) const RANGES: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/ranges.spv"));
+pub(crate) const DISTANCE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/distance.spv"));

@@ -9,6 +9,10 @@ use std::time::Duration;
 use common::Validated;
 use isocast::{Builtin, Camera, Error, Method, RenderSettings, Renderer, Volume, VoxelData};
 
+/// Held by the tests that measure this process's resident memory, so that one's
+/// allocations do not show up in the other's figures (tests run on two threads).
+static MEMORY_MEASURED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn rss_kib() -> u64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
     status
@@ -31,6 +35,7 @@ fn ramp(n: u32) -> Volume {
 /// cycles (driver caches warm) it grows by less than 24 MiB over the next 180.
 #[test]
 fn two_hundred_renderer_cycles_leak_nothing() {
+    let _alone = MEMORY_MEASURED.lock().unwrap_or_else(|e| e.into_inner());
     let v = Validated::new();
     let settings = RenderSettings {
         width: 48,
@@ -291,6 +296,7 @@ fn peak_rss_kib() -> u64 {
 /// plus at most one staging buffer, not a second copy of the volume.
 #[test]
 fn a_large_upload_streams_through_bounded_staging() {
+    let _alone = MEMORY_MEASURED.lock().unwrap_or_else(|e| e.into_inner());
     let v = Validated::new();
     let dims = [512u32, 512, 256];
     let samples = dims.iter().map(|&d| d as usize).product::<usize>();

@@ -39,10 +39,16 @@ fn cameras(extent: [f32; 3]) -> Vec<(&'static str, Camera)> {
 fn skipping_on_and_off_give_the_same_depth() {
     let v = Validated::new();
     let mut renderer = Renderer::new(v.ctx()).unwrap();
-    // With and without the per-cell level (left out for volumes past maxStorageBufferRange).
-    for (builtin, cell_level) in Builtin::ALL.iter().flat_map(|&b| [(b, true), (b, false)]) {
+    // With and without the per-cell levels (left out for volumes past
+    // maxStorageBufferRange), and with 8-cell macrocells (the large-volume size: the
+    // distance build takes its shortcut for cells far from active macrocells).
+    let configs = [(true, None), (false, None), (true, Some(8))];
+    for (builtin, (cell_level, macrocell)) in
+        Builtin::ALL.iter().flat_map(|&b| configs.map(|c| (b, c)))
+    {
         let volume = builtin.volume();
         renderer.set_cell_ranges(cell_level);
+        renderer.set_macrocell_cells(macrocell).unwrap();
         renderer.set_volume(&volume).unwrap();
         for (name, camera) in cameras(volume.extent()) {
             for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {

@@ -159,6 +159,12 @@ pub struct Record {
     /// Cells per macrocell edge.
     #[serde(default)]
     pub macrocell_cells: u32,
+    /// GPU time of the skipping distance map's build for this iso value (skipping runs).
+    #[serde(default)]
+    pub distance_ms: Option<f64>,
+    /// Bytes of the skipping distance maps (two per-cell byte maps and the macrocell map).
+    #[serde(default)]
+    pub distance_bytes: u64,
     /// Counter totals of one extra frame from camera 0, when the sweep asked for counters.
     pub counters: Option<FrameCounters>,
 }
@@ -279,6 +285,11 @@ pub fn run(
                     } else {
                         None
                     };
+                    let distance_ms = if skipping {
+                        renderer.distance_build_time()
+                    } else {
+                        None
+                    };
                     let frames = gpu.len();
                     let gpu_min = gpu.iter().cloned().fold(f64::INFINITY, f64::min);
                     records.push(Record {
@@ -307,6 +318,8 @@ pub fn run(
                         macro_bytes: stats.macro_bytes,
                         cell_range_bytes: stats.cell_range_bytes,
                         macrocell_cells: stats.macrocell_cells,
+                        distance_ms: distance_ms.map(|d| d.as_secs_f64() * 1e3),
+                        distance_bytes: stats.distance_bytes,
                         counters,
                     });
                     done += 1;

@@ -17,8 +17,9 @@ pub struct FrameCounters {
     pub cells_tested: u64,
     /// Volume samples or cubic evaluations the method took.
     pub samples: u64,
-    /// Macrocells the traversal stepped through.
-    pub macro_steps: u64,
+    /// Traversal steps that leapt over more than one cell (skipping's distance leaps).
+    #[serde(alias = "macro_steps")]
+    pub leaps: u64,
     /// Rays that hit the surface.
     pub hits: u64,
 }

@@ -8,6 +8,7 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use super::camera::Camera;
+use super::distance::{DistanceKernels, DistanceMap};
 use super::frame::{Frame, FrameCounters};
 use super::params::{self, VolumeLayout, PARAMS_BYTES};
 use super::settings::{RangeTest, RenderSettings};
@@ -27,13 +28,13 @@ pub const MACROCELL_CELLS: u32 = 8;
 /// The macrocell edge (in cells) used for a volume of `dims` samples.
 pub fn macrocell_cells_for(dims: [u32; 3]) -> u32 {
     if dims.iter().all(|&d| d <= 64) {
-        MACROCELL_CELLS / 2
+        MACROCELL_CELLS / 4
     } else {
         MACROCELL_CELLS
     }
 }
 const COUNTER_WORDS: u64 = 6;
-const RAYCAST_BINDINGS: [Binding; 8] = [
+const RAYCAST_BINDINGS: [Binding; 9] = [
     Binding::Uniform,
     Binding::SampledImage,
     Binding::StorageImage,
@@ -41,6 +42,7 @@ const RAYCAST_BINDINGS: [Binding; 8] = [
     Binding::Storage,
     Binding::Storage,
     Binding::StorageImage,
+    Binding::Storage,
     Binding::Storage,
 ];
 /// Tiles per row of a tiled dispatch (under every device's maxComputeWorkGroupCount.x).
@@ -60,6 +62,8 @@ pub struct VolumeStats {
     pub macro_dims: [u32; 3],
     /// Cells per macrocell edge.
     pub macrocell_cells: u32,
+    /// Bytes of the skipping distance maps (per cell, its scratch copy, per macrocell).
+    pub distance_bytes: u64,
     /// GPU time of the two min/max kernels (cells and macrocells).
     #[serde(serialize_with = "crate::render::serialize_ms")]
     pub minmax_gpu_time: Option<Duration>,
@@ -85,12 +89,16 @@ impl VolumeImage {
 
 struct GpuVolume {
     image: VolumeImage,
+    /// Read only through descriptor sets (the distance build's), which do not borrow it.
+    #[allow(dead_code)]
     ranges: Buffer,
     packed16: bool,
     /// The ranges buffer holds the per-cell level.
     cell_level: bool,
     /// The macrocell level as the kernel stores it (one word per entry when packed, else two).
     macro_words: Vec<u32>,
+    /// Skipping's distance maps, rebuilt when the iso value changes.
+    distance: DistanceMap,
     layout: VolumeLayout,
     stats: VolumeStats,
 }
@@ -149,8 +157,7 @@ struct Variant {
     counters: bool,
     secant: bool,
     normals_out: bool,
-    packed16: bool,
-    cell_level: bool,
+    distance_cells: bool,
     tiled: bool,
     workgroup: [u32; 2],
 }
@@ -168,6 +175,7 @@ pub struct Renderer {
     ranges16: ComputePipeline,
     ranges32: ComputePipeline,
     ranges_layout: PipelineLayout,
+    distance_kernels: DistanceKernels,
     layout: PipelineLayout,
     params: Buffer,
     counters: Buffer,
@@ -256,6 +264,7 @@ impl Renderer {
             ranges16,
             ranges32,
             ranges_layout,
+            distance_kernels: DistanceKernels::new(device)?,
             layout,
             params: Buffer::new(
                 device,
@@ -498,12 +507,28 @@ impl Renderer {
         let minmax_gpu_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
         let macro_words =
             read_u32s(&macro_readback.mapped()[..(macro_count * entry_bytes) as usize]);
+        let (distance_cell_bytes, _) = DistanceMap::sizes(cells, macro_count);
+        let distance_cells = self.cell_ranges_wanted && distance_cell_bytes <= max_range;
+        if !distance_cells {
+            log::info!("per-cell distances ({distance_cell_bytes} bytes) exceed maxStorageBufferRange ({max_range}): cells take their macrocell's bound");
+        }
+        let distance = DistanceMap::new(
+            &device,
+            &self.distance_kernels,
+            (image.view(), self.sampler.raw),
+            &ranges,
+            cells,
+            macro_dims,
+            macro_size,
+            distance_cells,
+        )?;
         let stats = VolumeStats {
             image_bytes,
             macro_bytes: macro_count * entry_bytes,
             cell_range_bytes: stored_cells * entry_bytes,
             macro_dims,
             macrocell_cells: macro_size,
+            distance_bytes: distance.bytes(),
             minmax_gpu_time,
             upload_wall_time: started.elapsed(),
         };
@@ -520,15 +545,18 @@ impl Renderer {
             packed16,
             cell_level,
             macro_words,
+            distance,
             layout,
             stats,
         });
         Ok(stats)
     }
 
-    /// Whether the next `set_volume` stores the per-cell min/max level (default true;
-    /// it is left out anyway when it would exceed `maxStorageBufferRange`). Without it,
-    /// cells inside active macrocells test their 8 corners.
+    /// Whether the next `set_volume` stores the per-cell levels, min/max and skipping
+    /// distance (default true; each is left out anyway when it would exceed
+    /// `maxStorageBufferRange`). Without the min/max level the distance build tests each
+    /// cell's 8 corners; without the distance level skipping takes each cell's macrocell
+    /// bound and tests cells of active macrocells by their corners.
     pub fn set_cell_ranges(&mut self, wanted: bool) {
         self.cell_ranges_wanted = wanted;
     }
@@ -619,8 +647,7 @@ impl Renderer {
             counters: s.counters,
             secant: s.secant_finish,
             normals_out: s.output_normals,
-            packed16: self.volume.as_ref().is_none_or(|v| v.packed16),
-            cell_level: self.volume.as_ref().is_none_or(|v| v.cell_level),
+            distance_cells: self.volume.as_ref().is_none_or(|v| v.distance.has_cells()),
             tiled,
             workgroup: s.workgroup,
         };
@@ -633,8 +660,7 @@ impl Renderer {
                 (4, u32::from(variant.counters)),
                 (5, u32::from(variant.secant)),
                 (6, u32::from(variant.normals_out)),
-                (7, u32::from(variant.packed16)),
-                (8, u32::from(variant.cell_level)),
+                (8, u32::from(variant.distance_cells)),
                 (9, u32::from(variant.tiled)),
                 (10, variant.workgroup[0]),
                 (11, variant.workgroup[1]),
@@ -733,6 +759,9 @@ impl Renderer {
     /// Renders one frame and reads it back.
     pub fn render(&mut self, camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
         let plan = self.plan(camera, settings, true)?;
+        if settings.skipping {
+            self.ensure_distance(settings.iso)?;
+        }
         self.ensure_targets(settings.width, settings.height)?;
         self.commands.wait(self.timeout)?;
         if self.descriptors_dirty {
@@ -882,7 +911,7 @@ impl Renderer {
                 cells_visited: words[1],
                 cells_tested: words[2],
                 samples: words[3],
-                macro_steps: words[4],
+                leaps: words[4],
                 hits: words[5],
             }
         });
@@ -947,6 +976,9 @@ impl Renderer {
             ));
         }
         let plan = self.plan(camera, settings, false)?;
+        if settings.skipping {
+            self.ensure_distance(settings.iso)?;
+        }
         let Some(volume) = &self.volume else {
             return Err(invalid("renderer", "no volume: call set_volume first"));
         };
@@ -961,9 +993,10 @@ impl Renderer {
             (2, Resource::StorageImage(target.color)),
             (3, Resource::StorageImage(target.depth)),
             (4, Resource::Buffer(&self.counters)),
-            (5, Resource::Buffer(&volume.ranges)),
+            (5, Resource::Buffer(volume.distance.cell_buffer())),
             (6, Resource::StorageImage(host.placeholder_normals.view())),
             (7, Resource::Buffer(&self.counters)),
+            (8, Resource::Buffer(&volume.distance.macro_distance)),
         ]);
         host.timed = timed && host.timer.is_some();
         let host = &self.host;
@@ -983,6 +1016,53 @@ impl Renderer {
             return Ok(None);
         }
         self.host.timer.as_ref().map(|t| t.read()).transpose()
+    }
+
+    /// GPU time of the last build of the skipping distance map (one per volume and iso
+    /// value; `None` before the first skipping frame or without timestamps).
+    pub fn distance_build_time(&self) -> Option<Duration> {
+        self.volume.as_ref().and_then(|v| v.distance.build_time)
+    }
+
+    /// Builds the skipping distance maps for `iso` unless they hold it already: the
+    /// macrocell level on the host, the per-cell level on the GPU (its own submission,
+    /// waited for).
+    fn ensure_distance(&mut self, iso: f32) -> Result<()> {
+        let Some(volume) = self.volume.as_mut() else {
+            return Ok(());
+        };
+        let iso_gpu = volume.layout.encoding.to_gpu(f64::from(iso));
+        if volume.distance.is_built_for(iso_gpu) {
+            return Ok(());
+        }
+        // An earlier frame may still read the maps.
+        self.commands.wait(self.timeout)?;
+        let active = macrocells_holding(volume, iso);
+        volume.distance.write_macro_level(&active);
+        if !volume.distance.has_cells() {
+            volume.distance.mark_built(iso_gpu, None);
+            return Ok(());
+        }
+        let device = self.ctx.device.clone();
+        let cmd = self.commands.begin()?;
+        if let Some(timer) = &self.timer {
+            timer.record_start(cmd);
+        }
+        volume.distance.record_cell_build(
+            &device,
+            &mut self.distance_kernels,
+            cmd,
+            (volume.packed16, volume.cell_level),
+            iso_gpu,
+            params::iso_16bit(iso_gpu),
+        )?;
+        if let Some(timer) = &self.timer {
+            timer.record_end(cmd);
+        }
+        self.commands.submit_and_wait(self.timeout)?;
+        let build_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
+        volume.distance.mark_built(iso_gpu, build_time);
+        Ok(())
     }
 
     /// The box the rays are clipped to (voxel-index units): the whole volume, or with
@@ -1061,9 +1141,10 @@ impl Renderer {
             (2, Resource::StorageImage(targets.color.view())),
             (3, Resource::StorageImage(targets.depth.view())),
             (4, Resource::Buffer(&self.counters)),
-            (5, Resource::Buffer(&volume.ranges)),
+            (5, Resource::Buffer(volume.distance.cell_buffer())),
             (6, Resource::StorageImage(targets.normal.view())),
             (7, Resource::Buffer(&targets.tiles)),
+            (8, Resource::Buffer(&volume.distance.macro_distance)),
         ]);
         self.descriptors_dirty = false;
     }
@@ -1096,26 +1177,35 @@ fn read_u32s(bytes: &[u8]) -> Vec<u32> {
 /// The boxes (voxel-index corners) of the macrocells whose range holds `iso`, tested
 /// exactly as the kernel tests them.
 fn active_macrocells(volume: &GpuVolume, iso: f32) -> impl Iterator<Item = [[u32; 3]; 2]> + '_ {
-    let iso = volume.layout.encoding.to_gpu(f64::from(iso));
-    let iso16 = params::iso_16bit(iso);
     let dims = volume.layout.dims;
-    let [mx, my, mz] = volume.layout.macro_dims;
+    let [mx, my, _] = volume.layout.macro_dims;
     let size = volume.layout.macro_size;
-    (0..mx * my * mz).filter_map(move |index| {
-        let i = index as usize;
-        let holds = if volume.packed16 {
-            params::packed_range_holds(volume.macro_words[i], iso16)
-        } else {
-            let (lo, hi) = (
-                f32::from_bits(volume.macro_words[2 * i]),
-                f32::from_bits(volume.macro_words[2 * i + 1]),
-            );
-            lo <= iso && iso <= hi
-        };
-        holds.then(|| {
+    let active = macrocells_holding(volume, iso);
+    (0..active.len() as u32)
+        .filter(move |&index| active[index as usize])
+        .map(move |index| {
             let m = [index % mx, (index / mx) % my, index / (mx * my)];
             let lo = m.map(|c| c * size);
             [lo, [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1))]
         })
-    })
+}
+
+/// Whether each macrocell's range holds `iso` (x fastest), tested as the GPU tests ranges.
+fn macrocells_holding(volume: &GpuVolume, iso: f32) -> Vec<bool> {
+    let iso = volume.layout.encoding.to_gpu(f64::from(iso));
+    let iso16 = params::iso_16bit(iso);
+    let count = volume.layout.macro_dims.iter().product::<u32>() as usize;
+    (0..count)
+        .map(|i| {
+            if volume.packed16 {
+                params::packed_range_holds(volume.macro_words[i], iso16)
+            } else {
+                let (lo, hi) = (
+                    f32::from_bits(volume.macro_words[2 * i]),
+                    f32::from_bits(volume.macro_words[2 * i + 1]),
+                );
+                lo <= iso && iso <= hi
+            }
+        })
+        .collect()
 }

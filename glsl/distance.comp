@@ -1,0 +1,140 @@
+// Chessboard (L-infinity) distance, in cells, from every cell to the nearest candidate
+// cell (one whose corner range holds the iso value): how far the skipping traversal may
+// leap (traversal.glsl). Built once per iso value, in four stages over the same grid:
+//   0: candidates get 0, other cells the cap;
+//   1, 2, 3: the 1D transform d(c) = min over r of max(r, d(c +- r e_axis)) along x, y
+//      and z (L-infinity distance is separable this way), capped at R;
+//   3 also raises each cell to the bound of its macrocell: D >= 1 macrocells (chessboard,
+//      host-computed) from the nearest active macrocell means no candidate closer than
+//      (D - 1) * S + 1 cells.
+// Cells in macrocells with D >= 2 are at least S + 1 from any candidate, so when R <= S
+// every stage's exact capped value for them is R: they are written without a search.
+// Each invocation owns one word: 4 consecutive cells along x, one byte each.
+#version 450
+
+layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
+
+// Where candidates come from: the per-cell ranges (packed 16-bit or float), or the corners.
+layout(constant_id = 0) const bool PACKED16 = true;
+layout(constant_id = 1) const bool CELL_RANGES = true;
+// 0: candidates; 1, 2, 3: the transform along x, y, z (one pipeline each: on SIMD CPUs
+// every branch's body costs, taken or not).
+layout(constant_id = 2) const int STAGE = 0;
+
+layout(set = 0, binding = 0) uniform sampler3D volume_tex;
+layout(std430, set = 0, binding = 1) readonly buffer Ranges {
+    uint word[];
+} CR;
+layout(std430, set = 0, binding = 2) readonly buffer MacroDistance {
+    uint d[];
+} MD;
+layout(std430, set = 0, binding = 3) readonly buffer Source {
+    uint word[];
+} SRC;
+layout(std430, set = 0, binding = 4) writeonly buffer Destination {
+    uint word[];
+} DST;
+
+layout(push_constant) uniform Push {
+    ivec4 cells;   // xyz: cells per axis; w: words per row, (cells.x + 3) / 4
+    ivec4 macro;   // xyz: macrocells per axis; w: cells per macrocell edge S
+    vec4 iso;      // x: iso value in GPU units; y: the same in 16-bit units
+    ivec4 cap;     // x: the transforms' cap R (at most S, or no shortcut below)
+} PC;
+
+uint macro_distance(ivec3 cell) {
+    ivec3 m = min(cell / PC.macro.w, PC.macro.xyz - 1);
+    return MD.d[m.x + PC.macro.x * (m.y + PC.macro.y * m.z)];
+}
+
+// The plain traversal's per-cell test (traversal.glsl), or a superset of it.
+bool is_candidate(ivec3 cell) {
+    int index = cell.x + PC.cells.x * (cell.y + PC.cells.y * cell.z);
+    if (CELL_RANGES && PACKED16) {
+        uint v = CR.word[index];
+        return float(v & 0xffffu) <= PC.iso.y + 1e-3 && PC.iso.y - 1e-3 <= float(v >> 16u);
+    }
+    if (CELL_RANGES) {
+        return uintBitsToFloat(CR.word[2 * index]) <= PC.iso.x && PC.iso.x <= uintBitsToFloat(CR.word[2 * index + 1]);
+    }
+    float lo = 1.0 / 0.0, hi = -1.0 / 0.0;
+    for (int k = 0; k < 8; ++k) {
+        float v = texelFetch(volume_tex, cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1), 0).r;
+        lo = min(lo, v);
+        hi = max(hi, v);
+    }
+    return lo <= PC.iso.x && PC.iso.x <= hi;
+}
+
+// The previous stage's value at `cell`; cells outside the grid hold no candidate.
+uint source(ivec3 cell, uint cap) {
+    if (any(lessThan(cell, ivec3(0))) || any(greaterThanEqual(cell, PC.cells.xyz))) {
+        return cap;
+    }
+    uint w = SRC.word[(cell.x >> 2) + PC.cells.w * (cell.y + PC.cells.y * cell.z)];
+    return (w >> (8u * uint(cell.x & 3))) & 0xffu;
+}
+
+// Stage 1: the transform along x, one cell at a time (neighbours sit in other words).
+uint transform_x(ivec3 cell, uint cap) {
+    uint best = source(cell, cap);
+    // A neighbour r cells away contributes at least r: stop once r reaches the best.
+    for (uint r = 1u; r < best; ++r) {
+        ivec3 e = ivec3(int(r), 0, 0);
+        best = min(best, max(r, min(source(cell - e, cap), source(cell + e, cap))));
+    }
+    return best;
+}
+
+// The word of 4 cells at (word x, y, z) as one value per cell; outside the grid: the cap.
+uvec4 source_word(ivec3 w, uint cap) {
+    if (w.y < 0 || w.z < 0 || w.y >= PC.cells.y || w.z >= PC.cells.z) {
+        return uvec4(cap);
+    }
+    uint v = SRC.word[w.x + PC.cells.w * (w.y + PC.cells.y * w.z)];
+    return uvec4(v, v >> 8u, v >> 16u, v >> 24u) & 0xffu;
+}
+
+// Stages 2 and 3: the transform along y or z, all 4 cells of the word at once.
+uvec4 transform_yz(ivec3 w, ivec3 axis, uint cap) {
+    uvec4 best = source_word(w, cap);
+    for (uint r = 1u; any(lessThan(uvec4(r), best)); ++r) {
+        ivec3 e = axis * int(r);
+        best = min(best, max(uvec4(r), min(source_word(w - e, cap), source_word(w + e, cap))));
+    }
+    return best;
+}
+
+void main() {
+    ivec3 g = ivec3(gl_GlobalInvocationID);
+    if (g.x >= PC.cells.w || g.y >= PC.cells.y || g.z >= PC.cells.z) {
+        return;
+    }
+    uint cap = uint(PC.cap.x);
+    // Cells of macrocells with D >= 2 are more than S from any candidate: when R <= S their
+    // value is the cap at every stage. (Small volumes use R > S and compute them.)
+    uint far = cap <= uint(PC.macro.w) ? 2u : 0xffffffffu;
+    uvec4 v = uvec4(255u);
+    if (STAGE == 2 || STAGE == 3) {
+        v = transform_yz(g, ivec3(0, STAGE == 2 ? 1 : 0, STAGE == 3 ? 1 : 0), cap);
+    }
+    for (int i = 0; i < 4; ++i) {
+        ivec3 cell = ivec3(4 * g.x + i, g.y, g.z);
+        if (cell.x >= PC.cells.x) {
+            v[i] = 255u;
+            continue;
+        }
+        uint d_macro = macro_distance(cell);
+        if (STAGE == 0) {
+            v[i] = d_macro == 0u && is_candidate(cell) ? 0u : cap;
+        } else if (STAGE == 1) {
+            v[i] = d_macro >= far ? cap : transform_x(cell, cap);
+        } else {
+            v[i] = d_macro >= far ? cap : v[i];
+        }
+        if (STAGE == 3 && d_macro >= 1u) {
+            v[i] = max(v[i], min(255u, (d_macro - 1u) * uint(PC.macro.w) + 1u));
+        }
+    }
+    DST.word[g.x + PC.cells.w * (g.y + PC.cells.y * g.z)] = v.x | (v.y << 8u) | (v.z << 16u) | (v.w << 24u);
+}
