@@ -10,16 +10,29 @@ layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z = 1) in;
 #include "normals.glsl"
 #include "shading.glsl"
 
+// The invocation's pixel within its workgroup's tile. Invocations run in SIMD groups of
+// consecutive local indices (8 on lavapipe): map each group of 8 to a 4x2 block rather
+// than a row of 8, so that its rays stay closer together and diverge less.
+uvec2 local_pixel() {
+    uvec2 size = gl_WorkGroupSize.xy;
+    if (size.x % 4u != 0u || size.y % 2u != 0u) {
+        return gl_LocalInvocationID.xy;
+    }
+    uint l = gl_LocalInvocationIndex;
+    uint block = l >> 3u, blocks_per_row = size.x / 4u;
+    return uvec2(4u * (block % blocks_per_row) + (l & 3u), 2u * (block / blocks_per_row) + ((l >> 2u) & 1u));
+}
+
 void main() {
     // Only the rectangle the volume's box projects to is dispatched; the rest was cleared.
-    uvec2 pixel = gl_GlobalInvocationID.xy + P.image_size.zw;
+    uvec2 pixel = gl_WorkGroupID.xy * gl_WorkGroupSize.xy + local_pixel() + P.image_size.zw;
     if (TILED) {
         uint index = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
         if (index >= P.rect_end.z) {
             return;
         }
         uint packed = TL.tile[index];
-        pixel = uvec2(packed & 0xffffu, packed >> 16u) * gl_WorkGroupSize.xy + gl_LocalInvocationID.xy;
+        pixel = uvec2(packed & 0xffffu, packed >> 16u) * gl_WorkGroupSize.xy + local_pixel();
     }
     if (pixel.x >= P.rect_end.x || pixel.y >= P.rect_end.y) {
         return;
