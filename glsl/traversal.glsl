@@ -69,24 +69,19 @@ int cell_distance(ivec3 cell) {
     return d_macro > 0 ? min(255, (d_macro - 1) * P.macro_dims.w + 1) : (holds ? 0 : 1);
 }
 
-// The cell the plain traversal is in at t_x, just after crossing the cube's face on the
-// exit axis (`exit_mask`): each axis has crossed the planes it meets before t_x, and
-// those met exactly at t_x only when its axis is lower than the exit axis (the plain
-// traversal steps ties lowest axis first). `near` is the first estimate, within one cell.
-ivec3 cell_at_crossing(Ray r, vec3 inv_d, ivec3 stp, ivec3 near, ivec3 exit_mask, float t_x) {
+// The cell the plain traversal is in at t_x, just after it crossed a plane of the exit
+// axis (`exit_mask`) there: along every other axis it has crossed the planes it meets
+// before t_x, and those met exactly at t_x only when their axis is lower than the exit
+// axis (the plain traversal steps ties lowest axis first). The position at t_x is within
+// rounding of the truth, so only the plane nearest to it needs deciding.
+ivec3 cell_at_crossing(Ray r, vec3 inv_d, ivec3 stp, ivec3 exit_mask, float t_x) {
     int exit_axis = exit_mask.y + 2 * exit_mask.z;
     bvec3 tie_crossed = lessThan(ivec3(0, 1, 2), ivec3(exit_axis));
-    bvec3 moving = notEqual(stp, ivec3(0));
-    ivec3 k = near;
-    // Forward: the plane leading out of k in the ray's direction.
-    vec3 t_ahead = (vec3(k + max(stp, ivec3(0))) - r.origin) * inv_d;
-    bvec3 passed = bvec3(ivec3(lessThan(t_ahead, vec3(t_x))) | (ivec3(equal(t_ahead, vec3(t_x))) & ivec3(tie_crossed)));
-    k += stp * ivec3(passed) * ivec3(moving);
-    // Back: the plane through which the ray entered k.
-    vec3 t_behind = (vec3(k + max(-stp, ivec3(0))) - r.origin) * inv_d;
-    bvec3 early = bvec3(ivec3(greaterThan(t_behind, vec3(t_x))) | (ivec3(equal(t_behind, vec3(t_x))) & ivec3(not(tie_crossed))));
-    k -= stp * ivec3(early) * ivec3(moving);
-    return k;
+    vec3 q = floor(r.origin + r.dir * t_x + 0.5);
+    vec3 t_q = (q - r.origin) * inv_d;
+    ivec3 crossed = ivec3(lessThan(t_q, vec3(t_x))) | (ivec3(equal(t_q, vec3(t_x))) & ivec3(tie_crossed));
+    // Moving up, plane q leads from cell q - 1 into q; moving down, from q into q - 1.
+    return ivec3(q) - max(stp, ivec3(0)) + stp * crossed;
 }
 
 // The traversal: from t_enter to t_leave, stop at each candidate cell and ask the method
@@ -122,10 +117,11 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
             ivec3 exit_mask = argmin_mask(t_next);
             ivec3 next = pos + stp * exit_mask;
             if (SKIPPING) {
-                ivec3 near = clamp(ivec3(floor(r.origin + r.dir * t_out)), pos - rad, pos + rad);
-                ivec3 leap_to = cell_at_crossing(r, inv_d, stp, near, exit_mask, t_out);
-                // The exit axis moves to the cell just past the cube's face.
-                leap_to = leap_to * (1 - exit_mask) + (pos + stp * (rad + 1)) * exit_mask;
+                ivec3 leap_to = cell_at_crossing(r, inv_d, stp, exit_mask, t_out);
+                // Axes the ray does not move along keep their cell; the exit axis moves to
+                // the cell just past the cube's face.
+                ivec3 moving = abs(stp) * (1 - exit_mask);
+                leap_to = leap_to * moving + pos * (1 - moving - exit_mask) + (pos + stp * (rad + 1)) * exit_mask;
                 next = rad == 0 ? next : leap_to;
             }
             pos = next;
