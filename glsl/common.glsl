@@ -89,7 +89,7 @@ float iso_value() { return P.inv_spacing.w; }
 // Hardware trilinear sample at a position in voxel-index coordinates
 // (sample (i,j,k) sits at (i,j,k); texel centers are at +0.5 in texel space).
 float sample_hw(vec3 p) {
-    return texture(volume_tex, (p + 0.5) * P.inv_dims.xyz).r;
+    return textureLod(volume_tex, (p + 0.5) * P.inv_dims.xyz, 0.0).r;
 }
 
 float fetch(ivec3 c) {

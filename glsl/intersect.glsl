@@ -81,8 +81,14 @@ int cubic_extrema(vec4 k, float len, out float e0, out float e1) {
     return n;
 }
 
+// The sampling methods test a cell with one sample, at its exit: f - iso keeps its sign
+// between candidate cells (every other cell's values lie strictly on one side), so the
+// sign at a candidate's entry is that of the last sample before it, `side` (the ray's
+// first sample, or the previous candidate's exit). Refinement samples the entry itself.
+const bool ONE_SAMPLE_TEST = METHOD == METHOD_MIDPOINT || METHOD == METHOD_NEUBAUER;
+
 // Whether [t_in, t_out] of this cell holds a crossing; fills the bracket when it does.
-bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, inout uint samples) {
+bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, inout uint samples, inout float side) {
     br.cell = cell;
     br.t_in = t_in;
     if (NEEDS_CORNERS) {
@@ -115,10 +121,11 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
         }
         return false;
     }
-    float fa = field(r, cell, br.c, t_in);
+    float fa = ONE_SAMPLE_TEST ? side : field(r, cell, br.c, t_in);
     float fb = field(r, cell, br.c, t_out);
-    samples += 2u;
+    samples += ONE_SAMPLE_TEST ? 1u : 2u;
     if ((fa < 0.0) == (fb < 0.0) && fa != 0.0 && fb != 0.0) {
+        side = fb;
         return false;
     }
     br.a = t_in;
@@ -132,6 +139,10 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
 // keeping the part that still brackets the iso value; stop early once |f| <= tolerance.
 float refine_linear(Ray r, Bracket br, inout uint samples) {
     float ta = br.a, tb = br.b, fa = br.fa, fb = br.fb;
+    if (ONE_SAMPLE_TEST) {
+        fa = field(r, br.cell, br.c, ta);
+        samples += 1u;
+    }
     if (fa == 0.0) {
         return ta;
     }

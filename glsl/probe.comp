@@ -21,7 +21,7 @@ void main() {
         return;
     }
     vec3 p = IN.position[i].xyz;
-    float filtered = texture(volume_tex, (p + 0.5) / vec3(PC.dims.xyz)).r;
+    float filtered = textureLod(volume_tex, (p + 0.5) / vec3(PC.dims.xyz), 0.0).r;
     float fetched = texelFetch(volume_tex, ivec3(floor(p)), 0).r;
     OUT.value[i] = vec2(filtered, fetched);
 }

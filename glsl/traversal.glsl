@@ -97,6 +97,9 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
     float t_out = t_enter;
     int steps = 2 * (hi.x + hi.y + hi.z) + 8;
     bool tested = false;  // pos is a candidate whose bracket failed: step past it
+    // f - iso at the last sample so far, for the one-sample cell test (intersect.glsl).
+    float side = ONE_SAMPLE_TEST ? sample_hw(r.origin + r.dir * t_enter) - iso_value() : 0.0;
+    st.samples += ONE_SAMPLE_TEST ? 1u : 0u;
     for (int round = 0; round < steps; ++round) {
         bool candidate = false;
         for (int i = 0; i < steps; ++i) {
@@ -134,7 +137,7 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
             return false;
         }
         st.cells_tested += 1u;
-        if (bracket_cell(r, pos, t_in, t_out, br, st.samples)) {
+        if (bracket_cell(r, pos, t_in, t_out, br, st.samples, side)) {
             return true;
         }
         tested = true;
