@@ -69,33 +69,21 @@ int cell_distance(ivec3 cell) {
     return d_macro > 0 ? min(255, (d_macro - 1) * P.macro_dims.w + 1) : (holds ? 0 : 1);
 }
 
-// The cell the plain traversal is in at t_x, just after it crossed a plane of the exit
-// axis (`exit_mask`) there: along every other axis it has crossed the planes it meets
-// before t_x, and those met exactly at t_x only when their axis is lower than the exit
-// axis (the plain traversal steps ties lowest axis first). The position at t_x is within
-// rounding of the truth, so only the plane nearest to it needs deciding.
-ivec3 cell_at_crossing(Ray r, vec3 inv_d, ivec3 stp, ivec3 exit_mask, float t_x) {
-    int exit_axis = exit_mask.y + 2 * exit_mask.z;
-    bvec3 tie_crossed = lessThan(ivec3(0, 1, 2), ivec3(exit_axis));
-    vec3 q = floor(r.origin + r.dir * t_x + 0.5);
-    vec3 t_q = (q - r.origin) * inv_d;
-    ivec3 crossed = ivec3(lessThan(t_q, vec3(t_x))) | (ivec3(equal(t_q, vec3(t_x))) & ivec3(tie_crossed));
-    // Moving up, plane q leads from cell q - 1 into q; moving down, from q into q - 1.
-    return ivec3(q) - max(stp, ivec3(0)) + stp * crossed;
-}
-
 // The traversal: from t_enter to t_leave, stop at each candidate cell and ask the method
 // whether the surface crosses there. Plain: every cell, each tested by `cell_holds`.
 // Skipping: from each cell, leap to where the ray leaves the cube of cells closer than the
 // cell's distance (none of them is a candidate); stop only at candidates.
 bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats st) {
     vec3 inv_d = safe_inverse(r.dir);
-    ivec3 stp = ivec3(sign(r.dir));
-    ivec3 hi = P.dims.xyz - 2;
-    ivec3 pos = clamp(ivec3(floor(r.origin + r.dir * t_enter)), ivec3(0), hi);
+    // Cells as float vectors (exact integers): the loop is mostly float arithmetic.
+    vec3 stp = sign(r.dir);
+    vec3 ahead = max(stp, vec3(0.0));  // a cell's exit plane is at cell + ahead
+    bvec3 still = equal(stp, vec3(0.0));
+    vec3 hi = vec3(P.dims.xyz - 2);
+    vec3 pos = clamp(floor(r.origin + r.dir * t_enter), vec3(0.0), hi);
     float t_in = t_enter;
     float t_out = t_enter;
-    int steps = 2 * (hi.x + hi.y + hi.z) + 8;
+    int steps = 2 * (P.dims.x + P.dims.y + P.dims.z) + 2;
     bool tested = false;  // pos is a candidate whose bracket failed: step past it
     // f - iso at the last sample so far, for the one-sample cell test (intersect.glsl).
     float side = ONE_SAMPLE_TEST ? sample_hw(r.origin + r.dir * t_enter) - iso_value() : 0.0;
@@ -103,33 +91,42 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
     for (int round = 0; round < steps; ++round) {
         bool candidate = false;
         for (int i = 0; i < steps; ++i) {
-            int d = SKIPPING ? cell_distance(pos) : 0;
-            int rad = max(d - 1, 0);
-            vec3 plane = vec3(pos + max(stp, ivec3(0)) + stp * rad);
-            vec3 t_next = (plane - r.origin) * inv_d;
-            t_next = vec3(stp.x != 0 ? t_next.x : INF, stp.y != 0 ? t_next.y : INF, stp.z != 0 ? t_next.z : INF);
+            ivec3 cell = ivec3(pos);
+            int d = SKIPPING ? cell_distance(cell) : 0;
+            float rad = float(max(d - 1, 0));
+            // Where the ray leaves the cube of cells within rad of pos (the cell when 0).
+            vec3 t_next = (pos + ahead + stp * rad - r.origin) * inv_d;
+            t_next = mix(t_next, vec3(INF), still);
             t_out = min(min(t_next.x, t_next.y), min(t_next.z, t_leave));
-            st.cells_visited += rad == 0 ? 1u : 0u;
-            st.leaps += rad == 0 ? 0u : 1u;
+            st.cells_visited += rad == 0.0 ? 1u : 0u;
+            st.leaps += rad == 0.0 ? 0u : 1u;
             bool test = SKIPPING && RANGE_TEST != RANGE_ENTRY_EXIT;
-            if (!tested && d == 0 && t_out >= t_in && (test || cell_holds(r, pos, t_in, t_out))) {
+            if (!tested && d == 0 && t_out >= t_in && (test || cell_holds(r, cell, t_in, t_out))) {
                 candidate = true;
                 break;
             }
             tested = false;
-            ivec3 exit_mask = argmin_mask(t_next);
-            ivec3 next = pos + stp * exit_mask;
+            bvec3 exit_axis = bvec3(argmin_mask(t_next));
+            vec3 next = mix(pos, pos + stp, exit_axis);
             if (SKIPPING) {
-                ivec3 leap_to = cell_at_crossing(r, inv_d, stp, exit_mask, t_out);
-                // Axes the ray does not move along keep their cell; the exit axis moves to
-                // the cell just past the cube's face.
-                ivec3 moving = abs(stp) * (1 - exit_mask);
-                leap_to = leap_to * moving + pos * (1 - moving - exit_mask) + (pos + stp * (rad + 1)) * exit_mask;
-                next = rad == 0 ? next : leap_to;
+                // The cell the plain traversal is in at t_out, just after crossing the
+                // exit axis's plane there: along every other axis it has crossed the
+                // planes it meets before t_out, and those met exactly at t_out only when
+                // their axis is lower (ties step the lowest axis first). The position
+                // at t_out is within rounding of the truth, so only the plane nearest it
+                // needs deciding. (For rad 0 this is the plain step.)
+                bvec3 lower = lessThan(vec3(0.0, 1.0, 2.0), vec3(dot(vec3(exit_axis), vec3(0.0, 1.0, 2.0))));
+                vec3 q = floor(r.origin + r.dir * t_out + 0.5);
+                vec3 t_q = (q - r.origin) * inv_d;
+                bvec3 crossed = bvec3(uvec3(lessThan(t_q, vec3(t_out))) | (uvec3(equal(t_q, vec3(t_out))) & uvec3(lower)));
+                // Moving up, plane q leads from cell q - 1 into q; moving down, from q into q - 1.
+                next = mix(q - ahead, q - ahead + stp, crossed);
+                next = mix(next, pos, still);
+                next = mix(next, pos + stp * (rad + 1.0), exit_axis);
             }
             pos = next;
             t_in = t_out;
-            if (any(lessThan(pos, ivec3(0))) || any(greaterThan(pos, hi)) || t_out >= t_leave) {
+            if (any(lessThan(pos, vec3(0.0))) || any(greaterThan(pos, hi)) || t_out >= t_leave) {
                 return false;
             }
         }
@@ -137,7 +134,7 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
             return false;
         }
         st.cells_tested += 1u;
-        if (bracket_cell(r, pos, t_in, t_out, br, st.samples, side)) {
+        if (bracket_cell(r, ivec3(pos), t_in, t_out, br, st.samples, side)) {
             return true;
         }
         tested = true;
