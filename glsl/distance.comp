@@ -66,33 +66,35 @@ bool is_candidate(ivec3 cell) {
     return lo <= PC.iso.x && PC.iso.x <= hi;
 }
 
-// The previous stage's value at `cell`; cells outside the grid hold no candidate.
-uint source(ivec3 cell, uint cap) {
-    if (any(lessThan(cell, ivec3(0))) || any(greaterThanEqual(cell, PC.cells.xyz))) {
-        return cap;
-    }
-    uint w = SRC.word[(cell.x >> 2) + PC.cells.w * (cell.y + PC.cells.y * cell.z)];
-    return (w >> (8u * uint(cell.x & 3))) & 0xffu;
-}
-
-// Stage 1: the transform along x, one cell at a time (neighbours sit in other words).
-uint transform_x(ivec3 cell, uint cap) {
-    uint best = source(cell, cap);
-    // A neighbour r cells away contributes at least r: stop once r reaches the best.
-    for (uint r = 1u; r < best; ++r) {
-        ivec3 e = ivec3(int(r), 0, 0);
-        best = min(best, max(r, min(source(cell - e, cap), source(cell + e, cap))));
-    }
-    return best;
-}
-
-// The word of 4 cells at (word x, y, z) as one value per cell; outside the grid: the cap.
+// The previous stage's word of 4 cells at (word x, y, z), one value per cell; outside the
+// grid: the cap (no candidate there).
 uvec4 source_word(ivec3 w, uint cap) {
-    if (w.y < 0 || w.z < 0 || w.y >= PC.cells.y || w.z >= PC.cells.z) {
+    if (any(lessThan(w, ivec3(0))) || any(greaterThanEqual(w, PC.cells.wyz))) {
         return uvec4(cap);
     }
     uint v = SRC.word[w.x + PC.cells.w * (w.y + PC.cells.y * w.z)];
     return uvec4(v, v >> 8u, v >> 16u, v >> 24u) & 0xffu;
+}
+
+// Stage 1: the transform along x for the 4 cells of word w, from whole words: cell j of
+// the word k words away is |4k + j - i| cells from cell i of this one.
+uvec4 transform_x(ivec3 w, uint cap) {
+    ivec4 lane = ivec4(0, 1, 2, 3);
+    uvec4 own = source_word(w, cap);
+    uvec4 best = own;
+    for (int j = 0; j < 4; ++j) {
+        best = min(best, max(uvec4(abs(j - lane)), uvec4(own[j])));
+    }
+    // The nearest cell of the words k away is 4k - 3 cells from this word.
+    for (int k = 1; any(greaterThan(best, uvec4(4 * k - 3))); ++k) {
+        uvec4 left = source_word(w - ivec3(k, 0, 0), cap);
+        uvec4 right = source_word(w + ivec3(k, 0, 0), cap);
+        for (int j = 0; j < 4; ++j) {
+            best = min(best, max(uvec4(4 * k + lane - j), uvec4(left[j])));
+            best = min(best, max(uvec4(4 * k + j - lane), uvec4(right[j])));
+        }
+    }
+    return best;
 }
 
 // Stages 2 and 3: the transform along y or z, all 4 cells of the word at once.
@@ -114,27 +116,28 @@ void main() {
     // Cells of macrocells with D >= 2 are more than S from any candidate: when R <= S their
     // value is the cap at every stage. (Small volumes use R > S and compute them.)
     uint far = cap <= uint(PC.macro.w) ? 2u : 0xffffffffu;
-    uvec4 v = uvec4(255u);
-    if (STAGE == 2 || STAGE == 3) {
-        v = transform_yz(g, ivec3(0, STAGE == 2 ? 1 : 0, STAGE == 3 ? 1 : 0), cap);
-    }
+    uvec4 d_macro;
+    bvec4 inside;
     for (int i = 0; i < 4; ++i) {
         ivec3 cell = ivec3(4 * g.x + i, g.y, g.z);
-        if (cell.x >= PC.cells.x) {
-            v[i] = 255u;
-            continue;
-        }
-        uint d_macro = macro_distance(cell);
-        if (STAGE == 0) {
-            v[i] = d_macro == 0u && is_candidate(cell) ? 0u : cap;
-        } else if (STAGE == 1) {
-            v[i] = d_macro >= far ? cap : transform_x(cell, cap);
-        } else {
-            v[i] = d_macro >= far ? cap : v[i];
-        }
-        if (STAGE == 3 && d_macro >= 1u) {
-            v[i] = max(v[i], min(255u, (d_macro - 1u) * uint(PC.macro.w) + 1u));
-        }
+        inside[i] = cell.x < PC.cells.x;
+        d_macro[i] = macro_distance(min(cell, PC.cells.xyz - 1));
     }
+    bvec4 is_far = greaterThanEqual(d_macro, uvec4(far));
+    uvec4 v = uvec4(cap);
+    // A word of far cells needs no search: the transforms' loops then stop at once.
+    if (STAGE == 0) {
+        for (int i = 0; i < 4; ++i) {
+            v[i] = d_macro[i] == 0u && is_candidate(ivec3(4 * g.x + i, g.y, g.z)) ? 0u : cap;
+        }
+    } else if (!all(is_far)) {
+        v = STAGE == 1 ? transform_x(g, cap) : transform_yz(g, ivec3(0, STAGE == 2 ? 1 : 0, STAGE == 3 ? 1 : 0), cap);
+    }
+    v = mix(v, uvec4(cap), is_far);
+    if (STAGE == 3) {
+        uvec4 bound = min(uvec4(255u), (max(d_macro, uvec4(1u)) - 1u) * uint(PC.macro.w) + 1u);
+        v = mix(v, max(v, bound), greaterThanEqual(d_macro, uvec4(1u)));
+    }
+    v = mix(uvec4(255u), v, inside);
     DST.word[g.x + PC.cells.w * (g.y + PC.cells.y * g.z)] = v.x | (v.y << 8u) | (v.z << 16u) | (v.w << 24u);
 }
