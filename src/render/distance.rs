@@ -25,7 +25,7 @@ const BINDINGS: [Binding; 5] = [
 const PUSH_BYTES: u32 = 64;
 /// The cap R of the per-cell transforms, in cells: leaps reach at least this far from
 /// candidates where the macrocell bound is smaller.
-const CELL_CAP: u32 = 8;
+pub(crate) const CELL_CAP: u32 = 8;
 /// Distances are stored in bytes; larger ones are clamped (still a lower bound).
 const MAX_DISTANCE: u32 = 255;
 

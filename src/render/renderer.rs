@@ -1209,3 +1209,139 @@ fn macrocells_holding(volume: &GpuVolume, iso: f32) -> Vec<bool> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::distance::{chessboard_distances, CELL_CAP};
+    use crate::{Builtin, ContextOptions};
+
+    impl Renderer {
+        /// The per-cell distance map as the GPU built it, one byte per cell, x fastest.
+        fn cell_distances(&mut self) -> Vec<u8> {
+            let volume = self.volume.as_ref().expect("a volume");
+            let source = volume.distance.cell_buffer();
+            let readback = Buffer::new(
+                &self.ctx.device,
+                "distance readback",
+                source.size(),
+                vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )
+            .unwrap();
+            let cmd = self.commands.begin().unwrap();
+            crate::vk::buffer::record_copy(&self.ctx.device, cmd, source, &readback, source.size());
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                &readback,
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                ),
+                (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+            );
+            self.commands.submit_and_wait(self.timeout).unwrap();
+            let [cx, cy, cz] = volume.layout.dims.map(|d| (d - 1) as usize);
+            let row = cx.div_ceil(4) * 4;
+            let bytes = readback.mapped();
+            let mut cells = Vec::with_capacity(cx * cy * cz);
+            for z in 0..cz {
+                for y in 0..cy {
+                    cells.extend_from_slice(&bytes[row * (y + cy * z)..][..cx]);
+                }
+            }
+            cells
+        }
+    }
+
+    /// The candidates exactly as the kernels test them: the corners' range holds the iso
+    /// value (16-bit data in 16-bit units with the kernels' slack, float data exactly).
+    fn candidates(volume: &Volume, iso: f32) -> Vec<bool> {
+        let encoding = volume.encoding();
+        let n = volume.sample_count();
+        let mut bytes = vec![0u8; n * encoding.texel_bytes as usize];
+        volume.encode_into(0, &mut bytes);
+        let iso_gpu = encoding.to_gpu(f64::from(iso));
+        let packed16 = encoding.format == vk::Format::R16_UNORM;
+        let texel: Vec<f32> = if packed16 {
+            bytes
+                .chunks_exact(2)
+                .map(|b| f32::from(u16::from_ne_bytes([b[0], b[1]])))
+                .collect()
+        } else {
+            read_f32s(&bytes)
+        };
+        let (iso, slack) = if packed16 {
+            (params::iso_16bit(iso_gpu), params::RANGE_SLACK_16BIT)
+        } else {
+            (iso_gpu, 0.0)
+        };
+        let [nx, ny, nz] = volume.dims.map(|d| d as usize);
+        let mut out = Vec::with_capacity((nx - 1) * (ny - 1) * (nz - 1));
+        for z in 0..nz - 1 {
+            for y in 0..ny - 1 {
+                for x in 0..nx - 1 {
+                    let corners = (0..8).map(|k| {
+                        let (i, j, l) = (x + (k & 1), y + ((k >> 1) & 1), z + ((k >> 2) & 1));
+                        texel[i + nx * (j + ny * l)]
+                    });
+                    let (lo, hi) = corners.fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    });
+                    out.push(lo <= iso + slack && iso - slack <= hi);
+                }
+            }
+        }
+        out
+    }
+
+    /// The GPU's per-cell map against the exact chessboard distance to the candidates:
+    /// zero exactly at candidates, never above the truth (a leap never skips one), and
+    /// exact up to the cap (no leap shorter than it needs to be).
+    #[test]
+    fn gpu_cell_distances_are_exact_up_to_the_cap_and_never_over() {
+        let options = ContextOptions {
+            validation: true,
+            device: std::env::var("ISOCAST_DEVICE").ok(),
+        };
+        let ctx = Context::new(&options).expect("a Vulkan device with the validation layer");
+        let report = ctx.validation().expect("validation is on");
+        let mut renderer = Renderer::new(&ctx).unwrap();
+        for builtin in Builtin::ALL {
+            let volume = builtin.volume();
+            let iso = builtin.default_iso();
+            let expected = candidates(&volume, iso);
+            let cells = volume.dims.map(|d| d - 1);
+            let truth = chessboard_distances(&expected, cells);
+            for macrocell in [None, Some(8)] {
+                renderer.set_macrocell_cells(macrocell).unwrap();
+                renderer.set_volume(&volume).unwrap();
+                renderer.ensure_distance(iso).unwrap();
+                let size = renderer.volume.as_ref().unwrap().layout.macro_size;
+                let cap = CELL_CAP.max(size);
+                let gpu = renderer.cell_distances();
+                for (i, (&g, &t)) in gpu.iter().zip(&truth).enumerate() {
+                    let g = u32::from(g);
+                    assert_eq!(
+                        g == 0,
+                        expected[i],
+                        "{builtin:?} {macrocell:?} cell {i}: {g}"
+                    );
+                    assert!(
+                        g <= t,
+                        "{builtin:?} {macrocell:?} cell {i}: {g} over the true {t}"
+                    );
+                    assert!(
+                        g >= t.min(cap),
+                        "{builtin:?} {macrocell:?} cell {i}: {g} under min({t}, {cap})"
+                    );
+                }
+            }
+        }
+        drop(renderer);
+        drop(ctx);
+        let messages = report.messages();
+        assert!(messages.is_empty(), "validation: {}", messages.join("\n"));
+    }
+}
