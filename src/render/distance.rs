@@ -125,7 +125,8 @@ impl DistanceMap {
                     device,
                     name,
                     cell_bytes,
-                    vk::BufferUsageFlags::STORAGE_BUFFER,
+                    // Copied out only by the tests.
+                    vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
                     MemoryLocation::GpuOnly,
                 )
             };
