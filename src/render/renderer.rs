@@ -25,7 +25,9 @@ use crate::volume::{GpuEncoding, Volume};
 /// Cells per macrocell edge of the empty-space-skipping grid for large volumes.
 pub const MACROCELL_CELLS: u32 = 8;
 
-/// The macrocell edge (in cells) used for a volume of `dims` samples.
+/// The macrocell edge (in cells) used for a volume of `dims` samples: 2 for small volumes
+/// (at most 64 samples per axis), whose frames are mostly per-ray cost, so that the
+/// per-tile culling that projects macrocells is finer.
 pub fn macrocell_cells_for(dims: [u32; 3]) -> u32 {
     if dims.iter().all(|&d| d <= 64) {
         MACROCELL_CELLS / 4
@@ -935,6 +937,10 @@ impl Renderer {
 
     /// Records the ray-cast dispatch into the host's command buffer, writing the host's
     /// images; the host submits it. Shares its implementation with [`render`](Self::render).
+    ///
+    /// With skipping on, the first call for a volume and iso value first builds the
+    /// skipping distance map with the renderer's own submission on the queue, and waits
+    /// for it; the host's command buffer only ever receives the ray cast.
     ///
     /// Every pixel of the target is written (background where no ray hits). `timed`
     /// records timestamps around the dispatch; read them with
