@@ -26,13 +26,18 @@ uvec2 local_pixel() {
 void main() {
     // Only the rectangle the volume's box projects to is dispatched; the rest was cleared.
     uvec2 pixel = gl_WorkGroupID.xy * gl_WorkGroupSize.xy + local_pixel() + P.image_size.zw;
+    // (A tiled dispatch lists 4x2 blocks; its workgroup size is a multiple of 4x2.)
     if (TILED) {
-        uint index = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
+        // Each SIMD group of 8 traces one listed 4x2 block (the unit of culling).
+        uint groups_per_workgroup = (gl_WorkGroupSize.x * gl_WorkGroupSize.y) / 8u;
+        uint workgroup = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
+        uint index = workgroup * groups_per_workgroup + (gl_LocalInvocationIndex >> 3u);
         if (index >= P.rect_end.z) {
             return;
         }
         uint packed = TL.tile[index];
-        pixel = uvec2(packed & 0xffffu, packed >> 16u) * gl_WorkGroupSize.xy + local_pixel();
+        uint l = gl_LocalInvocationIndex;
+        pixel = uvec2(packed & 0xffffu, packed >> 16u) * uvec2(4u, 2u) + uvec2(l & 3u, (l >> 2u) & 1u);
     }
     if (pixel.x >= P.rect_end.x || pixel.y >= P.rect_end.y) {
         return;

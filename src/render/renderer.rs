@@ -47,8 +47,11 @@ const RAYCAST_BINDINGS: [Binding; 9] = [
     Binding::Storage,
     Binding::Storage,
 ];
-/// Tiles per row of a tiled dispatch (under every device's maxComputeWorkGroupCount.x).
+/// Workgroups per row of a tiled dispatch (under every device's maxComputeWorkGroupCount.x).
 const TILES_PER_ROW: u32 = 4096;
+/// The pixel block one SIMD group of 8 invocations traces in a tiled dispatch (the kernel
+/// maps each group of 8 to a 4×2 block): the unit of per-tile culling.
+const BLOCK: [u32; 2] = [4, 2];
 const RANGES_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
 
 /// What set_volume built on the GPU, for the record.
@@ -714,7 +717,9 @@ impl Renderer {
             1,
         ];
         if let Some(tiles) = &tiles {
-            let n = tiles.len() as u32;
+            // Each workgroup traces as many listed blocks as it has SIMD groups of 8.
+            let per_group = settings.workgroup[0] * settings.workgroup[1] / 8;
+            let n = (tiles.len() as u32).div_ceil(per_group);
             groups = [n.min(TILES_PER_ROW), n.div_ceil(TILES_PER_ROW), 1];
         }
         let max_groups = self.ctx.info().max_compute_work_group_count;
@@ -1089,23 +1094,28 @@ impl Renderer {
         })
     }
 
-    /// The workgroup tiles of the image that can see an active macrocell, as packed
-    /// `x | y << 16` tile coordinates; `None` when culling would not pay (a macrocell is
-    /// beside or behind the eye, or nothing is culled).
+    /// The 4×2 pixel blocks of the image that can see an active macrocell, as packed
+    /// `x | y << 16` block coordinates; `None` when culling would not pay (a macrocell is
+    /// beside or behind the eye, nothing is culled, or the workgroup is not a whole number
+    /// of SIMD groups of 8 that the kernel maps to blocks).
     fn active_tiles(
         &self,
         basis: &super::camera::CameraBasis,
         settings: &RenderSettings,
     ) -> Option<Vec<u32>> {
         let volume = self.volume.as_ref()?;
+        let [wx, wy] = settings.workgroup;
         if !settings.skipping
             || settings.range_test == RangeTest::EntryExit
+            || (wx * wy) % 8 != 0
+            || wx % BLOCK[0] != 0
+            || wy % BLOCK[1] != 0
             || std::env::var_os("ISOCAST_NO_TILES").is_some()
         {
             return None;
         }
-        let [wx, wy] = settings.workgroup;
-        let (tw, th) = (settings.width.div_ceil(wx), settings.height.div_ceil(wy));
+        let [bw, bh] = BLOCK;
+        let (tw, th) = (settings.width.div_ceil(bw), settings.height.div_ceil(bh));
         if tw > 0xffff || th > 0xffff {
             return None;
         }
@@ -1121,10 +1131,10 @@ impl Renderer {
             if rect[0] >= rect[2] || rect[1] >= rect[3] {
                 continue;
             }
-            for ty in rect[1] / wy..=(rect[3] - 1) / wy {
-                for tx in rect[0] / wx..=(rect[2] - 1) / wx {
-                    mask[(ty * tw + tx) as usize] = true;
-                }
+            for ty in rect[1] / bh..=(rect[3] - 1) / bh {
+                let row = (ty * tw) as usize;
+                mask[row + (rect[0] / bw) as usize..=row + ((rect[2] - 1) / bw) as usize]
+                    .fill(true);
             }
         }
         let tiles: Vec<u32> = (0..tw * th)
