@@ -38,7 +38,8 @@ layout(std430, set = 0, binding = 4) writeonly buffer Destination {
 layout(push_constant) uniform Push {
     ivec4 cells;   // xyz: cells per axis; w: words per row, (cells.x + 3) / 4
     ivec4 macro;   // xyz: macrocells per axis; w: cells per macrocell edge S
-    vec4 iso;      // x: iso value in GPU units; y: the same in 16-bit units
+    vec4 iso;      // x: iso value in GPU units; y, z: the 16-bit bounds a packed range
+                   // [min, max] holds it within: min <= y && z <= max (src/render/params.rs)
     ivec4 cap;     // x: the transforms' cap R (at most S, or no shortcut below)
 } PC;
 
@@ -52,7 +53,7 @@ bool is_candidate(ivec3 cell) {
     int index = cell.x + PC.cells.x * (cell.y + PC.cells.y * cell.z);
     if (CELL_RANGES && PACKED16) {
         uint v = CR.word[index];
-        return float(v & 0xffffu) <= PC.iso.y + 1e-3 && PC.iso.y - 1e-3 <= float(v >> 16u);
+        return float(v & 0xffffu) <= PC.iso.y && PC.iso.z <= float(v >> 16u);
     }
     if (CELL_RANGES) {
         return uintBitsToFloat(CR.word[2 * index]) <= PC.iso.x && PC.iso.x <= uintBitsToFloat(CR.word[2 * index + 1]);
@@ -78,10 +79,10 @@ uvec4 source_word(ivec3 w, uint cap) {
 
 // Stage 1: the transform along x for the 4 cells of word w, from whole words: cell j of
 // the word k words away is |4k + j - i| cells from cell i of this one.
-uvec4 transform_x(ivec3 w, uint cap) {
+uvec4 transform_x(ivec3 w, uvec4 start, uint cap) {
     ivec4 lane = ivec4(0, 1, 2, 3);
     uvec4 own = source_word(w, cap);
-    uvec4 best = own;
+    uvec4 best = start;
     for (int j = 0; j < 4; ++j) {
         best = min(best, max(uvec4(abs(j - lane)), uvec4(own[j])));
     }
@@ -98,8 +99,8 @@ uvec4 transform_x(ivec3 w, uint cap) {
 }
 
 // Stages 2 and 3: the transform along y or z, all 4 cells of the word at once.
-uvec4 transform_yz(ivec3 w, ivec3 axis, uint cap) {
-    uvec4 best = source_word(w, cap);
+uvec4 transform_yz(ivec3 w, uvec4 start, ivec3 axis, uint cap) {
+    uvec4 best = start;
     for (uint r = 1u; any(lessThan(uvec4(r), best)); ++r) {
         ivec3 e = axis * int(r);
         best = min(best, max(uvec4(r), min(source_word(w - e, cap), source_word(w + e, cap))));
@@ -128,10 +129,12 @@ void main() {
     // A word of far cells needs no search: the transforms' loops then stop at once.
     if (STAGE == 0) {
         for (int i = 0; i < 4; ++i) {
-            v[i] = d_macro[i] == 0u && is_candidate(ivec3(4 * g.x + i, g.y, g.z)) ? 0u : cap;
+            v[i] = inside[i] && d_macro[i] == 0u && is_candidate(ivec3(4 * g.x + i, g.y, g.z)) ? 0u : cap;
         }
     } else if (!all(is_far)) {
-        v = STAGE == 1 ? transform_x(g, cap) : transform_yz(g, ivec3(0, STAGE == 2 ? 1 : 0, STAGE == 3 ? 1 : 0), cap);
+        // Padding past the row's end searches nothing (it starts at 0 and is written 255).
+        uvec4 start = mix(uvec4(0u), source_word(g, cap), inside);
+        v = STAGE == 1 ? transform_x(g, start, cap) : transform_yz(g, start, ivec3(0, STAGE == 2 ? 1 : 0, STAGE == 3 ? 1 : 0), cap);
     }
     v = mix(v, uvec4(cap), is_far);
     if (STAGE == 3) {

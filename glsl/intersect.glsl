@@ -82,9 +82,11 @@ int cubic_extrema(vec4 k, float len, out float e0, out float e1) {
 }
 
 // The sampling methods test a cell with one sample, at its exit: f - iso keeps its sign
-// between candidate cells (every other cell's values lie strictly on one side), so the
-// sign at a candidate's entry is that of the last sample before it, `side` (the ray's
-// first sample, or the previous candidate's exit). Refinement samples the entry itself.
+// between candidate cells (every other cell's values lie strictly on one side of the iso
+// value; with the entry/exit range test, a cell that fails it has the same sign at both
+// ends, and neighbours share their boundary sample), so the sign at a candidate's entry
+// is that of the last sample before it, `side` (the ray's first sample, or the previous
+// candidate's exit). Refinement samples the entry itself.
 const bool ONE_SAMPLE_TEST = METHOD == METHOD_MIDPOINT || METHOD == METHOD_NEUBAUER;
 
 // Whether [t_in, t_out] of this cell holds a crossing; fills the bracket when it does.

@@ -4,7 +4,10 @@
 //
 // Every cell boundary crossing is computed the same way, as (plane - origin) * inv_dir,
 // and a leap lands on the cell the plain traversal would be in, so both hand the methods
-// bit-identical segments [t_in, t_out].
+// bit-identical segments [t_in, t_out]. (The first cell, where the ray enters the box it
+// is clipped to, comes from rounding the entry point, as the plain traversal's does: a ray
+// entering within rounding of a cell edge may start in the neighbouring cell. That stays
+// safe, distances being lower bounds, and the tests see no pixel change from it.)
 //
 // On SIMD CPUs such as lavapipe an `if` costs its body whether or not a lane takes it, and
 // a loop costs its body at least once: the loop bodies hold nothing expensive, and the

@@ -191,14 +191,16 @@ impl DistanceMap {
     }
 
     /// Writes the macrocell map for `active` (one flag per macrocell, x fastest). No
-    /// pending work may read it.
+    /// pending work may read it. The maps hold no iso value until `mark_built`.
     pub fn write_macro_level(&mut self, active: &[bool]) {
+        self.built_for = None;
         let distances = chessboard_distances(active, self.macro_dims);
         let bytes: Vec<u8> = distances.iter().flat_map(|d| d.to_ne_bytes()).collect();
         self.macro_distance.write(&bytes);
     }
 
-    /// Records the per-cell build for `iso_gpu` (after `write_macro_level`), ending with
+    /// Records the per-cell build for `iso_gpu` (after `write_macro_level`; `bounds16` as
+    /// `params::iso_16bit_bounds` gives them for packed ranges), ending with
     /// a barrier that makes the map visible to later compute reads. Nothing to record
     /// without the per-cell level.
     pub fn record_cell_build(
@@ -208,7 +210,7 @@ impl DistanceMap {
         cmd: vk::CommandBuffer,
         (packed16, cell_ranges): (bool, bool),
         iso_gpu: f32,
-        iso16: f32,
+        bounds16: [f32; 2],
     ) -> Result<()> {
         let Some(cells) = &self.cells else {
             return Ok(());
@@ -230,7 +232,7 @@ impl DistanceMap {
             for word in [cx, cy, cz, words_per_row, mx, my, mz, self.macro_size] {
                 push.extend_from_slice(&word.to_ne_bytes());
             }
-            for value in [iso_gpu, iso16, 0.0, 0.0] {
+            for value in [iso_gpu, bounds16[0], bounds16[1], 0.0] {
                 push.extend_from_slice(&value.to_ne_bytes());
             }
             for word in [CELL_CAP.max(self.macro_size), 0, 0, 0] {

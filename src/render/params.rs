@@ -106,17 +106,64 @@ pub(crate) fn encode(
     w.0
 }
 
-/// The iso value in 16-bit units, as the packed range test compares it (f32, like the kernel).
+/// The iso value in 16-bit units.
 pub(crate) fn iso_16bit(iso_gpu: f32) -> f32 {
     iso_gpu * 65535.0
 }
 
-/// Slack of the packed 16-bit range test: a little wider than exact, so it never rejects a
-/// range that the float comparison of the plain traversal would accept.
-pub(crate) const RANGE_SLACK_16BIT: f32 = 1e-3;
+/// Slack of the packed 16-bit range test, in 16-bit units: wider than the rounding of the
+/// float comparison the plain traversal makes (a texel's float value and the iso value
+/// are each within 2⁻²⁴ relative, up to 0.004 units at the top of the range), so the
+/// packed test never rejects a range that test would accept.
+const RANGE_SLACK_16BIT: f64 = 0.01;
 
-/// The kernel's packed range test (glsl/traversal.glsl `stored_range_holds`), bit for bit.
-pub(crate) fn packed_range_holds(word: u32, iso16: f32) -> bool {
-    ((word & 0xffff) as f32) <= iso16 + RANGE_SLACK_16BIT
-        && iso16 - RANGE_SLACK_16BIT <= ((word >> 16) as f32)
+/// The integer bounds a packed range [min, max] is tested against: it holds the iso value
+/// when `min <= bounds[0] && bounds[1] <= max`, i.e. when some value within the slack of
+/// the iso value lies in it. Computed in f64 so that no rounding of the iso value's f32
+/// form narrows the test.
+pub(crate) fn iso_16bit_bounds(iso_gpu: f32) -> [f32; 2] {
+    let iso16 = f64::from(iso_gpu) * 65535.0;
+    let below = (iso16 + RANGE_SLACK_16BIT).floor().clamp(-1.0, 65536.0);
+    let above = (iso16 - RANGE_SLACK_16BIT).ceil().clamp(-1.0, 65536.0);
+    [below as f32, above as f32]
+}
+
+/// The packed range test of glsl/distance.comp `is_candidate`, bit for bit.
+pub(crate) fn packed_range_holds(word: u32, bounds: [f32; 2]) -> bool {
+    ((word & 0xffff) as f32) <= bounds[0] && bounds[1] <= ((word >> 16) as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The packed test accepts every range the plain traversal's float test accepts: for
+    /// iso values at and between data values over the whole 16-bit range, and texel
+    /// values around them, converted to float as a sampler may (correctly rounded, or
+    /// times the rounded reciprocal).
+    #[test]
+    fn packed_range_test_is_a_superset_of_the_float_test() {
+        let isos = (0..=65535u32)
+            .step_by(7)
+            .chain([32767, 32768, 32896, 65534, 65535])
+            .flat_map(|u| [u as f64, u as f64 + 0.25, u as f64 + 0.5]);
+        for iso in isos {
+            let iso_gpu = (iso / 65535.0) as f32;
+            let bounds = iso_16bit_bounds(iso_gpu);
+            let near = iso as i64;
+            let texels = |u: u32| [u as f32 / 65535.0, u as f32 * (1.0 / 65535.0f32)];
+            for u in (near - 3).max(0)..=(near + 3).min(65535) {
+                let u = u as u32;
+                // Ranges [u, 65535] and [0, u], as the float test sees them.
+                for (lo, hi) in [(u, 65535), (0, u)] {
+                    for (lo_f, hi_f) in texels(lo).into_iter().zip(texels(hi)) {
+                        if lo_f <= iso_gpu && iso_gpu <= hi_f {
+                            let word = lo | hi << 16;
+                            assert!(packed_range_holds(word, bounds), "[{lo}, {hi}] iso {iso}");
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

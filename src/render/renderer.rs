@@ -965,7 +965,8 @@ impl Renderer {
     ///   `R32_SFLOAT` image, both `width`×`height` with `STORAGE` usage, and both in
     ///   `GENERAL` layout when the commands execute.
     /// - Until that submission has completed, the renderer and the views stay alive and the
-    ///   renderer's `record`, `set_volume` and `set_volume_image` are not called again.
+    ///   renderer's `record`, `render`, `set_volume` and `set_volume_image` are not called
+    ///   again (`render` and `record` may rebuild the distance maps the submission reads).
     pub unsafe fn record(
         &mut self,
         cmd: vk::CommandBuffer,
@@ -1065,7 +1066,7 @@ impl Renderer {
             cmd,
             (volume.packed16, volume.cell_level),
             iso_gpu,
-            params::iso_16bit(iso_gpu),
+            params::iso_16bit_bounds(iso_gpu),
         )?;
         if let Some(timer) = &self.timer {
             timer.record_end(cmd);
@@ -1209,12 +1210,12 @@ fn active_macrocells(volume: &GpuVolume, iso: f32) -> impl Iterator<Item = [[u32
 /// Whether each macrocell's range holds `iso` (x fastest), tested as the GPU tests ranges.
 fn macrocells_holding(volume: &GpuVolume, iso: f32) -> Vec<bool> {
     let iso = volume.layout.encoding.to_gpu(f64::from(iso));
-    let iso16 = params::iso_16bit(iso);
+    let bounds16 = params::iso_16bit_bounds(iso);
     let count = volume.layout.macro_dims.iter().product::<u32>() as usize;
     (0..count)
         .map(|i| {
             if volume.packed16 {
-                params::packed_range_holds(volume.macro_words[i], iso16)
+                params::packed_range_holds(volume.macro_words[i], bounds16)
             } else {
                 let (lo, hi) = (
                     f32::from_bits(volume.macro_words[2 * i]),
@@ -1246,6 +1247,20 @@ mod tests {
             )
             .unwrap();
             let cmd = self.commands.begin().unwrap();
+            // The build's last barrier covers compute reads only.
+            buffer_barrier(
+                &self.ctx,
+                cmd,
+                source,
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_WRITE,
+                ),
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_READ,
+                ),
+            );
             crate::vk::buffer::record_copy(&self.ctx.device, cmd, source, &readback, source.size());
             buffer_barrier(
                 &self.ctx,
@@ -1288,10 +1303,10 @@ mod tests {
         } else {
             read_f32s(&bytes)
         };
-        let (iso, slack) = if packed16 {
-            (params::iso_16bit(iso_gpu), params::RANGE_SLACK_16BIT)
+        let [below, above] = if packed16 {
+            params::iso_16bit_bounds(iso_gpu)
         } else {
-            (iso_gpu, 0.0)
+            [iso_gpu, iso_gpu]
         };
         let [nx, ny, nz] = volume.dims.map(|d| d as usize);
         let mut out = Vec::with_capacity((nx - 1) * (ny - 1) * (nz - 1));
@@ -1305,7 +1320,7 @@ mod tests {
                     let (lo, hi) = corners.fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
                         (a.min(v), b.max(v))
                     });
-                    out.push(lo <= iso + slack && iso - slack <= hi);
+                    out.push(lo <= below && above <= hi);
                 }
             }
         }
