@@ -177,8 +177,8 @@ pub struct Renderer {
     set: DescriptorSet,
     ranges_set: DescriptorSet,
     pipelines: HashMap<Variant, ComputePipeline>,
-    ranges16: ComputePipeline,
-    ranges32: ComputePipeline,
+    /// ranges.comp by [packed 16-bit][cell level].
+    ranges: [[ComputePipeline; 2]; 2],
     ranges_layout: PipelineLayout,
     distance_kernels: DistanceKernels,
     layout: PipelineLayout,
@@ -201,20 +201,19 @@ impl Renderer {
         let device = &ctx.device;
         let layout = PipelineLayout::new(device, &RAYCAST_BINDINGS, 0)?;
         let ranges_layout = PipelineLayout::new(device, &RANGES_BINDINGS, 36)?;
-        let ranges16 = ComputePipeline::new(
-            device,
-            &ranges_layout,
-            "ranges (16-bit)",
-            shaders::RANGES,
-            &[(0, 1)],
-        )?;
-        let ranges32 = ComputePipeline::new(
-            device,
-            &ranges_layout,
-            "ranges (f32)",
-            shaders::RANGES,
-            &[(0, 0)],
-        )?;
+        let ranges_kernel = |packed16: bool, cells: bool| {
+            ComputePipeline::new(
+                device,
+                &ranges_layout,
+                "ranges",
+                shaders::RANGES,
+                &[(0, u32::from(packed16)), (1, u32::from(cells))],
+            )
+        };
+        let ranges = [
+            [ranges_kernel(false, false)?, ranges_kernel(false, true)?],
+            [ranges_kernel(true, false)?, ranges_kernel(true, true)?],
+        ];
         let timer = match GpuTimer::new(device) {
             Ok(t) => Some(t),
             Err(e) => {
@@ -266,8 +265,7 @@ impl Renderer {
             set: DescriptorSet::new(device, &layout)?,
             ranges_set: DescriptorSet::new(device, &ranges_layout)?,
             pipelines: HashMap::new(),
-            ranges16,
-            ranges32,
+            ranges,
             ranges_layout,
             distance_kernels: DistanceKernels::new(device)?,
             layout,
@@ -439,11 +437,6 @@ impl Renderer {
             (0, Resource::SampledImage(image.view(), self.sampler.raw)),
             (1, Resource::Buffer(&ranges)),
         ]);
-        let kernel = if packed16 {
-            &self.ranges16
-        } else {
-            &self.ranges32
-        };
         let cmd = self.commands.begin()?;
         if let Some(timer) = &self.timer {
             timer.record_start(cmd);
@@ -454,12 +447,19 @@ impl Renderer {
                 dims[0], dims[1], dims[2], 0, grid[0], grid[1], grid[2], size, first,
             ];
             let push: Vec<u8> = words.iter().flat_map(|w| w.to_ne_bytes()).collect();
-            kernel.record_dispatch(
+            // The cell level takes 4 cells along x per invocation.
+            let is_cells = size == 1;
+            let invocations = [
+                grid[0].div_ceil(if is_cells { 4 } else { 1 }),
+                grid[1],
+                grid[2],
+            ];
+            self.ranges[usize::from(packed16)][usize::from(is_cells)].record_dispatch(
                 cmd,
                 &self.ranges_layout,
                 &self.ranges_set,
                 &push,
-                grid.map(|d| d.div_ceil(4)),
+                invocations.map(|d| d.div_ceil(4)),
             );
             // The two levels write disjoint entries; the barrier also orders them before the reads.
             buffer_barrier(
