@@ -692,7 +692,14 @@ impl Renderer {
             .as_ref()
             .map(|v| v.layout)
             .ok_or_else(|| invalid("renderer", "no volume: call set_volume first"))?;
-        let traced = self.traced_box(settings);
+        // The boxes of the active macrocells, found once for the clip box and the culling.
+        let active: Vec<[[u32; 3]; 2]> = self
+            .volume
+            .as_ref()
+            .filter(|_| settings.skipping && settings.range_test != RangeTest::EntryExit)
+            .map(|v| active_macrocells(v, settings.iso).collect())
+            .unwrap_or_default();
+        let traced = self.traced_box(settings, &active);
         let full = [0, 0, settings.width, settings.height];
         let rect = match (clip, traced) {
             (false, _) => full,
@@ -707,7 +714,7 @@ impl Renderer {
         let traced = traced.unwrap_or([[0; 3]; 2]);
         // Per-tile culling only where there is a rectangle to cull within.
         let tiles = if clip && rect[2] > rect[0] {
-            self.active_tiles(&basis, settings)
+            self.active_tiles(&basis, settings, &active)
         } else {
             None
         };
@@ -1081,13 +1088,17 @@ impl Renderer {
     /// skipping the bounds of the macrocells whose range holds the iso value (`None` when
     /// none does: no ray can hit). Rays meet the surface only inside such macrocells, so
     /// the clip changes no hit, and its planes are cell planes, so no segment changes.
-    fn traced_box(&self, settings: &RenderSettings) -> Option<[[u32; 3]; 2]> {
+    fn traced_box(
+        &self,
+        settings: &RenderSettings,
+        active: &[[[u32; 3]; 2]],
+    ) -> Option<[[u32; 3]; 2]> {
         let volume = self.volume.as_ref()?;
         let dims = volume.layout.dims;
         if !settings.skipping || settings.range_test == RangeTest::EntryExit {
             return Some([[0; 3], dims.map(|d| d - 1)]);
         }
-        active_macrocells(volume, settings.iso).reduce(|[alo, ahi], [lo, hi]| {
+        active.iter().copied().reduce(|[alo, ahi], [lo, hi]| {
             [
                 [0, 1, 2].map(|a| alo[a].min(lo[a])),
                 [0, 1, 2].map(|a| ahi[a].max(hi[a])),
@@ -1103,6 +1114,7 @@ impl Renderer {
         &self,
         basis: &super::camera::CameraBasis,
         settings: &RenderSettings,
+        active: &[[[u32; 3]; 2]],
     ) -> Option<Vec<u32>> {
         let volume = self.volume.as_ref()?;
         let [wx, wy] = settings.workgroup;
@@ -1124,7 +1136,7 @@ impl Renderer {
         let world = |c: [u32; 3]| glam::DVec3::from(c.map(f64::from)) * spacing;
         let full = [0, 0, settings.width, settings.height];
         let mut mask = vec![false; (tw * th) as usize];
-        for [lo, hi] in active_macrocells(volume, settings.iso) {
+        for &[lo, hi] in active {
             let rect = basis.box_rectangle(world(lo), world(hi));
             if rect == full {
                 return None;
