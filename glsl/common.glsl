@@ -42,7 +42,8 @@ layout(std140, set = 0, binding = 0) uniform Params {
     uvec4 image_size;    // x: width, y: height; zw: first pixel of the dispatched rectangle
     vec4 tuning;         // x: tolerance on |f - iso| (GPU units); y: normal step in voxels
     ivec4 macro_dims;    // xyz: macrocells per axis; w: cells per macrocell edge
-    uvec4 rect_end;      // xy: one past the last pixel of the dispatched rectangle; z: tiles listed
+    uvec4 rect_end;      // xy: one past the last pixel of the dispatched rectangle; z: tiles listed;
+                         // w: words per octant section of the distance map (0: one section)
     vec4 box_lo;         // xyz: the traced box in voxel-index units: the whole volume, or with
     vec4 box_hi;         //      skipping the bounds of the macrocells that hold the iso value
     vec4 inv_dims;       // xyz: 1 / samples per axis; w: iso value in 16-bit units (iso * 65535)

@@ -1,12 +1,16 @@
 // Chessboard (L-infinity) distance, in cells, from every cell to the nearest candidate
 // cell (one whose corner range holds the iso value): how far the skipping traversal may
-// leap (traversal.glsl). Built once per iso value, in four stages over the same grid:
+// leap (traversal.glsl). Either one map over all directions, or one per octant of ray
+// directions, counting only candidates the ray can reach: those ahead of the cell along
+// every axis, c - p with the signs of the direction (a leap only ever crosses the cube's
+// forward faces). Built once per iso value (and octant), in four stages over the grid:
 //   0: candidates get 0, other cells the cap;
 //   1, 2, 3: the 1D transform d(c) = min over r of max(r, d(c +- r e_axis)) along x, y
-//      and z (L-infinity distance is separable this way), capped at R;
+//      and z (L-infinity distance is separable this way; an octant's takes only its own
+//      sign of r), capped at R;
 //   3 also raises each cell to the bound of its macrocell: D >= 1 macrocells (chessboard,
 //      host-computed) from the nearest active macrocell means no candidate closer than
-//      (D - 1) * S + 1 cells.
+//      (D - 1) * S + 1 cells (a bound for every octant too).
 // Cells in macrocells with D >= 2 are at least S + 1 from any candidate, so when R <= S
 // every stage's exact capped value for them is R: they are written without a search.
 // Each invocation owns one word: 4 consecutive cells along x, one byte each.
@@ -41,6 +45,8 @@ layout(push_constant) uniform Push {
     vec4 iso;      // x: iso value in GPU units; y, z: the 16-bit bounds a packed range
                    // [min, max] holds it within: min <= y && z <= max (src/render/params.rs)
     ivec4 cap;     // x: the transforms' cap R (at most S, or no shortcut below)
+    ivec4 side;    // xyz: per axis, +1 or -1: only candidates on that side; 0: both
+    ivec4 base;    // x: first word of the source map section; y: of the destination's
 } PC;
 
 uint macro_distance(ivec3 cell) {
@@ -73,23 +79,26 @@ uvec4 source_word(ivec3 w, uint cap) {
     if (any(lessThan(w, ivec3(0))) || any(greaterThanEqual(w, PC.cells.wyz))) {
         return uvec4(cap);
     }
-    uint v = SRC.word[w.x + PC.cells.w * (w.y + PC.cells.y * w.z)];
+    uint v = SRC.word[PC.base.x + w.x + PC.cells.w * (w.y + PC.cells.y * w.z)];
     return uvec4(v, v >> 8u, v >> 16u, v >> 24u) & 0xffu;
 }
 
 // Stage 1: the transform along x for the 4 cells of word w, from whole words: cell j of
 // the word k words away is |4k + j - i| cells from cell i of this one.
 uvec4 transform_x(ivec3 w, uvec4 start, uint cap) {
+    int side = PC.side.x;
     ivec4 lane = ivec4(0, 1, 2, 3);
     uvec4 own = source_word(w, cap);
     uvec4 best = start;
     for (int j = 0; j < 4; ++j) {
-        best = min(best, max(uvec4(abs(j - lane)), uvec4(own[j])));
+        // Cell j is j - lane cells along x from each lane's cell.
+        bvec4 reachable = greaterThanEqual(ivec4(side) * (j - lane), ivec4(0));
+        best = min(best, mix(uvec4(cap), max(uvec4(abs(j - lane)), uvec4(own[j])), reachable));
     }
     // The nearest cell of the words k away is 4k - 3 cells from this word.
     for (int k = 1; any(greaterThan(best, uvec4(4 * k - 3))); ++k) {
-        uvec4 left = source_word(w - ivec3(k, 0, 0), cap);
-        uvec4 right = source_word(w + ivec3(k, 0, 0), cap);
+        uvec4 left = side <= 0 ? source_word(w - ivec3(k, 0, 0), cap) : uvec4(cap);
+        uvec4 right = side >= 0 ? source_word(w + ivec3(k, 0, 0), cap) : uvec4(cap);
         for (int j = 0; j < 4; ++j) {
             best = min(best, max(uvec4(4 * k + lane - j), uvec4(left[j])));
             best = min(best, max(uvec4(4 * k + j - lane), uvec4(right[j])));
@@ -99,11 +108,13 @@ uvec4 transform_x(ivec3 w, uvec4 start, uint cap) {
 }
 
 // Stages 2 and 3: the transform along y or z, all 4 cells of the word at once.
-uvec4 transform_yz(ivec3 w, uvec4 start, ivec3 axis, uint cap) {
+uvec4 transform_yz(ivec3 w, uvec4 start, ivec3 axis, int side, uint cap) {
     uvec4 best = start;
     for (uint r = 1u; any(lessThan(uvec4(r), best)); ++r) {
         ivec3 e = axis * int(r);
-        best = min(best, max(uvec4(r), min(source_word(w - e, cap), source_word(w + e, cap))));
+        uvec4 behind = side <= 0 ? source_word(w - e, cap) : uvec4(cap);
+        uvec4 ahead = side >= 0 ? source_word(w + e, cap) : uvec4(cap);
+        best = min(best, max(uvec4(r), min(behind, ahead)));
     }
     return best;
 }
@@ -134,7 +145,9 @@ void main() {
     } else if (!all(is_far)) {
         // Padding past the row's end searches nothing (it starts at 0 and is written 255).
         uvec4 start = mix(uvec4(0u), source_word(g, cap), inside);
-        v = STAGE == 1 ? transform_x(g, start, cap) : transform_yz(g, start, ivec3(0, STAGE == 2 ? 1 : 0, STAGE == 3 ? 1 : 0), cap);
+        v = STAGE == 1 ? transform_x(g, start, cap)
+                       : transform_yz(g, start, ivec3(0, STAGE == 2 ? 1 : 0, STAGE == 3 ? 1 : 0),
+                                      STAGE == 2 ? PC.side.y : PC.side.z, cap);
     }
     v = mix(v, uvec4(cap), is_far);
     if (STAGE == 3) {
@@ -142,5 +155,5 @@ void main() {
         v = mix(v, max(v, bound), greaterThanEqual(d_macro, uvec4(1u)));
     }
     v = mix(uvec4(255u), v, inside);
-    DST.word[g.x + PC.cells.w * (g.y + PC.cells.y * g.z)] = v.x | (v.y << 8u) | (v.z << 16u) | (v.w << 24u);
+    DST.word[PC.base.y + g.x + PC.cells.w * (g.y + PC.cells.y * g.z)] = v.x | (v.y << 8u) | (v.z << 16u) | (v.w << 24u);
 }

@@ -55,12 +55,13 @@ bool cell_holds(Ray r, ivec3 cell, float t_in, float t_out) {
     return range.x <= iso && iso <= range.y;
 }
 
-// Chessboard distance (cells) from `cell` to the nearest candidate cell, or a lower bound
-// of it: 0 for a candidate (distance.comp built the map for this iso value).
-int cell_distance(ivec3 cell) {
+// Chessboard distance (cells) from `cell` to the nearest candidate cell the ray can reach,
+// or a lower bound of it: 0 for a candidate (distance.comp built the map for this iso
+// value). `section` is the first word of the map section of the ray's octant.
+int cell_distance(ivec3 cell, uint section) {
     if (DISTANCE_CELLS) {
         ivec3 cells = P.dims.xyz - 1;
-        uint w = DIST.word[(cell.x >> 2) + ((cells.x + 3) >> 2) * (cell.y + cells.y * cell.z)];
+        uint w = DIST.word[section + (cell.x >> 2) + ((cells.x + 3) >> 2) * (cell.y + cells.y * cell.z)];
         return int((w >> (8u * uint(cell.x & 3))) & 0xffu);
     }
     // Without the per-cell map (over maxStorageBufferRange): the macrocell bound, and the
@@ -88,6 +89,10 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
     float t_out = t_enter;
     int steps = 2 * (P.dims.x + P.dims.y + P.dims.z) + 2;
     bool tested = false;  // pos is a candidate whose bracket failed: step past it
+    // The octant's section of the distance map (all rays read section 0 of a one-section
+    // map): bit a of the octant is set when the ray moves backwards along axis a.
+    uint octant = (r.dir.x < 0.0 ? 1u : 0u) | (r.dir.y < 0.0 ? 2u : 0u) | (r.dir.z < 0.0 ? 4u : 0u);
+    uint section = uint(P.rect_end.w) * octant;
     // f - iso at the last sample so far, for the one-sample cell test (intersect.glsl).
     float side = ONE_SAMPLE_TEST ? sample_hw(r.origin + r.dir * t_enter) - iso_value() : 0.0;
     st.samples += ONE_SAMPLE_TEST ? 1u : 0u;
@@ -95,7 +100,7 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
         bool candidate = false;
         for (int i = 0; i < steps; ++i) {
             ivec3 cell = ivec3(pos);
-            int d = SKIPPING ? cell_distance(cell) : 0;
+            int d = SKIPPING ? cell_distance(cell, section) : 0;
             float rad = float(max(d - 1, 0));
             // Where the ray leaves the cube of cells within rad of pos (the cell when 0).
             vec3 t_next = (pos + ahead + stp * rad - r.origin) * inv_d;

@@ -40,15 +40,22 @@ fn skipping_on_and_off_give_the_same_depth() {
     let v = Validated::new();
     let mut renderer = Renderer::new(v.ctx()).unwrap();
     // With and without the per-cell levels (left out for volumes past
-    // maxStorageBufferRange), and with 8-cell macrocells (the large-volume size: the
-    // distance build takes its shortcut for cells far from active macrocells).
-    let configs = [(true, None), (false, None), (true, Some(8))];
-    for (builtin, (cell_level, macrocell)) in
+    // maxStorageBufferRange), with 8-cell macrocells (the large-volume size: the
+    // distance build takes its shortcut for cells far from active macrocells), and with
+    // one distance map for all ray directions instead of one per octant.
+    let configs = [
+        (true, None, true),
+        (false, None, true),
+        (true, Some(8), true),
+        (true, None, false),
+    ];
+    for (builtin, (cell_level, macrocell, octants)) in
         Builtin::ALL.iter().flat_map(|&b| configs.map(|c| (b, c)))
     {
         let volume = builtin.volume();
         renderer.set_cell_ranges(cell_level);
         renderer.set_macrocell_cells(macrocell).unwrap();
+        renderer.set_octant_maps(octants);
         renderer.set_volume(&volume).unwrap();
         for (name, camera) in cameras(volume.extent()) {
             for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {
@@ -78,26 +85,23 @@ fn skipping_on_and_off_give_the_same_depth() {
                         },
                     )
                     .unwrap();
+                let what = format!(
+                    "{builtin:?} (cell levels {cell_level}, macrocell {macrocell:?}, octant maps {octants}) {name} {method:?}"
+                );
                 let mut hits = 0;
                 for (i, (&a, &b)) in plain.depth.iter().zip(&skip.depth).enumerate() {
                     assert_eq!(
                         a.is_finite(),
                         b.is_finite(),
-                        "{builtin:?} {name} {method:?}: pixel {i} hit/miss changed ({a} vs {b})"
+                        "{what}: pixel {i} hit/miss changed ({a} vs {b})"
                     );
                     if a.is_finite() {
                         hits += 1;
                         let rel = (a - b).abs() / a.abs().max(1e-6);
-                        assert!(
-                            rel <= 1e-5,
-                            "{builtin:?} {name} {method:?}: pixel {i} depth {a} vs {b}"
-                        );
+                        assert!(rel <= 1e-5, "{what}: pixel {i} depth {a} vs {b}");
                     }
                 }
-                assert!(
-                    hits > 0 || name == "inside",
-                    "{builtin:?} {name}: nothing hit"
-                );
+                assert!(hits > 0 || name == "inside", "{what}: nothing hit");
             }
         }
     }

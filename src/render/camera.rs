@@ -129,33 +129,20 @@ impl CameraBasis {
     /// image when a corner is not in front of the eye.
     pub fn box_rectangle(&self, lo: DVec3, hi: DVec3) -> [u32; 4] {
         let full = [0, 0, self.width, self.height];
-        let (rx, ry) = (self.right.length_squared(), self.up.length_squared());
         let (mut x0, mut y0, mut x1, mut y1) = (
             f64::INFINITY,
             f64::INFINITY,
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
         );
-        for n in 0..8 {
-            let corner = DVec3::new(
-                if n & 1 == 1 { hi.x } else { lo.x },
-                if n & 2 == 2 { hi.y } else { lo.y },
-                if n & 4 == 4 { hi.z } else { lo.z },
-            );
-            let v = corner - self.eye;
-            let z = v.dot(self.forward);
-            if z <= 1e-6 * v.length().max(1.0) {
+        for corner in box_corners(lo, hi) {
+            let Some(p) = self.project(corner) else {
                 return full;
-            }
-            // Inverse of ray_direction: dir ∝ forward + right·ndc_x − up·ndc_y.
-            let ndc_x = v.dot(self.right) / rx / z;
-            let ndc_y = -v.dot(self.up) / ry / z;
-            let px = (ndc_x + 1.0) * 0.5 * f64::from(self.width) - 0.5;
-            let py = (ndc_y + 1.0) * 0.5 * f64::from(self.height) - 0.5;
-            x0 = x0.min(px);
-            x1 = x1.max(px);
-            y0 = y0.min(py);
-            y1 = y1.max(py);
+            };
+            x0 = x0.min(p.x);
+            x1 = x1.max(p.x);
+            y0 = y0.min(p.y);
+            y1 = y1.max(p.y);
         }
         let clamp = |v: f64, n: u32| v.clamp(0.0, f64::from(n)) as u32;
         let rect = [
@@ -170,10 +157,66 @@ impl CameraBasis {
         rect
     }
 
+    /// Where `point` (world units) appears in the image, in pixels with pixel (x, y)'s
+    /// centre at (x, y); `None` unless it is in front of the eye.
+    pub fn project(&self, point: DVec3) -> Option<glam::DVec2> {
+        let v = point - self.eye;
+        let z = v.dot(self.forward);
+        if z <= 1e-6 * v.length().max(1.0) {
+            return None;
+        }
+        // Inverse of ray_direction: dir ∝ forward + right·ndc_x − up·ndc_y.
+        let ndc_x = v.dot(self.right) / self.right.length_squared() / z;
+        let ndc_y = -v.dot(self.up) / self.up.length_squared() / z;
+        Some(glam::DVec2::new(
+            (ndc_x + 1.0) * 0.5 * f64::from(self.width) - 0.5,
+            (ndc_y + 1.0) * 0.5 * f64::from(self.height) - 0.5,
+        ))
+    }
+
+    /// The octants of the image's ray directions (bit k: octant k, whose directions are
+    /// negative along axis a where bit a of k is set), counting both signs of an axis where
+    /// some ray's component is within rounding of zero. A component is affine in the
+    /// pixel position, so its extremes are at the corner pixels.
+    pub fn ray_octants(&self) -> u8 {
+        let corners = [0, self.width - 1]
+            .into_iter()
+            .flat_map(|x| [0, self.height - 1].map(|y| self.ray_direction(x, y)));
+        let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+        for d in corners {
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+        // Far above single-precision rounding of the kernel's unit directions.
+        let tolerance = 1e-4;
+        (0..8u8)
+            .filter(|&octant| {
+                (0..3).all(|a| {
+                    if octant & (1 << a) != 0 {
+                        lo[a] < tolerance
+                    } else {
+                        hi[a] > -tolerance
+                    }
+                })
+            })
+            .fold(0, |mask, octant| mask | 1 << octant)
+    }
+
     /// The unit direction of the ray through pixel (x, y), row 0 at the top.
     pub fn ray_direction(&self, x: u32, y: u32) -> DVec3 {
         let ndc_x = (f64::from(x) + 0.5) / f64::from(self.width) * 2.0 - 1.0;
         let ndc_y = (f64::from(y) + 0.5) / f64::from(self.height) * 2.0 - 1.0;
         (self.forward + self.right * ndc_x - self.up * ndc_y).normalize()
     }
+}
+
+/// The 8 corners of the box [lo, hi]; corner n takes hi on axis a where bit a of n is set.
+pub(crate) fn box_corners(lo: DVec3, hi: DVec3) -> [DVec3; 8] {
+    std::array::from_fn(|n| {
+        DVec3::new(
+            if n & 1 == 1 { hi.x } else { lo.x },
+            if n & 2 == 2 { hi.y } else { lo.y },
+            if n & 4 == 4 { hi.z } else { lo.z },
+        )
+    })
 }

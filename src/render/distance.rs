@@ -2,6 +2,10 @@
 //! each macrocell's chessboard distance (in macrocells) to the nearest macrocell whose range
 //! holds the iso value, computed on the host, and each cell's chessboard distance (in
 //! cells) to the nearest candidate cell, built on the GPU by `glsl/distance.comp` from it.
+//! Where the device allows, the per-cell map has one section per octant of ray directions,
+//! counting only the candidates a ray of that octant can reach (each at least the plain
+//! distance, often far more just past a surface); sections are built when a frame first
+//! has rays in their octant.
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::Arc;
@@ -11,7 +15,7 @@ use gpu_allocator::MemoryLocation;
 
 use crate::error::Result;
 use crate::shaders;
-use crate::vk::buffer::{record_barrier, Buffer};
+use crate::vk::buffer::{record_barrier, record_copy_range, Buffer};
 use crate::vk::context::Device;
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
 
@@ -22,12 +26,20 @@ const BINDINGS: [Binding; 5] = [
     Binding::Storage,
     Binding::Storage,
 ];
-const PUSH_BYTES: u32 = 64;
+const PUSH_BYTES: u32 = 96;
+/// Octant maps: one section per octant of ray directions (bit a set: negative along a).
+pub(crate) const OCTANTS: u32 = 8;
 /// The cap R of the per-cell transforms, in cells: leaps reach at least this far from
 /// candidates where the macrocell bound is smaller.
 pub(crate) const CELL_CAP: u32 = 8;
 /// Distances are stored in bytes; larger ones are clamped (still a lower bound).
 const MAX_DISTANCE: u32 = 255;
+/// Per-cell maps up to this size are read back after each build, for the host to cull
+/// pixel blocks by the candidate cells themselves (Bucky's map is 76 KiB).
+const READBACK_BYTES: u64 = 1 << 20;
+/// More candidate boxes than this cost the host more per frame than finer culling saves:
+/// it then culls by macrocells.
+const MAX_CANDIDATE_BOXES: usize = 1 << 14;
 
 /// The build kernel's layout and its variants (range format × where candidates come from).
 pub(crate) struct DistanceKernels {
@@ -72,6 +84,8 @@ struct CellMaps {
     scratch: Buffer,
     /// Stage inputs and outputs: [0] reads result, writes scratch; [1] the reverse.
     sets: [DescriptorSet; 2],
+    /// Host-visible copy of `result`, for small maps.
+    readback: Option<Buffer>,
 }
 
 /// One volume's distance maps.
@@ -82,10 +96,17 @@ pub(crate) struct DistanceMap {
     cell_dims: [u32; 3],
     macro_dims: [u32; 3],
     macro_size: u32,
-    /// The iso value (GPU units, as bits) the maps hold, if built.
+    /// Sections of the per-cell map: 1 (all directions) or `OCTANTS`.
+    sections: u32,
+    /// The iso value (GPU units, as bits) the macrocell level holds, if written.
     built_for: Option<u32>,
-    /// GPU time of the last build of the per-cell map.
+    /// The per-cell sections built for it (bit k: section k).
+    built_sections: u8,
+    /// GPU time of the per-cell builds for the current iso value, all sections together.
     pub build_time: Option<std::time::Duration>,
+    /// The candidate cells of the built map as boxes (voxel-index corners), for small maps
+    /// with few enough of them.
+    candidates: Option<Vec<[[u32; 3]; 2]>>,
 }
 
 impl DistanceMap {
@@ -98,7 +119,8 @@ impl DistanceMap {
     }
 
     /// Allocates the maps; the per-cell level only when `with_cells` (it fits the device's
-    /// storage-buffer range). `ranges` and `volume` are what the build reads.
+    /// storage-buffer range), with `sections` sections (1, or `OCTANTS` for octant maps).
+    /// `ranges` and `volume` are what the build reads.
     #[allow(clippy::too_many_arguments)] // the volume's resources and its grid
     pub fn new(
         device: &Arc<Device>,
@@ -109,6 +131,7 @@ impl DistanceMap {
         macro_dims: [u32; 3],
         macro_size: u32,
         with_cells: bool,
+        sections: u32,
     ) -> Result<Self> {
         let macro_count = macro_dims.iter().map(|&d| u64::from(d)).product::<u64>();
         let (cell_bytes, macro_bytes) = Self::sizes(cell_dims, macro_count);
@@ -120,17 +143,17 @@ impl DistanceMap {
             MemoryLocation::CpuToGpu,
         )?;
         let cells = if with_cells {
-            let map = |name: &str| {
+            let map = |name: &str, bytes: u64| {
                 Buffer::new(
                     device,
                     name,
-                    cell_bytes,
-                    // Copied out only by the tests.
+                    bytes,
                     vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
                     MemoryLocation::GpuOnly,
                 )
             };
-            let (result, scratch) = (map("cell distances")?, map("cell distance scratch")?);
+            let result = map("cell distances", cell_bytes * u64::from(sections))?;
+            let scratch = map("cell distance scratch", cell_bytes)?;
             let sets = [
                 DescriptorSet::new(device, &kernels.layout)?,
                 DescriptorSet::new(device, &kernels.layout)?,
@@ -144,10 +167,22 @@ impl DistanceMap {
                     (4, Resource::Buffer(dst)),
                 ]);
             }
+            let readback = (cell_bytes <= READBACK_BYTES)
+                .then(|| {
+                    Buffer::new(
+                        device,
+                        "cell distance readback",
+                        cell_bytes,
+                        vk::BufferUsageFlags::TRANSFER_DST,
+                        MemoryLocation::GpuToCpu,
+                    )
+                })
+                .transpose()?;
             Some(CellMaps {
                 result,
                 scratch,
                 sets,
+                readback,
             })
         } else {
             None
@@ -158,8 +193,11 @@ impl DistanceMap {
             cell_dims,
             macro_dims,
             macro_size,
+            sections: if with_cells { sections } else { 1 },
             built_for: None,
+            built_sections: 0,
             build_time: None,
+            candidates: None,
         })
     }
 
@@ -176,33 +214,75 @@ impl DistanceMap {
             .map_or(&self.macro_distance, |c| &c.result)
     }
 
-    /// Bytes on the device.
+    /// Bytes on the device (the host-visible readback included).
     pub fn bytes(&self) -> u64 {
         self.macro_distance.size()
-            + self
-                .cells
-                .as_ref()
-                .map_or(0, |c| c.result.size() + c.scratch.size())
+            + self.cells.as_ref().map_or(0, |c| {
+                c.result.size() + c.scratch.size() + c.readback.as_ref().map_or(0, Buffer::size)
+            })
     }
 
-    /// Whether the maps hold `iso_gpu`.
-    pub fn is_built_for(&self, iso_gpu: f32) -> bool {
+    /// The candidate cells (distance 0) of the map built for `iso_gpu`, merged into boxes
+    /// of voxel-index corners, when the host keeps them (small maps).
+    pub fn candidate_boxes(&self, iso_gpu: f32) -> Option<&[[[u32; 3]; 2]]> {
+        self.candidates
+            .as_deref()
+            .filter(|_| self.built_for == Some(iso_gpu.to_bits()))
+    }
+
+    /// Words of one section of the per-cell map when it has octant sections (the kernel's
+    /// stride between them), else 0.
+    pub fn section_words(&self) -> u32 {
+        if self.sections == OCTANTS {
+            let [cx, cy, cz] = self.cell_dims;
+            cx.div_ceil(4) * cy * cz
+        } else {
+            0
+        }
+    }
+
+    /// The sections a frame whose rays lie in `octants` (bit k: octant k) reads.
+    pub fn sections_for(&self, octants: u8) -> u8 {
+        if self.sections == OCTANTS {
+            octants
+        } else {
+            1
+        }
+    }
+
+    /// Whether the maps hold `iso_gpu` in all of `sections`.
+    pub fn is_built_for(&self, iso_gpu: f32, sections: u8) -> bool {
+        self.built_for == Some(iso_gpu.to_bits()) && self.built_sections & sections == sections
+    }
+
+    /// The per-cell sections built for the current iso value (bit k: section k).
+    pub fn built_sections(&self) -> u8 {
+        self.built_sections
+    }
+
+    /// Whether the macrocell level holds `iso_gpu` (the per-cell sections may not yet).
+    pub fn holds_iso(&self, iso_gpu: f32) -> bool {
         self.built_for == Some(iso_gpu.to_bits())
     }
 
-    /// Writes the macrocell map for `active` (one flag per macrocell, x fastest). No
-    /// pending work may read it. The maps hold no iso value until `mark_built`.
-    pub fn write_macro_level(&mut self, active: &[bool]) {
-        self.built_for = None;
+    /// Writes the macrocell map for `active` (one flag per macrocell, x fastest) for
+    /// `iso_gpu`, dropping every per-cell section. No pending work may read them.
+    pub fn write_macro_level(&mut self, active: &[bool], iso_gpu: f32) {
+        self.built_for = Some(iso_gpu.to_bits());
+        self.built_sections = 0;
+        self.build_time = None;
+        self.candidates = None;
         let distances = chessboard_distances(active, self.macro_dims);
         let bytes: Vec<u8> = distances.iter().flat_map(|d| d.to_ne_bytes()).collect();
         self.macro_distance.write(&bytes);
     }
 
-    /// Records the per-cell build for `iso_gpu` (after `write_macro_level`; `bounds16` as
-    /// `params::iso_16bit_bounds` gives them for packed ranges), ending with
-    /// a barrier that makes the map visible to later compute reads. Nothing to record
-    /// without the per-cell level.
+    /// Records the per-cell build of `sections` (bit k: section k) for `iso_gpu` (after
+    /// `write_macro_level`; `bounds16` as `params::iso_16bit_bounds` gives them for packed
+    /// ranges), ending with a barrier that makes the map visible to later compute reads,
+    /// and, for small maps without candidate boxes yet, a copy of one section for the host.
+    /// Nothing to record without the per-cell level.
+    #[allow(clippy::too_many_arguments)] // the build's inputs, each a different kind
     pub fn record_cell_build(
         &self,
         device: &Arc<Device>,
@@ -211,6 +291,7 @@ impl DistanceMap {
         (packed16, cell_ranges): (bool, bool),
         iso_gpu: f32,
         bounds16: [f32; 2],
+        sections: u8,
     ) -> Result<()> {
         let Some(cells) = &self.cells else {
             return Ok(());
@@ -219,54 +300,213 @@ impl DistanceMap {
         let stages = &kernels.pipelines[&(packed16, cell_ranges)];
         let [cx, cy, cz] = self.cell_dims;
         let words_per_row = cx.div_ceil(4);
+        let section_words = words_per_row * cy * cz;
         let [mx, my, mz] = self.macro_dims;
-        // Even stages write `scratch`, odd ones `result`: the last (z) leaves it in `result`.
-        for stage in 0..4u32 {
-            let set = &cells.sets[usize::from(stage % 2 == 1)];
-            let dst = if stage % 2 == 0 {
-                &cells.scratch
-            } else {
-                &cells.result
+        let mut first = None;
+        for section in (0..self.sections).filter(|k| sections & (1 << k) != 0) {
+            first.get_or_insert(section);
+            // Octant k moves backwards along axis a when bit a of k is set.
+            let side = |axis: u32| match (self.sections == OCTANTS, section & (1 << axis) != 0) {
+                (false, _) => 0i32,
+                (true, false) => 1,
+                (true, true) => -1,
             };
-            let mut push = Vec::with_capacity(PUSH_BYTES as usize);
-            for word in [cx, cy, cz, words_per_row, mx, my, mz, self.macro_size] {
-                push.extend_from_slice(&word.to_ne_bytes());
+            let base = section * section_words;
+            // Even stages write `scratch`, odd ones this section of `result`, the last (z)
+            // included.
+            for stage in 0..4u32 {
+                let set = &cells.sets[usize::from(stage % 2 == 1)];
+                let (dst, src_base, dst_base) = if stage % 2 == 0 {
+                    (&cells.scratch, base, 0)
+                } else {
+                    (&cells.result, 0, base)
+                };
+                let mut push = Vec::with_capacity(PUSH_BYTES as usize);
+                for word in [cx, cy, cz, words_per_row, mx, my, mz, self.macro_size] {
+                    push.extend_from_slice(&word.to_ne_bytes());
+                }
+                for value in [iso_gpu, bounds16[0], bounds16[1], 0.0] {
+                    push.extend_from_slice(&value.to_ne_bytes());
+                }
+                for word in [CELL_CAP.max(self.macro_size), 0, 0, 0] {
+                    push.extend_from_slice(&word.to_ne_bytes());
+                }
+                for word in [side(0), side(1), side(2), 0] {
+                    push.extend_from_slice(&word.to_ne_bytes());
+                }
+                for word in [src_base, dst_base, 0, 0] {
+                    push.extend_from_slice(&word.to_ne_bytes());
+                }
+                stages[stage as usize].record_dispatch(
+                    cmd,
+                    &kernels.layout,
+                    set,
+                    &push,
+                    [words_per_row.div_ceil(4), cy.div_ceil(4), cz.div_ceil(4)],
+                );
+                record_barrier(
+                    device,
+                    cmd,
+                    dst,
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_WRITE,
+                    ),
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                    ),
+                );
             }
-            for value in [iso_gpu, bounds16[0], bounds16[1], 0.0] {
-                push.extend_from_slice(&value.to_ne_bytes());
-            }
-            for word in [CELL_CAP.max(self.macro_size), 0, 0, 0] {
-                push.extend_from_slice(&word.to_ne_bytes());
-            }
-            stages[stage as usize].record_dispatch(
-                cmd,
-                &kernels.layout,
-                set,
-                &push,
-                [words_per_row.div_ceil(4), cy.div_ceil(4), cz.div_ceil(4)],
-            );
+        }
+        // Candidates (distance 0) are the same in every section: copy the first built.
+        if let (Some(readback), Some(section), None) = (&cells.readback, first, &self.candidates) {
             record_barrier(
                 device,
                 cmd,
-                dst,
+                &cells.result,
                 (
                     vk::PipelineStageFlags::COMPUTE_SHADER,
                     vk::AccessFlags::SHADER_WRITE,
                 ),
                 (
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_READ,
                 ),
+            );
+            let offset = u64::from(section * section_words) * 4;
+            record_copy_range(
+                device,
+                cmd,
+                &cells.result,
+                offset,
+                readback,
+                readback.size(),
+            );
+            record_barrier(
+                device,
+                cmd,
+                readback,
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                ),
+                (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
             );
         }
         Ok(())
     }
 
-    /// Marks the maps as holding `iso_gpu`, built in `build_time`.
-    pub fn mark_built(&mut self, iso_gpu: f32, build_time: Option<std::time::Duration>) {
-        self.built_for = Some(iso_gpu.to_bits());
-        self.build_time = build_time;
+    /// Marks `sections` as built for the current iso value in `build_time` (their
+    /// submission has completed: a readback recorded with them is read here).
+    pub fn mark_built(&mut self, sections: u8, build_time: Option<std::time::Duration>) {
+        if self.cells.is_none() {
+            self.built_sections = u8::MAX;
+            return;
+        }
+        self.built_sections |= sections;
+        if let Some(time) = build_time {
+            self.build_time = Some(self.build_time.unwrap_or_default() + time);
+        }
+        if self.candidates.is_none() {
+            self.candidates = self
+                .cells
+                .as_ref()
+                .and_then(|c| c.readback.as_ref())
+                .and_then(|readback| candidate_boxes(readback.mapped(), self.cell_dims));
+        }
     }
+}
+
+/// Exact chessboard distance from each cell of a `dims` grid to the nearest `active` cell
+/// in octant `octant` from it (bit a set: at lower or equal coordinate along axis a, else
+/// higher or equal), clamped to `MAX_DISTANCE`: the truth the octant sections are tested
+/// against. A step towards such a cell along every axis where it differs brings it one
+/// closer, so an inactive cell is one more than the nearest of its 7 forward neighbours.
+#[cfg(test)]
+pub(crate) fn octant_distances(active: &[bool], dims: [u32; 3], octant: u32) -> Vec<u32> {
+    let [nx, ny, nz] = dims.map(|d| d as i64);
+    let step = [0, 1, 2].map(|a| if octant & (1 << a) != 0 { -1i64 } else { 1 });
+    // Visit cells so that forward neighbours come first.
+    let order = |n: i64, s: i64| -> Vec<i64> {
+        if s > 0 {
+            (0..n).rev().collect()
+        } else {
+            (0..n).collect()
+        }
+    };
+    let index = |x: i64, y: i64, z: i64| (x + nx * (y + ny * z)) as usize;
+    let mut distance = vec![MAX_DISTANCE; active.len()];
+    for z in order(nz, step[2]) {
+        for y in order(ny, step[1]) {
+            for x in order(nx, step[0]) {
+                let i = index(x, y, z);
+                if active[i] {
+                    distance[i] = 0;
+                    continue;
+                }
+                let mut best = MAX_DISTANCE;
+                for k in 1..8 {
+                    let (a, b, c) = (
+                        x + step[0] * (k & 1),
+                        y + step[1] * ((k >> 1) & 1),
+                        z + step[2] * ((k >> 2) & 1),
+                    );
+                    if (0..nx).contains(&a) && (0..ny).contains(&b) && (0..nz).contains(&c) {
+                        best = best.min(distance[index(a, b, c)]);
+                    }
+                }
+                distance[i] = (best + 1).min(MAX_DISTANCE);
+            }
+        }
+    }
+    distance
+}
+
+/// The cells at distance 0 of a per-cell map (`map`: bytes, rows of whole words), merged
+/// into boxes (voxel-index corners): runs along x, then runs of equal runs along y.
+/// `None` when there are more than `MAX_CANDIDATE_BOXES`.
+fn candidate_boxes(map: &[u8], cell_dims: [u32; 3]) -> Option<Vec<[[u32; 3]; 2]>> {
+    let [cx, cy, cz] = cell_dims;
+    let row_bytes = 4 * cx.div_ceil(4) as usize;
+    let mut boxes: Vec<[[u32; 3]; 2]> = Vec::new();
+    // Runs (x0, x1) of the previous row, with the box each extends.
+    let mut open: HashMap<(u32, u32), usize> = HashMap::new();
+    let mut next_open = HashMap::new();
+    for z in 0..cz {
+        open.clear();
+        for y in 0..cy {
+            let row = &map[row_bytes * (y + cy * z) as usize..][..cx as usize];
+            next_open.clear();
+            let mut x = 0;
+            while x < cx {
+                if row[x as usize] != 0 {
+                    x += 1;
+                    continue;
+                }
+                let x0 = x;
+                while x < cx && row[x as usize] == 0 {
+                    x += 1;
+                }
+                let index = match open.get(&(x0, x)) {
+                    Some(&index) => {
+                        boxes[index][1][1] = y + 1;
+                        index
+                    }
+                    None => {
+                        if boxes.len() == MAX_CANDIDATE_BOXES {
+                            return None;
+                        }
+                        boxes.push([[x0, y, z], [x, y + 1, z + 1]]);
+                        boxes.len() - 1
+                    }
+                };
+                next_open.insert((x0, x), index);
+            }
+            std::mem::swap(&mut open, &mut next_open);
+        }
+    }
+    Some(boxes)
 }
 
 /// Exact chessboard distance from each cell of a `dims` grid to the nearest `active` one
@@ -347,5 +587,78 @@ mod tests {
         assert!(chessboard_distances(&vec![false; n], dims)
             .iter()
             .all(|&d| d == MAX_DISTANCE));
+    }
+
+    #[test]
+    fn candidate_boxes_cover_exactly_the_zero_cells() {
+        let dims = [7u32, 5, 4];
+        let row_bytes = 4 * dims[0].div_ceil(4) as usize;
+        let mut map = vec![9u8; row_bytes * 5 * 4];
+        let mut zero = vec![false; 7 * 5 * 4];
+        let mut state = 12345u32;
+        for z in 0..4 {
+            for y in 0..5 {
+                for x in 0..7 {
+                    state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+                    // Rows that repeat along y (mergeable) and random ones.
+                    let on = if z < 2 {
+                        (2..5).contains(&x)
+                    } else {
+                        state >> 30 == 0
+                    };
+                    if on {
+                        map[row_bytes * (y + 5 * z) + x] = 0;
+                        zero[x + 7 * (y + 5 * z)] = true;
+                    }
+                }
+            }
+        }
+        // Padding bytes past the row end are never candidates.
+        map[row_bytes - 1] = 0;
+        let boxes = candidate_boxes(&map, dims).unwrap();
+        let mut covered = vec![0u32; zero.len()];
+        for [lo, hi] in &boxes {
+            for z in lo[2]..hi[2] {
+                for y in lo[1]..hi[1] {
+                    for x in lo[0]..hi[0] {
+                        covered[(x + 7 * (y + 5 * z)) as usize] += 1;
+                    }
+                }
+            }
+        }
+        for (i, (&c, &z)) in covered.iter().zip(&zero).enumerate() {
+            assert_eq!(c, u32::from(z), "cell {i}");
+        }
+        // The two repeated slices merge into one box each.
+        assert_eq!(boxes.iter().filter(|b| b[0][2] < 2).count(), 2);
+    }
+
+    #[test]
+    fn octant_distances_match_brute_force() {
+        let dims = [7, 5, 6];
+        let n = 7 * 5 * 6;
+        let active: Vec<bool> = (0..n).map(|i| (i * 37 + 11) % 53 == 0).collect();
+        let cell = |i: usize| [i % 7, (i / 7) % 5, i / 35].map(|c| c as i64);
+        for octant in 0..OCTANTS {
+            let sign = [0, 1, 2].map(|a| if octant & (1 << a) != 0 { -1 } else { 1 });
+            let fast = octant_distances(&active, dims, octant);
+            for (i, &d) in fast.iter().enumerate() {
+                let p = cell(i);
+                let brute = (0..n)
+                    .filter(|&j| active[j])
+                    .map(cell)
+                    .filter(|c| (0..3).all(|a| (c[a] - p[a]) * sign[a] >= 0))
+                    .map(|c| (0..3).map(|a| (c[a] - p[a]).abs()).max().unwrap() as u32)
+                    .min()
+                    .unwrap_or(MAX_DISTANCE);
+                assert_eq!(d, brute, "octant {octant} cell {i}");
+            }
+        }
+        // An octant distance is never below the plain one.
+        let plain = chessboard_distances(&active, dims);
+        for octant in 0..OCTANTS {
+            let fast = octant_distances(&active, dims, octant);
+            assert!(fast.iter().zip(&plain).all(|(o, p)| o >= p));
+        }
     }
 }

@@ -1,6 +1,7 @@
 //! Rendering: camera, settings, the renderer and its frames.
 
 pub mod camera;
+pub(crate) mod cull;
 pub(crate) mod distance;
 pub mod frame;
 pub(crate) mod params;

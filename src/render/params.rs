@@ -36,6 +36,8 @@ pub(crate) struct VolumeLayout {
     pub macro_dims: [u32; 3],
     /// Cells per macrocell edge.
     pub macro_size: u32,
+    /// Words per octant section of the per-cell distance map, 0 with one section.
+    pub distance_section_words: u32,
 }
 
 /// `rect` is the dispatched pixel rectangle `[x0, y0, x1, y1)`; `traced` the box the rays
@@ -83,7 +85,12 @@ pub(crate) fn encode(
             i(v.macro_dims[2]),
             i(v.macro_size),
         ])
-        .ivec4([i(rect[2]), i(rect[3]), i(tiles), 0])
+        .ivec4([
+            i(rect[2]),
+            i(rect[3]),
+            i(tiles),
+            i(v.distance_section_words),
+        ])
         .vec4([
             traced[0][0] as f32,
             traced[0][1] as f32,

@@ -8,7 +8,8 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use super::camera::Camera;
-use super::distance::{DistanceKernels, DistanceMap};
+use super::cull::{BlockMask, BLOCK};
+use super::distance::{DistanceKernels, DistanceMap, OCTANTS};
 use super::frame::{Frame, FrameCounters};
 use super::params::{self, VolumeLayout, PARAMS_BYTES};
 use super::settings::{RangeTest, RenderSettings};
@@ -47,11 +48,11 @@ const RAYCAST_BINDINGS: [Binding; 9] = [
     Binding::Storage,
     Binding::Storage,
 ];
+/// Most device memory the octant sections of a per-cell distance map may take (8 bytes
+/// per cell: Bonsai's 255³ cells need 133 MB).
+const OCTANT_MAP_BUDGET: u64 = 256 << 20;
 /// Workgroups per row of a tiled dispatch (under every device's maxComputeWorkGroupCount.x).
 const TILES_PER_ROW: u32 = 4096;
-/// The pixel block one SIMD group of 8 invocations traces in a tiled dispatch (the kernel
-/// maps each group of 8 to a 4×2 block): the unit of per-tile culling.
-const BLOCK: [u32; 2] = [4, 2];
 const RANGES_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
 
 /// What set_volume built on the GPU, for the record.
@@ -191,6 +192,7 @@ pub struct Renderer {
     timeout: Duration,
     macrocell_cells: Option<u32>,
     cell_ranges_wanted: bool,
+    octant_maps_wanted: bool,
     ctx: Context,
 }
 
@@ -290,6 +292,7 @@ impl Renderer {
             timeout: DEFAULT_TIMEOUT,
             macrocell_cells: None,
             cell_ranges_wanted: true,
+            octant_maps_wanted: true,
             ctx: ctx.clone(),
         })
     }
@@ -517,6 +520,14 @@ impl Renderer {
         if !distance_cells {
             log::info!("per-cell distances ({distance_cell_bytes} bytes) exceed maxStorageBufferRange ({max_range}): cells take their macrocell's bound");
         }
+        // Octant sections where all of them fit one binding and the memory budget.
+        let octant_bytes = u64::from(OCTANTS) * distance_cell_bytes;
+        let sections =
+            if self.octant_maps_wanted && octant_bytes <= max_range.min(OCTANT_MAP_BUDGET) {
+                OCTANTS
+            } else {
+                1
+            };
         let distance = DistanceMap::new(
             &device,
             &self.distance_kernels,
@@ -526,6 +537,7 @@ impl Renderer {
             macro_dims,
             macro_size,
             distance_cells,
+            sections,
         )?;
         let stats = VolumeStats {
             image_bytes,
@@ -543,6 +555,7 @@ impl Renderer {
             encoding,
             macro_dims,
             macro_size,
+            distance_section_words: distance.section_words(),
         };
         self.volume = Some(GpuVolume {
             image,
@@ -564,6 +577,15 @@ impl Renderer {
     /// bound and tests cells of active macrocells by their corners.
     pub fn set_cell_ranges(&mut self, wanted: bool) {
         self.cell_ranges_wanted = wanted;
+    }
+
+    /// Whether the next `set_volume` gives the per-cell distance map one section per octant
+    /// of ray directions (default true; left out anyway when the 8 sections would exceed
+    /// `maxStorageBufferRange` or 256 MiB). Each section counts only the candidate cells a
+    /// ray of its octant can reach, so rays leap further; a section is built the first time
+    /// a frame has rays in its octant.
+    pub fn set_octant_maps(&mut self, wanted: bool) {
+        self.octant_maps_wanted = wanted;
     }
 
     /// Cells per macrocell edge for the next `set_volume`; `None` lets the renderer choose
@@ -687,6 +709,10 @@ impl Renderer {
     fn plan(&mut self, camera: &Camera, settings: &RenderSettings, clip: bool) -> Result<Plan> {
         settings.validate()?;
         let basis = camera.basis(settings.width, settings.height)?;
+        if settings.skipping {
+            // Before the culling, which may use the map's candidate cells.
+            self.ensure_distance(settings.iso, basis.ray_octants())?;
+        }
         let layout = self
             .volume
             .as_ref()
@@ -773,9 +799,6 @@ impl Renderer {
     /// Renders one frame and reads it back.
     pub fn render(&mut self, camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
         let plan = self.plan(camera, settings, true)?;
-        if settings.skipping {
-            self.ensure_distance(settings.iso)?;
-        }
         self.ensure_targets(settings.width, settings.height)?;
         self.commands.wait(self.timeout)?;
         if self.descriptors_dirty {
@@ -995,9 +1018,6 @@ impl Renderer {
             ));
         }
         let plan = self.plan(camera, settings, false)?;
-        if settings.skipping {
-            self.ensure_distance(settings.iso)?;
-        }
         let Some(volume) = &self.volume else {
             return Err(invalid("renderer", "no volume: call set_volume first"));
         };
@@ -1044,24 +1064,28 @@ impl Renderer {
     }
 
     /// Builds the skipping distance maps for `iso` unless they hold it already: the
-    /// macrocell level on the host, the per-cell level on the GPU (its own submission,
-    /// waited for).
-    fn ensure_distance(&mut self, iso: f32) -> Result<()> {
+    /// macrocell level on the host, and on the GPU the per-cell sections a frame with rays
+    /// in `octants` reads (its own submission, waited for).
+    fn ensure_distance(&mut self, iso: f32, octants: u8) -> Result<()> {
         let Some(volume) = self.volume.as_mut() else {
             return Ok(());
         };
         let iso_gpu = volume.layout.encoding.to_gpu(f64::from(iso));
-        if volume.distance.is_built_for(iso_gpu) {
+        let sections = volume.distance.sections_for(octants);
+        if volume.distance.is_built_for(iso_gpu, sections) {
             return Ok(());
         }
         // An earlier frame may still read the maps.
         self.commands.wait(self.timeout)?;
-        let active = macrocells_holding(volume, iso);
-        volume.distance.write_macro_level(&active);
+        if !volume.distance.holds_iso(iso_gpu) {
+            let active = macrocells_holding(volume, iso);
+            volume.distance.write_macro_level(&active, iso_gpu);
+        }
         if !volume.distance.has_cells() {
-            volume.distance.mark_built(iso_gpu, None);
+            volume.distance.mark_built(sections, None);
             return Ok(());
         }
+        let missing = sections & !volume.distance.built_sections();
         let device = self.ctx.device.clone();
         let cmd = self.commands.begin()?;
         if let Some(timer) = &self.timer {
@@ -1074,13 +1098,14 @@ impl Renderer {
             (volume.packed16, volume.cell_level),
             iso_gpu,
             params::iso_16bit_bounds(iso_gpu),
+            missing,
         )?;
         if let Some(timer) = &self.timer {
             timer.record_end(cmd);
         }
         self.commands.submit_and_wait(self.timeout)?;
         let build_time = self.timer.as_ref().map(|t| t.read()).transpose()?;
-        volume.distance.mark_built(iso_gpu, build_time);
+        volume.distance.mark_built(missing, build_time);
         Ok(())
     }
 
@@ -1106,8 +1131,9 @@ impl Renderer {
         })
     }
 
-    /// The 4×2 pixel blocks of the image that can see an active macrocell, as packed
-    /// `x | y << 16` block coordinates; `None` when culling would not pay (a macrocell is
+    /// The 4×2 pixel blocks of the image that can see a candidate cell (or, for volumes
+    /// whose candidates the host does not keep, an active macrocell), as packed
+    /// `x | y << 16` block coordinates; `None` when culling would not pay (a box is
     /// beside or behind the eye, nothing is culled, or the workgroup is not a whole number
     /// of SIMD groups of 8 that the kernel maps to blocks).
     fn active_tiles(
@@ -1127,34 +1153,22 @@ impl Renderer {
         {
             return None;
         }
-        let [bw, bh] = BLOCK;
-        let (tw, th) = (settings.width.div_ceil(bw), settings.height.div_ceil(bh));
-        if tw > 0xffff || th > 0xffff {
-            return None;
-        }
+        let mut mask = BlockMask::new(settings.width, settings.height)?;
         let spacing = glam::DVec3::from(volume.layout.spacing.map(f64::from));
         let world = |c: [u32; 3]| glam::DVec3::from(c.map(f64::from)) * spacing;
-        let full = [0, 0, settings.width, settings.height];
-        let mut mask = vec![false; (tw * th) as usize];
-        for &[lo, hi] in active {
-            let rect = basis.box_rectangle(world(lo), world(hi));
-            if rect == full {
+        // The candidate cells themselves where the map kept them (small volumes), else
+        // the active macrocells.
+        let iso_gpu = volume.layout.encoding.to_gpu(f64::from(settings.iso));
+        let boxes = match volume.distance.candidate_boxes(iso_gpu) {
+            Some(boxes) => boxes,
+            None => active,
+        };
+        for &[lo, hi] in boxes {
+            if !mask.mark_box(basis, world(lo), world(hi)) {
                 return None;
             }
-            if rect[0] >= rect[2] || rect[1] >= rect[3] {
-                continue;
-            }
-            for ty in rect[1] / bh..=(rect[3] - 1) / bh {
-                let row = (ty * tw) as usize;
-                mask[row + (rect[0] / bw) as usize..=row + ((rect[2] - 1) / bw) as usize]
-                    .fill(true);
-            }
         }
-        let tiles: Vec<u32> = (0..tw * th)
-            .filter(|&t| mask[t as usize])
-            .map(|t| (t % tw) | ((t / tw) << 16))
-            .collect();
-        (tiles.len() < mask.len()).then_some(tiles)
+        mask.into_tiles()
     }
 
     fn write_descriptors(&mut self) {
@@ -1242,12 +1256,13 @@ fn macrocells_holding(volume: &GpuVolume, iso: f32) -> Vec<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::distance::{chessboard_distances, CELL_CAP};
+    use crate::render::distance::{chessboard_distances, octant_distances, CELL_CAP};
     use crate::{Builtin, ContextOptions};
 
     impl Renderer {
-        /// The per-cell distance map as the GPU built it, one byte per cell, x fastest.
-        fn cell_distances(&mut self) -> Vec<u8> {
+        /// The per-cell distance map as the GPU built it: per section, one byte per cell,
+        /// x fastest.
+        fn cell_distances(&mut self) -> Vec<Vec<u8>> {
             let volume = self.volume.as_ref().expect("a volume");
             let source = volume.distance.cell_buffer();
             let readback = Buffer::new(
@@ -1287,14 +1302,19 @@ mod tests {
             self.commands.submit_and_wait(self.timeout).unwrap();
             let [cx, cy, cz] = volume.layout.dims.map(|d| (d - 1) as usize);
             let row = cx.div_ceil(4) * 4;
-            let bytes = readback.mapped();
-            let mut cells = Vec::with_capacity(cx * cy * cz);
-            for z in 0..cz {
-                for y in 0..cy {
-                    cells.extend_from_slice(&bytes[row * (y + cy * z)..][..cx]);
-                }
-            }
-            cells
+            let section_bytes = row * cy * cz;
+            readback.mapped()[..source.size() as usize]
+                .chunks_exact(section_bytes)
+                .map(|bytes| {
+                    let mut cells = Vec::with_capacity(cx * cy * cz);
+                    for z in 0..cz {
+                        for y in 0..cy {
+                            cells.extend_from_slice(&bytes[row * (y + cy * z)..][..cx]);
+                        }
+                    }
+                    cells
+                })
+                .collect()
         }
     }
 
@@ -1339,9 +1359,10 @@ mod tests {
         out
     }
 
-    /// The GPU's per-cell map against the exact chessboard distance to the candidates:
-    /// zero exactly at candidates, never above the truth (a leap never skips one), and
-    /// exact up to the cap (no leap shorter than it needs to be).
+    /// The GPU's per-cell map against the exact chessboard distance to the candidates (in
+    /// an octant map's sections, to those in the section's octant): zero exactly at
+    /// candidates, never above the truth (a leap never skips one), and exact up to the cap
+    /// (no leap shorter than it needs to be).
     #[test]
     fn gpu_cell_distances_are_exact_up_to_the_cap_and_never_over() {
         let options = ContextOptions {
@@ -1356,29 +1377,37 @@ mod tests {
             let iso = builtin.default_iso();
             let expected = candidates(&volume, iso);
             let cells = volume.dims.map(|d| d - 1);
-            let truth = chessboard_distances(&expected, cells);
-            for macrocell in [None, Some(8)] {
+            let everywhere = chessboard_distances(&expected, cells);
+            let per_octant: Vec<Vec<u32>> = (0..OCTANTS)
+                .map(|octant| octant_distances(&expected, cells, octant))
+                .collect();
+            for (macrocell, octants) in [(None, true), (Some(8), true), (None, false)] {
                 renderer.set_macrocell_cells(macrocell).unwrap();
+                renderer.set_octant_maps(octants);
                 renderer.set_volume(&volume).unwrap();
-                renderer.ensure_distance(iso).unwrap();
+                // Two octants first, the rest on demand, as frames would ask for them.
+                renderer.ensure_distance(iso, 0b1000_0001).unwrap();
+                renderer.ensure_distance(iso, u8::MAX).unwrap();
                 let size = renderer.volume.as_ref().unwrap().layout.macro_size;
                 let cap = CELL_CAP.max(size);
                 let gpu = renderer.cell_distances();
-                for (i, (&g, &t)) in gpu.iter().zip(&truth).enumerate() {
-                    let g = u32::from(g);
-                    assert_eq!(
-                        g == 0,
-                        expected[i],
-                        "{builtin:?} {macrocell:?} cell {i}: {g}"
-                    );
-                    assert!(
-                        g <= t,
-                        "{builtin:?} {macrocell:?} cell {i}: {g} over the true {t}"
-                    );
-                    assert!(
-                        g >= t.min(cap),
-                        "{builtin:?} {macrocell:?} cell {i}: {g} under min({t}, {cap})"
-                    );
+                assert_eq!(gpu.len(), if octants { OCTANTS as usize } else { 1 });
+                for (section, gpu) in gpu.iter().enumerate() {
+                    let truth = if octants {
+                        &per_octant[section]
+                    } else {
+                        &everywhere
+                    };
+                    let what = format!("{builtin:?} {macrocell:?} section {section}");
+                    for (i, (&g, &t)) in gpu.iter().zip(truth).enumerate() {
+                        let g = u32::from(g);
+                        assert_eq!(g == 0, expected[i], "{what} cell {i}: {g}");
+                        assert!(g <= t, "{what} cell {i}: {g} over the true {t}");
+                        assert!(
+                            g >= t.min(cap),
+                            "{what} cell {i}: {g} under min({t}, {cap})"
+                        );
+                    }
                 }
             }
         }
