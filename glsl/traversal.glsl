@@ -88,7 +88,6 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
     float t_in = t_enter;
     float t_out = t_enter;
     int steps = 2 * (P.dims.x + P.dims.y + P.dims.z) + 2;
-    bool tested = false;  // pos is a candidate whose bracket failed: step past it
     // The octant's section of the distance map (all rays read section 0 of a one-section
     // map): bit a of the octant is set when the ray moves backwards along axis a.
     uint octant = (r.dir.x < 0.0 ? 1u : 0u) | (r.dir.y < 0.0 ? 2u : 0u) | (r.dir.z < 0.0 ? 4u : 0u);
@@ -97,7 +96,12 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
     float side = ONE_SAMPLE_TEST ? sample_hw(r.origin + r.dir * t_enter) - iso_value() : 0.0;
     st.samples += ONE_SAMPLE_TEST ? 1u : 0u;
     for (int round = 0; round < steps; ++round) {
+        // The candidate cell this round stops at, and its segment. Each iteration steps
+        // past its cell even when it is a candidate, so a failed bracket resumes at once.
         bool candidate = false;
+        bool done = false;
+        ivec3 found_cell = ivec3(0);
+        float found_in = t_in, found_out = t_in;
         for (int i = 0; i < steps; ++i) {
             ivec3 cell = ivec3(pos);
             int d = SKIPPING ? cell_distance(cell, section) : 0;
@@ -109,11 +113,10 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
             st.cells_visited += rad == 0.0 ? 1u : 0u;
             st.leaps += rad == 0.0 ? 0u : 1u;
             bool test = SKIPPING && RANGE_TEST != RANGE_ENTRY_EXIT;
-            if (!tested && d == 0 && t_out >= t_in && (test || cell_holds(r, cell, t_in, t_out))) {
-                candidate = true;
-                break;
-            }
-            tested = false;
+            candidate = d == 0 && t_out >= t_in && (test || cell_holds(r, cell, t_in, t_out));
+            found_cell = cell;
+            found_in = t_in;
+            found_out = t_out;
             bvec3 exit_axis = bvec3(argmin_mask(t_next));
             vec3 next = mix(pos, pos + stp, exit_axis);
             if (SKIPPING) {
@@ -134,18 +137,21 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
             }
             pos = next;
             t_in = t_out;
-            if (any(lessThan(pos, vec3(0.0))) || any(greaterThan(pos, hi)) || t_out >= t_leave) {
-                return false;
+            done = any(lessThan(pos, vec3(0.0))) || any(greaterThan(pos, hi)) || t_out >= t_leave;
+            if (candidate || done) {
+                break;
             }
         }
         if (!candidate) {
             return false;
         }
         st.cells_tested += 1u;
-        if (bracket_cell(r, ivec3(pos), t_in, t_out, br, st.samples, side)) {
+        if (bracket_cell(r, found_cell, found_in, found_out, br, st.samples, side)) {
             return true;
         }
-        tested = true;
+        if (done) {
+            return false;
+        }
     }
     return false;
 }

@@ -55,7 +55,7 @@ fn skipping_on_and_off_give_the_same_depth() {
         let volume = builtin.volume();
         renderer.set_cell_ranges(cell_level);
         renderer.set_macrocell_cells(macrocell).unwrap();
-        renderer.set_octant_maps(octants);
+        renderer.set_octant_map_budget(if octants { u64::MAX } else { 0 });
         renderer.set_volume(&volume).unwrap();
         for (name, camera) in cameras(volume.extent()) {
             for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {

@@ -46,6 +46,8 @@ pub struct SweepConfig {
     pub macrocell: Option<u32>,
     /// Workgroup shape of the ray-cast kernel.
     pub workgroup: [u32; 2],
+    /// Most bytes of octant distance-map sections per volume (`Renderer::set_octant_map_budget`).
+    pub octant_budget: u64,
 }
 
 impl SweepConfig {
@@ -70,6 +72,7 @@ impl SweepConfig {
             counters: false,
             macrocell: None,
             workgroup: RenderSettings::default().workgroup,
+            octant_budget: crate::render::OCTANT_MAP_BUDGET,
         }
     }
 
@@ -162,9 +165,12 @@ pub struct Record {
     /// GPU time of the skipping distance map's build for this iso value (skipping runs).
     #[serde(default)]
     pub distance_ms: Option<f64>,
-    /// Bytes of the skipping distance maps (two per-cell byte maps and the macrocell map).
+    /// Bytes of the skipping distance maps (per-cell sections, scratch, macrocell map).
     #[serde(default)]
     pub distance_bytes: u64,
+    /// Sections of the per-cell distance map: 8 octant sections, 1, or 0 (none).
+    #[serde(default)]
+    pub distance_sections: u32,
     /// Counter totals of one extra frame from camera 0, when the sweep asked for counters.
     pub counters: Option<FrameCounters>,
 }
@@ -211,6 +217,7 @@ pub fn run(
     if let Some(cells) = config.macrocell {
         renderer.set_macrocell_cells(Some(cells))?;
     }
+    renderer.set_octant_map_budget(config.octant_budget);
     let info = ctx.info().clone();
     for name in &config.datasets {
         let dataset = datasets::find(name)?;
@@ -320,6 +327,7 @@ pub fn run(
                         macrocell_cells: stats.macrocell_cells,
                         distance_ms: distance_ms.map(|d| d.as_secs_f64() * 1e3),
                         distance_bytes: stats.distance_bytes,
+                        distance_sections: stats.distance_sections,
                         counters,
                     });
                     done += 1;

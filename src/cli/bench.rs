@@ -55,6 +55,10 @@ pub struct BenchArgs {
     /// Cells per macrocell edge (default: chosen per volume).
     #[arg(long)]
     pub macrocell: Option<u32>,
+    /// Most MiB per volume for the octant sections of the skipping distance map (0: one
+    /// map for all ray directions).
+    #[arg(long = "octant-budget-mib", default_value_t = crate::render::OCTANT_MAP_BUDGET >> 20)]
+    pub octant_budget_mib: u64,
     /// Also record cells/samples per frame from the kernel's counters mode.
     #[arg(long)]
     pub counters: bool,
@@ -139,6 +143,7 @@ impl BenchArgs {
         }
         c.counters = self.counters;
         c.macrocell = self.macrocell;
+        c.octant_budget = self.octant_budget_mib.saturating_mul(1 << 20);
         c.workgroup = super::args::parse_pair(&self.workgroup).context("--workgroup")?;
         for &n in &c.bisections {
             RenderSettings {

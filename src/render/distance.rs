@@ -241,6 +241,15 @@ impl DistanceMap {
         }
     }
 
+    /// Sections of the per-cell map (0 without it).
+    pub fn section_count(&self) -> u32 {
+        if self.cells.is_some() {
+            self.sections
+        } else {
+            0
+        }
+    }
+
     /// The sections a frame whose rays lie in `octants` (bit k: octant k) reads.
     pub fn sections_for(&self, octants: u8) -> u8 {
         if self.sections == OCTANTS {

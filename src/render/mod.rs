@@ -11,7 +11,9 @@ pub mod settings;
 
 pub use camera::{Camera, CameraBasis};
 pub use frame::{Frame, FrameCounters};
-pub use renderer::{macrocell_cells_for, HostTarget, Renderer, VolumeStats, MACROCELL_CELLS};
+pub use renderer::{
+    macrocell_cells_for, HostTarget, Renderer, VolumeStats, MACROCELL_CELLS, OCTANT_MAP_BUDGET,
+};
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 
 pub(crate) fn serialize_ms<S: serde::Serializer>(

@@ -48,9 +48,11 @@ const RAYCAST_BINDINGS: [Binding; 9] = [
     Binding::Storage,
     Binding::Storage,
 ];
-/// Most device memory the octant sections of a per-cell distance map may take (8 bytes
-/// per cell: Bonsai's 255³ cells need 133 MB).
-const OCTANT_MAP_BUDGET: u64 = 256 << 20;
+/// Default for the most device memory the octant sections of a per-cell distance map may
+/// take (8 bytes per cell: up to about 128³ cells). Larger maps cost more to build per iso
+/// value than they save per frame on lavapipe (README: Bonsai's 133 MB took 2.3 s for the
+/// bench's octants against 0.48 s for one map, for 10 % shorter frames).
+pub const OCTANT_MAP_BUDGET: u64 = 16 << 20;
 /// Workgroups per row of a tiled dispatch (under every device's maxComputeWorkGroupCount.x).
 const TILES_PER_ROW: u32 = 4096;
 const RANGES_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
@@ -68,8 +70,12 @@ pub struct VolumeStats {
     pub macro_dims: [u32; 3],
     /// Cells per macrocell edge.
     pub macrocell_cells: u32,
-    /// Bytes of the skipping distance maps (per cell, its scratch copy, per macrocell).
+    /// Bytes of the skipping distance maps (per cell, its scratch copy, per macrocell, and
+    /// the host-visible copy of small maps).
     pub distance_bytes: u64,
+    /// Sections of the per-cell distance map: 8 (one per octant of ray directions), 1, or
+    /// 0 without the per-cell map.
+    pub distance_sections: u32,
     /// GPU time of the two min/max kernels (cells and macrocells).
     #[serde(serialize_with = "crate::render::serialize_ms")]
     pub minmax_gpu_time: Option<Duration>,
@@ -192,7 +198,7 @@ pub struct Renderer {
     timeout: Duration,
     macrocell_cells: Option<u32>,
     cell_ranges_wanted: bool,
-    octant_maps_wanted: bool,
+    octant_map_budget: u64,
     ctx: Context,
 }
 
@@ -292,7 +298,7 @@ impl Renderer {
             timeout: DEFAULT_TIMEOUT,
             macrocell_cells: None,
             cell_ranges_wanted: true,
-            octant_maps_wanted: true,
+            octant_map_budget: OCTANT_MAP_BUDGET,
             ctx: ctx.clone(),
         })
     }
@@ -522,12 +528,11 @@ impl Renderer {
         }
         // Octant sections where all of them fit one binding and the memory budget.
         let octant_bytes = u64::from(OCTANTS) * distance_cell_bytes;
-        let sections =
-            if self.octant_maps_wanted && octant_bytes <= max_range.min(OCTANT_MAP_BUDGET) {
-                OCTANTS
-            } else {
-                1
-            };
+        let sections = if octant_bytes <= max_range.min(self.octant_map_budget) {
+            OCTANTS
+        } else {
+            1
+        };
         let distance = DistanceMap::new(
             &device,
             &self.distance_kernels,
@@ -546,6 +551,7 @@ impl Renderer {
             macro_dims,
             macrocell_cells: macro_size,
             distance_bytes: distance.bytes(),
+            distance_sections: distance.section_count(),
             minmax_gpu_time,
             upload_wall_time: started.elapsed(),
         };
@@ -579,13 +585,14 @@ impl Renderer {
         self.cell_ranges_wanted = wanted;
     }
 
-    /// Whether the next `set_volume` gives the per-cell distance map one section per octant
-    /// of ray directions (default true; left out anyway when the 8 sections would exceed
-    /// `maxStorageBufferRange` or 256 MiB). Each section counts only the candidate cells a
-    /// ray of its octant can reach, so rays leap further; a section is built the first time
-    /// a frame has rays in its octant.
-    pub fn set_octant_maps(&mut self, wanted: bool) {
-        self.octant_maps_wanted = wanted;
+    /// The most device memory the next `set_volume` may give the per-cell distance map's
+    /// octant sections (default [`OCTANT_MAP_BUDGET`]; 0: never). With them the map has one
+    /// section per octant of ray directions, counting only the candidate cells a ray of that
+    /// octant can reach, so rays leap further; a section is built the first time a frame
+    /// has rays in its octant. Beyond the budget, or past `maxStorageBufferRange`, the map
+    /// has one section for all directions.
+    pub fn set_octant_map_budget(&mut self, bytes: u64) {
+        self.octant_map_budget = bytes;
     }
 
     /// Cells per macrocell edge for the next `set_volume`; `None` lets the renderer choose
@@ -1057,8 +1064,9 @@ impl Renderer {
         self.host.timer.as_ref().map(|t| t.read()).transpose()
     }
 
-    /// GPU time of the last build of the skipping distance map (one per volume and iso
-    /// value; `None` before the first skipping frame or without timestamps).
+    /// GPU time spent building the skipping distance map for the current volume and iso
+    /// value: all its sections built so far together (octant sections are built as frames
+    /// first need them); `None` before the first skipping frame or without timestamps.
     pub fn distance_build_time(&self) -> Option<Duration> {
         self.volume.as_ref().and_then(|v| v.distance.build_time)
     }
@@ -1383,7 +1391,7 @@ mod tests {
                 .collect();
             for (macrocell, octants) in [(None, true), (Some(8), true), (None, false)] {
                 renderer.set_macrocell_cells(macrocell).unwrap();
-                renderer.set_octant_maps(octants);
+                renderer.set_octant_map_budget(if octants { u64::MAX } else { 0 });
                 renderer.set_volume(&volume).unwrap();
                 // Two octants first, the rest on demand, as frames would ask for them.
                 renderer.ensure_distance(iso, 0b1000_0001).unwrap();
