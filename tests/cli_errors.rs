@@ -162,6 +162,10 @@ fn bad_settings_and_cameras_are_refused() {
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
         assert_error(&refs, expected);
     }
+    assert_error(
+        &["bench", "--quick", "--datasets", "sphere", "--passes", "0"],
+        "--passes must be at least 1",
+    );
     let bmp = dir.join("x.bmp").display().to_string();
     assert_error(
         &["render", "--builtin", "sphere", "--out", &bmp],

@@ -48,6 +48,8 @@ pub struct SweepConfig {
     pub workgroup: [u32; 2],
     /// Most bytes of octant distance-map sections per volume (`Renderer::set_octant_map_budget`).
     pub octant_budget: u64,
+    /// Passes over all configurations; each record's median is over all of them.
+    pub passes: u32,
 }
 
 impl SweepConfig {
@@ -73,6 +75,7 @@ impl SweepConfig {
             macrocell: None,
             workgroup: RenderSettings::default().workgroup,
             octant_budget: crate::render::OCTANT_MAP_BUDGET,
+            passes: 1,
         }
     }
 
@@ -103,7 +106,11 @@ impl SweepConfig {
 
     /// Number of configurations the sweep measures.
     pub fn total_configs(&self) -> usize {
-        self.datasets.len() * self.method_points().len() * self.normals.len() * self.skipping.len()
+        self.datasets.len()
+            * self.method_points().len()
+            * self.normals.len()
+            * self.skipping.len()
+            * self.passes.max(1) as usize
     }
 }
 
@@ -204,7 +211,18 @@ pub fn cameras(extent: [f32; 3], up_axis: usize, count: u32) -> Vec<Camera> {
         .collect()
 }
 
-/// Runs the sweep; `progress(done, total, label)` is called after each configuration.
+/// One configuration's measurements over all passes.
+#[derive(Default)]
+struct Measured {
+    gpu: Vec<f64>,
+    wall: Vec<f64>,
+    accuracy: Option<accuracy::DepthStats>,
+    counters: Option<FrameCounters>,
+    distance_ms: Option<std::time::Duration>,
+}
+
+/// Runs the sweep; `progress(done, total, label)` is called after each configuration of
+/// each pass.
 pub fn run(
     ctx: &Context,
     config: &SweepConfig,
@@ -243,10 +261,11 @@ pub fn run(
                 .cloned()
                 .fold(f32::INFINITY, f32::min),
         );
+        let mut points = Vec::new();
         for &skipping in &config.skipping {
             for &normals in &config.normals {
                 for (method, bisections) in config.method_points() {
-                    let settings = RenderSettings {
+                    points.push(RenderSettings {
                         width: config.width,
                         height: config.height,
                         iso: loaded.iso,
@@ -256,91 +275,95 @@ pub fn run(
                         skipping,
                         workgroup: config.workgroup,
                         ..RenderSettings::default()
-                    };
-                    let mut gpu = Vec::new();
-                    let mut wall = Vec::new();
-                    let mut first = None;
-                    for (c, camera) in views.iter().enumerate() {
-                        for _ in 0..config.warmup {
-                            renderer.render(camera, &settings)?;
-                        }
-                        for _ in 0..config.repeats.max(1) {
-                            let frame = renderer.render(camera, &settings)?;
-                            gpu.push(frame.gpu_time.map_or(f64::NAN, |d| d.as_secs_f64() * 1e3));
-                            wall.push(frame.wall_time.as_secs_f64() * 1e3);
-                            if c == 0 && first.is_none() {
-                                first = Some(frame);
-                            }
+                    });
+                }
+            }
+        }
+        // Every pass measures every configuration once more: a burst of load on a shared
+        // machine then spoils a minority of each configuration's frames, not all of them.
+        let mut measured: Vec<Measured> = points.iter().map(|_| Measured::default()).collect();
+        for pass in 0..config.passes.max(1) {
+            for (settings, m) in points.iter().zip(&mut measured) {
+                for (c, camera) in views.iter().enumerate() {
+                    for _ in 0..config.warmup {
+                        renderer.render(camera, settings)?;
+                    }
+                    for repeat in 0..config.repeats.max(1) {
+                        let frame = renderer.render(camera, settings)?;
+                        m.gpu
+                            .push(frame.gpu_time.map_or(f64::NAN, |d| d.as_secs_f64() * 1e3));
+                        m.wall.push(frame.wall_time.as_secs_f64() * 1e3);
+                        if pass == 0 && c == 0 && repeat == 0 {
+                            m.accuracy = exact
+                                .as_ref()
+                                .map(|exact| accuracy::depth_stats(&frame, exact, voxel));
                         }
                     }
-                    let accuracy = match (&exact, &first) {
-                        (Some(exact), Some(frame)) => {
-                            Some(accuracy::depth_stats(frame, exact, voxel))
-                        }
-                        _ => None,
-                    };
-                    let counters = if config.counters {
-                        renderer
+                }
+                if pass == 0 {
+                    if config.counters {
+                        m.counters = renderer
                             .render(
                                 &views[0],
                                 &RenderSettings {
                                     counters: true,
-                                    ..settings
+                                    ..*settings
                                 },
                             )?
-                            .counters
-                    } else {
-                        None
-                    };
-                    let distance_ms = if skipping {
+                            .counters;
+                    }
+                    m.distance_ms = if settings.skipping {
                         renderer.distance_build_time()
                     } else {
                         None
                     };
-                    let frames = gpu.len();
-                    let gpu_min = gpu.iter().cloned().fold(f64::INFINITY, f64::min);
-                    records.push(Record {
-                        dataset: loaded.measured.clone(),
-                        substitute_for: loaded.substitute_for.clone(),
-                        source: loaded.source.clone(),
-                        iso: loaded.iso,
-                        method,
-                        bisections,
-                        normals,
-                        skipping,
-                        width: config.width,
-                        height: config.height,
-                        cameras: config.cameras,
-                        frames,
-                        gpu_ms_median: median(&mut gpu),
-                        gpu_ms_min: gpu_min,
-                        wall_ms_median: median(&mut wall),
-                        device: info.name.clone(),
-                        driver: info.driver.clone(),
-                        mean_depth_error: accuracy.as_ref().map(|a| a.mean),
-                        max_depth_error: accuracy.as_ref().map(|a| a.max),
-                        wrong_crossing: accuracy.as_ref().map(|a| a.wrong_crossing),
-                        hit_miss_disagree: accuracy.as_ref().map(|a| a.hit_miss_disagree),
-                        minmax_ms: stats.minmax_gpu_time.map(|d| d.as_secs_f64() * 1e3),
-                        macro_bytes: stats.macro_bytes,
-                        cell_range_bytes: stats.cell_range_bytes,
-                        macrocell_cells: stats.macrocell_cells,
-                        distance_ms: distance_ms.map(|d| d.as_secs_f64() * 1e3),
-                        distance_bytes: stats.distance_bytes,
-                        distance_sections: stats.distance_sections,
-                        counters,
-                    });
-                    done += 1;
-                    let label = format!(
-                        "{} {} N={} {}",
-                        loaded.measured,
-                        method.name(),
-                        bisections,
-                        if skipping { "skip" } else { "plain" }
-                    );
-                    progress(done, total, &label);
                 }
+                done += 1;
+                let label = format!(
+                    "{} {} N={} {}",
+                    loaded.measured,
+                    settings.method.name(),
+                    settings.bisections,
+                    if settings.skipping { "skip" } else { "plain" }
+                );
+                progress(done, total, &label);
             }
+        }
+        for (settings, mut m) in points.into_iter().zip(measured) {
+            let frames = m.gpu.len();
+            let gpu_min = m.gpu.iter().cloned().fold(f64::INFINITY, f64::min);
+            let accuracy = m.accuracy;
+            records.push(Record {
+                dataset: loaded.measured.clone(),
+                substitute_for: loaded.substitute_for.clone(),
+                source: loaded.source.clone(),
+                iso: loaded.iso,
+                method: settings.method,
+                bisections: settings.bisections,
+                normals: settings.normals,
+                skipping: settings.skipping,
+                width: config.width,
+                height: config.height,
+                cameras: config.cameras,
+                frames,
+                gpu_ms_median: median(&mut m.gpu),
+                gpu_ms_min: gpu_min,
+                wall_ms_median: median(&mut m.wall),
+                device: info.name.clone(),
+                driver: info.driver.clone(),
+                mean_depth_error: accuracy.as_ref().map(|a| a.mean),
+                max_depth_error: accuracy.as_ref().map(|a| a.max),
+                wrong_crossing: accuracy.as_ref().map(|a| a.wrong_crossing),
+                hit_miss_disagree: accuracy.as_ref().map(|a| a.hit_miss_disagree),
+                minmax_ms: stats.minmax_gpu_time.map(|d| d.as_secs_f64() * 1e3),
+                macro_bytes: stats.macro_bytes,
+                cell_range_bytes: stats.cell_range_bytes,
+                macrocell_cells: stats.macrocell_cells,
+                distance_ms: m.distance_ms.map(|d| d.as_secs_f64() * 1e3),
+                distance_bytes: stats.distance_bytes,
+                distance_sections: stats.distance_sections,
+                counters: m.counters,
+            });
         }
     }
     Ok(records)

@@ -55,6 +55,10 @@ pub struct BenchArgs {
     /// Cells per macrocell edge (default: chosen per volume).
     #[arg(long)]
     pub macrocell: Option<u32>,
+    /// Passes over all configurations, each record's median taken over all of them (robust
+    /// to bursts of load on a shared machine).
+    #[arg(long, default_value_t = 1)]
+    pub passes: u32,
     /// Most MiB per volume for the octant sections of the skipping distance map (0: one
     /// map for all ray directions).
     #[arg(long = "octant-budget-mib", default_value_t = crate::render::OCTANT_MAP_BUDGET >> 20)]
@@ -144,6 +148,10 @@ impl BenchArgs {
         c.counters = self.counters;
         c.macrocell = self.macrocell;
         c.octant_budget = self.octant_budget_mib.saturating_mul(1 << 20);
+        if self.passes == 0 {
+            bail!("--passes must be at least 1");
+        }
+        c.passes = self.passes;
         c.workgroup = super::args::parse_pair(&self.workgroup).context("--workgroup")?;
         for &n in &c.bisections {
             RenderSettings {
