@@ -423,6 +423,9 @@ impl DistanceMap {
                 .as_ref()
                 .and_then(|c| c.readback.as_ref())
                 .and_then(|readback| candidate_boxes(readback.mapped(), self.cell_dims));
+            if let Some(boxes) = &self.candidates {
+                log::info!("culling by {} boxes of candidate cells", boxes.len());
+            }
         }
     }
 }
