@@ -40,6 +40,11 @@ const READBACK_BYTES: u64 = 1 << 20;
 /// More candidate boxes than this cost the host more per frame than finer culling saves:
 /// it then culls by macrocells.
 const MAX_CANDIDATE_BOXES: usize = 1 << 14;
+/// A build stage's writes, the source scope of its barriers.
+const COMPUTE_WRITE: (vk::PipelineStageFlags, vk::AccessFlags) = (
+    vk::PipelineStageFlags::COMPUTE_SHADER,
+    vk::AccessFlags::SHADER_WRITE,
+);
 
 /// The build kernel's layout and its variants (range format × where candidates come from).
 pub(crate) struct DistanceKernels {
@@ -357,10 +362,7 @@ impl DistanceMap {
                     device,
                     cmd,
                     dst,
-                    (
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::AccessFlags::SHADER_WRITE,
-                    ),
+                    COMPUTE_WRITE,
                     (
                         vk::PipelineStageFlags::COMPUTE_SHADER,
                         vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
@@ -370,19 +372,11 @@ impl DistanceMap {
         }
         // Candidates (distance 0) are the same in every section: copy the first built.
         if let (Some(readback), Some(section), None) = (&cells.readback, first, &self.candidates) {
-            record_barrier(
-                device,
-                cmd,
-                &cells.result,
-                (
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::AccessFlags::SHADER_WRITE,
-                ),
-                (
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_READ,
-                ),
+            let transfer_read = (
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_READ,
             );
+            record_barrier(device, cmd, &cells.result, COMPUTE_WRITE, transfer_read);
             let offset = u64::from(section * section_words) * 4;
             record_copy_range(
                 device,
