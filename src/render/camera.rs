@@ -220,3 +220,57 @@ pub(crate) fn box_corners(lo: DVec3, hi: DVec3) -> [DVec3; 8] {
         )
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every pixel's ray, computed in single precision as the kernel does, lies in an
+    /// octant the mask names (bit a set: negative along axis a), so its map section is
+    /// built before the frame.
+    #[test]
+    fn ray_octants_cover_every_pixel_ray() {
+        let cameras = [
+            Camera::orbit([31.0, 31.0, 31.0], 30.0, 20.0, 40.0),
+            Camera::orbit([31.0, 31.0, 31.0], 90.0, 0.0, 40.0),
+            Camera::orbit([10.0, 20.0, 5.0], 211.0, -35.0, 60.0),
+            // Inside the volume, looking along an axis: every octant.
+            Camera {
+                eye: Vec3::new(5.0, 5.0, 5.0),
+                look_at: Vec3::new(5.0, 5.0, 0.0),
+                up: Vec3::Y,
+                fov_y_deg: 90.0,
+            },
+        ];
+        for camera in cameras {
+            let (w, h) = (97, 61);
+            let basis = camera.basis(w, h).unwrap();
+            let mask = basis.ray_octants();
+            let (f, r, u) = (
+                basis.forward.as_vec3(),
+                basis.right.as_vec3(),
+                basis.up.as_vec3(),
+            );
+            for y in 0..h {
+                for x in 0..w {
+                    let ndc_x = (x as f32 + 0.5) / w as f32 * 2.0 - 1.0;
+                    let ndc_y = (y as f32 + 0.5) / h as f32 * 2.0 - 1.0;
+                    let d = (f + r * ndc_x - u * ndc_y).normalize();
+                    let octant = (0..3).fold(0u8, |o, a| o | (u8::from(d[a] < 0.0) << a));
+                    assert!(
+                        mask & (1 << octant) != 0,
+                        "{camera:?} pixel {x},{y}: octant {octant} not in {mask:#010b}"
+                    );
+                }
+            }
+        }
+        let axis = Camera {
+            eye: Vec3::new(5.0, 5.0, 5.0),
+            look_at: Vec3::new(5.0, 5.0, 0.0),
+            up: Vec3::Y,
+            fov_y_deg: 90.0,
+        };
+        // Looking down -z with x and y spanning both signs: the four octants below.
+        assert_eq!(axis.basis(8, 8).unwrap().ray_octants(), 0b1111_0000);
+    }
+}
