@@ -255,28 +255,16 @@ impl DistanceMap {
         }
     }
 
-    /// The sections a frame whose rays lie in `octants` (bit k: octant k) reads.
-    pub fn sections_for(&self, octants: u8) -> u8 {
-        if self.sections == OCTANTS {
-            octants
-        } else {
-            1
-        }
-    }
-
-    /// Whether the maps hold `iso_gpu` in all of `sections`.
-    pub fn is_built_for(&self, iso_gpu: f32, sections: u8) -> bool {
-        self.built_for == Some(iso_gpu.to_bits()) && self.built_sections & sections == sections
-    }
-
-    /// The per-cell sections built for the current iso value (bit k: section k).
-    pub fn built_sections(&self) -> u8 {
-        self.built_sections
-    }
-
     /// Whether the macrocell level holds `iso_gpu` (the per-cell sections may not yet).
     pub fn holds_iso(&self, iso_gpu: f32) -> bool {
         self.built_for == Some(iso_gpu.to_bits())
+    }
+
+    /// The per-cell sections (bit k: section k) that a frame whose rays lie in `octants`
+    /// (bit k: octant k) reads and that are not yet built for the current iso value.
+    pub fn missing_sections(&self, octants: u8) -> u8 {
+        let wanted = if self.sections == OCTANTS { octants } else { 1 };
+        wanted & !self.built_sections
     }
 
     /// Writes the macrocell map for `active` (one flag per macrocell, x fastest) for
@@ -294,7 +282,8 @@ impl DistanceMap {
     /// Records the per-cell build of `sections` (bit k: section k) for `iso_gpu` (after
     /// `write_macro_level`; `bounds16` as `params::iso_16bit_bounds` gives them for packed
     /// ranges), ending with a barrier that makes the map visible to later compute reads,
-    /// and, for small maps without candidate boxes yet, a copy of one section for the host.
+    /// and, with the iso value's first build of a small map, a copy of one section for the
+    /// host.
     /// Nothing to record without the per-cell level.
     #[allow(clippy::too_many_arguments)] // the build's inputs, each a different kind
     pub fn record_cell_build(
@@ -316,6 +305,17 @@ impl DistanceMap {
         let words_per_row = cx.div_ceil(4);
         let section_words = words_per_row * cy * cz;
         let [mx, my, mz] = self.macro_dims;
+        // The push constants every stage of every section shares: grid, iso, cap.
+        let mut grid = Vec::with_capacity(PUSH_BYTES as usize);
+        for word in [cx, cy, cz, words_per_row, mx, my, mz, self.macro_size] {
+            grid.extend_from_slice(&word.to_ne_bytes());
+        }
+        for value in [iso_gpu, bounds16[0], bounds16[1], 0.0] {
+            grid.extend_from_slice(&value.to_ne_bytes());
+        }
+        for word in [CELL_CAP.max(self.macro_size), 0, 0, 0] {
+            grid.extend_from_slice(&word.to_ne_bytes());
+        }
         let mut first = None;
         for section in (0..self.sections).filter(|k| sections & (1 << k) != 0) {
             first.get_or_insert(section);
@@ -335,16 +335,7 @@ impl DistanceMap {
                 } else {
                     (&cells.result, 0, base)
                 };
-                let mut push = Vec::with_capacity(PUSH_BYTES as usize);
-                for word in [cx, cy, cz, words_per_row, mx, my, mz, self.macro_size] {
-                    push.extend_from_slice(&word.to_ne_bytes());
-                }
-                for value in [iso_gpu, bounds16[0], bounds16[1], 0.0] {
-                    push.extend_from_slice(&value.to_ne_bytes());
-                }
-                for word in [CELL_CAP.max(self.macro_size), 0, 0, 0] {
-                    push.extend_from_slice(&word.to_ne_bytes());
-                }
+                let mut push = grid.clone();
                 for word in [side(0), side(1), side(2), 0] {
                     push.extend_from_slice(&word.to_ne_bytes());
                 }
@@ -370,8 +361,9 @@ impl DistanceMap {
                 );
             }
         }
-        // Candidates (distance 0) are the same in every section: copy the first built.
-        if let (Some(readback), Some(section), None) = (&cells.readback, first, &self.candidates) {
+        // Candidates (distance 0) are the same in every section: copy the iso value's first.
+        let first_build = self.built_sections == 0;
+        if let (Some(readback), Some(section), true) = (&cells.readback, first, first_build) {
             let transfer_read = (
                 vk::PipelineStageFlags::TRANSFER,
                 vk::AccessFlags::TRANSFER_READ,
@@ -407,11 +399,12 @@ impl DistanceMap {
             self.built_sections = u8::MAX;
             return;
         }
+        let first_build = self.built_sections == 0;
         self.built_sections |= sections;
         if let Some(time) = build_time {
             self.build_time = Some(self.build_time.unwrap_or_default() + time);
         }
-        if self.candidates.is_none() {
+        if first_build {
             self.candidates = self
                 .cells
                 .as_ref()

@@ -1079,21 +1079,21 @@ impl Renderer {
             return Ok(());
         };
         let iso_gpu = volume.layout.encoding.to_gpu(f64::from(iso));
-        let sections = volume.distance.sections_for(octants);
-        if volume.distance.is_built_for(iso_gpu, sections) {
+        let same_iso = volume.distance.holds_iso(iso_gpu);
+        if same_iso && volume.distance.missing_sections(octants) == 0 {
             return Ok(());
         }
         // An earlier frame may still read the maps.
         self.commands.wait(self.timeout)?;
-        if !volume.distance.holds_iso(iso_gpu) {
+        if !same_iso {
             let active = macrocells_holding(volume, iso);
             volume.distance.write_macro_level(&active, iso_gpu);
         }
+        let missing = volume.distance.missing_sections(octants);
         if !volume.distance.has_cells() {
-            volume.distance.mark_built(sections, None);
+            volume.distance.mark_built(missing, None);
             return Ok(());
         }
-        let missing = sections & !volume.distance.built_sections();
         let device = self.ctx.device.clone();
         let cmd = self.commands.begin()?;
         if let Some(timer) = &self.timer {
