@@ -1,6 +1,7 @@
 //! The hand-written ash layer: one Vulkan concept per module. Everything `unsafe` in
 //! isocast lives here; the types above it are safe to use.
 
+pub mod barrier;
 pub mod buffer;
 pub(crate) mod commands;
 pub mod context;
