@@ -1,6 +1,8 @@
 //! Compiles every `glsl/*.comp` kernel to SPIR-V with shaderc at build time.
 //!
-//! Includes (`#include "ray.glsl"`) resolve against `glsl/`; every file read is
+//! First writes `kernel_ids.glsl` (specialization-constant ids, enumerated values and
+//! bindings) into `OUT_DIR` from src/render/kernel_ids.rs, the table the renderer uses.
+//! Includes (`#include "ray.glsl"`) resolve against `glsl/`, then `OUT_DIR`; every file read is
 //! recorded for `rerun-if-changed`. A compile error fails the build with the
 //! compiler's file:line messages. The SPIR-V lands in `OUT_DIR` and is embedded
 //! with `include_bytes!` by `src/shaders.rs`, so nothing is read at run time.
@@ -8,10 +10,22 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
+#[path = "src/render/kernel_ids.rs"]
+#[allow(dead_code)] // the ids the crate uses; build.rs needs only the tables
+mod kernel_ids;
+
 fn main() {
-    let glsl_dir = PathBuf::from(env("CARGO_MANIFEST_DIR")).join("glsl");
+    let manifest = PathBuf::from(env("CARGO_MANIFEST_DIR"));
+    let glsl_dir = manifest.join("glsl");
     let out_dir = PathBuf::from(env("OUT_DIR"));
     println!("cargo:rerun-if-changed={}", glsl_dir.display());
+    println!(
+        "cargo:rerun-if-changed={}",
+        manifest.join("src/render/kernel_ids.rs").display()
+    );
+    let header = out_dir.join("kernel_ids.glsl");
+    fs::write(&header, kernel_ids::glsl_header())
+        .unwrap_or_else(|e| panic!("writing {}: {e}", header.display()));
 
     let mut entries: Vec<PathBuf> = fs::read_dir(&glsl_dir)
         .unwrap_or_else(|e| panic!("reading {}: {e}", glsl_dir.display()))
@@ -60,14 +74,12 @@ fn compile(
     );
     options.set_target_spirv(shaderc::SpirvVersion::V1_3);
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
-    let include_root = glsl_dir.to_path_buf();
+    let include_roots = [glsl_dir.to_path_buf(), out_dir.to_path_buf()];
     options.set_include_callback(move |requested, _kind, requesting, _depth| {
         let base = Path::new(requesting).parent().map(Path::to_path_buf);
-        let candidates = [
-            base.map(|b| b.join(requested)),
-            Some(include_root.join(requested)),
-        ];
-        for candidate in candidates.into_iter().flatten() {
+        let candidates = std::iter::once(base.map(|b| b.join(requested)))
+            .chain(include_roots.iter().map(|root| Some(root.join(requested))));
+        for candidate in candidates.flatten() {
             if let Ok(content) = fs::read_to_string(&candidate) {
                 println!("cargo:rerun-if-changed={}", candidate.display());
                 return Ok(shaderc::ResolvedInclude {

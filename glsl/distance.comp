@@ -16,14 +16,16 @@
 // Each invocation owns one word: 4 consecutive cells along x, one byte each.
 #version 450
 
+#include "kernel_ids.glsl"
+
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 
 // Where candidates come from: the per-cell ranges (packed 16-bit or float), or the corners.
-layout(constant_id = 0) const bool PACKED16 = true;
-layout(constant_id = 1) const bool CELL_RANGES = true;
+layout(constant_id = SPEC_DISTANCE_PACKED16) const bool PACKED16 = true;
+layout(constant_id = SPEC_DISTANCE_CELL_RANGES) const bool CELL_RANGES = true;
 // 0: candidates; 1, 2, 3: the transform along x, y, z (one pipeline each: on SIMD CPUs
 // every branch's body costs, taken or not).
-layout(constant_id = 2) const int STAGE = 0;
+layout(constant_id = SPEC_DISTANCE_STAGE) const int STAGE = 0;
 
 layout(set = 0, binding = 0) uniform sampler3D volume_tex;
 layout(std430, set = 0, binding = 1) readonly buffer Ranges {
@@ -39,19 +41,24 @@ layout(std430, set = 0, binding = 4) writeonly buffer Destination {
     uint word[];
 } DST;
 
+// Mirrors `DistancePush` in src/render/gpu_layout.rs (a test compares them).
 layout(push_constant) uniform Push {
-    ivec4 cells;   // xyz: cells per axis; w: words per row, (cells.x + 3) / 4
-    ivec4 macro;   // xyz: macrocells per axis; w: cells per macrocell edge S
-    vec4 iso;      // x: iso value in GPU units; y, z: the 16-bit bounds a packed range
-                   // [min, max] holds it within: min <= y && z <= max (src/render/params.rs)
-    ivec4 cap;     // x: the transforms' cap R (at most S, or no shortcut below)
-    ivec4 side;    // xyz: per axis, +1 or -1: only candidates on that side; 0: both
-    ivec4 base;    // x: first word of the source map section; y: of the destination's
+    ivec3 cells;           // cells per axis
+    int words_per_row;     // (cells.x + 3) / 4
+    ivec3 macro_dims;      // macrocells per axis
+    int macro_cells;       // cells per macrocell edge S
+    float iso;             // iso value in GPU units
+    float iso16_below;     // the 16-bit bounds a packed range [min, max] holds the iso
+    float iso16_above;     // value within: min <= below && above <= max (src/render/plan.rs)
+    int cap;               // the transforms' cap R (at most S, or no shortcut below)
+    ivec3 side;            // per axis, +1 or -1: only candidates on that side; 0: both
+    int source_base;       // first word of the source map section
+    int destination_base;  // first word of the destination's
 } PC;
 
 uint macro_distance(ivec3 cell) {
-    ivec3 m = min(cell / PC.macro.w, PC.macro.xyz - 1);
-    return MD.d[m.x + PC.macro.x * (m.y + PC.macro.y * m.z)];
+    ivec3 m = min(cell / PC.macro_cells, PC.macro_dims - 1);
+    return MD.d[m.x + PC.macro_dims.x * (m.y + PC.macro_dims.y * m.z)];
 }
 
 // The plain traversal's per-cell test (traversal.glsl), or a superset of it.
@@ -59,10 +66,10 @@ bool is_candidate(ivec3 cell) {
     int index = cell.x + PC.cells.x * (cell.y + PC.cells.y * cell.z);
     if (CELL_RANGES && PACKED16) {
         uint v = CR.word[index];
-        return float(v & 0xffffu) <= PC.iso.y && PC.iso.z <= float(v >> 16u);
+        return float(v & 0xffffu) <= PC.iso16_below && PC.iso16_above <= float(v >> 16u);
     }
     if (CELL_RANGES) {
-        return uintBitsToFloat(CR.word[2 * index]) <= PC.iso.x && PC.iso.x <= uintBitsToFloat(CR.word[2 * index + 1]);
+        return uintBitsToFloat(CR.word[2 * index]) <= PC.iso && PC.iso <= uintBitsToFloat(CR.word[2 * index + 1]);
     }
     float lo = 1.0 / 0.0, hi = -1.0 / 0.0;
     for (int k = 0; k < 8; ++k) {
@@ -70,16 +77,16 @@ bool is_candidate(ivec3 cell) {
         lo = min(lo, v);
         hi = max(hi, v);
     }
-    return lo <= PC.iso.x && PC.iso.x <= hi;
+    return lo <= PC.iso && PC.iso <= hi;
 }
 
 // The previous stage's word of 4 cells at (word x, y, z), one value per cell; outside the
 // grid: the cap (no candidate there).
 uvec4 source_word(ivec3 w, uint cap) {
-    if (any(lessThan(w, ivec3(0))) || any(greaterThanEqual(w, PC.cells.wyz))) {
+    if (any(lessThan(w, ivec3(0))) || any(greaterThanEqual(w, ivec3(PC.words_per_row, PC.cells.yz)))) {
         return uvec4(cap);
     }
-    uint v = SRC.word[PC.base.x + w.x + PC.cells.w * (w.y + PC.cells.y * w.z)];
+    uint v = SRC.word[PC.source_base + w.x + PC.words_per_row * (w.y + PC.cells.y * w.z)];
     return uvec4(v, v >> 8u, v >> 16u, v >> 24u) & 0xffu;
 }
 
@@ -121,19 +128,19 @@ uvec4 transform_yz(ivec3 w, uvec4 start, ivec3 axis, int side, uint cap) {
 
 void main() {
     ivec3 g = ivec3(gl_GlobalInvocationID);
-    if (g.x >= PC.cells.w || g.y >= PC.cells.y || g.z >= PC.cells.z) {
+    if (g.x >= PC.words_per_row || g.y >= PC.cells.y || g.z >= PC.cells.z) {
         return;
     }
-    uint cap = uint(PC.cap.x);
+    uint cap = uint(PC.cap);
     // Cells of macrocells with D >= 2 are more than S from any candidate: when R <= S their
     // value is the cap at every stage. (Small volumes use R > S and compute them.)
-    uint far = cap <= uint(PC.macro.w) ? 2u : 0xffffffffu;
+    uint far = cap <= uint(PC.macro_cells) ? 2u : 0xffffffffu;
     uvec4 d_macro;
     bvec4 inside;
     for (int i = 0; i < 4; ++i) {
         ivec3 cell = ivec3(4 * g.x + i, g.y, g.z);
         inside[i] = cell.x < PC.cells.x;
-        d_macro[i] = macro_distance(min(cell, PC.cells.xyz - 1));
+        d_macro[i] = macro_distance(min(cell, PC.cells - 1));
     }
     bvec4 is_far = greaterThanEqual(d_macro, uvec4(far));
     uvec4 v = uvec4(cap);
@@ -151,9 +158,9 @@ void main() {
     }
     v = mix(v, uvec4(cap), is_far);
     if (STAGE == 3) {
-        uvec4 bound = min(uvec4(255u), (max(d_macro, uvec4(1u)) - 1u) * uint(PC.macro.w) + 1u);
+        uvec4 bound = min(uvec4(255u), (max(d_macro, uvec4(1u)) - 1u) * uint(PC.macro_cells) + 1u);
         v = mix(v, max(v, bound), greaterThanEqual(d_macro, uvec4(1u)));
     }
     v = mix(uvec4(255u), v, inside);
-    DST.word[PC.base.y + g.x + PC.cells.w * (g.y + PC.cells.y * g.z)] = v.x | (v.y << 8u) | (v.z << 16u) | (v.w << 24u);
+    DST.word[PC.destination_base + g.x + PC.words_per_row * (g.y + PC.cells.y * g.z)] = v.x | (v.y << 8u) | (v.z << 16u) | (v.w << 24u);
 }

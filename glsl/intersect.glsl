@@ -148,12 +148,12 @@ float refine_linear(Ray r, Bracket br, inout uint samples) {
     if (fa == 0.0) {
         return ta;
     }
-    int n = P.dims.w;
+    int n = P.bisections;
     for (int i = 0; i < n; ++i) {
         float tm = ta + (tb - ta) * (fa / (fa - fb));
         float fm = field(r, br.cell, br.c, tm);
         samples += 1u;
-        if (abs(fm) <= P.tuning.x) {
+        if (abs(fm) <= P.tolerance) {
             return tm;
         }
         if ((fm < 0.0) == (fa < 0.0)) {
@@ -174,12 +174,12 @@ float refine_parker(Bracket br, inout uint samples) {
     if (ga == 0.0) {
         return br.t_in + a;
     }
-    int n = P.dims.w;
+    int n = P.bisections;
     for (int j = 0; j < n; ++j) {
         float m = 0.5 * (a + b);
         float gm = eval_cubic(br.k, m);
         samples += 1u;
-        if (abs(gm) <= P.tuning.x) {
+        if (abs(gm) <= P.tolerance) {
             return br.t_in + m;
         }
         if ((gm < 0.0) == (ga < 0.0)) {

@@ -36,7 +36,7 @@ vec3 gradient_trilinear(float c[8], vec3 u) {
 // Gradient in world units (d/dx_world = d/di / spacing) at index position p.
 vec3 surface_gradient(vec3 p, ivec3 cell, float c[8]) {
     vec3 g;
-    float h = P.tuning.y;
+    float h = P.normal_step;
     if (NORMALS == NORMALS_CENTRAL4) {
         g = gradient_central4(p, h);
     } else if (NORMALS == NORMALS_GRADIENT) {
@@ -44,5 +44,5 @@ vec3 surface_gradient(vec3 p, ivec3 cell, float c[8]) {
     } else {
         g = gradient_central2(p, h);
     }
-    return g * P.inv_spacing.xyz;
+    return g * P.inv_spacing;
 }

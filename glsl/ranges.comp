@@ -2,23 +2,27 @@
 // of each macrocell (level 1: its cells' corners, one-sample border included).
 #version 450
 
+#include "kernel_ids.glsl"
+
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 
 // 16-bit unorm data: pack min | max << 16 (exact); otherwise two float words per entry.
-layout(constant_id = 0) const bool PACKED16 = true;
+layout(constant_id = SPEC_RANGES_PACKED16) const bool PACKED16 = true;
 // The cell level, 4 cells along x per invocation (neighbours share 2 of their 4 texel
 // columns: 20 fetches for 4 cells instead of 32). Otherwise one macrocell per invocation.
-layout(constant_id = 1) const bool CELL_LEVEL = false;
+layout(constant_id = SPEC_RANGES_CELL_LEVEL) const bool CELL_LEVEL = false;
 
 layout(set = 0, binding = 0) uniform sampler3D volume_tex;
 layout(std430, set = 0, binding = 1) writeonly buffer Ranges {
     uint word[];
 } R;
 
+// Mirrors `RangesPush` in src/render/gpu_layout.rs (a test compares them).
 layout(push_constant) uniform Push {
-    ivec4 dims;   // xyz: samples per axis
-    ivec4 grid;   // xyz: entries per axis at this level; w: cells per entry edge (1 or macro size)
-    int first;    // index of this level's first entry in the buffer
+    ivec3 dims;            // samples per axis
+    int first;             // index of this level's first entry in the buffer
+    ivec3 grid;            // entries per axis at this level
+    int cells_per_entry;   // cells per entry edge (1 or the macrocell size)
 } PC;
 
 void store(int i, float vmin, float vmax) {
@@ -34,7 +38,7 @@ void main() {
     ivec3 entry = ivec3(gl_GlobalInvocationID);
     if (CELL_LEVEL) {
         ivec3 cell = ivec3(4 * entry.x, entry.y, entry.z);
-        if (any(greaterThanEqual(cell, PC.grid.xyz))) {
+        if (any(greaterThanEqual(cell, PC.grid))) {
             return;
         }
         // Min and max of each texel column (x, y..y+1, z..z+1) for x = cell.x .. cell.x + 4.
@@ -56,11 +60,11 @@ void main() {
         }
         return;
     }
-    if (any(greaterThanEqual(entry, PC.grid.xyz))) {
+    if (any(greaterThanEqual(entry, PC.grid))) {
         return;
     }
-    ivec3 lo = entry * PC.grid.w;
-    ivec3 hi = min(lo + PC.grid.w, PC.dims.xyz - 1);
+    ivec3 lo = entry * PC.cells_per_entry;
+    ivec3 hi = min(lo + PC.cells_per_entry, PC.dims - 1);
     float vmin = 1.0 / 0.0;
     float vmax = -1.0 / 0.0;
     for (int z = lo.z; z <= hi.z; ++z) {

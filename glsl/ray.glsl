@@ -7,12 +7,12 @@ struct Ray {
 };
 
 Ray camera_ray(uvec2 pixel) {
-    vec2 ndc = (vec2(pixel) + 0.5) / vec2(P.image_size.xy) * 2.0 - 1.0;
-    vec3 d = normalize(P.cam_forward.xyz + ndc.x * P.cam_right.xyz - ndc.y * P.cam_up.xyz);
+    vec2 ndc = (vec2(pixel) + 0.5) / vec2(P.image_size) * 2.0 - 1.0;
+    vec3 d = normalize(P.cam_forward + ndc.x * P.cam_right - ndc.y * P.cam_up);
     Ray r;
     r.dir_world = d;
-    r.origin = P.eye.xyz * P.inv_spacing.xyz;
-    r.dir = d * P.inv_spacing.xyz;
+    r.origin = P.eye * P.inv_spacing;
+    r.dir = d * P.inv_spacing;
     return r;
 }
 

@@ -1,14 +1,14 @@
 // Ray casting of the trilinear isosurface: one invocation per pixel (Hagan & Braley, Alg. 1).
 #version 450
 
-layout(local_size_x_id = 10, local_size_y_id = 11, local_size_z = 1) in;
-
-#include "common.glsl"
+#include "raycast_interface.glsl"
 #include "ray.glsl"
 #include "intersect.glsl"
 #include "traversal.glsl"
 #include "normals.glsl"
 #include "shading.glsl"
+
+layout(local_size_x_id = SPEC_RAYCAST_WORKGROUP_X, local_size_y_id = SPEC_RAYCAST_WORKGROUP_Y, local_size_z = 1) in;
 
 // The invocation's pixel within its workgroup's tile. Invocations run in SIMD groups of
 // consecutive local indices (8 on lavapipe): map each group of 8 to a 4x2 block rather
@@ -25,29 +25,29 @@ uvec2 local_pixel() {
 
 void main() {
     // Only the rectangle the volume's box projects to is dispatched; the rest was cleared.
-    uvec2 pixel = gl_WorkGroupID.xy * gl_WorkGroupSize.xy + local_pixel() + P.image_size.zw;
+    uvec2 pixel = gl_WorkGroupID.xy * gl_WorkGroupSize.xy + local_pixel() + P.rect_lo;
     // (A tiled dispatch lists 4x2 blocks; its workgroup size is a multiple of 4x2.)
     if (TILED) {
         // Each SIMD group of 8 traces one listed 4x2 block (the unit of culling).
         uint groups_per_workgroup = (gl_WorkGroupSize.x * gl_WorkGroupSize.y) / 8u;
         uint workgroup = gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x;
         uint index = workgroup * groups_per_workgroup + (gl_LocalInvocationIndex >> 3u);
-        if (index >= P.rect_end.z) {
+        if (index >= P.tile_count) {
             return;
         }
         uint packed = TL.tile[index];
         uint l = gl_LocalInvocationIndex;
         pixel = uvec2(packed & 0xffffu, packed >> 16u) * uvec2(4u, 2u) + uvec2(l & 3u, (l >> 2u) & 1u);
     }
-    if (pixel.x >= P.rect_end.x || pixel.y >= P.rect_end.y) {
+    if (pixel.x >= P.rect_hi.x || pixel.y >= P.rect_hi.y) {
         return;
     }
     Ray r = camera_ray(pixel);
     Bracket br;
     Stats st = Stats(0u, 0u, 0u, 0u);
     bool found = false;
-    if (all(greaterThanEqual(P.dims.xyz, ivec3(2)))) {
-        vec2 span = intersect_box(r, P.box_lo.xyz, P.box_hi.xyz);
+    if (all(greaterThanEqual(P.dims, ivec3(2)))) {
+        vec2 span = intersect_box(r, P.box_lo, P.box_hi);
         float t_enter = max(span.x, 0.0);
         if (t_enter <= span.y) {
             found = traverse(r, t_enter, span.y, br, st);

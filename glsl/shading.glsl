@@ -8,10 +8,10 @@ vec3 phong(vec3 gradient, vec3 dir_world) {
     if (dot(n, v) < 0.0) {
         n = -n;
     }
-    vec3 l = P.light_dir.w > 0.5 ? v : P.light_dir.xyz;
+    vec3 l = P.headlight != 0u ? v : P.light_dir;
     float diffuse = max(dot(n, l), 0.0);
     vec3 refl = reflect(-l, n);
-    float spec = diffuse > 0.0 ? pow(max(dot(refl, v), 0.0), P.specular.w) : 0.0;
-    vec3 base = P.diffuse_color.rgb;
-    return base * (P.diffuse_color.w + (1.0 - P.diffuse_color.w) * diffuse) + P.specular.rgb * spec;
+    float spec = diffuse > 0.0 ? pow(max(dot(refl, v), 0.0), P.shininess) : 0.0;
+    vec3 base = P.diffuse;
+    return base * (P.ambient + (1.0 - P.ambient) * diffuse) + P.specular * spec;
 }

@@ -60,17 +60,17 @@ bool cell_holds(Ray r, ivec3 cell, float t_in, float t_out) {
 // value). `section` is the first word of the map section of the ray's octant.
 int cell_distance(ivec3 cell, uint section) {
     if (DISTANCE_CELLS) {
-        ivec3 cells = P.dims.xyz - 1;
+        ivec3 cells = P.dims - 1;
         uint w = DIST.word[section + (cell.x >> 2) + ((cells.x + 3) >> 2) * (cell.y + cells.y * cell.z)];
         return int((w >> (8u * uint(cell.x & 3))) & 0xffu);
     }
     // Without the per-cell map (over maxStorageBufferRange): the macrocell bound, and the
     // corner test inside active macrocells.
-    ivec3 m = min(cell / P.macro_dims.w, P.macro_dims.xyz - 1);
+    ivec3 m = min(cell / P.macro_cells, P.macro_dims - 1);
     int d_macro = int(MD.d[m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z)]);
     vec2 range = corner_range(cell);
     bool holds = range.x <= iso_value() && iso_value() <= range.y;
-    return d_macro > 0 ? min(255, (d_macro - 1) * P.macro_dims.w + 1) : (holds ? 0 : 1);
+    return d_macro > 0 ? min(255, (d_macro - 1) * P.macro_cells + 1) : (holds ? 0 : 1);
 }
 
 // The traversal: from t_enter to t_leave, stop at each candidate cell and ask the method
@@ -83,7 +83,7 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
     vec3 stp = sign(r.dir);
     vec3 ahead = max(stp, vec3(0.0));  // a cell's exit plane is at cell + ahead
     bvec3 still = equal(stp, vec3(0.0));
-    vec3 hi = vec3(P.dims.xyz - 2);
+    vec3 hi = vec3(P.dims - 2);
     vec3 pos = clamp(floor(r.origin + r.dir * t_enter), vec3(0.0), hi);
     float t_in = t_enter;
     float t_out = t_enter;
@@ -91,7 +91,7 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
     // The octant's section of the distance map (all rays read section 0 of a one-section
     // map): bit a of the octant is set when the ray moves backwards along axis a.
     uint octant = (r.dir.x < 0.0 ? 1u : 0u) | (r.dir.y < 0.0 ? 2u : 0u) | (r.dir.z < 0.0 ? 4u : 0u);
-    uint section = uint(P.rect_end.w) * octant;
+    uint section = uint(P.distance_section_words) * octant;
     // f - iso at the last sample so far, for the one-sample cell test (intersect.glsl).
     float side = ONE_SAMPLE_TEST ? sample_hw(r.origin + r.dir * t_enter) - iso_value() : 0.0;
     st.samples += ONE_SAMPLE_TEST ? 1u : 0u;

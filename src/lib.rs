@@ -26,7 +26,9 @@ pub mod vk;
 pub mod volume;
 
 pub use error::{Error, Result};
-pub use render::{Camera, Frame, Light, Method, Normals, RangeTest, RenderSettings, Renderer};
+pub use render::{
+    Camera, Frame, Light, Method, Normals, RangeTest, RenderSettings, Renderer, VolumeOptions,
+};
 pub use vk::{Context, ContextOptions};
 pub use volume::builtin::Builtin;
 pub use volume::{Volume, VoxelData, VoxelType};

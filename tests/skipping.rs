@@ -5,7 +5,7 @@ mod common;
 
 use common::Validated;
 use glam::Vec3;
-use isocast::{Builtin, Camera, Method, RenderSettings, Renderer};
+use isocast::{Builtin, Camera, Method, RenderSettings, Renderer, VolumeOptions};
 
 fn cameras(extent: [f32; 3]) -> Vec<(&'static str, Camera)> {
     let center = Vec3::from(extent) * 0.5;
@@ -53,10 +53,12 @@ fn skipping_on_and_off_give_the_same_depth() {
         Builtin::ALL.iter().flat_map(|&b| configs.map(|c| (b, c)))
     {
         let volume = builtin.volume();
-        renderer.set_cell_ranges(cell_level);
-        renderer.set_macrocell_cells(macrocell).unwrap();
-        renderer.set_octant_map_budget(if octants { u64::MAX } else { 0 });
-        renderer.set_volume(&volume).unwrap();
+        let options = VolumeOptions {
+            cell_ranges: cell_level,
+            macrocell_cells: macrocell,
+            octant_map_budget: if octants { u64::MAX } else { 0 },
+        };
+        renderer.set_volume_with(&volume, &options).unwrap();
         for (name, camera) in cameras(volume.extent()) {
             for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {
                 let base = RenderSettings {

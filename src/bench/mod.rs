@@ -46,7 +46,7 @@ pub struct SweepConfig {
     pub macrocell: Option<u32>,
     /// Workgroup shape of the ray-cast kernel.
     pub workgroup: [u32; 2],
-    /// Most bytes of octant distance-map sections per volume (`Renderer::set_octant_map_budget`).
+    /// Most bytes of octant distance-map sections per volume (`VolumeOptions::octant_map_budget`).
     pub octant_budget: u64,
     /// Passes over all configurations; each record's median is over all of them.
     pub passes: u32,
@@ -232,15 +232,16 @@ pub fn run(
     let mut done = 0;
     let mut records = Vec::new();
     let mut renderer = Renderer::new(ctx)?;
-    if let Some(cells) = config.macrocell {
-        renderer.set_macrocell_cells(Some(cells))?;
-    }
-    renderer.set_octant_map_budget(config.octant_budget);
+    let options = crate::render::VolumeOptions {
+        macrocell_cells: config.macrocell,
+        octant_map_budget: config.octant_budget,
+        ..Default::default()
+    };
     let info = ctx.info().clone();
     for name in &config.datasets {
         let dataset = datasets::find(name)?;
         let loaded = datasets::load(&dataset, &config.data_dir)?;
-        let stats = renderer.set_volume(&loaded.volume)?;
+        let stats = renderer.set_volume_with(&loaded.volume, &options)?;
         let views = cameras(loaded.volume.extent(), loaded.up_axis, config.cameras);
         let exact = if config.accuracy {
             Some(reference::render(

@@ -1,21 +1,38 @@
 //! Rendering: camera, settings, the renderer and its frames.
+//!
+//! `Renderer` (renderer.rs) composes one owner per concern: the volume on the GPU with its
+//! skipping structures (gpu_volume.rs, skip/), the kernels and their pipeline cache
+//! (kernels.rs, with the ids shared with GLSL in kernel_ids.rs and the uniform layouts in
+//! gpu_layout.rs), each frame's plan (plan.rs, cull.rs), its own output images
+//! (targets.rs), the host-recording path (host.rs) and its queue work (submit.rs).
 
 pub mod camera;
 pub(crate) mod cull;
-pub(crate) mod distance;
 pub mod frame;
-pub(crate) mod params;
+pub(crate) mod gpu_layout;
+pub mod gpu_volume;
+pub mod host;
+pub(crate) mod kernel_ids;
+pub(crate) mod kernels;
+pub(crate) mod plan;
+#[doc(hidden)]
 pub mod probe;
 pub mod renderer;
 pub mod settings;
+pub(crate) mod skip;
+pub(crate) mod submit;
+pub(crate) mod targets;
 
 pub use camera::{Camera, CameraBasis};
 pub use frame::{Frame, FrameCounters};
-pub use renderer::{
-    macrocell_cells_for, HostTarget, Renderer, VolumeStats, MACROCELL_CELLS, OCTANT_MAP_BUDGET,
+pub use gpu_volume::{
+    macrocell_cells_for, VolumeOptions, VolumeStats, MACROCELL_CELLS, OCTANT_MAP_BUDGET,
 };
+pub use host::HostTarget;
+pub use renderer::Renderer;
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 
+#[cfg(feature = "serde")]
 pub(crate) fn serialize_ms<S: serde::Serializer>(
     d: &Option<std::time::Duration>,
     s: S,
@@ -26,6 +43,7 @@ pub(crate) fn serialize_ms<S: serde::Serializer>(
     }
 }
 
+#[cfg(feature = "serde")]
 pub(crate) fn serialize_ms_plain<S: serde::Serializer>(
     d: &std::time::Duration,
     s: S,

@@ -6,6 +6,7 @@ use gpu_allocator::MemoryLocation;
 
 use crate::error::Result;
 use crate::shaders;
+use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE};
 use crate::vk::buffer::Buffer;
 use crate::vk::commands::{Commands, DEFAULT_TIMEOUT};
 use crate::vk::image::{Image3d, Sampler};
@@ -146,30 +147,9 @@ pub fn buffer_round_trip(ctx: &Context, bytes: &[u8]) -> Result<Vec<u8>> {
     let mut commands = Commands::new(device)?;
     let cmd = commands.begin()?;
     crate::vk::buffer::record_copy(device, cmd, &upload, &middle, size);
-    crate::vk::buffer::record_barrier(
-        device,
-        cmd,
-        &middle,
-        (
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_WRITE,
-        ),
-        (
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_READ,
-        ),
-    );
+    barrier::buffer(device, cmd, &middle, TRANSFER_WRITE, TRANSFER_READ);
     crate::vk::buffer::record_copy(device, cmd, &middle, &readback, size);
-    crate::vk::buffer::record_barrier(
-        device,
-        cmd,
-        &readback,
-        (
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_WRITE,
-        ),
-        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
-    );
+    barrier::buffer(device, cmd, &readback, TRANSFER_WRITE, HOST_READ);
     commands.submit_and_wait(DEFAULT_TIMEOUT)?;
     Ok(readback.mapped()[..bytes.len()].to_vec())
 }
@@ -263,15 +243,6 @@ fn run_probe(
         push,
         [(count as u32).div_ceil(64), 1, 1],
     );
-    crate::vk::buffer::record_barrier(
-        device,
-        cmd,
-        output,
-        (
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_WRITE,
-        ),
-        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
-    );
+    barrier::buffer(device, cmd, output, COMPUTE_WRITE, HOST_READ);
     commands.submit_and_wait(DEFAULT_TIMEOUT)
 }

@@ -53,10 +53,6 @@ impl Method {
     pub fn uses_bisections(self) -> bool {
         self != Self::Midpoint
     }
-
-    pub(crate) fn constant(self) -> u32 {
-        self as u32
-    }
 }
 
 /// How the normal at a hit is computed.

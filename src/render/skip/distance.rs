@@ -7,15 +7,22 @@
 //! distance, often far more just past a surface); sections are built when a frame first
 //! has rays in their octant.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::sync::Arc;
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
+use super::oracle::chessboard_distances;
+use super::range::GpuIso;
 use crate::error::Result;
+use crate::render::gpu_layout::DistancePush;
+use crate::render::kernel_ids::distance as spec;
 use crate::shaders;
-use crate::vk::buffer::{record_barrier, record_copy_range, Buffer};
+use crate::vk::barrier::{
+    self, COMPUTE_READ_WRITE, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE,
+};
+use crate::vk::buffer::{record_copy_range, Buffer};
 use crate::vk::context::Device;
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
 
@@ -26,25 +33,19 @@ const BINDINGS: [Binding; 5] = [
     Binding::Storage,
     Binding::Storage,
 ];
-const PUSH_BYTES: u32 = 96;
 /// Octant maps: one section per octant of ray directions (bit a set: negative along a).
 pub(crate) const OCTANTS: u32 = 8;
 /// The cap R of the per-cell transforms, in cells: leaps reach at least this far from
 /// candidates where the macrocell bound is smaller.
 pub(crate) const CELL_CAP: u32 = 8;
 /// Distances are stored in bytes; larger ones are clamped (still a lower bound).
-const MAX_DISTANCE: u32 = 255;
+pub(crate) const MAX_DISTANCE: u32 = 255;
 /// Per-cell maps up to this size are read back after each build, for the host to cull
 /// pixel blocks by the candidate cells themselves (Bucky's map is 76 KiB).
 const READBACK_BYTES: u64 = 1 << 20;
 /// More candidate boxes than this cost the host more per frame than finer culling saves:
 /// it then culls by macrocells.
 const MAX_CANDIDATE_BOXES: usize = 1 << 14;
-/// A build stage's writes, the source scope of its barriers.
-const COMPUTE_WRITE: (vk::PipelineStageFlags, vk::AccessFlags) = (
-    vk::PipelineStageFlags::COMPUTE_SHADER,
-    vk::AccessFlags::SHADER_WRITE,
-);
 
 /// The build kernel's layout and its variants (range format × where candidates come from).
 pub(crate) struct DistanceKernels {
@@ -56,7 +57,11 @@ pub(crate) struct DistanceKernels {
 impl DistanceKernels {
     pub fn new(device: &Arc<Device>) -> Result<Self> {
         Ok(Self {
-            layout: PipelineLayout::new(device, &BINDINGS, PUSH_BYTES)?,
+            layout: PipelineLayout::new(
+                device,
+                &BINDINGS,
+                std::mem::size_of::<DistancePush>() as u32,
+            )?,
             pipelines: HashMap::new(),
         })
     }
@@ -70,9 +75,9 @@ impl DistanceKernels {
                     "distance",
                     shaders::DISTANCE,
                     &[
-                        (0, u32::from(packed16)),
-                        (1, u32::from(cell_ranges)),
-                        (2, stage),
+                        (spec::PACKED16, u32::from(packed16)),
+                        (spec::CELL_RANGES, u32::from(cell_ranges)),
+                        (spec::STAGE, stage),
                     ],
                 )
             };
@@ -227,12 +232,10 @@ impl DistanceMap {
             })
     }
 
-    /// The candidate cells (distance 0) of the map built for `iso_gpu`, merged into boxes
+    /// The candidate cells (distance 0) of the map built for `iso`, merged into boxes
     /// of voxel-index corners, when the host keeps them (small maps).
-    pub fn candidate_boxes(&self, iso_gpu: f32) -> Option<&[[[u32; 3]; 2]]> {
-        self.candidates
-            .as_deref()
-            .filter(|_| self.built_for == Some(iso_gpu.to_bits()))
+    pub fn candidate_boxes(&self, iso: GpuIso) -> Option<&[[[u32; 3]; 2]]> {
+        self.candidates.as_deref().filter(|_| self.holds_iso(iso))
     }
 
     /// Words of one section of the per-cell map when it has octant sections (the kernel's
@@ -255,9 +258,9 @@ impl DistanceMap {
         }
     }
 
-    /// Whether the macrocell level holds `iso_gpu` (the per-cell sections may not yet).
-    pub fn holds_iso(&self, iso_gpu: f32) -> bool {
-        self.built_for == Some(iso_gpu.to_bits())
+    /// Whether the macrocell level holds `iso` (the per-cell sections may not yet).
+    pub fn holds_iso(&self, iso: GpuIso) -> bool {
+        self.built_for == Some(iso.value.to_bits())
     }
 
     /// The per-cell sections (bit k: section k) that a frame whose rays lie in `octants`
@@ -268,9 +271,9 @@ impl DistanceMap {
     }
 
     /// Writes the macrocell map for `active` (one flag per macrocell, x fastest) for
-    /// `iso_gpu`, dropping every per-cell section. No pending work may read them.
-    pub fn write_macro_level(&mut self, active: &[bool], iso_gpu: f32) {
-        self.built_for = Some(iso_gpu.to_bits());
+    /// `iso`, dropping every per-cell section. No pending work may read them.
+    pub fn write_macro_level(&mut self, active: &[bool], iso: GpuIso) {
+        self.built_for = Some(iso.value.to_bits());
         self.built_sections = 0;
         self.build_time = None;
         self.candidates = None;
@@ -279,21 +282,17 @@ impl DistanceMap {
         self.macro_distance.write(&bytes);
     }
 
-    /// Records the per-cell build of `sections` (bit k: section k) for `iso_gpu` (after
-    /// `write_macro_level`; `bounds16` as `params::iso_16bit_bounds` gives them for packed
-    /// ranges), ending with a barrier that makes the map visible to later compute reads,
-    /// and, with the iso value's first build of a small map, a copy of one section for the
-    /// host.
-    /// Nothing to record without the per-cell level.
-    #[allow(clippy::too_many_arguments)] // the build's inputs, each a different kind
+    /// Records the per-cell build of `sections` (bit k: section k) for `iso` (after
+    /// `write_macro_level`), ending with a barrier that makes the map visible to later
+    /// compute reads, and, with the iso value's first build of a small map, a copy of one
+    /// section for the host. Nothing to record without the per-cell level.
     pub fn record_cell_build(
         &self,
         device: &Arc<Device>,
         kernels: &mut DistanceKernels,
         cmd: vk::CommandBuffer,
         (packed16, cell_ranges): (bool, bool),
-        iso_gpu: f32,
-        bounds16: [f32; 2],
+        iso: GpuIso,
         sections: u8,
     ) -> Result<()> {
         let Some(cells) = &self.cells else {
@@ -304,18 +303,19 @@ impl DistanceMap {
         let [cx, cy, cz] = self.cell_dims;
         let words_per_row = cx.div_ceil(4);
         let section_words = words_per_row * cy * cz;
-        let [mx, my, mz] = self.macro_dims;
-        // The push constants every stage of every section shares: grid, iso, cap.
-        let mut grid = Vec::with_capacity(PUSH_BYTES as usize);
-        for word in [cx, cy, cz, words_per_row, mx, my, mz, self.macro_size] {
-            grid.extend_from_slice(&word.to_ne_bytes());
-        }
-        for value in [iso_gpu, bounds16[0], bounds16[1], 0.0] {
-            grid.extend_from_slice(&value.to_ne_bytes());
-        }
-        for word in [CELL_CAP.max(self.macro_size), 0, 0, 0] {
-            grid.extend_from_slice(&word.to_ne_bytes());
-        }
+        let signed = |v: [u32; 3]| v.map(|c| c as i32);
+        // What every stage of every section shares: grid, iso, cap.
+        let shared = DistancePush {
+            cells: signed(self.cell_dims),
+            words_per_row: words_per_row as i32,
+            macro_dims: signed(self.macro_dims),
+            macro_cells: self.macro_size as i32,
+            iso: iso.value,
+            iso16_below: iso.bounds16[0],
+            iso16_above: iso.bounds16[1],
+            cap: CELL_CAP.max(self.macro_size) as i32,
+            ..Default::default()
+        };
         let mut first = None;
         for section in (0..self.sections).filter(|k| sections & (1 << k) != 0) {
             first.get_or_insert(section);
@@ -330,45 +330,31 @@ impl DistanceMap {
             // included.
             for stage in 0..4u32 {
                 let set = &cells.sets[usize::from(stage % 2 == 1)];
-                let (dst, src_base, dst_base) = if stage % 2 == 0 {
+                let (dst, source_base, destination_base) = if stage % 2 == 0 {
                     (&cells.scratch, base, 0)
                 } else {
                     (&cells.result, 0, base)
                 };
-                let mut push = grid.clone();
-                for word in [side(0), side(1), side(2), 0] {
-                    push.extend_from_slice(&word.to_ne_bytes());
-                }
-                for word in [src_base, dst_base, 0, 0] {
-                    push.extend_from_slice(&word.to_ne_bytes());
-                }
+                let push = DistancePush {
+                    side: [side(0), side(1), side(2)],
+                    source_base: source_base as i32,
+                    destination_base: destination_base as i32,
+                    ..shared
+                };
                 stages[stage as usize].record_dispatch(
                     cmd,
                     &kernels.layout,
                     set,
-                    &push,
+                    bytemuck::bytes_of(&push),
                     [words_per_row.div_ceil(4), cy.div_ceil(4), cz.div_ceil(4)],
                 );
-                record_barrier(
-                    device,
-                    cmd,
-                    dst,
-                    COMPUTE_WRITE,
-                    (
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-                    ),
-                );
+                barrier::buffer(device, cmd, dst, COMPUTE_WRITE, COMPUTE_READ_WRITE);
             }
         }
         // Candidates (distance 0) are the same in every section: copy the iso value's first.
         let first_build = self.built_sections == 0;
         if let (Some(readback), Some(section), true) = (&cells.readback, first, first_build) {
-            let transfer_read = (
-                vk::PipelineStageFlags::TRANSFER,
-                vk::AccessFlags::TRANSFER_READ,
-            );
-            record_barrier(device, cmd, &cells.result, COMPUTE_WRITE, transfer_read);
+            barrier::buffer(device, cmd, &cells.result, COMPUTE_WRITE, TRANSFER_READ);
             let offset = u64::from(section * section_words) * 4;
             record_copy_range(
                 device,
@@ -378,16 +364,7 @@ impl DistanceMap {
                 readback,
                 readback.size(),
             );
-            record_barrier(
-                device,
-                cmd,
-                readback,
-                (
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_WRITE,
-                ),
-                (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
-            );
+            barrier::buffer(device, cmd, readback, TRANSFER_WRITE, HOST_READ);
         }
         Ok(())
     }
@@ -415,51 +392,6 @@ impl DistanceMap {
             }
         }
     }
-}
-
-/// Exact chessboard distance from each cell of a `dims` grid to the nearest `active` cell
-/// in octant `octant` from it (bit a set: at lower or equal coordinate along axis a, else
-/// higher or equal), clamped to `MAX_DISTANCE`: the truth the octant sections are tested
-/// against. A step towards such a cell along every axis where it differs brings it one
-/// closer, so an inactive cell is one more than the nearest of its 7 forward neighbours.
-#[cfg(test)]
-pub(crate) fn octant_distances(active: &[bool], dims: [u32; 3], octant: u32) -> Vec<u32> {
-    let [nx, ny, nz] = dims.map(|d| d as i64);
-    let step = [0, 1, 2].map(|a| if octant & (1 << a) != 0 { -1i64 } else { 1 });
-    // Visit cells so that forward neighbours come first.
-    let order = |n: i64, s: i64| -> Vec<i64> {
-        if s > 0 {
-            (0..n).rev().collect()
-        } else {
-            (0..n).collect()
-        }
-    };
-    let index = |x: i64, y: i64, z: i64| (x + nx * (y + ny * z)) as usize;
-    let mut distance = vec![MAX_DISTANCE; active.len()];
-    for z in order(nz, step[2]) {
-        for y in order(ny, step[1]) {
-            for x in order(nx, step[0]) {
-                let i = index(x, y, z);
-                if active[i] {
-                    distance[i] = 0;
-                    continue;
-                }
-                let mut best = MAX_DISTANCE;
-                for k in 1..8 {
-                    let (a, b, c) = (
-                        x + step[0] * (k & 1),
-                        y + step[1] * ((k >> 1) & 1),
-                        z + step[2] * ((k >> 2) & 1),
-                    );
-                    if (0..nx).contains(&a) && (0..ny).contains(&b) && (0..nz).contains(&c) {
-                        best = best.min(distance[index(a, b, c)]);
-                    }
-                }
-                distance[i] = (best + 1).min(MAX_DISTANCE);
-            }
-        }
-    }
-    distance
 }
 
 /// The cells at distance 0 of a per-cell map (`map`: bytes, rows of whole words), merged
@@ -508,85 +440,9 @@ fn candidate_boxes(map: &[u8], cell_dims: [u32; 3]) -> Option<Vec<[[u32; 3]; 2]>
     Some(boxes)
 }
 
-/// Exact chessboard distance from each cell of a `dims` grid to the nearest `active` one
-/// (breadth-first over the 26 neighbours: each step changes the distance by at most one,
-/// and a diagonal path reaches any cell at exactly its distance), clamped to
-/// `MAX_DISTANCE`; all `MAX_DISTANCE` when nothing is active.
-pub(crate) fn chessboard_distances(active: &[bool], dims: [u32; 3]) -> Vec<u32> {
-    let [nx, ny, nz] = dims.map(|d| d as usize);
-    let mut distance = vec![MAX_DISTANCE; active.len()];
-    let mut queue = VecDeque::new();
-    for (i, _) in active.iter().enumerate().filter(|(_, &a)| a) {
-        distance[i] = 0;
-        queue.push_back(i);
-    }
-    while let Some(i) = queue.pop_front() {
-        let next = distance[i] + 1;
-        if next >= MAX_DISTANCE {
-            continue;
-        }
-        let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
-        for dz in z.saturating_sub(1)..=(z + 1).min(nz - 1) {
-            for dy in y.saturating_sub(1)..=(y + 1).min(ny - 1) {
-                for dx in x.saturating_sub(1)..=(x + 1).min(nx - 1) {
-                    let j = dx + nx * (dy + ny * dz);
-                    if distance[j] > next {
-                        distance[j] = next;
-                        queue.push_back(j);
-                    }
-                }
-            }
-        }
-    }
-    distance
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Brute force: the smallest max-norm offset to an active cell.
-    fn brute(active: &[bool], dims: [u32; 3]) -> Vec<u32> {
-        let [nx, ny, nz] = dims.map(|d| d as i64);
-        let cells: Vec<[i64; 3]> = (0..nx * ny * nz)
-            .map(|i| [i % nx, (i / nx) % ny, i / (nx * ny)])
-            .collect();
-        cells
-            .iter()
-            .map(|c| {
-                cells
-                    .iter()
-                    .zip(active)
-                    .filter(|(_, &a)| a)
-                    .map(|(a, _)| (0..3).map(|k| (a[k] - c[k]).abs()).max().unwrap() as u32)
-                    .min()
-                    .unwrap_or(MAX_DISTANCE)
-                    .min(MAX_DISTANCE)
-            })
-            .collect()
-    }
-
-    #[test]
-    fn breadth_first_matches_brute_force() {
-        let dims = [7, 5, 6];
-        let n = 7 * 5 * 6;
-        // A few scattered active cells, deterministic.
-        for seed in 0..5u64 {
-            let mut state = seed * 2654435761 + 1;
-            let active: Vec<bool> = (0..n)
-                .map(|_| {
-                    state = state
-                        .wrapping_mul(6364136223846793005)
-                        .wrapping_add(1442695040888963407);
-                    (state >> 33) % 23 == 0
-                })
-                .collect();
-            assert_eq!(chessboard_distances(&active, dims), brute(&active, dims));
-        }
-        assert!(chessboard_distances(&vec![false; n], dims)
-            .iter()
-            .all(|&d| d == MAX_DISTANCE));
-    }
 
     #[test]
     fn candidate_boxes_cover_exactly_the_zero_cells() {
@@ -630,34 +486,5 @@ mod tests {
         }
         // The two repeated slices merge into one box each.
         assert_eq!(boxes.iter().filter(|b| b[0][2] < 2).count(), 2);
-    }
-
-    #[test]
-    fn octant_distances_match_brute_force() {
-        let dims = [7, 5, 6];
-        let n = 7 * 5 * 6;
-        let active: Vec<bool> = (0..n).map(|i| (i * 37 + 11) % 53 == 0).collect();
-        let cell = |i: usize| [i % 7, (i / 7) % 5, i / 35].map(|c| c as i64);
-        for octant in 0..OCTANTS {
-            let sign = [0, 1, 2].map(|a| if octant & (1 << a) != 0 { -1 } else { 1 });
-            let fast = octant_distances(&active, dims, octant);
-            for (i, &d) in fast.iter().enumerate() {
-                let p = cell(i);
-                let brute = (0..n)
-                    .filter(|&j| active[j])
-                    .map(cell)
-                    .filter(|c| (0..3).all(|a| (c[a] - p[a]) * sign[a] >= 0))
-                    .map(|c| (0..3).map(|a| (c[a] - p[a]).abs()).max().unwrap() as u32)
-                    .min()
-                    .unwrap_or(MAX_DISTANCE);
-                assert_eq!(d, brute, "octant {octant} cell {i}");
-            }
-        }
-        // An octant distance is never below the plain one.
-        let plain = chessboard_distances(&active, dims);
-        for octant in 0..OCTANTS {
-            let fast = octant_distances(&active, dims, octant);
-            assert!(fast.iter().zip(&plain).all(|(o, p)| o >= p));
-        }
     }
 }

@@ -1,0 +1,104 @@
+// The ray-cast kernel's interface: specialization constants, bindings and the uniform
+// block, plus the volume-sampling helpers every include uses. Ids, enumerated values and
+// binding numbers come from kernel_ids.glsl, generated from src/render/kernel_ids.rs; the
+// uniform block mirrors `RaycastParams` in src/render/gpu_layout.rs (a test compares them).
+
+#include "kernel_ids.glsl"
+
+layout(constant_id = SPEC_RAYCAST_METHOD) const int METHOD = METHOD_NEUBAUER;
+layout(constant_id = SPEC_RAYCAST_NORMALS) const int NORMALS = NORMALS_CENTRAL2;
+layout(constant_id = SPEC_RAYCAST_RANGE_TEST) const int RANGE_TEST = RANGE_CORNERS;
+layout(constant_id = SPEC_RAYCAST_SKIPPING) const bool SKIPPING = false;
+layout(constant_id = SPEC_RAYCAST_COUNTERS) const bool COUNTERS = false;
+layout(constant_id = SPEC_RAYCAST_SECANT_FINISH) const bool SECANT_FINISH = false;
+layout(constant_id = SPEC_RAYCAST_WRITE_NORMALS) const bool WRITE_NORMALS = false;
+// Skipping has the per-cell distance map (false when it would exceed
+// maxStorageBufferRange: cells then take their macrocell's bound, and cells inside active
+// macrocells test their corners).
+layout(constant_id = SPEC_RAYCAST_DISTANCE_CELLS) const bool DISTANCE_CELLS = true;
+// One SIMD group per listed 4x2 block (blocks that see no candidate are not dispatched).
+layout(constant_id = SPEC_RAYCAST_TILED) const bool TILED = false;
+
+// std140; every vec3 row is completed by a scalar of its own name.
+layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
+    vec3 eye;                    // eye in world units
+    float iso;                   // iso value in GPU units
+    vec3 cam_right;              // right * tan(fov/2) * aspect
+    float tolerance;             // stop when |f - iso| is below this (GPU units)
+    vec3 cam_up;                 // up * tan(fov/2)
+    float normal_step;           // finite-difference step in voxels
+    vec3 cam_forward;            // unit view direction
+    int bisections;              // refinement steps of Neubauer and Parker
+    vec3 inv_spacing;            // 1 / voxel spacing
+    uint headlight;              // 1: the light comes from the eye
+    vec3 light_dir;              // unit direction towards the light (no headlight)
+    float ambient;               // ambient factor
+    vec3 diffuse;                // diffuse colour
+    float shininess;             // Phong exponent
+    vec3 specular;               // specular colour
+    int macro_cells;             // cells per macrocell edge
+    vec4 background;             // rgba of rays that miss
+    ivec3 dims;                  // samples per axis
+    uint tile_count;             // blocks listed for a tiled dispatch
+    ivec3 macro_dims;            // macrocells per axis
+    uint distance_section_words; // words per octant section of the distance map (0: one)
+    vec3 box_lo;                 // the traced box in voxel-index units: the whole volume,
+    uint pad0;
+    vec3 box_hi;                 // or with skipping the bounds of the active macrocells
+    uint pad1;
+    vec3 inv_dims;               // 1 / samples per axis
+    uint pad2;
+    uvec2 image_size;            // width, height
+    uvec2 rect_lo;               // first pixel of the dispatched rectangle
+    uvec2 rect_hi;               // one past its last pixel
+    uvec2 pad3;
+} P;
+
+layout(set = 0, binding = RAYCAST_BINDING_VOLUME) uniform sampler3D volume_tex;
+layout(set = 0, binding = RAYCAST_BINDING_COLOR, rgba8) uniform writeonly image2D out_color;
+layout(set = 0, binding = RAYCAST_BINDING_DEPTH, r32f) uniform writeonly image2D out_depth;
+
+// Counters mode: per-frame totals for the performance note (`FrameCounters` in
+// src/render/frame.rs).
+layout(std430, set = 0, binding = RAYCAST_BINDING_COUNTERS) buffer Counters {
+    uint rays;
+    uint cells_visited;
+    uint cells_tested;   // cells whose range contains the iso value
+    uint samples;        // volume samples (hardware or fetch) taken by the method
+    uint leaps;          // traversal steps over more than one cell
+    uint hits;
+} C;
+
+// Skipping: each cell's chessboard distance to the nearest candidate cell, one byte per
+// cell, 4 cells per word along x, rows padded to whole words (distance.comp).
+layout(std430, set = 0, binding = RAYCAST_BINDING_CELL_DISTANCE) readonly buffer Distance {
+    uint word[];
+} DIST;
+
+// Unit gradient direction (world) at each hit, for accuracy measurements.
+layout(set = 0, binding = RAYCAST_BINDING_NORMAL, rgba32f) uniform writeonly image2D out_normal;
+
+// Blocks of a tiled dispatch: x | y << 16, in 4x2-pixel units.
+layout(std430, set = 0, binding = RAYCAST_BINDING_TILES) readonly buffer Tiles {
+    uint tile[];
+} TL;
+
+// Skipping: each macrocell's chessboard distance (macrocells) to the nearest macrocell
+// whose range holds the iso value.
+layout(std430, set = 0, binding = RAYCAST_BINDING_MACRO_DISTANCE) readonly buffer MacroDistance {
+    uint d[];
+} MD;
+
+const float INF = 1.0 / 0.0;
+
+float iso_value() { return P.iso; }
+
+// Hardware trilinear sample at a position in voxel-index coordinates
+// (sample (i,j,k) sits at (i,j,k); texel centers are at +0.5 in texel space).
+float sample_hw(vec3 p) {
+    return textureLod(volume_tex, (p + 0.5) * P.inv_dims, 0.0).r;
+}
+
+float fetch(ivec3 c) {
+    return texelFetch(volume_tex, c, 0).r;
+}

@@ -1,0 +1,166 @@
+//! The kernels' uniform and push-constant blocks as `#[repr(C)]` Pod structs: one Rust field
+//! per GLSL member, in order. Each vec3 is completed to 16 bytes by the scalar after it, as
+//! std140 (uniforms) and std430 (push constants) place it, so `repr(C)` has no padding of
+//! its own. The tests parse the GLSL declarations and compare every member's offset and
+//! the block's size with these structs.
+
+use bytemuck::{Pod, Zeroable};
+
+/// glsl/raycast_interface.glsl `Params` (std140).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub(crate) struct RaycastParams {
+    pub eye: [f32; 3],
+    pub iso: f32,
+    pub cam_right: [f32; 3],
+    pub tolerance: f32,
+    pub cam_up: [f32; 3],
+    pub normal_step: f32,
+    pub cam_forward: [f32; 3],
+    pub bisections: i32,
+    pub inv_spacing: [f32; 3],
+    pub headlight: u32,
+    pub light_dir: [f32; 3],
+    pub ambient: f32,
+    pub diffuse: [f32; 3],
+    pub shininess: f32,
+    pub specular: [f32; 3],
+    pub macro_cells: i32,
+    pub background: [f32; 4],
+    pub dims: [i32; 3],
+    pub tile_count: u32,
+    pub macro_dims: [i32; 3],
+    pub distance_section_words: u32,
+    pub box_lo: [f32; 3],
+    pub pad0: u32,
+    pub box_hi: [f32; 3],
+    pub pad1: u32,
+    pub inv_dims: [f32; 3],
+    pub pad2: u32,
+    pub image_size: [u32; 2],
+    pub rect_lo: [u32; 2],
+    pub rect_hi: [u32; 2],
+    pub pad3: [u32; 2],
+}
+
+/// glsl/ranges.comp `Push` (std430).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub(crate) struct RangesPush {
+    pub dims: [i32; 3],
+    pub first: i32,
+    pub grid: [i32; 3],
+    pub cells_per_entry: i32,
+}
+
+/// glsl/distance.comp `Push` (std430).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub(crate) struct DistancePush {
+    pub cells: [i32; 3],
+    pub words_per_row: i32,
+    pub macro_dims: [i32; 3],
+    pub macro_cells: i32,
+    pub iso: f32,
+    pub iso16_below: f32,
+    pub iso16_above: f32,
+    pub cap: i32,
+    pub side: [i32; 3],
+    pub source_base: i32,
+    pub destination_base: i32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+
+    /// (name, offset) of each member of the block that opens with `opening` in `source`,
+    /// laid out by the std140/std430 rules for scalars and vectors (the two agree there),
+    /// and the block's size.
+    fn glsl_layout(source: &str, opening: &str) -> (Vec<(String, usize)>, usize) {
+        let start = source.find(opening).expect("block opening") + opening.len();
+        let body = &source[start..start + source[start..].find('}').expect("block end")];
+        let mut members = Vec::new();
+        let mut offset = 0usize;
+        for declaration in body
+            .lines()
+            .map(|line| line.split("//").next().unwrap_or(""))
+            .flat_map(|line| line.split(';'))
+            .map(str::trim)
+            .filter(|d| !d.is_empty())
+        {
+            let mut words = declaration.split_whitespace();
+            let (ty, name) = (words.next().unwrap(), words.next().unwrap());
+            let components = match ty.chars().last().unwrap() {
+                c @ '2'..='4' if ty.contains("vec") => c.to_digit(10).unwrap() as usize,
+                _ => 1,
+            };
+            assert!(
+                matches!(ty, "float" | "int" | "uint" | "bool") || ty.contains("vec"),
+                "unexpected member type {ty}"
+            );
+            let align = match components {
+                1 => 4,
+                2 => 8,
+                _ => 16,
+            };
+            offset = offset.div_ceil(align) * align;
+            members.push((name.to_string(), offset));
+            offset += 4 * components;
+        }
+        (members, offset)
+    }
+
+    macro_rules! rust_layout {
+        ($ty:ty: $($field:ident),* $(,)?) => {
+            vec![$((stringify!($field).to_string(), offset_of!($ty, $field))),*]
+        };
+    }
+
+    fn check(glsl: &str, opening: &str, rust: Vec<(String, usize)>, rust_size: usize) {
+        let (members, size) = glsl_layout(glsl, opening);
+        assert_eq!(members, rust, "members and offsets of {opening}");
+        // A uniform block's size rounds up to 16 bytes in std140; the structs have no tail.
+        assert_eq!(size, rust_size, "size of {opening}");
+    }
+
+    #[test]
+    fn raycast_params_match_the_glsl_block() {
+        let glsl = include_str!("../../glsl/raycast_interface.glsl");
+        let rust = rust_layout!(RaycastParams: eye, iso, cam_right, tolerance, cam_up,
+            normal_step, cam_forward, bisections, inv_spacing, headlight, light_dir, ambient,
+            diffuse, shininess, specular, macro_cells, background, dims, tile_count, macro_dims,
+            distance_section_words, box_lo, pad0, box_hi, pad1, inv_dims, pad2, image_size,
+            rect_lo, rect_hi, pad3);
+        check(glsl, "uniform Params {", rust, size_of::<RaycastParams>());
+        assert_eq!(size_of::<RaycastParams>() % 16, 0);
+    }
+
+    #[test]
+    fn ranges_push_matches_the_glsl_block() {
+        let glsl = include_str!("../../glsl/ranges.comp");
+        let rust = rust_layout!(RangesPush: dims, first, grid, cells_per_entry);
+        check(glsl, "uniform Push {", rust, size_of::<RangesPush>());
+    }
+
+    #[test]
+    fn distance_push_matches_the_glsl_block() {
+        let glsl = include_str!("../../glsl/distance.comp");
+        let rust = rust_layout!(DistancePush: cells, words_per_row, macro_dims, macro_cells,
+            iso, iso16_below, iso16_above, cap, side, source_base, destination_base);
+        check(glsl, "uniform Push {", rust, size_of::<DistancePush>());
+    }
+
+    /// The parser itself: a vec3 after a float moves to the next 16 bytes.
+    #[test]
+    fn layout_parser_aligns_vectors() {
+        let (members, size) = glsl_layout(
+            "uniform B { float a; vec3 b; uvec2 c; int d; }",
+            "uniform B {",
+        );
+        let expected = [("a", 0), ("b", 16), ("c", 32), ("d", 40)];
+        assert_eq!(members, expected.map(|(n, o)| (n.to_string(), o)).to_vec());
+        assert_eq!(size, 44);
+    }
+}

@@ -1,0 +1,418 @@
+//! A volume on the GPU: its 3D image, the min/max ranges of its cells and macrocells, and
+//! the distance maps of empty-space skipping, built from the image at upload and (the
+//! maps) per iso value. What the next upload builds is set by `VolumeOptions`.
+
+use std::time::{Duration, Instant};
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+use super::gpu_layout::RangesPush;
+use super::kernels::Kernels;
+use super::skip::{DistanceMap, GpuIso, OCTANTS};
+use super::submit::Submitter;
+use crate::error::{invalid, Error, Result};
+use crate::vk::barrier::{
+    self, COMPUTE_READ_WRITE, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE,
+};
+use crate::vk::buffer::{record_copy_range, Buffer};
+use crate::vk::image::{Image3d, Sampler};
+use crate::vk::pipeline::{DescriptorSet, Resource};
+use crate::vk::Context;
+use crate::volume::GpuEncoding;
+
+/// Cells per macrocell edge of the empty-space-skipping grid for large volumes.
+pub const MACROCELL_CELLS: u32 = 8;
+
+/// Default for the most device memory the octant sections of a per-cell distance map may
+/// take (8 bytes per cell: up to about 128³ cells). Larger maps cost more to build per iso
+/// value than they save per frame on lavapipe (README: Bonsai's 133 MB took 2.3 s for the
+/// bench's octants against 0.48 s for one map, for 10 % shorter frames).
+pub const OCTANT_MAP_BUDGET: u64 = 16 << 20;
+
+/// The macrocell edge (in cells) used for a volume of `dims` samples: 2 for small volumes
+/// (at most 64 samples per axis), whose frames are mostly per-ray cost, so that the
+/// per-tile culling that projects macrocells is finer.
+pub fn macrocell_cells_for(dims: [u32; 3]) -> u32 {
+    if dims.iter().all(|&d| d <= 64) {
+        MACROCELL_CELLS / 4
+    } else {
+        MACROCELL_CELLS
+    }
+}
+
+/// What an upload builds besides the image; taken by `Renderer::set_volume_with`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VolumeOptions {
+    /// Store the per-cell levels, min/max and skipping distance (default true; each is
+    /// left out anyway when it would exceed `maxStorageBufferRange`). Without the min/max
+    /// level the distance build tests each cell's 8 corners; without the distance level
+    /// skipping takes each cell's macrocell bound and tests cells of active macrocells by
+    /// their corners.
+    pub cell_ranges: bool,
+    /// The most device memory the per-cell distance map's octant sections may take
+    /// (default [`OCTANT_MAP_BUDGET`]; 0: never). With them the map has one section per
+    /// octant of ray directions, counting only the candidate cells a ray of that octant
+    /// can reach, so rays leap further; a section is built the first time a frame has
+    /// rays in its octant. Beyond the budget, or past `maxStorageBufferRange`, the map has
+    /// one section for all directions.
+    pub octant_map_budget: u64,
+    /// Cells per macrocell edge, 2..=64; `None` chooses from the volume's size
+    /// ([`macrocell_cells_for`]).
+    pub macrocell_cells: Option<u32>,
+}
+
+impl Default for VolumeOptions {
+    fn default() -> Self {
+        Self {
+            cell_ranges: true,
+            octant_map_budget: OCTANT_MAP_BUDGET,
+            macrocell_cells: None,
+        }
+    }
+}
+
+impl VolumeOptions {
+    /// Checks the options before anything is built.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(cells) = self.macrocell_cells {
+            if !(2..=64).contains(&cells) {
+                return Err(invalid(
+                    "macrocell size",
+                    format!("{cells} must be in 2..=64"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What an upload built on the GPU, for the record.
+#[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct VolumeStats {
+    /// Bytes of the 3D image.
+    pub image_bytes: u64,
+    /// Bytes of the macrocell min/max buffer.
+    pub macro_bytes: u64,
+    /// Bytes of the per-cell min/max buffer.
+    pub cell_range_bytes: u64,
+    /// Macrocells along x, y and z.
+    pub macro_dims: [u32; 3],
+    /// Cells per macrocell edge.
+    pub macrocell_cells: u32,
+    /// Bytes of the skipping distance maps (per cell, its scratch copy, per macrocell, and
+    /// the host-visible copy of small maps).
+    pub distance_bytes: u64,
+    /// Sections of the per-cell distance map: 8 (one per octant of ray directions), 1, or
+    /// 0 without the per-cell map.
+    pub distance_sections: u32,
+    /// GPU time of the two min/max kernels (cells and macrocells).
+    #[cfg_attr(
+        feature = "serde",
+        serde(serialize_with = "crate::render::serialize_ms")
+    )]
+    pub minmax_gpu_time: Option<Duration>,
+    /// Host time of the whole upload and build.
+    #[cfg_attr(
+        feature = "serde",
+        serde(serialize_with = "crate::render::serialize_ms_plain")
+    )]
+    pub upload_wall_time: Duration,
+}
+
+/// The volume's 3D image: uploaded by isocast, or the host's own.
+pub(crate) enum VolumeImage {
+    Owned(Image3d),
+    Host(vk::ImageView),
+}
+
+impl VolumeImage {
+    fn view(&self) -> vk::ImageView {
+        match self {
+            VolumeImage::Owned(image) => image.view(),
+            VolumeImage::Host(view) => *view,
+        }
+    }
+}
+
+/// The volume's grid as the kernels see it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct VolumeLayout {
+    /// Samples along x, y and z.
+    pub dims: [u32; 3],
+    /// Voxel spacing along x, y and z (world units).
+    pub spacing: [f32; 3],
+    /// How the samples are stored on the GPU.
+    pub encoding: GpuEncoding,
+    /// Macrocells along x, y and z.
+    pub macro_dims: [u32; 3],
+    /// Cells per macrocell edge.
+    pub macro_size: u32,
+}
+
+/// A volume and everything built from it on the GPU.
+pub(crate) struct GpuVolume {
+    /// Skipping's distance maps, rebuilt when the iso value changes. Declared first: its
+    /// descriptor sets point at the image and the ranges.
+    pub distance: DistanceMap,
+    image: VolumeImage,
+    sampler: Sampler,
+    /// Read only through descriptor sets (the distance build's), which do not borrow it.
+    #[allow(dead_code)]
+    ranges: Buffer,
+    packed16: bool,
+    /// The ranges buffer holds the per-cell level.
+    cell_level: bool,
+    /// The macrocell level as the kernel stores it (one word per entry when packed, else two).
+    macro_words: Vec<u32>,
+    pub layout: VolumeLayout,
+    pub stats: VolumeStats,
+}
+
+impl GpuVolume {
+    /// Builds the min/max levels and allocates the distance maps for `image` (its
+    /// contents in place). `image_bytes` is what isocast allocated for it (0: the host's).
+    #[allow(clippy::too_many_arguments)] // the image, its grid and where to build
+    pub fn build(
+        ctx: &Context,
+        submitter: &mut Submitter,
+        kernels: &Kernels,
+        image: VolumeImage,
+        (dims, spacing, encoding): ([u32; 3], [f32; 3], GpuEncoding),
+        image_bytes: u64,
+        options: &VolumeOptions,
+        started: Instant,
+    ) -> Result<Self> {
+        let device = ctx.device.clone();
+        let sampler = Sampler::linear_clamp(&device)?;
+        let macro_size = options
+            .macrocell_cells
+            .unwrap_or_else(|| macrocell_cells_for(dims));
+        let macro_dims = dims.map(|d| (d - 1).div_ceil(macro_size));
+        let cells = dims.map(|d| d - 1);
+        let count = |g: [u32; 3]| g.iter().map(|&c| u64::from(c)).product::<u64>();
+        let (cell_count, macro_count) = (count(cells), count(macro_dims));
+        // 16-bit data packs min | max into one word per entry; f32 data takes two.
+        let packed16 = encoding.format == vk::Format::R16_UNORM;
+        let entry_bytes = if packed16 { 4 } else { 8 };
+        let max_range = u64::from(device.info.max_storage_buffer_range);
+        // The cell level is left out when the buffer would exceed the device's limit.
+        let cell_level =
+            options.cell_ranges && (cell_count + macro_count) * entry_bytes <= max_range;
+        let stored_cells = if cell_level { cell_count } else { 0 };
+        let range_bytes = (stored_cells + macro_count) * entry_bytes;
+        if range_bytes > max_range {
+            return Err(Error::OverLimit {
+                what: "macrocell min/max buffer in bytes".into(),
+                value: range_bytes,
+                limit: max_range,
+            });
+        }
+        if !cell_level {
+            log::info!("per-cell ranges ({} bytes) exceed maxStorageBufferRange ({max_range}): cells test their corners", cell_count * entry_bytes);
+        }
+        let ranges = Buffer::new(
+            &device,
+            "cell and macrocell ranges",
+            range_bytes,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        let ranges_set: DescriptorSet = kernels.ranges_set()?;
+        ranges_set.write(&[
+            (0, Resource::SampledImage(image.view(), sampler.raw)),
+            (1, Resource::Buffer(&ranges)),
+        ]);
+        // The host keeps the macrocell level to bound each frame's rays (a few KiB).
+        let macro_offset = stored_cells * entry_bytes;
+        let macro_readback = Buffer::new(
+            &device,
+            "macrocell readback",
+            macro_count * entry_bytes,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let cmd = submitter.begin()?;
+        if let Some(timer) = submitter.timer() {
+            timer.record_start(cmd);
+        }
+        {
+            let levels = [(cells, 1, 0), (macro_dims, macro_size, stored_cells as u32)];
+            for (grid, size, first) in levels.into_iter().skip(usize::from(!cell_level)) {
+                let push = RangesPush {
+                    dims: dims.map(|d| d as i32),
+                    first: first as i32,
+                    grid: grid.map(|g| g as i32),
+                    cells_per_entry: size as i32,
+                };
+                // The cell level takes 4 cells along x per invocation.
+                let is_cells = size == 1;
+                let invocations = [
+                    grid[0].div_ceil(if is_cells { 4 } else { 1 }),
+                    grid[1],
+                    grid[2],
+                ];
+                kernels.record_ranges(
+                    cmd,
+                    &ranges_set,
+                    (packed16, is_cells),
+                    &push,
+                    invocations.map(|d| d.div_ceil(4)),
+                );
+                // The two levels write disjoint entries; the barrier also orders them
+                // before the reads.
+                barrier::buffer(
+                    &device,
+                    cmd,
+                    &ranges,
+                    COMPUTE_WRITE,
+                    COMPUTE_READ_WRITE.and(TRANSFER_READ),
+                );
+            }
+        }
+        if let Some(timer) = submitter.timer() {
+            timer.record_end(cmd);
+        }
+        record_copy_range(
+            &device,
+            cmd,
+            &ranges,
+            macro_offset,
+            &macro_readback,
+            macro_count * entry_bytes,
+        );
+        barrier::buffer(&device, cmd, &macro_readback, TRANSFER_WRITE, HOST_READ);
+        submitter.submit_and_wait()?;
+        let minmax_gpu_time = submitter.gpu_time()?;
+        let macro_words: Vec<u32> = bytemuck::pod_collect_to_vec(
+            &macro_readback.mapped()[..(macro_count * entry_bytes) as usize],
+        );
+        let (distance_cell_bytes, _) = DistanceMap::sizes(cells, macro_count);
+        let distance_cells = options.cell_ranges && distance_cell_bytes <= max_range;
+        if !distance_cells {
+            log::info!("per-cell distances ({distance_cell_bytes} bytes) exceed maxStorageBufferRange ({max_range}): cells take their macrocell's bound");
+        }
+        // Octant sections where all of them fit one binding and the memory budget.
+        let octant_bytes = u64::from(OCTANTS) * distance_cell_bytes;
+        let sections = if octant_bytes <= max_range.min(options.octant_map_budget) {
+            OCTANTS
+        } else {
+            1
+        };
+        let distance = DistanceMap::new(
+            &device,
+            &kernels.distance,
+            (image.view(), sampler.raw),
+            &ranges,
+            cells,
+            macro_dims,
+            macro_size,
+            distance_cells,
+            sections,
+        )?;
+        let stats = VolumeStats {
+            image_bytes,
+            macro_bytes: macro_count * entry_bytes,
+            cell_range_bytes: stored_cells * entry_bytes,
+            macro_dims,
+            macrocell_cells: macro_size,
+            distance_bytes: distance.bytes(),
+            distance_sections: distance.section_count(),
+            minmax_gpu_time,
+            upload_wall_time: started.elapsed(),
+        };
+        Ok(Self {
+            distance,
+            image,
+            sampler,
+            ranges,
+            packed16,
+            cell_level,
+            macro_words,
+            layout: VolumeLayout {
+                dims,
+                spacing,
+                encoding,
+                macro_dims,
+                macro_size,
+            },
+            stats,
+        })
+    }
+
+    /// The image view and sampler the kernels read the volume through.
+    pub fn sampled(&self) -> (vk::ImageView, vk::Sampler) {
+        (self.image.view(), self.sampler.raw)
+    }
+
+    /// Builds the skipping distance maps for `iso` unless they hold it already: the
+    /// macrocell level on the host, and on the GPU the per-cell sections a frame with
+    /// rays in `octants` reads (its own submission, waited for).
+    pub fn ensure_distance(
+        &mut self,
+        ctx: &Context,
+        submitter: &mut Submitter,
+        kernels: &mut Kernels,
+        iso: GpuIso,
+        octants: u8,
+    ) -> Result<()> {
+        let same_iso = self.distance.holds_iso(iso);
+        if same_iso && self.distance.missing_sections(octants) == 0 {
+            return Ok(());
+        }
+        // An earlier frame may still read the maps.
+        submitter.wait_idle()?;
+        if !same_iso {
+            let active = self.macrocells_holding(iso);
+            self.distance.write_macro_level(&active, iso);
+        }
+        let missing = self.distance.missing_sections(octants);
+        if !self.distance.has_cells() {
+            self.distance.mark_built(missing, None);
+            return Ok(());
+        }
+        let device = ctx.device.clone();
+        let formats = (self.packed16, self.cell_level);
+        let distance = &self.distance;
+        let build_time = submitter.run_timed(|cmd| {
+            distance.record_cell_build(&device, &mut kernels.distance, cmd, formats, iso, missing)
+        })?;
+        self.distance.mark_built(missing, build_time);
+        Ok(())
+    }
+
+    /// Whether each macrocell's range holds `iso` (x fastest), tested as the GPU tests
+    /// ranges.
+    pub fn macrocells_holding(&self, iso: GpuIso) -> Vec<bool> {
+        let count = self.layout.macro_dims.iter().product::<u32>() as usize;
+        (0..count)
+            .map(|i| {
+                if self.packed16 {
+                    iso.in_packed_range(self.macro_words[i])
+                } else {
+                    iso.in_float_range(
+                        f32::from_bits(self.macro_words[2 * i]),
+                        f32::from_bits(self.macro_words[2 * i + 1]),
+                    )
+                }
+            })
+            .collect()
+    }
+
+    /// The boxes (voxel-index corners) of the macrocells whose range holds `iso`.
+    pub fn active_macrocells(&self, iso: GpuIso) -> Vec<[[u32; 3]; 2]> {
+        let dims = self.layout.dims;
+        let [mx, my, _] = self.layout.macro_dims;
+        let size = self.layout.macro_size;
+        let active = self.macrocells_holding(iso);
+        (0..active.len() as u32)
+            .filter(|&index| active[index as usize])
+            .map(|index| {
+                let m = [index % mx, (index / mx) % my, index / (mx * my)];
+                let lo = m.map(|c| c * size);
+                [lo, [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1))]
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,151 @@
+//! The numbers the host and the kernels must agree on, written once: each kernel's
+//! specialization-constant ids, the values of the enumerated constants (`METHOD_PARKER` …)
+//! and the ray-cast kernel's descriptor bindings. The renderer uses them by name, and
+//! build.rs writes the GLSL header `kernel_ids.glsl` from the same tables (kernels declare
+//! `layout(constant_id = SPEC_<KERNEL>_<NAME>)` and `binding = RAYCAST_BINDING_<NAME>`).
+//!
+//!
+//! Plain data with no dependencies: build.rs includes this file with `#[path]`.
+
+/// A kernel's specialization constants: GLSL name and id.
+pub(crate) struct SpecTable {
+    /// The kernel, upper case, as the GLSL prefix (`SPEC_RAYCAST_METHOD`).
+    pub kernel: &'static str,
+    /// Each constant's name and id, ids dense from 0.
+    pub constants: &'static [(&'static str, u32)],
+}
+
+/// Ids of glsl/raycast.comp's constants.
+pub(crate) mod raycast {
+    pub const METHOD: u32 = 0;
+    pub const NORMALS: u32 = 1;
+    pub const RANGE_TEST: u32 = 2;
+    pub const SKIPPING: u32 = 3;
+    pub const COUNTERS: u32 = 4;
+    pub const SECANT_FINISH: u32 = 5;
+    pub const WRITE_NORMALS: u32 = 6;
+    pub const DISTANCE_CELLS: u32 = 7;
+    pub const TILED: u32 = 8;
+    pub const WORKGROUP_X: u32 = 9;
+    pub const WORKGROUP_Y: u32 = 10;
+}
+
+/// Ids of glsl/ranges.comp's constants.
+pub(crate) mod ranges {
+    pub const PACKED16: u32 = 0;
+    pub const CELL_LEVEL: u32 = 1;
+}
+
+/// Ids of glsl/distance.comp's constants.
+pub(crate) mod distance {
+    pub const PACKED16: u32 = 0;
+    pub const CELL_RANGES: u32 = 1;
+    pub const STAGE: u32 = 2;
+}
+
+/// Every kernel's table, for the generated header.
+pub(crate) const TABLES: &[SpecTable] = &[
+    SpecTable {
+        kernel: "RAYCAST",
+        constants: &[
+            ("METHOD", raycast::METHOD),
+            ("NORMALS", raycast::NORMALS),
+            ("RANGE_TEST", raycast::RANGE_TEST),
+            ("SKIPPING", raycast::SKIPPING),
+            ("COUNTERS", raycast::COUNTERS),
+            ("SECANT_FINISH", raycast::SECANT_FINISH),
+            ("WRITE_NORMALS", raycast::WRITE_NORMALS),
+            ("DISTANCE_CELLS", raycast::DISTANCE_CELLS),
+            ("TILED", raycast::TILED),
+            ("WORKGROUP_X", raycast::WORKGROUP_X),
+            ("WORKGROUP_Y", raycast::WORKGROUP_Y),
+        ],
+    },
+    SpecTable {
+        kernel: "RANGES",
+        constants: &[
+            ("PACKED16", ranges::PACKED16),
+            ("CELL_LEVEL", ranges::CELL_LEVEL),
+        ],
+    },
+    SpecTable {
+        kernel: "DISTANCE",
+        constants: &[
+            ("PACKED16", distance::PACKED16),
+            ("CELL_RANGES", distance::CELL_RANGES),
+            ("STAGE", distance::STAGE),
+        ],
+    },
+];
+
+/// Values of the enumerated constants: `(GLSL name, value)`. `Method::constant` and the
+/// other settings' conversions return these.
+pub(crate) mod values {
+    pub const METHOD_MIDPOINT: u32 = 0;
+    pub const METHOD_NEUBAUER: u32 = 1;
+    pub const METHOD_NEUBAUER_SOFT: u32 = 2;
+    pub const METHOD_PARKER: u32 = 3;
+    pub const NORMALS_CENTRAL2: u32 = 0;
+    pub const NORMALS_CENTRAL4: u32 = 1;
+    pub const NORMALS_GRADIENT: u32 = 2;
+    pub const RANGE_CORNERS: u32 = 0;
+    pub const RANGE_ENTRY_EXIT: u32 = 1;
+}
+
+/// The enumerated values by GLSL name.
+pub(crate) const VALUES: &[(&str, u32)] = &[
+    ("METHOD_MIDPOINT", values::METHOD_MIDPOINT),
+    ("METHOD_NEUBAUER", values::METHOD_NEUBAUER),
+    ("METHOD_NEUBAUER_SOFT", values::METHOD_NEUBAUER_SOFT),
+    ("METHOD_PARKER", values::METHOD_PARKER),
+    ("NORMALS_CENTRAL2", values::NORMALS_CENTRAL2),
+    ("NORMALS_CENTRAL4", values::NORMALS_CENTRAL4),
+    ("NORMALS_GRADIENT", values::NORMALS_GRADIENT),
+    ("RANGE_CORNERS", values::RANGE_CORNERS),
+    ("RANGE_ENTRY_EXIT", values::RANGE_ENTRY_EXIT),
+];
+
+/// The ray-cast kernel's descriptor set (set 0), by binding number.
+pub(crate) mod raycast_binding {
+    pub const PARAMS: u32 = 0;
+    pub const VOLUME: u32 = 1;
+    pub const COLOR: u32 = 2;
+    pub const DEPTH: u32 = 3;
+    pub const COUNTERS: u32 = 4;
+    pub const CELL_DISTANCE: u32 = 5;
+    pub const NORMAL: u32 = 6;
+    pub const TILES: u32 = 7;
+    pub const MACRO_DISTANCE: u32 = 8;
+}
+
+/// The ray-cast bindings by GLSL name.
+pub(crate) const RAYCAST_BINDINGS: &[(&str, u32)] = &[
+    ("PARAMS", raycast_binding::PARAMS),
+    ("VOLUME", raycast_binding::VOLUME),
+    ("COLOR", raycast_binding::COLOR),
+    ("DEPTH", raycast_binding::DEPTH),
+    ("COUNTERS", raycast_binding::COUNTERS),
+    ("CELL_DISTANCE", raycast_binding::CELL_DISTANCE),
+    ("NORMAL", raycast_binding::NORMAL),
+    ("TILES", raycast_binding::TILES),
+    ("MACRO_DISTANCE", raycast_binding::MACRO_DISTANCE),
+];
+
+/// The GLSL header: one `#define` per id, value and binding.
+#[allow(dead_code)] // used by build.rs and the crate's tests
+pub(crate) fn glsl_header() -> String {
+    let mut out =
+        String::from("// Generated by build.rs from src/render/kernel_ids.rs: do not edit.\n");
+    for table in TABLES {
+        for (name, id) in table.constants {
+            out += &format!("#define SPEC_{}_{} {}\n", table.kernel, name, id);
+        }
+    }
+    for (name, value) in VALUES {
+        out += &format!("#define {name} {value}\n");
+    }
+    for (name, binding) in RAYCAST_BINDINGS {
+        out += &format!("#define RAYCAST_BINDING_{name} {binding}\n");
+    }
+    out
+}

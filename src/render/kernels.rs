@@ -1,0 +1,335 @@
+//! The kernels a renderer runs: the ray-cast variants (one pipeline per combination of
+//! specialization constants, built on first use), the min/max range kernels, and the one
+//! table of the ray-cast descriptor set's bindings that `render` and `record` both fill.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use ash::vk;
+
+use super::kernel_ids::{ranges as ranges_spec, raycast as spec, raycast_binding, values};
+use super::settings::{Method, Normals, RangeTest, RenderSettings};
+use super::skip::DistanceKernels;
+use crate::error::Result;
+use crate::render::gpu_layout::RangesPush;
+use crate::shaders;
+use crate::vk::buffer::Buffer;
+use crate::vk::context::Device;
+use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
+use crate::vk::timer::GpuTimer;
+
+/// The ray-cast descriptor set's binding types, by binding number (kernel_ids.rs).
+const RAYCAST_LAYOUT: [(u32, Binding); 9] = [
+    (raycast_binding::PARAMS, Binding::Uniform),
+    (raycast_binding::VOLUME, Binding::SampledImage),
+    (raycast_binding::COLOR, Binding::StorageImage),
+    (raycast_binding::DEPTH, Binding::StorageImage),
+    (raycast_binding::COUNTERS, Binding::Storage),
+    (raycast_binding::CELL_DISTANCE, Binding::Storage),
+    (raycast_binding::NORMAL, Binding::StorageImage),
+    (raycast_binding::TILES, Binding::Storage),
+    (raycast_binding::MACRO_DISTANCE, Binding::Storage),
+];
+
+const RANGES_LAYOUT: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
+
+/// What the ray-cast kernel reads and writes: one field per binding.
+pub(crate) struct RaycastResources<'a> {
+    pub params: &'a Buffer,
+    pub volume: (vk::ImageView, vk::Sampler),
+    pub color: vk::ImageView,
+    pub depth: vk::ImageView,
+    pub counters: &'a Buffer,
+    pub cell_distance: &'a Buffer,
+    pub normal: vk::ImageView,
+    pub tiles: &'a Buffer,
+    pub macro_distance: &'a Buffer,
+}
+
+impl RaycastResources<'_> {
+    /// Points every binding of `set` at these resources.
+    pub fn write(&self, set: &DescriptorSet) {
+        set.write(&[
+            (raycast_binding::PARAMS, Resource::Buffer(self.params)),
+            (
+                raycast_binding::VOLUME,
+                Resource::SampledImage(self.volume.0, self.volume.1),
+            ),
+            (raycast_binding::COLOR, Resource::StorageImage(self.color)),
+            (raycast_binding::DEPTH, Resource::StorageImage(self.depth)),
+            (raycast_binding::COUNTERS, Resource::Buffer(self.counters)),
+            (
+                raycast_binding::CELL_DISTANCE,
+                Resource::Buffer(self.cell_distance),
+            ),
+            (raycast_binding::NORMAL, Resource::StorageImage(self.normal)),
+            (raycast_binding::TILES, Resource::Buffer(self.tiles)),
+            (
+                raycast_binding::MACRO_DISTANCE,
+                Resource::Buffer(self.macro_distance),
+            ),
+        ]);
+    }
+}
+
+/// One ray-cast pipeline's specialization.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) struct Variant {
+    method: Method,
+    normals: Normals,
+    range_test: RangeTest,
+    skipping: bool,
+    counters: bool,
+    secant: bool,
+    normals_out: bool,
+    distance_cells: bool,
+    tiled: bool,
+    workgroup: [u32; 2],
+}
+
+impl Variant {
+    /// The variant that renders `settings`; `distance_cells` whether the volume has a
+    /// per-cell distance map, `tiled` whether the dispatch lists its blocks.
+    pub fn new(settings: &RenderSettings, distance_cells: bool, tiled: bool) -> Self {
+        Self {
+            method: settings.method,
+            normals: settings.normals,
+            range_test: settings.range_test,
+            skipping: settings.skipping,
+            counters: settings.counters,
+            secant: settings.secant_finish,
+            normals_out: settings.output_normals,
+            distance_cells,
+            tiled,
+            workgroup: settings.workgroup,
+        }
+    }
+
+    fn constants(&self) -> [(u32, u32); 11] {
+        [
+            (spec::METHOD, method_value(self.method)),
+            (spec::NORMALS, normals_value(self.normals)),
+            (spec::RANGE_TEST, range_test_value(self.range_test)),
+            (spec::SKIPPING, u32::from(self.skipping)),
+            (spec::COUNTERS, u32::from(self.counters)),
+            (spec::SECANT_FINISH, u32::from(self.secant)),
+            (spec::WRITE_NORMALS, u32::from(self.normals_out)),
+            (spec::DISTANCE_CELLS, u32::from(self.distance_cells)),
+            (spec::TILED, u32::from(self.tiled)),
+            (spec::WORKGROUP_X, self.workgroup[0]),
+            (spec::WORKGROUP_Y, self.workgroup[1]),
+        ]
+    }
+}
+
+fn method_value(method: Method) -> u32 {
+    match method {
+        Method::Midpoint => values::METHOD_MIDPOINT,
+        Method::Neubauer => values::METHOD_NEUBAUER,
+        Method::NeubauerSoft => values::METHOD_NEUBAUER_SOFT,
+        Method::Parker => values::METHOD_PARKER,
+    }
+}
+
+fn normals_value(normals: Normals) -> u32 {
+    match normals {
+        Normals::Central2 => values::NORMALS_CENTRAL2,
+        Normals::Central4 => values::NORMALS_CENTRAL4,
+        Normals::Gradient => values::NORMALS_GRADIENT,
+    }
+}
+
+fn range_test_value(test: RangeTest) -> u32 {
+    match test {
+        RangeTest::Corners => values::RANGE_CORNERS,
+        RangeTest::EntryExit => values::RANGE_ENTRY_EXIT,
+    }
+}
+
+/// The pipeline cache and layouts of every kernel the renderer runs.
+pub(crate) struct Kernels {
+    raycast_layout: PipelineLayout,
+    raycast: HashMap<Variant, ComputePipeline>,
+    ranges_layout: PipelineLayout,
+    /// ranges.comp by [packed 16-bit][cell level].
+    ranges: [[ComputePipeline; 2]; 2],
+    /// The skipping distance build.
+    pub distance: DistanceKernels,
+    device: Arc<Device>,
+}
+
+impl Kernels {
+    pub fn new(device: &Arc<Device>) -> Result<Self> {
+        let raycast_layout = PipelineLayout::new(device, &ordered(&RAYCAST_LAYOUT), 0)?;
+        let ranges_layout = PipelineLayout::new(
+            device,
+            &RANGES_LAYOUT,
+            std::mem::size_of::<RangesPush>() as u32,
+        )?;
+        let ranges_kernel = |packed16: bool, cell_level: bool| {
+            ComputePipeline::new(
+                device,
+                &ranges_layout,
+                "ranges",
+                shaders::RANGES,
+                &[
+                    (ranges_spec::PACKED16, u32::from(packed16)),
+                    (ranges_spec::CELL_LEVEL, u32::from(cell_level)),
+                ],
+            )
+        };
+        let ranges = [
+            [ranges_kernel(false, false)?, ranges_kernel(false, true)?],
+            [ranges_kernel(true, false)?, ranges_kernel(true, true)?],
+        ];
+        Ok(Self {
+            raycast_layout,
+            raycast: HashMap::new(),
+            ranges_layout,
+            ranges,
+            distance: DistanceKernels::new(device)?,
+            device: device.clone(),
+        })
+    }
+
+    /// A descriptor set for the ray-cast kernel.
+    pub fn raycast_set(&self) -> Result<DescriptorSet> {
+        DescriptorSet::new(&self.device, &self.raycast_layout)
+    }
+
+    /// A descriptor set for the range kernels.
+    pub fn ranges_set(&self) -> Result<DescriptorSet> {
+        DescriptorSet::new(&self.device, &self.ranges_layout)
+    }
+
+    /// Builds the pipeline of `variant` unless it is cached.
+    pub fn ensure_raycast(&mut self, variant: Variant) -> Result<()> {
+        if !self.raycast.contains_key(&variant) {
+            let pipeline = ComputePipeline::new(
+                &self.device,
+                &self.raycast_layout,
+                "raycast",
+                shaders::RAYCAST,
+                &variant.constants(),
+            )?;
+            self.raycast.insert(variant, pipeline);
+        }
+        Ok(())
+    }
+
+    /// Records the ray-cast dispatch of `groups` workgroups, between the timer's
+    /// timestamps when one is given: the timed scope of both `render` and `record` is
+    /// this dispatch and nothing else. `variant` must have been ensured.
+    pub fn record_raycast(
+        &self,
+        cmd: vk::CommandBuffer,
+        set: &DescriptorSet,
+        timer: Option<&GpuTimer>,
+        variant: &Variant,
+        groups: [u32; 3],
+    ) {
+        if let Some(timer) = timer {
+            timer.record_start(cmd);
+        }
+        if groups[0] > 0 && groups[1] > 0 {
+            self.raycast[variant].record_dispatch(cmd, &self.raycast_layout, set, &[], groups);
+        }
+        if let Some(timer) = timer {
+            timer.record_end(cmd);
+        }
+    }
+
+    /// Records one level of the min/max build (ranges.comp).
+    pub fn record_ranges(
+        &self,
+        cmd: vk::CommandBuffer,
+        set: &DescriptorSet,
+        (packed16, cell_level): (bool, bool),
+        push: &RangesPush,
+        groups: [u32; 3],
+    ) {
+        self.ranges[usize::from(packed16)][usize::from(cell_level)].record_dispatch(
+            cmd,
+            &self.ranges_layout,
+            set,
+            bytemuck::bytes_of(push),
+            groups,
+        );
+    }
+}
+
+/// The binding types in binding order, checking that the table is dense from 0.
+fn ordered<const N: usize>(table: &[(u32, Binding); N]) -> [Binding; N] {
+    let mut out = [Binding::Uniform; N];
+    let mut seen = [false; N];
+    for &(binding, kind) in table {
+        let i = binding as usize;
+        assert!(
+            i < N && !seen[i],
+            "binding {binding} out of range or repeated"
+        );
+        seen[i] = true;
+        out[i] = kind;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::kernel_ids::{self, TABLES};
+
+    /// Every table's ids are dense from 0 and unique, and the header names each once.
+    #[test]
+    fn kernel_ids_are_dense_and_the_header_names_each() {
+        for table in TABLES {
+            let mut ids: Vec<u32> = table.constants.iter().map(|c| c.1).collect();
+            ids.sort();
+            assert_eq!(
+                ids,
+                (0..ids.len() as u32).collect::<Vec<_>>(),
+                "{}",
+                table.kernel
+            );
+        }
+        let header = kernel_ids::glsl_header();
+        assert!(header.contains("#define SPEC_RAYCAST_TILED 8\n"));
+        assert!(header.contains("#define METHOD_PARKER 3\n"));
+        assert!(header.contains("#define RAYCAST_BINDING_MACRO_DISTANCE 8\n"));
+    }
+
+    /// The token after `key =` on each line of `source` that has one.
+    fn values_after<'a>(source: &'a str, key: &'a str) -> impl Iterator<Item = &'a str> {
+        source.lines().filter_map(move |line| {
+            let rest = line.split(key).nth(1)?;
+            rest.trim_start_matches([' ', '='])
+                .split([')', ',', ' '])
+                .next()
+        })
+    }
+
+    /// Kernels declare constants and the ray-cast bindings by the generated names only.
+    #[test]
+    fn kernels_use_the_generated_names() {
+        for source in [
+            include_str!("../../glsl/raycast_interface.glsl"),
+            include_str!("../../glsl/raycast.comp"),
+            include_str!("../../glsl/ranges.comp"),
+            include_str!("../../glsl/distance.comp"),
+        ] {
+            for id in
+                values_after(source, "constant_id =").chain(values_after(source, "_size_x_id ="))
+            {
+                assert!(id.starts_with("SPEC_"), "bare constant id {id}");
+            }
+        }
+        let interface = include_str!("../../glsl/raycast_interface.glsl");
+        let bindings: Vec<_> = values_after(interface, "binding =").collect();
+        assert_eq!(bindings.len(), kernel_ids::RAYCAST_BINDINGS.len());
+        for binding in bindings {
+            assert!(
+                binding.starts_with("RAYCAST_BINDING_"),
+                "bare binding {binding}"
+            );
+        }
+    }
+}

@@ -1,0 +1,227 @@
+//! One frame's plan: the inputs checked, the iso value converted to GPU units (the only
+//! place it is), the box the rays are clipped to, the dispatched rectangle or the culled
+//! list of pixel blocks, the kernel variant and the uniform block.
+
+use glam::DVec3;
+
+use super::camera::{Camera, CameraBasis};
+use super::cull::{BlockMask, BLOCK};
+use super::gpu_layout::RaycastParams;
+use super::gpu_volume::GpuVolume;
+use super::kernels::{Kernels, Variant};
+use super::settings::{Light, RangeTest, RenderSettings};
+use super::skip::GpuIso;
+use super::submit::Submitter;
+use crate::error::{Error, Result};
+use crate::vk::Context;
+
+/// Workgroups per row of a tiled dispatch (under every device's maxComputeWorkGroupCount.x).
+const TILES_PER_ROW: u32 = 4096;
+
+/// One frame's dispatch.
+pub(crate) struct Plan {
+    pub params: RaycastParams,
+    pub variant: Variant,
+    pub groups: [u32; 3],
+    /// Only the box's rectangle (or the listed blocks) is dispatched: the rest of the
+    /// image is cleared to the background first.
+    pub clipped: bool,
+    /// Blocks to dispatch, one SIMD group each, when culling per block pays.
+    pub tiles: Option<Vec<u32>>,
+}
+
+/// What planning a frame may use besides the camera and settings.
+pub(crate) struct Planner<'a> {
+    pub ctx: &'a Context,
+    pub submitter: &'a mut Submitter,
+    pub kernels: &'a mut Kernels,
+    pub volume: &'a mut GpuVolume,
+    /// Cull pixel blocks by the candidates they can see (`Renderer::set_tile_culling`).
+    pub tile_culling: bool,
+}
+
+impl Planner<'_> {
+    /// Checks the inputs and works out one frame's dispatch, building the skipping
+    /// distance maps first if the iso value or the ray directions need new ones. `clip`
+    /// allows dispatching only the box's rectangle (the caller then clears the rest).
+    pub fn plan(&mut self, camera: &Camera, settings: &RenderSettings, clip: bool) -> Result<Plan> {
+        settings.validate()?;
+        let basis = camera.basis(settings.width, settings.height)?;
+        let iso = GpuIso::new(&self.volume.layout.encoding, settings.iso);
+        let skipping = settings.skipping;
+        if skipping {
+            // Before the culling, which may use the map's candidate cells.
+            self.volume.ensure_distance(
+                self.ctx,
+                self.submitter,
+                self.kernels,
+                iso,
+                basis.ray_octants(),
+            )?;
+        }
+        let volume = &*self.volume;
+        let layout = volume.layout;
+        // The boxes of the active macrocells, found once for the clip box and the culling.
+        let culls = skipping && settings.range_test != RangeTest::EntryExit;
+        let active = if culls {
+            volume.active_macrocells(iso)
+        } else {
+            Vec::new()
+        };
+        // The box the rays are clipped to (voxel-index units): the whole volume, or with
+        // skipping the bounds of the macrocells whose range holds the iso value (`None`
+        // when none does: no ray can hit). Rays meet the surface only inside such
+        // macrocells, so the clip changes no hit, and its planes are cell planes, so no
+        // segment changes.
+        let traced = if culls {
+            active.iter().copied().reduce(|[alo, ahi], [lo, hi]| {
+                [
+                    [0, 1, 2].map(|a| alo[a].min(lo[a])),
+                    [0, 1, 2].map(|a| ahi[a].max(hi[a])),
+                ]
+            })
+        } else {
+            Some([[0; 3], layout.dims.map(|d| d - 1)])
+        };
+        let spacing = DVec3::from(layout.spacing.map(f64::from));
+        let world = |c: [u32; 3]| DVec3::from(c.map(f64::from)) * spacing;
+        let full = [0, 0, settings.width, settings.height];
+        let rect = match (clip, traced) {
+            (false, _) => full,
+            (true, Some([lo, hi])) => basis.box_rectangle(world(lo), world(hi)),
+            (true, None) => [0, 0, 0, 0],
+        };
+        // An empty box (no macrocell holds the iso value) is traced as a degenerate one.
+        let traced = traced.unwrap_or([[0; 3]; 2]);
+        // Per-block culling only where there is a rectangle to cull within.
+        let tiles = if clip && culls && self.tile_culling && rect[2] > rect[0] {
+            // The candidate cells themselves where the map kept them (small volumes),
+            // else the active macrocells.
+            let boxes = volume.distance.candidate_boxes(iso).unwrap_or(&active);
+            culled_blocks(
+                &basis,
+                settings,
+                boxes.iter().map(|&[lo, hi]| (world(lo), world(hi))),
+            )
+        } else {
+            None
+        };
+        let mut groups = [
+            (rect[2] - rect[0]).div_ceil(settings.workgroup[0]),
+            (rect[3] - rect[1]).div_ceil(settings.workgroup[1]),
+            1,
+        ];
+        if let Some(tiles) = &tiles {
+            // Each workgroup traces as many listed blocks as it has SIMD groups of 8.
+            let per_group = settings.workgroup[0] * settings.workgroup[1] / 8;
+            let n = (tiles.len() as u32).div_ceil(per_group);
+            groups = [n.min(TILES_PER_ROW), n.div_ceil(TILES_PER_ROW), 1];
+        }
+        let max_groups = self.ctx.info().max_compute_work_group_count;
+        if groups[0] > max_groups[0] || groups[1] > max_groups[1] {
+            return Err(Error::OverLimit {
+                what: "workgroups per dispatch".into(),
+                value: groups[0].max(groups[1]).into(),
+                limit: max_groups[0].min(max_groups[1]).into(),
+            });
+        }
+        let variant = Variant::new(settings, volume.distance.has_cells(), tiles.is_some());
+        self.kernels.ensure_raycast(variant)?;
+        let tile_count = tiles.as_ref().map_or(0, |t| t.len() as u32);
+        let params = FrameParams {
+            basis: &basis,
+            settings,
+            volume,
+            iso,
+            rect,
+            traced,
+            tile_count,
+        }
+        .encode();
+        Ok(Plan {
+            params,
+            variant,
+            groups,
+            clipped: rect != full || tiles.is_some(),
+            tiles,
+        })
+    }
+}
+
+/// The 4×2 pixel blocks of the image that can see one of `boxes` (world corners), as
+/// packed `x | y << 16` block coordinates; `None` when culling would not pay (a box is
+/// beside or behind the eye, nothing is culled, or the workgroup is not a whole number of
+/// SIMD groups of 8 that the kernel maps to blocks).
+fn culled_blocks(
+    basis: &CameraBasis,
+    settings: &RenderSettings,
+    boxes: impl Iterator<Item = (DVec3, DVec3)>,
+) -> Option<Vec<u32>> {
+    let [wx, wy] = settings.workgroup;
+    if (wx * wy) % 8 != 0 || wx % BLOCK[0] != 0 || wy % BLOCK[1] != 0 {
+        return None;
+    }
+    let mut mask = BlockMask::new(settings.width, settings.height)?;
+    for (lo, hi) in boxes {
+        if !mask.mark_box(basis, lo, hi) {
+            return None;
+        }
+    }
+    mask.into_tiles()
+}
+
+/// The inputs of a frame's uniform block.
+struct FrameParams<'a> {
+    basis: &'a CameraBasis,
+    settings: &'a RenderSettings,
+    volume: &'a GpuVolume,
+    iso: GpuIso,
+    /// The dispatched pixel rectangle `[x0, y0, x1, y1)`.
+    rect: [u32; 4],
+    /// The box the rays are clipped to, in voxel-index units.
+    traced: [[u32; 3]; 2],
+    tile_count: u32,
+}
+
+impl FrameParams<'_> {
+    fn encode(&self) -> RaycastParams {
+        let (s, v, b) = (self.settings, &self.volume.layout, self.basis);
+        let f = |d: DVec3| [d.x as f32, d.y as f32, d.z as f32];
+        let (light_dir, headlight) = match s.light {
+            Light::Headlight => ([0.0; 3], 1),
+            Light::Direction(d) => (glam::Vec3::from(d).normalize().to_array(), 0),
+        };
+        let signed = |v: [u32; 3]| v.map(|c| c as i32);
+        let float = |v: [u32; 3]| v.map(|c| c as f32);
+        RaycastParams {
+            eye: f(b.eye),
+            iso: self.iso.value,
+            cam_right: f(b.right),
+            tolerance: (v.encoding.scale * f64::from(s.tolerance)) as f32,
+            cam_up: f(b.up),
+            normal_step: s.normal_step,
+            cam_forward: f(b.forward),
+            bisections: s.bisections as i32,
+            inv_spacing: v.spacing.map(|x| 1.0 / x),
+            headlight,
+            light_dir,
+            ambient: s.ambient,
+            diffuse: s.diffuse,
+            shininess: s.shininess,
+            specular: s.specular,
+            macro_cells: v.macro_size as i32,
+            background: s.background,
+            dims: signed(v.dims),
+            tile_count: self.tile_count,
+            macro_dims: signed(v.macro_dims),
+            distance_section_words: self.volume.distance.section_words(),
+            box_lo: float(self.traced[0]),
+            box_hi: float(self.traced[1]),
+            inv_dims: v.dims.map(|d| 1.0 / d as f32),
+            image_size: [s.width, s.height],
+            rect_lo: [self.rect[0], self.rect[1]],
+            rect_hi: [self.rect[2], self.rect[3]],
+            ..Default::default()
+        }
+    }
+}

@@ -1,0 +1,164 @@
+//! The GPU's distance maps against the host's exact transforms (skip/oracle.rs), read
+//! back under the validation layer.
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+use super::distance::{CELL_CAP, OCTANTS};
+use super::oracle::{chessboard_distances, octant_distances};
+use super::range::GpuIso;
+use crate::render::gpu_volume::VolumeOptions;
+use crate::render::Renderer;
+use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE};
+use crate::vk::buffer::{record_copy, Buffer};
+use crate::{Builtin, Context, ContextOptions, Volume};
+
+/// The per-cell distance map as the GPU built it: per section, one byte per cell, x
+/// fastest.
+fn cell_distances(renderer: &mut Renderer) -> Vec<Vec<u8>> {
+    let (ctx, submitter, _, volume) = renderer.parts();
+    let volume = volume.expect("a volume");
+    let source = volume.distance.cell_buffer();
+    let device = &ctx.device;
+    let readback = Buffer::new(
+        device,
+        "distance readback",
+        source.size(),
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )
+    .unwrap();
+    let cmd = submitter.begin().unwrap();
+    // The build's last barrier covers compute reads only.
+    barrier::buffer(device, cmd, source, COMPUTE_WRITE, TRANSFER_READ);
+    record_copy(device, cmd, source, &readback, source.size());
+    barrier::buffer(device, cmd, &readback, TRANSFER_WRITE, HOST_READ);
+    submitter.submit_and_wait().unwrap();
+    let [cx, cy, cz] = volume.layout.dims.map(|d| (d - 1) as usize);
+    let row = cx.div_ceil(4) * 4;
+    let section_bytes = row * cy * cz;
+    readback.mapped()[..source.size() as usize]
+        .chunks_exact(section_bytes)
+        .map(|bytes| {
+            let mut cells = Vec::with_capacity(cx * cy * cz);
+            for z in 0..cz {
+                for y in 0..cy {
+                    cells.extend_from_slice(&bytes[row * (y + cy * z)..][..cx]);
+                }
+            }
+            cells
+        })
+        .collect()
+}
+
+/// Builds the distance sections a frame with rays in `octants` needs.
+fn ensure_distance(renderer: &mut Renderer, iso: f32, octants: u8) {
+    let (ctx, submitter, kernels, volume) = renderer.parts();
+    let volume = volume.expect("a volume");
+    let iso = GpuIso::new(&volume.layout.encoding, iso);
+    volume
+        .ensure_distance(ctx, submitter, kernels, iso, octants)
+        .unwrap();
+}
+
+/// The candidates exactly as the kernels test them: the corners' range holds the iso
+/// value (16-bit data in 16-bit units with the kernels' slack, float data exactly).
+fn candidates(volume: &Volume, iso: f32) -> Vec<bool> {
+    let encoding = volume.encoding();
+    let n = volume.sample_count();
+    let mut bytes = vec![0u8; n * encoding.texel_bytes as usize];
+    volume.encode_into(0, &mut bytes);
+    let iso = GpuIso::new(&encoding, iso);
+    let packed16 = encoding.format == vk::Format::R16_UNORM;
+    let texel: Vec<f32> = if packed16 {
+        bytemuck::pod_collect_to_vec::<u8, u16>(&bytes)
+            .into_iter()
+            .map(f32::from)
+            .collect()
+    } else {
+        bytemuck::pod_collect_to_vec(&bytes)
+    };
+    let [below, above] = if packed16 {
+        iso.bounds16
+    } else {
+        [iso.value, iso.value]
+    };
+    let [nx, ny, nz] = volume.dims.map(|d| d as usize);
+    let mut out = Vec::with_capacity((nx - 1) * (ny - 1) * (nz - 1));
+    for z in 0..nz - 1 {
+        for y in 0..ny - 1 {
+            for x in 0..nx - 1 {
+                let corners = (0..8).map(|k| {
+                    let (i, j, l) = (x + (k & 1), y + ((k >> 1) & 1), z + ((k >> 2) & 1));
+                    texel[i + nx * (j + ny * l)]
+                });
+                let (lo, hi) = corners.fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                });
+                out.push(lo <= below && above <= hi);
+            }
+        }
+    }
+    out
+}
+
+/// The GPU's per-cell map against the exact chessboard distance to the candidates (in
+/// an octant map's sections, to those in the section's octant): zero exactly at
+/// candidates, never above the truth (a leap never skips one), and exact up to the cap
+/// (no leap shorter than it needs to be).
+#[test]
+fn gpu_cell_distances_are_exact_up_to_the_cap_and_never_over() {
+    let options = ContextOptions {
+        validation: true,
+        device: std::env::var("ISOCAST_DEVICE").ok(),
+    };
+    let ctx = Context::new(&options).expect("a Vulkan device with the validation layer");
+    let report = ctx.validation().expect("validation is on");
+    let mut renderer = Renderer::new(&ctx).unwrap();
+    for builtin in Builtin::ALL {
+        let volume = builtin.volume();
+        let iso = builtin.default_iso();
+        let expected = candidates(&volume, iso);
+        let cells = volume.dims.map(|d| d - 1);
+        let everywhere = chessboard_distances(&expected, cells);
+        let per_octant: Vec<Vec<u32>> = (0..OCTANTS)
+            .map(|octant| octant_distances(&expected, cells, octant))
+            .collect();
+        for (macrocell_cells, octants) in [(None, true), (Some(8), true), (None, false)] {
+            let options = VolumeOptions {
+                macrocell_cells,
+                octant_map_budget: if octants { u64::MAX } else { 0 },
+                ..Default::default()
+            };
+            renderer.set_volume_with(&volume, &options).unwrap();
+            // Two octants first, the rest on demand, as frames would ask for them.
+            ensure_distance(&mut renderer, iso, 0b1000_0001);
+            ensure_distance(&mut renderer, iso, u8::MAX);
+            let size = renderer.volume_stats().unwrap().macrocell_cells;
+            let cap = CELL_CAP.max(size);
+            let gpu = cell_distances(&mut renderer);
+            assert_eq!(gpu.len(), if octants { OCTANTS as usize } else { 1 });
+            for (section, gpu) in gpu.iter().enumerate() {
+                let truth = if octants {
+                    &per_octant[section]
+                } else {
+                    &everywhere
+                };
+                let what = format!("{builtin:?} {macrocell_cells:?} section {section}");
+                for (i, (&g, &t)) in gpu.iter().zip(truth).enumerate() {
+                    let g = u32::from(g);
+                    assert_eq!(g == 0, expected[i], "{what} cell {i}: {g}");
+                    assert!(g <= t, "{what} cell {i}: {g} over the true {t}");
+                    assert!(
+                        g >= t.min(cap),
+                        "{what} cell {i}: {g} under min({t}, {cap})"
+                    );
+                }
+            }
+        }
+    }
+    drop(renderer);
+    drop(ctx);
+    let messages = report.messages();
+    assert!(messages.is_empty(), "validation: {}", messages.join("\n"));
+}

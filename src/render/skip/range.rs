@@ -1,0 +1,92 @@
+//! The iso value as the kernels test ranges against it: converted to GPU units once per
+//! frame, with the integer bounds of the packed 16-bit range words.
+
+use crate::volume::GpuEncoding;
+
+/// The iso value in the units the kernels compare with: the volume's GPU encoding, and
+/// for packed 16-bit ranges the integer bounds of the range-word test.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct GpuIso {
+    /// The iso value in GPU units (`scale · iso + offset`).
+    pub value: f32,
+    /// A packed range `[min, max]` holds the iso value when
+    /// `min <= bounds16[0] && bounds16[1] <= max`.
+    pub bounds16: [f32; 2],
+}
+
+impl GpuIso {
+    /// The one conversion of a data-unit iso value to what the kernels use.
+    pub fn new(encoding: &GpuEncoding, iso: f32) -> Self {
+        let value = encoding.to_gpu(f64::from(iso));
+        Self {
+            value,
+            bounds16: iso_16bit_bounds(value),
+        }
+    }
+
+    /// Whether a float range `[lo, hi]` holds the iso value, as the kernels test it.
+    pub fn in_float_range(&self, lo: f32, hi: f32) -> bool {
+        lo <= self.value && self.value <= hi
+    }
+
+    /// Whether a packed 16-bit range word `min | max << 16` holds the iso value: the
+    /// test of glsl/distance.comp `is_candidate`, bit for bit.
+    pub fn in_packed_range(&self, word: u32) -> bool {
+        ((word & 0xffff) as f32) <= self.bounds16[0] && self.bounds16[1] <= ((word >> 16) as f32)
+    }
+}
+
+/// Slack of the packed 16-bit range test, in 16-bit units: wider than the rounding of the
+/// float comparison the plain traversal makes (a texel's float value and the iso value
+/// are each within 2⁻²⁴ relative, up to 0.004 units at the top of the range), so the
+/// packed test never rejects a range that test would accept.
+const RANGE_SLACK_16BIT: f64 = 0.01;
+
+/// The integer bounds a packed range [min, max] is tested against: it holds the iso value
+/// when `min <= bounds[0] && bounds[1] <= max`, i.e. when some value within the slack of
+/// the iso value lies in it. Computed in f64 so that no rounding of the iso value's f32
+/// form narrows the test.
+fn iso_16bit_bounds(iso_gpu: f32) -> [f32; 2] {
+    let iso16 = f64::from(iso_gpu) * 65535.0;
+    let below = (iso16 + RANGE_SLACK_16BIT).floor().clamp(-1.0, 65536.0);
+    let above = (iso16 - RANGE_SLACK_16BIT).ceil().clamp(-1.0, 65536.0);
+    [below as f32, above as f32]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The packed test accepts every range the plain traversal's float test accepts: for
+    /// iso values at and between data values over the whole 16-bit range, and texel
+    /// values around them, converted to float as a sampler may (correctly rounded, or
+    /// times the rounded reciprocal).
+    #[test]
+    fn packed_range_test_is_a_superset_of_the_float_test() {
+        let isos = (0..=65535u32)
+            .step_by(7)
+            .chain([32767, 32768, 32896, 65534, 65535])
+            .flat_map(|u| [u as f64, u as f64 + 0.25, u as f64 + 0.5]);
+        for iso in isos {
+            let iso_gpu = (iso / 65535.0) as f32;
+            let gpu = GpuIso {
+                value: iso_gpu,
+                bounds16: iso_16bit_bounds(iso_gpu),
+            };
+            let near = iso as i64;
+            let texels = |u: u32| [u as f32 / 65535.0, u as f32 * (1.0 / 65535.0f32)];
+            for u in (near - 3).max(0)..=(near + 3).min(65535) {
+                let u = u as u32;
+                // Ranges [u, 65535] and [0, u], as the float test sees them.
+                for (lo, hi) in [(u, 65535), (0, u)] {
+                    for (lo_f, hi_f) in texels(lo).into_iter().zip(texels(hi)) {
+                        if gpu.in_float_range(lo_f, hi_f) {
+                            let word = lo | hi << 16;
+                            assert!(gpu.in_packed_range(word), "[{lo}, {hi}] iso {iso}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

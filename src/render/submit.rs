@@ -1,0 +1,85 @@
+//! The renderer's own queue work: one command buffer, its fence, a GPU timer and the
+//! timeout every wait uses.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use ash::vk;
+
+use crate::error::Result;
+use crate::vk::commands::{Commands, DEFAULT_TIMEOUT};
+use crate::vk::context::Device;
+use crate::vk::timer::GpuTimer;
+
+/// Records, submits and waits for the renderer's own command buffers.
+pub(crate) struct Submitter {
+    commands: Commands,
+    timer: Option<GpuTimer>,
+    /// How long a submission may take before it becomes `Error::Timeout`.
+    pub timeout: Duration,
+}
+
+impl Submitter {
+    /// Without timestamps (`GpuTimer::new` fails), work carries no GPU time.
+    pub fn new(device: &Arc<Device>) -> Result<Self> {
+        let timer = match GpuTimer::new(device) {
+            Ok(t) => Some(t),
+            Err(e) => {
+                log::warn!("{e}; frames will carry no GPU time");
+                None
+            }
+        };
+        Ok(Self {
+            commands: Commands::new(device)?,
+            timer,
+            timeout: DEFAULT_TIMEOUT,
+        })
+    }
+
+    /// Waits for the previous submission, then begins recording.
+    pub fn begin(&mut self) -> Result<vk::CommandBuffer> {
+        self.commands.begin()
+    }
+
+    /// The command buffer and fence, for uploads that stream through several submissions.
+    pub fn commands(&mut self) -> &mut Commands {
+        &mut self.commands
+    }
+
+    /// The timer whose timestamps the current recording may write.
+    pub fn timer(&self) -> Option<&GpuTimer> {
+        self.timer.as_ref()
+    }
+
+    /// Submits what was recorded since `begin` and waits for it.
+    pub fn submit_and_wait(&mut self) -> Result<()> {
+        self.commands.submit_and_wait(self.timeout)
+    }
+
+    /// The GPU time between the timestamps of the last completed submission.
+    pub fn gpu_time(&self) -> Result<Option<Duration>> {
+        self.timer.as_ref().map(GpuTimer::read).transpose()
+    }
+
+    /// Records `body` between timestamps, submits it and waits: its GPU time.
+    pub fn run_timed(
+        &mut self,
+        body: impl FnOnce(vk::CommandBuffer) -> Result<()>,
+    ) -> Result<Option<Duration>> {
+        let cmd = self.begin()?;
+        if let Some(timer) = &self.timer {
+            timer.record_start(cmd);
+        }
+        body(cmd)?;
+        if let Some(timer) = &self.timer {
+            timer.record_end(cmd);
+        }
+        self.submit_and_wait()?;
+        self.gpu_time()
+    }
+
+    /// Waits until no submission of the renderer is pending.
+    pub fn wait_idle(&mut self) -> Result<()> {
+        self.commands.wait(self.timeout)
+    }
+}

@@ -1,0 +1,215 @@
+//! The renderer's own output images (colour, depth, normals), their host-visible
+//! readbacks, the counters and the tile list of a culled dispatch; the barriers and clears
+//! around a frame's dispatch, and reading the frame back.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+use super::frame::{Frame, FrameCounters};
+use super::settings::RenderSettings;
+use crate::error::Result;
+use crate::vk::barrier::{
+    self, COMPUTE_WRITE, DISCARD_TO_GENERAL, GENERAL, GENERAL_TO_TRANSFER_SRC, HOST_READ,
+    TRANSFER_EXECUTION, TRANSFER_READ, TRANSFER_WRITE,
+};
+use crate::vk::buffer::{record_fill_zero, Buffer};
+use crate::vk::context::Device;
+use crate::vk::image::Image2d;
+
+/// Words of the counters block (glsl/raycast_interface.glsl `Counters`).
+const COUNTER_WORDS: u64 = 6;
+
+/// Output images of one size and what reads them back.
+pub(crate) struct Targets {
+    pub color: Image2d,
+    pub depth: Image2d,
+    pub normal: Image2d,
+    color_readback: Buffer,
+    depth_readback: Buffer,
+    normal_readback: Buffer,
+    /// Per-frame totals of counters mode.
+    pub counters: Buffer,
+    /// The block list of a culled dispatch (host-written each frame).
+    pub tiles: Buffer,
+    device: Arc<Device>,
+}
+
+impl Targets {
+    pub fn new(device: &Arc<Device>, width: u32, height: u32) -> Result<Self> {
+        let bytes = u64::from(width) * u64::from(height) * 4;
+        let readback = |name: &str, bytes: u64| {
+            Buffer::new(
+                device,
+                name,
+                bytes,
+                vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )
+        };
+        let storage = |name: &str, format: vk::Format| {
+            Image2d::new_storage(device, name, width, height, format)
+        };
+        Ok(Self {
+            color: storage("colour target", vk::Format::R8G8B8A8_UNORM)?,
+            depth: storage("depth target", vk::Format::R32_SFLOAT)?,
+            normal: storage("normal target", vk::Format::R32G32B32A32_SFLOAT)?,
+            color_readback: readback("colour readback", bytes)?,
+            depth_readback: readback("depth readback", bytes)?,
+            normal_readback: readback("normal readback", bytes * 4)?,
+            counters: Buffer::new(
+                device,
+                "counters",
+                COUNTER_WORDS * 4,
+                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )?,
+            // One word per block; `bytes` covers even 1×1 workgroups.
+            tiles: Buffer::new(
+                device,
+                "tile list",
+                bytes,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?,
+            device: device.clone(),
+        })
+    }
+
+    /// Whether these targets have this size.
+    pub fn fits(&self, width: u32, height: u32) -> bool {
+        self.color.width == width && self.color.height == height
+    }
+
+    fn images(&self) -> [&Image2d; 3] {
+        [&self.color, &self.depth, &self.normal]
+    }
+
+    /// Records what comes before the dispatch: the images made writable (the previous
+    /// frame's copies ordered before), the counters zeroed, and with a `clipped` dispatch
+    /// the pixels it does not cover cleared to the background.
+    pub fn record_before_dispatch(
+        &self,
+        cmd: vk::CommandBuffer,
+        settings: &RenderSettings,
+        clipped: bool,
+    ) {
+        let device = &self.device;
+        for image in self.images() {
+            barrier::image(
+                device,
+                cmd,
+                image.raw(),
+                DISCARD_TO_GENERAL,
+                TRANSFER_EXECUTION,
+                TRANSFER_WRITE.and(COMPUTE_WRITE),
+            );
+        }
+        if settings.counters {
+            record_fill_zero(device, cmd, &self.counters);
+            barrier::buffer(
+                device,
+                cmd,
+                &self.counters,
+                TRANSFER_WRITE,
+                barrier::COMPUTE_READ_WRITE,
+            );
+        }
+        if clipped {
+            self.color.record_clear(cmd, settings.background);
+            self.depth.record_clear(cmd, [f32::INFINITY; 4]);
+            if settings.output_normals {
+                self.normal.record_clear(cmd, [0.0; 4]);
+            }
+            for image in self.images() {
+                barrier::image(
+                    device,
+                    cmd,
+                    image.raw(),
+                    GENERAL,
+                    TRANSFER_WRITE,
+                    COMPUTE_WRITE,
+                );
+            }
+        }
+    }
+
+    /// Records the copies of what the dispatch wrote into the host-visible buffers.
+    pub fn record_readback(&self, cmd: vk::CommandBuffer, settings: &RenderSettings) {
+        let device = &self.device;
+        let written: &[&Image2d] = if settings.output_normals {
+            &[&self.color, &self.depth, &self.normal]
+        } else {
+            &[&self.color, &self.depth]
+        };
+        for image in written {
+            barrier::image(
+                device,
+                cmd,
+                image.raw(),
+                GENERAL_TO_TRANSFER_SRC,
+                COMPUTE_WRITE,
+                TRANSFER_READ,
+            );
+        }
+        self.color.record_copy_to(cmd, &self.color_readback);
+        self.depth.record_copy_to(cmd, &self.depth_readback);
+        if settings.output_normals {
+            self.normal.record_copy_to(cmd, &self.normal_readback);
+        }
+        for buffer in [
+            &self.color_readback,
+            &self.depth_readback,
+            &self.normal_readback,
+        ] {
+            barrier::buffer(device, cmd, buffer, TRANSFER_WRITE, HOST_READ);
+        }
+        if settings.counters {
+            barrier::buffer(device, cmd, &self.counters, COMPUTE_WRITE, HOST_READ);
+        }
+    }
+
+    /// The frame the last completed submission wrote.
+    pub fn read_frame(
+        &self,
+        settings: &RenderSettings,
+        gpu_time: Option<Duration>,
+        wall_time: Duration,
+    ) -> Frame {
+        let pixels = (settings.width * settings.height) as usize;
+        let rgba = self.color_readback.mapped()[..pixels * 4].to_vec();
+        let depth: Vec<f32> =
+            bytemuck::pod_collect_to_vec(&self.depth_readback.mapped()[..pixels * 4]);
+        let counters = settings.counters.then(|| {
+            let words: Vec<u32> = bytemuck::pod_collect_to_vec(
+                &self.counters.mapped()[..(COUNTER_WORDS * 4) as usize],
+            );
+            let w = |i: usize| u64::from(words[i]);
+            FrameCounters {
+                rays: w(0),
+                cells_visited: w(1),
+                cells_tested: w(2),
+                samples: w(3),
+                leaps: w(4),
+                hits: w(5),
+            }
+        });
+        let normals = settings.output_normals.then(|| {
+            let values: Vec<f32> =
+                bytemuck::pod_collect_to_vec(&self.normal_readback.mapped()[..pixels * 16]);
+            values.chunks_exact(4).map(|n| [n[0], n[1], n[2]]).collect()
+        });
+        Frame {
+            width: settings.width,
+            height: settings.height,
+            rgba,
+            depth,
+            gpu_time,
+            wall_time,
+            counters,
+            normals,
+        }
+    }
+}
