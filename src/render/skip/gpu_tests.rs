@@ -162,3 +162,77 @@ fn gpu_cell_distances_are_exact_up_to_the_cap_and_never_over() {
     let messages = report.messages();
     assert!(messages.is_empty(), "validation: {}", messages.join("\n"));
 }
+
+/// The packed 16-bit range test as distance.comp runs it, against the plain traversal's
+/// float test on the texels as the sampler returns them: for 16-bit data with values at
+/// and around integer and fractional iso values, every cell the float test accepts is a
+/// candidate of the GPU's map (the packed test never rejects one), and every candidate's
+/// corners come within one 16-bit unit of the iso value (it accepts little more).
+#[test]
+fn the_packed_range_test_on_the_gpu_accepts_what_the_float_test_accepts() {
+    let options = ContextOptions {
+        validation: true,
+        device: std::env::var("ISOCAST_DEVICE").ok(),
+    };
+    let ctx = Context::new(&options).expect("a Vulkan device with the validation layer");
+    let report = ctx.validation().expect("validation is on");
+    let mut renderer = Renderer::new(&ctx).unwrap();
+    let n = 12u32;
+    for (k, base) in [3u32, 1000, 32767, 32768, 65530].into_iter().enumerate() {
+        for iso in [base as f32, base as f32 + 0.25, base as f32 + 0.5] {
+            // Values base-2 ..= base+3, pseudo-random, so cells end exactly at, just
+            // below and just above the iso value.
+            let mut state = 0x9e37_79b9u32.wrapping_mul(k as u32 + 1);
+            let data: Vec<u16> = (0..n * n * n)
+                .map(|_| {
+                    state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    (base + (state >> 29) % 6).saturating_sub(2).min(65535) as u16
+                })
+                .collect();
+            let volume = Volume::new(
+                "packed ranges",
+                [n; 3],
+                [1.0; 3],
+                crate::VoxelData::U16(data.clone()),
+            )
+            .unwrap();
+            let options = VolumeOptions {
+                octant_map_budget: 0,
+                ..Default::default()
+            };
+            renderer.set_volume_with(&volume, &options).unwrap();
+            ensure_distance(&mut renderer, iso, 1);
+            let gpu = &cell_distances(&mut renderer)[0];
+            let iso_gpu = GpuIso::new(&volume.encoding(), iso).value;
+            let m = n as usize - 1;
+            for (i, &d) in gpu.iter().enumerate() {
+                let (x, y, z) = (i % m, (i / m) % m, i / (m * m));
+                let corners: Vec<u16> = (0..8)
+                    .map(|c| {
+                        let (a, b, e) = (x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1));
+                        data[a + n as usize * (b + n as usize * e)]
+                    })
+                    .collect();
+                let lo = *corners.iter().min().unwrap();
+                let hi = *corners.iter().max().unwrap();
+                let float = |u: u16| f32::from(u) / 65535.0;
+                let float_accepts = float(lo) <= iso_gpu && iso_gpu <= float(hi);
+                let what = format!("iso {iso}, cell {i}: [{lo}, {hi}], distance {d}");
+                if float_accepts {
+                    assert_eq!(d, 0, "{what}: the float test accepts it");
+                }
+                if d == 0 {
+                    assert!(
+                        f64::from(lo) <= f64::from(iso) + 1.0
+                            && f64::from(hi) >= f64::from(iso) - 1.0,
+                        "{what}: a candidate far from the iso value"
+                    );
+                }
+            }
+        }
+    }
+    drop(renderer);
+    drop(ctx);
+    let messages = report.messages();
+    assert!(messages.is_empty(), "validation: {}", messages.join("\n"));
+}
