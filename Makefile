@@ -10,7 +10,7 @@ RUN_PACKAGES := libvulkan1 mesa-vulkan-drivers
 BUILD_PACKAGES := cmake python3 g++ ninja-build fonts-dejavu-core
 TEST_PACKAGES := vulkan-validationlayers
 
-.PHONY: demo test deps test-deps bench check
+.PHONY: demo test deps test-deps bench check embedder-deps
 
 # Installs the Debian packages that are missing (dpkg decides), nothing else.
 define install_missing
@@ -32,13 +32,29 @@ demo: deps
 	$(CARGO) build --release --bin isocast
 	$(CARGO_TARGET_DIR)/release/isocast render --builtin bucky --out isocast.png $(if $(FORCE),--force,)
 
-test: test-deps
+# Crates the embedder's library (`default-features = false`) must not pull in.
+CLI_ONLY_CRATES := clap indicatif plotters ctrlc env_logger serde_json
+
+test: test-deps embedder-deps
 	ISOCAST_VALIDATION=1 $(CARGO) test --release --all-targets -- --test-threads=2
 	ISOCAST_VALIDATION=1 $(CARGO) test --release --doc
+
+# The library as an embedder takes it: builds without default features (with the example
+# embedders copy), and its normal dependency tree names none of the CLI/benchmark crates.
+embedder-deps:
+	$(CARGO) build --release --lib --example embed --no-default-features
+	@tree=$$($(CARGO) tree --no-default-features -e normal --prefix none --format '{p}') || exit 1; \
+	found=$$(printf '%s\n' "$$tree" | awk '{print $$1}' | sort -u | grep -Fx $(foreach c,$(CLI_ONLY_CRATES),-e $(c))); \
+	if [ -n "$$found" ]; then \
+	  echo "error: the library without default features depends on:" $$found; exit 1; \
+	fi; \
+	echo "embedder-deps: no default features, $$(printf '%s\n' "$$tree" | awk '{print $$1}' | sort -u | wc -l) crates, none of $(CLI_ONLY_CRATES)"
 
 bench: deps
 	$(CARGO) bench --bench bisections
 
 check:
 	$(CARGO) fmt --check
-	$(CARGO) clippy --release --all-targets -- -D warnings
+	$(CARGO) clippy --release --all-targets --all-features -- -D warnings
+	$(CARGO) clippy --release --lib --no-default-features -- -D warnings
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps --release

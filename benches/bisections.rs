@@ -8,8 +8,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use isocast::bench::{self, plot, report, SweepConfig};
-use isocast::cli::write_atomically;
+use isocast::bench::{self, plot, report, write_atomically, SweepConfig};
 use isocast::{Context, ContextOptions, Method};
 
 fn slug(name: &str) -> String {
@@ -66,7 +65,9 @@ fn main() -> Result<()> {
     // Each file is written whole through a temporary file, so an interrupted bench
     // leaves the previous results intact.
     let text = |name: String, content: String| {
-        write_atomically(&dir.join(name), |p| Ok(std::fs::write(p, &content)?))
+        write_atomically(&dir.join(name), |p| {
+            std::fs::write(p, &content).map_err(anyhow::Error::from)
+        })
     };
     text(
         format!("{stem}.json"),
@@ -83,18 +84,14 @@ fn main() -> Result<()> {
     )?;
     let name = &ctx.info().name;
     write_atomically(&dir.join(format!("{stem}-figure4.png")), |p| {
-        Ok(plot::figure4(
+        plot::figure4(
             &records,
             p,
             &format!("Frames per second vs bisections, 500x500, {name}"),
-        )?)
+        )
     })?;
     write_atomically(&dir.join(format!("{stem}-error-vs-time.png")), |p| {
-        Ok(plot::error_vs_time(
-            &records,
-            p,
-            &format!("Depth error vs GPU time, {name}"),
-        )?)
+        plot::error_vs_time(&records, p, &format!("Depth error vs GPU time, {name}"))
     })?;
     eprintln!("results in {}", dir.display());
     Ok(())

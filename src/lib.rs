@@ -13,10 +13,23 @@
 //! frame.save_png(std::path::Path::new("sphere.png"))?;
 //! # Ok(()) }
 //! ```
+//!
+//! # Features
+//!
+//! | feature | brings | on by default |
+//! |---------|--------|---------------|
+//! | `cli`   | the `isocast` binary and `isocast::cli` (clap, anyhow, ctrlc, env_logger, indicatif); implies `bench` | yes |
+//! | `bench` | `isocast::bench`: the GPU timing sweep, its records and plots (serde_json, plotters); implies `serde` | with `cli` |
+//! | `serde` | `Serialize`/`Deserialize` on the settings enums, frame counters and volume summaries | with `bench` |
+//!
+//! With `default-features = false` the library needs only what rendering and loading
+//! need: ash, gpu-allocator, glam, image, thiserror, log, bytemuck, flate2 (and rayon).
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "bench")]
 pub mod bench;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod error;
 pub mod reference;

@@ -140,7 +140,7 @@ fn bad_settings_and_cameras_are_refused() {
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };
-    let cases: [(&[&str], &str); 9] = [
+    let cases: [(&[&str], &str); 16] = [
         (&["--iso", "NaN"], "not a finite number"),
         (
             &["--eye", "31.5,31.5,120", "--look-at", "31.5,31.5,31.5"],
@@ -155,7 +155,17 @@ fn bad_settings_and_cameras_are_refused() {
         (&["--fov", "0"], "field of view"),
         (&["--fov", "180"], "field of view"),
         (&["--bisections", "5000"], "over the maximum of 1000"),
-        (&["--method", "secant"], "expected midpoint"),
+        (
+            &["--method", "secant"],
+            "possible values: midpoint, neubauer, neubauer-soft, parker",
+        ),
+        (&["--normals", "sobel"], "possible values: central2"),
+        (&["--skipping", "maybe"], "possible values: on, off"),
+        (&["--diffuse", "2,0,0"], "components in [0, 1]"),
+        (&["--background", "0,0,0"], "four numbers r,g,b,a"),
+        (&["--workgroup", "8"], "expected WxH"),
+        (&["--eye", "1,2"], "three comma-separated numbers"),
+        (&["--no-such-flag"], "unexpected argument '--no-such-flag'"),
     ];
     for (extra, expected) in cases {
         let args = r(extra);
@@ -199,6 +209,35 @@ fn an_iso_value_outside_the_data_warns_and_still_renders() {
     );
     assert!(out.exists());
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn help_shows_the_library_defaults() {
+    let out = Command::new(env!("CARGO_BIN_EXE_isocast"))
+        .args(["render", "--help"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let d = isocast::RenderSettings::default();
+    for expected in [
+        format!("[default: {}]", d.method.name()),
+        format!("[default: {}]", d.bisections),
+        format!("[default: {}]", d.normals.name()),
+        "[default: corners]".to_string(),
+        "[default: on]".to_string(),
+        "[default: headlight]".to_string(),
+        format!("[default: {}x{}]", d.workgroup[0], d.workgroup[1]),
+        format!(
+            "[default: {},{},{}]",
+            d.diffuse[0], d.diffuse[1], d.diffuse[2]
+        ),
+        format!("[default: {}]", d.width),
+        "[default: 0,0,1]".to_string(),
+        "[default: 40]".to_string(),
+        "[default: little]".to_string(),
+    ] {
+        assert!(text.contains(&expected), "{expected} not in: {text}");
+    }
 }
 
 #[test]

@@ -3,8 +3,11 @@
 //! `isocast bench` and `cargo bench` both run [`run`].
 
 pub mod datasets;
+mod output;
 pub mod plot;
 pub mod report;
+
+pub use output::write_atomically;
 
 use std::path::PathBuf;
 

@@ -1,11 +1,15 @@
 //! Flags shared by the subcommands: which volume, which camera, which method.
+//!
+//! Every default comes from the library (`RenderSettings::default()`, `Camera::framing`,
+//! `Endian::default()`), and every enum is parsed by clap through `ValueEnum`, so a
+//! setting's name and default are written once, where the setting is declared.
 
+use std::fmt;
 use std::path::PathBuf;
+use std::str::FromStr;
 
-use anyhow::{bail, Context as _, Result};
-use glam::Vec3;
+use anyhow::Result;
 
-use super::parse_triple;
 use crate::render::{Camera, Light, Method, Normals, RangeTest, RenderSettings};
 use crate::volume::builtin::Builtin;
 use crate::volume::raw::Endian;
@@ -22,51 +26,37 @@ pub struct VolumeArgs {
     /// How to read a raw file.
     #[command(flatten)]
     pub raw: RawFileArgs,
-    /// A built-in volume: sphere, marschner-lobb, bucky, torus.
-    #[arg(long)]
-    pub builtin: Option<String>,
+    /// A built-in volume: sphere, marschner-lobb (ml), bucky (c60), torus [default: bucky].
+    #[arg(long, value_parser = parse_builtin)]
+    pub builtin: Option<Builtin>,
 }
 
 /// How to read a raw file, and a spacing that overrides any file's.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RawFileArgs {
-    /// Dimensions X,Y,Z of a raw file.
-    #[arg(long)]
-    pub dims: Option<String>,
-    /// Voxel type of a raw file: u8, u16, i16, f32.
-    #[arg(long = "type")]
-    pub voxel_type: Option<String>,
-    /// Byte order of a raw file: little or big.
-    #[arg(long, default_value = "little")]
-    pub endian: String,
+    /// Dimensions X,Y,Z (or XxYxZ) of a raw file.
+    #[arg(long, value_parser = parse_dims)]
+    pub dims: Option<[u32; 3]>,
+    /// Voxel type of a raw file: u8, u16, i16, f32 (or uint8, short, float, ...).
+    #[arg(long = "type", value_parser = parse_voxel_type)]
+    pub voxel_type: Option<VoxelType>,
+    /// Byte order of a raw file.
+    #[arg(long, value_enum, default_value_t = Endian::default())]
+    pub endian: Endian,
     /// Voxel spacing X,Y,Z (default: the file's, or 1,1,1).
     #[arg(long)]
-    pub spacing: Option<String>,
+    pub spacing: Option<Triple>,
 }
 
 impl RawFileArgs {
-    /// Parses the raw-file flags into `RawOptions`.
-    pub fn raw_options(&self) -> Result<RawOptions> {
-        let endian = match self.endian.as_str() {
-            "little" => Endian::Little,
-            "big" => Endian::Big,
-            other => bail!("--endian '{other}': expected little or big"),
-        };
-        Ok(RawOptions {
-            dims: self.dims.as_deref().map(parse_dims).transpose()?,
-            voxel_type: self
-                .voxel_type
-                .as_deref()
-                .map(VoxelType::parse)
-                .transpose()?,
-            endian,
-            spacing: self
-                .spacing
-                .as_deref()
-                .map(parse_triple)
-                .transpose()
-                .context("--spacing")?,
-        })
+    /// The raw-file flags as `RawOptions`.
+    pub fn raw_options(&self) -> RawOptions {
+        RawOptions {
+            dims: self.dims,
+            voxel_type: self.voxel_type,
+            endian: self.endian,
+            spacing: self.spacing.map(|t| t.0),
+        }
     }
 }
 
@@ -74,28 +64,35 @@ impl VolumeArgs {
     /// The volume and an iso value that suits it.
     pub fn load(&self) -> Result<(Volume, f32)> {
         if let Some(path) = &self.volume {
-            let options = self.raw.raw_options()?;
-            let volume = load_file(path, &options)?;
+            let volume = load_file(path, &self.raw.raw_options())?;
             let iso = summarize(&volume, 16).suggested_iso as f32;
             return Ok((volume, iso));
         }
-        let builtin = Builtin::parse(self.builtin.as_deref().unwrap_or("bucky"))?;
+        let builtin = self.builtin.unwrap_or(Builtin::Bucky);
         Ok((builtin.volume(), builtin.default_iso()))
     }
 }
 
-fn parse_dims(text: &str) -> Result<[u32; 3]> {
+fn parse_builtin(text: &str) -> Result<Builtin, String> {
+    Builtin::parse(text).map_err(|e| e.to_string())
+}
+
+fn parse_voxel_type(text: &str) -> Result<VoxelType, String> {
+    VoxelType::parse(text).map_err(|e| e.to_string())
+}
+
+fn parse_dims(text: &str) -> Result<[u32; 3], String> {
     let parts: Vec<&str> = text.split([',', 'x']).map(str::trim).collect();
     if parts.len() != 3 {
-        bail!("--dims '{text}': expected X,Y,Z");
+        return Err("expected X,Y,Z".into());
     }
     let mut dims = [0u32; 3];
     for (d, p) in dims.iter_mut().zip(parts) {
         *d = p
             .parse()
-            .with_context(|| format!("--dims '{text}': '{p}' is not a whole number"))?;
+            .map_err(|_| format!("'{p}' is not a whole number"))?;
         if *d == 0 {
-            bail!("--dims '{text}': a dimension is zero");
+            return Err("a dimension is zero".into());
         }
     }
     Ok(dims)
@@ -106,42 +103,29 @@ fn parse_dims(text: &str) -> Result<[u32; 3]> {
 pub struct CameraArgs {
     /// Eye position x,y,z (world units); default: framing the whole volume.
     #[arg(long)]
-    pub eye: Option<String>,
+    pub eye: Option<Triple>,
     /// Point looked at x,y,z; default: the volume's center.
     #[arg(long = "look-at")]
-    pub look_at: Option<String>,
+    pub look_at: Option<Triple>,
     /// Up vector x,y,z.
-    #[arg(long, default_value = "0,0,1")]
-    pub up: String,
+    #[arg(long, default_value_t = Triple(Camera::framing([1.0; 3]).up.to_array()))]
+    pub up: Triple,
     /// Vertical field of view in degrees.
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, default_value_t = Camera::framing([1.0; 3]).fov_y_deg)]
     pub fov: f32,
 }
 
 impl CameraArgs {
-    /// Builds the camera; `--eye` and `--look-at` default to an orbit view framing a
-    /// volume of `extent` (world units).
-    pub fn camera(&self, extent: [f32; 3]) -> Result<Camera> {
-        let framing = Camera::orbit(extent, -60.0, 25.0, self.fov);
-        let eye = self
-            .eye
-            .as_deref()
-            .map(parse_triple)
-            .transpose()
-            .context("--eye")?;
-        let look_at = self
-            .look_at
-            .as_deref()
-            .map(parse_triple)
-            .transpose()
-            .context("--look-at")?;
-        let up = parse_triple(&self.up).context("--up")?;
-        Ok(Camera {
-            eye: eye.map_or(framing.eye, Vec3::from),
-            look_at: look_at.map_or(framing.look_at, Vec3::from),
-            up: Vec3::from(up),
+    /// The camera; `--eye` and `--look-at` default to the view `Camera::framing_fov` gives
+    /// a volume of `extent` (world units) at this field of view.
+    pub fn camera(&self, extent: [f32; 3]) -> Camera {
+        let framing = Camera::framing_fov(extent, self.fov);
+        Camera {
+            eye: self.eye.map_or(framing.eye, |t| t.0.into()),
+            look_at: self.look_at.map_or(framing.look_at, |t| t.0.into()),
+            up: self.up.0.into(),
             fov_y_deg: self.fov,
-        })
+        }
     }
 }
 
@@ -151,90 +135,81 @@ pub struct ShadingArgs {
     /// Iso value in data units (0-255 for 8-bit data); default: the volume's suggestion.
     #[arg(long)]
     pub iso: Option<f32>,
-    /// Intersection method: midpoint, neubauer, neubauer-soft, parker.
-    #[arg(long, default_value = "neubauer")]
-    pub method: String,
+    /// Intersection method.
+    #[arg(long, value_enum, default_value_t = RenderSettings::default().method)]
+    pub method: Method,
     /// Refinement steps of Neubauer's and Parker's methods.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = RenderSettings::default().bisections)]
     pub bisections: u32,
-    /// Normals: central2, central4, gradient.
-    #[arg(long, default_value = "central2")]
-    pub normals: String,
-    /// Per-cell range test: corners or entry-exit (the paper's).
-    #[arg(long = "range-test", default_value = "corners")]
-    pub range_test: String,
-    /// Empty-space skipping: on or off.
-    #[arg(long, default_value = "on")]
-    pub skipping: String,
+    /// Normals.
+    #[arg(long, value_enum, default_value_t = RenderSettings::default().normals)]
+    pub normals: Normals,
+    /// Per-cell range test (entry-exit is the paper's).
+    #[arg(long = "range-test", value_enum, default_value_t = RenderSettings::default().range_test)]
+    pub range_test: RangeTest,
+    /// Empty-space skipping.
+    #[arg(long, value_enum, default_value_t = Switch::from(RenderSettings::default().skipping))]
+    pub skipping: Switch,
     /// Stop refining once |f - iso| is at most this (data units).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = RenderSettings::default().tolerance)]
     pub tolerance: f32,
     /// Light direction x,y,z (towards the light), or "headlight".
-    #[arg(long, default_value = "headlight")]
-    pub light: String,
+    #[arg(long, default_value_t = LightArg(RenderSettings::default().light))]
+    pub light: LightArg,
     /// Workgroup shape WxH of the ray-cast kernel.
-    #[arg(long, default_value = "8x8")]
-    pub workgroup: String,
+    #[arg(long, default_value_t = Pair(RenderSettings::default().workgroup))]
+    pub workgroup: Pair,
     /// Diffuse colour r,g,b in 0..=1.
-    #[arg(long, default_value = "0.85,0.72,0.45")]
-    pub diffuse: String,
+    #[arg(long, value_parser = parse_unit_colour,
+          default_value_t = Triple(RenderSettings::default().diffuse))]
+    pub diffuse: Triple,
     /// Specular colour r,g,b in 0..=1.
-    #[arg(long, default_value = "0.35,0.35,0.35")]
-    pub specular: String,
+    #[arg(long, value_parser = parse_unit_colour,
+          default_value_t = Triple(RenderSettings::default().specular))]
+    pub specular: Triple,
     /// Ambient fraction of the diffuse colour, in 0..=1.
-    #[arg(long, default_value_t = 0.15)]
+    #[arg(long, default_value_t = RenderSettings::default().ambient)]
     pub ambient: f32,
     /// Phong shininess exponent.
-    #[arg(long, default_value_t = 32.0)]
+    #[arg(long, default_value_t = RenderSettings::default().shininess)]
     pub shininess: f32,
     /// Background r,g,b,a in 0..=1.
-    #[arg(long, default_value = "0.08,0.09,0.11,1")]
-    pub background: String,
+    #[arg(long, default_value_t = Rgba(RenderSettings::default().background))]
+    pub background: Rgba,
     /// Finish Parker's bisection with a secant step.
     #[arg(long = "secant-finish")]
     pub secant_finish: bool,
     /// Step of the central-difference normals, in voxels.
-    #[arg(long = "normal-step", default_value_t = 1.0)]
+    #[arg(long = "normal-step", default_value_t = RenderSettings::default().normal_step)]
     pub normal_step: f32,
     /// Image width in pixels.
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = RenderSettings::default().width)]
     pub width: u32,
     /// Image height in pixels.
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = RenderSettings::default().height)]
     pub height: u32,
 }
 
 impl ShadingArgs {
-    /// Parses and validates the render settings; `default_iso` is used when `--iso` is not given.
+    /// The validated render settings; `default_iso` is used when `--iso` is not given.
     pub fn settings(&self, default_iso: f32) -> Result<RenderSettings> {
-        let light = if self.light == "headlight" {
-            Light::Headlight
-        } else {
-            Light::Direction(parse_triple(&self.light).context("--light")?)
-        };
         let settings = RenderSettings {
             width: self.width,
             height: self.height,
             iso: self.iso.unwrap_or(default_iso),
-            method: Method::parse(&self.method)?,
+            method: self.method,
             bisections: self.bisections,
-            normals: Normals::parse(&self.normals)?,
-            range_test: match self.range_test.as_str() {
-                "corners" => RangeTest::Corners,
-                "entry-exit" => RangeTest::EntryExit,
-                other => bail!("--range-test '{other}': expected corners or entry-exit"),
-            },
-            skipping: parse_switch(&self.skipping).context("--skipping")?,
+            normals: self.normals,
+            range_test: self.range_test,
+            skipping: self.skipping.into(),
             tolerance: self.tolerance,
-            light,
-            workgroup: parse_pair(&self.workgroup).context("--workgroup")?,
-            diffuse: unit_colour(&parse_triple(&self.diffuse).context("--diffuse")?)
-                .context("--diffuse")?,
-            specular: unit_colour(&parse_triple(&self.specular).context("--specular")?)
-                .context("--specular")?,
+            light: self.light.0,
+            workgroup: self.workgroup.0,
+            diffuse: self.diffuse.0,
+            specular: self.specular.0,
             ambient: self.ambient,
             shininess: self.shininess,
-            background: parse_background(&self.background)?,
+            background: self.background.0,
             secant_finish: self.secant_finish,
             normal_step: self.normal_step,
             ..RenderSettings::default()
@@ -244,12 +219,30 @@ impl ShadingArgs {
     }
 }
 
-/// Parses an on/off switch: on, true or 1, or off, false or 0.
-pub fn parse_switch(text: &str) -> Result<bool> {
-    match text {
-        "on" | "true" | "1" => Ok(true),
-        "off" | "false" | "0" => Ok(false),
-        other => bail!("'{other}': expected on or off"),
+/// An on/off switch (`true`/`1` and `false`/`0` are accepted too).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Switch {
+    /// Enabled.
+    #[value(alias = "true", alias = "1")]
+    On,
+    /// Disabled.
+    #[value(alias = "false", alias = "0")]
+    Off,
+}
+
+impl From<bool> for Switch {
+    fn from(on: bool) -> Self {
+        if on {
+            Self::On
+        } else {
+            Self::Off
+        }
+    }
+}
+
+impl From<Switch> for bool {
+    fn from(switch: Switch) -> Self {
+        switch == Switch::On
     }
 }
 
@@ -263,40 +256,153 @@ pub fn warn_if_iso_outside(volume: &Volume, iso: f32) {
     }
 }
 
-/// Parses `"WxH"`.
-pub fn parse_pair(text: &str) -> Result<[u32; 2]> {
-    let (a, b) = text
-        .split_once('x')
-        .with_context(|| format!("'{text}': expected WxH"))?;
-    let a: u32 = a
-        .trim()
-        .parse()
-        .with_context(|| format!("'{text}': expected WxH"))?;
-    let b: u32 = b
-        .trim()
-        .parse()
-        .with_context(|| format!("'{text}': expected WxH"))?;
-    Ok([a, b])
+/// Finite numbers separated by commas, exactly `N` of them.
+fn parse_numbers<const N: usize>(text: &str, what: &str) -> Result<[f32; N], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!("'{text}' is not {what}"));
+    }
+    let mut out = [0f32; N];
+    for (o, p) in out.iter_mut().zip(parts) {
+        *o = p
+            .parse()
+            .map_err(|_| format!("'{p}' in '{text}' is not a number"))?;
+        if !o.is_finite() {
+            return Err(format!("'{p}' in '{text}' is not finite"));
+        }
+    }
+    Ok(out)
 }
 
-fn unit_colour(c: &[f32; 3]) -> Result<[f32; 3]> {
-    if c.iter().any(|v| !(0.0..=1.0).contains(v)) {
-        bail!("colour {c:?} must have components in [0, 1]");
+/// Writes numbers as `a,b,c`, the form `parse_numbers` reads back.
+fn write_numbers(f: &mut fmt::Formatter<'_>, values: &[f32]) -> fmt::Result {
+    for (i, v) in values.iter().enumerate() {
+        if i > 0 {
+            f.write_str(",")?;
+        }
+        write!(f, "{v}")?;
     }
-    Ok(*c)
+    Ok(())
 }
 
-fn parse_background(text: &str) -> Result<[f32; 4]> {
-    let parts: Vec<f32> = text
-        .split(',')
-        .map(|p| p.trim().parse::<f32>())
-        .collect::<std::result::Result<_, _>>()
-        .with_context(|| format!("--background '{text}' is not r,g,b,a"))?;
-    let rgba: [f32; 4] = parts
-        .try_into()
-        .map_err(|_| anyhow::anyhow!("--background '{text}' needs four numbers r,g,b,a"))?;
-    if rgba.iter().any(|v| !(0.0..=1.0).contains(v)) {
-        bail!("--background {rgba:?} must have components in [0, 1]");
+/// Three finite numbers `x,y,z`: a position, direction, spacing or colour.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triple(pub [f32; 3]);
+
+impl FromStr for Triple {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        parse_numbers(text, "three comma-separated numbers").map(Self)
     }
-    Ok(rgba)
+}
+
+impl fmt::Display for Triple {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write_numbers(f, &self.0)
+    }
+}
+
+fn parse_unit_colour(text: &str) -> Result<Triple, String> {
+    let c = text.parse::<Triple>()?;
+    if c.0.iter().any(|v| !(0.0..=1.0).contains(v)) {
+        return Err(format!("colour {:?} must have components in [0, 1]", c.0));
+    }
+    Ok(c)
+}
+
+/// A colour `r,g,b,a` with components in 0..=1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rgba(pub [f32; 4]);
+
+impl FromStr for Rgba {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let rgba = parse_numbers(text, "four numbers r,g,b,a")?;
+        if rgba.iter().any(|v| !(0.0..=1.0).contains(v)) {
+            return Err(format!("{rgba:?} must have components in [0, 1]"));
+        }
+        Ok(Self(rgba))
+    }
+}
+
+impl fmt::Display for Rgba {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write_numbers(f, &self.0)
+    }
+}
+
+/// Two whole numbers `WxH`: an image size or a workgroup shape.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Pair(pub [u32; 2]);
+
+impl FromStr for Pair {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let parse = |p: &str| p.trim().parse::<u32>().ok();
+        text.split_once('x')
+            .and_then(|(a, b)| Some(Self([parse(a)?, parse(b)?])))
+            .ok_or_else(|| format!("'{text}': expected WxH"))
+    }
+}
+
+impl fmt::Display for Pair {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}x{}", self.0[0], self.0[1])
+    }
+}
+
+/// `headlight`, or a direction `x,y,z` towards the light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightArg(pub Light);
+
+impl FromStr for LightArg {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        if text == "headlight" {
+            return Ok(Self(Light::Headlight));
+        }
+        Ok(Self(Light::Direction(text.parse::<Triple>()?.0)))
+    }
+}
+
+impl fmt::Display for LightArg {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Light::Headlight => f.write_str("headlight"),
+            Light::Direction(d) => Triple(d).fmt(f),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_print_in_the_form_they_parse() {
+        let d = RenderSettings::default();
+        for t in [
+            Triple(d.diffuse),
+            Triple(d.specular),
+            Triple([0.0, -1.5, 1e-3]),
+        ] {
+            assert_eq!(t.to_string().parse::<Triple>(), Ok(t));
+        }
+        let bg = Rgba(d.background);
+        assert_eq!(bg.to_string().parse::<Rgba>(), Ok(bg));
+        assert_eq!(Pair(d.workgroup).to_string(), "8x8");
+        assert_eq!("16 x 4".parse::<Pair>(), Ok(Pair([16, 4])));
+        for l in [Light::Headlight, Light::Direction([1.0, 0.5, -2.0])] {
+            assert_eq!(LightArg(l).to_string().parse::<LightArg>(), Ok(LightArg(l)));
+        }
+        assert!("1,2".parse::<Triple>().is_err());
+        assert!("1,nan,2".parse::<Triple>().is_err());
+        assert!(parse_unit_colour("1.5,0,0").is_err());
+        assert_eq!(parse_dims("2x3,4"), Ok([2, 3, 4]));
+        assert!(parse_dims("0,2,2").unwrap_err().contains("zero"));
+    }
 }

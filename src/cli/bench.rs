@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context as _, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::args::{parse_switch, CameraArgs, VolumeArgs};
+use super::args::{CameraArgs, Pair, Switch, VolumeArgs};
 use super::output::{write_atomically, OutputPolicy};
 use crate::bench::{self, plot, report, SweepConfig};
 use crate::reference::{self, accuracy};
@@ -22,20 +22,20 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',')]
     pub datasets: Option<Vec<String>>,
     /// Methods (comma-separated).
-    #[arg(long, value_delimiter = ',')]
-    pub methods: Option<Vec<String>>,
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub methods: Option<Vec<Method>>,
     /// Bisection counts (comma-separated).
     #[arg(long, value_delimiter = ',')]
     pub bisections: Option<Vec<u32>>,
     /// Normal schemes (comma-separated).
-    #[arg(long, value_delimiter = ',')]
-    pub normals: Option<Vec<String>>,
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub normals: Option<Vec<Normals>>,
     /// Empty-space skipping settings to measure: on, off or on,off.
-    #[arg(long, value_delimiter = ',')]
-    pub skipping: Option<Vec<String>>,
-    /// Image size WxH.
-    #[arg(long, default_value = "500x500")]
-    pub size: String,
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub skipping: Option<Vec<Switch>>,
+    /// Image size WxH [default: the sweep's, 500x500].
+    #[arg(long)]
+    pub size: Option<Pair>,
     /// Timed frames per camera.
     #[arg(long)]
     pub repeats: Option<u32>,
@@ -50,14 +50,14 @@ pub struct BenchArgs {
     #[arg(long = "no-accuracy")]
     pub no_accuracy: bool,
     /// Workgroup shape WxH of the ray-cast kernel.
-    #[arg(long, default_value = "8x8")]
-    pub workgroup: String,
+    #[arg(long, default_value_t = Pair(RenderSettings::default().workgroup))]
+    pub workgroup: Pair,
     /// Cells per macrocell edge (default: chosen per volume).
     #[arg(long)]
     pub macrocell: Option<u32>,
     /// Passes over all configurations, each record's median taken over all of them (robust
     /// to bursts of load on a shared machine).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = SweepConfig::full().passes)]
     pub passes: u32,
     /// Most MiB per volume for the octant sections of the skipping distance map (0: one
     /// map for all ray directions).
@@ -89,17 +89,6 @@ pub struct BenchArgs {
     pub force: bool,
 }
 
-fn parse_size(text: &str) -> Result<(u32, u32)> {
-    let (w, h) = text
-        .split_once('x')
-        .with_context(|| format!("--size '{text}': expected WxH"))?;
-    let (w, h): (u32, u32) = (w.trim().parse()?, h.trim().parse()?);
-    if w == 0 || h == 0 {
-        bail!("--size '{text}' has a zero side");
-    }
-    Ok((w, h))
-}
-
 impl BenchArgs {
     /// The sweep to run: the quick or full default, overridden by each flag given.
     pub fn config(&self) -> Result<SweepConfig> {
@@ -115,24 +104,23 @@ impl BenchArgs {
             c.datasets = d.clone();
         }
         if let Some(m) = &self.methods {
-            c.methods = m
-                .iter()
-                .map(|m| Method::parse(m))
-                .collect::<crate::Result<_>>()?;
+            c.methods = m.clone();
         }
         if let Some(b) = &self.bisections {
             c.bisections = b.clone();
         }
         if let Some(n) = &self.normals {
-            c.normals = n
-                .iter()
-                .map(|n| Normals::parse(n))
-                .collect::<crate::Result<_>>()?;
+            c.normals = n.clone();
         }
         if let Some(s) = &self.skipping {
-            c.skipping = s.iter().map(|s| parse_switch(s)).collect::<Result<_>>()?;
+            c.skipping = s.iter().map(|&s| s.into()).collect();
         }
-        (c.width, c.height) = parse_size(&self.size)?;
+        if let Some(Pair([w, h])) = self.size {
+            if w == 0 || h == 0 {
+                bail!("--size {w}x{h} has a zero side");
+            }
+            (c.width, c.height) = (w, h);
+        }
         if let Some(r) = self.repeats {
             c.repeats = r.max(1);
         }
@@ -152,7 +140,7 @@ impl BenchArgs {
             bail!("--passes must be at least 1");
         }
         c.passes = self.passes;
-        c.workgroup = super::args::parse_pair(&self.workgroup).context("--workgroup")?;
+        c.workgroup = self.workgroup.0;
         for &n in &c.bisections {
             RenderSettings {
                 bisections: n,
@@ -259,13 +247,13 @@ pub struct AccuracyArgs {
     #[arg(long)]
     pub iso: Option<f32>,
     /// Image width in pixels.
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = RenderSettings::default().width)]
     pub width: u32,
     /// Image height in pixels.
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = RenderSettings::default().height)]
     pub height: u32,
     /// Bisection counts (comma-separated).
-    #[arg(long, value_delimiter = ',', default_value = "1,2,4,6,10,20,60,100")]
+    #[arg(long, value_delimiter = ',', default_values_t = accuracy::BISECTION_COUNTS)]
     pub bisections: Vec<u32>,
     /// Write the rows as JSON.
     #[arg(long)]
@@ -282,7 +270,7 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     OutputPolicy { force: args.force }.check(&outputs)?;
     let (volume, default_iso) = args.volume.load()?;
     let iso = args.iso.unwrap_or(default_iso);
-    let camera = args.camera.camera(volume.extent())?;
+    let camera = args.camera.camera(volume.extent());
     let base = RenderSettings {
         width: args.width,
         height: args.height,

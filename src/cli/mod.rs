@@ -1,4 +1,5 @@
-//! Command-line front end, kept in the library so tests and benches share its parsing.
+//! The `isocast` command line (feature `cli`): its flags, subcommands and error reporting.
+//! The binary is `main` around [`parse`] and [`run`]; tests drive it as a process.
 
 mod args;
 mod bench;
@@ -9,7 +10,9 @@ use std::path::PathBuf;
 use anyhow::{bail, Context as _, Result};
 use clap::{Parser, Subcommand};
 
-pub use args::{CameraArgs, RawFileArgs, ShadingArgs, VolumeArgs};
+pub use args::{
+    CameraArgs, LightArg, Pair, RawFileArgs, Rgba, ShadingArgs, Switch, Triple, VolumeArgs,
+};
 pub use output::{write_atomically, OutputPolicy};
 
 use crate::render::{Camera, Renderer};
@@ -95,6 +98,36 @@ fn numbered(path: &std::path::Path, index: u32) -> PathBuf {
     path.with_file_name(format!("{stem}_{index:04}.{ext}"))
 }
 
+/// Parses the process's arguments. `--help` and `--version` print and exit 0, and a bare
+/// `isocast` prints the help and exits 2, as clap does; any other bad argument comes back
+/// as one line (without "error: ") for the caller to report with exit status 1, like every
+/// other error.
+pub fn parse() -> std::result::Result<Cli, String> {
+    match Cli::try_parse() {
+        Ok(cli) => Ok(cli),
+        Err(e)
+            if !e.use_stderr()
+                || e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
+        {
+            e.exit()
+        }
+        Err(e) => Err(one_line(&e)),
+    }
+}
+
+/// A clap error on one line: its message, possible values and tips, without the usage.
+fn one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| {
+            !l.is_empty() && !l.starts_with("Usage:") && !l.starts_with("For more information")
+        })
+        .collect();
+    lines.join(" ").trim_start_matches("error: ").to_string()
+}
+
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
@@ -120,7 +153,7 @@ pub struct InfoArgs {
 }
 
 fn info(args: InfoArgs) -> Result<()> {
-    let volume = crate::volume::load_file(&args.file, &args.raw.raw_options()?)?;
+    let volume = crate::volume::load_file(&args.file, &args.raw.raw_options())?;
     let summary = crate::volume::stats::summarize(&volume, 16);
     if args.json {
         let record = serde_json::json!({
@@ -204,7 +237,7 @@ fn render(args: RenderArgs) -> Result<()> {
     let (volume, default_iso) = args.volume.load()?;
     let mut settings = args.shading.settings(default_iso)?;
     settings.output_normals = args.normals_out.is_some();
-    let camera = args.camera.camera(volume.extent())?;
+    let camera = args.camera.camera(volume.extent());
     let ctx = Context::new(&ContextOptions::from_env())?;
     let mut renderer = Renderer::new(&ctx)?;
     renderer
@@ -307,22 +340,4 @@ fn render(args: RenderArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&record)?);
     }
     Ok(())
-}
-
-/// Parses `"x,y,z"`.
-pub fn parse_triple(text: &str) -> Result<[f32; 3]> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != 3 {
-        bail!("'{text}' is not three comma-separated numbers");
-    }
-    let mut out = [0f32; 3];
-    for (o, p) in out.iter_mut().zip(parts) {
-        *o = p
-            .parse()
-            .with_context(|| format!("'{p}' in '{text}' is not a number"))?;
-        if !o.is_finite() {
-            bail!("'{p}' in '{text}' is not finite");
-        }
-    }
-    Ok(out)
 }

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context as _, Result};
+use anyhow::{bail, Result};
 
 /// Whether a command may overwrite existing output files.
 #[derive(Clone, Copy, Debug)]
@@ -27,30 +27,17 @@ impl OutputPolicy {
     }
 }
 
-/// Calls `write` on a temporary path beside `path`, then renames it over `path`.
+/// [`bench::write_atomically`](crate::bench::write_atomically) that also refuses to
+/// move the file into place once SIGINT/SIGTERM has arrived.
 pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let name = path
-        .file_name()
-        .and_then(|n| n.to_str())
-        .context("output path has no file name")?;
-    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("tmp");
-    // Keep the extension last: the image crate picks the encoder from it.
-    let temp = path.with_file_name(format!(
-        ".{name}.{}.partial.{extension}",
-        std::process::id()
-    ));
     let interrupted = interrupt_flag();
-    let result = write(&temp).and_then(|()| {
+    crate::bench::write_atomically(path, |temp| {
+        write(temp)?;
         if interrupted.load(std::sync::atomic::Ordering::SeqCst) {
             bail!("interrupted: {} was not written", path.display());
         }
-        std::fs::rename(&temp, path)
-            .with_context(|| format!("moving {} into place", path.display()))
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temp);
-    }
-    result
+        Ok(())
+    })
 }
 
 /// A flag set by SIGINT/SIGTERM. The first call installs the handler; long commands check

@@ -73,9 +73,16 @@ impl Camera {
         }
     }
 
-    /// The default view of a volume: from the front-right, slightly above.
+    /// The default view of a volume: from the front-right, slightly above, with a 40°
+    /// vertical field of view.
     pub fn framing(extent: [f32; 3]) -> Self {
-        Self::orbit(extent, -60.0, 25.0, 40.0)
+        Self::framing_fov(extent, 40.0)
+    }
+
+    /// The view of [`framing`](Self::framing) at another vertical field of view (the eye
+    /// moves so that the volume still fills it).
+    pub fn framing_fov(extent: [f32; 3], fov_y_deg: f32) -> Self {
+        Self::orbit(extent, -60.0, 25.0, fov_y_deg)
     }
 
     /// Checks the camera and builds its frame for a `width`×`height` image.

@@ -7,7 +7,8 @@ use std::time::Duration;
 use crate::error::{Error, Result};
 
 /// Totals from the kernel's counters mode.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FrameCounters {
     /// Rays cast.
     pub rays: u64,
@@ -18,7 +19,7 @@ pub struct FrameCounters {
     /// Volume samples or cubic evaluations the method took.
     pub samples: u64,
     /// Traversal steps that leapt over more than one cell (skipping's distance leaps).
-    #[serde(alias = "macro_steps")]
+    #[cfg_attr(feature = "serde", serde(alias = "macro_steps"))]
     pub leaps: u64,
     /// Rays that hit the surface.
     pub hits: u64,

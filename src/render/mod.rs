@@ -16,6 +16,7 @@ pub use renderer::{
 };
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 
+#[cfg(feature = "serde")]
 pub(crate) fn serialize_ms<S: serde::Serializer>(
     d: &Option<std::time::Duration>,
     s: S,
@@ -26,6 +27,7 @@ pub(crate) fn serialize_ms<S: serde::Serializer>(
     }
 }
 
+#[cfg(feature = "serde")]
 pub(crate) fn serialize_ms_plain<S: serde::Serializer>(
     d: &std::time::Duration,
     s: S,

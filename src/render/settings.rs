@@ -3,8 +3,13 @@
 use crate::error::{invalid, Result};
 
 /// Ray–isosurface intersection inside a cell.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Method {
     /// The midpoint of the cell segment whose ends bracket the iso value.
     Midpoint,
@@ -25,21 +30,20 @@ impl Method {
         Method::Parker,
     ];
 
-    /// Parses a method's command-line name: midpoint, neubauer, neubauer-soft or parker.
+    /// Parses a method's [`name`](Self::name): midpoint, neubauer, neubauer-soft or parker.
     pub fn parse(name: &str) -> Result<Self> {
-        match name {
-            "midpoint" => Ok(Self::Midpoint),
-            "neubauer" => Ok(Self::Neubauer),
-            "neubauer-soft" => Ok(Self::NeubauerSoft),
-            "parker" => Ok(Self::Parker),
-            other => Err(invalid(
-                "method",
-                format!("'{other}' (expected midpoint, neubauer, neubauer-soft or parker)"),
-            )),
-        }
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| {
+                invalid(
+                    "method",
+                    format!("'{name}' (expected midpoint, neubauer, neubauer-soft or parker)"),
+                )
+            })
     }
 
-    /// The method's command-line name, e.g. `neubauer-soft`.
+    /// The method's name on the command line and in records (serde), e.g. `neubauer-soft`.
     pub fn name(self) -> &'static str {
         match self {
             Self::Midpoint => "midpoint",
@@ -60,8 +64,13 @@ impl Method {
 }
 
 /// How the normal at a hit is computed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Normals {
     /// O(h²) central difference, 6 hardware samples.
     Central2,
@@ -75,20 +84,20 @@ impl Normals {
     /// All three normal schemes, in declaration order.
     pub const ALL: [Normals; 3] = [Normals::Central2, Normals::Central4, Normals::Gradient];
 
-    /// Parses a normal scheme's name: central2, central4 or gradient.
+    /// Parses a normal scheme's [`name`](Self::name): central2, central4 or gradient.
     pub fn parse(name: &str) -> Result<Self> {
-        match name {
-            "central2" => Ok(Self::Central2),
-            "central4" => Ok(Self::Central4),
-            "gradient" => Ok(Self::Gradient),
-            other => Err(invalid(
-                "normals",
-                format!("'{other}' (expected central2, central4 or gradient)"),
-            )),
-        }
+        Self::ALL
+            .into_iter()
+            .find(|n| n.name() == name)
+            .ok_or_else(|| {
+                invalid(
+                    "normals",
+                    format!("'{name}' (expected central2, central4 or gradient)"),
+                )
+            })
     }
 
-    /// The scheme's command-line name, e.g. `central2`.
+    /// The scheme's name on the command line and in records (serde), e.g. `central2`.
     pub fn name(self) -> &'static str {
         match self {
             Self::Central2 => "central2",
@@ -99,8 +108,13 @@ impl Normals {
 }
 
 /// The per-cell test that decides whether a cell may hold the surface.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum RangeTest {
     /// Min and max of the 8 corners: exact, the interpolant never leaves that range.
     Corners,
@@ -246,5 +260,58 @@ impl RenderSettings {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_parse_back() {
+        for m in Method::ALL {
+            assert_eq!(Method::parse(m.name()).unwrap(), m);
+        }
+        for n in Normals::ALL {
+            assert_eq!(Normals::parse(n.name()).unwrap(), n);
+        }
+        assert!(Method::parse("secant").is_err());
+    }
+
+    /// The command line (clap) and the records (serde) spell every choice as `name()` does.
+    #[cfg(all(feature = "cli", feature = "serde"))]
+    #[test]
+    fn cli_and_serde_names_agree() {
+        fn names<T: clap::ValueEnum + serde::Serialize>(values: &[T]) -> Vec<(String, String)> {
+            values
+                .iter()
+                .map(|v| {
+                    let cli = v.to_possible_value().unwrap().get_name().to_string();
+                    (
+                        cli,
+                        serde_json::to_value(v)
+                            .unwrap()
+                            .as_str()
+                            .unwrap()
+                            .to_string(),
+                    )
+                })
+                .collect()
+        }
+        for (i, (cli, serde)) in names(&Method::ALL).into_iter().enumerate() {
+            assert_eq!(
+                (cli.as_str(), serde.as_str()),
+                (Method::ALL[i].name(), Method::ALL[i].name())
+            );
+        }
+        for (i, (cli, serde)) in names(&Normals::ALL).into_iter().enumerate() {
+            assert_eq!(
+                (cli.as_str(), serde.as_str()),
+                (Normals::ALL[i].name(), Normals::ALL[i].name())
+            );
+        }
+        for (cli, serde) in names(<RangeTest as clap::ValueEnum>::value_variants()) {
+            assert_eq!(cli, serde);
+        }
     }
 }

@@ -8,6 +8,7 @@ use crate::error::{Error, Result};
 
 /// Byte order of multi-byte samples.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Endian {
     /// Least significant byte first (the default).
     #[default]

@@ -4,7 +4,8 @@
 use super::Volume;
 
 /// What `summarize` finds about a volume.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct VolumeSummary {
     /// Smallest sample, in data units.
     pub min: f64,
