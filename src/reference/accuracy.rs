@@ -13,7 +13,8 @@ pub const BISECTION_COUNTS: [u32; 8] = [1, 2, 4, 6, 10, 20, 60, 100];
 pub const WRONG_CROSSING_VOXELS: f64 = 0.5;
 
 /// One line of the accuracy table.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct AccuracyRow {
     /// Intersection method of the GPU frame.
     pub method: Method,

@@ -58,7 +58,8 @@ const TILES_PER_ROW: u32 = 4096;
 const RANGES_BINDINGS: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
 
 /// What set_volume built on the GPU, for the record.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct VolumeStats {
     /// Bytes of the 3D image.
     pub image_bytes: u64,
@@ -77,10 +78,16 @@ pub struct VolumeStats {
     /// 0 without the per-cell map.
     pub distance_sections: u32,
     /// GPU time of the two min/max kernels (cells and macrocells).
-    #[serde(serialize_with = "crate::render::serialize_ms")]
+    #[cfg_attr(
+        feature = "serde",
+        serde(serialize_with = "crate::render::serialize_ms")
+    )]
     pub minmax_gpu_time: Option<Duration>,
     /// Host time of the whole upload and build.
-    #[serde(serialize_with = "crate::render::serialize_ms_plain")]
+    #[cfg_attr(
+        feature = "serde",
+        serde(serialize_with = "crate::render::serialize_ms_plain")
+    )]
     pub upload_wall_time: Duration,
 }
 
