@@ -1,4 +1,4 @@
-//! The `isocast` command line: render, devices (and, from the library, accuracy and bench).
+//! The `isocast` binary (feature `cli`): logging, then `isocast::cli`: render, info, devices, accuracy, bench.
 
 use std::process::ExitCode;
 
