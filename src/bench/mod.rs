@@ -3,8 +3,11 @@
 //! `isocast bench` and `cargo bench` both run [`run`].
 
 pub mod datasets;
+mod output;
 pub mod plot;
 pub mod report;
+
+pub use output::write_atomically;
 
 use std::path::PathBuf;
 
@@ -50,6 +53,8 @@ pub struct SweepConfig {
     pub octant_budget: u64,
     /// Passes over all configurations; each record's median is over all of them.
     pub passes: u32,
+    /// Cull pixel blocks in skipping frames (`Renderer::set_tile_culling`).
+    pub tile_culling: bool,
 }
 
 impl SweepConfig {
@@ -76,6 +81,7 @@ impl SweepConfig {
             workgroup: RenderSettings::default().workgroup,
             octant_budget: crate::render::OCTANT_MAP_BUDGET,
             passes: 1,
+            tile_culling: true,
         }
     }
 
@@ -232,6 +238,7 @@ pub fn run(
     let mut done = 0;
     let mut records = Vec::new();
     let mut renderer = Renderer::new(ctx)?;
+    renderer.set_tile_culling(config.tile_culling);
     let options = crate::render::VolumeOptions {
         macrocell_cells: config.macrocell,
         octant_map_budget: config.octant_budget,

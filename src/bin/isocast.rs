@@ -1,12 +1,16 @@
-//! The `isocast` command line: render, devices (and, from the library, accuracy and bench).
+//! The `isocast` binary (feature `cli`): logging, then `isocast::cli`: render, info, devices, accuracy, bench.
 
 use std::process::ExitCode;
 
-use clap::Parser;
-
 fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    let cli = isocast::cli::Cli::parse();
+    let cli = match isocast::cli::parse() {
+        Ok(cli) => cli,
+        Err(message) => {
+            eprintln!("error: {message}");
+            return ExitCode::FAILURE;
+        }
+    };
     match isocast::cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
