@@ -15,6 +15,7 @@
 //! ```
 
 #![warn(missing_docs)]
+#![warn(unsafe_op_in_unsafe_fn)]
 
 pub mod bench;
 pub mod cli;

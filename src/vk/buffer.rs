@@ -6,7 +6,9 @@ use ash::vk;
 use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 
-use super::context::Device;
+use super::barrier::{self, Scope};
+use super::conv;
+use super::device::Device;
 use crate::error::{Result, VkContext};
 
 /// A Vulkan buffer with its gpu-allocator memory, freed on drop.
@@ -35,6 +37,7 @@ impl Buffer {
         // SAFETY: the create info is valid; the buffer is destroyed in Drop.
         let raw = unsafe { device.raw.create_buffer(&info, None) }
             .context(|| format!("creating buffer {name} ({size} bytes)"))?;
+        device.set_name(raw, name);
         let mut buffer = Self {
             device: device.clone(),
             raw,
@@ -57,8 +60,9 @@ impl Buffer {
         Ok(buffer)
     }
 
-    pub(crate) fn is_uniform(&self) -> bool {
-        self.usage.contains(vk::BufferUsageFlags::UNIFORM_BUFFER)
+    /// The descriptor type the buffer binds as: uniform if it has that usage, else storage.
+    pub(crate) fn descriptor_type(&self) -> vk::DescriptorType {
+        conv::buffer_descriptor_type(self.usage)
     }
 
     /// Size of the buffer in bytes.
@@ -107,7 +111,8 @@ impl Drop for Buffer {
     }
 }
 
-/// Records a memory barrier over the whole buffer.
+/// Records a memory barrier over the whole buffer, from `(stage, access)` pairs; a thin
+/// wrapper over [`barrier::buffer`], which takes named scopes.
 pub(crate) fn record_barrier(
     device: &Device,
     cmd: vk::CommandBuffer,
@@ -115,26 +120,13 @@ pub(crate) fn record_barrier(
     src: (vk::PipelineStageFlags, vk::AccessFlags),
     dst: (vk::PipelineStageFlags, vk::AccessFlags),
 ) {
-    let barrier = vk::BufferMemoryBarrier::default()
-        .src_access_mask(src.1)
-        .dst_access_mask(dst.1)
-        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .buffer(buffer.raw)
-        .offset(0)
-        .size(vk::WHOLE_SIZE);
-    // SAFETY: `cmd` is recording and the buffer belongs to this device.
-    unsafe {
-        device.raw.cmd_pipeline_barrier(
-            cmd,
-            src.0,
-            dst.0,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[barrier],
-            &[],
-        )
-    };
+    barrier::buffer(
+        device,
+        cmd,
+        buffer,
+        Scope::new(src.0, src.1),
+        Scope::new(dst.0, dst.1),
+    );
 }
 
 /// Records a zero fill of the whole buffer (it needs TRANSFER_DST usage).

@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use ash::vk;
 
-use super::context::Device;
+use super::device::Device;
 use crate::error::{Error, Result, VkContext};
 
 /// How long a submission may run before its wait becomes [`Error::Timeout`].
@@ -22,14 +22,21 @@ pub(crate) struct Commands {
 }
 
 impl Commands {
-    /// Creates a resettable command pool with one primary command buffer and a fence.
+    /// Creates a resettable command pool with one primary command buffer and a fence,
+    /// named "isocast commands".
     pub fn new(device: &Arc<Device>) -> Result<Self> {
+        Self::named(device, "isocast commands")
+    }
+
+    /// As [`new`](Self::new), with the objects named "`name` pool", "`name`" and "`name` fence".
+    pub fn named(device: &Arc<Device>, name: &str) -> Result<Self> {
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(device.queue_family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
         // SAFETY: valid create info; the pool is destroyed in Drop.
         let pool = unsafe { device.raw.create_command_pool(&pool_info, None) }
-            .context(|| "creating a command pool".into())?;
+            .context(|| format!("creating the command pool of {name}"))?;
+        device.set_name(pool, &format!("{name} pool"));
         let mut commands = Self {
             device: device.clone(),
             pool,
@@ -43,14 +50,16 @@ impl Commands {
             .command_buffer_count(1);
         // SAFETY: the pool belongs to this device.
         commands.raw = unsafe { device.raw.allocate_command_buffers(&alloc) }
-            .context(|| "allocating a command buffer".into())?[0];
+            .context(|| format!("allocating command buffer {name}"))?[0];
+        device.set_name(commands.raw, name);
         // SAFETY: valid create info; the fence is destroyed in Drop.
         commands.fence = unsafe {
             device
                 .raw
                 .create_fence(&vk::FenceCreateInfo::default(), None)
         }
-        .context(|| "creating a fence".into())?;
+        .context(|| format!("creating the fence of {name}"))?;
+        device.set_name(commands.fence, &format!("{name} fence"));
         Ok(commands)
     }
 
@@ -64,8 +73,8 @@ impl Commands {
             self.device
                 .raw
                 .reset_command_buffer(self.raw, vk::CommandBufferResetFlags::empty())
-                .context(|| "resetting a command buffer".into())?;
         }
+        .context(|| "resetting a command buffer".into())?;
         // SAFETY: the buffer is in the initial state.
         unsafe { self.device.raw.begin_command_buffer(self.raw, &begin) }
             .context(|| "beginning a command buffer".into())?;
@@ -77,12 +86,12 @@ impl Commands {
         // SAFETY: the buffer is recording (begun by `begin`).
         unsafe { self.device.raw.end_command_buffer(self.raw) }
             .context(|| "ending a command buffer".into())?;
-        // SAFETY: the fence is unsignalled (reset after each wait).
         let buffers = [self.raw];
         let submit = [vk::SubmitInfo::default().command_buffers(&buffers)];
         {
             let queue = self.device.queue();
-            // SAFETY: the queue is externally synchronised by the mutex guard.
+            // SAFETY: the queue is externally synchronised by the mutex guard; the fence is
+            // unsignalled (reset after each wait) and the buffer is executable.
             unsafe { self.device.raw.queue_submit(*queue, &submit, self.fence) }
                 .context(|| "submitting to the compute queue".into())?;
         }
@@ -125,11 +134,9 @@ impl Drop for Commands {
                     .wait_for_fences(&[self.fence], true, u64::MAX)
             };
         }
-        // SAFETY: nothing is pending; destroying the pool frees its command buffer.
-        unsafe {
-            self.device.raw.destroy_fence(self.fence, None);
-        }
-        // SAFETY: as above.
+        // SAFETY: nothing is pending (waited above), so the fence is unused.
+        unsafe { self.device.raw.destroy_fence(self.fence, None) };
+        // SAFETY: as above; destroying the pool frees its command buffer.
         unsafe { self.device.raw.destroy_command_pool(self.pool, None) };
     }
 }

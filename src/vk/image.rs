@@ -8,15 +8,17 @@ use ash::vk;
 use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 
+use super::barrier::{self, Layouts, Scope};
 use super::buffer::Buffer;
 use super::commands::Commands;
-use super::context::Device;
+use super::device::Device;
 use crate::error::{Error, Result, VkContext};
 
 /// Upper bound of the staging buffer used to stream a volume to the GPU.
 pub const STAGING_BYTES: u64 = 64 << 20;
 
-/// Records an image layout transition with the given scopes.
+/// Records an image layout transition from `(stage, access)` pairs; a thin wrapper over
+/// [`barrier::image`], which takes named scopes and layouts.
 #[allow(clippy::too_many_arguments)] // one argument per field of the barrier
 pub(crate) fn image_barrier(
     device: &Device,
@@ -27,27 +29,14 @@ pub(crate) fn image_barrier(
     src: (vk::PipelineStageFlags, vk::AccessFlags),
     dst: (vk::PipelineStageFlags, vk::AccessFlags),
 ) {
-    let barrier = vk::ImageMemoryBarrier::default()
-        .old_layout(old)
-        .new_layout(new)
-        .src_access_mask(src.1)
-        .dst_access_mask(dst.1)
-        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .image(image)
-        .subresource_range(color_range());
-    // SAFETY: `cmd` is recording and `image` belongs to this device.
-    unsafe {
-        device.raw.cmd_pipeline_barrier(
-            cmd,
-            src.0,
-            dst.0,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[],
-            &[barrier],
-        )
-    };
+    barrier::image(
+        device,
+        cmd,
+        image,
+        Layouts { old, new },
+        Scope::new(src.0, src.1),
+        Scope::new(dst.0, dst.1),
+    );
 }
 
 fn color_range() -> vk::ImageSubresourceRange {
@@ -75,6 +64,7 @@ impl ImageCore {
         // SAFETY: valid create info; destroyed in Drop.
         let raw = unsafe { device.raw.create_image(info, None) }
             .context(|| format!("creating image {name}"))?;
+        device.set_name(raw, name);
         let mut core = Self {
             device: device.clone(),
             raw,
@@ -105,6 +95,7 @@ impl ImageCore {
         // SAFETY: the image is bound to memory and the view matches its type and format.
         core.view = unsafe { device.raw.create_image_view(&view_info, None) }
             .context(|| format!("creating a view of image {name}"))?;
+        device.set_name(core.view, &format!("{name} view"));
         Ok(core)
     }
 }
@@ -230,25 +221,19 @@ impl Image3d {
             let bytes = (slice_bytes * u64::from(z1 - z0)) as usize;
             fill(z0, z1, &mut staging.mapped_mut()[..bytes]);
             let cmd = commands.begin()?;
-            let old = if z0 == 0 {
-                vk::ImageLayout::UNDEFINED
+            // The first chunk discards the old contents; later ones keep the layout.
+            let layouts = if z0 == 0 {
+                barrier::DISCARD_TO_TRANSFER_DST
             } else {
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL
+                barrier::TRANSFER_DST
             };
-            image_barrier(
+            barrier::image(
                 device,
                 cmd,
                 self.core.raw,
-                old,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                (
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_WRITE,
-                ),
-                (
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_WRITE,
-                ),
+                layouts,
+                barrier::TRANSFER_WRITE,
+                barrier::TRANSFER_WRITE,
             );
             let region = vk::BufferImageCopy::default()
                 .image_subresource(
@@ -278,20 +263,13 @@ impl Image3d {
                 )
             };
             if z1 == nz {
-                image_barrier(
+                barrier::image(
                     device,
                     cmd,
                     self.core.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    (
-                        vk::PipelineStageFlags::TRANSFER,
-                        vk::AccessFlags::TRANSFER_WRITE,
-                    ),
-                    (
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::AccessFlags::SHADER_READ,
-                    ),
+                    barrier::TRANSFER_DST_TO_SHADER_READ,
+                    barrier::TRANSFER_WRITE,
+                    barrier::COMPUTE_READ,
                 );
             }
             // The staging memory is rewritten next round, so each chunk completes first.
@@ -415,7 +393,13 @@ pub struct Sampler {
 }
 
 impl Sampler {
+    /// The linear clamp-to-edge sampler, named "linear clamp sampler".
     pub(crate) fn linear_clamp(device: &Arc<Device>) -> Result<Self> {
+        Self::linear_clamp_named(device, "linear clamp sampler")
+    }
+
+    /// The linear clamp-to-edge sampler, named `name`.
+    pub(crate) fn linear_clamp_named(device: &Arc<Device>, name: &str) -> Result<Self> {
         let info = vk::SamplerCreateInfo::default()
             .mag_filter(vk::Filter::LINEAR)
             .min_filter(vk::Filter::LINEAR)
@@ -426,7 +410,8 @@ impl Sampler {
             .max_lod(0.0);
         // SAFETY: valid create info; destroyed in Drop.
         let raw = unsafe { device.raw.create_sampler(&info, None) }
-            .context(|| "creating the trilinear sampler".into())?;
+            .context(|| format!("creating sampler {name}"))?;
+        device.set_name(raw, name);
         Ok(Self {
             device: device.clone(),
             raw,

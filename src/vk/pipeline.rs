@@ -6,7 +6,8 @@ use std::sync::Arc;
 use ash::vk;
 
 use super::buffer::Buffer;
-use super::context::Device;
+use super::conv;
+use super::device::Device;
 use crate::error::{Result, VkContext};
 
 /// One resource a kernel binds, in binding order.
@@ -18,17 +19,6 @@ pub(crate) enum Binding {
     StorageImage,
 }
 
-impl Binding {
-    fn descriptor_type(self) -> vk::DescriptorType {
-        match self {
-            Binding::Uniform => vk::DescriptorType::UNIFORM_BUFFER,
-            Binding::Storage => vk::DescriptorType::STORAGE_BUFFER,
-            Binding::SampledImage => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            Binding::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
-        }
-    }
-}
-
 /// The descriptor set layout and pipeline layout shared by every variant of a kernel.
 pub(crate) struct PipelineLayout {
     device: Arc<Device>,
@@ -37,13 +27,30 @@ pub(crate) struct PipelineLayout {
     /// The pipeline layout.
     pub raw: vk::PipelineLayout,
     bindings: Vec<Binding>,
+    /// The name its objects (and descriptor sets made for it) carry.
+    name: String,
 }
 
 impl PipelineLayout {
     /// A set layout with one compute descriptor per binding, in order, and a pipeline
-    /// layout with `push_constant_bytes` of push constants.
+    /// layout with `push_constant_bytes` of push constants, named after their shape.
     pub fn new(
         device: &Arc<Device>,
+        bindings: &[Binding],
+        push_constant_bytes: u32,
+    ) -> Result<Self> {
+        let name = format!(
+            "layout of {} bindings, {push_constant_bytes} push bytes",
+            bindings.len()
+        );
+        Self::named(device, &name, bindings, push_constant_bytes)
+    }
+
+    /// As [`new`](Self::new), with the objects named `name` ("`name` set layout",
+    /// "`name` layout") and descriptor sets made for it "`name` set".
+    pub fn named(
+        device: &Arc<Device>,
+        name: &str,
         bindings: &[Binding],
         push_constant_bytes: u32,
     ) -> Result<Self> {
@@ -53,7 +60,7 @@ impl PipelineLayout {
             .map(|(i, b)| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(i as u32)
-                    .descriptor_type(b.descriptor_type())
+                    .descriptor_type(conv::descriptor_type(*b))
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::COMPUTE)
             })
@@ -61,12 +68,14 @@ impl PipelineLayout {
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings);
         // SAFETY: valid create info; destroyed in Drop.
         let set_layout = unsafe { device.raw.create_descriptor_set_layout(&info, None) }
-            .context(|| "creating a descriptor set layout".into())?;
+            .context(|| format!("creating descriptor set layout {name}"))?;
+        device.set_name(set_layout, &format!("{name} set layout"));
         let mut layout = Self {
             device: device.clone(),
             set_layout,
             raw: vk::PipelineLayout::null(),
             bindings: bindings.to_vec(),
+            name: name.to_owned(),
         };
         let ranges = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::COMPUTE)
@@ -78,17 +87,17 @@ impl PipelineLayout {
         }
         // SAFETY: valid create info; destroyed in Drop.
         layout.raw = unsafe { device.raw.create_pipeline_layout(&info, None) }
-            .context(|| "creating a pipeline layout".into())?;
+            .context(|| format!("creating pipeline layout {name}"))?;
+        device.set_name(layout.raw, &format!("{name} layout"));
         Ok(layout)
     }
 }
 
 impl Drop for PipelineLayout {
     fn drop(&mut self) {
-        // SAFETY: no pipeline made with this layout is in use by pending work (owners wait).
-        unsafe {
-            self.device.raw.destroy_pipeline_layout(self.raw, None);
-        }
+        // SAFETY: no pipeline made with this layout is in use by pending work (owners wait);
+        // a null layout (creation failed) is ignored.
+        unsafe { self.device.raw.destroy_pipeline_layout(self.raw, None) };
         // SAFETY: as above.
         unsafe {
             self.device
@@ -124,6 +133,7 @@ impl ComputePipeline {
         // SAFETY: `code` is SPIR-V compiled by build.rs; the module is destroyed below.
         let module = unsafe { device.raw.create_shader_module(&module_info, None) }
             .context(|| format!("creating shader module {name}"))?;
+        device.set_name(module, name);
         let entries: Vec<vk::SpecializationMapEntry> = constants
             .iter()
             .enumerate()
@@ -160,6 +170,7 @@ impl ComputePipeline {
         let raw = result
             .map_err(|(_, e)| e)
             .context(|| format!("creating compute pipeline {name}"))?[0];
+        device.set_name(raw, name);
         Ok(Self {
             device: device.clone(),
             raw,
@@ -190,14 +201,15 @@ pub(crate) struct DescriptorSet {
 }
 
 impl DescriptorSet {
-    /// Creates a pool and allocates from it one set for `layout`.
+    /// Creates a pool and allocates from it one set for `layout`, named "`layout` set".
     pub fn new(device: &Arc<Device>, layout: &PipelineLayout) -> Result<Self> {
+        let name = format!("{} set", layout.name);
         let sizes: Vec<vk::DescriptorPoolSize> = layout
             .bindings
             .iter()
             .map(|b| {
                 vk::DescriptorPoolSize::default()
-                    .ty(b.descriptor_type())
+                    .ty(conv::descriptor_type(*b))
                     .descriptor_count(1)
             })
             .collect();
@@ -206,7 +218,8 @@ impl DescriptorSet {
             .pool_sizes(&sizes);
         // SAFETY: valid create info; destroyed in Drop.
         let pool = unsafe { device.raw.create_descriptor_pool(&info, None) }
-            .context(|| "creating a descriptor pool".into())?;
+            .context(|| format!("creating the descriptor pool of {name}"))?;
+        device.set_name(pool, &format!("{name} pool"));
         let mut set = Self {
             device: device.clone(),
             pool,
@@ -218,7 +231,8 @@ impl DescriptorSet {
             .set_layouts(&layouts);
         // SAFETY: the pool has room for this one set.
         set.raw = unsafe { device.raw.allocate_descriptor_sets(&alloc) }
-            .context(|| "allocating a descriptor set".into())?[0];
+            .context(|| format!("allocating descriptor set {name}"))?[0];
+        device.set_name(set.raw, &name);
         Ok(set)
     }
 
@@ -252,14 +266,9 @@ impl DescriptorSet {
                     .dst_set(self.raw)
                     .dst_binding(*binding);
                 match r {
-                    Resource::Buffer(b) => {
-                        let ty = if b.is_uniform() {
-                            vk::DescriptorType::UNIFORM_BUFFER
-                        } else {
-                            vk::DescriptorType::STORAGE_BUFFER
-                        };
-                        w.descriptor_type(ty).buffer_info(&buffer_infos[i])
-                    }
+                    Resource::Buffer(b) => w
+                        .descriptor_type(b.descriptor_type())
+                        .buffer_info(&buffer_infos[i]),
                     Resource::SampledImage(..) => w
                         .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
                         .image_info(&image_infos[i]),
@@ -293,10 +302,12 @@ impl ComputePipeline {
         groups: [u32; 3],
     ) {
         let device = &self.device.raw;
-        // SAFETY: `cmd` is recording; pipeline, layout and set are compatible and alive
-        // until the submission's fence signals (the owner waits before dropping them).
+        // SAFETY: `cmd` is recording; pipeline, layout and set belong to
+        // this device, are compatible, and stay alive until the submission's fence signals
+        // (their owner waits before dropping them).
+        unsafe { device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.raw) };
+        // SAFETY: as above; the set matches set 0 of `layout`.
         unsafe {
-            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.raw);
             device.cmd_bind_descriptor_sets(
                 cmd,
                 vk::PipelineBindPoint::COMPUTE,
@@ -304,11 +315,15 @@ impl ComputePipeline {
                 0,
                 &[set.raw],
                 &[],
-            );
-            if !push.is_empty() {
-                device.cmd_push_constants(cmd, layout.raw, vk::ShaderStageFlags::COMPUTE, 0, push);
-            }
-            device.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+            )
+        };
+        if !push.is_empty() {
+            // SAFETY: as above; `push` fits the layout's push-constant range.
+            unsafe {
+                device.cmd_push_constants(cmd, layout.raw, vk::ShaderStageFlags::COMPUTE, 0, push)
+            };
         }
+        // SAFETY: as above; a compute pipeline and its set are bound.
+        unsafe { device.cmd_dispatch(cmd, groups[0], groups[1], groups[2]) };
     }
 }

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use ash::vk;
 
-use super::context::Device;
+use super::device::Device;
 use crate::error::{Error, Result, VkContext};
 
 pub(crate) struct GpuTimer {
@@ -32,6 +32,7 @@ impl GpuTimer {
         // SAFETY: valid create info; destroyed in Drop.
         let pool = unsafe { device.raw.create_query_pool(&info, None) }
             .context(|| "creating a timestamp query pool".into())?;
+        device.set_name(pool, "isocast timestamps");
         let mask = if bits >= 64 {
             u64::MAX
         } else {
@@ -48,9 +49,7 @@ impl GpuTimer {
     /// Records the pool reset and the start timestamp.
     pub fn record_start(&self, cmd: vk::CommandBuffer) {
         // SAFETY: `cmd` is recording; the queries are in range.
-        unsafe {
-            self.device.raw.cmd_reset_query_pool(cmd, self.pool, 0, 2);
-        }
+        unsafe { self.device.raw.cmd_reset_query_pool(cmd, self.pool, 0, 2) };
         // SAFETY: as above; query 0 was just reset.
         unsafe {
             self.device.raw.cmd_write_timestamp(
