@@ -30,6 +30,12 @@ pub struct HostResult {
 
 static MESSAGES: Mutex<Vec<String>> = Mutex::new(Vec::new());
 
+/// The validation messages of the last [`run`], also when it failed (its teardown's
+/// messages, such as objects left alive, included).
+pub fn last_validation_messages() -> Vec<String> {
+    MESSAGES.lock().map(|m| m.clone()).unwrap_or_default()
+}
+
 unsafe extern "system" fn on_message(
     severity: vk::DebugUtilsMessageSeverityFlagsEXT,
     _types: vk::DebugUtilsMessageTypeFlagsEXT,
@@ -558,12 +564,11 @@ pub fn run(builtin: Builtin, camera: &Camera, settings: &RenderSettings) -> Resu
         render_on_host(&instance, &device, builtin, camera, settings)?
         // Every owner drops here, in reverse order, on success and on error alike.
     };
-    let validation_messages = MESSAGES.lock().map(|m| m.clone()).unwrap_or_default();
     Ok(HostResult {
         rgba,
         depth,
         gpu_ms,
-        validation_messages,
+        validation_messages: last_validation_messages(),
     })
 }
 

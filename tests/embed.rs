@@ -7,10 +7,16 @@ mod embed;
 
 mod common;
 
+use std::sync::Mutex;
+
 use isocast::{Builtin, Camera, Method, RenderSettings, Renderer};
+
+/// The host counts validation messages in one static list: one host at a time.
+static HOST: Mutex<()> = Mutex::new(());
 
 #[test]
 fn recording_into_a_host_command_buffer_matches_render() {
+    let _host = HOST.lock().unwrap_or_else(|p| p.into_inner());
     let builtin = Builtin::Torus;
     let volume = builtin.volume();
     let camera = Camera::framing(volume.extent());
@@ -46,4 +52,26 @@ fn recording_into_a_host_command_buffer_matches_render() {
         assert_eq!(frame.rgba, host.rgba, "{method:?}: colour differs");
         assert!(frame.hit_count() > 1000);
     }
+}
+
+#[test]
+fn a_host_that_fails_midway_still_destroys_everything_it_made() {
+    let _host = HOST.lock().unwrap_or_else(|p| p.into_inner());
+    let builtin = Builtin::Sphere;
+    let volume = builtin.volume();
+    // `record` refuses counters: the error comes after the host made its instance, device,
+    // images, readback buffer, command pool and fence, and isocast its renderer.
+    let settings = RenderSettings {
+        width: 32,
+        height: 24,
+        iso: builtin.default_iso(),
+        counters: true,
+        ..Default::default()
+    };
+    let result = embed::run(builtin, &Camera::framing(volume.extent()), &settings);
+    let error = result.err().expect("recording with counters is refused");
+    assert!(error.to_string().contains("counters"), "{error:#}");
+    // The layer reports every object still alive when its device or instance goes.
+    let messages = embed::last_validation_messages();
+    assert!(messages.is_empty(), "validation: {messages:?}");
 }

@@ -1,5 +1,5 @@
 //! The old home of the context, kept so existing paths resolve: the instance, messenger,
-//! adapter choice and device now live in [`instance`](super::instance),
+//! adapter choice and device now live in `instance`,
 //! [`debug`](super::debug), [`adapter`](super::adapter) and [`device`](super::device).
 
 pub use super::adapter::{list_devices, DeviceInfo};

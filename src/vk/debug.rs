@@ -3,7 +3,7 @@
 //! buffer or image they mean.
 //!
 //! It does not decide whether validation is on or which layers load (that is
-//! [`instance`](super::instance)); it only listens and names.
+//! `instance`); it only listens and names.
 
 use std::ffi::{c_void, CStr, CString};
 use std::sync::atomic::{AtomicU32, Ordering};

@@ -1,4 +1,4 @@
-//! The logical device every isocast resource is made on ([`Device`]: one compute queue,
+//! The logical device every isocast resource is made on (`Device`: one compute queue,
 //! the limits isocast reads, the memory allocator, object names) and the public handle to
 //! it ([`Context`]), on isocast's own instance or on a host application's handles.
 //!

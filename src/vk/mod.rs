@@ -1,7 +1,7 @@
 //! The hand-written ash layer: one Vulkan concept per module. Everything `unsafe` in
 //! isocast lives here; the types above it are safe to use.
 //!
-//! - [`instance`]: the loader and isocast's instance (layers, extensions, teardown)
+//! - `instance`: the loader and isocast's instance (layers, extensions, teardown)
 //! - [`debug`]: the validation messenger, its counts, object names
 //! - [`adapter`]: physical devices, [`DeviceInfo`], picking one
 //! - [`device`]: the shared device (queue, limits, allocator) and [`Context`]
