@@ -26,6 +26,7 @@
 //! need: ash, gpu-allocator, glam, image, thiserror, log, bytemuck, flate2 (and rayon).
 
 #![warn(missing_docs)]
+#![warn(unsafe_op_in_unsafe_fn)]
 
 #[cfg(feature = "bench")]
 pub mod bench;

@@ -5,7 +5,7 @@
 use ash::vk;
 
 use super::buffer::Buffer;
-use super::context::Device;
+use super::device::Device;
 
 /// One side of a barrier: the stages that ran (or will run) and the memory access they make.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -17,7 +17,8 @@ pub struct Scope {
 }
 
 impl Scope {
-    const fn new(stage: vk::PipelineStageFlags, access: vk::AccessFlags) -> Self {
+    /// A scope of `access` by `stage`; prefer a named constant below.
+    pub const fn new(stage: vk::PipelineStageFlags, access: vk::AccessFlags) -> Self {
         Self { stage, access }
     }
 
@@ -156,4 +157,20 @@ pub const GENERAL: Layouts = Layouts {
 pub const GENERAL_TO_TRANSFER_SRC: Layouts = Layouts {
     old: vk::ImageLayout::GENERAL,
     new: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+};
+/// `UNDEFINED` → `TRANSFER_DST_OPTIMAL`: an image about to be filled by copies, old
+/// contents discarded.
+pub const DISCARD_TO_TRANSFER_DST: Layouts = Layouts {
+    old: vk::ImageLayout::UNDEFINED,
+    new: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+};
+/// `TRANSFER_DST_OPTIMAL` stays: a memory dependency between copies into one image.
+pub const TRANSFER_DST: Layouts = Layouts {
+    old: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+    new: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+};
+/// `TRANSFER_DST_OPTIMAL` → `SHADER_READ_ONLY_OPTIMAL`: a filled image about to be sampled.
+pub const TRANSFER_DST_TO_SHADER_READ: Layouts = Layouts {
+    old: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+    new: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
 };

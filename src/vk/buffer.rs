@@ -6,7 +6,8 @@ use ash::vk;
 use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 
-use super::context::Device;
+use super::conv;
+use super::device::Device;
 use crate::error::{Result, VkContext};
 
 /// A Vulkan buffer with its gpu-allocator memory, freed on drop.
@@ -35,6 +36,7 @@ impl Buffer {
         // SAFETY: the create info is valid; the buffer is destroyed in Drop.
         let raw = unsafe { device.raw.create_buffer(&info, None) }
             .context(|| format!("creating buffer {name} ({size} bytes)"))?;
+        device.set_name(raw, name);
         let mut buffer = Self {
             device: device.clone(),
             raw,
@@ -57,8 +59,9 @@ impl Buffer {
         Ok(buffer)
     }
 
-    pub(crate) fn is_uniform(&self) -> bool {
-        self.usage.contains(vk::BufferUsageFlags::UNIFORM_BUFFER)
+    /// The descriptor type the buffer binds as: uniform if it has that usage, else storage.
+    pub(crate) fn descriptor_type(&self) -> vk::DescriptorType {
+        conv::buffer_descriptor_type(self.usage)
     }
 
     /// Size of the buffer in bytes.
@@ -105,36 +108,6 @@ impl Drop for Buffer {
         // are waited for before their resources drop).
         unsafe { self.device.raw.destroy_buffer(self.raw, None) };
     }
-}
-
-/// Records a memory barrier over the whole buffer.
-pub(crate) fn record_barrier(
-    device: &Device,
-    cmd: vk::CommandBuffer,
-    buffer: &Buffer,
-    src: (vk::PipelineStageFlags, vk::AccessFlags),
-    dst: (vk::PipelineStageFlags, vk::AccessFlags),
-) {
-    let barrier = vk::BufferMemoryBarrier::default()
-        .src_access_mask(src.1)
-        .dst_access_mask(dst.1)
-        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .buffer(buffer.raw)
-        .offset(0)
-        .size(vk::WHOLE_SIZE);
-    // SAFETY: `cmd` is recording and the buffer belongs to this device.
-    unsafe {
-        device.raw.cmd_pipeline_barrier(
-            cmd,
-            src.0,
-            dst.0,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[barrier],
-            &[],
-        )
-    };
 }
 
 /// Records a zero fill of the whole buffer (it needs TRANSFER_DST usage).
