@@ -13,6 +13,23 @@ use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER
 use crate::vk::buffer::{record_copy, Buffer};
 use crate::{Builtin, Context, ContextOptions, Volume};
 
+/// Runs `body` with a renderer on a context with the validation layer, and fails on any
+/// validation message once both are gone.
+fn validated(body: impl FnOnce(&mut Renderer)) {
+    let options = ContextOptions {
+        validation: true,
+        device: std::env::var("ISOCAST_DEVICE").ok(),
+    };
+    let ctx = Context::new(&options).expect("a Vulkan device with the validation layer");
+    let report = ctx.validation().expect("validation is on");
+    let mut renderer = Renderer::new(&ctx).unwrap();
+    body(&mut renderer);
+    drop(renderer);
+    drop(ctx);
+    let messages = report.messages();
+    assert!(messages.is_empty(), "validation: {}", messages.join("\n"));
+}
+
 /// The per-cell distance map as the GPU built it: per section, one byte per cell, x
 /// fastest.
 fn cell_distances(renderer: &mut Renderer) -> Vec<Vec<u8>> {
@@ -108,59 +125,50 @@ fn candidates(volume: &Volume, iso: f32) -> Vec<bool> {
 /// (no leap shorter than it needs to be).
 #[test]
 fn gpu_cell_distances_are_exact_up_to_the_cap_and_never_over() {
-    let options = ContextOptions {
-        validation: true,
-        device: std::env::var("ISOCAST_DEVICE").ok(),
-    };
-    let ctx = Context::new(&options).expect("a Vulkan device with the validation layer");
-    let report = ctx.validation().expect("validation is on");
-    let mut renderer = Renderer::new(&ctx).unwrap();
-    for builtin in Builtin::ALL {
-        let volume = builtin.volume();
-        let iso = builtin.default_iso();
-        let expected = candidates(&volume, iso);
-        let cells = volume.dims.map(|d| d - 1);
-        let everywhere = chessboard_distances(&expected, cells);
-        let per_octant: Vec<Vec<u32>> = (0..OCTANTS)
-            .map(|octant| octant_distances(&expected, cells, octant))
-            .collect();
-        for (macrocell_cells, octants) in [(None, true), (Some(8), true), (None, false)] {
-            let options = VolumeOptions {
-                macrocell_cells,
-                octant_map_budget: if octants { u64::MAX } else { 0 },
-                ..Default::default()
-            };
-            renderer.set_volume_with(&volume, &options).unwrap();
-            // Two octants first, the rest on demand, as frames would ask for them.
-            ensure_distance(&mut renderer, iso, 0b1000_0001);
-            ensure_distance(&mut renderer, iso, u8::MAX);
-            let size = renderer.volume_stats().unwrap().macrocell_cells;
-            let cap = CELL_CAP.max(size);
-            let gpu = cell_distances(&mut renderer);
-            assert_eq!(gpu.len(), if octants { OCTANTS as usize } else { 1 });
-            for (section, gpu) in gpu.iter().enumerate() {
-                let truth = if octants {
-                    &per_octant[section]
-                } else {
-                    &everywhere
+    validated(|renderer| {
+        for builtin in Builtin::ALL {
+            let volume = builtin.volume();
+            let iso = builtin.default_iso();
+            let expected = candidates(&volume, iso);
+            let cells = volume.dims.map(|d| d - 1);
+            let everywhere = chessboard_distances(&expected, cells);
+            let per_octant: Vec<Vec<u32>> = (0..OCTANTS)
+                .map(|octant| octant_distances(&expected, cells, octant))
+                .collect();
+            for (macrocell_cells, octants) in [(None, true), (Some(8), true), (None, false)] {
+                let options = VolumeOptions {
+                    macrocell_cells,
+                    octant_map_budget: if octants { u64::MAX } else { 0 },
+                    ..Default::default()
                 };
-                let what = format!("{builtin:?} {macrocell_cells:?} section {section}");
-                for (i, (&g, &t)) in gpu.iter().zip(truth).enumerate() {
-                    let g = u32::from(g);
-                    assert_eq!(g == 0, expected[i], "{what} cell {i}: {g}");
-                    assert!(g <= t, "{what} cell {i}: {g} over the true {t}");
-                    assert!(
-                        g >= t.min(cap),
-                        "{what} cell {i}: {g} under min({t}, {cap})"
-                    );
+                renderer.set_volume_with(&volume, &options).unwrap();
+                // Two octants first, the rest on demand, as frames would ask for them.
+                ensure_distance(renderer, iso, 0b1000_0001);
+                ensure_distance(renderer, iso, u8::MAX);
+                let size = renderer.volume_stats().unwrap().macrocell_cells;
+                let cap = CELL_CAP.max(size);
+                let gpu = cell_distances(renderer);
+                assert_eq!(gpu.len(), if octants { OCTANTS as usize } else { 1 });
+                for (section, gpu) in gpu.iter().enumerate() {
+                    let truth = if octants {
+                        &per_octant[section]
+                    } else {
+                        &everywhere
+                    };
+                    let what = format!("{builtin:?} {macrocell_cells:?} section {section}");
+                    for (i, (&g, &t)) in gpu.iter().zip(truth).enumerate() {
+                        let g = u32::from(g);
+                        assert_eq!(g == 0, expected[i], "{what} cell {i}: {g}");
+                        assert!(g <= t, "{what} cell {i}: {g} over the true {t}");
+                        assert!(
+                            g >= t.min(cap),
+                            "{what} cell {i}: {g} under min({t}, {cap})"
+                        );
+                    }
                 }
             }
         }
-    }
-    drop(renderer);
-    drop(ctx);
-    let messages = report.messages();
-    assert!(messages.is_empty(), "validation: {}", messages.join("\n"));
+    });
 }
 
 /// The packed 16-bit range test as distance.comp runs it, against the plain traversal's
@@ -170,69 +178,60 @@ fn gpu_cell_distances_are_exact_up_to_the_cap_and_never_over() {
 /// corners come within one 16-bit unit of the iso value (it accepts little more).
 #[test]
 fn the_packed_range_test_on_the_gpu_accepts_what_the_float_test_accepts() {
-    let options = ContextOptions {
-        validation: true,
-        device: std::env::var("ISOCAST_DEVICE").ok(),
-    };
-    let ctx = Context::new(&options).expect("a Vulkan device with the validation layer");
-    let report = ctx.validation().expect("validation is on");
-    let mut renderer = Renderer::new(&ctx).unwrap();
-    let n = 12u32;
-    for (k, base) in [3u32, 1000, 32767, 32768, 65530].into_iter().enumerate() {
-        for iso in [base as f32, base as f32 + 0.25, base as f32 + 0.5] {
-            // Values base-2 ..= base+3, pseudo-random, so cells end exactly at, just
-            // below and just above the iso value.
-            let mut state = 0x9e37_79b9u32.wrapping_mul(k as u32 + 1);
-            let data: Vec<u16> = (0..n * n * n)
-                .map(|_| {
-                    state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                    (base + (state >> 29) % 6).saturating_sub(2).min(65535) as u16
-                })
-                .collect();
-            let volume = Volume::new(
-                "packed ranges",
-                [n; 3],
-                [1.0; 3],
-                crate::VoxelData::U16(data.clone()),
-            )
-            .unwrap();
-            let options = VolumeOptions {
-                octant_map_budget: 0,
-                ..Default::default()
-            };
-            renderer.set_volume_with(&volume, &options).unwrap();
-            ensure_distance(&mut renderer, iso, 1);
-            let gpu = &cell_distances(&mut renderer)[0];
-            let iso_gpu = GpuIso::new(&volume.encoding(), iso).value;
-            let m = n as usize - 1;
-            for (i, &d) in gpu.iter().enumerate() {
-                let (x, y, z) = (i % m, (i / m) % m, i / (m * m));
-                let corners: Vec<u16> = (0..8)
-                    .map(|c| {
-                        let (a, b, e) = (x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1));
-                        data[a + n as usize * (b + n as usize * e)]
+    validated(|renderer| {
+        let n = 12u32;
+        for (k, base) in [3u32, 1000, 32767, 32768, 65530].into_iter().enumerate() {
+            for iso in [base as f32, base as f32 + 0.25, base as f32 + 0.5] {
+                // Values base-2 ..= base+3, pseudo-random, so cells end exactly at, just
+                // below and just above the iso value.
+                let mut state = 0x9e37_79b9u32.wrapping_mul(k as u32 + 1);
+                let data: Vec<u16> = (0..n * n * n)
+                    .map(|_| {
+                        state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                        (base + (state >> 29) % 6).saturating_sub(2).min(65535) as u16
                     })
                     .collect();
-                let lo = *corners.iter().min().unwrap();
-                let hi = *corners.iter().max().unwrap();
-                let float = |u: u16| f32::from(u) / 65535.0;
-                let float_accepts = float(lo) <= iso_gpu && iso_gpu <= float(hi);
-                let what = format!("iso {iso}, cell {i}: [{lo}, {hi}], distance {d}");
-                if float_accepts {
-                    assert_eq!(d, 0, "{what}: the float test accepts it");
-                }
-                if d == 0 {
-                    assert!(
-                        f64::from(lo) <= f64::from(iso) + 1.0
-                            && f64::from(hi) >= f64::from(iso) - 1.0,
-                        "{what}: a candidate far from the iso value"
-                    );
+                let volume = Volume::new(
+                    "packed ranges",
+                    [n; 3],
+                    [1.0; 3],
+                    crate::VoxelData::U16(data.clone()),
+                )
+                .unwrap();
+                let options = VolumeOptions {
+                    octant_map_budget: 0,
+                    ..Default::default()
+                };
+                renderer.set_volume_with(&volume, &options).unwrap();
+                ensure_distance(renderer, iso, 1);
+                let gpu = &cell_distances(renderer)[0];
+                let iso_gpu = GpuIso::new(&volume.encoding(), iso).value;
+                let m = n as usize - 1;
+                for (i, &d) in gpu.iter().enumerate() {
+                    let (x, y, z) = (i % m, (i / m) % m, i / (m * m));
+                    let corners: Vec<u16> = (0..8)
+                        .map(|c| {
+                            let (a, b, e) = (x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1));
+                            data[a + n as usize * (b + n as usize * e)]
+                        })
+                        .collect();
+                    let lo = *corners.iter().min().unwrap();
+                    let hi = *corners.iter().max().unwrap();
+                    let float = |u: u16| f32::from(u) / 65535.0;
+                    let float_accepts = float(lo) <= iso_gpu && iso_gpu <= float(hi);
+                    let what = format!("iso {iso}, cell {i}: [{lo}, {hi}], distance {d}");
+                    if float_accepts {
+                        assert_eq!(d, 0, "{what}: the float test accepts it");
+                    }
+                    if d == 0 {
+                        assert!(
+                            f64::from(lo) <= f64::from(iso) + 1.0
+                                && f64::from(hi) >= f64::from(iso) - 1.0,
+                            "{what}: a candidate far from the iso value"
+                        );
+                    }
                 }
             }
         }
-    }
-    drop(renderer);
-    drop(ctx);
-    let messages = report.messages();
-    assert!(messages.is_empty(), "validation: {}", messages.join("\n"));
+    });
 }
