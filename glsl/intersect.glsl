@@ -81,15 +81,32 @@ int cubic_extrema(vec4 k, float len, out float e0, out float e1) {
     return n;
 }
 
-// The sampling methods test a cell with one sample, at its exit: f - iso keeps its sign
-// between candidate cells (every other cell's values lie strictly on one side of the iso
-// value; with the entry/exit range test, a cell that fails it has the same sign at both
-// ends, and neighbours share their boundary sample), so the sign at a candidate's entry
-// is that of the last sample before it, `side` (the ray's first sample, or the previous
-// candidate's exit). Refinement samples the entry itself.
+// The sampling methods test a cell with one sample, at its exit: the ray is below the iso
+// value at every candidate's entry (it starts below: a ray that enters the volume at or
+// above it is a cap, raycast.comp; and it stops at the first cell whose exit is at or
+// above it), so a cell brackets the surface when its exit sample is at or above the iso
+// value. Refinement samples the entry itself.
 const bool ONE_SAMPLE_TEST = METHOD == METHOD_MIDPOINT || METHOD == METHOD_NEUBAUER;
 
-// Whether [t_in, t_out] of this cell holds a crossing; fills the bracket when it does.
+// Slack of Parker's tests at the pieces' ends: the rounding of the cubic's f32
+// coefficients and evaluation, a few ulps of the cell's values.
+float parker_slack(float c[8]) {
+    float m = abs(iso_value());
+    for (int k = 0; k < 8; ++k) {
+        m = max(m, abs(c[k]));
+    }
+    return 2.4e-7 * m;
+}
+
+// The cell-local position of the ray at t_in with one rounding (fma) instead of three:
+// its error, times the field's slope over the slope along the ray, is the depth error of
+// grazing rays.
+vec3 cell_local(Ray r, ivec3 cell, float t) {
+    return fma(r.dir, vec3(t), r.origin - vec3(cell));
+}
+
+// Whether [t_in, t_out] of this cell holds the first point where f >= iso; fills the
+// bracket when it does.
 bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, inout uint samples, inout float side) {
     br.cell = cell;
     br.t_in = t_in;
@@ -97,24 +114,38 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
         fetch_corners(cell, br.c);
     }
     if (METHOD == METHOD_PARKER) {
-        vec3 qa = r.origin + r.dir * t_in - vec3(cell);
+        vec3 qa = cell_local(r, cell, t_in);
         vec4 k = parker_cubic(br.c, qa, r.dir);
         k.x -= iso_value();
         br.k = k;
         float len = t_out - t_in;
+        float slack = parker_slack(br.c);
+        // At or above the iso value already at the entry (a plateau, a value equal to it
+        // on the entry face, or rounding at the previous cell's exit): the hit is there.
+        br.a = 0.0;
+        br.b = 0.0;
+        br.fa = k.x;
+        br.fb = k.x;
+        if (k.x >= -slack) {
+            return true;
+        }
         float e0, e1;
         int n = cubic_extrema(k, len, e0, e1);
-        // Pieces [0, e0], [e0, e1], [e1, len] (only the first n + 1 are real).
+        // Pieces [0, e0], [e0, e1], [e1, len] (only the first n + 1 are real); the cubic is
+        // monotone on each, so the first end at or above the iso value closes the piece
+        // holding the first such point.
         float a = 0.0;
         float ga = k.x;
         for (int i = 0; i <= n; ++i) {
             float b = i == n ? len : (i == 0 ? e0 : e1);
             float gb = eval_cubic(k, b);
             samples += 1u;
-            if (ga == 0.0 || (ga < 0.0) != (gb < 0.0) || gb == 0.0) {
-                br.a = a;
+            if (gb >= -slack) {
+                // Above: bisect [a, b]. Within the slack below: a touch at the extremum b
+                // (or the exit), which is the hit itself.
+                br.a = gb >= 0.0 ? a : b;
                 br.b = b;
-                br.fa = ga;
+                br.fa = gb >= 0.0 ? ga : gb;
                 br.fb = gb;
                 return true;
             }
@@ -126,7 +157,7 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
     float fa = ONE_SAMPLE_TEST ? side : field(r, cell, br.c, t_in);
     float fb = field(r, cell, br.c, t_out);
     samples += ONE_SAMPLE_TEST ? 1u : 2u;
-    if ((fa < 0.0) == (fb < 0.0) && fa != 0.0 && fb != 0.0) {
+    if (!at_or_above(fa) && !at_or_above(fb)) {
         side = fb;
         return false;
     }
@@ -137,41 +168,48 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
     return true;
 }
 
+// The linear interpolation's weight of b in [a, b], kept inside the bracket.
+float falsi_weight(float fa, float fb) {
+    return fa != fb ? clamp(fa / (fa - fb), 0.0, 1.0) : 0.5;
+}
+
 // Neubauer et al. 2002: split [a, b] at the linearly interpolated crossing N times,
-// keeping the part that still brackets the iso value; stop early once |f| <= tolerance.
+// keeping the part where f rises to the iso value (below at a, at or above at b); stop
+// early once |f| <= tolerance.
 float refine_linear(Ray r, Bracket br, inout uint samples) {
     float ta = br.a, tb = br.b, fa = br.fa, fb = br.fb;
     if (ONE_SAMPLE_TEST) {
         fa = field(r, br.cell, br.c, ta);
         samples += 1u;
     }
-    if (fa == 0.0) {
+    if (at_or_above(fa)) {
         return ta;
     }
     int n = P.dims.w;
     for (int i = 0; i < n; ++i) {
-        float tm = ta + (tb - ta) * (fa / (fa - fb));
+        float tm = ta + (tb - ta) * falsi_weight(fa, fb);
         float fm = field(r, br.cell, br.c, tm);
         samples += 1u;
         if (abs(fm) <= P.tuning.x) {
             return tm;
         }
-        if ((fm < 0.0) == (fa < 0.0)) {
-            ta = tm;
-            fa = fm;
-        } else {
+        if (at_or_above(fm)) {
             tb = tm;
             fb = fm;
+        } else {
+            ta = tm;
+            fa = fm;
         }
     }
-    return ta + (tb - ta) * (fa / (fa - fb));
+    return ta + (tb - ta) * falsi_weight(fa, fb);
 }
 
-// Parker: N bisections of the cubic on its bracketing piece, then the midpoint (or a
-// secant step between the final ends).
+// Parker: N bisections of the cubic on its bracketing piece (below at a, at or above at
+// b), then the midpoint (or a secant step between the final ends). A bracket of zero
+// width is a hit at its point (the entry, or a touch).
 float refine_parker(Bracket br, inout uint samples) {
     float a = br.a, b = br.b, ga = br.fa, gb = br.fb;
-    if (ga == 0.0) {
+    if (a == b) {
         return br.t_in + a;
     }
     int n = P.dims.w;
@@ -182,15 +220,15 @@ float refine_parker(Bracket br, inout uint samples) {
         if (abs(gm) <= P.tuning.x) {
             return br.t_in + m;
         }
-        if ((gm < 0.0) == (ga < 0.0)) {
-            a = m;
-            ga = gm;
-        } else {
+        if (gm >= 0.0) {
             b = m;
             gb = gm;
+        } else {
+            a = m;
+            ga = gm;
         }
     }
-    float s = SECANT_FINISH && ga != gb ? a + (b - a) * (ga / (ga - gb)) : 0.5 * (a + b);
+    float s = SECANT_FINISH ? a + (b - a) * falsi_weight(ga, gb) : 0.5 * (a + b);
     return br.t_in + s;
 }
 

@@ -1,5 +1,7 @@
 // Surface normals at a hit: O(h^2) and O(h^4) central differences of hardware samples,
-// or the analytic gradient of the cell's trilinear interpolant.
+// or the analytic gradient of the cell's trilinear interpolant. Where that vanishes (a
+// plateau f == iso, a critical point) the normal is the face through which the ray
+// entered the hit cell (README, Conventions), never zero or a direction made of rounding.
 
 vec3 gradient_central2(vec3 p, float h) {
     vec3 g;
@@ -33,8 +35,20 @@ vec3 gradient_trilinear(float c[8], vec3 u) {
     return vec3(gx, gy, gz);
 }
 
-// Gradient in world units (d/dx_world = d/di / spacing) at index position p.
-vec3 surface_gradient(vec3 p, ivec3 cell, float c[8]) {
+// The gradient direction of the face through which the ray entered `cell`: of the
+// planes it enters the cell through, the one it meets last.
+vec3 entry_face_gradient(Ray r, ivec3 cell) {
+    vec3 plane = vec3(cell) + mix(vec3(1.0), vec3(0.0), greaterThan(r.dir, vec3(0.0)));
+    vec3 t = mix((plane - r.origin) / r.dir, vec3(-INF), equal(r.dir, vec3(0.0)));
+    bool x = t.x >= t.y && t.x >= t.z;
+    bool y = !x && t.y >= t.z;
+    return vec3(x ? 1.0 : 0.0, y ? 1.0 : 0.0, (!x && !y) ? 1.0 : 0.0) * sign(r.dir);
+}
+
+// Gradient in world units (d/dx_world = d/di / spacing) at index position p, or the entry
+// face's direction where it is below rounding (1e-6 of the iso value per voxel: a real
+// surface's gradient is orders of magnitude steeper).
+vec3 surface_gradient(Ray r, vec3 p, ivec3 cell, float c[8]) {
     vec3 g;
     float h = P.tuning.y;
     if (NORMALS == NORMALS_CENTRAL4) {
@@ -44,5 +58,6 @@ vec3 surface_gradient(vec3 p, ivec3 cell, float c[8]) {
     } else {
         g = gradient_central2(p, h);
     }
-    return g * P.inv_spacing.xyz;
+    bool vanishes = !(length(g) > 1e-6 * abs(iso_value()) + 1e-30);
+    return vanishes ? entry_face_gradient(r, cell) : g * P.inv_spacing.xyz;
 }

@@ -46,24 +46,31 @@ void main() {
     Bracket br;
     Stats st = Stats(0u, 0u, 0u, 0u);
     bool found = false;
+    // A ray entering the volume at or above the iso value hits its box there (ray.glsl).
+    bool cap = false;
+    float t_cap;
+    vec3 g_cap;
     if (all(greaterThanEqual(P.dims.xyz, ivec3(2)))) {
+        cap = starts_inside(r, t_cap, g_cap);
         vec2 span = intersect_box(r, P.box_lo.xyz, P.box_hi.xyz);
         float t_enter = max(span.x, 0.0);
-        if (t_enter <= span.y) {
+        if (!cap && t_enter <= span.y) {
             found = traverse(r, t_enter, span.y, br, st);
         }
     }
     vec4 color = P.background;
-    float depth = INF;
-    vec3 g = vec3(0.0);
+    float depth = cap ? t_cap : INF;
+    vec3 g = cap ? g_cap : vec3(0.0);
     // Refinement and shading after the loop: all rays of a SIMD group that found a
     // bracket refine together instead of each at its own loop iteration.
     if (found) {
         float t = refine(r, br, st.samples);
         vec3 p = r.origin + r.dir * t;
-        g = surface_gradient(p, br.cell, br.c);
-        color = vec4(phong(g, r.dir_world), 1.0);
+        g = surface_gradient(r, p, br.cell, br.c);
         depth = t;
+    }
+    if (found || cap) {
+        color = vec4(phong(g, r.dir_world), 1.0);
     }
     if (WRITE_NORMALS) {
         float len = length(g);
@@ -77,6 +84,6 @@ void main() {
         atomicAdd(C.cells_tested, st.cells_tested);
         atomicAdd(C.samples, st.samples);
         atomicAdd(C.leaps, st.leaps);
-        atomicAdd(C.hits, found ? 1u : 0u);
+        atomicAdd(C.hits, found || cap ? 1u : 0u);
     }
 }

@@ -42,17 +42,21 @@ vec2 corner_range(ivec3 cell) {
     return vec2(lo, hi);
 }
 
+// Whether [lo, hi] holds the iso value, ends equal to it (within the slack) included.
+bool range_holds(vec2 range) {
+    float iso = iso_value(), slack = iso_slack();
+    return range.x <= iso + slack && iso - slack <= range.y;
+}
+
 // The paper's per-cell test: the corners' range, or the values where the ray enters and
 // leaves the cell.
 bool cell_holds(Ray r, ivec3 cell, float t_in, float t_out) {
-    float iso = iso_value();
     if (RANGE_TEST == RANGE_ENTRY_EXIT) {
         float fa = sample_hw(r.origin + r.dir * t_in);
         float fb = sample_hw(r.origin + r.dir * t_out);
-        return min(fa, fb) <= iso && iso <= max(fa, fb);
+        return range_holds(vec2(min(fa, fb), max(fa, fb)));
     }
-    vec2 range = corner_range(cell);
-    return range.x <= iso && iso <= range.y;
+    return range_holds(corner_range(cell));
 }
 
 // Chessboard distance (cells) from `cell` to the nearest candidate cell the ray can reach,
@@ -68,8 +72,7 @@ int cell_distance(ivec3 cell, uint section) {
     // corner test inside active macrocells.
     ivec3 m = min(cell / P.macro_dims.w, P.macro_dims.xyz - 1);
     int d_macro = int(MD.d[m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z)]);
-    vec2 range = corner_range(cell);
-    bool holds = range.x <= iso_value() && iso_value() <= range.y;
+    bool holds = range_holds(corner_range(cell));
     return d_macro > 0 ? min(255, (d_macro - 1) * P.macro_dims.w + 1) : (holds ? 0 : 1);
 }
 
@@ -92,9 +95,10 @@ bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats
     // map): bit a of the octant is set when the ray moves backwards along axis a.
     uint octant = (r.dir.x < 0.0 ? 1u : 0u) | (r.dir.y < 0.0 ? 2u : 0u) | (r.dir.z < 0.0 ? 4u : 0u);
     uint section = uint(P.rect_end.w) * octant;
-    // f - iso at the last sample so far, for the one-sample cell test (intersect.glsl).
-    float side = ONE_SAMPLE_TEST ? sample_hw(r.origin + r.dir * t_enter) - iso_value() : 0.0;
-    st.samples += ONE_SAMPLE_TEST ? 1u : 0u;
+    // f - iso at the last sample so far, for the one-sample cell test (intersect.glsl):
+    // below the iso value, since a ray that enters the volume at or above it is a cap
+    // (raycast.comp) and the cells before the clip box hold no candidate.
+    float side = -1.0;
     for (int round = 0; round < steps; ++round) {
         // The candidate cell this round stops at, and its segment. Each iteration steps
         // past its cell even when it is a candidate, so a failed bracket resumes at once.

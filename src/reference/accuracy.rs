@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::ReferenceFrame;
+use super::{HitKind, ReferenceFrame};
 use crate::render::{Frame, Method, Normals};
 
 /// The bisection counts of the paper's sweep.
@@ -35,6 +35,8 @@ pub struct AccuracyRow {
     pub mean_angle_deg: f64,
     /// 99th percentile of that angle, in degrees.
     pub p99_angle_deg: f64,
+    /// Pixels where the GPU hit but wrote a zero-length or non-finite normal.
+    pub zero_normals: usize,
 }
 
 /// Depth and hit statistics; `voxel` is the world size of one voxel (min spacing).
@@ -121,6 +123,33 @@ pub fn angle_stats(frame: &Frame, pixels: &[usize], truth: impl Fn(usize) -> DVe
     (mean, p99)
 }
 
+/// Pixels where the frame hit but its normal is zero-length or not finite (0 without
+/// normals output).
+pub fn zero_length_normals(frame: &Frame) -> usize {
+    let Some(normals) = &frame.normals else {
+        return 0;
+    };
+    frame
+        .depth
+        .iter()
+        .zip(normals)
+        .filter(|(d, n)| {
+            let len = DVec3::from(n.map(f64::from)).length();
+            d.is_finite() && !(len > 0.0 && len.is_finite())
+        })
+        .count()
+}
+
+/// The compared pixels whose reference normal is a true one (the surface's gradient or a
+/// cap's face), not a fallback where the gradient vanishes.
+pub fn with_true_normals(reference: &ReferenceFrame, pixels: &[usize]) -> Vec<usize> {
+    pixels
+        .iter()
+        .copied()
+        .filter(|&i| matches!(reference.kind[i], HitKind::Surface | HitKind::Cap))
+        .collect()
+}
+
 /// One table row for a GPU frame rendered with `method`, `bisections`, `normals`.
 pub fn row(
     frame: &Frame,
@@ -132,7 +161,9 @@ pub fn row(
 ) -> AccuracyRow {
     let depth = depth_stats(frame, reference, voxel);
     let (mean_angle_deg, p99_angle_deg) =
-        angle_stats(frame, &depth.compared, |i| reference.gradient[i]);
+        angle_stats(frame, &with_true_normals(reference, &depth.compared), |i| {
+            reference.gradient[i]
+        });
     AccuracyRow {
         method,
         bisections,
@@ -144,13 +175,14 @@ pub fn row(
         wrong_crossing: depth.wrong_crossing,
         mean_angle_deg,
         p99_angle_deg,
+        zero_normals: zero_length_normals(frame),
     }
 }
 
 /// The table as fixed-width text.
 pub fn format_table(rows: &[AccuracyRow]) -> String {
     let mut out = format!(
-        "{:<14} {:>5} {:<9} {:>8} {:>11} {:>11} {:>9} {:>7} {:>9} {:>9}\n",
+        "{:<14} {:>5} {:<9} {:>8} {:>11} {:>11} {:>9} {:>7} {:>9} {:>9} {:>7}\n",
         "method",
         "N",
         "normals",
@@ -160,11 +192,12 @@ pub fn format_table(rows: &[AccuracyRow]) -> String {
         "hit/miss",
         "wrong",
         "mean°",
-        "p99°"
+        "p99°",
+        "zero-n"
     );
     for r in rows {
         out.push_str(&format!(
-            "{:<14} {:>5} {:<9} {:>8} {:>11.3e} {:>11.3e} {:>9} {:>7} {:>9.4} {:>9.4}\n",
+            "{:<14} {:>5} {:<9} {:>8} {:>11.3e} {:>11.3e} {:>9} {:>7} {:>9.4} {:>9.4} {:>7}\n",
             r.method.name(),
             r.bisections,
             r.normals.name(),
@@ -174,7 +207,8 @@ pub fn format_table(rows: &[AccuracyRow]) -> String {
             r.hit_miss_disagree,
             r.wrong_crossing,
             r.mean_angle_deg,
-            r.p99_angle_deg
+            r.p99_angle_deg,
+            r.zero_normals
         ));
     }
     out

@@ -31,21 +31,32 @@ impl Scope {
 }
 
 /// Nothing before: a layout transition of an image whose contents are discarded.
-pub const NOTHING: Scope = Scope::new(vk::PipelineStageFlags::TOP_OF_PIPE, vk::AccessFlags::empty());
+pub const NOTHING: Scope = Scope::new(
+    vk::PipelineStageFlags::TOP_OF_PIPE,
+    vk::AccessFlags::empty(),
+);
 /// Compute-shader writes.
-pub const COMPUTE_WRITE: Scope =
-    Scope::new(vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE);
+pub const COMPUTE_WRITE: Scope = Scope::new(
+    vk::PipelineStageFlags::COMPUTE_SHADER,
+    vk::AccessFlags::SHADER_WRITE,
+);
 /// Compute-shader reads.
-pub const COMPUTE_READ: Scope =
-    Scope::new(vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ);
+pub const COMPUTE_READ: Scope = Scope::new(
+    vk::PipelineStageFlags::COMPUTE_SHADER,
+    vk::AccessFlags::SHADER_READ,
+);
 /// Compute-shader reads and writes (atomics, read-modify-write passes).
 pub const COMPUTE_READ_WRITE: Scope = COMPUTE_READ.and(COMPUTE_WRITE);
 /// Transfer writes (copies, clears, fills).
-pub const TRANSFER_WRITE: Scope =
-    Scope::new(vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE);
+pub const TRANSFER_WRITE: Scope = Scope::new(
+    vk::PipelineStageFlags::TRANSFER,
+    vk::AccessFlags::TRANSFER_WRITE,
+);
 /// Transfer reads (the source of a copy).
-pub const TRANSFER_READ: Scope =
-    Scope::new(vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ);
+pub const TRANSFER_READ: Scope = Scope::new(
+    vk::PipelineStageFlags::TRANSFER,
+    vk::AccessFlags::TRANSFER_READ,
+);
 /// Transfer work with no memory access to order: only an execution dependency (a copy
 /// that read an image before the image is overwritten).
 pub const TRANSFER_EXECUTION: Scope =
@@ -56,7 +67,13 @@ pub const HOST_READ: Scope = Scope::new(vk::PipelineStageFlags::HOST, vk::Access
 pub const HOST_WRITE: Scope = Scope::new(vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_WRITE);
 
 /// Records a memory barrier over the whole buffer.
-pub(crate) fn buffer(device: &Device, cmd: vk::CommandBuffer, buffer: &Buffer, src: Scope, dst: Scope) {
+pub(crate) fn buffer(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    buffer: &Buffer,
+    src: Scope,
+    dst: Scope,
+) {
     let barrier = vk::BufferMemoryBarrier::default()
         .src_access_mask(src.access)
         .dst_access_mask(dst.access)
@@ -126,10 +143,17 @@ pub(crate) fn image(
 }
 
 /// `UNDEFINED` → `GENERAL`: a storage image whose old contents are discarded.
-pub const DISCARD_TO_GENERAL: Layouts =
-    Layouts { old: vk::ImageLayout::UNDEFINED, new: vk::ImageLayout::GENERAL };
+pub const DISCARD_TO_GENERAL: Layouts = Layouts {
+    old: vk::ImageLayout::UNDEFINED,
+    new: vk::ImageLayout::GENERAL,
+};
 /// `GENERAL` stays `GENERAL`: a memory dependency only.
-pub const GENERAL: Layouts = Layouts { old: vk::ImageLayout::GENERAL, new: vk::ImageLayout::GENERAL };
+pub const GENERAL: Layouts = Layouts {
+    old: vk::ImageLayout::GENERAL,
+    new: vk::ImageLayout::GENERAL,
+};
 /// `GENERAL` → `TRANSFER_SRC_OPTIMAL`: a storage image about to be copied out.
-pub const GENERAL_TO_TRANSFER_SRC: Layouts =
-    Layouts { old: vk::ImageLayout::GENERAL, new: vk::ImageLayout::TRANSFER_SRC_OPTIMAL };
+pub const GENERAL_TO_TRANSFER_SRC: Layouts = Layouts {
+    old: vk::ImageLayout::GENERAL,
+    new: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+};

@@ -1,0 +1,249 @@
+//! One ray against the surface, by the definition in the README's conventions: the
+//! object is {f ≥ iso}; a ray that enters the volume's box inside it hits the box there
+//! (a cap); otherwise it hits at the first point where f ≥ iso.
+//!
+//! The walk does not step cells as Amanatides & Woo do (as the kernel does): it merges
+//! the ray's crossings of the integer planes, each computed afresh from its plane index,
+//! and takes the cell of each piece between two crossings from the piece's midpoint, so
+//! a crossing through an edge or a corner needs no tie rule.
+
+use glam::DVec3;
+
+use super::cubic;
+use super::field::{gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
+
+/// What a ray's hit is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum HitKind {
+    /// No hit.
+    Miss,
+    /// The surface, where the interpolant's gradient is its normal.
+    Surface,
+    /// The box face where the ray enters the volume inside the object (or the eye, when
+    /// it is inside the object): the normal is the face's (the view direction's).
+    Cap,
+    /// The surface where the gradient vanishes (a plateau f ≡ iso, a critical point): the
+    /// normal is the documented fallback.
+    Flat,
+}
+
+/// A ray's hit: distance, kind, and the normal's gradient direction in world units
+/// (pointing into the object; shading uses its negative).
+#[derive(Clone, Copy, Debug)]
+pub struct RayHit {
+    /// Distance from the eye along the unit ray (world units).
+    pub t: f64,
+    /// What was hit.
+    pub kind: HitKind,
+    /// World gradient at the hit (the exact trilinear gradient for `Surface`).
+    pub gradient: DVec3,
+}
+
+/// Slack for rounding when comparing with the iso value: far below any value difference
+/// that data can hold, far above f64 rounding of a trilinear evaluation.
+fn tolerance(c: &Corners, iso: f64) -> f64 {
+    1e-12 * magnitude(c, iso)
+}
+
+fn magnitude(c: &Corners, iso: f64) -> f64 {
+    c.iter().fold(iso.abs(), |m, v| m.max(v.abs()))
+}
+
+/// A gradient below this (per voxel) vanishes: a real surface's is orders of magnitude
+/// steeper, and at a touch found within 1e-8 of a critical point the gradient is only
+/// rounding, its direction meaningless (the kernel uses 1e-6 of the iso value).
+fn vanishing(c: &Corners, iso: f64) -> f64 {
+    1e-6 * magnitude(c, iso)
+}
+
+fn cell_base(cell: [u32; 3]) -> DVec3 {
+    DVec3::new(f64::from(cell[0]), f64::from(cell[1]), f64::from(cell[2]))
+}
+
+/// The first hit of the ray from `eye` along unit `dir_world` (world units, t ≥ 0).
+pub fn trace(
+    field: &Trilinear<'_>,
+    spacing: DVec3,
+    eye: DVec3,
+    dir_world: DVec3,
+    iso: f64,
+) -> Option<RayHit> {
+    let dims = field.dims();
+    if dims.iter().any(|&n| n < 2) {
+        return None;
+    }
+    // Index space: o + d·t is the index position at world distance t.
+    let (o, d) = (eye / spacing, dir_world / spacing);
+    let hi = DVec3::from(dims.map(|n| f64::from(n - 1)));
+    let (mut t_near, mut t_far, mut entry_axis) = (f64::NEG_INFINITY, f64::INFINITY, None);
+    for a in 0..3 {
+        if d[a] == 0.0 {
+            if o[a] < 0.0 || o[a] > hi[a] {
+                return None;
+            }
+            continue;
+        }
+        let (ta, tb) = (-o[a] / d[a], (hi[a] - o[a]) / d[a]);
+        if ta.min(tb) > t_near {
+            t_near = ta.min(tb);
+            entry_axis = Some(a);
+        }
+        t_far = t_far.min(ta.max(tb));
+    }
+    // An eye inside the box starts the ray there, with no entry face.
+    let (t0, entry_axis) = if t_near > 0.0 {
+        (t_near, entry_axis)
+    } else {
+        (0.0, None)
+    };
+    if t0 > t_far {
+        return None;
+    }
+    // The entry point, exactly on its face.
+    let mut p0 = o + d * t0;
+    if let Some(a) = entry_axis {
+        p0[a] = if d[a] > 0.0 { 0.0 } else { hi[a] };
+    }
+    let p0 = p0.clamp(DVec3::ZERO, hi);
+    let cell0 = field.cell_of(p0);
+    let c0 = field.corners(cell0);
+    if value_in(&c0, local(cell0, p0)) - iso >= -tolerance(&c0, iso) {
+        let gradient = match entry_axis {
+            Some(a) => axis(a) * d[a].signum(),
+            None => dir_world,
+        };
+        return Some(RayHit {
+            t: t0,
+            kind: HitKind::Cap,
+            gradient,
+        });
+    }
+    // The next integer plane ahead along each axis, and where the ray meets it.
+    let step = d.signum();
+    let mut plane = DVec3::ZERO;
+    let mut t_plane = DVec3::splat(f64::INFINITY);
+    for a in 0..3 {
+        if d[a] == 0.0 {
+            continue;
+        }
+        plane[a] = if d[a] > 0.0 {
+            p0[a].floor() + 1.0
+        } else {
+            p0[a].ceil() - 1.0
+        };
+        t_plane[a] = (plane[a] - o[a]) / d[a];
+        while t_plane[a] <= t0 {
+            plane[a] += step[a];
+            t_plane[a] = (plane[a] - o[a]) / d[a];
+        }
+    }
+    let mut t = t0;
+    let mut entered_by = entry_axis;
+    let mut previous: Option<([u32; 3], Corners)> = None;
+    loop {
+        let t_next = t_plane.min_element().min(t_far);
+        if t_next > t {
+            let cell = field.cell_of(o + d * (0.5 * (t + t_next)));
+            let c = field.corners(cell);
+            let tol = tolerance(&c, iso);
+            let (c_lo, c_hi) = c
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                    (l.min(v), h.max(v))
+                });
+            if c_lo <= iso + tol && iso - tol <= c_hi {
+                if let Some(th) = first_root(&c, cell, o, d, t, t_next, iso) {
+                    let p = o + d * th;
+                    let g = gradient_in(&c, local(cell, p));
+                    if g.length() > vanishing(&c, iso) {
+                        return Some(RayHit {
+                            t: th,
+                            kind: HitKind::Surface,
+                            gradient: g / spacing,
+                        });
+                    }
+                    let floor = vanishing(&c, iso);
+                    let gradient = fallback_gradient(
+                        field, previous, p, spacing, floor, entered_by, dir_world,
+                    );
+                    return Some(RayHit {
+                        t: th,
+                        kind: HitKind::Flat,
+                        gradient,
+                    });
+                }
+            }
+            previous = Some((cell, c));
+        }
+        if t_next >= t_far {
+            return None;
+        }
+        for a in 0..3 {
+            if t_plane[a] <= t_next {
+                entered_by = Some(a);
+                plane[a] += step[a];
+                t_plane[a] = (plane[a] - o[a]) / d[a];
+            }
+        }
+        t = t_next;
+    }
+}
+
+fn axis(a: usize) -> DVec3 {
+    let mut v = DVec3::ZERO;
+    v[a] = 1.0;
+    v
+}
+
+/// The normal where the hit cell's gradient vanishes, first of: the gradient of the cell
+/// the ray came from (a plateau's rim, seen from outside); central differences one voxel
+/// wide; the face the ray entered the cell through; the view direction.
+fn fallback_gradient(
+    field: &Trilinear<'_>,
+    previous: Option<([u32; 3], Corners)>,
+    p: DVec3,
+    spacing: DVec3,
+    floor: f64,
+    entered_by: Option<usize>,
+    dir_world: DVec3,
+) -> DVec3 {
+    if let Some((cell, c)) = previous {
+        let g = gradient_in(&c, local(cell, p));
+        if g.length() > floor {
+            return g / spacing;
+        }
+    }
+    let central = DVec3::from(std::array::from_fn::<f64, 3, _>(|a| {
+        (field.value(p + axis(a)) - field.value(p - axis(a))) / 2.0
+    }));
+    if central.length() > floor {
+        return central / spacing;
+    }
+    match entered_by {
+        Some(a) => axis(a) * dir_world[a].signum(),
+        None => dir_world,
+    }
+}
+
+/// The first t in [ta, tb] where the interpolant of `cell` reaches `iso` along the ray.
+fn first_root(
+    c: &Corners,
+    cell: [u32; 3],
+    o: DVec3,
+    d: DVec3,
+    ta: f64,
+    tb: f64,
+    iso: f64,
+) -> Option<f64> {
+    let tol = tolerance(c, iso);
+    let g = |t: f64| value_in(c, local(cell, o + d * t)) - iso;
+    if g(ta) >= -tol {
+        return Some(ta);
+    }
+    let len = tb - ta;
+    let coefficients = segment_cubic(c, o + d * ta - cell_base(cell), d * len, iso);
+    cubic::candidates(&coefficients)
+        .into_iter()
+        .map(|u| ta + u * len)
+        .find(|&t| g(t) >= -tol)
+}

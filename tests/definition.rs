@@ -1,0 +1,252 @@
+//! Every method against the float64 reference where the surface is degenerate: iso values
+//! equal to sample values on the paper's datasets, terraces, a flat cell, an object
+//! touching the box, touches at a sample and inside a cell. The definition (README,
+//! Conventions): the object is {f ≥ iso}; a ray entering the box inside it hits there.
+
+mod common;
+mod volumes;
+
+use std::path::PathBuf;
+
+use common::Validated;
+use isocast::reference::{self, accuracy, HitKind, ReferenceFrame};
+use isocast::{Camera, Frame, Method, Normals, RenderSettings, Renderer, Volume};
+
+const SIZE: u32 = 64;
+
+fn settings(iso: f32, method: Method, normals: Normals, skipping: bool) -> RenderSettings {
+    RenderSettings {
+        width: SIZE,
+        height: SIZE,
+        iso,
+        method,
+        bisections: 20,
+        normals,
+        skipping,
+        output_normals: true,
+        ..Default::default()
+    }
+}
+
+/// Renders and compares; fails on any wrong crossing, hit/miss disagreement or
+/// zero-length normal, or a depth error above `max_error` voxels. Returns the max error.
+fn check(
+    renderer: &mut Renderer,
+    volume: &Volume,
+    camera: &Camera,
+    exact: &ReferenceFrame,
+    s: &RenderSettings,
+    max_error: f64,
+) -> f64 {
+    let frame = renderer.render(camera, s).unwrap();
+    let stats = accuracy::depth_stats(&frame, exact, 1.0);
+    let zero = accuracy::zero_length_normals(&frame);
+    let what = format!(
+        "{} iso {} {:?}/{} {:?} skipping {}",
+        volume.name, s.iso, s.method, s.bisections, s.normals, s.skipping
+    );
+    eprintln!(
+        "{what}: {} hits, max |dt| {:.2e}, hit/miss {}, wrong {}, zero normals {zero}",
+        stats.hits_compared, stats.max, stats.hit_miss_disagree, stats.wrong_crossing
+    );
+    assert_eq!(stats.hit_miss_disagree, 0, "{what}: hit/miss disagreements");
+    assert_eq!(stats.wrong_crossing, 0, "{what}: wrong crossings");
+    assert_eq!(zero, 0, "{what}: zero-length normals");
+    assert!(
+        stats.max <= max_error,
+        "{what}: max depth error {} voxels",
+        stats.max
+    );
+    check_caps(&frame, exact, &what);
+    stats.max
+}
+
+/// Cap pixels carry the face's normal exactly.
+fn check_caps(frame: &Frame, exact: &ReferenceFrame, what: &str) {
+    let normals = frame.normals.as_ref().unwrap();
+    for (i, kind) in exact.kind.iter().enumerate() {
+        if *kind == HitKind::Cap && frame.depth[i].is_finite() {
+            let n = glam::DVec3::from(normals[i].map(f64::from));
+            assert!(
+                (n - exact.gradient[i].normalize()).length() < 1e-6,
+                "{what}: pixel {i} cap normal {n} vs {}",
+                exact.gradient[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn parker_follows_the_definition_on_degenerate_volumes() {
+    let v = Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    let cases = [
+        (volumes::terraces(), 40.0),
+        (volumes::terraces(), 41.0),
+        (volumes::flat_cell(), 40.0),
+        (volumes::touching_faces(), 40.0),
+        (volumes::touching_faces(), 80.0),
+    ];
+    let mut worst: f64 = 0.0;
+    for (volume, iso) in &cases {
+        renderer.set_volume(volume).unwrap();
+        for camera in volumes::views(volume.extent()) {
+            let exact = reference::render(volume, &camera, SIZE, SIZE, f64::from(*iso)).unwrap();
+            assert!(
+                exact.hit_count() > 50,
+                "{}: {} hits",
+                volume.name,
+                exact.hit_count()
+            );
+            for skipping in [false, true] {
+                for normals in [Normals::Gradient, Normals::Central2] {
+                    let s = settings(*iso, Method::Parker, normals, skipping);
+                    worst = worst.max(check(&mut renderer, volume, &camera, &exact, &s, 1e-4));
+                }
+            }
+        }
+    }
+    eprintln!("degenerate volumes: Parker/20 max |dt| {worst:.2e}");
+    drop(renderer);
+    v.finish();
+}
+
+/// The sampling methods see crossings only at cell exits, but caps, plateaus and values
+/// equal to the iso value at an exit are theirs too: on the slab of 80 (iso 80 and 40) and
+/// the flat cell every method agrees with the reference pixel for pixel.
+#[test]
+fn every_method_hits_caps_and_plateaus() {
+    let v = Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    let cases = [
+        (volumes::touching_faces(), 80.0),
+        (volumes::flat_cell(), 40.0),
+    ];
+    for (volume, iso) in &cases {
+        renderer.set_volume(volume).unwrap();
+        for camera in volumes::views(volume.extent()) {
+            let exact = reference::render(volume, &camera, SIZE, SIZE, f64::from(*iso)).unwrap();
+            for method in [Method::Midpoint, Method::Neubauer, Method::NeubauerSoft] {
+                // The midpoint is off by up to half a cell's segment (√3 / 2).
+                let tolerance = if method == Method::Midpoint {
+                    0.87
+                } else {
+                    1e-3
+                };
+                let s = settings(*iso, method, Normals::Central2, false);
+                let frame = renderer.render(&camera, &s).unwrap();
+                let stats = accuracy::depth_stats(&frame, &exact, 1.0);
+                let what = format!("{} iso {iso} {method:?}", volume.name);
+                eprintln!(
+                    "{what}: max |dt| {:.2e}, hit/miss {}",
+                    stats.max, stats.hit_miss_disagree
+                );
+                assert_eq!(stats.hit_miss_disagree, 0, "{what}: hit/miss disagreements");
+                assert_eq!(
+                    accuracy::zero_length_normals(&frame),
+                    0,
+                    "{what}: zero normals"
+                );
+                assert!(
+                    stats.max <= tolerance,
+                    "{what}: max depth error {}",
+                    stats.max
+                );
+                check_caps(&frame, &exact, &what);
+            }
+        }
+    }
+    drop(renderer);
+    v.finish();
+}
+
+#[test]
+fn parker_finds_touches_at_a_sample_and_inside_a_cell() {
+    let v = Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    // Only the ray through sample (3, 3, 3) touches the object, at t = 8.
+    renderer.set_volume(&volumes::spike()).unwrap();
+    for skipping in [false, true] {
+        let s = RenderSettings {
+            width: 3,
+            height: 3,
+            ..settings(40.0, Method::Parker, Normals::Gradient, skipping)
+        };
+        let frame = renderer.render(&volumes::spike_camera(), &s).unwrap();
+        for (i, &t) in frame.depth.iter().enumerate() {
+            if i == 4 {
+                assert!(
+                    (t - 8.0).abs() < 1e-5,
+                    "skipping {skipping}: touch at {t}, not 8"
+                );
+            } else {
+                assert!(t.is_infinite(), "skipping {skipping}: pixel {i} hit at {t}");
+            }
+        }
+        assert_eq!(accuracy::zero_length_normals(&frame), 0);
+    }
+    // The diagonal touch: the maximum of the cubic, at the cell's centre (where the
+    // gradient vanishes: the normal falls back to the entry face's).
+    renderer.set_volume(&volumes::diagonal_touch()).unwrap();
+    let expected = 2.5 * 3f64.sqrt();
+    for normals in Normals::ALL {
+        let s = RenderSettings {
+            width: 1,
+            height: 1,
+            ..settings(3.0, Method::Parker, normals, false)
+        };
+        let frame = renderer.render(&volumes::diagonal_camera(), &s).unwrap();
+        let t = f64::from(frame.depth[0]);
+        assert!(
+            (t - expected).abs() < 1e-4,
+            "{normals:?}: touch at {t}, not {expected}"
+        );
+        assert_eq!(accuracy::zero_length_normals(&frame), 0, "{normals:?}");
+    }
+    drop(renderer);
+    v.finish();
+}
+
+/// The paper's datasets where present (`ISOCAST_DATA_DIR`, else `../shared/datasets`).
+fn dataset(file: &str) -> Option<Volume> {
+    let dir = std::env::var_os("ISOCAST_DATA_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/datasets"));
+    let path = dir.join(file);
+    if !path.exists() {
+        eprintln!("{} absent: skipped", path.display());
+        return None;
+    }
+    Some(isocast::volume::load_file(&path, &Default::default()).unwrap())
+}
+
+#[test]
+fn parker_matches_the_reference_on_the_papers_datasets_at_integer_iso() {
+    let v = Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    let cases = [
+        ("bonsai_256x256x256_uint8.raw", 40.0, 1e-3),
+        ("bonsai_256x256x256_uint8.raw", 40.5, 1e-3),
+        ("teapot_256x256x178_uint8.raw", 40.0, 1e-3),
+        ("bucky_32x32x32_uint8.raw", 128.0, 1e-3),
+    ];
+    for (file, iso, max_error) in cases {
+        let Some(volume) = dataset(file) else {
+            continue;
+        };
+        renderer.set_volume(&volume).unwrap();
+        let extent = volume.extent();
+        for camera in [
+            Camera::framing(extent),
+            Camera::orbit(extent, 150.0, -30.0, 40.0),
+        ] {
+            let exact = reference::render(&volume, &camera, SIZE, SIZE, f64::from(iso)).unwrap();
+            for skipping in [false, true] {
+                let s = settings(iso, Method::Parker, Normals::Gradient, skipping);
+                check(&mut renderer, &volume, &camera, &exact, &s, max_error);
+            }
+        }
+    }
+    drop(renderer);
+    v.finish();
+}
