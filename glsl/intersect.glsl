@@ -168,6 +168,12 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
     return true;
 }
 
+// The early stop of --tolerance. Off at 0: a value exactly at the iso value may lie
+// inside a plateau, past the first point at it.
+bool within_tolerance(float f_minus_iso) {
+    return P.tuning.x > 0.0 && abs(f_minus_iso) <= P.tuning.x;
+}
+
 // The linear interpolation's weight of b in [a, b], kept inside the bracket.
 float falsi_weight(float fa, float fb) {
     return fa != fb ? clamp(fa / (fa - fb), 0.0, 1.0) : 0.5;
@@ -187,10 +193,13 @@ float refine_linear(Ray r, Bracket br, inout uint samples) {
     }
     int n = P.dims.w;
     for (int i = 0; i < n; ++i) {
-        float tm = ta + (tb - ta) * falsi_weight(fa, fb);
+        // An end at the iso value itself may be the rim of a plateau reaching back towards
+        // a, where the secant would stay at b: bisect instead.
+        float w = abs(fb) <= iso_slack() ? 0.5 : falsi_weight(fa, fb);
+        float tm = ta + (tb - ta) * w;
         float fm = field(r, br.cell, br.c, tm);
         samples += 1u;
-        if (abs(fm) <= P.tuning.x) {
+        if (within_tolerance(fm)) {
             return tm;
         }
         if (at_or_above(fm)) {
@@ -217,7 +226,7 @@ float refine_parker(Bracket br, inout uint samples) {
         float m = 0.5 * (a + b);
         float gm = eval_cubic(br.k, m);
         samples += 1u;
-        if (abs(gm) <= P.tuning.x) {
+        if (within_tolerance(gm)) {
             return br.t_in + m;
         }
         if (gm >= 0.0) {

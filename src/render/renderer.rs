@@ -1168,10 +1168,17 @@ impl Renderer {
         // the active macrocells.
         let iso_gpu = volume.layout.encoding.to_gpu(f64::from(settings.iso));
         let boxes = match volume.distance.candidate_boxes(iso_gpu) {
-            Some(boxes) => boxes,
-            None => active,
+            // (#19) With the boundary macrocells that can show a cap (see active_macrocells).
+            Some(boxes) => {
+                let caps = cap_macrocells(volume, settings.iso);
+                let cap_boxes = (0..caps.len())
+                    .filter(|&i| caps[i])
+                    .map(|i| macrocell_box(volume, i as u32));
+                boxes.iter().copied().chain(cap_boxes).collect::<Vec<_>>()
+            }
+            None => active.to_vec(),
         };
-        for &[lo, hi] in boxes {
+        for &[lo, hi] in &boxes {
             if !mask.mark_box(basis, world(lo), world(hi)) {
                 return None;
             }
@@ -1228,17 +1235,52 @@ fn read_u32s(bytes: &[u8]) -> Vec<u32> {
 /// The boxes (voxel-index corners) of the macrocells whose range holds `iso`, tested
 /// exactly as the kernel tests them.
 fn active_macrocells(volume: &GpuVolume, iso: f32) -> impl Iterator<Item = [[u32; 3]; 2]> + '_ {
+    let mut active = macrocells_holding(volume, iso);
+    // (#19) Caps: a ray entering the volume at or above the iso value hits its box face
+    // there (glsl/ray.glsl), so the clip box and the culling keep the boundary macrocells
+    // that can hold such a face.
+    for (a, cap) in active.iter_mut().zip(cap_macrocells(volume, iso)) {
+        *a |= cap;
+    }
+    (0..active.len() as u32)
+        .filter(move |&index| active[index as usize])
+        .map(move |index| macrocell_box(volume, index))
+}
+
+/// Macrocell `index`'s box in voxel-index corners.
+fn macrocell_box(volume: &GpuVolume, index: u32) -> [[u32; 3]; 2] {
     let dims = volume.layout.dims;
     let [mx, my, _] = volume.layout.macro_dims;
     let size = volume.layout.macro_size;
-    let active = macrocells_holding(volume, iso);
-    (0..active.len() as u32)
-        .filter(move |&index| active[index as usize])
-        .map(move |index| {
-            let m = [index % mx, (index / mx) % my, index / (mx * my)];
-            let lo = m.map(|c| c * size);
-            [lo, [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1))]
+    let m = [index % mx, (index / mx) % my, index / (mx * my)];
+    let lo = m.map(|c| c * size);
+    [lo, [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1))]
+}
+
+/// (#19) Whether each macrocell is on the volume's boundary with a sample at or above
+/// `iso` (within the kernel's slack): where a ray may enter the object through the box.
+fn cap_macrocells(volume: &GpuVolume, iso: f32) -> Vec<bool> {
+    let iso = volume.layout.encoding.to_gpu(f64::from(iso));
+    let above16 = params::iso_16bit_bounds(iso)[1];
+    let m = volume.layout.macro_dims;
+    let count = m.iter().product::<u32>() as usize;
+    (0..count)
+        .map(|i| {
+            let c = [
+                i as u32 % m[0],
+                (i as u32 / m[0]) % m[1],
+                i as u32 / (m[0] * m[1]),
+            ];
+            let boundary = (0..3).any(|a| c[a] == 0 || c[a] + 1 == m[a]);
+            let max_reaches = if volume.packed16 {
+                (volume.macro_words[i] >> 16) as f32 >= above16
+            } else {
+                let hi = f64::from(f32::from_bits(volume.macro_words[2 * i + 1]));
+                hi >= f64::from(iso) - 2e-7 * f64::from(iso).abs()
+            };
+            boundary && max_reaches
         })
+        .collect()
 }
 
 /// Whether each macrocell's range holds `iso` (x fastest), tested as the GPU tests ranges.
