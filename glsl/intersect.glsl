@@ -88,14 +88,15 @@ int cubic_extrema(vec4 k, float len, out float e0, out float e1) {
 // value. Refinement samples the entry itself.
 const bool ONE_SAMPLE_TEST = METHOD == METHOD_MIDPOINT || METHOD == METHOD_NEUBAUER;
 
-// Slack of Parker's tests at the pieces' ends: the rounding of the cubic's f32
-// coefficients and evaluation, a few ulps of the cell's values.
-float parker_slack(float c[8]) {
-    float m = abs(iso_value());
+// Slack of Parker's tests at the pieces' ends: the iso value's own (a sample equal to it),
+// and the rounding of the cubic's f32 coefficients and evaluation, a few ulps of the
+// cell's values relative to the iso value.
+float parker_slack(float c_minus_iso[8]) {
+    float m = 0.0;
     for (int k = 0; k < 8; ++k) {
-        m = max(m, abs(c[k]));
+        m = max(m, abs(c_minus_iso[k]));
     }
-    return 2.4e-7 * m;
+    return iso_slack() + 2.4e-7 * m;
 }
 
 // The cell-local position of the ray at t_in with one rounding (fma) instead of three:
@@ -115,11 +116,17 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
     }
     if (METHOD == METHOD_PARKER) {
         vec3 qa = cell_local(r, cell, t_in);
-        vec4 k = parker_cubic(br.c, qa, r.dir);
-        k.x -= iso_value();
+        // The cubic of f - iso from the corners minus the iso value (exact for values near
+        // it): its rounding is then relative to |f - iso|, not to |f|, which matters where
+        // the field is nearly flat at the iso value and the root is ill-conditioned.
+        float d[8];
+        for (int j = 0; j < 8; ++j) {
+            d[j] = br.c[j] - iso_value();
+        }
+        vec4 k = parker_cubic(d, qa, r.dir);
         br.k = k;
         float len = t_out - t_in;
-        float slack = parker_slack(br.c);
+        float slack = parker_slack(d);
         // At or above the iso value already at the entry (a plateau, a value equal to it
         // on the entry face, or rounding at the previous cell's exit): the hit is there.
         br.a = 0.0;

@@ -65,13 +65,13 @@ fn parker_cubic_equals_the_trilinear_interpolant_along_the_ray() {
     v.finish();
 }
 
-/// A 2³ cell with c000 = c111 = 1 and the other corners 0: along the main diagonal
-/// f(s) = (1−s)³ + s³, which dips to 0.25, so iso 0.5 is crossed twice, at
-/// s = (3 − √3)/6 and s = (3 + √3)/6, while entry and exit are both 1.
+/// A 2³ cell with c000 = c111 = 0 and the other corners 1: along the main diagonal
+/// f(s) = 1 − (1−s)³ − s³, which rises to 0.75, so iso 0.5 is crossed twice, at
+/// s = (3 − √3)/6 and s = (3 + √3)/6, while entry and exit are both 0.
 fn saddle_cell() -> Volume {
-    let mut data = vec![0.0f32; 8];
-    data[0] = 1.0;
-    data[7] = 1.0;
+    let mut data = vec![1.0f32; 8];
+    data[0] = 0.0;
+    data[7] = 0.0;
     Volume::new("saddle", [2, 2, 2], [1.0; 3], VoxelData::F32(data)).unwrap()
 }
 
@@ -155,7 +155,8 @@ fn parker_finds_the_first_of_two_crossings_in_one_cell() {
 fn every_method_finds_the_plane_of_a_linear_field() {
     let v = Validated::new();
     let n = 17u32;
-    let (a, b, c) = (0.6f64, -0.3, 0.74);
+    // Falling towards the eye, so that the eye's side is outside the object {f ≥ iso}.
+    let (a, b, c) = (-0.6f64, 0.3, -0.74);
     let f = |p: DVec3| a * p.x + b * p.y + c * p.z;
     let data: Vec<f32> = (0..n * n * n)
         .map(|i| {
@@ -183,8 +184,9 @@ fn every_method_finds_the_plane_of_a_linear_field() {
     // bracket per step, and the midpoint is off by up to half a cell segment (√3/2).
     let tolerance = |m: Method| match m {
         Method::Midpoint => 0.87,
-        Method::Neubauer | Method::NeubauerSoft => 2e-3,
-        Method::Parker => 2e-3,
+        // Measured 7.0e-6 to 7.2e-6 (f32 rounding of positions ~50 voxels from the eye).
+        Method::Neubauer | Method::NeubauerSoft => 1.5e-5,
+        Method::Parker => 1.5e-5,
     };
     let normal = DVec3::new(a, b, c);
     for method in Method::ALL {
@@ -209,8 +211,10 @@ fn every_method_finds_the_plane_of_a_linear_field() {
                 let t_plane = (iso - f(basis.eye)) / normal.dot(d);
                 let p = basis.eye + d * t_plane;
                 let inside = (0..3).all(|k| p[k] > 0.05 && p[k] < f64::from(n - 1) - 0.05);
+                // A ray entering the box inside the object shows the cap instead.
+                let cap = box_entry(basis.eye, d, f64::from(n - 1)).is_none_or(|e| f(e) >= iso);
                 let gpu = frame.depth[(y * w + x) as usize];
-                if !inside {
+                if !inside || cap {
                     continue;
                 }
                 assert!(gpu.is_finite(), "{method:?} missed the plane at ({x},{y})");
@@ -228,6 +232,17 @@ fn every_method_finds_the_plane_of_a_linear_field() {
     }
     drop(renderer);
     v.finish();
+}
+
+/// Where a ray enters the cube [0, hi]³ (the eye, if inside).
+fn box_entry(eye: DVec3, dir: DVec3, hi: f64) -> Option<DVec3> {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for a in 0..3 {
+        let (ta, tb) = (-eye[a] / dir[a], (hi - eye[a]) / dir[a]);
+        t0 = t0.max(ta.min(tb));
+        t1 = t1.min(ta.max(tb));
+    }
+    (t0 <= t1).then(|| eye + dir * t0)
 }
 
 fn check_against_reference(builtin: Builtin, camera: Camera) {
@@ -256,11 +271,48 @@ fn check_against_reference(builtin: Builtin, camera: Camera) {
             stats.hits_compared, stats.max, stats.hit_miss_disagree, stats.wrong_crossing
         );
         assert_eq!(stats.wrong_crossing, 0, "{builtin:?}: wrong crossings");
-        assert!(
-            stats.max <= 1e-3,
-            "{builtin:?}: max depth error {} voxels",
-            stats.max
+        assert_eq!(
+            accuracy::zero_length_normals(&frame),
+            0,
+            "{builtin:?}: zero normals"
         );
+        // The f32 rays are within ~1e-5 voxel of the reference's f64 ones, so a ray that
+        // grazes the surface's tangent or the box's edge that closely may fairly meet it
+        // elsewhere, or not at all: every pixel off by more than 1e-3 (or hit/miss) must be
+        // such a ray, and they must be few.
+        let field = isocast::reference::Trilinear::new(&volume);
+        let hi = DVec3::from(volume.dims.map(|d| f64::from(d - 1)));
+        let mut ill = 0;
+        let mut max: f64 = 0.0;
+        for (i, &gpu) in frame.depth.iter().enumerate() {
+            let (g, e) = (f64::from(gpu), exact.depth[i]);
+            let err = if g.is_finite() && e.is_finite() {
+                (g - e).abs()
+            } else if g.is_finite() != e.is_finite() {
+                f64::INFINITY
+            } else {
+                0.0
+            };
+            if err <= 1e-3 {
+                max = max.max(err);
+                continue;
+            }
+            let t = if g.is_finite() { g } else { e };
+            let p = camera.eye.as_dvec3() + exact.direction[i] * t;
+            let near_iso = (field.value(p) - f64::from(iso)).abs() < 1e-5;
+            let near_faces = (0..3)
+                .filter(|&a| p[a].abs() < 1e-3 || (p[a] - hi[a]).abs() < 1e-3)
+                .count();
+            assert!(
+                near_iso || near_faces >= 2,
+                "{builtin:?}: pixel {i}: GPU {g} vs reference {e}"
+            );
+            ill += 1;
+        }
+        eprintln!("{builtin:?}: {ill} ill-conditioned pixels, max |dt| elsewhere {max:.2e}");
+        // Measured: 5 of 40 000 on Marschner–Lobb, none on the sphere.
+        assert!(ill <= 8, "{builtin:?}: {ill} ill-conditioned pixels");
+        assert!(max <= 3e-4, "{builtin:?}: max depth error {max} voxels");
         assert!(stats.hits_compared > 2000);
         // Against the gradient of the smooth function the volume samples.
         let (mean, _) = accuracy::angle_stats(&frame, &stats.compared, |i| {
