@@ -55,6 +55,9 @@ impl ReferenceFrame {
     }
 }
 
+/// One pixel's ray direction and hit.
+type Pixel = (DVec3, Option<RayHit>);
+
 /// Renders the exact first hits for `width`×`height` pixels, rows spread over the
 /// machine's threads.
 pub fn render(
@@ -74,7 +77,7 @@ pub fn render(
     // Rows are handed out one at a time: their cost varies a lot across the image.
     let next_row = std::sync::atomic::AtomicU32::new(0);
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut rows: Vec<(u32, Vec<(DVec3, Option<RayHit>)>)> = std::thread::scope(|scope| {
+    let mut rows: Vec<(u32, Vec<Pixel>)> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
             .map(|_| {
                 scope.spawn(|| {
