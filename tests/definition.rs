@@ -99,15 +99,14 @@ fn check_caps(frame: &Frame, exact: &ReferenceFrame, what: &str) {
 fn parker_follows_the_definition_on_degenerate_volumes() {
     let v = Validated::new();
     let mut renderer = Renderer::new(v.ctx()).unwrap();
-    // Measured: terraces 1.05e-3 (rays grazing a terrace's rim within 1e-5 voxel, where
-    // the iso value's slack and f32 rounding move the point the ray first reaches it far
-    // along the ray), the others 1.0e-4.
+    // Measured max |dt|: terraces 3.5e-5 (iso 40) and 1.5e-4 (iso 41, rays grazing a
+    // terrace's rim), flat cell 2.6e-6, touching faces 1.1e-5.
     let cases = [
-        (volumes::terraces(), 40.0, 1.5e-3),
-        (volumes::terraces(), 41.0, 1.5e-3),
-        (volumes::flat_cell(), 40.0, 1.5e-4),
-        (volumes::touching_faces(), 40.0, 1.5e-4),
-        (volumes::touching_faces(), 80.0, 1.5e-4),
+        (volumes::terraces(), 40.0, 1e-4),
+        (volumes::terraces(), 41.0, 3e-4),
+        (volumes::flat_cell(), 40.0, 1e-5),
+        (volumes::touching_faces(), 40.0, 3e-5),
+        (volumes::touching_faces(), 80.0, 3e-5),
     ];
     let mut worst: f64 = 0.0;
     for (volume, iso, max_error) in &cases {
@@ -262,11 +261,14 @@ fn dataset(file: &str) -> Option<Volume> {
 fn parker_matches_the_reference_on_the_papers_datasets_at_integer_iso() {
     let v = Validated::new();
     let mut renderer = Renderer::new(v.ctx()).unwrap();
+    // Measured max |dt| over the two cameras: Bonsai 40 5.6e-4, 40.5 1.0e-3, Teapot
+    // 8.7e-4, Bucky 1.9e-4, each from one grazing ray (the f32 ray's ~2e-5 voxel over
+    // cos θ); the margin is for another device's rounding.
     let cases = [
-        ("bonsai_256x256x256_uint8.raw", 40.0, 1e-3),
-        ("bonsai_256x256x256_uint8.raw", 40.5, 1e-3),
-        ("teapot_256x256x178_uint8.raw", 40.0, 1e-3),
-        ("bucky_32x32x32_uint8.raw", 128.0, 1e-3),
+        ("bonsai_256x256x256_uint8.raw", 40.0, 8e-4),
+        ("bonsai_256x256x256_uint8.raw", 40.5, 1.5e-3),
+        ("teapot_256x256x178_uint8.raw", 40.0, 1.2e-3),
+        ("bucky_32x32x32_uint8.raw", 128.0, 3e-4),
     ];
     for (file, iso, max_error) in cases {
         let Some(volume) = dataset(file) else {
