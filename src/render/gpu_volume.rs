@@ -400,18 +400,59 @@ impl GpuVolume {
             .collect()
     }
 
-    /// The boxes (voxel-index corners) of the macrocells whose range holds `iso`.
+    /// The boxes (voxel-index corners) of the macrocells a ray can meet the surface in at
+    /// `iso`: those whose range holds it, and the boundary macrocells that can show a cap
+    /// (a ray entering the volume at or above the iso value hits its box face there,
+    /// glsl/ray.glsl), so that the clip box and the culling keep caps.
     pub fn active_macrocells(&self, iso: GpuIso) -> Vec<[[u32; 3]; 2]> {
+        let holding = self.macrocells_holding(iso);
+        let caps = self.cap_macrocells(iso);
+        (0..holding.len())
+            .filter(|&i| holding[i] || caps[i])
+            .map(|i| self.macrocell_box(i as u32))
+            .collect()
+    }
+
+    /// The boxes of the boundary macrocells that can show a cap at `iso`.
+    pub fn cap_boxes(&self, iso: GpuIso) -> Vec<[[u32; 3]; 2]> {
+        let caps = self.cap_macrocells(iso);
+        (0..caps.len())
+            .filter(|&i| caps[i])
+            .map(|i| self.macrocell_box(i as u32))
+            .collect()
+    }
+
+    /// Macrocell `index`'s box in voxel-index corners.
+    fn macrocell_box(&self, index: u32) -> [[u32; 3]; 2] {
         let dims = self.layout.dims;
         let [mx, my, _] = self.layout.macro_dims;
         let size = self.layout.macro_size;
-        let active = self.macrocells_holding(iso);
-        (0..active.len() as u32)
-            .filter(|&index| active[index as usize])
-            .map(|index| {
-                let m = [index % mx, (index / mx) % my, index / (mx * my)];
-                let lo = m.map(|c| c * size);
-                [lo, [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1))]
+        let m = [index % mx, (index / mx) % my, index / (mx * my)];
+        let lo = m.map(|c| c * size);
+        [lo, [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1))]
+    }
+
+    /// Whether each macrocell is on the volume's boundary with a sample at or above `iso`
+    /// (within the kernel's slack): where a ray may enter the object through the box.
+    fn cap_macrocells(&self, iso: GpuIso) -> Vec<bool> {
+        let m = self.layout.macro_dims;
+        let count = m.iter().product::<u32>() as usize;
+        (0..count)
+            .map(|i| {
+                let c = [
+                    i as u32 % m[0],
+                    (i as u32 / m[0]) % m[1],
+                    i as u32 / (m[0] * m[1]),
+                ];
+                let boundary = (0..3).any(|a| c[a] == 0 || c[a] + 1 == m[a]);
+                let max_reaches = if self.packed16 {
+                    (self.macro_words[i] >> 16) as f32 >= iso.bounds16[1]
+                } else {
+                    let hi = f64::from(f32::from_bits(self.macro_words[2 * i + 1]));
+                    let iso = f64::from(iso.value);
+                    hi >= iso - 2e-7 * iso.abs()
+                };
+                boundary && max_reaches
             })
             .collect()
     }

@@ -97,7 +97,16 @@ impl Planner<'_> {
         let tiles = if clip && culls && self.tile_culling && rect[2] > rect[0] {
             // The candidate cells themselves where the map kept them (small volumes),
             // else the active macrocells.
-            let boxes = volume.distance.candidate_boxes(iso).unwrap_or(&active);
+            // Candidate boxes come with the boundary macrocells that can show a cap (the
+            // active macrocells include them).
+            let boxes = match volume.distance.candidate_boxes(iso) {
+                Some(candidates) => {
+                    let mut boxes = candidates.to_vec();
+                    boxes.extend(volume.cap_boxes(iso));
+                    boxes
+                }
+                None => active.clone(),
+            };
             culled_blocks(
                 &basis,
                 settings,
