@@ -1,5 +1,5 @@
-//! Reliability under load: no leaks, bounded host memory, threads, determinism,
-//! timeouts, and interrupts.
+//! Reliability under load: threads, determinism, timeouts, and interrupts (leaks and
+//! bounded host memory: tests/memory.rs, a binary of their own).
 
 mod common;
 
@@ -7,62 +7,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use common::Validated;
-use isocast::{Builtin, Camera, Error, Method, RenderSettings, Renderer, Volume, VoxelData};
-
-/// Held by the tests that measure this process's resident memory, so that one's
-/// allocations do not show up in the other's figures (tests run on two threads).
-static MEMORY_MEASURED: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn rss_kib() -> u64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find(|l| l.starts_with("VmRSS:"))
-        .and_then(|l| l.split_whitespace().nth(1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0)
-}
-
-fn ramp(n: u32) -> Volume {
-    let data = (0..n * n * n)
-        .map(|i| ((i % n) as f32 - n as f32 / 2.0).abs() + (i / (n * n)) as f32 * 0.5)
-        .collect();
-    Volume::new("ramp", [n; 3], [1.0; 3], VoxelData::F32(data)).unwrap()
-}
-
-/// 200 create/upload/render/destroy cycles: validation (its object tracker included)
-/// reports nothing at teardown, and resident memory stops growing: after the first 20
-/// cycles (driver caches warm) it grows by less than 24 MiB over the next 180.
-#[test]
-fn two_hundred_renderer_cycles_leak_nothing() {
-    let _alone = MEMORY_MEASURED.lock().unwrap_or_else(|e| e.into_inner());
-    let v = Validated::new();
-    let settings = RenderSettings {
-        width: 48,
-        height: 32,
-        iso: 4.0,
-        bisections: 2,
-        ..Default::default()
-    };
-    let mut warm = 0;
-    for cycle in 0..200u32 {
-        let volume = ramp(8 + cycle % 9);
-        let mut renderer = Renderer::new(v.ctx()).unwrap();
-        renderer.set_volume(&volume).unwrap();
-        let frame = renderer
-            .render(&Camera::framing(volume.extent()), &settings)
-            .unwrap();
-        assert!(frame.hit_count() > 0);
-        drop(renderer);
-        if cycle == 19 {
-            warm = rss_kib();
-        }
-    }
-    let grown = rss_kib().saturating_sub(warm);
-    eprintln!("RSS grew {grown} KiB over cycles 20..200");
-    assert!(grown < 24 * 1024, "RSS grew {grown} KiB");
-    v.finish();
-}
+use isocast::{Builtin, Camera, Error, Method, RenderSettings, Renderer};
 
 /// Renderers on three threads share one context and produce the single-thread images.
 /// `Context` is `Send + Sync` (an `Arc` of the device; queue and allocator are behind
@@ -230,118 +175,85 @@ fn a_timed_out_frame_is_an_error_and_the_renderer_recovers() {
     v.finish();
 }
 
-/// SIGINT in the middle of an orbit: the process stops with an error, every file it
-/// left is a complete PNG, and no temporary file remains.
+/// SIGINT in the middle of an orbit: the process stops with an error that says it was
+/// interrupted, at least one frame was written before it, every file it left is a
+/// complete PNG, and no temporary file remains.
+///
+/// SIGINT is sent only once the first frame is in place (outputs are renamed into place
+/// whole, so existing means complete), with a generous wait for a slow, loaded machine.
 #[test]
 fn an_interrupted_orbit_leaves_no_partial_files() {
     let dir = common::scratch_dir("sigint");
+    let frames = 400;
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isocast"))
-        .args([
-            "render",
-            "--builtin",
-            "sphere",
-            "--iso",
-            "0",
-            "--orbit",
-            "400",
-            "--width",
-            "300",
-            "--height",
-            "300",
-            "--out",
-        ])
+        .args(["render", "--builtin", "sphere", "--iso", "0", "--orbit"])
+        .arg(frames.to_string())
+        .args(["--width", "300", "--height", "300", "--out"])
         .arg(dir.join("turn.png"))
+        .env_remove("ISOCAST_VALIDATION")
+        .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
+    // Drain stderr on a thread so a full pipe never blocks the child.
+    let mut stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut stderr, &mut text).ok();
+        text
+    });
+    let first = dir.join("turn_0000.png");
     let started = std::time::Instant::now();
-    while !dir.join("turn_0001.png").exists() && started.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(20));
+    while !first.exists() {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!(
+                "isocast exited ({status}) before writing a frame: {}",
+                reader.join().unwrap()
+            );
+        }
+        if started.elapsed() > Duration::from_secs(600) {
+            child.kill().ok();
+            panic!("no frame written within 600 s");
+        }
+        std::thread::sleep(Duration::from_millis(10));
     }
     // The shell's built-in kill, so the test needs no procps.
-    std::process::Command::new("sh")
+    let sent = std::process::Command::new("sh")
         .args(["-c", &format!("kill -INT {}", child.id())])
         .status()
         .unwrap();
+    assert!(sent.success(), "kill -INT failed");
     let status = child.wait().unwrap();
-    assert!(!status.success(), "the interrupted orbit must fail");
+    let stderr = reader.join().unwrap();
+    assert!(
+        !status.success(),
+        "the interrupted orbit must fail: {stderr}"
+    );
+    assert!(
+        stderr.contains("interrupted"),
+        "no interrupt message in: {stderr}"
+    );
     let names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert!(names.len() < 400, "the orbit was not interrupted");
+    assert!(!names.is_empty(), "no frame was written");
+    assert!(names.len() < frames, "the orbit was not interrupted");
     for name in &names {
         assert!(!name.contains("partial"), "temporary file left: {name}");
-        let bytes = std::fs::read(dir.join(name)).unwrap();
         assert!(
-            image::load_from_memory(&bytes).is_ok(),
-            "{name} is not a complete PNG"
+            name.starts_with("turn_") && name.ends_with(".png"),
+            "unexpected file {name}"
         );
+        let image = image::open(dir.join(name))
+            .unwrap_or_else(|e| panic!("{name} is not a complete PNG: {e}"))
+            .to_rgba8();
+        assert_eq!(image.dimensions(), (300, 300), "{name}");
+    }
+    // Frames are written in order: the ones left are turn_0000 .. turn_{n-1}.
+    for i in 0..names.len() {
+        let name = format!("turn_{i:04}.png");
+        assert!(names.contains(&name), "{name} missing among {names:?}");
     }
     std::fs::remove_dir_all(&dir).ok();
-}
-
-fn peak_rss_kib() -> u64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find(|l| l.starts_with("VmHWM:"))
-        .and_then(|l| l.split_whitespace().nth(1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0)
-}
-
-/// A 128 MiB volume is streamed through the bounded staging buffer: the peak resident
-/// memory of the upload is the device objects (on lavapipe device memory is host memory)
-/// plus at most one staging buffer, not a second copy of the volume.
-#[test]
-fn a_large_upload_streams_through_bounded_staging() {
-    let _alone = MEMORY_MEASURED.lock().unwrap_or_else(|e| e.into_inner());
-    let v = Validated::new();
-    let dims = [512u32, 512, 256];
-    let samples = dims.iter().map(|&d| d as usize).product::<usize>();
-    let data: Vec<u16> = (0..samples).map(|i| (i % 4093) as u16).collect();
-    let volume = Volume::new("large", dims, [1.0; 3], VoxelData::U16(data)).unwrap();
-    let mut renderer = Renderer::new(v.ctx()).unwrap();
-    // Reset the peak to the current resident size (Linux: write 5 to clear_refs).
-    let resettable = std::fs::write("/proc/self/clear_refs", "5").is_ok();
-    let before = if resettable {
-        peak_rss_kib()
-    } else {
-        rss_kib()
-    };
-    let stats = renderer.set_volume(&volume).unwrap();
-    let peak = if resettable {
-        peak_rss_kib()
-    } else {
-        rss_kib()
-    };
-    let device_bytes = stats.image_bytes + stats.cell_range_bytes + stats.macro_bytes;
-    let grown = (peak.saturating_sub(before)) * 1024;
-    let bound = device_bytes + isocast::vk::STAGING_BYTES + (48 << 20);
-    eprintln!(
-        "volume {} MiB: peak RSS grew {} MiB; device objects {} MiB + staging {} MiB (bound {} MiB)",
-        (samples * 2) >> 20,
-        grown >> 20,
-        device_bytes >> 20,
-        isocast::vk::STAGING_BYTES >> 20,
-        bound >> 20
-    );
-    assert!(grown <= bound, "upload peak {grown} bytes over {bound}");
-    // Past maxStorageBufferRange the per-cell level is left out, and rendering still works.
-    let frame = renderer
-        .render(
-            &Camera::framing(volume.extent()),
-            &RenderSettings {
-                width: 64,
-                height: 64,
-                iso: 2000.0,
-                ..Default::default()
-            },
-        )
-        .unwrap();
-    assert!(frame.hit_count() > 0);
-    drop(renderer);
-    drop(volume);
-    v.finish();
 }

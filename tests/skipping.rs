@@ -60,7 +60,12 @@ fn skipping_on_and_off_give_the_same_depth() {
         };
         renderer.set_volume_with(&volume, &options).unwrap();
         for (name, camera) in cameras(volume.extent()) {
-            for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {
+            for method in [
+                Method::Midpoint,
+                Method::Neubauer,
+                Method::NeubauerSoft,
+                Method::Parker,
+            ] {
                 let base = RenderSettings {
                     width: 128,
                     height: 96,

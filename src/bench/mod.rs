@@ -4,6 +4,7 @@
 
 pub mod datasets;
 pub mod plot;
+pub mod provenance;
 pub mod report;
 
 use std::path::PathBuf;
@@ -180,6 +181,12 @@ pub struct Record {
     pub distance_sections: u32,
     /// Counter totals of one extra frame from camera 0, when the sweep asked for counters.
     pub counters: Option<FrameCounters>,
+    /// `git rev-parse HEAD` of the checkout measured ("unknown" outside a git checkout).
+    #[serde(default = "provenance::unknown_commit")]
+    pub commit: String,
+    /// Whether that checkout had uncommitted changes (`None`: unknown).
+    #[serde(default)]
+    pub dirty: Option<bool>,
 }
 
 /// The median of `values`, which it sorts in place; NaN when empty.
@@ -238,6 +245,7 @@ pub fn run(
         ..Default::default()
     };
     let info = ctx.info().clone();
+    let checkout = provenance::current();
     for name in &config.datasets {
         let dataset = datasets::find(name)?;
         let loaded = datasets::load(&dataset, &config.data_dir)?;
@@ -364,6 +372,8 @@ pub fn run(
                 distance_bytes: stats.distance_bytes,
                 distance_sections: stats.distance_sections,
                 counters: m.counters,
+                commit: checkout.commit.clone(),
+                dirty: checkout.dirty,
             });
         }
     }
