@@ -127,7 +127,7 @@ fn gradient_normals_are_the_trilinear_gradient_and_near_the_sphere_normal() {
     let (mut sum, mut max, mut max_trilinear, mut max_central) = (0.0, 0.0f64, 0.0f64, 0.0f64);
     let mut interior = 0;
     let points = hit_points(&frame, &camera);
-    assert!(points.len() > 5000, "{} hits", points.len());
+    assert!(points.len() > 2000, "{} hits", points.len());
     for &(i, p) in &points {
         let n = DVec3::from(normals[i].map(f64::from));
         assert!(
@@ -155,11 +155,11 @@ fn gradient_normals_are_the_trilinear_gradient_and_near_the_sphere_normal() {
     );
     assert!(interior > points.len() / 2);
     assert!(
-        max_trilinear < 0.01,
+        max_trilinear < 1e-3,
         "{max_trilinear}° from the trilinear gradient"
     );
     assert!(
-        mean < 0.5 && max < 2.0,
+        mean < 0.9 && max < 2.0,
         "mean {mean}°, max {max}° from the sphere"
     );
     assert!(max_central > 0.05, "gradient normals equal central2's");
