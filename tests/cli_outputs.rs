@@ -462,13 +462,15 @@ fn bench_records_carry_the_commit() {
     assert_eq!(outside.commit, "unknown");
     assert_eq!(outside.dirty, None);
     let here = isocast::bench::provenance::of_checkout(Path::new(env!("CARGO_MANIFEST_DIR")));
-    if let Ok(head) = Command::new("git")
+    let head = Command::new("git")
         .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"])
-        .output()
-    {
-        if head.status.success() {
-            assert_eq!(here.commit, String::from_utf8_lossy(&head.stdout).trim());
-            assert!(here.dirty.is_some());
+        .output();
+    if let Ok(head) = head.filter(|h| h.status.success()) {
+        // Built from a git checkout: the records name a commit, not "unknown".
+        assert_eq!(here.commit, String::from_utf8_lossy(&head.stdout).trim());
+        assert!(here.dirty.is_some());
+        for r in records {
+            assert_ne!(r["commit"], "unknown", "a record built in a checkout");
         }
     }
     std::fs::remove_dir_all(&dir).ok();
