@@ -465,7 +465,7 @@ fn bench_records_carry_the_commit() {
     let head = Command::new("git")
         .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"])
         .output();
-    if let Ok(head) = head.filter(|h| h.status.success()) {
+    if let Some(head) = head.ok().filter(|h| h.status.success()) {
         // Built from a git checkout: the records name a commit, not "unknown".
         assert_eq!(here.commit, String::from_utf8_lossy(&head.stdout).trim());
         assert!(here.dirty.is_some());
