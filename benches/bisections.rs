@@ -152,6 +152,12 @@ fn smoke() -> Result<()> {
         assert!(record.get("dirty").is_some());
     }
     drop(ctx);
+    // Leaked objects are reported when the device is destroyed: nothing may keep it alive.
+    assert_eq!(
+        std::sync::Arc::strong_count(&validation),
+        1,
+        "the device outlived its context"
+    );
     let messages = validation.messages();
     assert!(
         messages.is_empty(),

@@ -277,7 +277,11 @@ fn render_outputs_hold_the_frame_of_the_same_settings() {
                 frame.depth != default_frame.depth || frame.normals != default_frame.normals;
             assert!(changed, "{name}: {flags:?} changed nothing");
         }
-        assert!(frame.hit_count() > 200, "{name}: {} hits", frame.hit_count());
+        assert!(
+            frame.hit_count() > 200,
+            "{name}: {} hits",
+            frame.hit_count()
+        );
     }
     drop(renderer);
     v.finish();
