@@ -289,23 +289,39 @@ fn render_outputs_hold_the_frame_of_the_same_settings() {
 }
 
 /// A raw file named NAME_XxYxZ_TYPE.raw renders from the command line: the JSON record
-/// names its dims and counts the hits the library finds on the same samples.
+/// names its dims, and the hits and pixels are the library's on the samples written (an
+/// off-centre ball in a box of unequal sides, so a wrong order or shape shows).
 #[test]
 fn a_raw_file_renders_from_the_command_line() {
     let dir = common::scratch_dir("cli-raw");
-    let bucky = Builtin::Bucky.volume();
-    let isocast::VoxelData::U8(samples) = &bucky.data else {
-        panic!("the built-in Bucky is 8-bit");
-    };
-    let file = dir.join("c60_32x32x32_uint8.raw");
-    std::fs::write(&file, samples).unwrap();
-    let out = dir.join("c60.png");
+    let dims = [32u32, 28, 24];
+    let samples: Vec<u8> = (0..dims[0] * dims[1] * dims[2])
+        .map(|i| {
+            let p = glam::Vec3::new(
+                (i % dims[0]) as f32,
+                (i / dims[0] % dims[1]) as f32,
+                (i / (dims[0] * dims[1])) as f32,
+            );
+            let d = p.distance(glam::Vec3::new(11.0, 15.0, 9.0));
+            (255.0 - d * 12.0).clamp(0.0, 255.0) as u8
+        })
+        .collect();
+    let ball = isocast::Volume::new(
+        "ball",
+        dims,
+        [1.0; 3],
+        isocast::VoxelData::U8(samples.clone()),
+    )
+    .unwrap();
+    let file = dir.join("ball_32x28x24_uint8.raw");
+    std::fs::write(&file, &samples).unwrap();
+    let out = dir.join("ball.png");
     let o = isocast(&strings(&[
         "render",
         "--volume",
         &file.display().to_string(),
         "--iso",
-        "140",
+        "128",
         "--width",
         "48",
         "--height",
@@ -315,23 +331,23 @@ fn a_raw_file_renders_from_the_command_line() {
         &out.display().to_string(),
     ]));
     let record: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(record["dims"], serde_json::json!([32, 32, 32]));
-    assert_eq!(record["volume"], "c60_32x32x32_uint8");
+    assert_eq!(record["dims"], serde_json::json!([32, 28, 24]));
+    assert_eq!(record["volume"], "ball_32x28x24_uint8");
     let v = Validated::new();
     let mut renderer = Renderer::new(v.ctx()).unwrap();
-    renderer.set_volume(&bucky).unwrap();
+    renderer.set_volume(&ball).unwrap();
     let frame = renderer
         .render(
-            &Camera::orbit(bucky.extent(), -60.0, 25.0, 40.0),
+            &Camera::orbit(ball.extent(), -60.0, 25.0, 40.0),
             &RenderSettings {
                 width: 48,
                 height: 48,
-                iso: 140.0,
+                iso: 128.0,
                 ..Default::default()
             },
         )
         .unwrap();
-    assert!(frame.hit_count() > 100);
+    assert!(frame.hit_count() > 100, "{} hits", frame.hit_count());
     assert_eq!(
         record["frames"][0]["hits"].as_u64(),
         Some(frame.hit_count() as u64)
