@@ -13,7 +13,8 @@ use super::cubic;
 use super::field::{gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
 
 /// What a ray's hit is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum HitKind {
     /// No hit.
     Miss,
