@@ -99,11 +99,20 @@ float parker_slack(float c_minus_iso[8]) {
     return iso_slack() + 2.4e-7 * m;
 }
 
-// The cell-local position of the ray at t_in with one rounding (fma) instead of three:
-// its error, times the field's slope over the slope along the ray, is the depth error of
-// grazing rays.
+// The cell-local position of the ray at t_in, correctly rounded to f32: its error, times
+// the field's slope over the slope along the ray, is the depth error of grazing rays.
 vec3 cell_local(Ray r, ivec3 cell, float t) {
-    return fma(r.dir, vec3(t), r.origin - vec3(cell));
+    // origin + dir * t - cell with the ray's double-float parts: the position ~256 has an
+    // f32 ulp of 1.5e-5 voxel, which a grazing ray would turn into depth. The products and
+    // sums of the high parts are error-free; s − cell is exact (s is within the cell,
+    // Sterbenz), and the small terms add up to ~1e-12.
+    precise vec3 p = r.dir * t;
+    precise vec3 s = r.origin + p;
+    precise vec3 u = s - vec3(cell);
+    precise vec3 small = (sum_err(r.origin, p, s) + prod_err(r.dir, vec3(t), p))
+                         + (r.origin_lo + r.dir_lo * t);
+    precise vec3 result = u + small;
+    return result;
 }
 
 // Whether [t_in, t_out] of this cell holds the first point where f >= iso; fills the
@@ -148,11 +157,15 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
             float gb = eval_cubic(k, b);
             samples += 1u;
             if (gb >= -slack) {
-                // Above: bisect [a, b]. Within the slack below: a touch at the extremum b
-                // (or the exit), which is the hit itself.
-                br.a = gb >= 0.0 ? a : b;
+                // Above: bisect [a, b]. Within the slack below, or a maximum within the
+                // slack above: a touch at the extremum b (or the exit), which is the hit
+                // itself. (The cubic's rounding puts a touch's maximum up to the slack
+                // either side of the iso value; bisecting a maximum above by ε would move
+                // the hit by √(ε / curvature), 2e-4 voxel for ε = 1.6e-7.)
+                bool cross = gb >= (i < n ? slack : 0.0);
+                br.a = cross ? a : b;
                 br.b = b;
-                br.fa = gb >= 0.0 ? ga : gb;
+                br.fa = cross ? ga : gb;
                 br.fb = gb;
                 return true;
             }

@@ -4,34 +4,96 @@ struct Ray {
     vec3 dir_world;  // unit direction in world space: t is a world distance
     vec3 origin;     // eye in voxel-index coordinates
     vec3 dir;        // dir_world / spacing, so origin + t * dir is the index position
+    // The rounding errors of origin and dir (each is hi + lo of a double-float): the
+    // traversal steps with the f32 ray, cell_local places Parker's cubic with these too.
+    vec3 origin_lo;
+    vec3 dir_lo;
 };
 
-// |d|² − 1 with the squares' rounding errors kept (Dekker's product on Veltkamp halves,
-// no fma needed): |d| is 1 within f32 rounding, so the sum's high part minus 1 is exact.
-float norm2_minus_one(vec3 d) {
-    precise vec3 c = 4097.0 * d;
-    precise vec3 hi = c - (c - d);
-    precise vec3 lo = d - hi;
-    precise vec3 p = d * d;
-    precise vec3 e = ((hi * hi - p) + 2.0 * hi * lo) + lo * lo;
+// Double-float arithmetic: a value is hi + lo with |lo| <= ulp(hi) / 2, ~48 bits. The
+// error-free transforms need IEEE f32 sums and products as written: `precise` forbids
+// fma contraction and reassociation. Products split into 12-bit halves (Veltkamp), so no
+// fused multiply-add is needed (Vulkan does not promise a fused one).
+struct DF3 {
+    vec3 hi;
+    vec3 lo;
+};
+
+// The rounding error of a * b == p (Dekker).
+vec3 prod_err(vec3 a, vec3 b, vec3 p) {
+    precise vec3 ca = 4097.0 * a;
+    precise vec3 ah = ca - (ca - a);
+    precise vec3 al = a - ah;
+    precise vec3 cb = 4097.0 * b;
+    precise vec3 bh = cb - (cb - b);
+    precise vec3 bl = b - bh;
+    precise vec3 e = ((ah * bh - p) + ah * bl + al * bh) + al * bl;
+    return e;
+}
+
+// The rounding error of a + b == s (Knuth's two-sum).
+vec3 sum_err(vec3 a, vec3 b, vec3 s) {
+    precise vec3 bb = s - a;
+    precise vec3 e = (a - (s - bb)) + (b - bb);
+    return e;
+}
+
+DF3 df_renorm(vec3 s, vec3 l) {
+    precise vec3 h = s + l;
+    precise vec3 lo = l - (h - s);
+    return DF3(h, lo);
+}
+
+DF3 df_add(DF3 a, DF3 b) {
+    precise vec3 s = a.hi + b.hi;
+    precise vec3 l = sum_err(a.hi, b.hi, s) + (a.lo + b.lo);
+    return df_renorm(s, l);
+}
+
+DF3 df_mul(DF3 a, DF3 b) {
+    precise vec3 p = a.hi * b.hi;
+    precise vec3 l = prod_err(a.hi, b.hi, p) + (a.hi * b.lo + a.lo * b.hi);
+    return df_renorm(p, l);
+}
+
+DF3 df_scale(DF3 a, float b) {
+    return df_mul(a, DF3(vec3(b), vec3(0.0)));
+}
+
+// |q|² − 1 of a double-float q with |q| within f32 rounding of 1: the squares' errors are
+// kept and the sum's high part minus 1 is exact (Sterbenz).
+float norm2_minus_one(DF3 q) {
+    precise vec3 p = q.hi * q.hi;
+    precise vec3 e = prod_err(q.hi, q.hi, p) + 2.0 * q.hi * q.lo;
     precise float s = p.x + p.y;
-    precise float es = (p.x - (s - (s - p.x))) + (p.y - (s - p.x));
+    precise float es = sum_err(vec3(p.x), vec3(p.y), vec3(s)).x;
     precise float s2 = s + p.z;
-    precise float es2 = (s - (s2 - (s2 - s))) + (p.z - (s2 - s));
+    precise float es2 = sum_err(vec3(s), vec3(p.z), vec3(s2)).x;
     return (s2 - 1.0) + (es + es2 + e.x + e.y + e.z);
 }
 
+// The ray through the centre of `pixel`, as the f64 reference builds it: the host passes
+// the camera as double-floats (an f32 basis and eye put the ray ~2e-5 voxel off sideways
+// 600 voxels from the eye, which a grazing ray turns into 1e-3 voxel of depth), and the
+// direction, its normalization and the index-space ray are evaluated in double-float.
 Ray camera_ray(uvec2 pixel) {
-    vec2 ndc = (vec2(pixel) + 0.5) / vec2(P.image_size) * 2.0 - 1.0;
-    vec3 d = normalize(P.cam_forward + ndc.x * P.cam_right - ndc.y * P.cam_up);
-    // normalize() may leave |d| a few ulps off 1 (inversesqrt), which scales every depth:
-    // with the eye 600 voxels away, 2e-7 is 1.2e-4 voxel. One Newton step on the exact
-    // |d|² − 1 leaves the components' own rounding.
-    d *= 1.0 - 0.5 * norm2_minus_one(d);
+    vec2 c = vec2(pixel) + 0.5;  // exact
+    DF3 p = df_add(df_add(DF3(P.cam_corner, P.cam_corner_lo),
+                          df_scale(DF3(P.cam_step_x, P.cam_step_x_lo), c.x)),
+                   df_scale(DF3(P.cam_step_y, P.cam_step_y_lo), c.y));
+    // An approximate 1/|p|, then one Newton step on the exact |q|² − 1 (its error, 3/8 of
+    // the square of inversesqrt's, is ~1e-13).
+    DF3 q = df_scale(p, inversesqrt(dot(p.hi, p.hi)));
+    float eps = norm2_minus_one(q);
+    precise vec3 corr = q.hi * (-0.5 * eps);
+    DF3 d = df_add(q, DF3(corr, vec3(0.0)));
+    DF3 di = df_mul(d, DF3(P.inv_spacing, P.inv_spacing_lo));
     Ray r;
-    r.dir_world = d;
-    r.origin = P.eye * P.inv_spacing;
-    r.dir = d * P.inv_spacing;
+    r.dir_world = d.hi;
+    r.origin = P.origin;
+    r.origin_lo = P.origin_lo;
+    r.dir = di.hi;
+    r.dir_lo = di.lo;
     return r;
 }
 

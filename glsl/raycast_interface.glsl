@@ -21,13 +21,15 @@ layout(constant_id = SPEC_RAYCAST_TILED) const bool TILED = false;
 
 // std140; every vec3 row is completed by a scalar of its own name.
 layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
-    vec3 eye;                    // eye in world units
+    // The camera as double-floats (value = hi + lo, each an f32; the lo parts follow
+    // pad3): ray.glsl evaluates the rays from them in double-float arithmetic.
+    vec3 origin;                 // eye in voxel-index units
     float iso;                   // iso value in GPU units
-    vec3 cam_right;              // right * tan(fov/2) * aspect
+    vec3 cam_corner;             // forward - right + up: towards the image's top-left corner
     float tolerance;             // stop when |f - iso| is below this (GPU units)
-    vec3 cam_up;                 // up * tan(fov/2)
+    vec3 cam_step_x;             // 2 right / width: one pixel to the right
     float normal_step;           // finite-difference step in voxels
-    vec3 cam_forward;            // unit view direction
+    vec3 cam_step_y;             // -2 up / height: one pixel down
     int bisections;              // refinement steps of Neubauer and Parker
     vec3 inv_spacing;            // 1 / voxel spacing
     uint headlight;              // 1: the light comes from the eye
@@ -52,6 +54,16 @@ layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
     uvec2 rect_lo;               // first pixel of the dispatched rectangle
     uvec2 rect_hi;               // one past its last pixel
     uvec2 pad3;
+    vec3 origin_lo;
+    uint pad4;
+    vec3 cam_corner_lo;
+    uint pad5;
+    vec3 cam_step_x_lo;
+    uint pad6;
+    vec3 cam_step_y_lo;
+    uint pad7;
+    vec3 inv_spacing_lo;
+    uint pad8;
 } P;
 
 layout(set = 0, binding = RAYCAST_BINDING_VOLUME) uniform sampler3D volume_tex;

@@ -10,13 +10,13 @@ use bytemuck::{Pod, Zeroable};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub(crate) struct RaycastParams {
-    pub eye: [f32; 3],
+    pub origin: [f32; 3],
     pub iso: f32,
-    pub cam_right: [f32; 3],
+    pub cam_corner: [f32; 3],
     pub tolerance: f32,
-    pub cam_up: [f32; 3],
+    pub cam_step_x: [f32; 3],
     pub normal_step: f32,
-    pub cam_forward: [f32; 3],
+    pub cam_step_y: [f32; 3],
     pub bisections: i32,
     pub inv_spacing: [f32; 3],
     pub headlight: u32,
@@ -41,6 +41,16 @@ pub(crate) struct RaycastParams {
     pub rect_lo: [u32; 2],
     pub rect_hi: [u32; 2],
     pub pad3: [u32; 2],
+    pub origin_lo: [f32; 3],
+    pub pad4: u32,
+    pub cam_corner_lo: [f32; 3],
+    pub pad5: u32,
+    pub cam_step_x_lo: [f32; 3],
+    pub pad6: u32,
+    pub cam_step_y_lo: [f32; 3],
+    pub pad7: u32,
+    pub inv_spacing_lo: [f32; 3],
+    pub pad8: u32,
 }
 
 /// glsl/ranges.comp `Push` (std430).
@@ -128,11 +138,12 @@ mod tests {
     #[test]
     fn raycast_params_match_the_glsl_block() {
         let glsl = include_str!("../../glsl/raycast_interface.glsl");
-        let rust = rust_layout!(RaycastParams: eye, iso, cam_right, tolerance, cam_up,
-            normal_step, cam_forward, bisections, inv_spacing, headlight, light_dir, ambient,
+        let rust = rust_layout!(RaycastParams: origin, iso, cam_corner, tolerance,
+            cam_step_x, normal_step, cam_step_y, bisections, inv_spacing, headlight, light_dir, ambient,
             diffuse, shininess, specular, macro_cells, background, dims, tile_count, macro_dims,
             distance_section_words, box_lo, pad0, box_hi, pad1, inv_dims, pad2, image_size,
-            rect_lo, rect_hi, pad3);
+            rect_lo, rect_hi, pad3, origin_lo, pad4, cam_corner_lo, pad5, cam_step_x_lo, pad6,
+            cam_step_y_lo, pad7, inv_spacing_lo, pad8);
         check(glsl, "uniform Params {", rust, size_of::<RaycastParams>());
         assert_eq!(size_of::<RaycastParams>() % 16, 0);
     }

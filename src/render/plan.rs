@@ -195,7 +195,19 @@ struct FrameParams<'a> {
 impl FrameParams<'_> {
     fn encode(&self) -> RaycastParams {
         let (s, v, b) = (self.settings, &self.volume.layout, self.basis);
-        let f = |d: DVec3| [d.x as f32, d.y as f32, d.z as f32];
+        // Double-floats: hi = f32(v), lo = f32(v - hi), ~48 bits of v together.
+        let hi = |d: DVec3| [d.x as f32, d.y as f32, d.z as f32];
+        let lo = |d: DVec3| {
+            let h = hi(d);
+            [0, 1, 2].map(|a| (d[a] - f64::from(h[a])) as f32)
+        };
+        let spacing = DVec3::from(v.spacing.map(f64::from));
+        let inv_spacing = DVec3::ONE / spacing;
+        let origin = b.eye / spacing;
+        let (w, h) = (f64::from(s.width), f64::from(s.height));
+        let corner = b.forward - b.right + b.up;
+        let step_x = b.right * (2.0 / w);
+        let step_y = b.up * (-2.0 / h);
         let (light_dir, headlight) = match s.light {
             Light::Headlight => ([0.0; 3], 1),
             Light::Direction(d) => (glam::Vec3::from(d).normalize().to_array(), 0),
@@ -203,15 +215,15 @@ impl FrameParams<'_> {
         let signed = |v: [u32; 3]| v.map(|c| c as i32);
         let float = |v: [u32; 3]| v.map(|c| c as f32);
         RaycastParams {
-            eye: f(b.eye),
+            origin: hi(origin),
             iso: self.iso.value,
-            cam_right: f(b.right),
+            cam_corner: hi(corner),
             tolerance: (v.encoding.scale * f64::from(s.tolerance)) as f32,
-            cam_up: f(b.up),
+            cam_step_x: hi(step_x),
             normal_step: s.normal_step,
-            cam_forward: f(b.forward),
+            cam_step_y: hi(step_y),
             bisections: s.bisections as i32,
-            inv_spacing: v.spacing.map(|x| 1.0 / x),
+            inv_spacing: hi(inv_spacing),
             headlight,
             light_dir,
             ambient: s.ambient,
@@ -230,6 +242,11 @@ impl FrameParams<'_> {
             image_size: [s.width, s.height],
             rect_lo: [self.rect[0], self.rect[1]],
             rect_hi: [self.rect[2], self.rect[3]],
+            origin_lo: lo(origin),
+            cam_corner_lo: lo(corner),
+            cam_step_x_lo: lo(step_x),
+            cam_step_y_lo: lo(step_y),
+            inv_spacing_lo: lo(inv_spacing),
             ..Default::default()
         }
     }
