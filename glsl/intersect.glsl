@@ -115,6 +115,51 @@ vec3 cell_local(Ray r, ivec3 cell, float t) {
     return result;
 }
 
+// Parker's test of one cell from its entry point `qa`: whether its cubic reaches the iso
+// value within [0, len] (the bracket filled when it does).
+bool parker_bracket(Ray r, float d[8], vec3 qa, float len, inout Bracket br, inout uint samples) {
+    vec4 k = parker_cubic(d, qa, r.dir);
+    br.k = k;
+    float slack = parker_slack(d);
+    // At or above the iso value already at the entry (a plateau, a value equal to it
+    // on the entry face, or rounding at the previous cell's exit): the hit is there.
+    br.a = 0.0;
+    br.b = 0.0;
+    br.fa = k.x;
+    br.fb = k.x;
+    if (k.x >= -slack) {
+        return true;
+    }
+    float e0, e1;
+    int n = cubic_extrema(k, len, e0, e1);
+    // Pieces [0, e0], [e0, e1], [e1, len] (only the first n + 1 are real); the cubic is
+    // monotone on each, so the first end at or above the iso value closes the piece
+    // holding the first such point.
+    float a = 0.0;
+    float ga = k.x;
+    for (int i = 0; i <= n; ++i) {
+        float b = i == n ? len : (i == 0 ? e0 : e1);
+        float gb = eval_cubic(k, b);
+        samples += 1u;
+        if (gb >= -slack) {
+            // Above: bisect [a, b]. Within the slack below, or a maximum within the
+            // slack above: a touch at the extremum b (or the exit), which is the hit
+            // itself. (The cubic's rounding puts a touch's maximum up to the slack
+            // either side of the iso value; bisecting a maximum above by ε would move
+            // the hit by √(ε / curvature), 2e-4 voxel for ε = 1.6e-7.)
+            bool cross = gb >= (i < n ? slack : 0.0);
+            br.a = cross ? a : b;
+            br.b = b;
+            br.fa = cross ? ga : gb;
+            br.fb = gb;
+            return true;
+        }
+        a = b;
+        ga = gb;
+    }
+    return false;
+}
+
 // Whether [t_in, t_out] of this cell holds the first point where f >= iso; fills the
 // bracket when it does.
 bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, inout uint samples, inout float side) {
@@ -124,7 +169,6 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
         fetch_corners(cell, br.c);
     }
     if (METHOD == METHOD_PARKER) {
-        vec3 qa = cell_local(r, cell, t_in);
         // The cubic of f - iso from the corners minus the iso value (exact for values near
         // it): its rounding is then relative to |f - iso|, not to |f|, which matters where
         // the field is nearly flat at the iso value and the root is ill-conditioned.
@@ -132,47 +176,20 @@ bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, 
         for (int j = 0; j < 8; ++j) {
             d[j] = br.c[j] - iso_value();
         }
-        vec4 k = parker_cubic(d, qa, r.dir);
-        br.k = k;
         float len = t_out - t_in;
-        float slack = parker_slack(d);
-        // At or above the iso value already at the entry (a plateau, a value equal to it
-        // on the entry face, or rounding at the previous cell's exit): the hit is there.
-        br.a = 0.0;
-        br.b = 0.0;
-        br.fa = k.x;
-        br.fb = k.x;
-        if (k.x >= -slack) {
-            return true;
+        // The f32 entry point (one fma) decides which cells to look at; the cell that
+        // holds the crossing is decided again, and its cubic built, from the correctly
+        // rounded entry point (double-float, once per ray: it would cost 13 % per cell).
+        if (!parker_bracket(r, d, fma(r.dir, vec3(t_in), r.origin - vec3(cell)), len, br, samples)) {
+            return false;
         }
-        float e0, e1;
-        int n = cubic_extrema(k, len, e0, e1);
-        // Pieces [0, e0], [e0, e1], [e1, len] (only the first n + 1 are real); the cubic is
-        // monotone on each, so the first end at or above the iso value closes the piece
-        // holding the first such point.
-        float a = 0.0;
-        float ga = k.x;
-        for (int i = 0; i <= n; ++i) {
-            float b = i == n ? len : (i == 0 ? e0 : e1);
-            float gb = eval_cubic(k, b);
-            samples += 1u;
-            if (gb >= -slack) {
-                // Above: bisect [a, b]. Within the slack below, or a maximum within the
-                // slack above: a touch at the extremum b (or the exit), which is the hit
-                // itself. (The cubic's rounding puts a touch's maximum up to the slack
-                // either side of the iso value; bisecting a maximum above by ε would move
-                // the hit by √(ε / curvature), 2e-4 voxel for ε = 1.6e-7.)
-                bool cross = gb >= (i < n ? slack : 0.0);
-                br.a = cross ? a : b;
-                br.b = b;
-                br.fa = cross ? ga : gb;
-                br.fb = gb;
-                return true;
-            }
-            a = b;
-            ga = gb;
+        // Where the two disagree (a ray grazing a touch within rounding) the f32 bracket
+        // stands: the hit is then as before.
+        Bracket f32_bracket = br;
+        if (!parker_bracket(r, d, cell_local(r, cell, t_in), len, br, samples)) {
+            br = f32_bracket;
         }
-        return false;
+        return true;
     }
     float fa = ONE_SAMPLE_TEST ? side : field(r, cell, br.c, t_in);
     float fb = field(r, cell, br.c, t_out);
