@@ -24,21 +24,27 @@ fn slug(name: &str) -> String {
     out.trim_matches('-').to_string()
 }
 
+/// Runs `config` with progress on stderr and prints the table.
+fn sweep(ctx: &Context, config: &SweepConfig) -> Result<Vec<bench::Record>> {
+    eprintln!(
+        "{} configurations on {}",
+        config.total_configs(),
+        ctx.info().describe()
+    );
+    let records = bench::run(ctx, config, |done, total, label| {
+        eprintln!("[{done}/{total}] {label}")
+    })?;
+    print!("{}", report::table(&records, false));
+    Ok(records)
+}
+
 fn main() -> Result<()> {
     if !std::env::args().any(|a| a == "--bench") {
         return smoke();
     }
     let ctx = Context::new(&ContextOptions::from_env())?;
     let config = SweepConfig::full();
-    eprintln!(
-        "{} configurations on {}",
-        config.total_configs(),
-        ctx.info().describe()
-    );
-    let records = bench::run(&ctx, &config, |done, total, label| {
-        eprintln!("[{done}/{total}] {label}")
-    })?;
-    print!("{}", report::table(&records, false));
+    let records = sweep(&ctx, &config)?;
     print!("{}", report::parker_vs_neubauer(&records));
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/results");
     std::fs::create_dir_all(&dir)?;
@@ -112,15 +118,7 @@ fn smoke() -> Result<()> {
         data_dir: data_dir.clone(),
         ..SweepConfig::full()
     };
-    eprintln!(
-        "{} configurations on {}",
-        config.total_configs(),
-        ctx.info().describe()
-    );
-    let records = bench::run(&ctx, &config, |done, total, label| {
-        eprintln!("[{done}/{total}] {label}")
-    })?;
-    print!("{}", report::table(&records, false));
+    let records = sweep(&ctx, &config)?;
     let checkout = bench::provenance::current();
     assert_eq!(records.len(), config.total_configs());
     for r in &records {

@@ -38,38 +38,25 @@ fn u8_samples() -> Vec<u8> {
 
 fn bytes_of(data: &VoxelData, endian: Endian) -> Vec<u8> {
     let big = endian == Endian::Big;
+    // The samples' bytes in the file's order.
+    macro_rules! bytes {
+        ($v:expr) => {
+            $v.iter()
+                .flat_map(|x| {
+                    if big {
+                        x.to_be_bytes()
+                    } else {
+                        x.to_le_bytes()
+                    }
+                })
+                .collect()
+        };
+    }
     match data {
         VoxelData::U8(v) => v.clone(),
-        VoxelData::U16(v) => v
-            .iter()
-            .flat_map(|x| {
-                if big {
-                    x.to_be_bytes()
-                } else {
-                    x.to_le_bytes()
-                }
-            })
-            .collect(),
-        VoxelData::I16(v) => v
-            .iter()
-            .flat_map(|x| {
-                if big {
-                    x.to_be_bytes()
-                } else {
-                    x.to_le_bytes()
-                }
-            })
-            .collect(),
-        VoxelData::F32(v) => v
-            .iter()
-            .flat_map(|x| {
-                if big {
-                    x.to_be_bytes()
-                } else {
-                    x.to_le_bytes()
-                }
-            })
-            .collect(),
+        VoxelData::U16(v) => bytes!(v),
+        VoxelData::I16(v) => bytes!(v),
+        VoxelData::F32(v) => bytes!(v),
     }
 }
 

@@ -151,6 +151,15 @@ pub(crate) struct VolumeLayout {
     pub macro_size: u32,
 }
 
+/// One frame's active macrocells (`GpuVolume::active_macrocells`), as boxes.
+#[derive(Default)]
+pub(crate) struct ActiveMacrocells {
+    /// Every macrocell a ray can meet the surface or a cap in.
+    pub active: Vec<[[u32; 3]; 2]>,
+    /// The boundary macrocells that can show a cap.
+    pub caps: Vec<[[u32; 3]; 2]>,
+}
+
 /// A volume and everything built from it on the GPU.
 pub(crate) struct GpuVolume {
     /// Skipping's distance maps, rebuilt when the iso value changes. Declared first: its
@@ -401,25 +410,23 @@ impl GpuVolume {
     }
 
     /// The boxes (voxel-index corners) of the macrocells a ray can meet the surface in at
-    /// `iso`: those whose range holds it, and the boundary macrocells that can show a cap
-    /// (a ray entering the volume at or above the iso value hits its box face there,
+    /// `iso`, and among them those that only show a cap. A macrocell is active when its
+    /// range holds the iso value or it is a boundary macrocell that can show a cap (a ray
+    /// entering the volume at or above the iso value hits its box face there,
     /// glsl/ray.glsl), so that the clip box and the culling keep caps.
-    pub fn active_macrocells(&self, iso: GpuIso) -> Vec<[[u32; 3]; 2]> {
+    pub fn active_macrocells(&self, iso: GpuIso) -> ActiveMacrocells {
         let holding = self.macrocells_holding(iso);
         let caps = self.cap_macrocells(iso);
-        (0..holding.len())
-            .filter(|&i| holding[i] || caps[i])
-            .map(|i| self.macrocell_box(i as u32))
-            .collect()
-    }
-
-    /// The boxes of the boundary macrocells that can show a cap at `iso`.
-    pub fn cap_boxes(&self, iso: GpuIso) -> Vec<[[u32; 3]; 2]> {
-        let caps = self.cap_macrocells(iso);
-        (0..caps.len())
-            .filter(|&i| caps[i])
-            .map(|i| self.macrocell_box(i as u32))
-            .collect()
+        let boxes = |keep: &dyn Fn(usize) -> bool| -> Vec<[[u32; 3]; 2]> {
+            (0..holding.len())
+                .filter(|&i| keep(i))
+                .map(|i| self.macrocell_box(i as u32))
+                .collect()
+        };
+        ActiveMacrocells {
+            active: boxes(&|i| holding[i] || caps[i]),
+            caps: boxes(&|i| caps[i]),
+        }
     }
 
     /// Macrocell `index`'s box in voxel-index corners.

@@ -7,7 +7,7 @@ use glam::DVec3;
 use super::camera::{Camera, CameraBasis};
 use super::cull::{BlockMask, BLOCK};
 use super::gpu_layout::RaycastParams;
-use super::gpu_volume::GpuVolume;
+use super::gpu_volume::{ActiveMacrocells, GpuVolume};
 use super::kernels::{Kernels, Variant};
 use super::settings::{Light, RangeTest, RenderSettings};
 use super::skip::GpuIso;
@@ -63,11 +63,12 @@ impl Planner<'_> {
         let layout = volume.layout;
         // The boxes of the active macrocells, found once for the clip box and the culling.
         let culls = skipping && settings.range_test != RangeTest::EntryExit;
-        let active = if culls {
+        let macrocells = if culls {
             volume.active_macrocells(iso)
         } else {
-            Vec::new()
+            ActiveMacrocells::default()
         };
+        let active = &macrocells.active;
         // The box the rays are clipped to (voxel-index units): the whole volume, or with
         // skipping the bounds of the macrocells whose range holds the iso value (`None`
         // when none does: no ray can hit). Rays meet the surface only inside such
@@ -102,7 +103,7 @@ impl Planner<'_> {
             let boxes = match volume.distance.candidate_boxes(iso) {
                 Some(candidates) => {
                     let mut boxes = candidates.to_vec();
-                    boxes.extend(volume.cap_boxes(iso));
+                    boxes.extend_from_slice(&macrocells.caps);
                     boxes
                 }
                 None => active.clone(),
