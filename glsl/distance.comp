@@ -1,9 +1,9 @@
 // Chessboard (L-infinity) distance, in cells, from every cell to the nearest candidate
-// cell (one whose corner range holds the iso value): how far the skipping traversal may
+// cell (one whose corner range holds one of the frame's iso values): how far the skipping traversal may
 // leap (traversal.glsl). Either one map over all directions, or one per octant of ray
 // directions, counting only candidates the ray can reach: those ahead of the cell along
 // every axis, c - p with the signs of the direction (a leap only ever crosses the cube's
-// forward faces). Built once per iso value (and octant), in four stages over the grid:
+// forward faces). Built once per set of iso values (and octant), in four stages over the grid:
 //   0: candidates get 0, other cells the cap;
 //   1, 2, 3: the 1D transform d(c) = min over r of max(r, d(c +- r e_axis)) along x, y
 //      and z (L-infinity distance is separable this way; an octant's takes only its own
@@ -47,13 +47,15 @@ layout(push_constant) uniform Push {
     int words_per_row;     // (cells.x + 3) / 4
     ivec3 macro_dims;      // macrocells per axis
     int macro_cells;       // cells per macrocell edge S
-    float iso;             // iso value in GPU units
-    float iso16_below;     // the 16-bit bounds a packed range [min, max] holds the iso
-    float iso16_above;     // value within: min <= below && above <= max (src/render/plan.rs)
-    int cap;               // the transforms' cap R (at most S, or no shortcut below)
     ivec3 side;            // per axis, +1 or -1: only candidates on that side; 0: both
     int source_base;       // first word of the source map section
+    int cap;               // the transforms' cap R (at most S, or no shortcut below)
     int destination_base;  // first word of the destination's
+    int iso_count;         // the frame's iso values (one per surface, equal ones once)
+    // Packed ranges: per iso value the 16-bit bounds a range [min, max] holds it within,
+    // min <= word[2i] && word[2i + 1] <= max (src/render/skip/range.rs); float ranges and
+    // corners: word[i] is the iso value in GPU units.
+    float iso_words[DISTANCE_ISO_WORDS];
 } PC;
 
 uint macro_distance(ivec3 cell) {
@@ -61,23 +63,36 @@ uint macro_distance(ivec3 cell) {
     return MD.d[m.x + PC.macro_dims.x * (m.y + PC.macro_dims.y * m.z)];
 }
 
-// The plain traversal's per-cell test (traversal.glsl), or a superset of it.
+// The plain traversal's per-cell test (traversal.glsl), or a superset of it: the range
+// holds one of the iso values.
 bool is_candidate(ivec3 cell) {
     int index = cell.x + PC.cells.x * (cell.y + PC.cells.y * cell.z);
+    float lo, hi;
     if (CELL_RANGES && PACKED16) {
         uint v = CR.word[index];
-        return float(v & 0xffffu) <= PC.iso16_below && PC.iso16_above <= float(v >> 16u);
+        lo = float(v & 0xffffu);
+        hi = float(v >> 16u);
+    } else if (CELL_RANGES) {
+        lo = uintBitsToFloat(CR.word[2 * index]);
+        hi = uintBitsToFloat(CR.word[2 * index + 1]);
+    } else {
+        lo = 1.0 / 0.0;
+        hi = -1.0 / 0.0;
+        for (int k = 0; k < 8; ++k) {
+            float v = texelFetch(volume_tex, cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1), 0).r;
+            lo = min(lo, v);
+            hi = max(hi, v);
+        }
     }
-    if (CELL_RANGES) {
-        return uintBitsToFloat(CR.word[2 * index]) <= PC.iso && PC.iso <= uintBitsToFloat(CR.word[2 * index + 1]);
+    bool holds = false;
+    for (int i = 0; i < MAX_SURFACES; ++i) {
+        if (i < PC.iso_count) {
+            holds = holds || (CELL_RANGES && PACKED16
+                ? lo <= PC.iso_words[2 * i] && PC.iso_words[2 * i + 1] <= hi
+                : lo <= PC.iso_words[i] && PC.iso_words[i] <= hi);
+        }
     }
-    float lo = 1.0 / 0.0, hi = -1.0 / 0.0;
-    for (int k = 0; k < 8; ++k) {
-        float v = texelFetch(volume_tex, cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1), 0).r;
-        lo = min(lo, v);
-        hi = max(hi, v);
-    }
-    return lo <= PC.iso && PC.iso <= hi;
+    return holds;
 }
 
 // The previous stage's word of 4 cells at (word x, y, z), one value per cell; outside the

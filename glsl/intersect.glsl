@@ -39,13 +39,18 @@ void fetch_corners(ivec3 cell, out float c[8]) {
     }
 }
 
-// f(t) - iso along the ray, by the method's sampling path.
-float field(Ray r, ivec3 cell, float c[8], float t) {
+// f(t) along the ray, by the method's sampling path.
+float sample_value(Ray r, ivec3 cell, float c[8], float t) {
     vec3 p = r.origin + r.dir * t;
     if (METHOD == METHOD_NEUBAUER_SOFT) {
-        return trilinear(c, clamp(p - vec3(cell), 0.0, 1.0)) - iso_value();
+        return trilinear(c, clamp(p - vec3(cell), 0.0, 1.0));
     }
-    return sample_hw(p) - iso_value();
+    return sample_hw(p);
+}
+
+// f(t) - iso along the ray.
+float field(Ray r, ivec3 cell, float c[8], float t) {
+    return sample_value(r, cell, c, t) - iso_value();
 }
 
 // Real roots of the cubic's derivative inside (0, len), sorted: Marmitt et al. 2004.
@@ -91,12 +96,16 @@ const bool ONE_SAMPLE_TEST = METHOD == METHOD_MIDPOINT || METHOD == METHOD_NEUBA
 // Slack of Parker's tests at the pieces' ends: the iso value's own (a sample equal to it),
 // and the rounding of the cubic's f32 coefficients and evaluation, a few ulps of the
 // cell's values relative to the iso value.
-float parker_slack(float c_minus_iso[8]) {
+float parker_slack_for(float c_minus_iso[8], float slack) {
     float m = 0.0;
     for (int k = 0; k < 8; ++k) {
         m = max(m, abs(c_minus_iso[k]));
     }
-    return iso_slack() + 2.4e-7 * m;
+    return slack + 2.4e-7 * m;
+}
+
+float parker_slack(float c_minus_iso[8]) {
+    return parker_slack_for(c_minus_iso, iso_slack());
 }
 
 // The cell-local position of the ray at t_in, correctly rounded to f32: its error, times
@@ -217,29 +226,22 @@ float falsi_weight(float fa, float fb) {
 }
 
 // Neubauer et al. 2002: split [a, b] at the linearly interpolated crossing N times,
-// keeping the part where f rises to the iso value (below at a, at or above at b); stop
-// early once |f| <= tolerance.
-float refine_linear(Ray r, Bracket br, inout uint samples) {
-    float ta = br.a, tb = br.b, fa = br.fa, fb = br.fb;
-    if (ONE_SAMPLE_TEST) {
-        fa = field(r, br.cell, br.c, ta);
-        samples += 1u;
-    }
-    if (at_or_above(fa)) {
-        return ta;
-    }
+// keeping the part that holds the crossing (rising: below the iso value at a, at or
+// above at b; falling: the other way round); stop early once |f| <= tolerance. fa, fb:
+// f - iso at the ends.
+float refine_linear_crossing(Ray r, ivec3 cell, float c[8], float ta, float tb, float fa, float fb, float iso, float slack, bool rising, inout uint samples) {
     int n = P.bisections;
     for (int i = 0; i < n; ++i) {
         // An end at the iso value itself may be the rim of a plateau reaching back towards
         // a, where the secant would stay at b: bisect instead.
-        float w = abs(fb) <= iso_slack() ? 0.5 : falsi_weight(fa, fb);
+        float w = abs(fb) <= slack ? 0.5 : falsi_weight(fa, fb);
         float tm = ta + (tb - ta) * w;
-        float fm = field(r, br.cell, br.c, tm);
+        float fm = sample_value(r, cell, c, tm) - iso;
         samples += 1u;
         if (within_tolerance(fm)) {
             return tm;
         }
-        if (at_or_above(fm)) {
+        if ((fm >= -slack) == rising) {
             tb = tm;
             fb = fm;
         } else {
@@ -250,23 +252,31 @@ float refine_linear(Ray r, Bracket br, inout uint samples) {
     return ta + (tb - ta) * falsi_weight(fa, fb);
 }
 
-// Parker: N bisections of the cubic on its bracketing piece (below at a, at or above at
-// b), then the midpoint (or a secant step between the final ends). A bracket of zero
-// width is a hit at its point (the entry, or a touch).
-float refine_parker(Bracket br, inout uint samples) {
-    float a = br.a, b = br.b, ga = br.fa, gb = br.fb;
-    if (a == b) {
-        return br.t_in + a;
+float refine_linear(Ray r, Bracket br, inout uint samples) {
+    float ta = br.a, tb = br.b, fa = br.fa, fb = br.fb;
+    if (ONE_SAMPLE_TEST) {
+        fa = field(r, br.cell, br.c, ta);
+        samples += 1u;
     }
+    if (at_or_above(fa)) {
+        return ta;
+    }
+    return refine_linear_crossing(r, br.cell, br.c, ta, tb, fa, fb, iso_value(), iso_slack(), true, samples);
+}
+
+// Parker: N bisections of the cubic k on the piece [a, b] that holds one crossing (rising:
+// below at a, at or above at b; falling: the other way round), then the midpoint (or a
+// secant step between the final ends).
+float bisect_cubic(vec4 k, float a, float b, float ga, float gb, bool rising, inout uint samples) {
     int n = P.bisections;
     for (int j = 0; j < n; ++j) {
         float m = 0.5 * (a + b);
-        float gm = eval_cubic(br.k, m);
+        float gm = eval_cubic(k, m);
         samples += 1u;
         if (within_tolerance(gm)) {
-            return br.t_in + m;
+            return m;
         }
-        if (gm >= 0.0) {
+        if ((gm >= 0.0) == rising) {
             b = m;
             gb = gm;
         } else {
@@ -274,8 +284,16 @@ float refine_parker(Bracket br, inout uint samples) {
             ga = gm;
         }
     }
-    float s = SECANT_FINISH ? a + (b - a) * falsi_weight(ga, gb) : 0.5 * (a + b);
-    return br.t_in + s;
+    return SECANT_FINISH ? a + (b - a) * falsi_weight(ga, gb) : 0.5 * (a + b);
+}
+
+// The single surface's hit in its bracket. A bracket of zero width is a hit at its point
+// (the entry, or a touch).
+float refine_parker(Bracket br, inout uint samples) {
+    if (br.a == br.b) {
+        return br.t_in + br.a;
+    }
+    return br.t_in + bisect_cubic(br.k, br.a, br.b, br.fa, br.fb, true, samples);
 }
 
 float refine(Ray r, Bracket br, inout uint samples) {

@@ -48,7 +48,7 @@ vec3 entry_face_gradient(Ray r, ivec3 cell) {
 // Gradient in world units (d/dx_world = d/di / spacing) at index position p, or the entry
 // face's direction where it is below rounding (1e-6 of the iso value per voxel: a real
 // surface's gradient is orders of magnitude steeper).
-vec3 surface_gradient(Ray r, vec3 p, ivec3 cell, float c[8]) {
+vec3 surface_gradient_for(Ray r, vec3 p, ivec3 cell, float c[8], float iso) {
     vec3 g;
     float h = P.normal_step;
     if (NORMALS == NORMALS_CENTRAL4) {
@@ -58,6 +58,10 @@ vec3 surface_gradient(Ray r, vec3 p, ivec3 cell, float c[8]) {
     } else {
         g = gradient_central2(p, h);
     }
-    bool vanishes = !(length(g) > 1e-6 * abs(iso_value()) + 1e-30);
+    bool vanishes = !(length(g) > 1e-6 * abs(iso) + 1e-30);
     return vanishes ? entry_face_gradient(r, cell) : g * P.inv_spacing;
+}
+
+vec3 surface_gradient(Ray r, vec3 p, ivec3 cell, float c[8]) {
+    return surface_gradient_for(r, p, cell, c, iso_value());
 }

@@ -131,6 +131,25 @@ bool at_or_above(float f_minus_iso) {
     return f_minus_iso >= -iso_slack();
 }
 
+// Composite: surface i of the frame's list (lowest iso value first), its iso value and
+// its slack, the same definition surface by surface.
+int surface_count() {
+    return int(P.surface_count);
+}
+
+float surface_iso(int i) {
+    return P.surface_iso[i >> 2][i & 3];
+}
+
+float surface_slack(int i) {
+    return 1.5e-7 * abs(surface_iso(i));
+}
+
+// Whether value f lies in surface i's object.
+bool inside_surface(float f, int i) {
+    return f - surface_iso(i) >= -surface_slack(i);
+}
+
 // Where the ray enters the volume's box [0, dims - 1] (t >= 0), and through which face.
 struct Entry {
     float t;
@@ -171,13 +190,9 @@ float lerp_exact(float a, float b, float t) {
 // The definition's cap: a ray that enters the volume's box where f >= iso hits the box
 // there, its normal the face's (an eye inside the object: the hit is the eye, facing the
 // viewer). `g` is the normal's gradient direction (into the object), as surface_gradient.
-bool starts_inside(Ray r, out float t, out vec3 g) {
-    Entry e = volume_entry(r);
-    t = e.t;
-    g = e.face ? e.axis * sign(r.dir) : r.dir_world;
-    if (e.t > e.t_far) {
-        return false;
-    }
+// The interpolated value where the ray enters the volume's box (e from volume_entry,
+// not a miss).
+float entry_value(Ray r, Entry e) {
     // The entry point exactly on its face: rounding must not move it into the volume.
     vec3 hi = vec3(P.dims - 1);
     vec3 p = r.origin + r.dir * e.t;
@@ -191,5 +206,32 @@ bool starts_inside(Ray r, out float t, out vec3 g) {
     }
     float y0 = lerp_exact(lerp_exact(c[0], c[1], u.x), lerp_exact(c[2], c[3], u.x), u.y);
     float y1 = lerp_exact(lerp_exact(c[4], c[5], u.x), lerp_exact(c[6], c[7], u.x), u.y);
-    return at_or_above(lerp_exact(y0, y1, u.z) - iso_value());
+    return lerp_exact(y0, y1, u.z);
+}
+
+// The entry cap's gradient direction: along the ray through the entry face (into the
+// object), or the view direction for an eye inside the box.
+vec3 entry_cap_gradient(Ray r, Entry e) {
+    return e.face ? e.axis * sign(r.dir) : r.dir_world;
+}
+
+bool starts_inside(Ray r, out float t, out vec3 g) {
+    Entry e = volume_entry(r);
+    t = e.t;
+    g = entry_cap_gradient(r, e);
+    if (e.t > e.t_far) {
+        return false;
+    }
+    return at_or_above(entry_value(r, e) - iso_value());
+}
+
+// Where the ray leaves the volume's box: the one-hot axis of its exit face.
+vec3 volume_exit_axis(Ray r) {
+    vec3 hi = vec3(P.dims - 1);
+    vec3 inv = 1.0 / r.dir;
+    vec3 tmax = max(-r.origin * inv, (hi - r.origin) * inv);
+    tmax = mix(tmax, vec3(INF), equal(r.dir, vec3(0.0)));
+    bool x = tmax.x <= tmax.y && tmax.x <= tmax.z;
+    bool y = !x && tmax.y <= tmax.z;
+    return vec3(x ? 1.0 : 0.0, y ? 1.0 : 0.0, (!x && !y) ? 1.0 : 0.0);
 }

@@ -7,6 +7,7 @@
 #include "traversal.glsl"
 #include "normals.glsl"
 #include "shading.glsl"
+#include "composite.glsl"
 
 layout(local_size_x_id = SPEC_RAYCAST_WORKGROUP_X, local_size_y_id = SPEC_RAYCAST_WORKGROUP_Y, local_size_z = 1) in;
 
@@ -43,34 +44,43 @@ void main() {
         return;
     }
     Ray r = camera_ray(pixel);
-    Bracket br;
     Stats st = Stats(0u, 0u, 0u, 0u);
-    bool found = false;
-    // A ray entering the volume at or above the iso value hits its box there (ray.glsl).
-    bool cap = false;
-    float t_cap;
-    vec3 g_cap;
-    if (all(greaterThanEqual(P.dims, ivec3(2)))) {
-        cap = starts_inside(r, t_cap, g_cap);
-        vec2 span = intersect_box(r, P.box_lo, P.box_hi);
-        float t_enter = max(span.x, 0.0);
-        if (!cap && t_enter <= span.y) {
-            found = traverse(r, t_enter, span.y, br, st);
-        }
-    }
     vec4 color = P.background;
-    float depth = cap ? t_cap : INF;
-    vec3 g = cap ? g_cap : vec3(0.0);
-    // Refinement and shading after the loop: all rays of a SIMD group that found a
-    // bracket refine together instead of each at its own loop iteration.
-    if (found) {
-        float t = refine(r, br, st.samples);
-        vec3 p = r.origin + r.dir * t;
-        g = surface_gradient(r, p, br.cell, br.c);
-        depth = t;
-    }
-    if (found || cap) {
-        color = vec4(phong(g, r.dir_world), 1.0);
+    float depth = INF;
+    vec3 g = vec3(0.0);
+    bool hit = false;
+    if (COMPOSITE) {
+        composite_ray(r, pixel, color, depth, g, st);
+        hit = depth < INF;
+    } else {
+        Bracket br;
+        bool found = false;
+        // A ray entering the volume at or above the iso value hits its box there (ray.glsl).
+        bool cap = false;
+        float t_cap;
+        vec3 g_cap;
+        if (all(greaterThanEqual(P.dims, ivec3(2)))) {
+            cap = starts_inside(r, t_cap, g_cap);
+            vec2 span = intersect_box(r, P.box_lo, P.box_hi);
+            float t_enter = max(span.x, 0.0);
+            if (!cap && t_enter <= span.y) {
+                found = traverse(r, t_enter, span.y, br, st);
+            }
+        }
+        depth = cap ? t_cap : INF;
+        g = cap ? g_cap : vec3(0.0);
+        // Refinement and shading after the loop: all rays of a SIMD group that found a
+        // bracket refine together instead of each at its own loop iteration.
+        if (found) {
+            float t = refine(r, br, st.samples);
+            vec3 p = r.origin + r.dir * t;
+            g = surface_gradient(r, p, br.cell, br.c);
+            depth = t;
+        }
+        hit = found || cap;
+        if (hit) {
+            color = vec4(phong(g, r.dir_world), 1.0);
+        }
     }
     if (WRITE_NORMALS) {
         float len = length(g);
@@ -84,6 +94,6 @@ void main() {
         atomicAdd(C.cells_tested, st.cells_tested);
         atomicAdd(C.samples, st.samples);
         atomicAdd(C.leaps, st.leaps);
-        atomicAdd(C.hits, found || cap ? 1u : 0u);
+        atomicAdd(C.hits, hit ? 1u : 0u);
     }
 }

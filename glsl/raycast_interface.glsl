@@ -18,6 +18,11 @@ layout(constant_id = SPEC_RAYCAST_WRITE_NORMALS) const bool WRITE_NORMALS = fals
 layout(constant_id = SPEC_RAYCAST_DISTANCE_CELLS) const bool DISTANCE_CELLS = true;
 // One SIMD group per listed 4x2 block (blocks that see no candidate are not dispatched).
 layout(constant_id = SPEC_RAYCAST_TILED) const bool TILED = false;
+// Several surfaces (or a transparent one): every crossing composited in ray order
+// (composite.glsl). Off: the first hit on the one opaque surface of `iso`.
+layout(constant_id = SPEC_RAYCAST_COMPOSITE) const bool COMPOSITE = false;
+// Composite: also write each surface's first crossing (SD below).
+layout(constant_id = SPEC_RAYCAST_WRITE_SURFACE_DEPTHS) const bool WRITE_SURFACE_DEPTHS = false;
 
 // std140; every vec3 row is completed by a scalar of its own name.
 layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
@@ -64,6 +69,12 @@ layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
     uint pad7;
     vec3 inv_spacing_lo;
     uint pad8;
+    // Composite: the surfaces, lowest iso value first (src/render/surfaces.rs).
+    vec4 surface_rgba[MAX_SURFACES];      // diffuse colour and opacity
+    vec4 surface_iso[SURFACE_ISO_VECTORS]; // iso values in GPU units, four per vector
+    uint surface_count;
+    float alpha_stop;                     // stop once the accumulated opacity reaches it
+    uvec2 pad9;
 } P;
 
 layout(set = 0, binding = RAYCAST_BINDING_VOLUME) uniform sampler3D volume_tex;
@@ -100,6 +111,12 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_TILES) readonly buffer Tiles {
 layout(std430, set = 0, binding = RAYCAST_BINDING_MACRO_DISTANCE) readonly buffer MacroDistance {
     uint d[];
 } MD;
+
+// Composite with WRITE_SURFACE_DEPTHS: per pixel (row-major), MAX_SURFACES floats, each
+// surface's first crossing in the kernel's order (+inf, filled by the host, where none).
+layout(std430, set = 0, binding = RAYCAST_BINDING_SURFACE_DEPTHS) writeonly buffer SurfaceDepths {
+    float depth[];
+} SD;
 
 const float INF = 1.0 / 0.0;
 

@@ -42,8 +42,17 @@ vec2 corner_range(ivec3 cell) {
     return vec2(lo, hi);
 }
 
-// Whether [lo, hi] holds the iso value, ends equal to it (within the slack) included.
+// Whether [lo, hi] holds the iso value, ends equal to it (within the slack) included;
+// composite: any surface's.
 bool range_holds(vec2 range) {
+    if (COMPOSITE) {
+        bool holds = false;
+        for (int i = 0; i < MAX_SURFACES; ++i) {
+            float iso = surface_iso(i), slack = surface_slack(i);
+            holds = holds || (i < surface_count() && range.x <= iso + slack && iso - slack <= range.y);
+        }
+        return holds;
+    }
     float iso = iso_value(), slack = iso_slack();
     return range.x <= iso + slack && iso - slack <= range.y;
 }
@@ -76,81 +85,112 @@ int cell_distance(ivec3 cell, uint section) {
     return d_macro > 0 ? min(255, (d_macro - 1) * P.macro_cells + 1) : (holds ? 0 : 1);
 }
 
-// The traversal: from t_enter to t_leave, stop at each candidate cell and ask the method
-// whether the surface crosses there. Plain: every cell, each tested by `cell_holds`.
-// Skipping: from each cell, leap to where the ray leaves the cube of cells closer than the
-// cell's distance (none of them is a candidate); stop only at candidates.
-bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats st) {
-    vec3 inv_d = safe_inverse(r.dir);
+// A ray's walk over the cells from t_enter to t_leave, resumable: each next_candidate
+// stops at one candidate cell and hands it over with its segment [t_in, t_out].
+// Plain: every cell, each tested by `cell_holds`. Skipping: from each cell, leap to where
+// the ray leaves the cube of cells closer than the cell's distance (none of them is a
+// candidate); stop only at candidates.
+struct Walk {
+    vec3 inv_d;
+    vec3 stp;
+    vec3 ahead;   // a cell's exit plane is at cell + ahead
+    bvec3 still;
+    vec3 hi;
+    vec3 pos;     // the current cell, as a float vector (exact integers)
+    float t_in;   // where the ray enters it
+    float t_leave;
+    int steps;
+    uint section; // first word of the distance map section of the ray's octant
+};
+
+Walk start_walk(Ray r, float t_enter, float t_leave) {
+    Walk w;
+    w.inv_d = safe_inverse(r.dir);
     // Cells as float vectors (exact integers): the loop is mostly float arithmetic.
-    vec3 stp = sign(r.dir);
-    vec3 ahead = max(stp, vec3(0.0));  // a cell's exit plane is at cell + ahead
-    bvec3 still = equal(stp, vec3(0.0));
-    vec3 hi = vec3(P.dims - 2);
-    vec3 pos = clamp(floor(r.origin + r.dir * t_enter), vec3(0.0), hi);
-    float t_in = t_enter;
-    float t_out = t_enter;
-    int steps = 2 * (P.dims.x + P.dims.y + P.dims.z) + 2;
+    w.stp = sign(r.dir);
+    w.ahead = max(w.stp, vec3(0.0));
+    w.still = equal(w.stp, vec3(0.0));
+    w.hi = vec3(P.dims - 2);
+    w.pos = clamp(floor(r.origin + r.dir * t_enter), vec3(0.0), w.hi);
+    w.t_in = t_enter;
+    w.t_leave = t_leave;
+    w.steps = 2 * (P.dims.x + P.dims.y + P.dims.z) + 2;
     // The octant's section of the distance map (all rays read section 0 of a one-section
     // map): bit a of the octant is set when the ray moves backwards along axis a.
     uint octant = (r.dir.x < 0.0 ? 1u : 0u) | (r.dir.y < 0.0 ? 2u : 0u) | (r.dir.z < 0.0 ? 4u : 0u);
-    uint section = uint(P.distance_section_words) * octant;
+    w.section = uint(P.distance_section_words) * octant;
+    return w;
+}
+
+// Steps to the next candidate cell: true with the cell and its segment; false when the
+// ray leaves the box first. `done`: no cell follows the one handed over. Each call steps
+// past its cell even when it is a candidate, so a failed bracket resumes at once.
+bool next_candidate(Ray r, inout Walk w, out ivec3 found_cell, out float found_in, out float found_out, out bool done, inout Stats st) {
+    bool candidate = false;
+    done = false;
+    found_cell = ivec3(0);
+    found_in = w.t_in;
+    found_out = w.t_in;
+    for (int i = 0; i < w.steps; ++i) {
+        ivec3 cell = ivec3(w.pos);
+        int d = SKIPPING ? cell_distance(cell, w.section) : 0;
+        float rad = float(max(d - 1, 0));
+        // Where the ray leaves the cube of cells within rad of pos (the cell when 0).
+        vec3 t_next = (w.pos + w.ahead + w.stp * rad - r.origin) * w.inv_d;
+        t_next = mix(t_next, vec3(INF), w.still);
+        float t_out = min(min(t_next.x, t_next.y), min(t_next.z, w.t_leave));
+        st.cells_visited += rad == 0.0 ? 1u : 0u;
+        st.leaps += rad == 0.0 ? 0u : 1u;
+        bool test = SKIPPING && RANGE_TEST != RANGE_ENTRY_EXIT;
+        candidate = d == 0 && t_out >= w.t_in && (test || cell_holds(r, cell, w.t_in, t_out));
+        found_cell = cell;
+        found_in = w.t_in;
+        found_out = t_out;
+        bvec3 exit_axis = bvec3(argmin_mask(t_next));
+        vec3 next = mix(w.pos, w.pos + w.stp, exit_axis);
+        if (SKIPPING) {
+            // The cell the plain traversal is in at t_out, just after crossing the exit
+            // axis's plane there: along every other axis it has crossed the planes it
+            // meets before t_out, and those met exactly at t_out only when their axis is
+            // lower (ties step the lowest axis first). The position at t_out is within
+            // rounding of the truth, so only the plane nearest it needs deciding. (For
+            // rad 0 this is the plain step.)
+            bvec3 lower = lessThan(vec3(0.0, 1.0, 2.0), vec3(dot(vec3(exit_axis), vec3(0.0, 1.0, 2.0))));
+            vec3 q = floor(r.origin + r.dir * t_out + 0.5);
+            vec3 t_q = (q - r.origin) * w.inv_d;
+            bvec3 crossed = bvec3(uvec3(lessThan(t_q, vec3(t_out))) | (uvec3(equal(t_q, vec3(t_out))) & uvec3(lower)));
+            // Moving up, plane q leads from cell q - 1 into q; moving down, from q into q - 1.
+            next = mix(q - w.ahead, q - w.ahead + w.stp, crossed);
+            next = mix(next, w.pos, w.still);
+            next = mix(next, w.pos + w.stp * (rad + 1.0), exit_axis);
+        }
+        w.pos = next;
+        w.t_in = t_out;
+        done = any(lessThan(w.pos, vec3(0.0))) || any(greaterThan(w.pos, w.hi)) || t_out >= w.t_leave;
+        if (candidate || done) {
+            break;
+        }
+    }
+    return candidate;
+}
+
+// The single surface's first hit: stop at each candidate cell and ask the method
+// whether the surface crosses there.
+bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats st) {
+    Walk w = start_walk(r, t_enter, t_leave);
     // f - iso at the last sample so far, for the one-sample cell test (intersect.glsl):
     // below the iso value, since a ray that enters the volume at or above it is a cap
     // (raycast.comp) and the cells before the clip box hold no candidate.
     float side = -1.0;
-    for (int round = 0; round < steps; ++round) {
-        // The candidate cell this round stops at, and its segment. Each iteration steps
-        // past its cell even when it is a candidate, so a failed bracket resumes at once.
-        bool candidate = false;
-        bool done = false;
-        ivec3 found_cell = ivec3(0);
-        float found_in = t_in, found_out = t_in;
-        for (int i = 0; i < steps; ++i) {
-            ivec3 cell = ivec3(pos);
-            int d = SKIPPING ? cell_distance(cell, section) : 0;
-            float rad = float(max(d - 1, 0));
-            // Where the ray leaves the cube of cells within rad of pos (the cell when 0).
-            vec3 t_next = (pos + ahead + stp * rad - r.origin) * inv_d;
-            t_next = mix(t_next, vec3(INF), still);
-            t_out = min(min(t_next.x, t_next.y), min(t_next.z, t_leave));
-            st.cells_visited += rad == 0.0 ? 1u : 0u;
-            st.leaps += rad == 0.0 ? 0u : 1u;
-            bool test = SKIPPING && RANGE_TEST != RANGE_ENTRY_EXIT;
-            candidate = d == 0 && t_out >= t_in && (test || cell_holds(r, cell, t_in, t_out));
-            found_cell = cell;
-            found_in = t_in;
-            found_out = t_out;
-            bvec3 exit_axis = bvec3(argmin_mask(t_next));
-            vec3 next = mix(pos, pos + stp, exit_axis);
-            if (SKIPPING) {
-                // The cell the plain traversal is in at t_out, just after crossing the
-                // exit axis's plane there: along every other axis it has crossed the
-                // planes it meets before t_out, and those met exactly at t_out only when
-                // their axis is lower (ties step the lowest axis first). The position
-                // at t_out is within rounding of the truth, so only the plane nearest it
-                // needs deciding. (For rad 0 this is the plain step.)
-                bvec3 lower = lessThan(vec3(0.0, 1.0, 2.0), vec3(dot(vec3(exit_axis), vec3(0.0, 1.0, 2.0))));
-                vec3 q = floor(r.origin + r.dir * t_out + 0.5);
-                vec3 t_q = (q - r.origin) * inv_d;
-                bvec3 crossed = bvec3(uvec3(lessThan(t_q, vec3(t_out))) | (uvec3(equal(t_q, vec3(t_out))) & uvec3(lower)));
-                // Moving up, plane q leads from cell q - 1 into q; moving down, from q into q - 1.
-                next = mix(q - ahead, q - ahead + stp, crossed);
-                next = mix(next, pos, still);
-                next = mix(next, pos + stp * (rad + 1.0), exit_axis);
-            }
-            pos = next;
-            t_in = t_out;
-            done = any(lessThan(pos, vec3(0.0))) || any(greaterThan(pos, hi)) || t_out >= t_leave;
-            if (candidate || done) {
-                break;
-            }
-        }
-        if (!candidate) {
+    for (int round = 0; round < w.steps; ++round) {
+        ivec3 cell;
+        float c_in, c_out;
+        bool done;
+        if (!next_candidate(r, w, cell, c_in, c_out, done, st)) {
             return false;
         }
         st.cells_tested += 1u;
-        if (bracket_cell(r, found_cell, found_in, found_out, br, st.samples, side)) {
+        if (bracket_cell(r, cell, c_in, c_out, br, st.samples, side)) {
             return true;
         }
         if (done) {

@@ -41,7 +41,8 @@ pub mod volume;
 
 pub use error::{Error, Result};
 pub use render::{
-    Camera, Frame, Light, Method, Normals, RangeTest, RenderSettings, Renderer, VolumeOptions,
+    Camera, Frame, Light, Method, Normals, RangeTest, RenderSettings, Renderer, Surface, Surfaces,
+    VolumeOptions,
 };
 pub use vk::{Context, ContextOptions};
 pub use volume::builtin::Builtin;

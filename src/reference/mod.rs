@@ -10,6 +10,7 @@
 //! it is a truth to compare against.
 
 pub mod accuracy;
+pub mod composite;
 pub mod cubic;
 pub mod field;
 pub mod rays;
@@ -18,9 +19,10 @@ pub mod trace;
 use glam::DVec3;
 
 use crate::error::Result;
-use crate::render::Camera;
+use crate::render::{Camera, RenderSettings};
 use crate::volume::Volume;
 
+pub use composite::{CompositePixel, Crossing};
 pub use field::Trilinear;
 pub use rays::CameraRays;
 pub use trace::{trace, HitKind, RayHit};
@@ -58,26 +60,12 @@ impl ReferenceFrame {
 /// One pixel's ray direction and hit.
 type Pixel = (DVec3, Option<RayHit>);
 
-/// Renders the exact first hits for `width`×`height` pixels, rows spread over the
-/// machine's threads.
-pub fn render(
-    volume: &Volume,
-    camera: &Camera,
-    width: u32,
-    height: u32,
-    iso: f64,
-) -> Result<ReferenceFrame> {
-    let rays = CameraRays::new(camera, width, height)?;
-    let field = Trilinear::new(volume);
-    let spacing = DVec3::from(volume.spacing.map(f64::from));
-    let pixel = |x: u32, y: u32| {
-        let dir = rays.direction(x, y);
-        (dir, trace(&field, spacing, rays.eye, dir, iso))
-    };
-    // Rows are handed out one at a time: their cost varies a lot across the image.
+/// `pixel(x, y)` for every pixel, row-major, rows spread over the machine's threads (one
+/// row at a time: their cost varies a lot across the image).
+fn per_pixel<T: Send>(width: u32, height: u32, pixel: impl Fn(u32, u32) -> T + Sync) -> Vec<T> {
     let next_row = std::sync::atomic::AtomicU32::new(0);
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut rows: Vec<(u32, Vec<Pixel>)> = std::thread::scope(|scope| {
+    let mut rows: Vec<(u32, Vec<T>)> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
             .map(|_| {
                 scope.spawn(|| {
@@ -98,6 +86,24 @@ pub fn render(
             .collect()
     });
     rows.sort_by_key(|(y, _)| *y);
+    rows.into_iter().flat_map(|(_, row)| row).collect()
+}
+
+/// Renders the exact first hits for `width`×`height` pixels.
+pub fn render(
+    volume: &Volume,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    iso: f64,
+) -> Result<ReferenceFrame> {
+    let rays = CameraRays::new(camera, width, height)?;
+    let field = Trilinear::new(volume);
+    let spacing = DVec3::from(volume.spacing.map(f64::from));
+    let pixels = per_pixel(width, height, |x, y| -> Pixel {
+        let dir = rays.direction(x, y);
+        (dir, trace(&field, spacing, rays.eye, dir, iso))
+    });
     let n = width as usize * height as usize;
     let mut frame = ReferenceFrame {
         width,
@@ -107,7 +113,7 @@ pub fn render(
         direction: Vec::with_capacity(n),
         kind: Vec::with_capacity(n),
     };
-    for (dir, hit) in rows.into_iter().flat_map(|(_, row)| row) {
+    for (dir, hit) in pixels {
         frame.direction.push(dir);
         match hit {
             Some(h) => {
@@ -123,4 +129,25 @@ pub fn render(
         }
     }
     Ok(frame)
+}
+
+/// The exact composite of the settings' surfaces (`RenderSettings::surface_list`) for
+/// every pixel of `settings.width`×`settings.height`, shaded as the kernel shades with
+/// the interpolant's exact gradient (compare with GPU frames rendered with
+/// `Normals::Gradient`).
+pub fn render_composite(
+    volume: &Volume,
+    camera: &Camera,
+    settings: &RenderSettings,
+) -> Result<Vec<CompositePixel>> {
+    settings.validate()?;
+    let rays = CameraRays::new(camera, settings.width, settings.height)?;
+    let field = Trilinear::new(volume);
+    let spacing = DVec3::from(volume.spacing.map(f64::from));
+    let surfaces = settings.surface_list();
+    Ok(per_pixel(settings.width, settings.height, |x, y| {
+        let dir = rays.direction(x, y);
+        let all = composite::crossings(&field, spacing, rays.eye, dir, &surfaces);
+        composite::composite(settings, &surfaces, dir, all)
+    }))
 }

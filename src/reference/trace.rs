@@ -42,7 +42,7 @@ pub struct RayHit {
 
 /// Slack for rounding when comparing with the iso value: far below any value difference
 /// that data can hold, far above f64 rounding of a trilinear evaluation.
-fn tolerance(c: &Corners, iso: f64) -> f64 {
+pub(crate) fn tolerance(c: &Corners, iso: f64) -> f64 {
     1e-12 * magnitude(c, iso)
 }
 
@@ -53,12 +53,182 @@ fn magnitude(c: &Corners, iso: f64) -> f64 {
 /// A gradient below this (per voxel) vanishes: a real surface's is orders of magnitude
 /// steeper, and at a touch found within 1e-8 of a critical point the gradient is only
 /// rounding, its direction meaningless (the kernel uses 1e-6 of the iso value).
-fn vanishing(c: &Corners, iso: f64) -> f64 {
+pub(crate) fn vanishing(c: &Corners, iso: f64) -> f64 {
     1e-6 * magnitude(c, iso)
 }
 
-fn cell_base(cell: [u32; 3]) -> DVec3 {
+pub(crate) fn cell_base(cell: [u32; 3]) -> DVec3 {
     DVec3::new(f64::from(cell[0]), f64::from(cell[1]), f64::from(cell[2]))
+}
+
+/// A ray clipped to the volume's box [0, dims − 1], in index space: o + d·t is the index
+/// position at world distance t.
+pub(crate) struct BoxRay {
+    pub o: DVec3,
+    pub d: DVec3,
+    /// Where the ray enters the box (0 for an eye inside it) and leaves it.
+    pub t0: f64,
+    pub t_far: f64,
+    /// The axis of the entry face (`None`: the eye is inside the box).
+    pub entry_axis: Option<usize>,
+    /// The axis of the exit face.
+    pub exit_axis: usize,
+    /// The entry point, exactly on its face.
+    pub p0: DVec3,
+}
+
+impl BoxRay {
+    /// The ray from `eye` along unit `dir_world` (world units) clipped to the box; `None`
+    /// when it misses it (or the volume has no cell).
+    pub fn new(dims: [u32; 3], spacing: DVec3, eye: DVec3, dir_world: DVec3) -> Option<Self> {
+        if dims.iter().any(|&n| n < 2) {
+            return None;
+        }
+        let (o, d) = (eye / spacing, dir_world / spacing);
+        let hi = DVec3::from(dims.map(|n| f64::from(n - 1)));
+        let (mut t_near, mut t_far, mut entry_axis) = (f64::NEG_INFINITY, f64::INFINITY, None);
+        let mut exit_axis = 0;
+        for a in 0..3 {
+            if d[a] == 0.0 {
+                if o[a] < 0.0 || o[a] > hi[a] {
+                    return None;
+                }
+                continue;
+            }
+            let (ta, tb) = (-o[a] / d[a], (hi[a] - o[a]) / d[a]);
+            if ta.min(tb) > t_near {
+                t_near = ta.min(tb);
+                entry_axis = Some(a);
+            }
+            if ta.max(tb) < t_far {
+                t_far = ta.max(tb);
+                exit_axis = a;
+            }
+        }
+        // An eye inside the box starts the ray there, with no entry face.
+        let (t0, entry_axis) = if t_near > 0.0 {
+            (t_near, entry_axis)
+        } else {
+            (0.0, None)
+        };
+        if t0 > t_far {
+            return None;
+        }
+        let mut p0 = o + d * t0;
+        if let Some(a) = entry_axis {
+            p0[a] = if d[a] > 0.0 { 0.0 } else { hi[a] };
+        }
+        Some(Self {
+            o,
+            d,
+            t0,
+            t_far,
+            entry_axis,
+            exit_axis,
+            p0: p0.clamp(DVec3::ZERO, hi),
+        })
+    }
+
+    /// The pieces of the ray between its crossings of integer planes, in order.
+    pub fn pieces<'f>(&self, field: &'f Trilinear<'f>) -> Pieces<'f> {
+        let (o, d, t0) = (self.o, self.d, self.t0);
+        // The next integer plane ahead along each axis, and where the ray meets it.
+        let step = d.signum();
+        let mut plane = DVec3::ZERO;
+        let mut t_plane = DVec3::splat(f64::INFINITY);
+        for a in 0..3 {
+            if d[a] == 0.0 {
+                continue;
+            }
+            plane[a] = if d[a] > 0.0 {
+                self.p0[a].floor() + 1.0
+            } else {
+                self.p0[a].ceil() - 1.0
+            };
+            t_plane[a] = (plane[a] - o[a]) / d[a];
+            while t_plane[a] <= t0 {
+                plane[a] += step[a];
+                t_plane[a] = (plane[a] - o[a]) / d[a];
+            }
+        }
+        Pieces {
+            field,
+            o,
+            d,
+            step,
+            plane,
+            t_plane,
+            t: t0,
+            t_far: self.t_far,
+            entered_by: self.entry_axis,
+            finished: false,
+        }
+    }
+}
+
+/// One piece of a ray inside one cell.
+pub(crate) struct Piece {
+    pub cell: [u32; 3],
+    pub corners: Corners,
+    pub t_in: f64,
+    pub t_out: f64,
+    /// The axis of the plane the ray entered the cell through (`None`: it started here).
+    pub entered_by: Option<usize>,
+}
+
+/// The walk: it does not step cells as Amanatides & Woo do (as the kernel does) but
+/// merges the ray's crossings of the integer planes, each computed afresh from its plane
+/// index, and takes the cell of each piece between two crossings from the piece's
+/// midpoint, so a crossing through an edge or a corner needs no tie rule.
+pub(crate) struct Pieces<'f> {
+    field: &'f Trilinear<'f>,
+    o: DVec3,
+    d: DVec3,
+    step: DVec3,
+    plane: DVec3,
+    t_plane: DVec3,
+    t: f64,
+    t_far: f64,
+    entered_by: Option<usize>,
+    finished: bool,
+}
+
+impl Iterator for Pieces<'_> {
+    type Item = Piece;
+
+    fn next(&mut self) -> Option<Piece> {
+        while !self.finished {
+            let t_next = self.t_plane.min_element().min(self.t_far);
+            let piece = (t_next > self.t).then(|| {
+                let cell = self
+                    .field
+                    .cell_of(self.o + self.d * (0.5 * (self.t + t_next)));
+                Piece {
+                    cell,
+                    corners: self.field.corners(cell),
+                    t_in: self.t,
+                    t_out: t_next,
+                    entered_by: self.entered_by,
+                }
+            });
+            if t_next >= self.t_far {
+                self.finished = true;
+            } else {
+                for a in 0..3 {
+                    if self.t_plane[a] <= t_next {
+                        self.entered_by = Some(a);
+                        self.plane[a] += self.step[a];
+                        self.t_plane[a] = (self.plane[a] - self.o[a]) / self.d[a];
+                    }
+                }
+                self.t = t_next;
+            }
+            if piece.is_some() {
+                return piece;
+            }
+        }
+        None
+    }
 }
 
 /// The first hit of the ray from `eye` along unit `dir_world` (world units, t ≥ 0).
@@ -69,128 +239,64 @@ pub fn trace(
     dir_world: DVec3,
     iso: f64,
 ) -> Option<RayHit> {
-    let dims = field.dims();
-    if dims.iter().any(|&n| n < 2) {
-        return None;
-    }
-    // Index space: o + d·t is the index position at world distance t.
-    let (o, d) = (eye / spacing, dir_world / spacing);
-    let hi = DVec3::from(dims.map(|n| f64::from(n - 1)));
-    let (mut t_near, mut t_far, mut entry_axis) = (f64::NEG_INFINITY, f64::INFINITY, None);
-    for a in 0..3 {
-        if d[a] == 0.0 {
-            if o[a] < 0.0 || o[a] > hi[a] {
-                return None;
-            }
-            continue;
-        }
-        let (ta, tb) = (-o[a] / d[a], (hi[a] - o[a]) / d[a]);
-        if ta.min(tb) > t_near {
-            t_near = ta.min(tb);
-            entry_axis = Some(a);
-        }
-        t_far = t_far.min(ta.max(tb));
-    }
-    // An eye inside the box starts the ray there, with no entry face.
-    let (t0, entry_axis) = if t_near > 0.0 {
-        (t_near, entry_axis)
-    } else {
-        (0.0, None)
-    };
-    if t0 > t_far {
-        return None;
-    }
-    // The entry point, exactly on its face.
-    let mut p0 = o + d * t0;
-    if let Some(a) = entry_axis {
-        p0[a] = if d[a] > 0.0 { 0.0 } else { hi[a] };
-    }
-    let p0 = p0.clamp(DVec3::ZERO, hi);
-    let cell0 = field.cell_of(p0);
+    let ray = BoxRay::new(field.dims(), spacing, eye, dir_world)?;
+    let (o, d) = (ray.o, ray.d);
+    let cell0 = field.cell_of(ray.p0);
     let c0 = field.corners(cell0);
-    if value_in(&c0, local(cell0, p0)) - iso >= -tolerance(&c0, iso) {
-        let gradient = match entry_axis {
+    if value_in(&c0, local(cell0, ray.p0)) - iso >= -tolerance(&c0, iso) {
+        let gradient = match ray.entry_axis {
             Some(a) => axis(a) * d[a].signum(),
             None => dir_world,
         };
         return Some(RayHit {
-            t: t0,
+            t: ray.t0,
             kind: HitKind::Cap,
             gradient,
         });
     }
-    // The next integer plane ahead along each axis, and where the ray meets it.
-    let step = d.signum();
-    let mut plane = DVec3::ZERO;
-    let mut t_plane = DVec3::splat(f64::INFINITY);
-    for a in 0..3 {
-        if d[a] == 0.0 {
-            continue;
-        }
-        plane[a] = if d[a] > 0.0 {
-            p0[a].floor() + 1.0
-        } else {
-            p0[a].ceil() - 1.0
-        };
-        t_plane[a] = (plane[a] - o[a]) / d[a];
-        while t_plane[a] <= t0 {
-            plane[a] += step[a];
-            t_plane[a] = (plane[a] - o[a]) / d[a];
-        }
-    }
-    let mut t = t0;
-    let mut entered_by = entry_axis;
     let mut previous: Option<([u32; 3], Corners)> = None;
-    loop {
-        let t_next = t_plane.min_element().min(t_far);
-        if t_next > t {
-            let cell = field.cell_of(o + d * (0.5 * (t + t_next)));
-            let c = field.corners(cell);
-            let tol = tolerance(&c, iso);
-            let (c_lo, c_hi) = c
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
-                    (l.min(v), h.max(v))
-                });
-            if c_lo <= iso + tol && iso - tol <= c_hi {
-                if let Some(th) = first_root(&c, cell, o, d, t, t_next, iso) {
-                    let p = o + d * th;
-                    let g = gradient_in(&c, local(cell, p));
-                    if g.length() > vanishing(&c, iso) {
-                        return Some(RayHit {
-                            t: th,
-                            kind: HitKind::Surface,
-                            gradient: g / spacing,
-                        });
-                    }
-                    let floor = vanishing(&c, iso);
-                    let gradient = fallback_gradient(
-                        field, previous, p, spacing, floor, entered_by, dir_world,
-                    );
+    for piece in ray.pieces(field) {
+        let (cell, c) = (piece.cell, piece.corners);
+        let tol = tolerance(&c, iso);
+        let (c_lo, c_hi) = c
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        if c_lo <= iso + tol && iso - tol <= c_hi {
+            if let Some(th) = first_root(&c, cell, o, d, piece.t_in, piece.t_out, iso) {
+                let p = o + d * th;
+                let g = gradient_in(&c, local(cell, p));
+                if g.length() > vanishing(&c, iso) {
                     return Some(RayHit {
                         t: th,
-                        kind: HitKind::Flat,
-                        gradient,
+                        kind: HitKind::Surface,
+                        gradient: g / spacing,
                     });
                 }
+                let floor = vanishing(&c, iso);
+                let gradient = fallback_gradient(
+                    field,
+                    previous,
+                    p,
+                    spacing,
+                    floor,
+                    piece.entered_by,
+                    dir_world,
+                );
+                return Some(RayHit {
+                    t: th,
+                    kind: HitKind::Flat,
+                    gradient,
+                });
             }
-            previous = Some((cell, c));
         }
-        if t_next >= t_far {
-            return None;
-        }
-        for a in 0..3 {
-            if t_plane[a] <= t_next {
-                entered_by = Some(a);
-                plane[a] += step[a];
-                t_plane[a] = (plane[a] - o[a]) / d[a];
-            }
-        }
-        t = t_next;
+        previous = Some((cell, c));
     }
+    None
 }
 
-fn axis(a: usize) -> DVec3 {
+pub(crate) fn axis(a: usize) -> DVec3 {
     let mut v = DVec3::ZERO;
     v[a] = 1.0;
     v

@@ -44,6 +44,9 @@ pub struct Frame {
     pub counters: Option<FrameCounters>,
     /// Unit gradient direction (world) per pixel, zero for a miss, when asked for.
     pub normals: Option<Vec<[f32; 3]>>,
+    /// When asked for: per pixel, each surface's first crossing (world distance, `+inf`
+    /// where the ray ends first), surfaces in the settings' list order, pixel-major.
+    pub surface_depths: Option<Vec<f32>>,
 }
 
 impl Frame {

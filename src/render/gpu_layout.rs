@@ -6,6 +6,8 @@
 
 use bytemuck::{Pod, Zeroable};
 
+use super::kernel_ids::MAX_SURFACES;
+
 /// glsl/raycast_interface.glsl `Params` (std140).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -51,6 +53,11 @@ pub(crate) struct RaycastParams {
     pub pad7: u32,
     pub inv_spacing_lo: [f32; 3],
     pub pad8: u32,
+    pub surface_rgba: [[f32; 4]; MAX_SURFACES],
+    pub surface_iso: [[f32; 4]; MAX_SURFACES / 4],
+    pub surface_count: u32,
+    pub alpha_stop: f32,
+    pub pad9: [u32; 2],
 }
 
 /// glsl/ranges.comp `Push` (std430).
@@ -71,13 +78,12 @@ pub(crate) struct DistancePush {
     pub words_per_row: i32,
     pub macro_dims: [i32; 3],
     pub macro_cells: i32,
-    pub iso: f32,
-    pub iso16_below: f32,
-    pub iso16_above: f32,
-    pub cap: i32,
     pub side: [i32; 3],
     pub source_base: i32,
+    pub cap: i32,
     pub destination_base: i32,
+    pub iso_count: i32,
+    pub iso_words: [f32; 2 * MAX_SURFACES],
 }
 
 #[cfg(test)]
@@ -89,6 +95,7 @@ mod tests {
     /// laid out by the std140/std430 rules for scalars and vectors (the two agree there),
     /// and the block's size.
     fn glsl_layout(source: &str, opening: &str) -> (Vec<(String, usize)>, usize) {
+        let std140 = !opening.contains("Push");
         let start = source.find(opening).expect("block opening") + opening.len();
         let body = &source[start..start + source[start..].find('}').expect("block end")];
         let mut members = Vec::new();
@@ -101,7 +108,17 @@ mod tests {
             .filter(|d| !d.is_empty())
         {
             let mut words = declaration.split_whitespace();
-            let (ty, name) = (words.next().unwrap(), words.next().unwrap());
+            let (ty, declared) = (words.next().unwrap(), words.next().unwrap());
+            // `name[N]`, N a literal or a generated constant: std140 strides every element
+            // to 16 bytes, std430 packs scalars.
+            let (name, count) = match declared.split_once('[') {
+                Some((name, len)) => {
+                    let len = len.trim_end_matches(']');
+                    let len = len.parse().unwrap_or_else(|_| constant(len));
+                    (name, Some(len))
+                }
+                None => (declared, None),
+            };
             let components = match ty.chars().last().unwrap() {
                 c @ '2'..='4' if ty.contains("vec") => c.to_digit(10).unwrap() as usize,
                 _ => 1,
@@ -115,11 +132,24 @@ mod tests {
                 2 => 8,
                 _ => 16,
             };
+            let align = if count.is_some() && std140 { 16 } else { align };
             offset = offset.div_ceil(align) * align;
             members.push((name.to_string(), offset));
-            offset += 4 * components;
+            offset += match count {
+                Some(n) => n * (4 * components).div_ceil(align) * align,
+                None => 4 * components,
+            };
         }
         (members, offset)
+    }
+
+    /// A constant of the generated header (kernel_ids.rs), by name.
+    fn constant(name: &str) -> usize {
+        super::super::kernel_ids::VALUES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .unwrap_or_else(|| panic!("unknown array length {name}"))
+            .1 as usize
     }
 
     macro_rules! rust_layout {
@@ -143,7 +173,8 @@ mod tests {
             diffuse, shininess, specular, macro_cells, background, dims, tile_count, macro_dims,
             distance_section_words, box_lo, pad0, box_hi, pad1, inv_dims, pad2, image_size,
             rect_lo, rect_hi, pad3, origin_lo, pad4, cam_corner_lo, pad5, cam_step_x_lo, pad6,
-            cam_step_y_lo, pad7, inv_spacing_lo, pad8);
+            cam_step_y_lo, pad7, inv_spacing_lo, pad8, surface_rgba, surface_iso, surface_count,
+            alpha_stop, pad9);
         check(glsl, "uniform Params {", rust, size_of::<RaycastParams>());
         assert_eq!(size_of::<RaycastParams>() % 16, 0);
     }
@@ -159,8 +190,10 @@ mod tests {
     fn distance_push_matches_the_glsl_block() {
         let glsl = include_str!("../../glsl/distance.comp");
         let rust = rust_layout!(DistancePush: cells, words_per_row, macro_dims, macro_cells,
-            iso, iso16_below, iso16_above, cap, side, source_base, destination_base);
+            side, source_base, cap, destination_base, iso_count, iso_words);
         check(glsl, "uniform Push {", rust, size_of::<DistancePush>());
+        // Vulkan guarantees 128 bytes of push constants.
+        assert!(size_of::<DistancePush>() <= 128);
     }
 
     /// The parser itself: a vec3 after a float moves to the next 16 bytes.

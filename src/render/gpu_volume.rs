@@ -9,7 +9,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::gpu_layout::RangesPush;
 use super::kernels::Kernels;
-use super::skip::{DistanceMap, GpuIso, OCTANTS};
+use super::skip::{DistanceMap, GpuIsos, OCTANTS};
 use super::submit::Submitter;
 use crate::error::{invalid, Error, Result};
 use crate::vk::barrier::{
@@ -363,7 +363,7 @@ impl GpuVolume {
         ctx: &Context,
         submitter: &mut Submitter,
         kernels: &mut Kernels,
-        iso: GpuIso,
+        iso: &GpuIsos,
         octants: u8,
     ) -> Result<()> {
         let same_iso = self.distance.holds_iso(iso);
@@ -393,7 +393,7 @@ impl GpuVolume {
 
     /// Whether each macrocell's range holds `iso` (x fastest), tested as the GPU tests
     /// ranges.
-    pub fn macrocells_holding(&self, iso: GpuIso) -> Vec<bool> {
+    pub fn macrocells_holding(&self, iso: &GpuIsos) -> Vec<bool> {
         let count = self.layout.macro_dims.iter().product::<u32>() as usize;
         (0..count)
             .map(|i| {
@@ -414,7 +414,7 @@ impl GpuVolume {
     /// range holds the iso value or it is a boundary macrocell that can show a cap (a ray
     /// entering the volume at or above the iso value hits its box face there,
     /// glsl/ray.glsl), so that the clip box and the culling keep caps.
-    pub fn active_macrocells(&self, iso: GpuIso) -> ActiveMacrocells {
+    pub fn active_macrocells(&self, iso: &GpuIsos) -> ActiveMacrocells {
         let holding = self.macrocells_holding(iso);
         let caps = self.cap_macrocells(iso);
         let boxes = |keep: &dyn Fn(usize) -> bool| -> Vec<[[u32; 3]; 2]> {
@@ -441,7 +441,7 @@ impl GpuVolume {
 
     /// Whether each macrocell is on the volume's boundary with a sample at or above `iso`
     /// (within the kernel's slack): where a ray may enter the object through the box.
-    fn cap_macrocells(&self, iso: GpuIso) -> Vec<bool> {
+    fn cap_macrocells(&self, iso: &GpuIsos) -> Vec<bool> {
         let m = self.layout.macro_dims;
         let count = m.iter().product::<u32>() as usize;
         (0..count)
@@ -452,6 +452,7 @@ impl GpuVolume {
                     i as u32 / (m[0] * m[1]),
                 ];
                 let boundary = (0..3).any(|a| c[a] == 0 || c[a] + 1 == m[a]);
+                let iso = iso.lowest();
                 let max_reaches = if self.packed16 {
                     (self.macro_words[i] >> 16) as f32 >= iso.bounds16[1]
                 } else {

@@ -89,8 +89,8 @@ impl HostRecording {
 
     /// Checks what only the host path requires of the settings and target.
     pub fn check(target: &HostTarget, settings: &RenderSettings) -> Result<()> {
-        if settings.counters || settings.output_normals {
-            return Err(invalid("settings", "counters and output_normals are not available when recording into a host command buffer"));
+        if settings.counters || settings.output_normals || settings.output_surface_depths {
+            return Err(invalid("settings", "counters, output_normals and output_surface_depths are not available when recording into a host command buffer"));
         }
         if (target.width, target.height) != (settings.width, settings.height) {
             return Err(invalid(
@@ -125,6 +125,7 @@ impl HostRecording {
             normal: self.placeholder_image.view(),
             tiles: &self.placeholder_buffer,
             macro_distance: &volume.distance.macro_distance,
+            surface_depths: &self.placeholder_buffer,
         }
         .write(&self.set);
         self.timed = timed && self.timer.is_some();

@@ -28,6 +28,8 @@ pub(crate) mod raycast {
     pub const TILED: u32 = 8;
     pub const WORKGROUP_X: u32 = 9;
     pub const WORKGROUP_Y: u32 = 10;
+    pub const COMPOSITE: u32 = 11;
+    pub const WRITE_SURFACE_DEPTHS: u32 = 12;
 }
 
 /// Ids of glsl/ranges.comp's constants.
@@ -59,6 +61,8 @@ pub(crate) const TABLES: &[SpecTable] = &[
             ("TILED", raycast::TILED),
             ("WORKGROUP_X", raycast::WORKGROUP_X),
             ("WORKGROUP_Y", raycast::WORKGROUP_Y),
+            ("COMPOSITE", raycast::COMPOSITE),
+            ("WRITE_SURFACE_DEPTHS", raycast::WRITE_SURFACE_DEPTHS),
         ],
     },
     SpecTable {
@@ -77,6 +81,9 @@ pub(crate) const TABLES: &[SpecTable] = &[
         ],
     },
 ];
+
+/// The most surfaces one frame composites (the uniform block's arrays are this long).
+pub const MAX_SURFACES: usize = 8;
 
 /// Values of the enumerated constants: `(GLSL name, value)`. `Method::constant` and the
 /// other settings' conversions return these.
@@ -103,6 +110,9 @@ pub(crate) const VALUES: &[(&str, u32)] = &[
     ("NORMALS_GRADIENT", values::NORMALS_GRADIENT),
     ("RANGE_CORNERS", values::RANGE_CORNERS),
     ("RANGE_ENTRY_EXIT", values::RANGE_ENTRY_EXIT),
+    ("MAX_SURFACES", MAX_SURFACES as u32),
+    ("DISTANCE_ISO_WORDS", 2 * MAX_SURFACES as u32),
+    ("SURFACE_ISO_VECTORS", MAX_SURFACES as u32 / 4),
 ];
 
 /// The ray-cast kernel's descriptor set (set 0), by binding number.
@@ -116,6 +126,7 @@ pub(crate) mod raycast_binding {
     pub const NORMAL: u32 = 6;
     pub const TILES: u32 = 7;
     pub const MACRO_DISTANCE: u32 = 8;
+    pub const SURFACE_DEPTHS: u32 = 9;
 }
 
 /// The ray-cast bindings by GLSL name.
@@ -129,6 +140,7 @@ pub(crate) const RAYCAST_BINDINGS: &[(&str, u32)] = &[
     ("NORMAL", raycast_binding::NORMAL),
     ("TILES", raycast_binding::TILES),
     ("MACRO_DISTANCE", raycast_binding::MACRO_DISTANCE),
+    ("SURFACE_DEPTHS", raycast_binding::SURFACE_DEPTHS),
 ];
 
 /// The GLSL header: one `#define` per id, value and binding.

@@ -19,7 +19,7 @@ use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayou
 use crate::vk::timer::GpuTimer;
 
 /// The ray-cast descriptor set's binding types, by binding number (kernel_ids.rs).
-const RAYCAST_LAYOUT: [(u32, Binding); 9] = [
+const RAYCAST_LAYOUT: [(u32, Binding); 10] = [
     (raycast_binding::PARAMS, Binding::Uniform),
     (raycast_binding::VOLUME, Binding::SampledImage),
     (raycast_binding::COLOR, Binding::StorageImage),
@@ -29,6 +29,7 @@ const RAYCAST_LAYOUT: [(u32, Binding); 9] = [
     (raycast_binding::NORMAL, Binding::StorageImage),
     (raycast_binding::TILES, Binding::Storage),
     (raycast_binding::MACRO_DISTANCE, Binding::Storage),
+    (raycast_binding::SURFACE_DEPTHS, Binding::Storage),
 ];
 
 const RANGES_LAYOUT: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
@@ -44,6 +45,7 @@ pub(crate) struct RaycastResources<'a> {
     pub normal: vk::ImageView,
     pub tiles: &'a Buffer,
     pub macro_distance: &'a Buffer,
+    pub surface_depths: &'a Buffer,
 }
 
 impl RaycastResources<'_> {
@@ -68,6 +70,10 @@ impl RaycastResources<'_> {
                 raycast_binding::MACRO_DISTANCE,
                 Resource::Buffer(self.macro_distance),
             ),
+            (
+                raycast_binding::SURFACE_DEPTHS,
+                Resource::Buffer(self.surface_depths),
+            ),
         ]);
     }
 }
@@ -85,12 +91,20 @@ pub(crate) struct Variant {
     distance_cells: bool,
     tiled: bool,
     workgroup: [u32; 2],
+    composite: bool,
+    surface_depths: bool,
 }
 
 impl Variant {
     /// The variant that renders `settings`; `distance_cells` whether the volume has a
-    /// per-cell distance map, `tiled` whether the dispatch lists its blocks.
-    pub fn new(settings: &RenderSettings, distance_cells: bool, tiled: bool) -> Self {
+    /// per-cell distance map, `tiled` whether the dispatch lists its blocks, `composite`
+    /// whether it composites several surfaces (or a transparent one).
+    pub fn new(
+        settings: &RenderSettings,
+        distance_cells: bool,
+        tiled: bool,
+        composite: bool,
+    ) -> Self {
         Self {
             method: settings.method,
             normals: settings.normals,
@@ -102,10 +116,18 @@ impl Variant {
             distance_cells,
             tiled,
             workgroup: settings.workgroup,
+            composite,
+            surface_depths: composite && settings.output_surface_depths,
         }
     }
 
-    fn constants(&self) -> [(u32, u32); 11] {
+    /// Whether the kernel writes each surface's first crossing (else the host fills
+    /// them from the depth image).
+    pub fn writes_surface_depths(&self) -> bool {
+        self.surface_depths
+    }
+
+    fn constants(&self) -> [(u32, u32); 13] {
         [
             (spec::METHOD, method_value(self.method)),
             (spec::NORMALS, normals_value(self.normals)),
@@ -118,6 +140,8 @@ impl Variant {
             (spec::TILED, u32::from(self.tiled)),
             (spec::WORKGROUP_X, self.workgroup[0]),
             (spec::WORKGROUP_Y, self.workgroup[1]),
+            (spec::COMPOSITE, u32::from(self.composite)),
+            (spec::WRITE_SURFACE_DEPTHS, u32::from(self.surface_depths)),
         ]
     }
 }

@@ -4,7 +4,8 @@
 //! skipping structures (gpu_volume.rs, skip/), the kernels and their pipeline cache
 //! (kernels.rs, with the ids shared with GLSL in kernel_ids.rs and the uniform layouts in
 //! gpu_layout.rs), each frame's plan (plan.rs, cull.rs), its own output images
-//! (targets.rs), the host-recording path (host.rs) and its queue work (submit.rs).
+//! (targets.rs), the host-recording path (host.rs) and its queue work (submit.rs); a
+//! frame's several surfaces and their compositing order are in surfaces.rs.
 
 pub mod camera;
 pub(crate) mod cull;
@@ -21,6 +22,7 @@ pub mod renderer;
 pub mod settings;
 pub(crate) mod skip;
 pub(crate) mod submit;
+pub mod surfaces;
 pub(crate) mod targets;
 
 pub use camera::{Camera, CameraBasis};
@@ -31,6 +33,7 @@ pub use gpu_volume::{
 pub use host::HostTarget;
 pub use renderer::Renderer;
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
+pub use surfaces::{Surface, Surfaces, ALPHA_STOP, MAX_SURFACES};
 
 #[cfg(feature = "serde")]
 pub(crate) fn serialize_ms<S: serde::Serializer>(

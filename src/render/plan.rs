@@ -7,10 +7,12 @@ use glam::DVec3;
 use super::camera::{Camera, CameraBasis};
 use super::cull::{BlockMask, BLOCK};
 use super::gpu_layout::RaycastParams;
+use super::kernel_ids::MAX_SURFACES;
 use super::gpu_volume::{ActiveMacrocells, GpuVolume};
 use super::kernels::{Kernels, Variant};
 use super::settings::{Light, RangeTest, RenderSettings};
-use super::skip::GpuIso;
+use super::skip::GpuIsos;
+use super::surfaces::{composite_order, Surface, ALPHA_STOP};
 use super::submit::Submitter;
 use crate::error::{Error, Result};
 use crate::vk::Context;
@@ -28,6 +30,9 @@ pub(crate) struct Plan {
     pub clipped: bool,
     /// Blocks to dispatch, one SIMD group each, when culling per block pays.
     pub tiles: Option<Vec<u32>>,
+    /// The index in the settings' surface list of each composited surface, in the
+    /// kernel's order (lowest iso value first): per-surface outputs are by this order.
+    pub surface_order: Vec<usize>,
 }
 
 /// What planning a frame may use besides the camera and settings.
@@ -47,7 +52,12 @@ impl Planner<'_> {
     pub fn plan(&mut self, camera: &Camera, settings: &RenderSettings, clip: bool) -> Result<Plan> {
         settings.validate()?;
         let basis = camera.basis(settings.width, settings.height)?;
-        let iso = GpuIso::new(&self.volume.layout.encoding, settings.iso);
+        // The surfaces rays can reach, lowest iso value first; one opaque surface is the
+        // single-surface kernel.
+        let order = composite_order(&settings.surface_list());
+        let composite = !(order.len() == 1 && order[0].1.is_opaque());
+        let encoding = &self.volume.layout.encoding;
+        let iso = GpuIsos::new(encoding, order.iter().map(|(_, s)| s.iso));
         let skipping = settings.skipping;
         if skipping {
             // Before the culling, which may use the map's candidate cells.
@@ -55,7 +65,7 @@ impl Planner<'_> {
                 self.ctx,
                 self.submitter,
                 self.kernels,
-                iso,
+                &iso,
                 basis.ray_octants(),
             )?;
         }
@@ -64,7 +74,7 @@ impl Planner<'_> {
         // The boxes of the active macrocells, found once for the clip box and the culling.
         let culls = skipping && settings.range_test != RangeTest::EntryExit;
         let macrocells = if culls {
-            volume.active_macrocells(iso)
+            volume.active_macrocells(&iso)
         } else {
             ActiveMacrocells::default()
         };
@@ -100,7 +110,7 @@ impl Planner<'_> {
             // else the active macrocells.
             // Candidate boxes come with the boundary macrocells that can show a cap (the
             // active macrocells include them).
-            let boxes = match volume.distance.candidate_boxes(iso) {
+            let boxes = match volume.distance.candidate_boxes(&iso) {
                 Some(candidates) => {
                     let mut boxes = candidates.to_vec();
                     boxes.extend_from_slice(&macrocells.caps);
@@ -135,14 +145,20 @@ impl Planner<'_> {
                 limit: max_groups[0].min(max_groups[1]).into(),
             });
         }
-        let variant = Variant::new(settings, volume.distance.has_cells(), tiles.is_some());
+        let variant = Variant::new(
+            settings,
+            volume.distance.has_cells(),
+            tiles.is_some(),
+            composite,
+        );
         self.kernels.ensure_raycast(variant)?;
         let tile_count = tiles.as_ref().map_or(0, |t| t.len() as u32);
+        let surfaces: Vec<Surface> = order.iter().map(|(_, s)| *s).collect();
         let params = FrameParams {
             basis: &basis,
             settings,
             volume,
-            iso,
+            surfaces: &surfaces,
             rect,
             traced,
             tile_count,
@@ -154,6 +170,7 @@ impl Planner<'_> {
             groups,
             clipped: rect != full || tiles.is_some(),
             tiles,
+            surface_order: order.iter().map(|(i, _)| *i).collect(),
         })
     }
 }
@@ -185,7 +202,9 @@ struct FrameParams<'a> {
     basis: &'a CameraBasis,
     settings: &'a RenderSettings,
     volume: &'a GpuVolume,
-    iso: GpuIso,
+    /// The composited surfaces, lowest iso value first (the first is the single-surface
+    /// kernel's).
+    surfaces: &'a [Surface],
     /// The dispatched pixel rectangle `[x0, y0, x1, y1)`.
     rect: [u32; 4],
     /// The box the rays are clipped to, in voxel-index units.
@@ -215,9 +234,17 @@ impl FrameParams<'_> {
         };
         let signed = |v: [u32; 3]| v.map(|c| c as i32);
         let float = |v: [u32; 3]| v.map(|c| c as f32);
+        let mut surface_rgba = [[0.0; 4]; MAX_SURFACES];
+        let mut surface_iso = [[0.0; 4]; MAX_SURFACES / 4];
+        for (i, surface) in self.surfaces.iter().enumerate() {
+            let [r, g, b] = surface.color;
+            surface_rgba[i] = [r, g, b, surface.opacity];
+            surface_iso[i / 4][i % 4] = v.encoding.to_gpu(f64::from(surface.iso));
+        }
+        let first = self.surfaces[0];
         RaycastParams {
             origin: hi(origin),
-            iso: self.iso.value,
+            iso: surface_iso[0][0],
             cam_corner: hi(corner),
             tolerance: (v.encoding.scale * f64::from(s.tolerance)) as f32,
             cam_step_x: hi(step_x),
@@ -228,7 +255,7 @@ impl FrameParams<'_> {
             headlight,
             light_dir,
             ambient: s.ambient,
-            diffuse: s.diffuse,
+            diffuse: first.color,
             shininess: s.shininess,
             specular: s.specular,
             macro_cells: v.macro_size as i32,
@@ -248,6 +275,10 @@ impl FrameParams<'_> {
             cam_step_x_lo: lo(step_x),
             cam_step_y_lo: lo(step_y),
             inv_spacing_lo: lo(inv_spacing),
+            surface_rgba,
+            surface_iso,
+            surface_count: self.surfaces.len() as u32,
+            alpha_stop: ALPHA_STOP,
             ..Default::default()
         }
     }

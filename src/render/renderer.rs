@@ -202,12 +202,17 @@ impl Renderer {
     /// Renders one frame and reads it back.
     pub fn render(&mut self, camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
         let plan = self.plan(camera, settings, true)?;
-        self.ensure_targets(settings.width, settings.height)?;
+        self.ensure_targets(
+            settings.width,
+            settings.height,
+            settings.output_surface_depths,
+        )?;
         self.submitter.wait_idle()?;
         self.write_frame_inputs(&plan);
         let targets = self.targets.as_ref().expect("targets ensured above");
         let cmd = self.submitter.begin()?;
-        targets.record_before_dispatch(cmd, settings, plan.clipped);
+        let surface_depths = plan.variant.writes_surface_depths();
+        targets.record_before_dispatch(cmd, settings, plan.clipped, surface_depths);
         let timer = self.submitter.timer();
         self.kernels
             .record_raycast(cmd, &self.set, timer, &plan.variant, plan.groups);
@@ -216,7 +221,13 @@ impl Renderer {
         self.submitter.submit_and_wait()?;
         let wall_time = submitted.elapsed();
         let gpu_time = self.submitter.gpu_time()?;
-        Ok(targets.read_frame(settings, gpu_time, wall_time))
+        Ok(targets.read_frame(
+            settings,
+            &plan.surface_order,
+            surface_depths,
+            gpu_time,
+            wall_time,
+        ))
     }
 
     /// Records the ray-cast dispatch into the host's command buffer, writing the host's
@@ -291,14 +302,23 @@ impl Renderer {
         Ok(())
     }
 
-    fn ensure_targets(&mut self, width: u32, height: u32) -> Result<()> {
-        if self.targets.as_ref().is_some_and(|t| t.fits(width, height)) {
+    fn ensure_targets(&mut self, width: u32, height: u32, surface_depths: bool) -> Result<()> {
+        if self
+            .targets
+            .as_ref()
+            .is_some_and(|t| t.fits(width, height, surface_depths))
+        {
             return Ok(());
         }
         self.submitter.wait_idle()?;
         self.targets = None;
         self.descriptors_dirty = true;
-        self.targets = Some(Targets::new(&self.ctx.device, width, height)?);
+        self.targets = Some(Targets::new(
+            &self.ctx.device,
+            width,
+            height,
+            surface_depths,
+        )?);
         Ok(())
     }
 
@@ -323,6 +343,7 @@ impl Renderer {
                 normal: targets.normal.view(),
                 tiles: &targets.tiles,
                 macro_distance: &volume.distance.macro_distance,
+                surface_depths: &targets.surface_depths,
             }
             .write(&self.set);
             self.descriptors_dirty = false;

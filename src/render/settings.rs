@@ -1,5 +1,6 @@
 //! What to render: iso value, intersection method, normals, shading and image size.
 
+use super::surfaces::{Surface, Surfaces};
 use crate::error::{invalid, Result};
 
 /// Ray–isosurface intersection inside a cell.
@@ -174,6 +175,11 @@ pub struct RenderSettings {
     pub workgroup: [u32; 2],
     /// Also write and read back the unit gradient direction at each hit.
     pub output_normals: bool,
+    /// Several surfaces, each with its colour and opacity, composited in ray order;
+    /// empty: the one opaque surface of `iso` and `diffuse`.
+    pub surfaces: Surfaces,
+    /// Also write and read back each surface's first crossing per pixel.
+    pub output_surface_depths: bool,
 }
 
 impl Default for RenderSettings {
@@ -199,14 +205,26 @@ impl Default for RenderSettings {
             counters: false,
             workgroup: [8, 8],
             output_normals: false,
+            surfaces: Surfaces::default(),
+            output_surface_depths: false,
         }
     }
 }
 
 impl RenderSettings {
+    /// The frame's surfaces: `surfaces`, or the one opaque surface of `iso` and `diffuse`.
+    pub fn surface_list(&self) -> Vec<Surface> {
+        if self.surfaces.is_empty() {
+            vec![Surface::opaque(self.iso, self.diffuse)]
+        } else {
+            self.surfaces.as_vec()
+        }
+    }
+
     /// Checks that every setting is usable, e.g. a finite iso value and at most
     /// `MAX_BISECTIONS` bisections.
     pub fn validate(&self) -> Result<()> {
+        self.surfaces.validate()?;
         if !self.iso.is_finite() {
             return Err(invalid(
                 "iso value",

@@ -15,7 +15,8 @@ use crate::vk::barrier::{
     self, COMPUTE_WRITE, DISCARD_TO_GENERAL, GENERAL, GENERAL_TO_TRANSFER_SRC, HOST_READ,
     TRANSFER_EXECUTION, TRANSFER_READ, TRANSFER_WRITE,
 };
-use crate::vk::buffer::{record_fill_zero, Buffer};
+use super::kernel_ids::MAX_SURFACES;
+use crate::vk::buffer::{record_fill, record_fill_zero, Buffer};
 use crate::vk::context::Device;
 use crate::vk::image::Image2d;
 
@@ -34,11 +35,19 @@ pub(crate) struct Targets {
     pub counters: Buffer,
     /// The block list of a culled dispatch (host-written each frame).
     pub tiles: Buffer,
+    /// Each surface's first crossing per pixel (`MAX_SURFACES` floats a pixel, in the
+    /// kernel's surface order) when the targets were made for it, else a placeholder.
+    pub surface_depths: Buffer,
     device: Arc<Device>,
 }
 
 impl Targets {
-    pub fn new(device: &Arc<Device>, width: u32, height: u32) -> Result<Self> {
+    pub fn new(
+        device: &Arc<Device>,
+        width: u32,
+        height: u32,
+        surface_depths: bool,
+    ) -> Result<Self> {
         let bytes = u64::from(width) * u64::from(height) * 4;
         let readback = |name: &str, bytes: u64| {
             Buffer::new(
@@ -74,13 +83,27 @@ impl Targets {
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?,
+            surface_depths: Buffer::new(
+                device,
+                "surface depths",
+                if surface_depths {
+                    bytes * MAX_SURFACES as u64
+                } else {
+                    16
+                },
+                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )?,
             device: device.clone(),
         })
     }
 
-    /// Whether these targets have this size.
-    pub fn fits(&self, width: u32, height: u32) -> bool {
-        self.color.width == width && self.color.height == height
+    /// Whether these targets have this size (and room for surface depths if asked).
+    pub fn fits(&self, width: u32, height: u32, surface_depths: bool) -> bool {
+        let room = u64::from(width) * u64::from(height) * 4 * MAX_SURFACES as u64;
+        self.color.width == width
+            && self.color.height == height
+            && (!surface_depths || self.surface_depths.size() >= room)
     }
 
     fn images(&self) -> [&Image2d; 3] {
@@ -95,6 +118,7 @@ impl Targets {
         cmd: vk::CommandBuffer,
         settings: &RenderSettings,
         clipped: bool,
+        surface_depths: bool,
     ) {
         let device = &self.device;
         for image in self.images() {
@@ -115,6 +139,17 @@ impl Targets {
                 &self.counters,
                 TRANSFER_WRITE,
                 barrier::COMPUTE_READ_WRITE,
+            );
+        }
+        if surface_depths {
+            // No crossing: +inf, also where no ray is dispatched.
+            record_fill(device, cmd, &self.surface_depths, f32::INFINITY.to_bits());
+            barrier::buffer(
+                device,
+                cmd,
+                &self.surface_depths,
+                TRANSFER_WRITE,
+                COMPUTE_WRITE,
             );
         }
         if clipped {
@@ -169,12 +204,17 @@ impl Targets {
         if settings.counters {
             barrier::buffer(device, cmd, &self.counters, COMPUTE_WRITE, HOST_READ);
         }
+        if settings.output_surface_depths {
+            barrier::buffer(device, cmd, &self.surface_depths, COMPUTE_WRITE, HOST_READ);
+        }
     }
 
     /// The frame the last completed submission wrote.
     pub fn read_frame(
         &self,
         settings: &RenderSettings,
+        surface_order: &[usize],
+        kernel_wrote_surface_depths: bool,
         gpu_time: Option<Duration>,
         wall_time: Duration,
     ) -> Frame {
@@ -201,6 +241,28 @@ impl Targets {
                 bytemuck::pod_collect_to_vec(&self.normal_readback.mapped()[..pixels * 16]);
             values.chunks_exact(4).map(|n| [n[0], n[1], n[2]]).collect()
         });
+        // Per pixel, each listed surface's first crossing, in the settings' list order.
+        // Without the composite kernel the one traced surface's is the depth (the others,
+        // above an opaque one, are never reached).
+        let listed = settings.surface_list().len();
+        let surface_depths = settings.output_surface_depths.then(|| {
+            let mut out = vec![f32::INFINITY; pixels * listed];
+            if kernel_wrote_surface_depths {
+                let words: Vec<f32> = bytemuck::pod_collect_to_vec(
+                    &self.surface_depths.mapped()[..pixels * 4 * MAX_SURFACES],
+                );
+                for (p, row) in words.chunks_exact(MAX_SURFACES).enumerate() {
+                    for (k, &index) in surface_order.iter().enumerate() {
+                        out[p * listed + index] = row[k];
+                    }
+                }
+            } else {
+                for (p, &d) in depth.iter().enumerate() {
+                    out[p * listed + surface_order[0]] = d;
+                }
+            }
+            out
+        });
         Frame {
             width: settings.width,
             height: settings.height,
@@ -210,6 +272,7 @@ impl Targets {
             wall_time,
             counters,
             normals,
+            surface_depths,
         }
     }
 }

@@ -112,11 +112,16 @@ impl Drop for Buffer {
 
 /// Records a zero fill of the whole buffer (it needs TRANSFER_DST usage).
 pub(crate) fn record_fill_zero(device: &Device, cmd: vk::CommandBuffer, buffer: &Buffer) {
+    record_fill(device, cmd, buffer, 0);
+}
+
+/// Records a fill of the whole buffer with the 32-bit `word` (it needs TRANSFER_DST usage).
+pub(crate) fn record_fill(device: &Device, cmd: vk::CommandBuffer, buffer: &Buffer, word: u32) {
     // SAFETY: `cmd` is recording; the size is a multiple of 4 (buffers are made so).
     unsafe {
         device
             .raw
-            .cmd_fill_buffer(cmd, buffer.raw, 0, vk::WHOLE_SIZE, 0)
+            .cmd_fill_buffer(cmd, buffer.raw, 0, vk::WHOLE_SIZE, word)
     };
 }
 

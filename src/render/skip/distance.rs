@@ -14,7 +14,7 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use super::oracle::chessboard_distances;
-use super::range::GpuIso;
+use super::range::GpuIsos;
 use crate::error::Result;
 use crate::render::gpu_layout::DistancePush;
 use crate::render::kernel_ids::distance as spec;
@@ -108,8 +108,8 @@ pub(crate) struct DistanceMap {
     macro_size: u32,
     /// Sections of the per-cell map: 1 (all directions) or `OCTANTS`.
     sections: u32,
-    /// The iso value (GPU units, as bits) the macrocell level holds, if written.
-    built_for: Option<u32>,
+    /// The iso values the macrocell level holds, if written.
+    built_for: Option<GpuIsos>,
     /// The per-cell sections built for it (bit k: section k).
     built_sections: u8,
     /// GPU time of the per-cell builds for the current iso value, all sections together.
@@ -234,7 +234,7 @@ impl DistanceMap {
 
     /// The candidate cells (distance 0) of the map built for `iso`, merged into boxes
     /// of voxel-index corners, when the host keeps them (small maps).
-    pub fn candidate_boxes(&self, iso: GpuIso) -> Option<&[[[u32; 3]; 2]]> {
+    pub fn candidate_boxes(&self, iso: &GpuIsos) -> Option<&[[[u32; 3]; 2]]> {
         self.candidates.as_deref().filter(|_| self.holds_iso(iso))
     }
 
@@ -259,8 +259,8 @@ impl DistanceMap {
     }
 
     /// Whether the macrocell level holds `iso` (the per-cell sections may not yet).
-    pub fn holds_iso(&self, iso: GpuIso) -> bool {
-        self.built_for == Some(iso.value.to_bits())
+    pub fn holds_iso(&self, iso: &GpuIsos) -> bool {
+        self.built_for.as_ref() == Some(iso)
     }
 
     /// The per-cell sections (bit k: section k) that a frame whose rays lie in `octants`
@@ -272,8 +272,8 @@ impl DistanceMap {
 
     /// Writes the macrocell map for `active` (one flag per macrocell, x fastest) for
     /// `iso`, dropping every per-cell section. No pending work may read them.
-    pub fn write_macro_level(&mut self, active: &[bool], iso: GpuIso) {
-        self.built_for = Some(iso.value.to_bits());
+    pub fn write_macro_level(&mut self, active: &[bool], iso: &GpuIsos) {
+        self.built_for = Some(*iso);
         self.built_sections = 0;
         self.build_time = None;
         self.candidates = None;
@@ -292,7 +292,7 @@ impl DistanceMap {
         kernels: &mut DistanceKernels,
         cmd: vk::CommandBuffer,
         (packed16, cell_ranges): (bool, bool),
-        iso: GpuIso,
+        iso: &GpuIsos,
         sections: u8,
     ) -> Result<()> {
         let Some(cells) = &self.cells else {
@@ -304,15 +304,15 @@ impl DistanceMap {
         let words_per_row = cx.div_ceil(4);
         let section_words = words_per_row * cy * cz;
         let signed = |v: [u32; 3]| v.map(|c| c as i32);
-        // What every stage of every section shares: grid, iso, cap.
+        let (iso_count, iso_words) = iso.push_words(packed16 && cell_ranges);
+        // What every stage of every section shares: grid, iso values, cap.
         let shared = DistancePush {
             cells: signed(self.cell_dims),
             words_per_row: words_per_row as i32,
             macro_dims: signed(self.macro_dims),
             macro_cells: self.macro_size as i32,
-            iso: iso.value,
-            iso16_below: iso.bounds16[0],
-            iso16_above: iso.bounds16[1],
+            iso_count,
+            iso_words,
             cap: CELL_CAP.max(self.macro_size) as i32,
             ..Default::default()
         };

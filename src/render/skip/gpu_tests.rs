@@ -6,7 +6,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::distance::{CELL_CAP, OCTANTS};
 use super::oracle::{chessboard_distances, octant_distances};
-use super::range::GpuIso;
+use super::range::{GpuIso, GpuIsos};
 use crate::render::gpu_volume::VolumeOptions;
 use crate::render::Renderer;
 use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE};
@@ -72,9 +72,9 @@ fn cell_distances(renderer: &mut Renderer) -> Vec<Vec<u8>> {
 fn ensure_distance(renderer: &mut Renderer, iso: f32, octants: u8) {
     let (ctx, submitter, kernels, volume) = renderer.parts();
     let volume = volume.expect("a volume");
-    let iso = GpuIso::new(&volume.layout.encoding, iso);
+    let iso = GpuIsos::new(&volume.layout.encoding, [iso]);
     volume
-        .ensure_distance(ctx, submitter, kernels, iso, octants)
+        .ensure_distance(ctx, submitter, kernels, &iso, octants)
         .unwrap();
 }
 

@@ -7,7 +7,7 @@ pub(crate) mod oracle;
 pub(crate) mod range;
 
 pub(crate) use distance::{DistanceKernels, DistanceMap, OCTANTS};
-pub(crate) use range::GpuIso;
+pub(crate) use range::GpuIsos;
 
 #[cfg(test)]
 mod gpu_tests;

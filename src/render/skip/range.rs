@@ -1,6 +1,7 @@
 //! The iso value as the kernels test ranges against it: converted to GPU units once per
 //! frame, with the integer bounds of the packed 16-bit range words.
 
+use crate::render::kernel_ids::MAX_SURFACES;
 use crate::volume::GpuEncoding;
 
 /// The iso value in the units the kernels compare with: the volume's GPU encoding, and
@@ -33,6 +34,74 @@ impl GpuIso {
     /// test of glsl/distance.comp `is_candidate`, bit for bit.
     pub fn in_packed_range(&self, word: u32) -> bool {
         ((word & 0xffff) as f32) <= self.bounds16[0] && self.bounds16[1] <= ((word >> 16) as f32)
+    }
+}
+
+/// The iso values of a frame's surfaces as the range tests see them: sorted by GPU value,
+/// equal ones once. A range holds the set when it holds any of them, which is what the
+/// skipping structures (candidate cells, active macrocells, distance maps) are keyed by.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct GpuIsos {
+    isos: [GpuIso; MAX_SURFACES],
+    len: usize,
+}
+
+impl GpuIsos {
+    /// The set of `isos` (data units, at least one, at most `MAX_SURFACES`).
+    pub fn new(encoding: &GpuEncoding, isos: impl IntoIterator<Item = f32>) -> Self {
+        let mut set = Self {
+            isos: [GpuIso {
+                value: 0.0,
+                bounds16: [0.0; 2],
+            }; MAX_SURFACES],
+            len: 0,
+        };
+        for iso in isos {
+            let gpu = GpuIso::new(encoding, iso);
+            if set.values().all(|v| v.value != gpu.value) {
+                assert!(set.len < MAX_SURFACES, "more than {MAX_SURFACES} iso values");
+                set.isos[set.len] = gpu;
+                set.len += 1;
+            }
+        }
+        assert!(set.len > 0, "an empty iso set");
+        set.isos[..set.len].sort_by(|a, b| a.value.total_cmp(&b.value));
+        set
+    }
+
+    /// The members, lowest first.
+    pub fn values(&self) -> impl Iterator<Item = &GpuIso> + '_ {
+        self.isos[..self.len].iter()
+    }
+
+    /// The lowest iso value: a boundary sample at or above it can show a cap.
+    pub fn lowest(&self) -> GpuIso {
+        self.isos[0]
+    }
+
+    /// Whether a float range `[lo, hi]` holds any member.
+    pub fn in_float_range(&self, lo: f32, hi: f32) -> bool {
+        self.values().any(|iso| iso.in_float_range(lo, hi))
+    }
+
+    /// Whether a packed 16-bit range word holds any member.
+    pub fn in_packed_range(&self, word: u32) -> bool {
+        self.values().any(|iso| iso.in_packed_range(word))
+    }
+
+    /// The distance kernel's iso words (glsl/distance.comp `iso_words`): with packed
+    /// ranges each member's two 16-bit bounds, else each member's value.
+    pub fn push_words(&self, packed16: bool) -> (i32, [f32; 2 * MAX_SURFACES]) {
+        let mut words = [0.0; 2 * MAX_SURFACES];
+        for (i, iso) in self.values().enumerate() {
+            if packed16 {
+                words[2 * i] = iso.bounds16[0];
+                words[2 * i + 1] = iso.bounds16[1];
+            } else {
+                words[i] = iso.value;
+            }
+        }
+        (self.len as i32, words)
     }
 }
 
