@@ -47,94 +47,171 @@ bool in_mask(uint mask, int i) {
     return ((mask >> uint(i)) & 1u) != 0u;
 }
 
-// Midpoint and Neubauer: a surface crosses a cell when the cell's exit sample lies on the
-// other side of it than the ray did so far (the sign-change test: two crossings of one
-// surface inside one cell are not seen). Refined between entry and exit.
-void crossings_sampled(Ray r, ivec3 cell, float c[8], float t_in, float t_out, inout uint mask, inout Composite acc, inout Stats st) {
-    float fb = sample_value(r, cell, c, t_out);
-    st.samples += 1u;
-    uint mask_b = 0u;
-    for (int i = 0; i < MAX_SURFACES; ++i) {
-        mask_b |= (i < surface_count() && inside_surface(fb, i)) ? (1u << uint(i)) : 0u;
-    }
-    uint changed = mask ^ mask_b;
-    if (changed == 0u) {
-        return;
-    }
-    float fa = sample_value(r, cell, c, t_in);
-    st.samples += 1u;
-    bool up = fb >= fa;
-    for (int j = 0; j < MAX_SURFACES; ++j) {
-        int i = up ? j : MAX_SURFACES - 1 - j;
-        if (!in_mask(changed, i) || composite_full(acc)) {
-            continue;
-        }
-        float iso = surface_iso(i), slack = surface_slack(i);
-        bool rising = in_mask(mask_b, i);
-        float t = 0.5 * (t_in + t_out);
-        if (METHOD != METHOD_MIDPOINT) {
-            t = ((fa - iso >= -slack) == rising)
-                ? t_in
-                : refine_linear_crossing(r, cell, c, t_in, t_out, fa - iso, fb - iso, iso, slack, rising, st.samples);
-        }
-        vec3 g = surface_gradient_for(r, r.origin + r.dir * t, cell, c, iso);
-        add_crossing(acc, r, i, t, g);
-    }
-    mask = mask_b;
+// The candidate cell being searched for crossings, and how far the search got. On SIMD
+// CPUs a branch costs its body for every lane whenever one lane takes it, so the search
+// hands over one crossing at a time and the expensive part (refinement, normal, shading)
+// is written once, in composite_ray's loop, instead of once per piece and surface.
+struct CellSearch {
+    ivec3 cell;
+    float c[8];
+    float t_in;
+    float t_out;
+    // Parker: the cell-local entry point, the extrema of f along the ray (n of them,
+    // e0 < e1), and the pieces between them: piece -1 is the entry point itself (where
+    // the cell's own cubic disagrees with the mask: rounding at the last cell's exit).
+    vec3 qa;
+    int n;
+    float e0;
+    float e1;
+    float lo;   // the corners' range
+    float hi;
+    int piece;
+    int next;   // the position in the piece's order of surfaces to look at next
+    // Midpoint and Neubauer: f at the entry and exit, and the surfaces still to hand over.
+    float fa;
+    float fb;
+    uint pending;
+};
+
+// One crossing found in a cell: the surface, the way it goes, and its bracket (Parker:
+// the piece [a, b] of the cubic k, with k at both ends).
+struct Flip {
+    int surface;
+    bool entering;
+    vec4 k;
+    float a;
+    float b;
+    float ga;
+    float gb;
+};
+
+float piece_end(CellSearch cs, int piece) {
+    return piece < 0 ? 0.0 : (piece == cs.n ? cs.t_out - cs.t_in : (piece == 0 ? cs.e0 : cs.e1));
 }
 
-// Parker: every root of each surface's cubic in the cell. The cubic is monotone between
-// the extrema of f along the ray (the same for every surface: its derivative does not
-// depend on the iso value), so the pieces [0, e0], [e0, e1], [e1, len] each hold at most
-// one crossing per surface, in iso order up or down the piece: crossings come out in ray
-// order without sorting. Each surface's cubic is built from its corners minus its iso
-// value, as the single-surface kernel's is.
-void crossings_parker(Ray r, ivec3 cell, float c[8], float t_in, float t_out, inout uint mask, inout Composite acc, inout Stats st) {
-    float len = t_out - t_in;
-    vec3 qa = cell_local(r, cell, t_in);
-    vec4 k_raw = parker_cubic(c, qa, r.dir);
-    float e0, e1;
-    int n = cubic_extrema(k_raw, len, e0, e1);
-    float lo = c[0], hi = c[0];
-    for (int k = 1; k < 8; ++k) {
-        lo = min(lo, c[k]);
-        hi = max(hi, c[k]);
+CellSearch start_cell(Ray r, ivec3 cell, float t_in, float t_out, uint mask, inout Stats st) {
+    CellSearch cs;
+    cs.cell = cell;
+    cs.t_in = t_in;
+    cs.t_out = t_out;
+    if (NEEDS_CORNERS) {
+        fetch_corners(cell, cs.c);
     }
-    float a = 0.0;
-    // Piece -1 is the entry point itself: where the cell's own cubic disagrees with the
-    // mask (rounding at the previous cell's exit), the crossing is at the entry.
-    for (int piece = -1; piece <= 2; ++piece) {
-        if (piece > n || composite_full(acc)) {
-            break;
+    cs.piece = -1;
+    cs.next = 0;
+    cs.pending = 0u;
+    if (METHOD == METHOD_PARKER) {
+        cs.qa = cell_local(r, cell, t_in);
+        cs.n = cubic_extrema(parker_cubic(cs.c, cs.qa, r.dir), t_out - t_in, cs.e0, cs.e1);
+        cs.lo = cs.c[0];
+        cs.hi = cs.c[0];
+        for (int k = 1; k < 8; ++k) {
+            cs.lo = min(cs.lo, cs.c[k]);
+            cs.hi = max(cs.hi, cs.c[k]);
         }
-        float b = piece < 0 ? 0.0 : (piece == n ? len : (piece == 0 ? e0 : e1));
-        bool up = eval_cubic(k_raw, b) >= eval_cubic(k_raw, a);
-        for (int j = 0; j < MAX_SURFACES; ++j) {
-            int i = up ? j : MAX_SURFACES - 1 - j;
-            float iso = surface_iso(i);
-            float slack = surface_slack(i);
-            if (i >= surface_count() || !(lo <= iso + slack && iso - slack <= hi)) {
-                continue;
-            }
-            float d[8];
-            for (int k = 0; k < 8; ++k) {
-                d[k] = c[k] - iso;
-            }
-            vec4 kc = parker_cubic(d, qa, r.dir);
-            float gb = eval_cubic(kc, b);
+    } else {
+        // The sign-change test: a surface crosses the cell when its exit sample lies on
+        // the other side than the ray did so far (two crossings of one surface inside one
+        // cell are not seen).
+        cs.fb = sample_value(r, cell, cs.c, t_out);
+        st.samples += 1u;
+        uint mask_b = 0u;
+        for (int i = 0; i < surface_count(); ++i) {
+            mask_b |= inside_surface(cs.fb, i) ? (1u << uint(i)) : 0u;
+        }
+        cs.pending = mask ^ mask_b;
+        cs.fa = cs.fb;
+        if (cs.pending != 0u) {
+            cs.fa = sample_value(r, cell, cs.c, t_in);
             st.samples += 1u;
-            bool inside_b = gb >= -parker_slack_for(d, slack);
-            if (inside_b == in_mask(mask, i)) {
-                continue;
-            }
-            mask ^= 1u << uint(i);
-            float s = piece < 0 ? 0.0 : bisect_cubic(kc, a, b, eval_cubic(kc, a), gb, inside_b, st.samples);
-            float t = t_in + s;
-            vec3 g = surface_gradient_for(r, r.origin + r.dir * t, cell, c, iso);
-            add_crossing(acc, r, i, t, g);
         }
-        a = b;
     }
+    return cs;
+}
+
+// The next crossing in the cell after those handed over, updating the mask; false when
+// the cell has no more.
+bool next_flip(Ray r, inout CellSearch cs, inout uint mask, out Flip f, inout Stats st) {
+    int count = surface_count();
+    f.k = vec4(0.0);
+    f.a = 0.0;
+    f.b = 0.0;
+    f.ga = 0.0;
+    f.gb = 0.0;
+    if (METHOD != METHOD_PARKER) {
+        // Up the field: lower iso values first; down: higher first.
+        bool up = cs.fb >= cs.fa;
+        for (int j = 0; j < count; ++j) {
+            int i = up ? j : count - 1 - j;
+            if (in_mask(cs.pending, i)) {
+                cs.pending &= ~(1u << uint(i));
+                mask ^= 1u << uint(i);
+                f.surface = i;
+                f.entering = in_mask(mask, i);
+                return true;
+            }
+        }
+        return false;
+    }
+    // The cubic is monotone on each piece, so a piece holds at most one crossing per
+    // surface, in iso order up or down the piece: crossings come in ray order unsorted.
+    // Each surface's cubic is built from the corners minus its iso value, as the single
+    // surface's is (exact differences near the iso value).
+    vec4 k_raw = parker_cubic(cs.c, cs.qa, r.dir);
+    for (int step = 0; step < 4 * (MAX_SURFACES + 1); ++step) {
+        if (cs.piece > cs.n) {
+            return false;
+        }
+        float a = cs.piece <= 0 ? 0.0 : piece_end(cs, cs.piece - 1);
+        float b = piece_end(cs, cs.piece);
+        if (cs.next >= count) {
+            cs.piece += 1;
+            cs.next = 0;
+            continue;
+        }
+        bool up = eval_cubic(k_raw, b) >= eval_cubic(k_raw, a);
+        int i = up ? cs.next : count - 1 - cs.next;
+        cs.next += 1;
+        float iso = surface_iso(i), slack = surface_slack(i);
+        if (!(cs.lo <= iso + slack && iso - slack <= cs.hi)) {
+            continue;
+        }
+        float d[8];
+        for (int k = 0; k < 8; ++k) {
+            d[k] = cs.c[k] - iso;
+        }
+        vec4 kc = parker_cubic(d, cs.qa, r.dir);
+        float gb = eval_cubic(kc, b);
+        st.samples += 1u;
+        bool inside_b = gb >= -parker_slack_for(d, slack);
+        if (inside_b != in_mask(mask, i)) {
+            mask ^= 1u << uint(i);
+            f.surface = i;
+            f.entering = inside_b;
+            f.k = kc;
+            f.a = a;
+            f.b = b;
+            f.ga = eval_cubic(kc, a);
+            f.gb = gb;
+            return true;
+        }
+    }
+    return false;
+}
+
+// Where exactly the crossing is.
+float refine_flip(Ray r, CellSearch cs, Flip f, inout uint samples) {
+    if (METHOD == METHOD_PARKER) {
+        return cs.t_in + (f.a == f.b ? f.a : bisect_cubic(f.k, f.a, f.b, f.ga, f.gb, f.entering, samples));
+    }
+    if (METHOD == METHOD_MIDPOINT) {
+        return 0.5 * (cs.t_in + cs.t_out);
+    }
+    float iso = surface_iso(f.surface), slack = surface_slack(f.surface);
+    if ((cs.fa - iso >= -slack) == f.entering) {
+        return cs.t_in;
+    }
+    return refine_linear_crossing(r, cs.cell, cs.c, cs.t_in, cs.t_out, cs.fa - iso, cs.fb - iso, iso, slack, f.entering, samples);
 }
 
 // The whole ray: caps where it enters the box inside objects, the crossings cell by
@@ -147,8 +224,8 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
             float f0 = entry_value(r, e);
             vec3 g_entry = entry_cap_gradient(r, e);
             uint mask = 0u;
-            for (int i = 0; i < MAX_SURFACES; ++i) {
-                if (i < surface_count() && inside_surface(f0, i)) {
+            for (int i = 0; i < surface_count(); ++i) {
+                if (inside_surface(f0, i)) {
                     mask |= 1u << uint(i);
                     add_crossing(acc, r, i, e.t, g_entry);
                 }
@@ -157,32 +234,40 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
             // mask is the same at its entry as at the volume's.
             vec2 span = intersect_box(r, P.box_lo, P.box_hi);
             float t_enter = max(span.x, e.t);
-            if (t_enter <= span.y && !composite_full(acc)) {
+            if (t_enter <= span.y) {
                 Walk w = start_walk(r, t_enter, span.y);
-                for (int round = 0; round < w.steps; ++round) {
-                    ivec3 cell;
-                    float c_in, c_out;
-                    bool done;
-                    if (composite_full(acc) || !next_candidate(r, w, cell, c_in, c_out, done, st)) {
+                CellSearch cs;
+                bool searching = false;  // a cell is being searched
+                bool walked = false;     // the walk has no cell left
+                // Each round hands over one crossing, or moves to the next candidate cell.
+                int rounds = w.steps * (1 + 4 * surface_count());
+                for (int round = 0; round < rounds; ++round) {
+                    if (composite_full(acc)) {
                         break;
                     }
-                    st.cells_tested += 1u;
-                    float c[8];
-                    if (NEEDS_CORNERS) {
-                        fetch_corners(cell, c);
+                    if (!searching) {
+                        ivec3 cell;
+                        float c_in, c_out;
+                        if (walked || !next_candidate(r, w, cell, c_in, c_out, walked, st)) {
+                            break;
+                        }
+                        st.cells_tested += 1u;
+                        cs = start_cell(r, cell, c_in, c_out, mask, st);
+                        searching = true;
                     }
-                    if (METHOD == METHOD_PARKER) {
-                        crossings_parker(r, cell, c, c_in, c_out, mask, acc, st);
-                    } else {
-                        crossings_sampled(r, cell, c, c_in, c_out, mask, acc, st);
+                    Flip f;
+                    if (!next_flip(r, cs, mask, f, st)) {
+                        searching = false;
+                        continue;
                     }
-                    if (done) {
-                        break;
-                    }
+                    float t = refine_flip(r, cs, f, st.samples);
+                    float iso = surface_iso(f.surface);
+                    vec3 g = surface_gradient_for(r, r.origin + r.dir * t, cs.cell, cs.c, iso);
+                    add_crossing(acc, r, f.surface, t, g);
                 }
             }
             vec3 g_exit = -volume_exit_axis(r) * sign(r.dir);
-            for (int j = MAX_SURFACES - 1; j >= 0; --j) {
+            for (int j = surface_count() - 1; j >= 0; --j) {
                 if (in_mask(mask, j)) {
                     add_crossing(acc, r, j, e.t_far, g_exit);
                 }

@@ -47,9 +47,9 @@ vec2 corner_range(ivec3 cell) {
 bool range_holds(vec2 range) {
     if (COMPOSITE) {
         bool holds = false;
-        for (int i = 0; i < MAX_SURFACES; ++i) {
+        for (int i = 0; i < surface_count(); ++i) {
             float iso = surface_iso(i), slack = surface_slack(i);
-            holds = holds || (i < surface_count() && range.x <= iso + slack && iso - slack <= range.y);
+            holds = holds || (range.x <= iso + slack && iso - slack <= range.y);
         }
         return holds;
     }

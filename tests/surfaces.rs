@@ -6,7 +6,7 @@ mod common;
 
 use common::Validated;
 use glam::{DVec3, Vec3};
-use isocast::reference::{self, CompositePixel};
+use isocast::reference::{self, accuracy, CompositePixel};
 use isocast::{
     Camera, Frame, Method, Normals, RenderSettings, Renderer, Surface, Surfaces, Volume,
     VoxelData,
@@ -71,9 +71,8 @@ fn settings(surfaces: &[Surface], method: Method, skipping: bool) -> RenderSetti
     }
 }
 
-/// The largest channel difference (in 1/255) and per-surface first-crossing depth error
-/// (voxels, spacing 1) of a frame against the reference, and the pixels where a
-/// surface's first crossing is found by one and not the other.
+/// The frame against the reference: the largest channel difference (1/255), the largest
+/// first-crossing depth error (voxels) and the first crossings found by one only.
 struct Agreement {
     rgba: f64,
     depth: f64,
@@ -81,32 +80,18 @@ struct Agreement {
     compared: usize,
 }
 
-fn agreement(frame: &Frame, exact: &[CompositePixel], surfaces: usize) -> Agreement {
-    let depths = frame.surface_depths.as_ref().expect("surface depths asked for");
-    let mut out = Agreement {
-        rgba: 0.0,
-        depth: 0.0,
-        first_crossing_disagree: 0,
-        compared: 0,
-    };
-    for (p, pixel) in exact.iter().enumerate() {
-        for c in 0..4 {
-            let gpu = f64::from(frame.rgba[4 * p + c]);
-            out.rgba = out.rgba.max((gpu - 255.0 * pixel.rgba[c]).abs());
-        }
-        for s in 0..surfaces {
-            let (gpu, truth) = (f64::from(depths[p * surfaces + s]), pixel.surface_depth(s));
-            match (gpu.is_finite(), truth.is_finite()) {
-                (true, true) => {
-                    out.depth = out.depth.max((gpu - truth).abs());
-                    out.compared += 1;
-                }
-                (false, false) => {}
-                _ => out.first_crossing_disagree += 1,
-            }
-        }
+fn agreement(frame: &Frame, exact: &[CompositePixel], surfaces: &[Surface]) -> Agreement {
+    let a = accuracy::composite_accuracy(frame, exact, surfaces, 1.0, Method::Parker, 20);
+    Agreement {
+        rgba: a.max_rgba_diff,
+        depth: a.surfaces.iter().map(|s| s.max_depth_error).fold(0.0, f64::max),
+        first_crossing_disagree: a
+            .surfaces
+            .iter()
+            .map(|s| s.missed + s.extra + s.wrong_crossing)
+            .sum(),
+        compared: a.surfaces.iter().map(|s| s.compared).sum(),
     }
-    out
 }
 
 /// Renders with skipping on and off (identical bytes required) and checks the frame
@@ -130,7 +115,7 @@ fn check(renderer: &mut Renderer, volume: &Volume, camera: &Camera, surfaces: &[
     };
     assert_eq!(bits(&on), bits(&off), "{what}: skipping changed depths");
     let exact = reference::render_composite(volume, camera, &settings(surfaces, Method::Parker, true)).unwrap();
-    let a = agreement(&on, &exact, surfaces.len());
+    let a = agreement(&on, &exact, surfaces);
     eprintln!(
         "{what}: max rgba diff {:.2}/255, max depth error {:.2e} over {} first crossings, {} found by one only",
         a.rgba, a.depth, a.compared, a.first_crossing_disagree
@@ -238,7 +223,7 @@ fn crossings_inside_one_cell_come_in_ray_order() {
             .count();
         assert!(inside_cell > 0, "the view shows no such ray");
         let frame = renderer.render(&camera, &s).unwrap();
-        let a = agreement(&frame, &exact, surfaces.len());
+        let a = agreement(&frame, &exact, surfaces);
         eprintln!(
             "{} surface(s): {inside_cell} pixels with {in_one_cell}+ crossings, max rgba diff {:.2}/255, depth {:.2e}",
             surfaces.len(),

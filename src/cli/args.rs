@@ -10,7 +10,7 @@ use std::str::FromStr;
 
 use anyhow::Result;
 
-use crate::render::{Camera, Light, Method, Normals, RangeTest, RenderSettings};
+use crate::render::{Camera, Light, Method, Normals, RangeTest, RenderSettings, Surface, Surfaces};
 use crate::volume::builtin::Builtin;
 use crate::volume::raw::Endian;
 use crate::volume::stats::summarize;
@@ -135,6 +135,12 @@ pub struct ShadingArgs {
     /// Iso value in data units (0-255 for 8-bit data); default: the volume's suggestion.
     #[arg(long)]
     pub iso: Option<f32>,
+    /// A surface: iso value, colour r,g,b in 0..=1 (default --diffuse) and opacity in
+    /// (0, 1] (default 1, opaque). Repeat for several surfaces (at most 8), composited in
+    /// ray order; with --iso too, that iso value is one more opaque surface, listed first.
+    /// Example: --surface 40:0.9,0.8,0.7:0.3 --surface 100.
+    #[arg(long = "surface", value_name = "ISO[:R,G,B[:OPACITY]]")]
+    pub surfaces: Vec<SurfaceArg>,
     /// Intersection method.
     #[arg(long, value_enum, default_value_t = RenderSettings::default().method)]
     pub method: Method,
@@ -212,10 +218,85 @@ impl ShadingArgs {
             background: self.background.0,
             secant_finish: self.secant_finish,
             normal_step: self.normal_step,
+            surfaces: self.surface_list()?,
             ..RenderSettings::default()
         };
         settings.validate()?;
         Ok(settings)
+    }
+}
+
+impl ShadingArgs {
+    /// The `--surface` list (with `--iso` first when both are given); empty without
+    /// `--surface`: the one surface of `--iso`.
+    fn surface_list(&self) -> Result<Surfaces> {
+        if self.surfaces.is_empty() {
+            return Ok(Surfaces::default());
+        }
+        let colour = |c: Option<[f32; 3]>| c.unwrap_or(self.diffuse.0);
+        let list: Vec<Surface> = self
+            .iso
+            .map(|iso| Surface::opaque(iso, self.diffuse.0))
+            .into_iter()
+            .chain(self.surfaces.iter().map(|s| Surface {
+                iso: s.iso,
+                color: colour(s.color),
+                opacity: s.opacity,
+            }))
+            .collect();
+        Ok(Surfaces::new(&list)?)
+    }
+}
+
+/// One `--surface ISO[:R,G,B[:OPACITY]]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceArg {
+    pub iso: f32,
+    pub color: Option<[f32; 3]>,
+    pub opacity: f32,
+}
+
+impl FromStr for SurfaceArg {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let mut parts = text.split(':');
+        let iso_text = parts.next().unwrap_or("");
+        let iso: f32 = iso_text
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f32| v.is_finite())
+            .ok_or_else(|| format!("{iso_text:?} is not an iso value (ISO[:R,G,B[:OPACITY]])"))?;
+        let color = parts.next().map(parse_unit_colour).transpose()?.map(|c| c.0);
+        let opacity = match parts.next() {
+            Some(o) => o
+                .trim()
+                .parse::<f32>()
+                .ok()
+                .filter(|v| *v > 0.0 && *v <= 1.0)
+                .ok_or_else(|| format!("opacity {o:?} must be a number in (0, 1]"))?,
+            None => 1.0,
+        };
+        if parts.next().is_some() {
+            return Err(format!("{text:?} has too many parts (ISO[:R,G,B[:OPACITY]])"));
+        }
+        Ok(Self {
+            iso,
+            color,
+            opacity,
+        })
+    }
+}
+
+impl fmt::Display for SurfaceArg {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.iso)?;
+        if let Some(c) = self.color {
+            write!(f, ":")?;
+            write_numbers(f, &c)?;
+        }
+        write!(f, ":{}", self.opacity)
     }
 }
 

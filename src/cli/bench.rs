@@ -5,11 +5,11 @@ use std::path::PathBuf;
 use anyhow::{bail, Context as _, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::args::{CameraArgs, Pair, Switch, VolumeArgs};
+use super::args::{CameraArgs, Pair, SurfaceArg, Switch, VolumeArgs};
 use super::output::{write_atomically, OutputPolicy};
 use crate::bench::{self, plot, report, SweepConfig};
 use crate::reference::{self, accuracy};
-use crate::render::{Method, Normals, RenderSettings, Renderer};
+use crate::render::{Method, Normals, RenderSettings, Renderer, Surface, Surfaces};
 use crate::vk::{Context, ContextOptions};
 
 /// Options of `isocast bench`.
@@ -247,6 +247,10 @@ pub struct AccuracyArgs {
     /// Iso value (data units); default: the volume's suggestion.
     #[arg(long)]
     pub iso: Option<f32>,
+    /// Several surfaces, as for `render` (ISO[:R,G,B[:OPACITY]], repeatable): the
+    /// composite of each method against the reference composite, per surface.
+    #[arg(long = "surface", value_name = "ISO[:R,G,B[:OPACITY]]")]
+    pub surfaces: Vec<SurfaceArg>,
     /// Image width in pixels.
     #[arg(long, default_value_t = RenderSettings::default().width)]
     pub width: u32,
@@ -269,6 +273,9 @@ pub struct AccuracyArgs {
 pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     let outputs: Vec<PathBuf> = args.json.iter().cloned().collect();
     OutputPolicy { force: args.force }.check(&outputs)?;
+    if !args.surfaces.is_empty() {
+        return composite_accuracy(args);
+    }
     let (volume, default_iso) = args.volume.load()?;
     let iso = args.iso.unwrap_or(default_iso);
     let camera = args.camera.camera(volume.extent());
@@ -326,6 +333,75 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     if let Some(path) = &args.json {
         write_atomically(path, |p| {
             Ok(std::fs::write(p, serde_json::to_string_pretty(&rows)?)?)
+        })?;
+    }
+    Ok(())
+}
+
+/// `isocast accuracy --surface …`: each method's composite (gradient normals, so that its
+/// colours compare with the reference's exact shading) against the reference composite.
+fn composite_accuracy(args: AccuracyArgs) -> Result<()> {
+    let (volume, _) = args.volume.load()?;
+    let camera = args.camera.camera(volume.extent());
+    let list: Vec<Surface> = args
+        .surfaces
+        .iter()
+        .map(|s| Surface {
+            iso: s.iso,
+            color: s.color.unwrap_or(RenderSettings::default().diffuse),
+            opacity: s.opacity,
+        })
+        .collect();
+    let base = RenderSettings {
+        width: args.width,
+        height: args.height,
+        surfaces: Surfaces::new(&list)?,
+        normals: Normals::Gradient,
+        output_surface_depths: true,
+        ..RenderSettings::default()
+    };
+    base.validate()?;
+    for s in &list {
+        super::args::warn_if_iso_outside(&volume, s.iso);
+    }
+    let exact = reference::render_composite(&volume, &camera, &base)?;
+    let ctx = Context::new(&ContextOptions::from_env())?;
+    let mut renderer = Renderer::new(&ctx)?;
+    renderer.set_tile_culling(super::tile_culling_from_env());
+    renderer.set_volume(&volume)?;
+    let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
+    let mut rows = Vec::new();
+    for method in Method::ALL {
+        let counts: Vec<u32> = if method.uses_bisections() {
+            args.bisections.clone()
+        } else {
+            vec![0]
+        };
+        for n in counts {
+            let settings = RenderSettings {
+                method,
+                bisections: n,
+                ..base
+            };
+            let frame = renderer.render(&camera, &settings)?;
+            rows.push(accuracy::composite_accuracy(
+                &frame, &exact, &list, voxel, method, n,
+            ));
+        }
+    }
+    println!(
+        "{}: {} surfaces, {}x{}, gradient normals, on {}",
+        volume.name,
+        list.len(),
+        args.width,
+        args.height,
+        ctx.info().describe()
+    );
+    print!("{}", accuracy::format_composite_table(&rows));
+    if let Some(path) = &args.json {
+        let record = serde_json::json!({"surfaces": list, "rows": rows});
+        write_atomically(path, |p| {
+            Ok(std::fs::write(p, serde_json::to_string_pretty(&record)?)?)
         })?;
     }
     Ok(())

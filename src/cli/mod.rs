@@ -244,7 +244,9 @@ fn render(args: RenderArgs) -> Result<()> {
     renderer
         .set_volume(&volume)
         .with_context(|| format!("uploading {}", volume.name))?;
-    args::warn_if_iso_outside(&volume, settings.iso);
+    for surface in settings.surface_list() {
+        args::warn_if_iso_outside(&volume, surface.iso);
+    }
     let interrupted = output::interrupt_flag();
     let bar = (frames > 1).then(|| indicatif::ProgressBar::new(u64::from(frames)));
     let mut records = Vec::new();
@@ -314,7 +316,8 @@ fn render(args: RenderArgs) -> Result<()> {
             }
         }
         if frame.hit_count() == 0 {
-            eprintln!("warning: no ray hit the surface at iso {}", settings.iso);
+            let isos: Vec<f32> = settings.surface_list().iter().map(|s| s.iso).collect();
+            eprintln!("warning: no ray hit a surface at iso {isos:?}");
         }
     }
     if let Some(bar) = bar {
@@ -325,7 +328,8 @@ fn render(args: RenderArgs) -> Result<()> {
             "volume": volume.name,
             "dims": volume.dims,
             "spacing": volume.spacing,
-            "iso": settings.iso,
+            "iso": settings.surfaces.is_empty().then_some(settings.iso),
+            "surfaces": settings.surface_list(),
             "method": settings.method,
             "bisections": settings.bisections,
             "normals": settings.normals,

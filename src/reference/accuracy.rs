@@ -1,10 +1,11 @@
 //! Accuracy of GPU frames against the float64 reference: depth error, hit/miss
-//! disagreement, wrong crossings and normal angle error.
+//! disagreement, wrong crossings and normal angle error; for several surfaces, each
+//! surface's first crossings and the composite's colours.
 
 use glam::DVec3;
 
-use super::{HitKind, ReferenceFrame};
-use crate::render::{Frame, Method, Normals};
+use super::{CompositePixel, HitKind, ReferenceFrame};
+use crate::render::{Frame, Method, Normals, Surface};
 
 /// The bisection counts of the paper's sweep.
 pub const BISECTION_COUNTS: [u32; 8] = [1, 2, 4, 6, 10, 20, 60, 100];
@@ -211,6 +212,152 @@ pub fn format_table(rows: &[AccuracyRow]) -> String {
             r.p99_angle_deg,
             r.zero_normals
         ));
+    }
+    out
+}
+
+/// One surface's first crossings in a composite frame against the reference's.
+#[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct SurfaceAccuracy {
+    /// The surface's index in the settings' list.
+    pub surface: usize,
+    /// Its iso value (data units).
+    pub iso: f32,
+    /// Pixels where both found a first crossing within `WRONG_CROSSING_VOXELS`.
+    pub compared: usize,
+    /// Mean |t − t_exact| over those pixels, in voxels.
+    pub mean_depth_error: f64,
+    /// Largest |t − t_exact| over those pixels, in voxels.
+    pub max_depth_error: f64,
+    /// Pixels where both found one but more than `WRONG_CROSSING_VOXELS` apart.
+    pub wrong_crossing: usize,
+    /// Pixels where the reference's ray crosses the surface (before it ends) and the
+    /// frame's does not.
+    pub missed: usize,
+    /// Pixels where the frame's ray crosses it and the reference's does not.
+    pub extra: usize,
+}
+
+/// A composite frame (several surfaces) against the reference composite.
+#[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct CompositeAccuracy {
+    /// Intersection method of the frame.
+    pub method: Method,
+    /// Bisection count of the frame.
+    pub bisections: u32,
+    /// Each surface's first crossings.
+    pub surfaces: Vec<SurfaceAccuracy>,
+    /// The largest difference of any channel of any pixel, in 1/255.
+    pub max_rgba_diff: f64,
+    /// Pixels with a channel more than 2/255 off.
+    pub pixels_over_2: usize,
+}
+
+/// Compares a frame rendered with `output_surface_depths` (and, for its colours to be
+/// comparable, `Normals::Gradient`) with the reference composite of the same settings.
+pub fn composite_accuracy(
+    frame: &Frame,
+    exact: &[CompositePixel],
+    surfaces: &[Surface],
+    voxel: f64,
+    method: Method,
+    bisections: u32,
+) -> CompositeAccuracy {
+    let depths = frame
+        .surface_depths
+        .as_ref()
+        .expect("a frame rendered with output_surface_depths");
+    let n = surfaces.len();
+    let mut per_surface: Vec<SurfaceAccuracy> = surfaces
+        .iter()
+        .enumerate()
+        .map(|(surface, s)| SurfaceAccuracy {
+            surface,
+            iso: s.iso,
+            compared: 0,
+            mean_depth_error: 0.0,
+            max_depth_error: 0.0,
+            wrong_crossing: 0,
+            missed: 0,
+            extra: 0,
+        })
+        .collect();
+    let (mut max_rgba_diff, mut pixels_over_2) = (0.0f64, 0);
+    for (p, pixel) in exact.iter().enumerate() {
+        let diff = (0..4)
+            .map(|c| (f64::from(frame.rgba[4 * p + c]) - 255.0 * pixel.rgba[c]).abs())
+            .fold(0.0, f64::max);
+        max_rgba_diff = max_rgba_diff.max(diff);
+        pixels_over_2 += usize::from(diff > 2.0);
+        for (s, stats) in per_surface.iter_mut().enumerate() {
+            let gpu = f64::from(depths[p * n + s]);
+            let truth = pixel.surface_depth(s);
+            match (gpu.is_finite(), truth.is_finite()) {
+                (true, true) => {
+                    let error = (gpu - truth).abs() / voxel;
+                    if error > WRONG_CROSSING_VOXELS {
+                        stats.wrong_crossing += 1;
+                    } else {
+                        stats.compared += 1;
+                        stats.mean_depth_error += error;
+                        stats.max_depth_error = stats.max_depth_error.max(error);
+                    }
+                }
+                (false, true) => stats.missed += 1,
+                (true, false) => stats.extra += 1,
+                (false, false) => {}
+            }
+        }
+    }
+    for stats in &mut per_surface {
+        stats.mean_depth_error /= stats.compared.max(1) as f64;
+    }
+    CompositeAccuracy {
+        method,
+        bisections,
+        surfaces: per_surface,
+        max_rgba_diff,
+        pixels_over_2,
+    }
+}
+
+/// The composite rows as fixed-width text: one line per method and surface.
+pub fn format_composite_table(rows: &[CompositeAccuracy]) -> String {
+    let mut out = format!(
+        "{:<14} {:>5} {:>8} {:>8} {:>8} {:>11} {:>11} {:>7} {:>7} {:>7} {:>9} {:>7}\n",
+        "method",
+        "N",
+        "surface",
+        "iso",
+        "compared",
+        "mean|dt|",
+        "max|dt|",
+        "wrong",
+        "missed",
+        "extra",
+        "max rgba",
+        ">2/255"
+    );
+    for r in rows {
+        for s in &r.surfaces {
+            out.push_str(&format!(
+                "{:<14} {:>5} {:>8} {:>8} {:>8} {:>11.3e} {:>11.3e} {:>7} {:>7} {:>7} {:>9.2} {:>7}\n",
+                r.method.name(),
+                r.bisections,
+                s.surface,
+                s.iso,
+                s.compared,
+                s.mean_depth_error,
+                s.max_depth_error,
+                s.wrong_crossing,
+                s.missed,
+                s.extra,
+                r.max_rgba_diff,
+                r.pixels_over_2
+            ));
+        }
     }
     out
 }
