@@ -140,7 +140,37 @@ fn bad_settings_and_cameras_are_refused() {
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };
-    let cases: [(&[&str], &str); 16] = [
+    let cases: [(&[&str], &str); 21] = [
+        (&["--surface", "abc"], "is not an iso value"),
+        (
+            &["--surface", "0:1,0,0:0"],
+            "opacity \"0\" must be a number in (0, 1]",
+        ),
+        (&["--surface", "0:1,0:0.5"], "three comma-separated numbers"),
+        (&["--surface", "0:1,0,0:0.5:7"], "too many parts"),
+        (
+            &[
+                "--surface",
+                "1",
+                "--surface",
+                "2",
+                "--surface",
+                "3",
+                "--surface",
+                "4",
+                "--surface",
+                "5",
+                "--surface",
+                "6",
+                "--surface",
+                "7",
+                "--surface",
+                "8",
+                "--surface",
+                "9",
+            ],
+            "over the maximum of 8",
+        ),
         (&["--iso", "NaN"], "not a finite number"),
         (
             &["--eye", "31.5,31.5,120", "--look-at", "31.5,31.5,31.5"],

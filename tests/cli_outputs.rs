@@ -495,3 +495,44 @@ fn bench_records_carry_the_commit() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--surface` renders several surfaces, and the JSON record lists them in order, with
+/// the defaults filled in (the --diffuse colour, opacity 1).
+#[test]
+fn several_surfaces_from_the_command_line() {
+    let dir = common::scratch_dir("cli-surfaces");
+    let out = dir.join("two.png").display().to_string();
+    let o = isocast(&strings(&[
+        "render",
+        "--builtin",
+        "sphere",
+        "--surface",
+        "-4:0.2,0.4,0.8:0.5",
+        "--surface",
+        "2",
+        "--width",
+        "48",
+        "--height",
+        "40",
+        "--out",
+        &out,
+        "--json",
+    ]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let record: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let surfaces = record["surfaces"].as_array().unwrap();
+    assert_eq!(surfaces.len(), 2);
+    assert_eq!(surfaces[0]["iso"], serde_json::json!(-4.0));
+    assert_eq!(surfaces[0]["opacity"], serde_json::json!(0.5));
+    assert_eq!(surfaces[1]["opacity"], serde_json::json!(1.0));
+    let diffuse = isocast::RenderSettings::default().diffuse;
+    let colour: Vec<f32> = surfaces[1]["color"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap() as f32)
+        .collect();
+    assert_eq!(colour, diffuse.to_vec());
+    assert!(record["frames"][0]["hits"].as_u64().unwrap() > 0);
+    std::fs::remove_dir_all(&dir).ok();
+}

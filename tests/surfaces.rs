@@ -8,8 +8,7 @@ use common::Validated;
 use glam::{DVec3, Vec3};
 use isocast::reference::{self, accuracy, CompositePixel};
 use isocast::{
-    Camera, Frame, Method, Normals, RenderSettings, Renderer, Surface, Surfaces, Volume,
-    VoxelData,
+    Camera, Frame, Method, Normals, RenderSettings, Renderer, Surface, Surfaces, Volume, VoxelData,
 };
 use rand::{Rng, SeedableRng};
 
@@ -84,7 +83,11 @@ fn agreement(frame: &Frame, exact: &[CompositePixel], surfaces: &[Surface]) -> A
     let a = accuracy::composite_accuracy(frame, exact, surfaces, 1.0, Method::Parker, 20);
     Agreement {
         rgba: a.max_rgba_diff,
-        depth: a.surfaces.iter().map(|s| s.max_depth_error).fold(0.0, f64::max),
+        depth: a
+            .surfaces
+            .iter()
+            .map(|s| s.max_depth_error)
+            .fold(0.0, f64::max),
         first_crossing_disagree: a
             .surfaces
             .iter()
@@ -98,14 +101,7 @@ fn agreement(frame: &Frame, exact: &[CompositePixel], surfaces: &[Surface]) -> A
 /// against the reference composite: every channel within 2/255, every surface's first
 /// crossing within 1e-4 voxel and found by both or neither.
 fn check(renderer: &mut Renderer, volume: &Volume, camera: &Camera, surfaces: &[Surface]) {
-    let on = renderer
-        .render(camera, &settings(surfaces, Method::Parker, true))
-        .unwrap();
-    let off = renderer
-        .render(camera, &settings(surfaces, Method::Parker, false))
-        .unwrap();
     let what = format!("{} from {:?}", volume.name, camera.eye);
-    assert_eq!(on.rgba, off.rgba, "{what}: skipping changed colours");
     let bits = |f: &Frame| -> Vec<u32> {
         f.depth
             .iter()
@@ -113,8 +109,29 @@ fn check(renderer: &mut Renderer, volume: &Volume, camera: &Camera, surfaces: &[
             .map(|d| d.to_bits())
             .collect()
     };
-    assert_eq!(bits(&on), bits(&off), "{what}: skipping changed depths");
-    let exact = reference::render_composite(volume, camera, &settings(surfaces, Method::Parker, true)).unwrap();
+    for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {
+        let on = renderer
+            .render(camera, &settings(surfaces, method, true))
+            .unwrap();
+        let off = renderer
+            .render(camera, &settings(surfaces, method, false))
+            .unwrap();
+        assert_eq!(
+            on.rgba, off.rgba,
+            "{what} {method:?}: skipping changed colours"
+        );
+        assert_eq!(
+            bits(&on),
+            bits(&off),
+            "{what} {method:?}: skipping changed depths"
+        );
+    }
+    let on = renderer
+        .render(camera, &settings(surfaces, Method::Parker, true))
+        .unwrap();
+    let exact =
+        reference::render_composite(volume, camera, &settings(surfaces, Method::Parker, true))
+            .unwrap();
     let a = agreement(&on, &exact, surfaces);
     eprintln!(
         "{what}: max rgba diff {:.2}/255, max depth error {:.2e} over {} first crossings, {} found by one only",

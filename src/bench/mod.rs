@@ -14,7 +14,9 @@ use std::path::PathBuf;
 
 use crate::error::Result;
 use crate::reference::{self, accuracy};
-use crate::render::{Camera, FrameCounters, Method, Normals, RenderSettings, Renderer};
+use crate::render::{
+    Camera, FrameCounters, Method, Normals, RenderSettings, Renderer, Surface, Surfaces,
+};
 use crate::vk::Context;
 
 /// What to sweep.
@@ -56,6 +58,35 @@ pub struct SweepConfig {
     pub passes: u32,
     /// Cull pixel blocks in skipping frames (`Renderer::set_tile_culling`).
     pub tile_culling: bool,
+    /// Surface counts to measure: 1 is the dataset's iso value alone; k > 1 adds k − 1
+    /// higher ones (`sweep_surfaces`).
+    pub surface_counts: Vec<u32>,
+    /// Opacities to measure the surfaces at: 1 (opaque) and/or `TRANSPARENT_OPACITY`.
+    pub opacities: Vec<f32>,
+}
+
+/// The opacity of every surface in the sweep's transparent configurations.
+pub const TRANSPARENT_OPACITY: f32 = 0.4;
+
+/// The sweep's `count` surfaces for a dataset rendered at `iso` with values up to `max`:
+/// `iso` and count − 1 more, evenly spaced over the lower half of the values above it,
+/// each at `opacity`, in colours from outer blue to inner orange.
+pub fn sweep_surfaces(iso: f32, max: f64, count: u32, opacity: f32) -> Vec<Surface> {
+    let span = (max - f64::from(iso)).max(0.0) / (2.0 * f64::from(count.max(1)));
+    (0..count.max(1))
+        .map(|j| {
+            let w = if count > 1 {
+                j as f32 / (count - 1) as f32
+            } else {
+                1.0
+            };
+            Surface {
+                iso: (f64::from(iso) + span * f64::from(j)) as f32,
+                color: [0.3 + 0.6 * w, 0.6, 0.9 - 0.6 * w],
+                opacity,
+            }
+        })
+        .collect()
 }
 
 impl SweepConfig {
@@ -83,6 +114,8 @@ impl SweepConfig {
             octant_budget: crate::render::OCTANT_MAP_BUDGET,
             passes: 1,
             tile_culling: true,
+            surface_counts: vec![1],
+            opacities: vec![1.0],
         }
     }
 
@@ -117,6 +150,8 @@ impl SweepConfig {
             * self.method_points().len()
             * self.normals.len()
             * self.skipping.len()
+            * self.surface_counts.len()
+            * self.opacities.len()
             * self.passes.max(1) as usize
     }
 }
@@ -130,8 +165,11 @@ pub struct Record {
     pub substitute_for: Option<String>,
     /// Where the volume came from: the file's path or the built-in.
     pub source: String,
-    /// Iso value rendered at (data units).
+    /// Iso value rendered at (data units): the lowest surface's.
     pub iso: f32,
+    /// The surfaces rendered (one: the dataset's iso value, opaque).
+    #[serde(default)]
+    pub surfaces: Vec<SurfaceRecord>,
     /// Intersection method.
     pub method: Method,
     /// Bisection count (0 for the midpoint).
@@ -193,6 +231,15 @@ pub struct Record {
     /// Whether that checkout had uncommitted changes (`None`: unknown).
     #[serde(default)]
     pub dirty: Option<bool>,
+}
+
+/// One surface of a record.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct SurfaceRecord {
+    /// Iso value (data units).
+    pub iso: f32,
+    /// Opacity in (0, 1].
+    pub opacity: f32,
 }
 
 /// The median of `values`, which it sorts in place; NaN when empty.
@@ -277,21 +324,33 @@ pub fn run(
                 .cloned()
                 .fold(f32::INFINITY, f32::min),
         );
+        let (_, max_value) = loaded.volume.value_range();
         let mut points = Vec::new();
-        for &skipping in &config.skipping {
-            for &normals in &config.normals {
-                for (method, bisections) in config.method_points() {
-                    points.push(RenderSettings {
-                        width: config.width,
-                        height: config.height,
-                        iso: loaded.iso,
-                        method,
-                        bisections,
-                        normals,
-                        skipping,
-                        workgroup: config.workgroup,
-                        ..RenderSettings::default()
-                    });
+        for &count in &config.surface_counts {
+            for &opacity in &config.opacities {
+                // One opaque surface is the plain single-surface frame.
+                let surfaces = if count <= 1 && opacity >= 1.0 {
+                    Surfaces::default()
+                } else {
+                    Surfaces::new(&sweep_surfaces(loaded.iso, max_value, count, opacity))?
+                };
+                for &skipping in &config.skipping {
+                    for &normals in &config.normals {
+                        for (method, bisections) in config.method_points() {
+                            points.push(RenderSettings {
+                                width: config.width,
+                                height: config.height,
+                                iso: loaded.iso,
+                                method,
+                                bisections,
+                                normals,
+                                skipping,
+                                workgroup: config.workgroup,
+                                surfaces,
+                                ..RenderSettings::default()
+                            });
+                        }
+                    }
                 }
             }
         }
@@ -335,12 +394,19 @@ pub fn run(
                     };
                 }
                 done += 1;
+                let list = settings.surface_list();
                 let label = format!(
-                    "{} {} N={} {}",
+                    "{} {} N={} {} {} surface(s){}",
                     loaded.measured,
                     settings.method.name(),
                     settings.bisections,
-                    if settings.skipping { "skip" } else { "plain" }
+                    if settings.skipping { "skip" } else { "plain" },
+                    list.len(),
+                    if list.iter().all(Surface::is_opaque) {
+                        ""
+                    } else {
+                        " transparent"
+                    }
                 );
                 progress(done, total, &label);
             }
@@ -354,6 +420,14 @@ pub fn run(
                 substitute_for: loaded.substitute_for.clone(),
                 source: loaded.source.clone(),
                 iso: loaded.iso,
+                surfaces: settings
+                    .surface_list()
+                    .iter()
+                    .map(|s| SurfaceRecord {
+                        iso: s.iso,
+                        opacity: s.opacity,
+                    })
+                    .collect(),
                 method: settings.method,
                 bisections: settings.bisections,
                 normals: settings.normals,

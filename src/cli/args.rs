@@ -139,7 +139,11 @@ pub struct ShadingArgs {
     /// (0, 1] (default 1, opaque). Repeat for several surfaces (at most 8), composited in
     /// ray order; with --iso too, that iso value is one more opaque surface, listed first.
     /// Example: --surface 40:0.9,0.8,0.7:0.3 --surface 100.
-    #[arg(long = "surface", value_name = "ISO[:R,G,B[:OPACITY]]")]
+    #[arg(
+        long = "surface",
+        value_name = "ISO[:R,G,B[:OPACITY]]",
+        allow_hyphen_values = true
+    )]
     pub surfaces: Vec<SurfaceArg>,
     /// Intersection method.
     #[arg(long, value_enum, default_value_t = RenderSettings::default().method)]
@@ -268,7 +272,11 @@ impl FromStr for SurfaceArg {
             .ok()
             .filter(|v: &f32| v.is_finite())
             .ok_or_else(|| format!("{iso_text:?} is not an iso value (ISO[:R,G,B[:OPACITY]])"))?;
-        let color = parts.next().map(parse_unit_colour).transpose()?.map(|c| c.0);
+        let color = parts
+            .next()
+            .map(parse_unit_colour)
+            .transpose()?
+            .map(|c| c.0);
         let opacity = match parts.next() {
             Some(o) => o
                 .trim()
@@ -279,7 +287,9 @@ impl FromStr for SurfaceArg {
             None => 1.0,
         };
         if parts.next().is_some() {
-            return Err(format!("{text:?} has too many parts (ISO[:R,G,B[:OPACITY]])"));
+            return Err(format!(
+                "{text:?} has too many parts (ISO[:R,G,B[:OPACITY]])"
+            ));
         }
         Ok(Self {
             iso,

@@ -66,6 +66,14 @@ pub struct BenchArgs {
     /// Also record cells/samples per frame from the kernel's counters mode.
     #[arg(long)]
     pub counters: bool,
+    /// Surface counts to sweep (comma-separated): 1 is the dataset's iso value; more add
+    /// higher iso values above it.
+    #[arg(long = "surfaces", value_delimiter = ',')]
+    pub surface_counts: Option<Vec<u32>>,
+    /// Opacities to sweep the surfaces at: opaque, transparent (every surface at 0.4) or
+    /// both (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub opacity: Option<Vec<Opacity>>,
     /// Write the records as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -87,6 +95,15 @@ pub struct BenchArgs {
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
+}
+
+/// The surfaces' opacity in a sweep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Opacity {
+    /// Every surface opaque.
+    Opaque,
+    /// Every surface at `bench::TRANSPARENT_OPACITY`.
+    Transparent,
 }
 
 impl BenchArgs {
@@ -114,6 +131,27 @@ impl BenchArgs {
         }
         if let Some(s) = &self.skipping {
             c.skipping = s.iter().map(|&s| s.into()).collect();
+        }
+        if let Some(counts) = &self.surface_counts {
+            if let Some(bad) = counts
+                .iter()
+                .find(|&&k| k == 0 || k as usize > crate::render::MAX_SURFACES)
+            {
+                bail!(
+                    "--surfaces {bad}: each count must be 1 to {}",
+                    crate::render::MAX_SURFACES
+                );
+            }
+            c.surface_counts = counts.clone();
+        }
+        if let Some(o) = &self.opacity {
+            c.opacities = o
+                .iter()
+                .map(|o| match o {
+                    Opacity::Opaque => 1.0,
+                    Opacity::Transparent => bench::TRANSPARENT_OPACITY,
+                })
+                .collect();
         }
         if let Some(Pair([w, h])) = self.size {
             if w == 0 || h == 0 {
@@ -249,7 +287,11 @@ pub struct AccuracyArgs {
     pub iso: Option<f32>,
     /// Several surfaces, as for `render` (ISO[:R,G,B[:OPACITY]], repeatable): the
     /// composite of each method against the reference composite, per surface.
-    #[arg(long = "surface", value_name = "ISO[:R,G,B[:OPACITY]]")]
+    #[arg(
+        long = "surface",
+        value_name = "ISO[:R,G,B[:OPACITY]]",
+        allow_hyphen_values = true
+    )]
     pub surfaces: Vec<SurfaceArg>,
     /// Image width in pixels.
     #[arg(long, default_value_t = RenderSettings::default().width)]

@@ -91,7 +91,9 @@ pub fn crossings(
         let c = &piece.corners;
         let mut found = Vec::new();
         for (i, &iso) in isos.iter().enumerate() {
-            for (t, entering) in cell_crossings(c, piece.cell, o, d, piece.t_in, piece.t_out, iso, inside[i]) {
+            for (t, entering) in
+                cell_crossings(c, piece.cell, o, d, piece.t_in, piece.t_out, iso, inside[i])
+            {
                 inside[i] = entering;
                 let p = o + d * t;
                 let g = gradient_in(c, local(piece.cell, p));
@@ -152,7 +154,9 @@ fn cell_crossings(
     let tol = tolerance(c, iso);
     let (lo, hi) = c
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        });
     let g = |t: f64| value_in(c, local(cell, o + d * t)) - iso;
     let mut out = Vec::new();
     if !(lo <= iso + tol && iso - tol <= hi) {
@@ -187,7 +191,12 @@ fn cell_crossings(
 
 /// Phong as the kernel shades (glsl/shading.glsl), in f64: two-sided, the normal against
 /// the gradient.
-pub fn phong(settings: &RenderSettings, gradient: DVec3, dir_world: DVec3, base: [f32; 3]) -> DVec3 {
+pub fn phong(
+    settings: &RenderSettings,
+    gradient: DVec3,
+    dir_world: DVec3,
+    base: [f32; 3],
+) -> DVec3 {
     let v = -dir_world;
     let len = gradient.length();
     let mut n = if len > 0.0 { -gradient / len } else { v };
@@ -201,7 +210,10 @@ pub fn phong(settings: &RenderSettings, gradient: DVec3, dir_world: DVec3, base:
     let diffuse = n.dot(l).max(0.0);
     let reflected = n * (2.0 * n.dot(l)) - l;
     let spec = if diffuse > 0.0 {
-        reflected.dot(v).max(0.0).powf(f64::from(settings.shininess))
+        reflected
+            .dot(v)
+            .max(0.0)
+            .powf(f64::from(settings.shininess))
     } else {
         0.0
     };

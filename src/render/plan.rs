@@ -7,13 +7,13 @@ use glam::DVec3;
 use super::camera::{Camera, CameraBasis};
 use super::cull::{BlockMask, BLOCK};
 use super::gpu_layout::RaycastParams;
-use super::kernel_ids::MAX_SURFACES;
 use super::gpu_volume::{ActiveMacrocells, GpuVolume};
+use super::kernel_ids::MAX_SURFACES;
 use super::kernels::{Kernels, Variant};
 use super::settings::{Light, RangeTest, RenderSettings};
 use super::skip::GpuIsos;
-use super::surfaces::{composite_order, Surface, ALPHA_STOP};
 use super::submit::Submitter;
+use super::surfaces::{composite_order, Surface, ALPHA_STOP};
 use crate::error::{Error, Result};
 use crate::vk::Context;
 

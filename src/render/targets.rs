@@ -9,13 +9,13 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use super::frame::{Frame, FrameCounters};
+use super::kernel_ids::MAX_SURFACES;
 use super::settings::RenderSettings;
 use crate::error::Result;
 use crate::vk::barrier::{
     self, COMPUTE_WRITE, DISCARD_TO_GENERAL, GENERAL, GENERAL_TO_TRANSFER_SRC, HOST_READ,
     TRANSFER_EXECUTION, TRANSFER_READ, TRANSFER_WRITE,
 };
-use super::kernel_ids::MAX_SURFACES;
 use crate::vk::buffer::{record_fill, record_fill_zero, Buffer};
 use crate::vk::context::Device;
 use crate::vk::image::Image2d;

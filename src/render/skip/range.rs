@@ -59,7 +59,10 @@ impl GpuIsos {
         for iso in isos {
             let gpu = GpuIso::new(encoding, iso);
             if set.values().all(|v| v.value != gpu.value) {
-                assert!(set.len < MAX_SURFACES, "more than {MAX_SURFACES} iso values");
+                assert!(
+                    set.len < MAX_SURFACES,
+                    "more than {MAX_SURFACES} iso values"
+                );
                 set.isos[set.len] = gpu;
                 set.len += 1;
             }
