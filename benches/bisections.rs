@@ -46,6 +46,7 @@ fn main() -> Result<()> {
     let config = SweepConfig::full();
     let records = sweep(&ctx, &config)?;
     print!("{}", report::parker_vs_neubauer(&records));
+    print!("{}", report::surfaces_table(&records));
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/results");
     std::fs::create_dir_all(&dir)?;
     let stem = slug(&ctx.info().name);

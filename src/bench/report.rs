@@ -37,6 +37,13 @@ fn paper_value(dataset: &str, method: Method, bisections: u32) -> Option<f64> {
 /// Table I: rows method/bisections, columns datasets, GPU ms per frame (median), one
 /// table per skipping setting. `markdown` picks the format.
 pub fn table(records: &[Record], markdown: bool) -> String {
+    // The paper's table: one opaque surface (other surface configurations have their own).
+    let records: Vec<Record> = records
+        .iter()
+        .filter(|r| is_single_surface(r))
+        .cloned()
+        .collect();
+    let records = &records[..];
     let names = datasets_in(records);
     let Some(first) = records.first() else {
         return "no records\n".into();
@@ -123,6 +130,60 @@ pub fn table(records: &[Record], markdown: bool) -> String {
     out
 }
 
+/// Whether a record is of one opaque surface (the paper's configuration).
+fn is_single_surface(r: &Record) -> bool {
+    r.surfaces.len() <= 1 && r.surfaces.iter().all(|s| s.opacity >= 1.0)
+}
+
+/// Several surfaces against one: for each record, its surfaces, GPU ms, and the ratio to
+/// the one-surface record of the same dataset, method, bisections and skipping (with the
+/// ratio of candidate cells tested when the sweep counted them). Empty when the sweep had
+/// only one surface.
+pub fn surfaces_table(records: &[Record]) -> String {
+    if records.iter().all(is_single_surface) {
+        return String::new();
+    }
+    let mut out = String::from(
+        "Several surfaces: GPU ms and the ratio to one surface (cells: candidate cells tested, ratio)
+",
+    );
+    out.push_str(&format!(
+        "{:<10} {:<14} {:>4} {:>8} {:>8} {:>10} {:>8} {:>8}
+",
+        "dataset", "method", "N", "surfaces", "opacity", "GPU ms", "ratio", "cells"
+    ));
+    for r in records {
+        let single = records.iter().find(|o| {
+            is_single_surface(o)
+                && o.dataset == r.dataset
+                && o.method == r.method
+                && o.bisections == r.bisections
+                && o.skipping == r.skipping
+                && o.normals == r.normals
+        });
+        let ratio = single.map_or(f64::NAN, |o| r.gpu_ms_median / o.gpu_ms_median);
+        let cells = match (single.and_then(|o| o.counters), r.counters) {
+            (Some(o), Some(c)) if o.cells_tested > 0 => {
+                format!("{:.2}", c.cells_tested as f64 / o.cells_tested as f64)
+            }
+            _ => "-".into(),
+        };
+        let opacity = r.surfaces.iter().map(|s| s.opacity).fold(1.0, f32::min);
+        out.push_str(&format!(
+            "{:<10} {:<14} {:>4} {:>8} {:>8} {:>10.1} {:>8.2} {:>8}\n",
+            r.dataset,
+            r.method.name(),
+            r.bisections,
+            r.surfaces.len().max(1),
+            opacity,
+            r.gpu_ms_median,
+            ratio,
+            cells
+        ));
+    }
+    out
+}
+
 /// For each dataset and bisection count: Neubauer's and Parker's GPU ms and their ratio.
 pub fn parker_vs_neubauer(records: &[Record]) -> String {
     let mut out = String::from("Parker / Neubauer GPU time (below 1: Parker is faster)\n");
@@ -130,9 +191,13 @@ pub fn parker_vs_neubauer(records: &[Record]) -> String {
         "{:<16} {:>8} {:>4} {:>12} {:>12} {:>8}\n",
         "dataset", "skipping", "N", "neubauer ms", "parker ms", "ratio"
     ));
-    for r in records.iter().filter(|r| r.method == Method::Neubauer) {
+    for r in records
+        .iter()
+        .filter(|r| r.method == Method::Neubauer && is_single_surface(r))
+    {
         if let Some(p) = records.iter().find(|p| {
-            p.method == Method::Parker
+            is_single_surface(p)
+                && p.method == Method::Parker
                 && p.dataset == r.dataset
                 && p.bisections == r.bisections
                 && p.skipping == r.skipping
@@ -155,12 +220,12 @@ pub fn parker_vs_neubauer(records: &[Record]) -> String {
 /// The records as CSV: a header line, then one line per record.
 pub fn csv(records: &[Record]) -> String {
     let mut out = String::from(
-        "dataset,substitute_for,method,bisections,normals,skipping,width,height,cameras,frames,gpu_ms_median,gpu_ms_min,wall_ms_median,mean_depth_error,device,driver\n",
+        "dataset,substitute_for,method,bisections,normals,skipping,width,height,cameras,frames,gpu_ms_median,gpu_ms_min,wall_ms_median,mean_depth_error,device,driver,surfaces,min_opacity\n",
     );
     let opt = |v: Option<f64>| v.map(|x| format!("{x:.6e}")).unwrap_or_default();
     for r in records {
         out.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{},\"{}\",\"{}\"\n",
+            "{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{},\"{}\",\"{}\",{},{}\n",
             r.dataset,
             r.substitute_for.as_deref().unwrap_or(""),
             r.method.name(),
@@ -176,7 +241,9 @@ pub fn csv(records: &[Record]) -> String {
             r.wall_ms_median,
             opt(r.mean_depth_error),
             r.device,
-            r.driver
+            r.driver,
+            r.surfaces.len().max(1),
+            r.surfaces.iter().map(|s| s.opacity).fold(1.0, f32::min)
         ));
     }
     out

@@ -232,6 +232,7 @@ pub fn bench(args: BenchArgs) -> Result<()> {
     };
     print!("{}", report::table(&records, false));
     print!("{}", report::parker_vs_neubauer(&records));
+    print!("{}", report::surfaces_table(&records));
     if let Some(path) = &args.json {
         write_atomically(path, |p| {
             Ok(std::fs::write(p, serde_json::to_string_pretty(&records)?)?)

@@ -152,7 +152,7 @@ mod tests {
         assert!(Surfaces::new(&[surface(1.0, 0.0)]).is_err());
         assert!(Surfaces::new(&[surface(f32::NAN, 1.0)]).is_err());
         assert!(Surfaces::new(&[surface(1.0, 1.5)]).is_err());
-        assert!(Surfaces::new(&vec![surface(1.0, 1.0); MAX_SURFACES + 1]).is_err());
+        assert!(Surfaces::new(&[surface(1.0, 1.0); MAX_SURFACES + 1]).is_err());
         let list = Surfaces::new(&[surface(1.0, 1.0), surface(2.0, 0.5)]).unwrap();
         assert_eq!(list.as_vec().len(), 2);
         assert!(Surfaces::default().is_empty());
