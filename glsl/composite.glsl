@@ -50,7 +50,8 @@ bool in_mask(uint mask, int i) {
 // The candidate cell being searched for crossings, and how far the search got. On SIMD
 // CPUs a branch costs its body for every lane whenever one lane takes it, so the search
 // hands over one crossing at a time and the expensive part (refinement, normal, shading)
-// is written once, in composite_ray's loop, instead of once per piece and surface.
+// is written once, after composite_ray's search loop, instead of once per piece and
+// surface or once per cell.
 struct CellSearch {
     ivec3 cell;
     float c[8];
@@ -239,26 +240,34 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
                 CellSearch cs;
                 bool searching = false;  // a cell is being searched
                 bool walked = false;     // the walk has no cell left
-                // Each round hands over one crossing, or moves to the next candidate cell.
-                int rounds = w.steps * (1 + 4 * surface_count());
+                // Each round finds the next crossing (the cheap part: walk, cell tests)
+                // and then refines and shades it, once per round for every SIMD lane.
+                int rounds = w.steps * 4 * surface_count() + 4;
                 for (int round = 0; round < rounds; ++round) {
                     if (composite_full(acc)) {
                         break;
                     }
-                    if (!searching) {
-                        ivec3 cell;
-                        float c_in, c_out;
-                        if (walked || !next_candidate(r, w, cell, c_in, c_out, walked, st)) {
+                    Flip f;
+                    bool found = false;
+                    for (int step = 0; step <= w.steps; ++step) {
+                        if (!searching) {
+                            ivec3 cell;
+                            float c_in, c_out;
+                            if (walked || !next_candidate(r, w, cell, c_in, c_out, walked, st)) {
+                                break;
+                            }
+                            st.cells_tested += 1u;
+                            cs = start_cell(r, cell, c_in, c_out, mask, st);
+                            searching = true;
+                        }
+                        if (next_flip(r, cs, mask, f, st)) {
+                            found = true;
                             break;
                         }
-                        st.cells_tested += 1u;
-                        cs = start_cell(r, cell, c_in, c_out, mask, st);
-                        searching = true;
-                    }
-                    Flip f;
-                    if (!next_flip(r, cs, mask, f, st)) {
                         searching = false;
-                        continue;
+                    }
+                    if (!found) {
+                        break;
                     }
                     float t = refine_flip(r, cs, f, st.samples);
                     float iso = surface_iso(f.surface);
