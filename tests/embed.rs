@@ -9,7 +9,7 @@ mod common;
 
 use std::sync::Mutex;
 
-use isocast::{Builtin, Camera, Method, RenderSettings, Renderer};
+use isocast::{Builtin, Camera, Method, RenderSettings, Renderer, Surface, Surfaces};
 
 /// The host counts validation messages in one static list: one host at a time.
 static HOST: Mutex<()> = Mutex::new(());
@@ -20,12 +20,24 @@ fn recording_into_a_host_command_buffer_matches_render() {
     let builtin = Builtin::Torus;
     let volume = builtin.volume();
     let camera = Camera::framing(volume.extent());
-    for method in [Method::Neubauer, Method::Parker] {
+    // The last: the composite kernel (one transparent surface, crossed in and out).
+    let transparent = Surfaces::new(&[Surface {
+        iso: builtin.default_iso(),
+        color: [0.3, 0.6, 0.9],
+        opacity: 0.5,
+    }])
+    .unwrap();
+    for (method, surfaces) in [
+        (Method::Neubauer, Surfaces::default()),
+        (Method::Parker, Surfaces::default()),
+        (Method::Parker, transparent),
+    ] {
         let settings = RenderSettings {
             width: 160,
             height: 120,
             iso: builtin.default_iso(),
             method,
+            surfaces,
             ..Default::default()
         };
         let host = embed::run(builtin, &camera, &settings).unwrap();
