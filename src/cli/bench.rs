@@ -332,36 +332,26 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     base.validate()?;
     super::args::warn_if_iso_outside(&volume, iso);
     let exact = reference::render(&volume, &camera, args.width, args.height, f64::from(iso))?;
-    let ctx = Context::new(&ContextOptions::from_env())?;
-    let mut renderer = Renderer::new(&ctx)?;
-    renderer.set_tile_culling(super::tile_culling_from_env());
-    renderer.set_volume(&volume)?;
+    let (ctx, mut renderer) = accuracy_renderer(&volume)?;
     let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
     let mut rows = Vec::new();
-    for method in Method::ALL {
-        let counts: Vec<u32> = if method.uses_bisections() {
-            args.bisections.clone()
-        } else {
-            vec![0]
-        };
-        for n in counts {
-            RenderSettings {
-                bisections: n,
-                ..base
-            }
-            .validate()?;
-            for normals in Normals::ALL {
-                let frame = renderer.render(
-                    &camera,
-                    &RenderSettings {
-                        method,
-                        bisections: n,
-                        normals,
-                        ..base
-                    },
-                )?;
-                rows.push(accuracy::row(&frame, &exact, voxel, method, n, normals));
-            }
+    for (method, n) in method_points(&args.bisections) {
+        RenderSettings {
+            bisections: n,
+            ..base
+        }
+        .validate()?;
+        for normals in Normals::ALL {
+            let frame = renderer.render(
+                &camera,
+                &RenderSettings {
+                    method,
+                    bisections: n,
+                    normals,
+                    ..base
+                },
+            )?;
+            rows.push(accuracy::row(&frame, &exact, voxel, method, n, normals));
         }
     }
     println!(
@@ -408,29 +398,19 @@ fn composite_accuracy(args: AccuracyArgs) -> Result<()> {
         super::args::warn_if_iso_outside(&volume, s.iso);
     }
     let exact = reference::render_composite(&volume, &camera, &base)?;
-    let ctx = Context::new(&ContextOptions::from_env())?;
-    let mut renderer = Renderer::new(&ctx)?;
-    renderer.set_tile_culling(super::tile_culling_from_env());
-    renderer.set_volume(&volume)?;
+    let (ctx, mut renderer) = accuracy_renderer(&volume)?;
     let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
     let mut rows = Vec::new();
-    for method in Method::ALL {
-        let counts: Vec<u32> = if method.uses_bisections() {
-            args.bisections.clone()
-        } else {
-            vec![0]
+    for (method, n) in method_points(&args.bisections) {
+        let settings = RenderSettings {
+            method,
+            bisections: n,
+            ..base
         };
-        for n in counts {
-            let settings = RenderSettings {
-                method,
-                bisections: n,
-                ..base
-            };
-            let frame = renderer.render(&camera, &settings)?;
-            rows.push(accuracy::composite_accuracy(
-                &frame, &exact, &list, voxel, method, n,
-            ));
-        }
+        let frame = renderer.render(&camera, &settings)?;
+        rows.push(accuracy::composite_accuracy(
+            &frame, &exact, &list, voxel, method, n,
+        ));
     }
     println!(
         "{}: {} surfaces, {}x{}, gradient normals, on {}",
@@ -448,4 +428,28 @@ fn composite_accuracy(args: AccuracyArgs) -> Result<()> {
         })?;
     }
     Ok(())
+}
+
+/// A renderer on the environment's device with `volume` uploaded, for the accuracy runs.
+fn accuracy_renderer(volume: &crate::volume::Volume) -> Result<(Context, Renderer)> {
+    let ctx = Context::new(&ContextOptions::from_env())?;
+    let mut renderer = Renderer::new(&ctx)?;
+    renderer.set_tile_culling(super::tile_culling_from_env());
+    renderer.set_volume(volume)?;
+    Ok((ctx, renderer))
+}
+
+/// Every method with each of `bisections` (the midpoint once, as 0).
+fn method_points(bisections: &[u32]) -> Vec<(Method, u32)> {
+    Method::ALL
+        .into_iter()
+        .flat_map(|m| {
+            let counts = if m.uses_bisections() {
+                bisections.to_vec()
+            } else {
+                vec![0]
+            };
+            counts.into_iter().map(move |n| (m, n))
+        })
+        .collect()
 }
