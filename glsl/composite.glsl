@@ -19,6 +19,7 @@ struct Composite {
     vec3 first_g;    // its gradient direction, for the normals output
     uint recorded;   // surfaces whose first crossing is written (WRITE_SURFACE_DEPTHS)
     uint pixel;      // row-major pixel index
+    uvec4 counts[MAX_SURFACES / 4];  // crossings used per surface (WRITE_SURFACE_DEPTHS)
 };
 
 bool composite_full(Composite acc) {
@@ -37,9 +38,12 @@ void add_crossing(inout Composite acc, Ray r, int surface, float t, vec3 g) {
     float w = (1.0 - acc.alpha) * s.a;
     acc.rgb += w * phong_colored(g, r.dir_world, s.rgb);
     acc.alpha = s.a >= 1.0 ? 1.0 : acc.alpha + w;
-    if (WRITE_SURFACE_DEPTHS && (acc.recorded & (1u << uint(surface))) == 0u) {
-        acc.recorded |= 1u << uint(surface);
-        SD.depth[acc.pixel * uint(MAX_SURFACES) + uint(surface)] = t;
+    if (WRITE_SURFACE_DEPTHS) {
+        acc.counts[surface >> 2][surface & 3] += 1u;
+        if ((acc.recorded & (1u << uint(surface))) == 0u) {
+            acc.recorded |= 1u << uint(surface);
+            SD.depth[acc.pixel * uint(2 * MAX_SURFACES) + uint(surface)] = t;
+        }
     }
 }
 
@@ -218,7 +222,16 @@ float refine_flip(Ray r, CellSearch cs, Flip f, inout uint samples) {
 // The whole ray: caps where it enters the box inside objects, the crossings cell by
 // cell, caps where it leaves the box inside objects; composited over the background.
 void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3 first_g, inout Stats st) {
-    Composite acc = Composite(vec3(0.0), 0.0, INF, vec3(0.0), 0u, pixel.y * P.image_size.x + pixel.x);
+    Composite acc;
+    acc.rgb = vec3(0.0);
+    acc.alpha = 0.0;
+    acc.depth = INF;
+    acc.first_g = vec3(0.0);
+    acc.recorded = 0u;
+    acc.pixel = pixel.y * P.image_size.x + pixel.x;
+    for (int i = 0; i < MAX_SURFACES / 4; ++i) {
+        acc.counts[i] = uvec4(0u);
+    }
     if (all(greaterThanEqual(P.dims, ivec3(2)))) {
         Entry e = volume_entry(r);
         if (e.t <= e.t_far) {
@@ -281,6 +294,11 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
                     add_crossing(acc, r, j, e.t_far, g_exit);
                 }
             }
+        }
+    }
+    if (WRITE_SURFACE_DEPTHS) {
+        for (int i = 0; i < surface_count(); ++i) {
+            SD.depth[acc.pixel * uint(2 * MAX_SURFACES) + uint(MAX_SURFACES + i)] = float(acc.counts[i >> 2][i & 3]);
         }
     }
     color = vec4(acc.rgb + (1.0 - acc.alpha) * P.background.rgb, acc.alpha + (1.0 - acc.alpha) * P.background.a);

@@ -112,8 +112,9 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_MACRO_DISTANCE) readonly buffe
     uint d[];
 } MD;
 
-// Composite with WRITE_SURFACE_DEPTHS: per pixel (row-major), MAX_SURFACES floats, each
-// surface's first crossing in the kernel's order (+inf, filled by the host, where none).
+// Composite with WRITE_SURFACE_DEPTHS: per pixel (row-major), 2 * MAX_SURFACES floats:
+// each surface's first crossing in the kernel's order (+inf, filled by the host, where
+// none), then how many of its crossings the composite used.
 layout(std430, set = 0, binding = RAYCAST_BINDING_SURFACE_DEPTHS) writeonly buffer SurfaceDepths {
     float depth[];
 } SD;

@@ -71,7 +71,8 @@ fn settings(surfaces: &[Surface], method: Method, skipping: bool) -> RenderSetti
 }
 
 /// The frame against the reference: the largest channel difference (1/255), the largest
-/// first-crossing depth error (voxels) and the first crossings found by one only.
+/// first-crossing depth error (voxels), and the first crossings found by one only plus
+/// the crossings one composite used and the other did not.
 struct Agreement {
     rgba: f64,
     depth: f64,
@@ -91,7 +92,7 @@ fn agreement(frame: &Frame, exact: &[CompositePixel], surfaces: &[Surface]) -> A
         first_crossing_disagree: a
             .surfaces
             .iter()
-            .map(|s| s.missed + s.extra + s.wrong_crossing)
+            .map(|s| s.missed + s.extra + s.wrong_crossing + s.crossings_missed + s.crossings_extra)
             .sum(),
         compared: a.surfaces.iter().map(|s| s.compared).sum(),
     }

@@ -237,6 +237,13 @@ pub struct SurfaceAccuracy {
     pub missed: usize,
     /// Pixels where the frame's ray crosses it and the reference's does not.
     pub extra: usize,
+    /// Crossings of the surface the reference composite used, over all pixels.
+    pub crossings: usize,
+    /// Of those, how many the frame's composite lacks (per pixel, the reference's count
+    /// minus the frame's where it is larger).
+    pub crossings_missed: usize,
+    /// Crossings the frame's composite used beyond the reference's count.
+    pub crossings_extra: usize,
 }
 
 /// A composite frame (several surfaces) against the reference composite.
@@ -282,8 +289,15 @@ pub fn composite_accuracy(
             wrong_crossing: 0,
             missed: 0,
             extra: 0,
+            crossings: 0,
+            crossings_missed: 0,
+            crossings_extra: 0,
         })
         .collect();
+    let counts = frame
+        .surface_crossings
+        .as_ref()
+        .expect("a frame rendered with output_surface_depths");
     let (mut max_rgba_diff, mut pixels_over_2) = (0.0f64, 0);
     for (p, pixel) in exact.iter().enumerate() {
         let diff = (0..4)
@@ -292,6 +306,11 @@ pub fn composite_accuracy(
         max_rgba_diff = max_rgba_diff.max(diff);
         pixels_over_2 += usize::from(diff > 2.0);
         for (s, stats) in per_surface.iter_mut().enumerate() {
+            let used = pixel.crossings.iter().filter(|c| c.surface == s).count();
+            let found = counts[p * n + s] as usize;
+            stats.crossings += used;
+            stats.crossings_missed += used.saturating_sub(found);
+            stats.crossings_extra += found.saturating_sub(used);
             let gpu = f64::from(depths[p * n + s]);
             let truth = pixel.surface_depth(s);
             match (gpu.is_finite(), truth.is_finite()) {
@@ -326,7 +345,7 @@ pub fn composite_accuracy(
 /// The composite rows as fixed-width text: one line per method and surface.
 pub fn format_composite_table(rows: &[CompositeAccuracy]) -> String {
     let mut out = format!(
-        "{:<14} {:>5} {:>8} {:>8} {:>8} {:>11} {:>11} {:>7} {:>7} {:>7} {:>9} {:>7}\n",
+        "{:<14} {:>5} {:>8} {:>8} {:>8} {:>11} {:>11} {:>7} {:>7} {:>7} {:>10} {:>9} {:>9} {:>7}\n",
         "method",
         "N",
         "surface",
@@ -337,13 +356,15 @@ pub fn format_composite_table(rows: &[CompositeAccuracy]) -> String {
         "wrong",
         "missed",
         "extra",
+        "crossings",
+        "x-missed",
         "max rgba",
         ">2/255"
     );
     for r in rows {
         for s in &r.surfaces {
             out.push_str(&format!(
-                "{:<14} {:>5} {:>8} {:>8} {:>8} {:>11.3e} {:>11.3e} {:>7} {:>7} {:>7} {:>9.2} {:>7}\n",
+                "{:<14} {:>5} {:>8} {:>8} {:>8} {:>11.3e} {:>11.3e} {:>7} {:>7} {:>7} {:>10} {:>9} {:>9.2} {:>7}\n",
                 r.method.name(),
                 r.bisections,
                 s.surface,
@@ -354,6 +375,8 @@ pub fn format_composite_table(rows: &[CompositeAccuracy]) -> String {
                 s.wrong_crossing,
                 s.missed,
                 s.extra,
+                s.crossings,
+                s.crossings_missed,
                 r.max_rgba_diff,
                 r.pixels_over_2
             ));

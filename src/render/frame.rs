@@ -47,6 +47,9 @@ pub struct Frame {
     /// When asked for: per pixel, each surface's first crossing (world distance, `+inf`
     /// where the ray ends first), surfaces in the settings' list order, pixel-major.
     pub surface_depths: Option<Vec<f32>>,
+    /// With `surface_depths`: per pixel, how many crossings of each surface the composite
+    /// used (in and out; up to where the ray's opacity ran out), same layout.
+    pub surface_crossings: Option<Vec<u32>>,
 }
 
 impl Frame {

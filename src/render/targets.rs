@@ -35,8 +35,9 @@ pub(crate) struct Targets {
     pub counters: Buffer,
     /// The block list of a culled dispatch (host-written each frame).
     pub tiles: Buffer,
-    /// Each surface's first crossing per pixel (`MAX_SURFACES` floats a pixel, in the
-    /// kernel's surface order) when the targets were made for it, else a placeholder.
+    /// Per pixel, each surface's first crossing and how many crossings of it the composite
+    /// used (`2 · MAX_SURFACES` floats, surfaces in the kernel's order) when the targets
+    /// were made for it, else a placeholder.
     pub surface_depths: Buffer,
     device: Arc<Device>,
 }
@@ -87,7 +88,7 @@ impl Targets {
                 device,
                 "surface depths",
                 if surface_depths {
-                    bytes * MAX_SURFACES as u64
+                    bytes * 2 * MAX_SURFACES as u64
                 } else {
                     16
                 },
@@ -100,7 +101,7 @@ impl Targets {
 
     /// Whether these targets have this size (and room for surface depths if asked).
     pub fn fits(&self, width: u32, height: u32, surface_depths: bool) -> bool {
-        let room = u64::from(width) * u64::from(height) * 4 * MAX_SURFACES as u64;
+        let room = u64::from(width) * u64::from(height) * 8 * MAX_SURFACES as u64;
         self.color.width == width
             && self.color.height == height
             && (!surface_depths || self.surface_depths.size() >= room)
@@ -241,28 +242,35 @@ impl Targets {
                 bytemuck::pod_collect_to_vec(&self.normal_readback.mapped()[..pixels * 16]);
             values.chunks_exact(4).map(|n| [n[0], n[1], n[2]]).collect()
         });
-        // Per pixel, each listed surface's first crossing, in the settings' list order.
-        // Without the composite kernel the one traced surface's is the depth (the others,
-        // above an opaque one, are never reached).
+        // Per pixel, each listed surface's first crossing and crossing count, in the
+        // settings' list order. Without the composite kernel the one traced surface's is
+        // the depth (the others, above an opaque one, are never reached).
         let listed = settings.surface_list().len();
-        let surface_depths = settings.output_surface_depths.then(|| {
-            let mut out = vec![f32::INFINITY; pixels * listed];
+        let per_surface = settings.output_surface_depths.then(|| {
+            let mut depths = vec![f32::INFINITY; pixels * listed];
+            let mut crossings = vec![0u32; pixels * listed];
             if kernel_wrote_surface_depths {
                 let words: Vec<f32> = bytemuck::pod_collect_to_vec(
-                    &self.surface_depths.mapped()[..pixels * 4 * MAX_SURFACES],
+                    &self.surface_depths.mapped()[..pixels * 8 * MAX_SURFACES],
                 );
-                for (p, row) in words.chunks_exact(MAX_SURFACES).enumerate() {
+                for (p, row) in words.chunks_exact(2 * MAX_SURFACES).enumerate() {
                     for (k, &index) in surface_order.iter().enumerate() {
-                        out[p * listed + index] = row[k];
+                        depths[p * listed + index] = row[k];
+                        // Pixels no ray was dispatched for keep the fill, +inf.
+                        let count = row[MAX_SURFACES + k];
+                        crossings[p * listed + index] =
+                            if count.is_finite() { count as u32 } else { 0 };
                     }
                 }
             } else {
                 for (p, &d) in depth.iter().enumerate() {
-                    out[p * listed + surface_order[0]] = d;
+                    depths[p * listed + surface_order[0]] = d;
+                    crossings[p * listed + surface_order[0]] = u32::from(d.is_finite());
                 }
             }
-            out
+            (depths, crossings)
         });
+        let (surface_depths, surface_crossings) = per_surface.unzip();
         Frame {
             width: settings.width,
             height: settings.height,
@@ -273,6 +281,7 @@ impl Targets {
             counters,
             normals,
             surface_depths,
+            surface_crossings,
         }
     }
 }
