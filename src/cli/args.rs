@@ -14,13 +14,14 @@ use crate::render::{Camera, Light, Method, Normals, RangeTest, RenderSettings};
 use crate::volume::builtin::Builtin;
 use crate::volume::raw::Endian;
 use crate::volume::stats::summarize;
-use crate::volume::{load_file, RawOptions, Volume, VoxelType};
+use crate::volume::{load, RawOptions, Volume, VoxelType};
 
 /// Flags that choose the volume: a file (with options for raw files) or a built-in.
 #[derive(clap::Args, Debug, Clone)]
 pub struct VolumeArgs {
-    /// A volume file: .nrrd/.nhdr, .nii/.nii.gz, or raw (dims and type from --dims/--type
-    /// or a NAME_XxYxZ_TYPE.raw name).
+    /// A volume file: .nrrd/.nhdr, .nii/.nii.gz, .mhd/.mha, DICOM (a folder, a DICOMDIR
+    /// or a .dcm file), or raw (dims and type from --dims/--type or a NAME_XxYxZ_TYPE.raw
+    /// name).
     #[arg(long, conflicts_with = "builtin")]
     pub volume: Option<PathBuf>,
     /// How to read a raw file.
@@ -29,6 +30,12 @@ pub struct VolumeArgs {
     /// A built-in volume: sphere, marschner-lobb (ml), bucky (c60), torus [default: bucky].
     #[arg(long, value_parser = parse_builtin)]
     pub builtin: Option<Builtin>,
+    /// The DICOM Series Instance UID to read where --volume holds several series.
+    #[arg(long)]
+    pub series: Option<String>,
+    /// Render in the file's world (patient) coordinates, or in index space.
+    #[arg(long, value_enum, default_value_t = WorldArg::default())]
+    pub world: WorldArg,
 }
 
 /// How to read a raw file, and a spacing that overrides any file's.
@@ -64,7 +71,10 @@ impl VolumeArgs {
     /// The volume and an iso value that suits it.
     pub fn load(&self) -> Result<(Volume, f32)> {
         if let Some(path) = &self.volume {
-            let volume = load_file(path, &self.raw.raw_options())?;
+            let mut volume = load(path, &self.raw.raw_options(), self.series.as_deref())?;
+            if self.world == WorldArg::Index {
+                volume.use_index_space();
+            }
             let iso = summarize(&volume, 16).suggested_iso as f32;
             return Ok((volume, iso));
         }
@@ -127,6 +137,30 @@ impl CameraArgs {
             fov_y_deg: self.fov,
         }
     }
+}
+
+impl CameraArgs {
+    /// The camera for `volume` in its world; `--eye` and `--look-at` default to
+    /// `Camera::framing_volume` at this field of view.
+    pub fn camera_for(&self, volume: &Volume) -> Camera {
+        let framing = Camera::framing_volume(volume, self.fov);
+        Camera {
+            eye: self.eye.map_or(framing.eye, |t| t.0.into()),
+            look_at: self.look_at.map_or(framing.look_at, |t| t.0.into()),
+            up: self.up.0.into(),
+            fov_y_deg: self.fov,
+        }
+    }
+}
+
+/// Which space a volume is rendered in.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum WorldArg {
+    /// The file's world (patient) coordinates: its origin, spacing and orientation.
+    #[default]
+    Patient,
+    /// Index space scaled by the spacing, origin at 0 (the orientation ignored).
+    Index,
 }
 
 /// Flags for the render settings: iso, method, normals, shading and image size.

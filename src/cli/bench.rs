@@ -271,7 +271,7 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     OutputPolicy { force: args.force }.check(&outputs)?;
     let (volume, default_iso) = args.volume.load()?;
     let iso = args.iso.unwrap_or(default_iso);
-    let camera = args.camera.camera(volume.extent());
+    let camera = args.camera.camera_for(&volume);
     let base = RenderSettings {
         width: args.width,
         height: args.height,

@@ -147,17 +147,23 @@ pub struct InfoArgs {
     /// How to read a raw file.
     #[command(flatten)]
     pub raw: args::RawFileArgs,
+    /// The DICOM Series Instance UID to read where the folder holds several series.
+    #[arg(long)]
+    pub series: Option<String>,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
 }
 
 fn info(args: InfoArgs) -> Result<()> {
-    let volume = crate::volume::load_file(&args.file, &args.raw.raw_options())?;
+    let volume =
+        crate::volume::load(&args.file, &args.raw.raw_options(), args.series.as_deref())?;
     let summary = crate::volume::stats::summarize(&volume, 16);
+    let affine = volume.world.rows();
     if args.json {
         let record = serde_json::json!({
             "file": args.file, "dims": volume.dims, "type": volume.voxel_type().name(), "spacing": volume.spacing,
+            "space": volume.world.space.name(), "index_to_world": affine,
             "min": summary.min, "max": summary.max, "histogram": summary.histogram, "suggested_iso": summary.suggested_iso,
         });
         println!("{}", serde_json::to_string_pretty(&record)?);
@@ -176,6 +182,16 @@ fn info(args: InfoArgs) -> Result<()> {
         "  spacing  {} {} {}",
         volume.spacing[0], volume.spacing[1], volume.spacing[2]
     );
+    println!(
+        "  world    {} (index to world, rows of [direction x spacing | origin]):",
+        volume.world.space.name()
+    );
+    for row in affine {
+        println!(
+            "           [{:>11.6} {:>11.6} {:>11.6} | {:>12.4}]",
+            row[0], row[1], row[2], row[3]
+        );
+    }
     println!("  range    [{}, {}]", summary.min, summary.max);
     let peak = summary.histogram.iter().copied().max().unwrap_or(1).max(1);
     let bin = (summary.max - summary.min) / summary.histogram.len() as f64;
@@ -237,7 +253,7 @@ fn render(args: RenderArgs) -> Result<()> {
     let (volume, default_iso) = args.volume.load()?;
     let mut settings = args.shading.settings(default_iso)?;
     settings.output_normals = args.normals_out.is_some();
-    let camera = args.camera.camera(volume.extent());
+    let camera = args.camera.camera_for(&volume);
     let ctx = Context::new(&ContextOptions::from_env())?;
     let mut renderer = Renderer::new(&ctx)?;
     renderer.set_tile_culling(tile_culling_from_env());

@@ -22,7 +22,7 @@ use crate::render::Camera;
 use crate::volume::Volume;
 
 pub use field::Trilinear;
-pub use rays::CameraRays;
+pub use rays::{CameraRays, IndexRays};
 pub use trace::{trace, HitKind, RayHit};
 
 /// Exact hits for one image.
@@ -69,10 +69,21 @@ pub fn render(
 ) -> Result<ReferenceFrame> {
     let rays = CameraRays::new(camera, width, height)?;
     let field = Trilinear::new(volume);
-    let spacing = DVec3::from(volume.spacing.map(f64::from));
+    // Traced in index space (unit spacing) through the volume's whole affine.
+    let index = IndexRays::new(&volume.world);
     let pixel = |x: u32, y: u32| {
         let dir = rays.direction(x, y);
-        (dir, trace(&field, spacing, rays.eye, dir, iso))
+        let (eye, index_dir) = index.ray(rays.eye, dir);
+        let hit = trace(&field, DVec3::ONE, eye, index_dir, iso).map(|mut h| {
+            // The view-direction fallback of a flat hit is the world ray's own.
+            h.gradient = if h.kind == HitKind::Flat && h.gradient == index_dir {
+                dir
+            } else {
+                index.gradient_to_world(h.gradient)
+            };
+            h
+        });
+        (dir, hit)
     };
     // Rows are handed out one at a time: their cost varies a lot across the image.
     let next_row = std::sync::atomic::AtomicU32::new(0);

@@ -86,3 +86,35 @@ impl CameraRays {
         point.normalize()
     }
 }
+
+/// World rays in a volume's index space, by the full inverse of its affine (f64, with no
+/// decomposition into rotation and spacing, so that it checks the GPU path's one).
+///
+/// A world ray `eye + t·dir` (unit `dir`) is `A⁻¹(eye − origin) + t·A⁻¹dir` in index
+/// space: the same `t`, so hits found there are world distances. A gradient found in index
+/// space is `A⁻ᵀ` times it in the world.
+#[derive(Clone, Copy, Debug)]
+pub struct IndexRays {
+    origin: DVec3,
+    inverse: glam::DMat3,
+}
+
+impl IndexRays {
+    /// The mapping of `world`.
+    pub fn new(world: &crate::volume::WorldTransform) -> Self {
+        Self {
+            origin: world.origin,
+            inverse: world.axes.inverse(),
+        }
+    }
+
+    /// The eye and (not unit) direction, in index units, of the world ray `eye + t·dir`.
+    pub fn ray(&self, eye: DVec3, dir: DVec3) -> (DVec3, DVec3) {
+        (self.inverse * (eye - self.origin), self.inverse * dir)
+    }
+
+    /// An index-space gradient as the world gradient.
+    pub fn gradient_to_world(&self, gradient: DVec3) -> DVec3 {
+        self.inverse.transpose() * gradient
+    }
+}

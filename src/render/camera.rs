@@ -85,6 +85,31 @@ impl Camera {
         Self::orbit(extent, -60.0, 25.0, fov_y_deg)
     }
 
+    /// The default view of a volume in its world (`volume.world`): the view
+    /// [`framing_fov`](Self::framing_fov) gives its box, for the world box (an oriented box
+    /// for an oblique volume), turning about world +z (superior in LPS and RAS).
+    pub fn framing_volume(volume: &crate::volume::Volume, fov_y_deg: f32) -> Self {
+        let world = &volume.world;
+        if world.is_axis_aligned_at_origin() {
+            return Self::framing_fov(volume.extent(), fov_y_deg);
+        }
+        let center = world.box_center(volume.dims);
+        let radius = world
+            .box_corners(volume.dims)
+            .iter()
+            .map(|c| (*c - center).length())
+            .fold(1e-3, f64::max);
+        let (az, el) = ((-60f64).to_radians(), 25f64.to_radians());
+        let direction = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+        let distance = radius / (f64::from(fov_y_deg).to_radians() * 0.5).sin() * 1.02;
+        Self {
+            eye: (center + direction * distance).as_vec3(),
+            look_at: center.as_vec3(),
+            up: Vec3::Z,
+            fov_y_deg,
+        }
+    }
+
     /// Checks the camera and builds its frame for a `width`×`height` image.
     pub fn basis(&self, width: u32, height: u32) -> Result<CameraBasis> {
         if !(self.fov_y_deg > 0.0 && self.fov_y_deg < 180.0) {

@@ -22,6 +22,7 @@ pub mod settings;
 pub(crate) mod skip;
 pub(crate) mod submit;
 pub(crate) mod targets;
+pub mod world;
 
 pub use camera::{Camera, CameraBasis};
 pub use frame::{Frame, FrameCounters};
@@ -31,6 +32,7 @@ pub use gpu_volume::{
 pub use host::HostTarget;
 pub use renderer::Renderer;
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
+pub use world::VolumeFrame;
 
 #[cfg(feature = "serde")]
 pub(crate) fn serialize_ms<S: serde::Serializer>(

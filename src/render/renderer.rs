@@ -17,6 +17,7 @@ use super::plan::{Plan, Planner};
 use super::settings::RenderSettings;
 use super::submit::Submitter;
 use super::targets::Targets;
+use super::world::VolumeFrame;
 use crate::error::{invalid, Error, Result};
 use crate::vk::buffer::Buffer;
 use crate::vk::image::Image3d;
@@ -40,6 +41,8 @@ pub struct Renderer {
     targets: Option<Targets>,
     descriptors_dirty: bool,
     tile_culling: bool,
+    /// How world cameras map into the kernel's frame for the current volume.
+    frame: VolumeFrame,
     ctx: Context,
 }
 
@@ -78,6 +81,7 @@ impl Renderer {
             targets: None,
             descriptors_dirty: true,
             tile_culling: true,
+            frame: VolumeFrame::IDENTITY,
             ctx: ctx.clone(),
         })
     }
@@ -110,7 +114,8 @@ impl Renderer {
     }
 
     /// Uploads a volume (streamed through a bounded staging buffer) and builds its
-    /// min/max levels and skipping structures on the GPU, as `options` say.
+    /// min/max levels and skipping structures on the GPU, as `options` say. Cameras are
+    /// then in the volume's world (`volume.world`, see `render::world`).
     pub fn set_volume_with(
         &mut self,
         volume: &Volume,
@@ -119,6 +124,7 @@ impl Renderer {
         let started = Instant::now();
         options.validate()?;
         check_grid(volume.dims, volume.spacing)?;
+        let frame = VolumeFrame::new(volume)?;
         let device = self.ctx.device.clone();
         let encoding = volume.encoding();
         let image_bytes = volume.sample_count() as u64 * encoding.texel_bytes;
@@ -142,8 +148,15 @@ impl Renderer {
             self.submitter.commands(),
             encoding.texel_bytes,
             timeout,
-            |z0, _z1, out| volume.encode_into(z0 as usize * slice, out),
+            |z0, _z1, out| {
+                if frame.mirrored_x() {
+                    volume.encode_mirrored_x_into(z0 as usize * slice, out)
+                } else {
+                    volume.encode_into(z0 as usize * slice, out)
+                }
+            },
         )?;
+        self.frame = frame;
         let gpu = GpuVolume::build(
             &self.ctx,
             &mut self.submitter,
@@ -179,6 +192,7 @@ impl Renderer {
         options.validate()?;
         check_grid(dims, spacing)?;
         self.drop_volume()?;
+        self.frame = VolumeFrame::IDENTITY;
         let gpu = GpuVolume::build(
             &self.ctx,
             &mut self.submitter,
@@ -201,6 +215,7 @@ impl Renderer {
 
     /// Renders one frame and reads it back.
     pub fn render(&mut self, camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
+        let (camera, settings) = (&self.frame.camera(camera), &self.frame.settings(settings));
         let plan = self.plan(camera, settings, true)?;
         self.ensure_targets(settings.width, settings.height)?;
         self.submitter.wait_idle()?;
@@ -216,7 +231,11 @@ impl Renderer {
         self.submitter.submit_and_wait()?;
         let wall_time = submitted.elapsed();
         let gpu_time = self.submitter.gpu_time()?;
-        Ok(targets.read_frame(settings, gpu_time, wall_time))
+        let mut frame = targets.read_frame(settings, gpu_time, wall_time);
+        if let Some(normals) = &mut frame.normals {
+            self.frame.normals_to_world(normals);
+        }
+        Ok(frame)
     }
 
     /// Records the ray-cast dispatch into the host's command buffer, writing the host's
@@ -255,6 +274,7 @@ impl Renderer {
         timed: bool,
     ) -> Result<()> {
         HostRecording::check(target, settings)?;
+        let (camera, settings) = (&self.frame.camera(camera), &self.frame.settings(settings));
         let plan = self.plan(camera, settings, false)?;
         let volume = self.volume.as_ref().expect("planned with a volume");
         self.host

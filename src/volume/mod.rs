@@ -1,16 +1,21 @@
-//! Volume data on the host: samples, dimensions, spacing, and how each voxel type is
-//! encoded on the GPU. Loaders for files live in submodules; procedural volumes in
-//! [`builtin`].
+//! Volume data on the host: samples, dimensions, spacing, where they sit in the world
+//! ([`world`]), and how each voxel type is encoded on the GPU. Loaders for files live in
+//! submodules; procedural volumes in [`builtin`].
 
 pub mod builtin;
+#[cfg(feature = "dicom")]
+pub mod dicom;
+pub mod metaimage;
 pub mod nifti;
 pub mod nrrd;
 pub mod raw;
 pub mod stats;
+pub mod world;
 
 use std::path::Path;
 
 use crate::error::{Error, Result};
+pub use world::{Space, WorldTransform};
 
 /// How to read a headerless raw file (ignored for formats with a header).
 #[derive(Clone, Copy, Debug, Default)]
@@ -26,13 +31,35 @@ pub struct RawOptions {
 }
 
 /// Loads a volume file by its extension: `.nrrd`/`.nhdr` (NRRD), `.nii`/`.nii.gz`
-/// (NIfTI-1), anything else as raw. A given spacing overrides the file's.
+/// (NIfTI-1), `.mhd`/`.mha` (MetaImage), `.dcm`, a folder or a `DICOMDIR` (DICOM, with
+/// the `dicom` feature), anything else as raw. A given spacing overrides the file's.
 pub fn load_file(path: &Path, raw_options: &RawOptions) -> Result<Volume> {
+    load(path, raw_options, None)
+}
+
+/// Like [`load_file`]; `series` picks one DICOM Series Instance UID where a folder holds
+/// several.
+pub fn load(path: &Path, raw_options: &RawOptions, series: Option<&str>) -> Result<Volume> {
     if !path.exists() {
         return Err(Error::Io {
             context: format!("reading {}", path.display()),
             source: std::io::Error::from(std::io::ErrorKind::NotFound),
         });
+    }
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let dicom = path.is_dir() || name == "dicomdir" || name.ends_with(".dcm") || is_dicom_file(path);
+    if dicom {
+        return with_spacing(load_dicom(path, series)?, raw_options.spacing);
+    }
+    if series.is_some() {
+        return Err(Error::BadVolume(format!(
+            "--series picks a DICOM series; {} is not DICOM",
+            path.display()
+        )));
     }
     if !path.is_file() {
         return Err(Error::BadVolume(format!(
@@ -40,15 +67,12 @@ pub fn load_file(path: &Path, raw_options: &RawOptions) -> Result<Volume> {
             path.display()
         )));
     }
-    let name = path
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    let mut volume = if name.ends_with(".nrrd") || name.ends_with(".nhdr") {
+    let volume = if name.ends_with(".nrrd") || name.ends_with(".nhdr") {
         nrrd::load(path)?
     } else if name.ends_with(".nii") || name.ends_with(".nii.gz") {
         nifti::load(path)?
+    } else if name.ends_with(".mhd") || name.ends_with(".mha") {
+        metaimage::load(path)?
     } else {
         raw::load(
             path,
@@ -58,15 +82,38 @@ pub fn load_file(path: &Path, raw_options: &RawOptions) -> Result<Volume> {
             raw_options.spacing.unwrap_or([1.0; 3]),
         )?
     };
-    if let Some(spacing) = raw_options.spacing {
-        if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
-            return Err(Error::BadVolume(format!(
-                "spacing {spacing:?} must be positive and finite"
-            )));
-        }
-        volume.spacing = spacing;
+    with_spacing(volume, raw_options.spacing)
+}
+
+/// A spacing given by the user replaces the file's, keeping its directions and origin.
+fn with_spacing(mut volume: Volume, spacing: Option<[f32; 3]>) -> Result<Volume> {
+    if let Some(spacing) = spacing {
+        volume.set_spacing(spacing)?;
     }
     Ok(volume)
+}
+
+/// Whether `path` is a file with the DICOM preamble ("DICM" at byte 128).
+fn is_dicom_file(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; 132];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok()
+        && &head[128..] == b"DICM"
+}
+
+#[cfg(feature = "dicom")]
+fn load_dicom(path: &Path, series: Option<&str>) -> Result<Volume> {
+    dicom::load(path, series)
+}
+
+#[cfg(not(feature = "dicom"))]
+fn load_dicom(path: &Path, _series: Option<&str>) -> Result<Volume> {
+    Err(Error::BadVolume(format!(
+        "{} is DICOM (or a folder): this isocast was built without the `dicom` feature",
+        path.display()
+    )))
 }
 
 /// The samples of a volume, x fastest, then y, then z.
@@ -153,17 +200,21 @@ impl GpuEncoding {
     }
 }
 
-/// A scalar volume: sample (i, j, k) sits at world position (i·sx, j·sy, k·sz).
+/// A scalar volume: sample (i, j, k) sits at world position `world.index_to_world(i, j,
+/// k)`; for a volume made by [`Volume::new`], (i·sx, j·sy, k·sz).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Volume {
     /// Name used in messages and reports, e.g. the file stem.
     pub name: String,
     /// Samples along x, y and z.
     pub dims: [u32; 3],
-    /// Distance between samples along x, y and z (world units).
+    /// Distance between samples along x, y and z (world units): the lengths of `world`'s
+    /// axes (change both with [`set_spacing`](Self::set_spacing)).
     pub spacing: [f32; 3],
     /// The samples, x fastest.
     pub data: VoxelData,
+    /// The index→world affine (set with [`set_world`](Self::set_world)).
+    pub world: WorldTransform,
 }
 
 impl Volume {
@@ -207,7 +258,41 @@ impl Volume {
             dims,
             spacing,
             data,
+            world: WorldTransform::axis_aligned(spacing),
         })
+    }
+
+    /// Places the volume in the world by `world` (checked: finite and invertible); the
+    /// spacing becomes its axes' lengths.
+    pub fn set_world(&mut self, world: WorldTransform) -> Result<()> {
+        world.validate()?;
+        let spacing = world.spacing().map(|s| s as f32);
+        if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
+            return Err(Error::BadVolume(format!(
+                "spacing {spacing:?} from the direction matrix must be positive and finite in f32"
+            )));
+        }
+        self.world = world;
+        self.spacing = spacing;
+        Ok(())
+    }
+
+    /// Changes the spacing, keeping the world directions and origin.
+    pub fn set_spacing(&mut self, spacing: [f32; 3]) -> Result<()> {
+        if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
+            return Err(Error::BadVolume(format!(
+                "spacing {spacing:?} must be positive and finite"
+            )));
+        }
+        self.world = self.world.with_spacing(spacing);
+        self.spacing = spacing;
+        Ok(())
+    }
+
+    /// Drops the world placement: index space scaled by the spacing, origin at zero (what
+    /// `--world index` renders).
+    pub fn use_index_space(&mut self) {
+        self.world = WorldTransform::axis_aligned(self.spacing);
     }
 
     /// The type of the samples.
@@ -274,6 +359,23 @@ impl Volume {
                 scale: 1.0,
                 offset: 0.0,
             },
+        }
+    }
+
+    /// Like [`encode_into`](Self::encode_into) for whole rows (`first` starts a row), each
+    /// row written in reverse order: the volume mirrored along x.
+    pub(crate) fn encode_mirrored_x_into(&self, first: usize, out: &mut [u8]) {
+        let row = self.dims[0] as usize;
+        let texel = self.encoding().texel_bytes as usize;
+        let mut reversed = vec![0u8; row * texel];
+        for (r, dst) in out.chunks_exact_mut(row * texel).enumerate() {
+            self.encode_into(first + r * row, &mut reversed);
+            for (d, s) in dst
+                .chunks_exact_mut(texel)
+                .zip(reversed.chunks_exact(texel).rev())
+            {
+                d.copy_from_slice(s);
+            }
         }
     }
 

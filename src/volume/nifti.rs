@@ -1,11 +1,16 @@
 //! NIfTI-1 (`.nii`, `.nii.gz`), read by hand: the 348-byte header, either endianness,
 //! u8/i16/u16/f32 samples, pixdim spacing, and the data at `vox_offset`. Scaling
 //! (`scl_slope`, `scl_inter`) is applied by converting to f32 when it is not identity.
+//! The world placement (RAS) is the sform when `sform_code` > 0, else the qform when
+//! `qform_code` > 0, else the spacing alone (NIfTI's "method 1").
 
 use std::io::Read;
 use std::path::Path;
 
+use glam::{DMat3, DQuat, DVec3};
+
 use super::raw::{decode, Endian};
+use super::world::{Space, WorldTransform};
 use super::{Volume, VoxelData, VoxelType};
 use crate::error::{Error, Result};
 
@@ -94,7 +99,7 @@ pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
             payload.len()
         )));
     }
-    let volume = decode(
+    let mut volume = decode(
         name,
         &payload[..expected],
         dims,
@@ -107,9 +112,50 @@ pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
         let scaled: Vec<f32> = (0..volume.sample_count())
             .map(|i| (volume.data.get(i) * f64::from(slope) + f64::from(inter)) as f32)
             .collect();
-        return Volume::new(name, dims, spacing, VoxelData::F32(scaled));
+        volume = Volume::new(name, dims, spacing, VoxelData::F32(scaled))?;
+    }
+    let f64_at = |o: usize| f64::from(f32_at(o));
+    if let Some(world) = placement(&f64_at, i16_at(252), i16_at(254), spacing)
+        .map_err(|e| bad(format!("{name}: NIfTI {e}")))?
+    {
+        volume.set_world(world)?;
     }
     Ok(volume)
+}
+
+/// The sform (rows at bytes 280, 296, 312) when `sform_code` > 0, else the qform (quatern
+/// b, c, d at 256; offsets at 268; qfac = pixdim[0]) when `qform_code` > 0.
+fn placement(
+    f64_at: &dyn Fn(usize) -> f64,
+    qform_code: i16,
+    sform_code: i16,
+    spacing: [f32; 3],
+) -> Result<Option<WorldTransform>> {
+    if sform_code > 0 {
+        let row = |r: usize| [0, 1, 2, 3].map(|c| f64_at(280 + 16 * r + 4 * c));
+        let rows = [row(0), row(1), row(2)];
+        let axes = DMat3::from_cols_array_2d(&std::array::from_fn(|c| {
+            [rows[0][c], rows[1][c], rows[2][c]]
+        }));
+        let origin = DVec3::new(rows[0][3], rows[1][3], rows[2][3]);
+        return WorldTransform::new(origin, axes, Space::Ras)
+            .map(Some)
+            .map_err(|e| bad(format!("sform: {e}")));
+    }
+    if qform_code > 0 {
+        let (b, c, d) = (f64_at(256), f64_at(260), f64_at(264));
+        // The quaternion is unit length with a = sqrt(1 − b² − c² − d²) ≥ 0.
+        let a = (1.0 - (b * b + c * c + d * d)).max(0.0).sqrt();
+        let rotation = DMat3::from_quat(DQuat::from_xyzw(b, c, d, a).normalize());
+        let qfac = if f64_at(76) < 0.0 { -1.0 } else { 1.0 };
+        let s = spacing.map(f64::from);
+        let axes = rotation * DMat3::from_diagonal(DVec3::new(s[0], s[1], qfac * s[2]));
+        let origin = DVec3::new(f64_at(268), f64_at(272), f64_at(276));
+        return WorldTransform::new(origin, axes, Space::Ras)
+            .map(Some)
+            .map_err(|e| bad(format!("qform: {e}")));
+    }
+    Ok(None)
 }
 
 /// Loads a NIfTI-1 file, gunzipping it first when it is gzip-compressed.

@@ -1,12 +1,15 @@
 //! NRRD (Teem's "nearly raw raster data"), read by hand: attached and detached headers,
-//! raw and gzip encodings, u8/u16/i16/f32, either endianness, `spacings` or axis-aligned
-//! `space directions`. Comments, `key:=value` pairs and unknown fields are ignored, as the
-//! format asks.
+//! raw and gzip encodings, u8/u16/i16/f32, either endianness, `spacings`, or `space
+//! directions` (oblique included) with `space origin` and `space` (the patient frame).
+//! Comments, `key:=value` pairs and unknown fields are ignored, as the format asks.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+use glam::{DMat3, DVec3};
+
 use super::raw::{decode, Endian};
+use super::world::{Space, WorldTransform};
 use super::{Volume, VoxelType};
 use crate::error::{Error, Result};
 
@@ -27,6 +30,9 @@ pub struct Header {
     pub data_file: Option<String>,
     /// Bytes from the start of the file to the data, for attached headers.
     pub data_offset: usize,
+    /// The index→world affine from `space directions` and `space origin`, when the header
+    /// has directions.
+    pub world: Option<WorldTransform>,
 }
 
 fn bad(what: impl Into<String>) -> Error {
@@ -80,6 +86,8 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
     let mut endian = None;
     let mut spacing = None;
     let mut directions = None;
+    let mut origin = None;
+    let mut space = Space::Unknown;
     let mut data_file = None;
     let mut offset = 0usize;
     let mut first = true;
@@ -172,16 +180,19 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
                         "NRRD space directions '{value}' need 3 vectors"
                     )));
                 }
-                let mut s = [0f32; 3];
-                for (axis, v) in vectors.iter().enumerate() {
-                    let d = parse_vector(v)?;
-                    let off_axis = (0..3).filter(|&k| k != axis).any(|k| d[k] != 0.0);
-                    if off_axis || d[axis] == 0.0 {
-                        return Err(bad(format!("NRRD space direction {v} of axis {axis} is oblique; isocast needs axis-aligned volumes")));
-                    }
-                    s[axis] = d[axis].abs() as f32;
+                let columns: Vec<DVec3> = vectors
+                    .iter()
+                    .map(|v| parse_vector(v).map(DVec3::from))
+                    .collect::<Result<_>>()?;
+                directions = Some(DMat3::from_cols(columns[0], columns[1], columns[2]));
+            }
+            "space origin" => origin = Some(DVec3::from(parse_vector(value)?)),
+            "space" => {
+                space = match value.to_ascii_lowercase().as_str() {
+                    "left-posterior-superior" | "lps" => Space::Lps,
+                    "right-anterior-superior" | "ras" => Space::Ras,
+                    _ => Space::Unknown,
                 }
-                directions = Some(s);
             }
             "data file" | "datafile" => data_file = Some(value.to_string()),
             _ => {}
@@ -206,7 +217,15 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
             ))
         }
     };
-    let spacing = spacing.or(directions).unwrap_or([1.0; 3]);
+    let world = match directions {
+        Some(axes) => Some(
+            WorldTransform::new(origin.unwrap_or(DVec3::ZERO), axes, space)
+                .map_err(|e| bad(format!("NRRD space directions: {e}")))?,
+        ),
+        None => None,
+    };
+    let from_directions = world.map(|w| w.spacing().map(|s| s as f32));
+    let spacing = spacing.or(from_directions).unwrap_or([1.0; 3]);
     if spacing.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
         return Err(bad(format!("NRRD spacing {spacing:?} must be positive")));
     }
@@ -218,6 +237,7 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
         spacing,
         data_file,
         data_offset: offset,
+        world,
     })
 }
 
@@ -260,14 +280,18 @@ pub fn decode_payload(name: &str, header: &Header, payload: &[u8]) -> Result<Vol
             if header.gzip { " after gunzip" } else { "" }
         )));
     }
-    decode(
+    let mut volume = decode(
         name,
         &bytes,
         header.dims,
         header.voxel_type,
         header.endian,
         header.spacing,
-    )
+    )?;
+    if let Some(world) = header.world {
+        volume.set_world(world)?;
+    }
+    Ok(volume)
 }
 
 /// Loads a `.nrrd` (attached) or `.nhdr` (detached) file.
@@ -327,6 +351,18 @@ mod tests {
         assert_eq!(h.spacing, [2.0, 3.0, 1.0]);
         let v = decode_payload("t", &h, &file[h.data_offset..]).unwrap();
         assert_eq!(v.value(1, 1, 1), 8.0);
+        assert_eq!(v.world.index_to_world(DVec3::ONE), DVec3::new(2.0, 3.0, -1.0));
+    }
+
+    #[test]
+    fn reads_oblique_directions_origin_and_space() {
+        let file = attached("NRRD0004\ntype: uchar\nsizes: 2 2 2\nspace: left-posterior-superior\nspace directions: (0.6,0.8,0) (-1.6,1.2,0) (0,0,3)\nspace origin: (10,20,-5)\n\n", &[0; 8]);
+        let h = parse_header(&file).unwrap();
+        let v = decode_payload("t", &h, &file[h.data_offset..]).unwrap();
+        assert_eq!(v.world.space, Space::Lps);
+        assert_eq!(v.spacing, [1.0, 2.0, 3.0]);
+        let p = v.world.index_to_world(DVec3::new(1.0, 1.0, 1.0));
+        assert!((p - DVec3::new(9.0, 22.0, -2.0)).length() < 1e-12, "{p}");
     }
 
     #[test]
@@ -336,7 +372,7 @@ mod tests {
             ("NRRD0004\ntype: double\nsizes: 2 2 2\n\n", &[0; 64], "not supported"),
             ("NRRD0004\ntype: uchar\nsizes: 2 2 2\n\n", &[0; 7], "the data has 7"),
             ("NRRD0004\ntype: uchar\nsizes: 2 2 2\nencoding: gzip\n\n", b"not gzip", "gzip"),
-            ("NRRD0004\ntype: uchar\nsizes: 2 2 2\nspace directions: (1,1,0) (0,1,0) (0,0,1)\n\n", &[0; 8], "oblique"),
+            ("NRRD0004\ntype: uchar\nsizes: 2 2 2\nspace directions: (1,1,0) (1,1,0) (0,0,1)\n\n", &[0; 8], "not invertible"),
             ("NRRD0004\ntype: short\nsizes: 2 2 2\n\n", &[0; 16], "endian"),
         ];
         for (header, payload, expected) in cases {
