@@ -31,7 +31,11 @@ fn one_mr_image_in_four_encodings_loads_identically() {
     assert_eq!(base.world.space, Space::Lps);
     let (lo, hi) = base.value_range();
     assert!(hi > lo, "a constant image would hide a decoding error");
-    for other in ["MR_small_bigendian.dcm", "MR_small_implicit.dcm", "MR_small_RLE.dcm"] {
+    for other in [
+        "MR_small_bigendian.dcm",
+        "MR_small_implicit.dcm",
+        "MR_small_RLE.dcm",
+    ] {
         let v = load_file(&data(other), &RawOptions::default()).unwrap();
         assert_eq!(v.data, base.data, "{other}");
         assert_eq!(v.world, base.world, "{other}");
@@ -64,7 +68,11 @@ fn ct_samples_are_hounsfield_units() {
     assert_eq!(v.sample_count(), stored.len());
     assert!(intercept != 0.0, "the file should exercise the rescale");
     for (i, &s) in stored.iter().enumerate() {
-        assert_eq!(v.data.get(i), f64::from(s) * slope + intercept, "sample {i}");
+        assert_eq!(
+            v.data.get(i),
+            f64::from(s) * slope + intercept,
+            "sample {i}"
+        );
     }
     // Signed 16-bit holds CT's HU range exactly: no f32 widening.
     assert!(matches!(v.data, VoxelData::I16(_)));
@@ -98,7 +106,10 @@ fn a_ct_series_loads_from_its_folder_and_from_its_dicomdir() {
             .unwrap();
         let p = DVec3::new(p[0], p[1], p[2]);
         let k = (p - w.origin).dot(normal) / w.axes.z_axis.dot(normal);
-        assert!((k - k.round()).abs() < 1e-6, "slice at {p} is between grid planes ({k})");
+        assert!(
+            (k - k.round()).abs() < 1e-6,
+            "slice at {p} is between grid planes ({k})"
+        );
         assert!((w.index_to_world(DVec3::new(0.0, 0.0, k.round())) - p).length() < 1e-6);
         seen += 1;
     }
@@ -126,12 +137,31 @@ fn isocast(args: &[&str]) -> Outcome {
 
 fn assert_error(args: &[&str], expected: &[&str]) {
     let o = isocast(args);
-    assert!(!o.stderr.contains("panicked"), "{args:?} panicked: {}", o.stderr);
-    assert_eq!(o.code, Some(1), "{args:?}: exit {:?}, stderr: {}", o.code, o.stderr);
+    assert!(
+        !o.stderr.contains("panicked"),
+        "{args:?} panicked: {}",
+        o.stderr
+    );
+    assert_eq!(
+        o.code,
+        Some(1),
+        "{args:?}: exit {:?}, stderr: {}",
+        o.code,
+        o.stderr
+    );
     for e in expected {
-        assert!(o.stderr.contains(e), "{args:?}: expected '{e}' in: {}", o.stderr);
+        assert!(
+            o.stderr.contains(e),
+            "{args:?}: expected '{e}' in: {}",
+            o.stderr
+        );
     }
-    assert_eq!(o.stderr.trim().lines().count(), 1, "{args:?}: not one line: {}", o.stderr);
+    assert_eq!(
+        o.stderr.trim().lines().count(),
+        1,
+        "{args:?}: not one line: {}",
+        o.stderr
+    );
 }
 
 fn path_str(p: &Path) -> String {
@@ -142,12 +172,21 @@ fn path_str(p: &Path) -> String {
 fn real_files_that_cannot_be_one_volume_are_clear_errors() {
     let s = |name: &str| path_str(&data(name));
     let cases: Vec<(String, Vec<&str>)> = vec![
-        (s("dicomdirtests/DICOMDIR"), vec!["holds 13 series", "--series", CT5_UID]),
+        (
+            s("dicomdirtests/DICOMDIR"),
+            vec!["holds 13 series", "--series", CT5_UID],
+        ),
         (s("dicomdirtests/77654033/CT2"), vec!["missing slice"]),
-        (s("dicomdirtests/98892001/CT2N"), vec!["inconsistent orientation"]),
+        (
+            s("dicomdirtests/98892001/CT2N"),
+            vec!["inconsistent orientation"],
+        ),
         (s("dicomdirtests/TINY_ALPHA"), vec!["not an image"]),
         (s("dicomdirtests/TINY_ALPHA/DICOMDIR"), vec!["not an image"]),
-        (s("MR_small_jp2klossless.dcm"), vec!["JPEG 2000", "1.2.840.10008.1.2.4.90", "not supported"]),
+        (
+            s("MR_small_jp2klossless.dcm"),
+            vec!["JPEG 2000", "1.2.840.10008.1.2.4.90", "not supported"],
+        ),
         (s("MR_truncated.dcm"), vec!["truncated"]),
     ];
     for (path, expected) in &cases {
@@ -174,7 +213,9 @@ fn series(dir: &Path, positions: &[f64], sizes: &[(u32, u32)], spacing: &[[f64; 
                 orientation: [DVec3::X, DVec3::Y],
                 position: DVec3::new(-10.0, 5.0, z),
                 pixel_spacing: spacing[k.min(spacing.len() - 1)],
-                stored: (0..rows * columns).map(|i| (i * 97 + k as u32) as u16).collect(),
+                stored: (0..rows * columns)
+                    .map(|i| (i * 97 + k as u32) as u16)
+                    .collect(),
                 slope: 1.0,
                 intercept: -1024.0,
             }
@@ -190,14 +231,40 @@ fn written_series_with_bad_geometry_are_clear_errors() {
     let good = series(&dir.join("good"), &[0.0, 2.0, 4.0, 6.0], &[(4, 3)], &ps);
     let o = isocast(&["info", &good]);
     assert_eq!(o.code, Some(0), "{}", o.stderr);
-    assert!(o.stdout.contains("LPS") && o.stdout.contains("4 x 3 x 4"), "{}", o.stdout);
+    assert!(
+        o.stdout.contains("LPS") && o.stdout.contains("4 x 3 x 4"),
+        "{}",
+        o.stdout
+    );
     let cases: Vec<(String, Vec<&str>)> = vec![
-        (series(&dir.join("gap"), &[0.0, 2.0, 6.0, 8.0], &[(4, 3)], &ps), vec!["1 missing slice"]),
-        (series(&dir.join("uneven"), &[0.0, 2.0, 4.0, 6.7], &[(4, 3)], &ps), vec!["non-uniform slice spacing"]),
-        (series(&dir.join("twice"), &[0.0, 2.0, 2.0, 4.0], &[(4, 3)], &ps), vec!["duplicate slice"]),
-        (series(&dir.join("sizes"), &[0.0, 2.0, 4.0], &[(4, 3), (4, 3), (5, 3)], &ps), vec!["mixed slice sizes"]),
         (
-            series(&dir.join("pixels"), &[0.0, 2.0, 4.0], &[(4, 3)], &[[0.5, 0.5], [0.5, 0.5], [0.6, 0.5]]),
+            series(&dir.join("gap"), &[0.0, 2.0, 6.0, 8.0], &[(4, 3)], &ps),
+            vec!["1 missing slice"],
+        ),
+        (
+            series(&dir.join("uneven"), &[0.0, 2.0, 4.0, 6.7], &[(4, 3)], &ps),
+            vec!["non-uniform slice spacing"],
+        ),
+        (
+            series(&dir.join("twice"), &[0.0, 2.0, 2.0, 4.0], &[(4, 3)], &ps),
+            vec!["duplicate slice"],
+        ),
+        (
+            series(
+                &dir.join("sizes"),
+                &[0.0, 2.0, 4.0],
+                &[(4, 3), (4, 3), (5, 3)],
+                &ps,
+            ),
+            vec!["mixed slice sizes"],
+        ),
+        (
+            series(
+                &dir.join("pixels"),
+                &[0.0, 2.0, 4.0],
+                &[(4, 3)],
+                &[[0.5, 0.5], [0.5, 0.5], [0.6, 0.5]],
+            ),
             vec!["inconsistent pixel spacing"],
         ),
         (path_str(&dir.join("empty")), vec!["holds no DICOM files"]),
@@ -223,18 +290,27 @@ fn written_series_with_bad_geometry_are_clear_errors() {
         writers::dicom_slice(&mixed.join(format!("OTHER{k}")), s);
     }
     let m = path_str(&mixed);
-    assert_error(&["info", &m], &["holds 2 series", "1.2.826.0.1.3680043.9.7433.3.2 (2 files)"]);
+    assert_error(
+        &["info", &m],
+        &["holds 2 series", "1.2.826.0.1.3680043.9.7433.3.2 (2 files)"],
+    );
     let o = isocast(&["info", &m, "--series", "1.2.826.0.1.3680043.9.7433.3.2"]);
     assert_eq!(o.code, Some(0), "{}", o.stderr);
     assert!(o.stdout.contains("2 x 2 x 2"), "{}", o.stdout);
     // --series is for DICOM only.
-    let nrrd = writers::nrrd(&dir, &writers::Grid {
-        dims: [2, 2, 2],
-        samples: vec![0; 8],
-        origin: DVec3::ZERO,
-        axes: glam::DMat3::IDENTITY,
-    });
-    assert_error(&["info", &path_str(&nrrd), "--series", "1.2"], &["not DICOM"]);
+    let nrrd = writers::nrrd(
+        &dir,
+        &writers::Grid {
+            dims: [2, 2, 2],
+            samples: vec![0; 8],
+            origin: DVec3::ZERO,
+            axes: glam::DMat3::IDENTITY,
+        },
+    );
+    assert_error(
+        &["info", &path_str(&nrrd), "--series", "1.2"],
+        &["not DICOM"],
+    );
 }
 
 #[test]
@@ -251,7 +327,15 @@ fn bad_world_transforms_are_clear_errors() {
     // It loads (info shows the affine) but is not rendered wrong: refused.
     assert_eq!(isocast(&["info", &path_str(&sheared)]).code, Some(0));
     assert_error(
-        &["render", "--volume", &path_str(&sheared), "--iso", "100", "--out", &out],
+        &[
+            "render",
+            "--volume",
+            &path_str(&sheared),
+            "--iso",
+            "100",
+            "--out",
+            &out,
+        ],
         &["not perpendicular", "sheared"],
     );
     assert!(!dir.join("out.png").exists());
@@ -280,6 +364,10 @@ fn a_dicom_series_renders_in_patient_and_index_space() {
         ]);
         assert_eq!(o.code, Some(0), "{world}: {}", o.stderr);
         assert!(out.exists());
-        assert!(!o.stdout.contains("\"hits\": 0"), "{world}: no hits: {}", o.stdout);
+        assert!(
+            !o.stdout.contains("\"hits\": 0"),
+            "{world}: no hits: {}",
+            o.stdout
+        );
     }
 }

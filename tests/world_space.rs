@@ -12,7 +12,7 @@ use common::{scratch_dir, Validated};
 use glam::{DMat3, DVec3, Vec3};
 use isocast::reference;
 use isocast::volume::{load_file, RawOptions, Space};
-use isocast::{Camera, Method, Renderer, RenderSettings, Volume};
+use isocast::{Camera, Method, RenderSettings, Renderer, Volume};
 use writers::{lps_to_ras, Grid};
 
 const DIMS: [u32; 3] = [22, 18, 14];
@@ -20,7 +20,8 @@ const DIMS: [u32; 3] = [22, 18, 14];
 /// Two blobs of different sizes (so a mirror or a swapped axis shows), in HU-like units
 /// from −1000 to about 1000, on an oblique grid whose axes are a rotation times a mirror.
 fn grid() -> Grid {
-    let turn = DMat3::from_rotation_z(25f64.to_radians()) * DMat3::from_rotation_x(35f64.to_radians());
+    let turn =
+        DMat3::from_rotation_z(25f64.to_radians()) * DMat3::from_rotation_x(35f64.to_radians());
     let mirror = DMat3::from_diagonal(DVec3::new(1.0, 1.0, -1.0));
     let spacing = DMat3::from_diagonal(DVec3::new(0.9, 1.2, 1.6));
     let axes = turn * mirror * spacing;
@@ -79,14 +80,25 @@ fn every_format_places_the_same_samples_at_the_same_world_positions() {
     for (what, path) in files(&dir, &grid) {
         let v = load_file(&path, &RawOptions::default()).unwrap_or_else(|e| panic!("{what}: {e}"));
         assert_eq!(v.dims, DIMS, "{what}");
-        let expected_space = if what == "nifti" { Space::Ras } else { Space::Lps };
+        let expected_space = if what == "nifti" {
+            Space::Ras
+        } else {
+            Space::Lps
+        };
         assert_eq!(v.world.space, expected_space, "{what}");
         // NIfTI stores the affine in f32, DICOM in 16-character decimals.
         let tolerance = if what == "nifti" { 1e-5 } else { 1e-8 };
         for k in 0..DIMS[2] {
             for j in (0..DIMS[1]).step_by(5) {
                 for i in (0..DIMS[0]).step_by(3) {
-                    let world = lps(&v, v.world.index_to_world(DVec3::new(f64::from(i), f64::from(j), f64::from(k))));
+                    let world = lps(
+                        &v,
+                        v.world.index_to_world(DVec3::new(
+                            f64::from(i),
+                            f64::from(j),
+                            f64::from(k),
+                        )),
+                    );
                     let at = grid.axes.inverse() * (world - grid.origin);
                     let index = at.round();
                     assert!(
@@ -94,7 +106,11 @@ fn every_format_places_the_same_samples_at_the_same_world_positions() {
                         "{what}: sample {i},{j},{k} is at grid index {at}"
                     );
                     let g = index.as_uvec3().to_array();
-                    assert_eq!(v.value(i, j, k), f64::from(value(&grid, g)), "{what}: sample {i},{j},{k}");
+                    assert_eq!(
+                        v.value(i, j, k),
+                        f64::from(value(&grid, g)),
+                        "{what}: sample {i},{j},{k}"
+                    );
                 }
             }
         }
@@ -147,7 +163,10 @@ fn every_format_renders_the_reference_depth_image_for_one_world_camera() {
     for camera in &cameras {
         let exact = reference::render(&truth, camera, w, h, f64::from(iso)).unwrap();
         let hits = exact.hit_count();
-        assert!(hits > (w * h / 20) as usize, "the surface fills too little of the view: {hits}");
+        assert!(
+            hits > (w * h / 20) as usize,
+            "the surface fills too little of the view: {hits}"
+        );
         for (what, path) in &files {
             let volume = load_file(path, &RawOptions::default()).unwrap();
             let view = in_frame(&volume, camera);
@@ -166,7 +185,10 @@ fn every_format_renders_the_reference_depth_image_for_one_world_camera() {
             eprintln!("{what}: {hits} reference hits, max |dt| {max:.2e} mm, {off} off, {disagree} hit/miss");
             // f32 rays graze edges and tangents differently from f64 ones on a handful of
             // pixels; a wrong transform moves the whole image.
-            assert!(off + disagree <= hits / 200 + 2, "{what}: {off} pixels off, {disagree} hit/miss of {hits}");
+            assert!(
+                off + disagree <= hits / 200 + 2,
+                "{what}: {off} pixels off, {disagree} hit/miss of {hits}"
+            );
         }
     }
     // A sheared grid is refused, not rendered wrong.

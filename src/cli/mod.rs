@@ -156,8 +156,7 @@ pub struct InfoArgs {
 }
 
 fn info(args: InfoArgs) -> Result<()> {
-    let volume =
-        crate::volume::load(&args.file, &args.raw.raw_options(), args.series.as_deref())?;
+    let volume = crate::volume::load(&args.file, &args.raw.raw_options(), args.series.as_deref())?;
     let summary = crate::volume::stats::summarize(&volume, 16);
     let affine = volume.world.rows();
     if args.json {

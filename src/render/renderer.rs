@@ -171,7 +171,8 @@ impl Renderer {
     }
 
     /// Uses the host's own 3D image as the volume instead of uploading one, and builds
-    /// the min/max structure from it. `encoding` says how its texels map to data units
+    /// the min/max structure from it. No world affine comes with it: cameras are in its
+    /// index space scaled by `spacing`. `encoding` says how its texels map to data units
     /// (`gpu = scale · value + offset`, as [`GpuEncoding`] for isocast's own uploads).
     ///
     /// # Safety

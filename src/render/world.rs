@@ -146,12 +146,19 @@ mod tests {
     fn kernel_positions_map_to_the_affine_positions() {
         let turn = DMat3::from_rotation_z(0.3) * DMat3::from_rotation_x(-1.1);
         let spacing = DMat3::from_diagonal(DVec3::new(0.5, 2.0, 1.5));
-        for mirror in [DMat3::IDENTITY, DMat3::from_diagonal(DVec3::new(1.0, -1.0, 1.0))] {
+        for mirror in [
+            DMat3::IDENTITY,
+            DMat3::from_diagonal(DVec3::new(1.0, -1.0, 1.0)),
+        ] {
             let axes = turn * mirror * spacing;
             let v = volume(axes, DVec3::new(5.0, -7.0, 30.0));
             let frame = VolumeFrame::new(&v).unwrap();
             assert_eq!(frame.mirrored_x(), mirror.determinant() < 0.0);
-            for index in [DVec3::ZERO, DVec3::new(3.0, 2.0, 1.0), DVec3::new(1.0, 0.0, 1.0)] {
+            for index in [
+                DVec3::ZERO,
+                DVec3::new(3.0, 2.0, 1.0),
+                DVec3::new(1.0, 0.0, 1.0),
+            ] {
                 let uploaded = if frame.mirrored_x() {
                     DVec3::new(3.0 - index.x, index.y, index.z)
                 } else {

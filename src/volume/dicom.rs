@@ -74,11 +74,7 @@ fn text(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<String> {
 }
 
 fn floats(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<Vec<f64>> {
-    obj.element_opt(tag)
-        .ok()
-        .flatten()?
-        .to_multi_float64()
-        .ok()
+    obj.element_opt(tag).ok().flatten()?.to_multi_float64().ok()
 }
 
 fn int(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<i64> {
@@ -108,12 +104,7 @@ struct SliceHeader {
 
 fn orientation_of(values: Option<Vec<f64>>) -> Option<[DVec3; 2]> {
     let v = values?;
-    (v.len() == 6).then(|| {
-        [
-            DVec3::new(v[0], v[1], v[2]),
-            DVec3::new(v[3], v[4], v[5]),
-        ]
-    })
+    (v.len() == 6).then(|| [DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5])])
 }
 
 fn position_of(values: Option<Vec<f64>>) -> Option<DVec3> {
@@ -136,14 +127,16 @@ impl SliceHeader {
         let frames = int(obj, tags::NUMBER_OF_FRAMES).unwrap_or(1).max(1);
         let mut orientation = orientation_of(floats(obj, tags::IMAGE_ORIENTATION_PATIENT));
         let mut pixel_spacing = spacing_of(floats(obj, tags::PIXEL_SPACING));
-        let mut slice_thickness = floats(obj, tags::SLICE_THICKNESS).and_then(|v| v.first().copied());
+        let mut slice_thickness =
+            floats(obj, tags::SLICE_THICKNESS).and_then(|v| v.first().copied());
         let top = position_of(floats(obj, tags::IMAGE_POSITION_PATIENT));
         let mut positions = vec![top];
         if frames > 1 {
             // Enhanced multi-frame: orientation and spacing shared, a position per frame.
             if let Some(shared) = item(obj, tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE) {
                 if let Some(o) = item(shared, tags::PLANE_ORIENTATION_SEQUENCE) {
-                    orientation = orientation_of(floats(o, tags::IMAGE_ORIENTATION_PATIENT)).or(orientation);
+                    orientation =
+                        orientation_of(floats(o, tags::IMAGE_ORIENTATION_PATIENT)).or(orientation);
                 }
                 if let Some(m) = item(shared, tags::PIXEL_MEASURES_SEQUENCE) {
                     pixel_spacing = spacing_of(floats(m, tags::PIXEL_SPACING)).or(pixel_spacing);
@@ -162,7 +155,8 @@ impl SliceHeader {
                     .first()
                     .and_then(|f| item(f, tags::PLANE_ORIENTATION_SEQUENCE))
                 {
-                    orientation = orientation.or(orientation_of(floats(o, tags::IMAGE_ORIENTATION_PATIENT)));
+                    orientation =
+                        orientation.or(orientation_of(floats(o, tags::IMAGE_ORIENTATION_PATIENT)));
                 }
                 items
                     .iter()
@@ -171,9 +165,11 @@ impl SliceHeader {
                             .and_then(|p| position_of(floats(p, tags::IMAGE_POSITION_PATIENT)))
                     })
                     .collect()
-            } else if let (Some(offsets), Some(first), Some([row, column])) =
-                (floats(obj, tags::GRID_FRAME_OFFSET_VECTOR), top, orientation)
-            {
+            } else if let (Some(offsets), Some(first), Some([row, column])) = (
+                floats(obj, tags::GRID_FRAME_OFFSET_VECTOR),
+                top,
+                orientation,
+            ) {
                 // RT Dose: frame offsets along the normal from the first frame's position.
                 let normal = row.cross(column);
                 offsets.iter().map(|&o| Some(first + normal * o)).collect()
@@ -230,7 +226,12 @@ fn dicomdir_images(path: &Path, dir: &DefaultDicomObject) -> Result<Vec<PathBuf>
         .ok()
         .flatten()
         .and_then(|e| e.items())
-        .ok_or_else(|| bad(format!("{}: DICOMDIR has no directory records", path.display())))?;
+        .ok_or_else(|| {
+            bad(format!(
+                "{}: DICOMDIR has no directory records",
+                path.display()
+            ))
+        })?;
     let mut files = Vec::new();
     for record in records {
         let Some(id) = record
@@ -357,9 +358,9 @@ fn assemble(path: &Path, uid: &str, slices: Vec<SliceHeader>) -> Result<Volume> 
             "{name}: no ImageOrientationPatient (series {uid}); isocast needs the slice orientation"
         ))
     })?;
-    let pixel_spacing = first.pixel_spacing.ok_or_else(|| {
-        bad(format!("{name}: no PixelSpacing (series {uid})"))
-    })?;
+    let pixel_spacing = first
+        .pixel_spacing
+        .ok_or_else(|| bad(format!("{name}: no PixelSpacing (series {uid})")))?;
     let [row_dir, column_dir] = orientation.map(|d| d.normalize_or_zero());
     let normal = row_dir.cross(column_dir);
     if normal.length() < 0.5 {
@@ -378,7 +379,9 @@ fn assemble(path: &Path, uid: &str, slices: Vec<SliceHeader>) -> Result<Volume> 
             )));
         }
         let o = s.orientation.ok_or_else(|| {
-            bad(format!("{other}: no ImageOrientationPatient (series {uid})"))
+            bad(format!(
+                "{other}: no ImageOrientationPatient (series {uid})"
+            ))
         })?;
         let apart = (o[0].normalize_or_zero() - row_dir)
             .length()
@@ -389,15 +392,16 @@ fn assemble(path: &Path, uid: &str, slices: Vec<SliceHeader>) -> Result<Volume> 
             )));
         }
         let ps = s.pixel_spacing.unwrap_or([f64::NAN; 2]);
-        if (0..2).any(|a| !((ps[a] - pixel_spacing[a]).abs() <= RELATIVE_TOLERANCE * pixel_spacing[a])) {
+        let close =
+            |a: usize| (ps[a] - pixel_spacing[a]).abs() <= RELATIVE_TOLERANCE * pixel_spacing[a];
+        if !(close(0) && close(1)) {
             return Err(bad(format!(
                 "inconsistent pixel spacing in series {uid}: {name} has {pixel_spacing:?}, {other} has {ps:?}"
             )));
         }
         for (frame, p) in s.positions.iter().enumerate() {
-            let position = p.ok_or_else(|| {
-                bad(format!("{other}: no ImagePositionPatient (series {uid})"))
-            })?;
+            let position =
+                p.ok_or_else(|| bad(format!("{other}: no ImagePositionPatient (series {uid})")))?;
             planes.push(Plane {
                 file: index,
                 frame: frame as u32,
@@ -433,10 +437,7 @@ fn assemble(path: &Path, uid: &str, slices: Vec<SliceHeader>) -> Result<Volume> 
             if (gap - smallest).abs() > RELATIVE_TOLERANCE * smallest.max(in_plane) {
                 let ratio = gap / smallest;
                 let what = if (ratio - ratio.round()).abs() < 0.05 {
-                    format!(
-                        "{} missing slice(s)",
-                        ratio.round() as i64 - 1
-                    )
+                    format!("{} missing slice(s)", ratio.round() as i64 - 1)
                 } else {
                     "non-uniform slice spacing (isocast does not resample)".to_string()
                 };
@@ -454,7 +455,8 @@ fn assemble(path: &Path, uid: &str, slices: Vec<SliceHeader>) -> Result<Volume> 
         let step = (planes[n].position - planes[0].position) / n as f64;
         for (k, p) in planes.iter().enumerate() {
             let expected = planes[0].position + step * k as f64;
-            if (p.position - expected).length() > RELATIVE_TOLERANCE * in_plane.max(smallest) * 10.0 {
+            if (p.position - expected).length() > RELATIVE_TOLERANCE * in_plane.max(smallest) * 10.0
+            {
                 return Err(bad(format!(
                     "inconsistent slice positions in series {uid}: {} is {:.3} mm off the line through the others",
                     where_(p),
@@ -503,9 +505,9 @@ fn decode_frames(path: &Path, per_slice: usize, frames: u32) -> Result<Vec<f32>>
     let name = path.display();
     let obj = open(path, false)?;
     let uid = obj.meta().transfer_syntax().to_string();
-    let syntax = TransferSyntaxRegistry.get(&uid).ok_or_else(|| {
-        bad(format!("{name}: unknown transfer syntax {uid}"))
-    })?;
+    let syntax = TransferSyntaxRegistry
+        .get(&uid)
+        .ok_or_else(|| bad(format!("{name}: unknown transfer syntax {uid}")))?;
     if syntax.is_unsupported_pixel_encapsulation() || !syntax.can_decode_all() {
         return Err(bad(format!(
             "{name}: transfer syntax {} ({uid}) is not supported (this build decodes uncompressed, RLE and JPEG baseline/extended/lossless)",
@@ -547,7 +549,9 @@ fn narrowest(samples: Vec<f32>) -> VoxelData {
     let whole = samples.iter().all(|v| v.fract() == 0.0);
     let (lo, hi) = samples
         .iter()
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        });
     if whole && lo >= f32::from(i16::MIN) && hi <= f32::from(i16::MAX) {
         VoxelData::I16(samples.iter().map(|&v| v as i16).collect())
     } else if whole && lo >= 0.0 && hi <= f32::from(u16::MAX) {

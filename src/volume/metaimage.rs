@@ -59,7 +59,9 @@ fn truth(key: &str, value: &str) -> Result<bool> {
     match value.to_ascii_lowercase().as_str() {
         "true" | "1" => Ok(true),
         "false" | "0" => Ok(false),
-        _ => Err(bad(format!("MetaImage {key} '{value}' is not True or False"))),
+        _ => Err(bad(format!(
+            "MetaImage {key} '{value}' is not True or False"
+        ))),
     }
 }
 
@@ -312,10 +314,17 @@ mod tests {
         let head = "NDims = 3\nDimSize = 2 2 2\nElementType = MET_UCHAR\nCompressedData = True\nElementDataFile = LOCAL\n";
         let file = mha(head, &packed);
         let h = parse_header(&file).unwrap();
-        assert_eq!(decode_data("t", &h, &file[h.data_offset..]).unwrap().value(1, 1, 1), 8.0);
+        assert_eq!(
+            decode_data("t", &h, &file[h.data_offset..])
+                .unwrap()
+                .value(1, 1, 1),
+            8.0
+        );
         let truncated = mha(head, &packed[..packed.len() / 2]);
         let h = parse_header(&truncated).unwrap();
-        let e = decode_data("t", &h, &truncated[h.data_offset..]).unwrap_err().to_string();
+        let e = decode_data("t", &h, &truncated[h.data_offset..])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("zlib") || e.contains("the data has"), "{e}");
         for (text, expected) in [
             ("NDims = 3\nDimSize = 2 2 2\nElementType = MET_DOUBLE\nElementDataFile = LOCAL\n", "MET_DOUBLE"),

@@ -51,7 +51,8 @@ pub fn load(path: &Path, raw_options: &RawOptions, series: Option<&str>) -> Resu
         .and_then(|n| n.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
-    let dicom = path.is_dir() || name == "dicomdir" || name.ends_with(".dcm") || is_dicom_file(path);
+    let dicom =
+        path.is_dir() || name == "dicomdir" || name.ends_with(".dcm") || is_dicom_file(path);
     if dicom {
         return with_spacing(load_dicom(path, series)?, raw_options.spacing);
     }

@@ -351,7 +351,10 @@ mod tests {
         assert_eq!(h.spacing, [2.0, 3.0, 1.0]);
         let v = decode_payload("t", &h, &file[h.data_offset..]).unwrap();
         assert_eq!(v.value(1, 1, 1), 8.0);
-        assert_eq!(v.world.index_to_world(DVec3::ONE), DVec3::new(2.0, 3.0, -1.0));
+        assert_eq!(
+            v.world.index_to_world(DVec3::ONE),
+            DVec3::new(2.0, 3.0, -1.0)
+        );
     }
 
     #[test]

@@ -84,7 +84,7 @@ impl WorldTransform {
             )));
         }
         let lengths = self.spacing();
-        if lengths.iter().any(|&l| !(l > 0.0)) {
+        if lengths.iter().any(|&l| l.is_nan() || l <= 0.0) {
             return Err(Error::BadVolume(format!(
                 "the direction matrix is not invertible: an axis has zero length ({})",
                 self.describe_inline()
@@ -203,28 +203,33 @@ impl WorldTransform {
 
     /// The world center of the sample box of a `dims` volume.
     pub fn box_center(&self, dims: [u32; 3]) -> DVec3 {
-        self.index_to_world(DVec3::from(dims.map(|n| f64::from(n.saturating_sub(1)) * 0.5)))
+        self.index_to_world(DVec3::from(
+            dims.map(|n| f64::from(n.saturating_sub(1)) * 0.5),
+        ))
     }
 
     /// The affine as a 4×4 row-major matrix's three rows, `[m00 m01 m02 t0; …]`.
     pub fn rows(&self) -> [[f64; 4]; 3] {
         let m = self.axes;
-        std::array::from_fn(|r| {
-            [
-                m.x_axis[r],
-                m.y_axis[r],
-                m.z_axis[r],
-                self.origin[r],
-            ]
-        })
+        std::array::from_fn(|r| [m.x_axis[r], m.y_axis[r], m.z_axis[r], self.origin[r]])
     }
 
     fn describe_inline(&self) -> String {
         let r = self.rows();
         format!(
             "rows [{} {} {} | {}] [{} {} {} | {}] [{} {} {} | {}]",
-            r[0][0], r[0][1], r[0][2], r[0][3], r[1][0], r[1][1], r[1][2], r[1][3], r[2][0],
-            r[2][1], r[2][2], r[2][3]
+            r[0][0],
+            r[0][1],
+            r[0][2],
+            r[0][3],
+            r[1][0],
+            r[1][1],
+            r[1][2],
+            r[1][3],
+            r[2][0],
+            r[2][1],
+            r[2][2],
+            r[2][3]
         )
     }
 }

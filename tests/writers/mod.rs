@@ -73,12 +73,23 @@ pub fn nrrd(dir: &Path, grid: &Grid) -> PathBuf {
 /// int16, qform_code 0.
 pub fn nifti(dir: &Path, grid: &Grid) -> PathBuf {
     let mut h = vec![0u8; 352];
-    let put_i16 = |h: &mut Vec<u8>, at: usize, v: i16| h[at..at + 2].copy_from_slice(&v.to_le_bytes());
-    let put_f32 = |h: &mut Vec<u8>, at: usize, v: f32| h[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    let put_i16 =
+        |h: &mut Vec<u8>, at: usize, v: i16| h[at..at + 2].copy_from_slice(&v.to_le_bytes());
+    let put_f32 =
+        |h: &mut Vec<u8>, at: usize, v: f32| h[at..at + 4].copy_from_slice(&v.to_le_bytes());
     h[0..4].copy_from_slice(&348i32.to_le_bytes());
-    for (i, d) in [3i16, grid.dims[0] as i16, grid.dims[1] as i16, grid.dims[2] as i16, 1, 1, 1, 1]
-        .iter()
-        .enumerate()
+    for (i, d) in [
+        3i16,
+        grid.dims[0] as i16,
+        grid.dims[1] as i16,
+        grid.dims[2] as i16,
+        1,
+        1,
+        1,
+        1,
+    ]
+    .iter()
+    .enumerate()
     {
         put_i16(&mut h, 40 + 2 * i, *d);
     }
@@ -207,10 +218,26 @@ pub fn dicom_slice(path: &Path, s: &Slice) {
     obj.put(text(tags::SOP_CLASS_UID, VR::UI, sop_class.into()));
     obj.put(text(tags::SOP_INSTANCE_UID, VR::UI, instance_uid.clone()));
     obj.put(text(tags::MODALITY, VR::CS, "CT".into()));
-    obj.put(text(tags::STUDY_INSTANCE_UID, VR::UI, "1.2.826.0.1.3680043.9.7433.1".into()));
-    obj.put(text(tags::SERIES_INSTANCE_UID, VR::UI, s.series_uid.clone()));
-    obj.put(text(tags::INSTANCE_NUMBER, VR::IS, (s.instance + 1).to_string()));
-    obj.put(text(tags::IMAGE_POSITION_PATIENT, VR::DS, multi(&s.position.to_array())));
+    obj.put(text(
+        tags::STUDY_INSTANCE_UID,
+        VR::UI,
+        "1.2.826.0.1.3680043.9.7433.1".into(),
+    ));
+    obj.put(text(
+        tags::SERIES_INSTANCE_UID,
+        VR::UI,
+        s.series_uid.clone(),
+    ));
+    obj.put(text(
+        tags::INSTANCE_NUMBER,
+        VR::IS,
+        (s.instance + 1).to_string(),
+    ));
+    obj.put(text(
+        tags::IMAGE_POSITION_PATIENT,
+        VR::DS,
+        multi(&s.position.to_array()),
+    ));
     let [r, c] = s.orientation;
     obj.put(text(
         tags::IMAGE_ORIENTATION_PATIENT,
@@ -221,7 +248,11 @@ pub fn dicom_slice(path: &Path, s: &Slice) {
     obj.put(text(tags::RESCALE_SLOPE, VR::DS, ds(s.slope)));
     obj.put(text(tags::RESCALE_INTERCEPT, VR::DS, ds(s.intercept)));
     obj.put(text(tags::RESCALE_TYPE, VR::LO, "HU".into()));
-    obj.put(text(tags::PHOTOMETRIC_INTERPRETATION, VR::CS, "MONOCHROME2".into()));
+    obj.put(text(
+        tags::PHOTOMETRIC_INTERPRETATION,
+        VR::CS,
+        "MONOCHROME2".into(),
+    ));
     let us = |tag, v: u16| DataElement::new(tag, VR::US, PrimitiveValue::from(v));
     obj.put(us(tags::SAMPLES_PER_PIXEL, 1));
     obj.put(us(tags::ROWS, s.rows as u16));
