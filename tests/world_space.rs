@@ -11,8 +11,9 @@ mod writers;
 use common::{scratch_dir, Validated};
 use glam::{DMat3, DVec3, Vec3};
 use isocast::reference;
+use isocast::reference::HitKind;
 use isocast::volume::{load_file, RawOptions, Space};
-use isocast::{Camera, Method, RenderSettings, Renderer, Volume};
+use isocast::{Camera, Method, Normals, RenderSettings, Renderer, Volume};
 use writers::{lps_to_ras, Grid};
 
 const DIMS: [u32; 3] = [22, 18, 14];
@@ -158,6 +159,8 @@ fn every_format_renders_the_reference_depth_image_for_one_world_camera() {
         iso,
         method: Method::Parker,
         bisections: 20,
+        normals: Normals::Gradient,
+        output_normals: true,
         ..RenderSettings::default()
     };
     for camera in &cameras {
@@ -173,16 +176,31 @@ fn every_format_renders_the_reference_depth_image_for_one_world_camera() {
             renderer.set_volume(&volume).unwrap();
             let frame = renderer.render(&view, &settings).unwrap();
             let (mut max, mut off, mut disagree) = (0f64, 0, 0);
+            let normals = frame.normals.as_ref().expect("normals asked for");
+            let mut worst_angle = 0f64;
             for (i, &gpu) in frame.depth.iter().enumerate() {
                 let (g, e) = (f64::from(gpu), exact.depth[i]);
                 match (g.is_finite(), e.is_finite()) {
-                    (true, true) if (g - e).abs() <= 1e-4 => max = max.max((g - e).abs()),
+                    (true, true) if (g - e).abs() <= 1e-4 => {
+                        max = max.max((g - e).abs());
+                        if exact.kind[i] == HitKind::Surface {
+                            // The interpolant's gradient, turned back into the file's
+                            // world, against the reference's (A⁻ᵀ times the index one).
+                            let n = lps(&volume, DVec3::from(normals[i].map(f64::from)));
+                            let cos = n.normalize().dot(exact.gradient[i].normalize());
+                            worst_angle = worst_angle.max(cos.clamp(-1.0, 1.0).acos().to_degrees());
+                        }
+                    }
                     (true, true) => off += 1,
                     (false, false) => {}
                     _ => disagree += 1,
                 }
             }
-            eprintln!("{what}: {hits} reference hits, max |dt| {max:.2e} mm, {off} off, {disagree} hit/miss");
+            eprintln!("{what}: {hits} reference hits, max |dt| {max:.2e} mm, {off} off, {disagree} hit/miss, normals within {worst_angle:.3}°");
+            assert!(
+                worst_angle < 0.5,
+                "{what}: a normal {worst_angle}° off the reference's"
+            );
             // f32 rays graze edges and tangents differently from f64 ones on a handful of
             // pixels; a wrong transform moves the whole image.
             assert!(
