@@ -1,9 +1,10 @@
 //! One volume with one oblique, mirrored index-to-world affine, written as NRRD (space
-//! directions), NIfTI-1 (sform, RAS), MetaImage (TransformMatrix; .mhd raw and zlib, .mha)
-//! and a DICOM series (ImageOrientationPatient / ImagePositionPatient, slices stored in
-//! reverse, so the reader re-sorts them), loads to the same samples at the same world
-//! positions, and renders to the same depth image for one world camera: the float64
-//! reference's, which applies the affine's full inverse itself.
+//! directions), NIfTI-1 (sform, RAS), MetaImage (TransformMatrix; .mhd raw and zlib, .mha),
+//! a DICOM series (ImageOrientationPatient / ImagePositionPatient, slices stored against
+//! the normal, so the reader re-sorts them) and an Enhanced CT multi-frame file (frames
+//! scrambled), loads to the same samples at the same world positions, and renders to the
+//! same depth image and normals for one world camera: the float64 reference's, which
+//! applies the affine's full inverse itself.
 
 mod common;
 mod writers;
@@ -58,6 +59,15 @@ fn files(dir: &std::path::Path, grid: &Grid) -> Vec<(&'static str, std::path::Pa
         ("mhd-zlib", writers::mhd(dir, grid, true)),
         ("mha", writers::mha(dir, grid, false)),
         ("dicom", writers::write_series(&dir.join("series"), &series)),
+        ("dicom-multiframe", {
+            // Frames in a scrambled order: the reader sorts them by position.
+            let mut frames = series.clone();
+            frames.reverse();
+            frames.swap(1, 4);
+            let path = dir.join("enhanced.dcm");
+            writers::dicom_multiframe(&path, &frames);
+            path
+        }),
     ]
 }
 

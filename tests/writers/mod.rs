@@ -311,3 +311,114 @@ pub fn write_series(dir: &Path, slices: &[Slice]) -> PathBuf {
     }
     dir.to_path_buf()
 }
+
+/// A sequence element of `items`.
+fn sequence(tag: dicom_core::Tag, items: Vec<InMemDicomObject>) -> DataElement<InMemDicomObject> {
+    DataElement::new(tag, VR::SQ, dicom_core::value::DataSetSequence::from(items))
+}
+
+/// One item holding `element`.
+fn holding(element: DataElement<InMemDicomObject>) -> InMemDicomObject {
+    let mut item = InMemDicomObject::new_empty();
+    item.put(element);
+    item
+}
+
+/// The series' slices as one Enhanced CT multi-frame file: orientation and pixel spacing in
+/// the shared functional groups, each frame's position in its own, frames in the given
+/// slices' order.
+pub fn dicom_multiframe(path: &Path, slices: &[Slice]) {
+    let first = &slices[0];
+    let text = |tag, vr, value: String| DataElement::new(tag, vr, PrimitiveValue::from(value));
+    let sop_class = "1.2.840.10008.5.1.4.1.1.2.1"; // Enhanced CT Image Storage
+    let instance_uid = format!("{}.1000", first.series_uid);
+    let mut obj = InMemDicomObject::new_empty();
+    obj.put(text(tags::SOP_CLASS_UID, VR::UI, sop_class.into()));
+    obj.put(text(tags::SOP_INSTANCE_UID, VR::UI, instance_uid.clone()));
+    obj.put(text(tags::MODALITY, VR::CS, "CT".into()));
+    obj.put(text(
+        tags::SERIES_INSTANCE_UID,
+        VR::UI,
+        first.series_uid.clone(),
+    ));
+    obj.put(text(
+        tags::NUMBER_OF_FRAMES,
+        VR::IS,
+        slices.len().to_string(),
+    ));
+    let [r, c] = first.orientation;
+    let mut shared = InMemDicomObject::new_empty();
+    shared.put(sequence(
+        tags::PLANE_ORIENTATION_SEQUENCE,
+        vec![holding(text(
+            tags::IMAGE_ORIENTATION_PATIENT,
+            VR::DS,
+            multi(&[r.x, r.y, r.z, c.x, c.y, c.z]),
+        ))],
+    ));
+    shared.put(sequence(
+        tags::PIXEL_MEASURES_SEQUENCE,
+        vec![holding(text(
+            tags::PIXEL_SPACING,
+            VR::DS,
+            multi(&first.pixel_spacing),
+        ))],
+    ));
+    let mut transform = InMemDicomObject::new_empty();
+    transform.put(text(tags::RESCALE_SLOPE, VR::DS, ds(first.slope)));
+    transform.put(text(tags::RESCALE_INTERCEPT, VR::DS, ds(first.intercept)));
+    transform.put(text(tags::RESCALE_TYPE, VR::LO, "HU".into()));
+    shared.put(sequence(
+        tags::PIXEL_VALUE_TRANSFORMATION_SEQUENCE,
+        vec![transform],
+    ));
+    obj.put(sequence(
+        tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE,
+        vec![shared],
+    ));
+    let frames = slices
+        .iter()
+        .map(|s| {
+            holding(sequence(
+                tags::PLANE_POSITION_SEQUENCE,
+                vec![holding(text(
+                    tags::IMAGE_POSITION_PATIENT,
+                    VR::DS,
+                    multi(&s.position.to_array()),
+                ))],
+            ))
+        })
+        .collect();
+    obj.put(sequence(tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE, frames));
+    obj.put(text(
+        tags::PHOTOMETRIC_INTERPRETATION,
+        VR::CS,
+        "MONOCHROME2".into(),
+    ));
+    let us = |tag, v: u16| DataElement::new(tag, VR::US, PrimitiveValue::from(v));
+    obj.put(us(tags::SAMPLES_PER_PIXEL, 1));
+    obj.put(us(tags::ROWS, first.rows as u16));
+    obj.put(us(tags::COLUMNS, first.columns as u16));
+    obj.put(us(tags::BITS_ALLOCATED, 16));
+    obj.put(us(tags::BITS_STORED, 16));
+    obj.put(us(tags::HIGH_BIT, 15));
+    obj.put(us(tags::PIXEL_REPRESENTATION, 0));
+    let stored: Vec<u16> = slices
+        .iter()
+        .flat_map(|s| s.stored.iter().copied())
+        .collect();
+    obj.put(DataElement::new(
+        tags::PIXEL_DATA,
+        VR::OW,
+        PrimitiveValue::U16(stored.into()),
+    ));
+    obj.with_meta(
+        FileMetaTableBuilder::new()
+            .transfer_syntax("1.2.840.10008.1.2.1")
+            .media_storage_sop_class_uid(sop_class)
+            .media_storage_sop_instance_uid(&instance_uid),
+    )
+    .unwrap()
+    .write_to_file(path)
+    .unwrap();
+}
