@@ -24,7 +24,7 @@ use crate::volume::Volume;
 
 pub use composite::{CompositePixel, Crossing};
 pub use field::Trilinear;
-pub use rays::CameraRays;
+pub use rays::{CameraRays, IndexRays};
 pub use trace::{trace, HitKind, RayHit};
 
 /// Exact hits for one image.
@@ -99,10 +99,21 @@ pub fn render(
 ) -> Result<ReferenceFrame> {
     let rays = CameraRays::new(camera, width, height)?;
     let field = Trilinear::new(volume);
-    let spacing = DVec3::from(volume.spacing.map(f64::from));
+    // Traced in index space (unit spacing) through the volume's whole affine.
+    let index = IndexRays::new(&volume.world);
     let pixels = per_pixel(width, height, |x, y| -> Pixel {
         let dir = rays.direction(x, y);
-        (dir, trace(&field, spacing, rays.eye, dir, iso))
+        let (eye, index_dir) = index.ray(rays.eye, dir);
+        let hit = trace(&field, DVec3::ONE, eye, index_dir, iso).map(|mut h| {
+            // The view-direction fallback of a flat hit is the world ray's own.
+            h.gradient = if h.kind == HitKind::Flat && h.gradient == index_dir {
+                dir
+            } else {
+                index.gradient_to_world(h.gradient)
+            };
+            h
+        });
+        (dir, hit)
     });
     let n = width as usize * height as usize;
     let mut frame = ReferenceFrame {
@@ -143,11 +154,21 @@ pub fn render_composite(
     settings.validate()?;
     let rays = CameraRays::new(camera, settings.width, settings.height)?;
     let field = Trilinear::new(volume);
-    let spacing = DVec3::from(volume.spacing.map(f64::from));
+    // Traced in index space (unit spacing) through the volume's whole affine, as `render`.
+    let index = IndexRays::new(&volume.world);
     let surfaces = settings.surface_list();
     Ok(per_pixel(settings.width, settings.height, |x, y| {
         let dir = rays.direction(x, y);
-        let all = composite::crossings(&field, spacing, rays.eye, dir, &surfaces);
+        let (eye, index_dir) = index.ray(rays.eye, dir);
+        let mut all = composite::crossings(&field, DVec3::ONE, eye, index_dir, &surfaces);
+        for c in &mut all {
+            // A cap seen from an eye inside the box faces along the world ray.
+            c.gradient = if c.gradient == index_dir {
+                dir
+            } else {
+                index.gradient_to_world(c.gradient)
+            };
+        }
         composite::composite(settings, &surfaces, dir, all)
     }))
 }

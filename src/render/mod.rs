@@ -24,6 +24,7 @@ pub(crate) mod skip;
 pub(crate) mod submit;
 pub mod surfaces;
 pub(crate) mod targets;
+pub mod world;
 
 pub use camera::{Camera, CameraBasis};
 pub use frame::{Frame, FrameCounters};
@@ -34,6 +35,7 @@ pub use host::HostTarget;
 pub use renderer::Renderer;
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 pub use surfaces::{Surface, Surfaces, ALPHA_STOP, MAX_SURFACES};
+pub use world::VolumeFrame;
 
 #[cfg(feature = "serde")]
 pub(crate) fn serialize_ms<S: serde::Serializer>(
