@@ -1,4 +1,5 @@
-//! Compiles every `glsl/*.comp` kernel to SPIR-V with shaderc at build time.
+//! Compiles every `glsl/*.comp` kernel (and the viewer's `glsl/*.vert`, `*.frag`) to
+//! SPIR-V with shaderc at build time.
 //!
 //! First writes `kernel_ids.glsl` (specialization-constant ids, enumerated values and
 //! bindings) into `OUT_DIR` from src/render/kernel_ids.rs, the table the renderer uses.
@@ -40,7 +41,7 @@ fn main() {
     let mut failures = Vec::new();
     for path in entries
         .iter()
-        .filter(|p| p.extension().is_some_and(|e| e == "comp"))
+        .filter(|p| shader_kind(p).is_some())
     {
         if let Err(message) = compile(&compiler, &glsl_dir, path, &out_dir) {
             failures.push(message);
@@ -53,6 +54,16 @@ fn main() {
             }
         }
         panic!("GLSL compilation failed:\n{}", failures.join("\n"));
+    }
+}
+
+/// The stage of a kernel (`*.comp`) or of the viewer's own shaders (`*.vert`, `*.frag`).
+fn shader_kind(path: &Path) -> Option<shaderc::ShaderKind> {
+    match path.extension()?.to_str()? {
+        "comp" => Some(shaderc::ShaderKind::Compute),
+        "vert" => Some(shaderc::ShaderKind::Vertex),
+        "frag" => Some(shaderc::ShaderKind::Fragment),
+        _ => None,
     }
 }
 
@@ -96,7 +107,7 @@ fn compile(
     let artifact = compiler
         .compile_into_spirv(
             &source,
-            shaderc::ShaderKind::Compute,
+            shader_kind(path).ok_or("not a shader")?,
             &name,
             "main",
             Some(&options),
@@ -111,6 +122,10 @@ fn compile(
         .file_stem()
         .and_then(|s| s.to_str())
         .ok_or("bad kernel file name")?;
-    let out = out_dir.join(format!("{stem}.spv"));
+    // Kernels are `NAME.spv`; the viewer's stages keep their extension (`NAME.vert.spv`).
+    let out = match path.extension().and_then(|e| e.to_str()) {
+        Some("comp") | None => out_dir.join(format!("{stem}.spv")),
+        Some(ext) => out_dir.join(format!("{stem}.{ext}.spv")),
+    };
     fs::write(&out, artifact.as_binary_u8()).map_err(|e| format!("{}: {e}", out.display()))
 }

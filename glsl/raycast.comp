@@ -53,6 +53,9 @@ void main() {
     if (all(greaterThanEqual(P.dims, ivec3(2)))) {
         cap = starts_inside(r, t_cap, g_cap);
         vec2 span = intersect_box(r, P.box_lo, P.box_hi);
+        if (RAY_LIMIT) {
+            span.y = min(span.y, imageLoad(ray_limit, ivec2(pixel)).r);
+        }
         float t_enter = max(span.x, 0.0);
         if (!cap && t_enter <= span.y) {
             found = traverse(r, t_enter, span.y, br, st);
@@ -68,6 +71,13 @@ void main() {
         vec3 p = r.origin + r.dir * t;
         g = surface_gradient(r, p, br.cell, br.c);
         depth = t;
+    }
+    // Depth compositing: a hit behind the host's geometry (a cap, or the far end of the
+    // last cell's bracket) is hidden by it.
+    if (RAY_LIMIT && depth > imageLoad(ray_limit, ivec2(pixel)).r) {
+        found = false;
+        cap = false;
+        depth = INF;
     }
     if (found || cap) {
         color = vec4(phong(g, r.dir_world), 1.0);

@@ -18,6 +18,9 @@ layout(constant_id = SPEC_RAYCAST_WRITE_NORMALS) const bool WRITE_NORMALS = fals
 layout(constant_id = SPEC_RAYCAST_DISTANCE_CELLS) const bool DISTANCE_CELLS = true;
 // One SIMD group per listed 4x2 block (blocks that see no candidate are not dispatched).
 layout(constant_id = SPEC_RAYCAST_TILED) const bool TILED = false;
+// Depth compositing: each ray ends at the host's geometry (ray_limit, a world distance
+// along the unit ray; +inf where the host drew nothing).
+layout(constant_id = SPEC_RAYCAST_RAY_LIMIT) const bool RAY_LIMIT = false;
 
 // std140; every vec3 row is completed by a scalar of its own name.
 layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
@@ -100,6 +103,10 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_TILES) readonly buffer Tiles {
 layout(std430, set = 0, binding = RAYCAST_BINDING_MACRO_DISTANCE) readonly buffer MacroDistance {
     uint d[];
 } MD;
+
+// Depth compositing: the world distance along each pixel's unit ray to the host's nearest
+// geometry (+inf: none), written by host_depth.comp from the host's depth buffer.
+layout(set = 0, binding = RAYCAST_BINDING_RAY_LIMIT, r32f) uniform readonly image2D ray_limit;
 
 const float INF = 1.0 / 0.0;
 

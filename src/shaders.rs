@@ -5,3 +5,7 @@ pub(crate) const PROBE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/probe.
 pub(crate) const CUBIC_PROBE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/cubic_probe.spv"));
 pub(crate) const RANGES: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/ranges.spv"));
 pub(crate) const DISTANCE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/distance.spv"));
+pub(crate) const HOST_DEPTH_LIMIT: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/host_depth_limit.spv"));
+pub(crate) const HOST_DEPTH_OUT: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/host_depth_out.spv"));

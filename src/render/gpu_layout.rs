@@ -80,6 +80,21 @@ pub(crate) struct DistancePush {
     pub destination_base: i32,
 }
 
+/// glsl/host_depth.glsl `Push` (std430): the host-depth passes (host_depth.rs).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub(crate) struct HostDepthPush {
+    pub world_from_clip0: [f32; 4],
+    pub world_from_clip1: [f32; 4],
+    pub world_from_clip2: [f32; 4],
+    pub world_from_clip3: [f32; 4],
+    pub clip_z_row: [f32; 4],
+    pub clip_w_row: [f32; 4],
+    pub eye: [f32; 3],
+    pub cleared_depth: f32,
+    pub size: [u32; 2],
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -161,6 +176,14 @@ mod tests {
         let rust = rust_layout!(DistancePush: cells, words_per_row, macro_dims, macro_cells,
             iso, iso16_below, iso16_above, cap, side, source_base, destination_base);
         check(glsl, "uniform Push {", rust, size_of::<DistancePush>());
+    }
+
+    #[test]
+    fn host_depth_push_matches_the_glsl_block() {
+        let glsl = include_str!("../../glsl/host_depth.glsl");
+        let rust = rust_layout!(HostDepthPush: world_from_clip0, world_from_clip1,
+            world_from_clip2, world_from_clip3, clip_z_row, clip_w_row, eye, cleared_depth, size);
+        check(glsl, "uniform Push {", rust, size_of::<HostDepthPush>());
     }
 
     /// The parser itself: a vec3 after a float moves to the next 16 bytes.

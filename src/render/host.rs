@@ -10,7 +10,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::gpu_layout::RaycastParams;
 use super::gpu_volume::GpuVolume;
-use super::kernels::{Kernels, RaycastResources};
+use super::kernels::{Kernels, RaycastResources, Variant};
 use super::plan::Plan;
 use super::submit::Submitter;
 use crate::error::{invalid, Result};
@@ -35,15 +35,29 @@ pub struct HostTarget {
     pub height: u32,
 }
 
-/// What the renderer keeps for recording into host command buffers.
-pub(crate) struct HostRecording {
+/// How many submissions with [`Renderer::record`](super::Renderer::record)ed commands may
+/// be pending at once: each of that many consecutive calls has its own descriptor set,
+/// uniform buffer and timer.
+pub const RECORD_SLOTS: usize = 3;
+
+/// One recording's own descriptor set, uniform block and timer.
+struct HostSlot {
     set: DescriptorSet,
     params: Buffer,
     timer: Option<GpuTimer>,
+    timed: bool,
+}
+
+/// What the renderer keeps for recording into host command buffers.
+pub(crate) struct HostRecording {
+    /// Used in turn, `next` the one the next `record` takes.
+    slots: Vec<HostSlot>,
+    next: usize,
     /// Bound where the recorded variant writes nothing: normals, counters, tiles.
     placeholder_image: Image2d,
     placeholder_buffer: Buffer,
-    timed: bool,
+    /// Bound as the ray limit when the host gives none (an r32f view is required).
+    placeholder_limit: Image2d,
 }
 
 impl HostRecording {
@@ -55,26 +69,38 @@ impl HostRecording {
             1,
             vk::Format::R32G32B32A32_SFLOAT,
         )?;
+        let placeholder_limit =
+            Image2d::new_storage(device, "unused ray limit", 1, 1, vk::Format::R32_SFLOAT)?;
         let cmd = submitter.begin()?;
-        barrier::image(
-            device,
-            cmd,
-            placeholder_image.raw(),
-            DISCARD_TO_GENERAL,
-            NOTHING,
-            COMPUTE_WRITE,
-        );
-        submitter.submit_and_wait()?;
-        Ok(Self {
-            set: kernels.raycast_set()?,
-            params: Buffer::new(
+        for image in [&placeholder_image, &placeholder_limit] {
+            barrier::image(
                 device,
-                "host params",
-                std::mem::size_of::<RaycastParams>() as u64,
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?,
-            timer: GpuTimer::new(device).ok(),
+                cmd,
+                image.raw(),
+                DISCARD_TO_GENERAL,
+                NOTHING,
+                COMPUTE_WRITE,
+            );
+        }
+        submitter.submit_and_wait()?;
+        let slot = |_| -> Result<HostSlot> {
+            Ok(HostSlot {
+                set: kernels.raycast_set()?,
+                params: Buffer::new(
+                    device,
+                    "host params",
+                    std::mem::size_of::<RaycastParams>() as u64,
+                    vk::BufferUsageFlags::UNIFORM_BUFFER,
+                    MemoryLocation::CpuToGpu,
+                )?,
+                timer: GpuTimer::new(device).ok(),
+                timed: false,
+            })
+        };
+        Ok(Self {
+            slots: (0..RECORD_SLOTS).map(slot).collect::<Result<_>>()?,
+            next: 0,
+            placeholder_limit,
             placeholder_image,
             placeholder_buffer: Buffer::new(
                 device,
@@ -83,7 +109,6 @@ impl HostRecording {
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::GpuOnly,
             )?,
-            timed: false,
         })
     }
 
@@ -104,19 +129,24 @@ impl HostRecording {
         Ok(())
     }
 
-    /// Records `plan`'s dispatch into `cmd`, writing `target`.
+    /// Records `plan`'s dispatch (as `variant`, which must be ensured) into `cmd`, writing
+    /// `target`; rays end at `ray_limit` when given.
+    #[allow(clippy::too_many_arguments)] // the frame's parts, one by one
     pub fn record(
         &mut self,
         cmd: vk::CommandBuffer,
         target: &HostTarget,
-        plan: &Plan,
+        ray_limit: Option<vk::ImageView>,
+        (plan, variant): (&Plan, &Variant),
         volume: &GpuVolume,
         kernels: &Kernels,
         timed: bool,
     ) {
-        self.params.write(bytemuck::bytes_of(&plan.params));
+        let slot = &mut self.slots[self.next];
+        self.next = (self.next + 1) % RECORD_SLOTS;
+        slot.params.write(bytemuck::bytes_of(&plan.params));
         RaycastResources {
-            params: &self.params,
+            params: &slot.params,
             volume: volume.sampled(),
             color: target.color,
             depth: target.depth,
@@ -125,18 +155,24 @@ impl HostRecording {
             normal: self.placeholder_image.view(),
             tiles: &self.placeholder_buffer,
             macro_distance: &volume.distance.macro_distance,
+            ray_limit: ray_limit.unwrap_or(self.placeholder_limit.view()),
         }
-        .write(&self.set);
-        self.timed = timed && self.timer.is_some();
-        let timer = self.timer.as_ref().filter(|_| self.timed);
-        kernels.record_raycast(cmd, &self.set, timer, &plan.variant, plan.groups);
+        .write(&slot.set);
+        slot.timed = timed && slot.timer.is_some();
+        let timer = slot.timer.as_ref().filter(|_| slot.timed);
+        kernels.record_raycast(cmd, &slot.set, timer, variant, plan.groups);
     }
 
-    /// GPU time of the last recorded dispatch, once the host's fence has signalled.
-    pub fn gpu_time(&self) -> Result<Option<Duration>> {
-        if !self.timed {
+    /// GPU time of the dispatch recorded `back` calls before the last (0: the last), once
+    /// the host's fence for it has signalled; `None` if untimed or its slot was reused.
+    pub fn gpu_time(&self, back: usize) -> Result<Option<Duration>> {
+        if back >= RECORD_SLOTS {
             return Ok(None);
         }
-        self.timer.as_ref().map(GpuTimer::read).transpose()
+        let slot = &self.slots[(self.next + 2 * RECORD_SLOTS - 1 - back) % RECORD_SLOTS];
+        if !slot.timed {
+            return Ok(None);
+        }
+        slot.timer.as_ref().map(GpuTimer::read).transpose()
     }
 }

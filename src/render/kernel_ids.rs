@@ -28,6 +28,8 @@ pub(crate) mod raycast {
     pub const TILED: u32 = 8;
     pub const WORKGROUP_X: u32 = 9;
     pub const WORKGROUP_Y: u32 = 10;
+    /// Rays stop at the host's per-pixel ray length (depth compositing, host_depth.rs).
+    pub const RAY_LIMIT: u32 = 11;
 }
 
 /// Ids of glsl/ranges.comp's constants.
@@ -59,6 +61,7 @@ pub(crate) const TABLES: &[SpecTable] = &[
             ("TILED", raycast::TILED),
             ("WORKGROUP_X", raycast::WORKGROUP_X),
             ("WORKGROUP_Y", raycast::WORKGROUP_Y),
+            ("RAY_LIMIT", raycast::RAY_LIMIT),
         ],
     },
     SpecTable {
@@ -116,6 +119,8 @@ pub(crate) mod raycast_binding {
     pub const NORMAL: u32 = 6;
     pub const TILES: u32 = 7;
     pub const MACRO_DISTANCE: u32 = 8;
+    /// r32f: the host's ray length per pixel (read when `RAY_LIMIT`).
+    pub const RAY_LIMIT: u32 = 9;
 }
 
 /// The ray-cast bindings by GLSL name.
@@ -129,6 +134,7 @@ pub(crate) const RAYCAST_BINDINGS: &[(&str, u32)] = &[
     ("NORMAL", raycast_binding::NORMAL),
     ("TILES", raycast_binding::TILES),
     ("MACRO_DISTANCE", raycast_binding::MACRO_DISTANCE),
+    ("RAY_LIMIT", raycast_binding::RAY_LIMIT),
 ];
 
 /// The GLSL header: one `#define` per id, value and binding.

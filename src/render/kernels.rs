@@ -19,7 +19,7 @@ use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayou
 use crate::vk::timer::GpuTimer;
 
 /// The ray-cast descriptor set's binding types, by binding number (kernel_ids.rs).
-const RAYCAST_LAYOUT: [(u32, Binding); 9] = [
+const RAYCAST_LAYOUT: [(u32, Binding); 10] = [
     (raycast_binding::PARAMS, Binding::Uniform),
     (raycast_binding::VOLUME, Binding::SampledImage),
     (raycast_binding::COLOR, Binding::StorageImage),
@@ -29,6 +29,7 @@ const RAYCAST_LAYOUT: [(u32, Binding); 9] = [
     (raycast_binding::NORMAL, Binding::StorageImage),
     (raycast_binding::TILES, Binding::Storage),
     (raycast_binding::MACRO_DISTANCE, Binding::Storage),
+    (raycast_binding::RAY_LIMIT, Binding::StorageImage),
 ];
 
 const RANGES_LAYOUT: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
@@ -44,6 +45,8 @@ pub(crate) struct RaycastResources<'a> {
     pub normal: vk::ImageView,
     pub tiles: &'a Buffer,
     pub macro_distance: &'a Buffer,
+    /// r32f; read only by a `with_ray_limit` variant (any r32f storage view otherwise).
+    pub ray_limit: vk::ImageView,
 }
 
 impl RaycastResources<'_> {
@@ -68,6 +71,10 @@ impl RaycastResources<'_> {
                 raycast_binding::MACRO_DISTANCE,
                 Resource::Buffer(self.macro_distance),
             ),
+            (
+                raycast_binding::RAY_LIMIT,
+                Resource::StorageImage(self.ray_limit),
+            ),
         ]);
     }
 }
@@ -85,6 +92,7 @@ pub(crate) struct Variant {
     distance_cells: bool,
     tiled: bool,
     workgroup: [u32; 2],
+    ray_limit: bool,
 }
 
 impl Variant {
@@ -102,10 +110,16 @@ impl Variant {
             distance_cells,
             tiled,
             workgroup: settings.workgroup,
+            ray_limit: false,
         }
     }
 
-    fn constants(&self) -> [(u32, u32); 11] {
+    /// This variant, with rays ending at the host's ray-length image or not.
+    pub fn with_ray_limit(self, ray_limit: bool) -> Self {
+        Self { ray_limit, ..self }
+    }
+
+    fn constants(&self) -> [(u32, u32); 12] {
         [
             (spec::METHOD, method_value(self.method)),
             (spec::NORMALS, normals_value(self.normals)),
@@ -118,6 +132,7 @@ impl Variant {
             (spec::TILED, u32::from(self.tiled)),
             (spec::WORKGROUP_X, self.workgroup[0]),
             (spec::WORKGROUP_Y, self.workgroup[1]),
+            (spec::RAY_LIMIT, u32::from(self.ray_limit)),
         ]
     }
 }

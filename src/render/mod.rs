@@ -4,7 +4,7 @@
 //! skipping structures (gpu_volume.rs, skip/), the kernels and their pipeline cache
 //! (kernels.rs, with the ids shared with GLSL in kernel_ids.rs and the uniform layouts in
 //! gpu_layout.rs), each frame's plan (plan.rs, cull.rs), its own output images
-//! (targets.rs), the host-recording path (host.rs) and its queue work (submit.rs).
+//! (targets.rs), the host-recording path (host.rs, with depth compositing in host_depth.rs) and its queue work (submit.rs).
 
 pub mod camera;
 pub(crate) mod cull;
@@ -12,6 +12,7 @@ pub mod frame;
 pub(crate) mod gpu_layout;
 pub mod gpu_volume;
 pub mod host;
+pub mod host_depth;
 pub(crate) mod kernel_ids;
 pub(crate) mod kernels;
 pub(crate) mod plan;
@@ -28,7 +29,8 @@ pub use frame::{Frame, FrameCounters};
 pub use gpu_volume::{
     macrocell_cells_for, VolumeOptions, VolumeStats, MACROCELL_CELLS, OCTANT_MAP_BUDGET,
 };
-pub use host::HostTarget;
+pub use host::{HostTarget, RECORD_SLOTS};
+pub use host_depth::{DepthCompositor, HostProjection};
 pub use renderer::Renderer;
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 

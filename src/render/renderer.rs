@@ -244,8 +244,16 @@ impl Renderer {
     ///   `R32_SFLOAT` image, both `width`×`height` with `STORAGE` usage, and both in
     ///   `GENERAL` layout when the commands execute.
     /// - Until that submission has completed, the renderer and the views stay alive and the
-    ///   renderer's `record`, `render`, `set_volume` and `set_volume_image` are not called
-    ///   again (`render` and `record` may rebuild the distance maps the submission reads).
+    ///   renderer's `render`, `set_volume` and `set_volume_image` are not called.
+    /// - `record` may be called again while up to [`RECORD_SLOTS`] − 1 earlier submissions
+    ///   with recorded commands are pending (frames in flight), but only if the call
+    ///   rebuilds no skipping structure those submissions read: with skipping on, wait for
+    ///   all of them first when the iso value or skipping setting changed since the last
+    ///   call, or the camera's rays reach an octant ([`CameraBasis::ray_octants`]) no
+    ///   frame since the iso value last changed has needed.
+    ///
+    /// [`RECORD_SLOTS`]: super::host::RECORD_SLOTS
+    /// [`CameraBasis::ray_octants`]: super::CameraBasis::ray_octants
     pub unsafe fn record(
         &mut self,
         cmd: vk::CommandBuffer,
@@ -254,18 +262,73 @@ impl Renderer {
         settings: &RenderSettings,
         timed: bool,
     ) -> Result<()> {
+        // SAFETY: the caller's contract is `record`'s.
+        unsafe { self.record_limited(cmd, target, None, camera, settings, timed) }
+    }
+
+    /// As [`record`](Self::record), with each ray ending at the host's geometry:
+    /// `ray_limit` is a view of an `R32_SFLOAT` image of the target's size with `STORAGE`
+    /// usage, holding per pixel the world distance along the pixel's unit ray to the host's
+    /// nearest geometry (`+inf` where there is none), as
+    /// [`DepthCompositor::record_ray_limit`](super::host_depth::DepthCompositor::record_ray_limit)
+    /// writes it from the host's depth buffer. A hit farther than the limit is a miss
+    /// (background colour, depth `+inf`).
+    ///
+    /// # Safety
+    /// As for [`record`](Self::record); in addition `ray_limit` is in `GENERAL` layout when
+    /// the commands execute, its writes ordered before `COMPUTE_SHADER` / `SHADER_READ`,
+    /// and it stays alive until the submission has completed.
+    pub unsafe fn record_with_ray_limit(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        target: &HostTarget,
+        ray_limit: vk::ImageView,
+        camera: &Camera,
+        settings: &RenderSettings,
+        timed: bool,
+    ) -> Result<()> {
+        // SAFETY: the caller's contract.
+        unsafe { self.record_limited(cmd, target, Some(ray_limit), camera, settings, timed) }
+    }
+
+    /// `record` and `record_with_ray_limit`: one plan, then the host path's dispatch.
+    unsafe fn record_limited(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        target: &HostTarget,
+        ray_limit: Option<vk::ImageView>,
+        camera: &Camera,
+        settings: &RenderSettings,
+        timed: bool,
+    ) -> Result<()> {
         HostRecording::check(target, settings)?;
         let plan = self.plan(camera, settings, false)?;
+        let variant = plan.variant.with_ray_limit(ray_limit.is_some());
+        self.kernels.ensure_raycast(variant)?;
         let volume = self.volume.as_ref().expect("planned with a volume");
-        self.host
-            .record(cmd, target, &plan, volume, &self.kernels, timed);
+        self.host.record(
+            cmd,
+            target,
+            ray_limit,
+            (&plan, &variant),
+            volume,
+            &self.kernels,
+            timed,
+        );
         Ok(())
     }
 
     /// GPU time of the last [`record`](Self::record)ed dispatch, after the host's fence
     /// for that submission has signalled (`None` if it was not timed).
     pub fn recorded_gpu_time(&self) -> Result<Option<Duration>> {
-        self.host.gpu_time()
+        self.host.gpu_time(0)
+    }
+
+    /// GPU time of the dispatch recorded `back` calls before the last one (0: the last),
+    /// after the host's fence for that submission has signalled; `None` if it was not
+    /// timed or `back` ≥ [`RECORD_SLOTS`](super::host::RECORD_SLOTS).
+    pub fn recorded_gpu_time_back(&self, back: usize) -> Result<Option<Duration>> {
+        self.host.gpu_time(back)
     }
 
     fn plan(&mut self, camera: &Camera, settings: &RenderSettings, clip: bool) -> Result<Plan> {
@@ -323,6 +386,8 @@ impl Renderer {
                 normal: targets.normal.view(),
                 tiles: &targets.tiles,
                 macro_distance: &volume.distance.macro_distance,
+                // Never read: the standalone variants have no ray limit.
+                ray_limit: targets.depth.view(),
             }
             .write(&self.set);
             self.descriptors_dirty = false;

@@ -397,6 +397,29 @@ impl Sampler {
     }
 }
 
+impl Sampler {
+    /// A nearest, clamp-to-edge sampler named `name` (for `texelFetch` of formats that
+    /// need not support linear filtering, such as depth).
+    pub(crate) fn nearest_clamp_named(device: &Arc<Device>, name: &str) -> Result<Self> {
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::NEAREST)
+            .min_filter(vk::Filter::NEAREST)
+            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .max_lod(0.0);
+        // SAFETY: valid create info; destroyed in Drop.
+        let raw = unsafe { device.raw.create_sampler(&info, None) }
+            .context(|| format!("creating sampler {name}"))?;
+        device.set_name(raw, name);
+        Ok(Self {
+            device: device.clone(),
+            raw,
+        })
+    }
+}
+
 impl Drop for Sampler {
     fn drop(&mut self) {
         // SAFETY: owners wait for GPU work before dropping.
