@@ -20,6 +20,7 @@
 //! |---------|--------|---------------|
 //! | `cli`   | the `isocast` binary and `isocast::cli` (clap, anyhow, ctrlc, env_logger, indicatif); implies `bench` | yes |
 //! | `bench` | `isocast::bench`: the GPU timing sweep, its records and plots (serde_json, plotters); implies `serde` | with `cli` |
+//! | `view`  | `isocast view` and `isocast::view`: the windowed viewer (winit, ash-window, raw-window-handle); implies `cli` | yes |
 //! | `serde` | `Serialize`/`Deserialize` on the settings enums, frame counters and volume summaries | with `bench` |
 //!
 //! With `default-features = false` the library needs only what rendering and loading
@@ -36,6 +37,8 @@ pub mod error;
 pub mod reference;
 pub mod render;
 mod shaders;
+#[cfg(feature = "view")]
+pub mod view;
 pub mod vk;
 pub mod volume;
 

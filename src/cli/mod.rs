@@ -57,6 +57,13 @@ pub enum Command {
     /// List the Vulkan devices (ISOCAST_DEVICE=<index|name> picks one).
     #[command(after_help = "Example:\n  isocast devices")]
     Devices,
+    /// Open a window onto a volume: orbit, pan and zoom with the mouse, change the iso value,
+    /// method and bisections with keys (README: the viewer).
+    #[cfg(feature = "view")]
+    #[command(
+        after_help = "Example:\n  isocast view --builtin bucky\n  isocast view --builtin sphere --quads --frames 300 --camera-path '-60,25;30,40,0.8' --screenshot view.png"
+    )]
+    View(crate::view::ViewArgs),
 }
 
 /// Options of `isocast render`.
@@ -136,6 +143,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Info(args) => info(args),
         Command::Accuracy(args) => bench::accuracy(args),
         Command::Bench(args) => bench::bench(args),
+        #[cfg(feature = "view")]
+        Command::View(args) => crate::view::run(args),
     }
 }
 

@@ -1,0 +1,7 @@
+// One triangle covering the framebuffer, for the viewer's composite of isocast's image.
+#version 450
+
+void main() {
+    vec2 p = vec2(float((gl_VertexIndex << 1) & 2), float(gl_VertexIndex & 2));
+    gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
+}

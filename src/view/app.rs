@@ -1,0 +1,310 @@
+//! The window and its events (winit 0.30): mouse and keys change the camera and settings,
+//! resizes and minimising recreate the swapchain, each redraw draws one frame; a scripted
+//! run follows its camera path and resize schedule and closes after its last frame.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::{Context as _, Result};
+use ash::vk;
+use winit::application::ApplicationHandler;
+use winit::dpi::PhysicalSize;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::keyboard::{Key, ModifiersState, NamedKey};
+use winit::window::{Window, WindowId};
+
+use super::camera::{CameraPath, OrbitCamera};
+use super::frames::FRAMES_IN_FLIGHT;
+use super::viewer::{FrameInput, Screenshot, Viewer};
+use super::Resize;
+use crate::render::{Method, RenderSettings, MAX_BISECTIONS};
+use crate::volume::Volume;
+
+/// What `isocast view` was asked for.
+pub struct Options {
+    pub volume: Volume,
+    pub settings: RenderSettings,
+    pub quads: bool,
+    pub frames: Option<u32>,
+    pub camera_path: Option<CameraPath>,
+    pub resizes: Vec<Resize>,
+}
+
+/// Runs the window until it closes (or the script ends); the script's last frame's image.
+pub fn run(options: Options) -> Result<Option<Screenshot>> {
+    let event_loop = EventLoop::new().context(
+        "opening the window system (no display? set DISPLAY, e.g. run under Xvfb)",
+    )?;
+    let (lo, hi) = options.volume.value_range();
+    let mut app = App {
+        iso_step: ((hi - lo) / 200.0).max(1e-6) as f32,
+        options,
+        window: None,
+        viewer: None,
+        error: None,
+        camera: OrbitCamera::default(),
+        guides: true,
+        drag: None,
+        cursor: None,
+        modifiers: ModifiersState::empty(),
+        drawn: 0,
+        pending_redraws: FRAMES_IN_FLIGHT as u32 + 1,
+        screenshot: None,
+        gpu_time: None,
+    };
+    event_loop
+        .run_app(&mut app)
+        .context("running the window's event loop")?;
+    // The viewer (and its device) go before the window.
+    app.viewer = None;
+    app.window = None;
+    if let Some(e) = app.error {
+        return Err(e);
+    }
+    Ok(app.screenshot)
+}
+
+struct App {
+    options: Options,
+    window: Option<Arc<Window>>,
+    viewer: Option<Viewer>,
+    error: Option<anyhow::Error>,
+    camera: OrbitCamera,
+    guides: bool,
+    iso_step: f32,
+    drag: Option<MouseButton>,
+    cursor: Option<(f64, f64)>,
+    modifiers: ModifiersState,
+    /// Frames drawn (presented) so far.
+    drawn: u32,
+    /// Interactive runs draw only after a change, and a few frames more to show its GPU time.
+    pending_redraws: u32,
+    screenshot: Option<Screenshot>,
+    gpu_time: Option<Duration>,
+}
+
+impl App {
+    fn fail(&mut self, event_loop: &ActiveEventLoop, error: anyhow::Error) {
+        self.error.get_or_insert(error);
+        event_loop.exit();
+    }
+
+    fn changed(&mut self) {
+        self.pending_redraws = FRAMES_IN_FLIGHT as u32 + 1;
+    }
+
+    fn window_size(&self) -> vk::Extent2D {
+        let size = self
+            .window
+            .as_ref()
+            .map_or(PhysicalSize::new(1, 1), |w| w.inner_size());
+        vk::Extent2D {
+            width: size.width,
+            height: size.height,
+        }
+    }
+
+    fn title(&self) -> String {
+        let s = &self.options.settings;
+        let gpu = self
+            .gpu_time
+            .map_or("–".to_string(), |t| format!("{:.2}", t.as_secs_f64() * 1e3));
+        let device = self.viewer.as_ref().map_or("", |v| v.device_name());
+        format!(
+            "isocast — {} — iso {:.4} — {} ×{} — GPU {gpu} ms — {device}",
+            self.options.volume.name,
+            s.iso,
+            s.method.name(),
+            s.bisections,
+        )
+    }
+
+    fn draw(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
+        let frames = self.options.frames;
+        if let Some(frames) = frames {
+            let due: Vec<Resize> = self
+                .options
+                .resizes
+                .iter()
+                .copied()
+                .filter(|r| r.frame == self.drawn)
+                .collect();
+            for r in due {
+                if let Some(window) = &self.window {
+                    let _ = window.request_inner_size(PhysicalSize::new(r.width, r.height));
+                }
+            }
+            if let Some(path) = &self.options.camera_path {
+                self.camera = path.at(self.drawn, frames);
+            }
+        }
+        let wanted = self.window_size();
+        let Some(viewer) = self.viewer.as_mut() else {
+            return Ok(());
+        };
+        let last = frames.is_some_and(|n| self.drawn + 1 == n);
+        let input = FrameInput {
+            camera: self.camera.camera(self.options.volume.extent()),
+            settings: self.options.settings.clone(),
+            guides: self.guides,
+            screenshot: last,
+        };
+        let Some(output) = viewer.draw(&input, wanted)? else {
+            return Ok(());
+        };
+        self.drawn += 1;
+        if output.gpu_time.is_some() {
+            self.gpu_time = output.gpu_time;
+        }
+        if last {
+            self.screenshot = viewer.take_screenshot()?;
+            event_loop.exit();
+        }
+        let title = self.title();
+        if let Some(window) = &self.window {
+            window.set_title(&title);
+        }
+        Ok(())
+    }
+
+    fn key(&mut self, key: &Key, event_loop: &ActiveEventLoop) {
+        let s = &mut self.options.settings;
+        let coarse = if self.modifiers.shift_key() { 10.0 } else { 1.0 };
+        match key {
+            Key::Named(NamedKey::Escape) => event_loop.exit(),
+            Key::Named(NamedKey::ArrowUp) => s.iso += self.iso_step * coarse,
+            Key::Named(NamedKey::ArrowDown) => s.iso -= self.iso_step * coarse,
+            Key::Named(NamedKey::PageUp) => s.iso += self.iso_step * 10.0,
+            Key::Named(NamedKey::PageDown) => s.iso -= self.iso_step * 10.0,
+            Key::Character(c) => match c.as_str() {
+                "q" | "Q" => event_loop.exit(),
+                "m" | "M" => {
+                    let i = Method::ALL.iter().position(|&m| m == s.method).unwrap_or(0);
+                    let step = if self.modifiers.shift_key() { Method::ALL.len() - 1 } else { 1 };
+                    s.method = Method::ALL[(i + step) % Method::ALL.len()];
+                }
+                "]" => s.bisections = (s.bisections + 1).min(MAX_BISECTIONS),
+                "[" => s.bisections = s.bisections.saturating_sub(1),
+                "k" | "K" => s.skipping = !s.skipping,
+                "g" | "G" => self.guides = !self.guides,
+                "r" | "R" => self.camera = OrbitCamera::default(),
+                "+" | "=" => self.camera.zoom_by(1.0),
+                "-" => self.camera.zoom_by(-1.0),
+                _ => return,
+            },
+            _ => return,
+        }
+        self.changed();
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.window.is_some() {
+            return;
+        }
+        let s = &self.options.settings;
+        let attributes = Window::default_attributes()
+            .with_title("isocast")
+            .with_inner_size(PhysicalSize::new(s.width, s.height));
+        let made = event_loop
+            .create_window(attributes)
+            .context("creating the window")
+            .map(Arc::new)
+            .and_then(|window| {
+                let viewer = Viewer::new(
+                    &window,
+                    &self.options.volume,
+                    self.options.quads,
+                    self.options.frames.is_none(),
+                )?;
+                Ok((window, viewer))
+            });
+        match made {
+            Ok((window, viewer)) => {
+                self.window = Some(window);
+                self.viewer = Some(viewer);
+                let title = self.title();
+                if let Some(w) = &self.window {
+                    w.set_title(&title);
+                    w.request_redraw();
+                }
+            }
+            Err(e) => self.fail(event_loop, e),
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => {
+                let wanted = vk::Extent2D {
+                    width: size.width,
+                    height: size.height,
+                };
+                if let Some(viewer) = self.viewer.as_mut() {
+                    if viewer.extent() != Some(wanted) {
+                        if let Err(e) = viewer.recreate(wanted) {
+                            self.fail(event_loop, e);
+                        }
+                    }
+                }
+                self.changed();
+            }
+            WindowEvent::RedrawRequested => {
+                if let Err(e) = self.draw(event_loop) {
+                    self.fail(event_loop, e);
+                }
+            }
+            WindowEvent::ModifiersChanged(m) => self.modifiers = m.state(),
+            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
+                self.key(&event.logical_key, event_loop);
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                self.drag = (state == ElementState::Pressed).then_some(button);
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                let (x, y) = (position.x, position.y);
+                if let (Some(button), Some((px, py))) = (self.drag, self.cursor) {
+                    let (dx, dy) = ((x - px) as f32, (y - py) as f32);
+                    let pan = button != MouseButton::Left || self.modifiers.shift_key();
+                    if pan {
+                        let height = self.window_size().height as f32;
+                        self.camera.pan_by(dx, dy, height);
+                    } else {
+                        self.camera.orbit_by(dx, dy);
+                    }
+                    self.changed();
+                }
+                self.cursor = Some((x, y));
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                let steps = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => (p.y / 40.0) as f32,
+                };
+                if self.modifiers.control_key() {
+                    self.options.settings.iso += steps * self.iso_step;
+                } else {
+                    self.camera.zoom_by(steps);
+                }
+                self.changed();
+            }
+            _ => {}
+        }
+    }
+
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        let scripted = self.options.frames.is_some();
+        if scripted || self.pending_redraws > 0 {
+            self.pending_redraws = self.pending_redraws.saturating_sub(1);
+            event_loop.set_control_flow(ControlFlow::Poll);
+            if let Some(w) = &self.window {
+                w.request_redraw();
+            }
+        } else {
+            event_loop.set_control_flow(ControlFlow::Wait);
+        }
+    }
+}

@@ -1,0 +1,153 @@
+//! What each frame in flight owns: its command buffer, fence and "image acquired"
+//! semaphore (for the viewer's life), and its size-dependent images (recreated with the
+//! swapchain): the depth attachment, isocast's colour and depth, the ray limit, isocast's
+//! depth as host NDC depth, one framebuffer per swapchain image, and the composite's
+//! descriptor set.
+
+use anyhow::{Context as _, Result};
+use ash::vk;
+
+use super::gpu::{HostDevice, HostImage, Owned, COLOR_RANGE, DEPTH_RANGE};
+use super::scene::{Scene, DEPTH_FORMAT};
+use super::swapchain::Swapchain;
+
+/// Frames the viewer records ahead of the GPU (at most `isocast::render::RECORD_SLOTS`).
+pub const FRAMES_IN_FLIGHT: usize = 2;
+
+/// One frame slot's synchronization and command buffer.
+pub struct FrameSync {
+    pub cmd: vk::CommandBuffer,
+    /// Signalled when the slot's last submission completed (created signalled).
+    pub fence: Owned<vk::Fence>,
+    pub acquired: Owned<vk::Semaphore>,
+    /// The index among all `record` calls of the ray cast this slot last submitted.
+    pub record: Option<u64>,
+}
+
+impl FrameSync {
+    pub fn new(device: &HostDevice, pool: vk::CommandPool) -> Result<Vec<Self>> {
+        let raw = &device.raw;
+        let alloc = vk::CommandBufferAllocateInfo::default()
+            .command_pool(pool)
+            .command_buffer_count(FRAMES_IN_FLIGHT as u32);
+        // SAFETY: the pool belongs to this device; the buffers are freed with the pool.
+        let cmds = unsafe { raw.allocate_command_buffers(&alloc) }?;
+        cmds.into_iter()
+            .map(|cmd| {
+                let signalled = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
+                // SAFETY: valid create infos; destroyed by the owners.
+                let fence = unsafe { raw.create_fence(&signalled, None) }?;
+                let fence = Owned::new(raw, fence, ash::Device::destroy_fence);
+                // SAFETY: as above.
+                let semaphore = unsafe { raw.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }?;
+                Ok(Self {
+                    cmd,
+                    fence,
+                    acquired: Owned::new(raw, semaphore, ash::Device::destroy_semaphore),
+                    record: None,
+                })
+            })
+            .collect()
+    }
+}
+
+/// One frame slot's images at the swapchain's size.
+pub struct FrameImages {
+    /// Indexed by swapchain image.
+    pub framebuffers: Vec<Owned<vk::Framebuffer>>,
+    pub depth: HostImage,
+    pub iso_color: HostImage,
+    pub iso_depth: HostImage,
+    pub ray_limit: HostImage,
+    pub iso_host_depth: HostImage,
+    pub composite_set: vk::DescriptorSet,
+}
+
+impl FrameImages {
+    /// isocast's four storage images, for the frame's barriers.
+    pub fn storage_images(&self) -> [vk::Image; 4] {
+        [&self.iso_color, &self.iso_depth, &self.ray_limit, &self.iso_host_depth].map(|i| i.image)
+    }
+}
+
+/// Every slot's images, and the pool their descriptor sets come from.
+pub struct SizedFrames {
+    pub frames: Vec<FrameImages>,
+    _pool: Owned<vk::DescriptorPool>,
+}
+
+impl SizedFrames {
+    pub fn new(device: &HostDevice, scene: &Scene, swapchain: &Swapchain) -> Result<Self> {
+        let raw = &device.raw;
+        let sizes = [vk::DescriptorPoolSize::default()
+            .ty(vk::DescriptorType::STORAGE_IMAGE)
+            .descriptor_count(2 * FRAMES_IN_FLIGHT as u32)];
+        let info = vk::DescriptorPoolCreateInfo::default()
+            .max_sets(FRAMES_IN_FLIGHT as u32)
+            .pool_sizes(&sizes);
+        // SAFETY: valid create info; destroyed by the owner (freeing its sets).
+        let pool = unsafe { raw.create_descriptor_pool(&info, None) }?;
+        let pool = Owned::new(raw, pool, ash::Device::destroy_descriptor_pool);
+        let extent = swapchain.extent;
+        let storage = |format| {
+            HostImage::new(device, format, extent, vk::ImageUsageFlags::STORAGE, COLOR_RANGE)
+        };
+        let mut frames = Vec::new();
+        for _ in 0..FRAMES_IN_FLIGHT {
+            let depth = HostImage::new(
+                device,
+                DEPTH_FORMAT,
+                extent,
+                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
+                DEPTH_RANGE,
+            )?;
+            let framebuffers = swapchain
+                .views
+                .iter()
+                .map(|view| {
+                    let attachments = [view.handle, depth.view];
+                    let info = vk::FramebufferCreateInfo::default()
+                        .render_pass(scene.before.handle)
+                        .attachments(&attachments)
+                        .width(extent.width)
+                        .height(extent.height)
+                        .layers(1);
+                    // SAFETY: the views match the render pass's attachments; destroyed by the owner.
+                    let fb = unsafe { raw.create_framebuffer(&info, None) }.context("creating a framebuffer")?;
+                    Ok(Owned::new(raw, fb, ash::Device::destroy_framebuffer))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let layouts = [scene.composite_set_layout.handle];
+            let alloc = vk::DescriptorSetAllocateInfo::default()
+                .descriptor_pool(pool.handle)
+                .set_layouts(&layouts);
+            // SAFETY: the pool has room for one set per slot.
+            let composite_set = unsafe { raw.allocate_descriptor_sets(&alloc) }?[0];
+            let frame = FrameImages {
+                framebuffers,
+                depth,
+                iso_color: storage(vk::Format::R8G8B8A8_UNORM)?,
+                iso_depth: storage(vk::Format::R32_SFLOAT)?,
+                ray_limit: storage(vk::Format::R32_SFLOAT)?,
+                iso_host_depth: storage(vk::Format::R32_SFLOAT)?,
+                composite_set,
+            };
+            let infos = [&frame.iso_color, &frame.iso_host_depth].map(|image| {
+                [vk::DescriptorImageInfo::default()
+                    .image_view(image.view)
+                    .image_layout(vk::ImageLayout::GENERAL)]
+            });
+            let writes = [0, 1].map(|b| {
+                vk::WriteDescriptorSet::default()
+                    .dst_set(composite_set)
+                    .dst_binding(b as u32)
+                    .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
+                    .image_info(&infos[b])
+            });
+            // SAFETY: the set is new, so no pending work uses it; the writes match its layout.
+            unsafe { raw.update_descriptor_sets(&writes, &[]) };
+            frames.push(frame);
+        }
+        Ok(Self { frames, _pool: pool })
+    }
+}

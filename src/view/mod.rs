@@ -1,0 +1,140 @@
+//! `isocast view` (feature `view`): a window onto a volume, drawn by a host application
+//! built on isocast's public embedding API only (`Context::from_raw`,
+//! `Renderer::record_with_ray_limit`, `DepthCompositor`), the way a user's application
+//! would, with its own swapchain, render passes, geometry (the volume's box and axes) and
+//! depth buffer, composited with the isosurface by depth both ways.
+//!
+//! Scripted runs (`--frames`, `--camera-path`, `--resize`, `--screenshot`) draw a fixed
+//! sequence through the swapchain and save the last presented image, for tests.
+//! It does not load volumes or parse settings of its own: `isocast render`'s flags do.
+
+mod app;
+pub mod camera;
+mod frames;
+mod gpu;
+pub mod scene;
+mod swapchain;
+mod viewer;
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context as _, Result};
+
+pub use camera::{CameraPath, OrbitCamera};
+
+use crate::cli::{OutputPolicy, ShadingArgs, VolumeArgs};
+
+/// One scheduled resize of `--resize`: at frame `frame`, ask for `width`×`height`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Resize {
+    pub frame: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// `FRAME:WxH[,FRAME:WxH…]`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ResizeSchedule(pub Vec<Resize>);
+
+impl std::str::FromStr for ResizeSchedule {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        s.split(',')
+            .map(str::trim)
+            .filter(|r| !r.is_empty())
+            .map(|r| {
+                let bad = || format!("resize \"{r}\" is not FRAME:WIDTHxHEIGHT");
+                let (frame, size) = r.split_once(':').ok_or_else(bad)?;
+                let (w, h) = size.split_once(['x', 'X']).ok_or_else(bad)?;
+                let number = |n: &str| n.trim().parse::<u32>().map_err(|_| bad());
+                let (width, height) = (number(w)?, number(h)?);
+                if width == 0 || height == 0 {
+                    return Err(format!("resize \"{r}\" has a zero side"));
+                }
+                Ok(Resize { frame: number(frame)?, width, height })
+            })
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .map(ResizeSchedule)
+    }
+}
+
+/// Options of `isocast view`.
+#[derive(clap::Args, Debug)]
+pub struct ViewArgs {
+    /// A volume file (as `--volume`).
+    #[arg(conflicts_with_all = ["volume", "builtin"])]
+    pub file: Option<PathBuf>,
+    /// Which volume to load.
+    #[command(flatten)]
+    pub volume: VolumeArgs,
+    /// Iso value, method, shading; --width and --height are the window's initial size.
+    #[command(flatten)]
+    pub shading: ShadingArgs,
+    /// Also draw the two demonstration quads through the volume's centre (one stops the
+    /// rays, one is depth-tested against the isosurface).
+    #[arg(long)]
+    pub quads: bool,
+    /// Scripted run: draw this many frames, then close.
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// Scripted camera: keyframes AZ,EL[,ZOOM] separated by ';' spread over --frames
+    /// (azimuth about +z and elevation in degrees, zoom on the framing distance).
+    #[arg(long = "camera-path", requires = "frames")]
+    pub camera_path: Option<CameraPath>,
+    /// Scripted resizes FRAME:WxH[,FRAME:WxH…]: before that frame, ask for that window size.
+    #[arg(long, requires = "frames")]
+    pub resize: Option<ResizeSchedule>,
+    /// Save the last frame's presented image as a PNG (with --frames).
+    #[arg(long, requires = "frames")]
+    pub screenshot: Option<PathBuf>,
+    /// Overwrite an existing screenshot.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Runs `isocast view`.
+pub fn run(args: ViewArgs) -> Result<()> {
+    if args.frames == Some(0) {
+        bail!("--frames needs at least 1 frame");
+    }
+    if let Some(path) = &args.screenshot {
+        if !path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+        {
+            bail!("--screenshot {} must be a .png", path.display());
+        }
+        OutputPolicy { force: args.force }.check(std::slice::from_ref(path))?;
+    }
+    let mut volume_args = args.volume.clone();
+    if let Some(file) = &args.file {
+        volume_args.volume = Some(file.clone());
+    }
+    let (volume, default_iso) = volume_args.load()?;
+    let settings = args.shading.settings(default_iso)?;
+    let outcome = app::run(app::Options {
+        volume,
+        settings,
+        quads: args.quads,
+        frames: args.frames,
+        camera_path: args.camera_path,
+        resizes: args.resize.map(|r| r.0).unwrap_or_default(),
+    });
+    let messages = gpu::validation_messages();
+    let screenshot = outcome?;
+    if !messages.is_empty() {
+        bail!("{} validation message(s); the first: {}", messages.len(), messages[0]);
+    }
+    if let (Some(path), Some(shot)) = (&args.screenshot, screenshot) {
+        let image = image::RgbaImage::from_raw(shot.width, shot.height, shot.rgba)
+            .context("the screenshot's size")?;
+        crate::cli::write_atomically(path, |temp| {
+            image
+                .save_with_format(temp, image::ImageFormat::Png)
+                .with_context(|| format!("writing {}", path.display()))
+        })?;
+        println!("wrote {} ({}x{})", path.display(), shot.width, shot.height);
+    }
+    Ok(())
+}

@@ -1,0 +1,500 @@
+//! The viewer's Vulkan side: everything it owns in drop order, and one frame as a host
+//! application records it around isocast's public embedding API:
+//!
+//! 1. render pass `before`: clear, draw the guides and the first quad (depth attachment);
+//! 2. `DepthCompositor::record_ray_limit`: the depth attachment → ray length per pixel;
+//! 3. `Renderer::record_with_ray_limit`: the ray cast, stopping at the host's geometry;
+//! 4. `DepthCompositor::record_depth_to_host`: isocast's depth → the host's NDC depth;
+//! 5. render pass `after`: composite isocast's hits with that depth, draw the second quad;
+//! 6. (screenshot frames) copy the swapchain image to a buffer; present.
+
+use std::time::Duration;
+
+use anyhow::{bail, Context as _, Result};
+use ash::vk;
+use glam::Mat4;
+
+use super::frames::{FrameSync, SizedFrames, FRAMES_IN_FLIGHT};
+use super::gpu::{
+    image_barrier, record_barrier, HostBuffer, HostDevice, HostInstance, Owned, Surface,
+    COLOR_RANGE, DEPTH_RANGE,
+};
+use super::scene::Scene;
+use super::swapchain::{pick_format, Swapchain};
+use crate::render::{Camera, DepthCompositor, HostProjection, HostTarget, RenderSettings, Renderer};
+use crate::volume::Volume;
+use crate::Context;
+
+/// How long a frame's fence may take before the viewer gives up.
+const FENCE_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// What one frame draws.
+pub struct FrameInput {
+    pub camera: Camera,
+    pub settings: RenderSettings,
+    pub guides: bool,
+    /// Copy this frame's image to the screenshot buffer.
+    pub screenshot: bool,
+}
+
+/// What a drawn frame reports.
+pub struct FrameOutput {
+    /// GPU time of the ray cast of an earlier frame, now complete.
+    pub gpu_time: Option<Duration>,
+}
+
+/// A screenshot: tightly packed RGBA8 rows, top row first.
+pub struct Screenshot {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+}
+
+/// The viewer's Vulkan objects. Fields drop in order after `Drop::drop` waited for the
+/// device: frame resources, scene, isocast's objects (before the context, which frees its
+/// memory), then the surface, device and instance.
+pub struct Viewer {
+    readback: Option<HostBuffer>,
+    sized: Option<SizedFrames>,
+    swapchain: Option<Swapchain>,
+    sync: Vec<FrameSync>,
+    _pool: Owned<vk::CommandPool>,
+    scene: Scene,
+    compositor: DepthCompositor,
+    renderer: Renderer,
+    ctx: Context,
+    surface: Surface,
+    pub device: HostDevice,
+    instance: HostInstance,
+    format: vk::SurfaceFormatKHR,
+    vsync: bool,
+    frame: u64,
+    records: u64,
+    /// The iso value and skipping setting the skipping structures were built for, and the
+    /// ray octants frames have needed since (a new one builds a map section).
+    built_for: Option<(f32, bool)>,
+    octants_seen: u8,
+    screenshot_ready: Option<u64>,
+}
+
+impl Drop for Viewer {
+    fn drop(&mut self) {
+        self.device.wait_idle();
+    }
+}
+
+impl Viewer {
+    /// The viewer's instance, device and isocast on them, for `window`.
+    pub fn new(
+        window: &winit::window::Window,
+        volume: &Volume,
+        quads: bool,
+        vsync: bool,
+    ) -> Result<Self> {
+        use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
+        let display = window.display_handle().context("the window's display")?.as_raw();
+        let handle = window.window_handle().context("the window's handle")?.as_raw();
+        let validation = std::env::var("ISOCAST_VALIDATION").is_ok_and(|v| v == "1");
+        let instance = HostInstance::new(display, validation)?;
+        let surface = Surface::new(&instance, display, handle)?;
+        let device = HostDevice::new(&instance, &surface)?;
+        let format = pick_format(&instance, &device, &surface)?;
+        // SAFETY: the viewer's handles are valid, belong together and outlive the context
+        // and everything made from it (fields drop in order); one thread submits.
+        let ctx = unsafe {
+            Context::from_raw(
+                instance.entry.clone(),
+                instance.raw.clone(),
+                device.physical,
+                device.raw.clone(),
+                device.family,
+                0,
+            )
+        }?;
+        let mut renderer = Renderer::new(&ctx)?;
+        renderer
+            .set_volume(volume)
+            .with_context(|| format!("uploading {}", volume.name))?;
+        let compositor = DepthCompositor::new(&ctx)?;
+        let scene = Scene::new(&device, format.format, volume.extent(), quads)?;
+        let info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(device.family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // SAFETY: valid create info; destroyed by the owner.
+        let pool = unsafe { device.raw.create_command_pool(&info, None) }?;
+        let pool = Owned::new(&device.raw, pool, ash::Device::destroy_command_pool);
+        Ok(Self {
+            readback: None,
+            sized: None,
+            swapchain: None,
+            sync: FrameSync::new(&device, pool.handle)?,
+            _pool: pool,
+            scene,
+            compositor,
+            renderer,
+            ctx,
+            surface,
+            device,
+            instance,
+            format,
+            vsync,
+            frame: 0,
+            records: 0,
+            built_for: None,
+            octants_seen: 0,
+            screenshot_ready: None,
+        })
+    }
+
+    /// The device's name.
+    pub fn device_name(&self) -> &str {
+        &self.device.name
+    }
+
+    /// The swapchain's extent, `None` while minimised.
+    pub fn extent(&self) -> Option<vk::Extent2D> {
+        self.swapchain.as_ref().map(|s| s.extent)
+    }
+
+    /// Replaces the swapchain and the frames' images for the window's current size
+    /// (`wanted` where the surface leaves it to the application).
+    pub fn recreate(&mut self, wanted: vk::Extent2D) -> Result<()> {
+        self.device.wait_idle();
+        self.sized = None;
+        self.readback = None;
+        let old = self.swapchain.take();
+        self.swapchain = Swapchain::new(
+            &self.instance,
+            &self.device,
+            &self.surface,
+            self.format,
+            wanted,
+            self.vsync,
+            old.as_ref(),
+        )?;
+        drop(old);
+        if let Some(chain) = &self.swapchain {
+            self.sized = Some(SizedFrames::new(&self.device, &self.scene, chain)?);
+            let bytes = u64::from(chain.extent.width) * u64::from(chain.extent.height) * 4;
+            self.readback = Some(HostBuffer::new(&self.device, bytes, vk::BufferUsageFlags::TRANSFER_DST)?);
+        }
+        Ok(())
+    }
+
+    fn wait_slot(&self, slot: usize) -> Result<()> {
+        let fences = [self.sync[slot].fence.handle];
+        // SAFETY: the fence belongs to this device.
+        unsafe { self.device.raw.wait_for_fences(&fences, true, FENCE_TIMEOUT.as_nanos() as u64) }
+            .context("waiting for a frame")
+    }
+
+    /// Before a `record` that may rebuild isocast's skipping structures, waits until no
+    /// frame in flight reads them (`Renderer::record`'s contract).
+    fn wait_if_rebuilding(&mut self, input: &FrameInput, extent: vk::Extent2D) -> Result<()> {
+        let key = (input.settings.iso, input.settings.skipping);
+        let octants = input.camera.basis(extent.width, extent.height)?.ray_octants();
+        if self.built_for != Some(key) {
+            self.device.wait_idle();
+            self.built_for = Some(key);
+            self.octants_seen = octants;
+        } else if octants & !self.octants_seen != 0 {
+            self.device.wait_idle();
+            self.octants_seen |= octants;
+        }
+        Ok(())
+    }
+
+    /// Draws and presents one frame. `Ok(None)`: nothing drawn (minimised, or the swapchain
+    /// was out of date and has been recreated).
+    pub fn draw(&mut self, input: &FrameInput, wanted: vk::Extent2D) -> Result<Option<FrameOutput>> {
+        if self.swapchain.is_none() {
+            self.recreate(wanted)?;
+        }
+        let Some(extent) = self.extent() else {
+            return Ok(None);
+        };
+        let slot = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
+        self.wait_slot(slot)?;
+        let gpu_time = match self.sync[slot].record {
+            Some(index) => self.renderer.recorded_gpu_time_back((self.records - 1 - index) as usize)?,
+            None => None,
+        };
+        self.wait_if_rebuilding(input, extent)?;
+        let chain = self.swapchain.as_ref().expect("checked above");
+        let acquired = self.sync[slot].acquired.handle;
+        // SAFETY: the swapchain and semaphore belong to this device; the semaphore has no
+        // pending signal (its last wait completed with the slot's fence).
+        let next = unsafe {
+            self.device.swapchain_fn.acquire_next_image(chain.raw, FENCE_TIMEOUT.as_nanos() as u64, acquired, vk::Fence::null())
+        };
+        let image_index = match next {
+            Ok((index, _suboptimal)) => index,
+            Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => {
+                self.recreate(wanted)?;
+                return Ok(None);
+            }
+            Err(e) => return Err(e).context("acquiring a swapchain image"),
+        };
+        let mut settings = input.settings.clone();
+        settings.width = extent.width;
+        settings.height = extent.height;
+        let cmd = self.sync[slot].cmd;
+        let raw = self.device.raw.clone();
+        // SAFETY: the slot's fence has signalled, so its command buffer is not pending.
+        unsafe { raw.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()) }?;
+        let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        // SAFETY: the command buffer is in the initial state.
+        unsafe { raw.begin_command_buffer(cmd, &begin) }?;
+        self.record_frame(cmd, slot, image_index as usize, input, &settings)?;
+        // SAFETY: recording.
+        unsafe { raw.end_command_buffer(cmd) }?;
+        self.sync[slot].record = Some(self.records);
+        self.records += 1;
+
+        let chain = self.swapchain.as_ref().expect("checked above");
+        let waits = [acquired];
+        let wait_stages = [vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT];
+        let signals = [chain.rendered[image_index as usize].handle];
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default()
+            .wait_semaphores(&waits)
+            .wait_dst_stage_mask(&wait_stages)
+            .command_buffers(&cmds)
+            .signal_semaphores(&signals)];
+        let fence = self.sync[slot].fence.handle;
+        // SAFETY: the fence is signalled and not in use by a pending submission.
+        unsafe { raw.reset_fences(&[fence]) }?;
+        // SAFETY: everything the command buffer uses lives until its fence signals (the
+        // viewer waits for it before reusing or dropping any of it); one thread submits.
+        unsafe { raw.queue_submit(self.device.queue, &submit, fence) }.context("submitting a frame")?;
+        if input.screenshot {
+            self.screenshot_ready = Some(self.frame);
+        }
+        self.frame += 1;
+        let swapchains = [chain.raw];
+        let indices = [image_index];
+        let present = vk::PresentInfoKHR::default()
+            .wait_semaphores(&signals)
+            .swapchains(&swapchains)
+            .image_indices(&indices);
+        // SAFETY: the image was acquired and its rendering submitted, signalling `signals`.
+        let presented = unsafe { self.device.swapchain_fn.queue_present(self.device.queue, &present) };
+        match presented {
+            Ok(false) => {}
+            Ok(true) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => self.recreate(wanted)?,
+            Err(e) => return Err(e).context("presenting"),
+        }
+        Ok(Some(FrameOutput { gpu_time }))
+    }
+
+    /// The last screenshot frame's image, once it has completed.
+    pub fn take_screenshot(&mut self) -> Result<Option<Screenshot>> {
+        if self.screenshot_ready.take().is_none() {
+            return Ok(None);
+        }
+        self.device.wait_idle();
+        let (Some(buffer), Some(chain)) = (&self.readback, &self.swapchain) else {
+            bail!("the window was resized or minimised right after the screenshot frame");
+        };
+        let mut rgba = buffer.read();
+        if chain.format == vk::Format::B8G8R8A8_UNORM {
+            for px in rgba.chunks_exact_mut(4) {
+                px.swap(0, 2);
+            }
+        }
+        Ok(Some(Screenshot {
+            width: chain.extent.width,
+            height: chain.extent.height,
+            rgba,
+        }))
+    }
+
+    /// The host's projection for `camera` at `extent`: standard depth (0 near, 1 far,
+    /// cleared to 1, `LESS`), near and far around the volume.
+    fn projection(&self, camera: &Camera, extent: vk::Extent2D, radius: f32) -> HostProjection {
+        let distance = (camera.eye - camera.look_at).length();
+        let near = (distance - 2.0 * radius).max(0.01 * distance);
+        let far = distance + 2.0 * radius;
+        HostProjection::perspective(camera, extent.width, extent.height, near, far)
+    }
+
+    fn record_frame(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        image_index: usize,
+        input: &FrameInput,
+        settings: &RenderSettings,
+    ) -> Result<()> {
+        let d = self.device.raw.clone();
+        let chain = self.swapchain.as_ref().expect("drawing with a swapchain");
+        let sized = self.sized.as_ref().expect("frames made with the swapchain");
+        let frame = &sized.frames[slot];
+        let extent = chain.extent;
+        let swap_image = chain.images[image_index];
+        let camera = &input.camera;
+        let radius = self.scene.radius;
+        let projection = self.projection(camera, extent, radius);
+        let clip_from_world: Mat4 = projection.clip_from_world;
+        use vk::AccessFlags as A;
+        use vk::ImageLayout as L;
+        use vk::PipelineStageFlags as S;
+        let fragment_tests = S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS;
+        let depth_rw = A::DEPTH_STENCIL_ATTACHMENT_READ | A::DEPTH_STENCIL_ATTACHMENT_WRITE;
+        let color_rw = A::COLOR_ATTACHMENT_READ | A::COLOR_ATTACHMENT_WRITE;
+
+        // 0. Discard last use: the swapchain image (after the acquire semaphore's wait at
+        // COLOR_ATTACHMENT_OUTPUT), the depth attachment, isocast's images.
+        let mut first = vec![
+            image_barrier(swap_image, COLOR_RANGE, (L::UNDEFINED, L::COLOR_ATTACHMENT_OPTIMAL), (A::empty(), color_rw)),
+            image_barrier(frame.depth.image, DEPTH_RANGE, (L::UNDEFINED, L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL), (A::empty(), depth_rw)),
+        ];
+        for image in frame.storage_images() {
+            first.push(image_barrier(image, COLOR_RANGE, (L::UNDEFINED, L::GENERAL), (A::empty(), A::SHADER_READ | A::SHADER_WRITE)));
+        }
+        record_barrier(
+            &d,
+            cmd,
+            (
+                S::COLOR_ATTACHMENT_OUTPUT | fragment_tests | S::COMPUTE_SHADER | S::FRAGMENT_SHADER,
+                S::COLOR_ATTACHMENT_OUTPUT | fragment_tests | S::COMPUTE_SHADER,
+            ),
+            &first,
+            &[],
+        );
+
+        // 1. The host's geometry that stops rays.
+        let bg = settings.background;
+        let clears = [
+            vk::ClearValue { color: vk::ClearColorValue { float32: bg } },
+            vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: projection.cleared_depth, stencil: 0 } },
+        ];
+        let framebuffer = frame.framebuffers[image_index].handle;
+        self.begin_pass(cmd, self.scene.before.handle, framebuffer, extent, &clears);
+        self.scene.record_before(cmd, &clip_from_world, input.guides);
+        // SAFETY: inside the render pass begun above.
+        unsafe { d.cmd_end_render_pass(cmd) };
+
+        // 2. Depth attachment → ray limit.
+        record_barrier(
+            &d,
+            cmd,
+            (fragment_tests, S::COMPUTE_SHADER),
+            &[image_barrier(frame.depth.image, DEPTH_RANGE, (L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL, L::SHADER_READ_ONLY_OPTIMAL), (A::DEPTH_STENCIL_ATTACHMENT_WRITE, A::SHADER_READ))],
+            &[],
+        );
+        let (w, h) = (extent.width, extent.height);
+        // SAFETY: `cmd` records on this context's queue family; the views have the formats,
+        // sizes, usages and layouts the method asks for (barriers above); the frame's fence
+        // keeps them and the compositor alive until the submission completes, and at most
+        // FRAMES_IN_FLIGHT < RECORD_SLOTS frames are pending.
+        unsafe { self.compositor.record_ray_limit(cmd, frame.depth.view, frame.ray_limit.view, camera, &projection, w, h) }?;
+        let compute_to = |image, dst: A| image_barrier(image, COLOR_RANGE, (L::GENERAL, L::GENERAL), (A::SHADER_WRITE, dst));
+        record_barrier(&d, cmd, (S::COMPUTE_SHADER, S::COMPUTE_SHADER), &[compute_to(frame.ray_limit.image, A::SHADER_READ)], &[]);
+
+        // 3. The ray cast, stopping at the host's geometry.
+        let target = HostTarget {
+            color: frame.iso_color.view,
+            depth: frame.iso_depth.view,
+            width: w,
+            height: h,
+        };
+        // SAFETY: as for the compositor above; the viewer waited for every pending frame if
+        // this call may rebuild the skipping structures (`wait_if_rebuilding`).
+        unsafe { self.renderer.record_with_ray_limit(cmd, &target, frame.ray_limit.view, camera, settings, true) }?;
+        record_barrier(&d, cmd, (S::COMPUTE_SHADER, S::COMPUTE_SHADER), &[compute_to(frame.iso_depth.image, A::SHADER_READ)], &[]);
+
+        // 4. isocast's depth → host NDC depth.
+        // SAFETY: as for `record_ray_limit`.
+        unsafe { self.compositor.record_depth_to_host(cmd, frame.iso_depth.view, frame.iso_host_depth.view, camera, &projection, w, h) }?;
+        record_barrier(
+            &d,
+            cmd,
+            (S::COMPUTE_SHADER | S::COLOR_ATTACHMENT_OUTPUT, S::FRAGMENT_SHADER | fragment_tests | S::COLOR_ATTACHMENT_OUTPUT),
+            &[
+                compute_to(frame.iso_color.image, A::SHADER_READ),
+                compute_to(frame.iso_host_depth.image, A::SHADER_READ),
+                image_barrier(frame.depth.image, DEPTH_RANGE, (L::SHADER_READ_ONLY_OPTIMAL, L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL), (A::empty(), depth_rw)),
+                image_barrier(swap_image, COLOR_RANGE, (L::COLOR_ATTACHMENT_OPTIMAL, L::COLOR_ATTACHMENT_OPTIMAL), (A::COLOR_ATTACHMENT_WRITE, color_rw)),
+            ],
+            &[],
+        );
+
+        // 5. Composite, then the geometry that depth-tests against isocast.
+        self.begin_pass(cmd, self.scene.after.handle, framebuffer, extent, &[]);
+        self.scene.record_after(cmd, &clip_from_world, frame.composite_set, projection.cleared_depth);
+        // SAFETY: inside the render pass begun above.
+        unsafe { d.cmd_end_render_pass(cmd) };
+
+        // 6. Screenshot and present.
+        if input.screenshot {
+            let readback = self.readback.as_ref().expect("made with the swapchain");
+            record_barrier(
+                &d,
+                cmd,
+                (S::COLOR_ATTACHMENT_OUTPUT, S::TRANSFER),
+                &[image_barrier(swap_image, COLOR_RANGE, (L::COLOR_ATTACHMENT_OPTIMAL, L::TRANSFER_SRC_OPTIMAL), (A::COLOR_ATTACHMENT_WRITE, A::TRANSFER_READ))],
+                &[],
+            );
+            let region = vk::BufferImageCopy::default()
+                .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1))
+                .image_extent(extent.into());
+            // SAFETY: the image is TRANSFER_SRC_OPTIMAL with TRANSFER_SRC usage; the buffer
+            // holds the whole image, tightly packed.
+            unsafe { d.cmd_copy_image_to_buffer(cmd, swap_image, L::TRANSFER_SRC_OPTIMAL, readback.buffer, &[region]) };
+            let to_host = vk::BufferMemoryBarrier::default()
+                .src_access_mask(A::TRANSFER_WRITE)
+                .dst_access_mask(A::HOST_READ)
+                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .buffer(readback.buffer)
+                .size(vk::WHOLE_SIZE);
+            record_barrier(
+                &d,
+                cmd,
+                (S::TRANSFER, S::BOTTOM_OF_PIPE | S::HOST),
+                &[image_barrier(swap_image, COLOR_RANGE, (L::TRANSFER_SRC_OPTIMAL, L::PRESENT_SRC_KHR), (A::empty(), A::empty()))],
+                &[to_host],
+            );
+        } else {
+            record_barrier(
+                &d,
+                cmd,
+                (S::COLOR_ATTACHMENT_OUTPUT, S::BOTTOM_OF_PIPE),
+                &[image_barrier(swap_image, COLOR_RANGE, (L::COLOR_ATTACHMENT_OPTIMAL, L::PRESENT_SRC_KHR), (A::COLOR_ATTACHMENT_WRITE, A::empty()))],
+                &[],
+            );
+        }
+        Ok(())
+    }
+
+    fn begin_pass(&self, cmd: vk::CommandBuffer, pass: vk::RenderPass, framebuffer: vk::Framebuffer, extent: vk::Extent2D, clears: &[vk::ClearValue]) {
+        let d = &self.device.raw;
+        let area = vk::Rect2D { offset: vk::Offset2D::default(), extent };
+        let info = vk::RenderPassBeginInfo::default()
+            .render_pass(pass)
+            .framebuffer(framebuffer)
+            .render_area(area)
+            .clear_values(clears);
+        let viewport = vk::Viewport {
+            x: 0.0,
+            y: 0.0,
+            width: extent.width as f32,
+            height: extent.height as f32,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
+        // SAFETY: `cmd` is recording outside a render pass; the framebuffer matches the pass
+        // and its images are in the layouts the pass expects (the frame's barriers).
+        unsafe {
+            d.cmd_begin_render_pass(cmd, &info, vk::SubpassContents::INLINE);
+            d.cmd_set_viewport(cmd, 0, &[viewport]);
+            d.cmd_set_scissor(cmd, 0, &[area]);
+        }
+    }
+
+    /// The context isocast runs on (the viewer's own device).
+    pub fn context(&self) -> &Context {
+        &self.ctx
+    }
+}
