@@ -1,1 +1,254 @@
-//! placeholder
+//! `isocast view` under Xvfb: a scripted run of a few hundred frames with resizes in
+//! between, the validation layer (synchronization validation included) on, and its last
+//! presented image compared with `Renderer::render` for the same camera: the same pixels
+//! where no host geometry is drawn, and where the demonstration quads and the analytic
+//! sphere overlap, the nearer one (decided in f64 from the geometry, not from the image).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use glam::{DVec2, DVec3, Vec3};
+use isocast::view::scene::{demo_quads, guide_lines, Quad};
+use isocast::view::OrbitCamera;
+use isocast::{Builtin, RenderSettings, Renderer};
+
+/// An Xvfb server this test started, on a display number nobody else uses; killed on drop.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    /// Starts one, or says why it cannot run (no Xvfb binary, no free display).
+    fn start() -> Result<Self, String> {
+        let number = (90..400)
+            .find(|n| {
+                !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+                    && !Path::new(&format!("/tmp/.X{n}-lock")).exists()
+            })
+            .ok_or("no free X display number in 90..400")?;
+        let display = format!(":{number}");
+        let child = Command::new("Xvfb")
+            .args([&display, "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(|e| format!("cannot start Xvfb ({e}); `make test-deps` installs it"))?;
+        let mut server = Self { child, display };
+        let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
+        let started = Instant::now();
+        while !socket.exists() {
+            if let Ok(Some(status)) = server.child.try_wait() {
+                return Err(format!("Xvfb {} exited at once: {status}", server.display));
+            }
+            if started.elapsed() > Duration::from_secs(20) {
+                return Err(format!("Xvfb {} did not open its socket", server.display));
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Ok(server)
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let ab = b - a;
+    let t = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+    (a + ab * t - p).length()
+}
+
+/// The nearest hit of the analytic sphere (centre `c`, radius `r`) along `o + t·d`, and
+/// whether the ray passes within `margin` of its silhouette.
+fn sphere_hit(o: DVec3, d: DVec3, c: DVec3, r: f64, margin: f64) -> (Option<f64>, bool) {
+    let along = (c - o).dot(d);
+    let closest = (o + d * along - c).length();
+    let grazing = (closest - r).abs() < margin;
+    if closest >= r {
+        return (None, grazing);
+    }
+    (Some(along - (r * r - closest * closest).sqrt()), grazing)
+}
+
+fn quad_hit(q: &Quad, o: DVec3, d: DVec3) -> Option<f64> {
+    q.intersect(o.as_vec3(), d.as_vec3()).map(f64::from)
+}
+
+/// A colour in 0..=1 as the UNORM attachment stores it.
+fn unorm(c: [f32; 3]) -> [u8; 3] {
+    c.map(|v| (v * 255.0).round() as u8)
+}
+
+#[test]
+fn the_viewer_composites_by_depth_and_matches_render() {
+    let xvfb = match Xvfb::start() {
+        Ok(x) => x,
+        Err(reason) if std::env::var_os("CI").is_none() => {
+            eprintln!("skipping the viewer test: {reason}");
+            return;
+        }
+        Err(reason) => panic!("under CI the viewer test must run: {reason}"),
+    };
+    let dir = common::scratch_dir("view");
+    let shot = dir.join("view.png");
+    let _ = std::fs::remove_file(&shot);
+    // The last keyframe is the view compared below.
+    let (azimuth, elevation, zoom) = (-45.0, 30.0, 0.9);
+    let path = format!("-60,25;40,15,1.2;{azimuth},{elevation},{zoom}");
+    let output = Command::new(env!("CARGO_BIN_EXE_isocast"))
+        .args(["view", "--builtin", "sphere", "--quads", "--frames", "240"])
+        .args(["--width", "200", "--height", "150"])
+        .args(["--resize", "40:260x180,90:120x200,140:240x180"])
+        .args(["--camera-path", &path])
+        .arg("--screenshot")
+        .arg(&shot)
+        .env("DISPLAY", &xvfb.display)
+        .env("ISOCAST_VALIDATION", "1")
+        .output()
+        .expect("running isocast view");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success(),
+        "isocast view failed: {}\n{stderr}",
+        output.status
+    );
+    assert!(
+        !stderr.contains("validation"),
+        "validation messages:\n{stderr}"
+    );
+    drop(xvfb);
+
+    let actual = image::open(&shot).expect("reading the screenshot").to_rgba8();
+    let (width, height) = actual.dimensions();
+    assert_eq!((width, height), (240, 180), "the last resize's size");
+
+    let builtin = Builtin::Sphere;
+    let volume = builtin.volume();
+    let extent = volume.extent();
+    let camera = OrbitCamera::new(azimuth, elevation, zoom).camera(extent);
+    let settings = RenderSettings {
+        width,
+        height,
+        iso: builtin.default_iso(),
+        ..Default::default()
+    };
+    let v = common::Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    renderer.set_volume(&volume).unwrap();
+    let frame = renderer.render(&camera, &settings).unwrap();
+    drop(renderer);
+    v.finish();
+
+    // The analytic sphere: centre of the grid, radius where the field crosses the iso value.
+    let dims = builtin.dims().map(|n| f64::from(n - 1));
+    let centre = DVec3::from(dims) * 0.5;
+    let radius = builtin.field(centre) - f64::from(builtin.default_iso());
+    let basis = camera.basis(width, height).unwrap();
+    let eye = camera.eye.as_dvec3();
+    let quads = demo_quads(extent);
+    let project = |p: Vec3| basis.project(p.as_dvec3()).expect("in front of the eye");
+    let mut edges: Vec<(DVec2, DVec2)> = guide_lines(extent)
+        .into_iter()
+        .map(|(a, b, _)| (project(a), project(b)))
+        .collect();
+    for q in &quads {
+        let c = q.corners();
+        for i in 0..4 {
+            edges.push((project(c[i]), project(c[(i + 1) % 4])));
+        }
+    }
+
+    let margin = 1.0; // world units (voxels) between the nearest and the next surface
+    let (mut sphere_over_quad, mut quad_over_sphere, mut plain, mut checked) = ([0; 2], [0; 2], 0, 0);
+    let mut wrong = Vec::new();
+    let mut expected_image = actual.clone();
+    for y in 0..height {
+        for x in 0..width {
+            let p = DVec2::new(f64::from(x), f64::from(y));
+            if edges.iter().any(|&(a, b)| segment_distance(p, a, b) < 2.5) {
+                continue;
+            }
+            let d = basis.ray_direction(x, y);
+            let (sphere, grazing) = sphere_hit(eye, d, centre, radius, 1.0);
+            if grazing {
+                continue;
+            }
+            let hits = [quad_hit(&quads[0], eye, d), quad_hit(&quads[1], eye, d)];
+            let mut candidates: Vec<(f64, Option<usize>)> = hits
+                .iter()
+                .enumerate()
+                .filter_map(|(i, t)| t.map(|t| (t, Some(i))))
+                .collect();
+            if let Some(t) = sphere {
+                candidates.push((t, None));
+            }
+            candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if candidates.len() > 1 && candidates[1].0 - candidates[0].0 < margin {
+                continue;
+            }
+            let i = (y * width + x) as usize * 4;
+            let rendered = [frame.rgba[i], frame.rgba[i + 1], frame.rgba[i + 2]];
+            // isocast's pixels exactly; the quads' colours within the UNORM rounding.
+            let mut tolerance = 0;
+            let expected = match candidates.first() {
+                Some(&(_, Some(q))) => {
+                    tolerance = 1;
+                    if sphere.is_some() {
+                        quad_over_sphere[q] += 1;
+                    }
+                    unorm(quads[q].color)
+                }
+                Some(&(_, None)) => {
+                    for (q, t) in hits.iter().enumerate() {
+                        if t.is_some() {
+                            sphere_over_quad[q] += 1;
+                        }
+                    }
+                    rendered
+                }
+                None => {
+                    plain += 1;
+                    rendered
+                }
+            };
+            checked += 1;
+            let got = actual.get_pixel(x, y).0;
+            let close = (0..3).all(|c| got[c].abs_diff(expected[c]) <= tolerance);
+            expected_image.put_pixel(x, y, image::Rgba([expected[0], expected[1], expected[2], 255]));
+            if !close {
+                wrong.push((x, y, got, expected));
+            }
+        }
+    }
+    if !wrong.is_empty() {
+        expected_image.save(dir.join("view-expected.png")).unwrap();
+        eprintln!("expected image: {}", dir.join("view-expected.png").display());
+    }
+    assert!(
+        wrong.is_empty(),
+        "{} of {checked} checked pixels differ (x, y, got, expected), first: {:?}; screenshot {}",
+        wrong.len(),
+        &wrong[..wrong.len().min(8)],
+        shot.display()
+    );
+    // The comparison saw every case it is about.
+    assert!(plain > 1000, "only {plain} pixels without host geometry");
+    for q in 0..2 {
+        assert!(
+            sphere_over_quad[q] > 100 && quad_over_sphere[q] > 30,
+            "quad {q}: sphere nearer at {} pixels, quad nearer at {}",
+            sphere_over_quad[q],
+            quad_over_sphere[q]
+        );
+    }
+    assert!(frame.hit_count() > 1000);
+}

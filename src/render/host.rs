@@ -112,6 +112,12 @@ impl HostRecording {
         })
     }
 
+    /// An r32f view nothing writes, for a ray-limit binding no variant reads (the
+    /// validation layer counts a bound image as read when the kernel could read it).
+    pub fn unused_ray_limit(&self) -> vk::ImageView {
+        self.placeholder_limit.view()
+    }
+
     /// Checks what only the host path requires of the settings and target.
     pub fn check(target: &HostTarget, settings: &RenderSettings) -> Result<()> {
         if settings.counters || settings.output_normals {

@@ -387,7 +387,7 @@ impl Renderer {
                 tiles: &targets.tiles,
                 macro_distance: &volume.distance.macro_distance,
                 // Never read: the standalone variants have no ray limit.
-                ray_limit: targets.depth.view(),
+                ray_limit: self.host.unused_ray_limit(),
             }
             .write(&self.set);
             self.descriptors_dirty = false;

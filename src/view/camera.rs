@@ -78,7 +78,10 @@ impl OrbitCamera {
 
 /// Keyframes `AZ,EL[,ZOOM]` separated by `;`, for `--camera-path`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct CameraPath(pub Vec<OrbitCamera>);
+pub struct CameraPath(
+    /// The keyframes, at least one.
+    pub Vec<OrbitCamera>,
+);
 
 impl std::str::FromStr for CameraPath {
     type Err = String;

@@ -27,14 +27,20 @@ use crate::cli::{OutputPolicy, ShadingArgs, VolumeArgs};
 /// One scheduled resize of `--resize`: at frame `frame`, ask for `width`×`height`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Resize {
+    /// The frame (from 0) before which the window asks for the size.
     pub frame: u32,
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
 }
 
 /// `FRAME:WxH[,FRAME:WxH…]`.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct ResizeSchedule(pub Vec<Resize>);
+pub struct ResizeSchedule(
+    /// The resizes in the order given.
+    pub Vec<Resize>,
+);
 
 impl std::str::FromStr for ResizeSchedule {
     type Err = String;
@@ -80,7 +86,7 @@ pub struct ViewArgs {
     pub frames: Option<u32>,
     /// Scripted camera: keyframes AZ,EL[,ZOOM] separated by ';' spread over --frames
     /// (azimuth about +z and elevation in degrees, zoom on the framing distance).
-    #[arg(long = "camera-path", requires = "frames")]
+    #[arg(long = "camera-path", requires = "frames", allow_hyphen_values = true)]
     pub camera_path: Option<CameraPath>,
     /// Scripted resizes FRAME:WxH[,FRAME:WxH…]: before that frame, ask for that window size.
     #[arg(long, requires = "frames")]

@@ -17,17 +17,21 @@ pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 /// A vertex of the host geometry: world position and colour.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Vertex {
-    pub position: [f32; 3],
-    pub color: [f32; 3],
+struct Vertex {
+    position: [f32; 3],
+    color: [f32; 3],
 }
 
 /// A flat-coloured quad: corner, two edge vectors, colour.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quad {
+    /// One corner (world units).
     pub corner: Vec3,
+    /// The edge from `corner` to the next corner.
     pub edge_u: Vec3,
+    /// The edge from `corner` to the previous corner.
     pub edge_v: Vec3,
+    /// Its flat colour, r, g, b in 0..=1.
     pub color: [f32; 3],
 }
 
@@ -90,10 +94,11 @@ pub fn guide_lines(extent: [f32; 3]) -> Vec<(Vec3, Vec3, [f32; 3])> {
     lines
 }
 
-/// The demonstration quads (`--quads`) for a volume of `extent`, both through its centre:
-/// the first (orange, plane x = centre, the lower half in z) drawn before the ray cast, so
-/// rays stop at it; the second (blue, plane y = centre, the upper half) drawn after it,
-/// depth-tested against isocast's depth.
+/// The demonstration quads (`--quads`) for a volume of `extent`, two half-planes through
+/// its centre meeting along the vertical line there: the first (orange, in the plane x =
+/// centre, on the −y side) drawn before the ray cast, so rays stop at it; the second (blue,
+/// in the plane y = centre, on the +x side) drawn after it, depth-tested against isocast's
+/// depth. Each spans 0.9 of the box in z and 0.45 of it sideways.
 pub fn demo_quads(extent: [f32; 3]) -> [Quad; 2] {
     let e = Vec3::from(extent);
     let c = e * 0.5;
@@ -101,14 +106,14 @@ pub fn demo_quads(extent: [f32; 3]) -> [Quad; 2] {
     [
         Quad {
             corner: Vec3::new(c.x, c.y - h.y, c.z - h.z),
-            edge_u: Vec3::new(0.0, 2.0 * h.y, 0.0),
-            edge_v: Vec3::new(0.0, 0.0, h.z),
+            edge_u: Vec3::new(0.0, h.y, 0.0),
+            edge_v: Vec3::new(0.0, 0.0, 2.0 * h.z),
             color: [1.0, 0.45, 0.1],
         },
         Quad {
-            corner: Vec3::new(c.x - h.x, c.y, c.z),
-            edge_u: Vec3::new(2.0 * h.x, 0.0, 0.0),
-            edge_v: Vec3::new(0.0, 0.0, h.z),
+            corner: Vec3::new(c.x, c.y, c.z - h.z),
+            edge_u: Vec3::new(h.x, 0.0, 0.0),
+            edge_v: Vec3::new(0.0, 0.0, 2.0 * h.z),
             color: [0.1, 0.55, 1.0],
         },
     ]
@@ -123,7 +128,7 @@ struct Ranges {
 }
 
 /// The geometry's vertex buffer, render passes and pipelines.
-pub struct Scene {
+pub(crate) struct Scene {
     lines: Owned<vk::Pipeline>,
     triangles: Owned<vk::Pipeline>,
     composite: Owned<vk::Pipeline>,

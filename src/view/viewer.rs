@@ -62,7 +62,7 @@ pub struct Viewer {
     scene: Scene,
     compositor: DepthCompositor,
     renderer: Renderer,
-    ctx: Context,
+    _ctx: Context,
     surface: Surface,
     pub device: HostDevice,
     instance: HostInstance,
@@ -132,7 +132,7 @@ impl Viewer {
             scene,
             compositor,
             renderer,
-            ctx,
+            _ctx: ctx,
             surface,
             device,
             instance,
@@ -491,10 +491,5 @@ impl Viewer {
             d.cmd_set_viewport(cmd, 0, &[viewport]);
             d.cmd_set_scissor(cmd, 0, &[area]);
         }
-    }
-
-    /// The context isocast runs on (the viewer's own device).
-    pub fn context(&self) -> &Context {
-        &self.ctx
     }
 }
