@@ -8,7 +8,8 @@ CARGO ?= cargo
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 RUN_PACKAGES := libvulkan1 mesa-vulkan-drivers
 BUILD_PACKAGES := cmake python3 g++ ninja-build fonts-dejavu-core
-TEST_PACKAGES := vulkan-validationlayers
+# xvfb: tests/view.rs runs `isocast view` on a virtual X display.
+TEST_PACKAGES := vulkan-validationlayers xvfb
 
 .PHONY: demo test deps test-deps bench check embedder-deps
 
@@ -32,11 +33,13 @@ demo: deps
 	$(CARGO) build --release --bin isocast
 	$(CARGO_TARGET_DIR)/release/isocast render --builtin bucky --out isocast.png $(if $(FORCE),--force,)
 
-# Crates the embedder's library (`default-features = false`) must not pull in.
-CLI_ONLY_CRATES := clap indicatif plotters ctrlc env_logger serde_json
+# Crates the embedder's library (`default-features = false`) must not pull in: the CLI's,
+# the benchmark's and the viewer's window crates.
+CLI_ONLY_CRATES := clap indicatif plotters ctrlc env_logger serde_json winit ash-window raw-window-handle
 
+# ISOCAST_VIEW_TEST=required: the viewer test fails instead of skipping when Xvfb cannot run.
 test: test-deps embedder-deps
-	ISOCAST_VALIDATION=1 $(CARGO) test --release --all-targets -- --test-threads=2
+	ISOCAST_VALIDATION=1 ISOCAST_VIEW_TEST=required $(CARGO) test --release --all-targets -- --test-threads=2
 	ISOCAST_VALIDATION=1 $(CARGO) test --release --doc
 
 # The library as an embedder takes it: builds without default features (with the example

@@ -92,11 +92,15 @@ fn unorm(c: [f32; 3]) -> [u8; 3] {
 fn the_viewer_composites_by_depth_and_matches_render() {
     let xvfb = match Xvfb::start() {
         Ok(x) => x,
-        Err(reason) if std::env::var_os("CI").is_none() => {
+        // `make test` (what CI runs, having installed xvfb) sets ISOCAST_VIEW_TEST=required.
+        Err(reason)
+            if std::env::var_os("CI").is_none()
+                && std::env::var("ISOCAST_VIEW_TEST").as_deref() != Ok("required") =>
+        {
             eprintln!("skipping the viewer test: {reason}");
             return;
         }
-        Err(reason) => panic!("under CI the viewer test must run: {reason}"),
+        Err(reason) => panic!("the viewer test must run here: {reason}"),
     };
     let dir = common::scratch_dir("view");
     let shot = dir.join("view.png");

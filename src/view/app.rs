@@ -31,8 +31,18 @@ pub struct Options {
     pub resizes: Vec<Resize>,
 }
 
-/// Runs the window until it closes (or the script ends); the script's last frame's image.
-pub fn run(options: Options) -> Result<Option<Screenshot>> {
+/// What a run drew.
+pub struct Outcome {
+    /// The script's last frame's image.
+    pub screenshot: Option<Screenshot>,
+    pub frames: u32,
+    /// GPU times of the ray casts read back (all but the last frames in flight).
+    pub gpu_times: Vec<Duration>,
+    pub device: String,
+}
+
+/// Runs the window until it closes (or the script ends).
+pub fn run(options: Options) -> Result<Outcome> {
     let event_loop = EventLoop::new().context(
         "opening the window system (no display? set DISPLAY, e.g. run under Xvfb)",
     )?;
@@ -52,6 +62,8 @@ pub fn run(options: Options) -> Result<Option<Screenshot>> {
         pending_redraws: FRAMES_IN_FLIGHT as u32 + 1,
         screenshot: None,
         gpu_time: None,
+        gpu_times: Vec::new(),
+        device: String::new(),
     };
     event_loop
         .run_app(&mut app)
@@ -62,7 +74,12 @@ pub fn run(options: Options) -> Result<Option<Screenshot>> {
     if let Some(e) = app.error {
         return Err(e);
     }
-    Ok(app.screenshot)
+    Ok(Outcome {
+        screenshot: app.screenshot,
+        frames: app.drawn,
+        gpu_times: app.gpu_times,
+        device: app.device,
+    })
 }
 
 struct App {
@@ -82,6 +99,8 @@ struct App {
     pending_redraws: u32,
     screenshot: Option<Screenshot>,
     gpu_time: Option<Duration>,
+    gpu_times: Vec<Duration>,
+    device: String,
 }
 
 impl App {
@@ -154,8 +173,9 @@ impl App {
             return Ok(());
         };
         self.drawn += 1;
-        if output.gpu_time.is_some() {
-            self.gpu_time = output.gpu_time;
+        if let Some(t) = output.gpu_time {
+            self.gpu_time = Some(t);
+            self.gpu_times.push(t);
         }
         if last {
             self.screenshot = viewer.take_screenshot()?;
@@ -223,6 +243,7 @@ impl ApplicationHandler for App {
             });
         match made {
             Ok((window, viewer)) => {
+                self.device = viewer.device_name().to_string();
                 self.window = Some(window);
                 self.viewer = Some(viewer);
                 let title = self.title();

@@ -128,11 +128,27 @@ pub fn run(args: ViewArgs) -> Result<()> {
         resizes: args.resize.map(|r| r.0).unwrap_or_default(),
     });
     let messages = gpu::validation_messages();
-    let screenshot = outcome?;
+    let outcome = outcome?;
     if !messages.is_empty() {
         bail!("{} validation message(s); the first: {}", messages.len(), messages[0]);
     }
-    if let (Some(path), Some(shot)) = (&args.screenshot, screenshot) {
+    if args.frames.is_some() {
+        let times = &outcome.gpu_times;
+        let ms = |d: &std::time::Duration| d.as_secs_f64() * 1e3;
+        let mean = times.iter().map(ms).sum::<f64>() / times.len().max(1) as f64;
+        let median = {
+            let mut v: Vec<f64> = times.iter().map(ms).collect();
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+        };
+        println!(
+            "drew {} frames on {}; ray cast GPU time over {} frames: mean {mean:.2} ms, median {median:.2} ms",
+            outcome.frames,
+            outcome.device,
+            times.len()
+        );
+    }
+    if let (Some(path), Some(shot)) = (&args.screenshot, outcome.screenshot) {
         let image = image::RgbaImage::from_raw(shot.width, shot.height, shot.rgba)
             .context("the screenshot's size")?;
         crate::cli::write_atomically(path, |temp| {
