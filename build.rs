@@ -39,10 +39,7 @@ fn main() {
 
     let compiler = shaderc::Compiler::new().expect("initialising shaderc");
     let mut failures = Vec::new();
-    for path in entries
-        .iter()
-        .filter(|p| shader_kind(p).is_some())
-    {
+    for path in entries.iter().filter(|p| shader_kind(p).is_some()) {
         if let Err(message) = compile(&compiler, &glsl_dir, path, &out_dir) {
             failures.push(message);
         }

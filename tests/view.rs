@@ -131,7 +131,9 @@ fn the_viewer_composites_by_depth_and_matches_render() {
     );
     drop(xvfb);
 
-    let actual = image::open(&shot).expect("reading the screenshot").to_rgba8();
+    let actual = image::open(&shot)
+        .expect("reading the screenshot")
+        .to_rgba8();
     let (width, height) = actual.dimensions();
     assert_eq!((width, height), (240, 180), "the last resize's size");
 
@@ -172,7 +174,8 @@ fn the_viewer_composites_by_depth_and_matches_render() {
     }
 
     let margin = 1.0; // world units (voxels) between the nearest and the next surface
-    let (mut sphere_over_quad, mut quad_over_sphere, mut plain, mut checked) = ([0; 2], [0; 2], 0, 0);
+    let (mut sphere_over_quad, mut quad_over_sphere, mut plain, mut checked) =
+        ([0; 2], [0; 2], 0, 0);
     let mut wrong = Vec::new();
     let mut expected_image = actual.clone();
     for y in 0..height {
@@ -227,7 +230,11 @@ fn the_viewer_composites_by_depth_and_matches_render() {
             checked += 1;
             let got = actual.get_pixel(x, y).0;
             let close = (0..3).all(|c| got[c].abs_diff(expected[c]) <= tolerance);
-            expected_image.put_pixel(x, y, image::Rgba([expected[0], expected[1], expected[2], 255]));
+            expected_image.put_pixel(
+                x,
+                y,
+                image::Rgba([expected[0], expected[1], expected[2], 255]),
+            );
             if !close {
                 wrong.push((x, y, got, expected));
             }
@@ -235,7 +242,10 @@ fn the_viewer_composites_by_depth_and_matches_render() {
     }
     if !wrong.is_empty() {
         expected_image.save(dir.join("view-expected.png")).unwrap();
-        eprintln!("expected image: {}", dir.join("view-expected.png").display());
+        eprintln!(
+            "expected image: {}",
+            dir.join("view-expected.png").display()
+        );
     }
     assert!(
         wrong.is_empty(),

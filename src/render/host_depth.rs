@@ -47,8 +47,7 @@ impl HostProjection {
     /// y flipped to Vulkan's downward NDC y, cleared depth 1.0.
     pub fn perspective(camera: &Camera, width: u32, height: u32, near: f32, far: f32) -> Self {
         let aspect = width as f32 / height.max(1) as f32;
-        let mut projection =
-            Mat4::perspective_rh(camera.fov_y_deg.to_radians(), aspect, near, far);
+        let mut projection = Mat4::perspective_rh(camera.fov_y_deg.to_radians(), aspect, near, far);
         projection.y_axis.y = -projection.y_axis.y;
         let view = Mat4::look_at_rh(camera.eye, camera.look_at, camera.up);
         Self {
@@ -118,7 +117,11 @@ impl Pass {
         let set = &self.sets[self.next];
         self.next = (self.next + 1) % RECORD_SLOTS;
         set.write(resources);
-        let groups = [push.size[0].div_ceil(GROUP), push.size[1].div_ceil(GROUP), 1];
+        let groups = [
+            push.size[0].div_ceil(GROUP),
+            push.size[1].div_ceil(GROUP),
+            1,
+        ];
         self.pipeline
             .record_dispatch(cmd, &self.layout, set, bytemuck::bytes_of(push), groups);
     }

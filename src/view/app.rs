@@ -43,9 +43,8 @@ pub struct Outcome {
 
 /// Runs the window until it closes (or the script ends).
 pub fn run(options: Options) -> Result<Outcome> {
-    let event_loop = EventLoop::new().context(
-        "opening the window system (no display? set DISPLAY, e.g. run under Xvfb)",
-    )?;
+    let event_loop = EventLoop::new()
+        .context("opening the window system (no display? set DISPLAY, e.g. run under Xvfb)")?;
     let (lo, hi) = options.volume.value_range();
     let mut app = App {
         iso_step: ((hi - lo) / 200.0).max(1e-6) as f32,
@@ -126,9 +125,9 @@ impl App {
 
     fn title(&self) -> String {
         let s = &self.options.settings;
-        let gpu = self
-            .gpu_time
-            .map_or("–".to_string(), |t| format!("{:.2}", t.as_secs_f64() * 1e3));
+        let gpu = self.gpu_time.map_or("–".to_string(), |t| {
+            format!("{:.2}", t.as_secs_f64() * 1e3)
+        });
         let device = self.viewer.as_ref().map_or("", |v| v.device_name());
         format!(
             "isocast — {} — iso {:.4} — {} ×{} — GPU {gpu} ms — {device}",
@@ -165,7 +164,7 @@ impl App {
         let last = frames.is_some_and(|n| self.drawn + 1 == n);
         let input = FrameInput {
             camera: self.camera.camera(self.options.volume.extent()),
-            settings: self.options.settings.clone(),
+            settings: self.options.settings,
             guides: self.guides,
             screenshot: last,
         };
@@ -190,7 +189,11 @@ impl App {
 
     fn key(&mut self, key: &Key, event_loop: &ActiveEventLoop) {
         let s = &mut self.options.settings;
-        let coarse = if self.modifiers.shift_key() { 10.0 } else { 1.0 };
+        let coarse = if self.modifiers.shift_key() {
+            10.0
+        } else {
+            1.0
+        };
         match key {
             Key::Named(NamedKey::Escape) => event_loop.exit(),
             Key::Named(NamedKey::ArrowUp) => s.iso += self.iso_step * coarse,
@@ -201,7 +204,11 @@ impl App {
                 "q" | "Q" => event_loop.exit(),
                 "m" | "M" => {
                     let i = Method::ALL.iter().position(|&m| m == s.method).unwrap_or(0);
-                    let step = if self.modifiers.shift_key() { Method::ALL.len() - 1 } else { 1 };
+                    let step = if self.modifiers.shift_key() {
+                        Method::ALL.len() - 1
+                    } else {
+                        1
+                    };
                     s.method = Method::ALL[(i + step) % Method::ALL.len()];
                 }
                 "]" => s.bisections = (s.bisections + 1).min(MAX_BISECTIONS),

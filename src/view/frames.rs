@@ -16,7 +16,10 @@ pub const FRAMES_IN_FLIGHT: usize = 2;
 
 /// One frame slot's synchronization and command buffer.
 pub struct FrameSync {
-    pub cmd: vk::CommandBuffer,
+    /// The frame's commands in three buffers: before the ray cast, the ray cast alone (so
+    /// that its timestamps bracket it on lavapipe too, whose timestamps otherwise wait for
+    /// the draws recorded before them), after it.
+    pub cmds: [vk::CommandBuffer; 3],
     /// Signalled when the slot's last submission completed (created signalled).
     pub fence: Owned<vk::Fence>,
     pub acquired: Owned<vk::Semaphore>,
@@ -29,19 +32,21 @@ impl FrameSync {
         let raw = &device.raw;
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(pool)
-            .command_buffer_count(FRAMES_IN_FLIGHT as u32);
+            .command_buffer_count(3 * FRAMES_IN_FLIGHT as u32);
         // SAFETY: the pool belongs to this device; the buffers are freed with the pool.
         let cmds = unsafe { raw.allocate_command_buffers(&alloc) }?;
-        cmds.into_iter()
-            .map(|cmd| {
-                let signalled = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
+        cmds.chunks_exact(3)
+            .map(|cmds| {
+                let signalled =
+                    vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
                 // SAFETY: valid create infos; destroyed by the owners.
                 let fence = unsafe { raw.create_fence(&signalled, None) }?;
                 let fence = Owned::new(raw, fence, ash::Device::destroy_fence);
                 // SAFETY: as above.
-                let semaphore = unsafe { raw.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }?;
+                let semaphore =
+                    unsafe { raw.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }?;
                 Ok(Self {
-                    cmd,
+                    cmds: [cmds[0], cmds[1], cmds[2]],
                     fence,
                     acquired: Owned::new(raw, semaphore, ash::Device::destroy_semaphore),
                     record: None,
@@ -66,7 +71,13 @@ pub struct FrameImages {
 impl FrameImages {
     /// isocast's four storage images, for the frame's barriers.
     pub fn storage_images(&self) -> [vk::Image; 4] {
-        [&self.iso_color, &self.iso_depth, &self.ray_limit, &self.iso_host_depth].map(|i| i.image)
+        [
+            &self.iso_color,
+            &self.iso_depth,
+            &self.ray_limit,
+            &self.iso_host_depth,
+        ]
+        .map(|i| i.image)
     }
 }
 
@@ -90,7 +101,13 @@ impl SizedFrames {
         let pool = Owned::new(raw, pool, ash::Device::destroy_descriptor_pool);
         let extent = swapchain.extent;
         let storage = |format| {
-            HostImage::new(device, format, extent, vk::ImageUsageFlags::STORAGE, COLOR_RANGE)
+            HostImage::new(
+                device,
+                format,
+                extent,
+                vk::ImageUsageFlags::STORAGE,
+                COLOR_RANGE,
+            )
         };
         let mut frames = Vec::new();
         for _ in 0..FRAMES_IN_FLIGHT {
@@ -113,7 +130,8 @@ impl SizedFrames {
                         .height(extent.height)
                         .layers(1);
                     // SAFETY: the views match the render pass's attachments; destroyed by the owner.
-                    let fb = unsafe { raw.create_framebuffer(&info, None) }.context("creating a framebuffer")?;
+                    let fb = unsafe { raw.create_framebuffer(&info, None) }
+                        .context("creating a framebuffer")?;
                     Ok(Owned::new(raw, fb, ash::Device::destroy_framebuffer))
                 })
                 .collect::<Result<Vec<_>>>()?;
@@ -148,6 +166,9 @@ impl SizedFrames {
             unsafe { raw.update_descriptor_sets(&writes, &[]) };
             frames.push(frame);
         }
-        Ok(Self { frames, _pool: pool })
+        Ok(Self {
+            frames,
+            _pool: pool,
+        })
     }
 }

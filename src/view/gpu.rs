@@ -29,7 +29,11 @@ unsafe extern "system" fn on_message(
     let text = unsafe { data.as_ref() }
         .filter(|d| !d.p_message.is_null())
         // SAFETY: checked non-null above; the layer keeps it alive for the call.
-        .map(|d| unsafe { CStr::from_ptr(d.p_message) }.to_string_lossy().into_owned())
+        .map(|d| {
+            unsafe { CStr::from_ptr(d.p_message) }
+                .to_string_lossy()
+                .into_owned()
+        })
         .unwrap_or_default();
     let line = format!("{severity:?}: {text}");
     eprintln!("validation {line}");
@@ -64,7 +68,8 @@ impl HostInstance {
             .application_name(c"isocast view")
             .api_version(vk::API_VERSION_1_2);
         let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
-        let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+        let mut features =
+            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
         let mut messenger_info = vk::DebugUtilsMessengerCreateInfoEXT::default()
             .message_severity(
                 vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
@@ -185,21 +190,28 @@ impl HostDevice {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         if properties.api_version < vk::API_VERSION_1_2 {
-            bail!("{name} supports Vulkan {}.{}, isocast needs 1.2",
+            bail!(
+                "{name} supports Vulkan {}.{}, isocast needs 1.2",
                 vk::api_version_major(properties.api_version),
-                vk::api_version_minor(properties.api_version));
+                vk::api_version_minor(properties.api_version)
+            );
         }
         // SAFETY: as above.
-        let families =
-            unsafe { instance.raw.get_physical_device_queue_family_properties(physical) };
+        let families = unsafe {
+            instance
+                .raw
+                .get_physical_device_queue_family_properties(physical)
+        };
         let wanted_flags = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
         let family = (0..families.len() as u32)
             .find(|&i| {
                 // SAFETY: `i` is a family of `physical`; the surface belongs to this instance.
                 let present = unsafe {
-                    instance
-                        .surface_fn
-                        .get_physical_device_surface_support(physical, i, surface.raw)
+                    instance.surface_fn.get_physical_device_surface_support(
+                        physical,
+                        i,
+                        surface.raw,
+                    )
                 };
                 families[i as usize].queue_flags.contains(wanted_flags) && present == Ok(true)
             })
@@ -248,7 +260,7 @@ impl HostDevice {
             .allocation_size(requirements.size)
             .memory_type_index(index);
         // SAFETY: valid allocate info; the caller's owner frees it.
-        Ok(unsafe { self.raw.allocate_memory(&info, None) }.context("allocating memory")?)
+        unsafe { self.raw.allocate_memory(&info, None) }.context("allocating memory")
     }
 
     /// Waits until the device has finished everything submitted.
@@ -357,7 +369,9 @@ pub struct HostBuffer {
 impl HostBuffer {
     pub fn new(device: &HostDevice, bytes: u64, usage: vk::BufferUsageFlags) -> Result<Self> {
         let raw = &device.raw;
-        let info = vk::BufferCreateInfo::default().size(bytes.max(4)).usage(usage);
+        let info = vk::BufferCreateInfo::default()
+            .size(bytes.max(4))
+            .usage(usage);
         // SAFETY: valid create info; destroyed in Drop.
         let buffer = unsafe { raw.create_buffer(&info, None) }.context("creating a buffer")?;
         let mut owned = Self {

@@ -58,7 +58,11 @@ impl std::str::FromStr for ResizeSchedule {
                 if width == 0 || height == 0 {
                     return Err(format!("resize \"{r}\" has a zero side"));
                 }
-                Ok(Resize { frame: number(frame)?, width, height })
+                Ok(Resize {
+                    frame: number(frame)?,
+                    width,
+                    height,
+                })
             })
             .collect::<std::result::Result<Vec<_>, _>>()
             .map(ResizeSchedule)
@@ -130,7 +134,11 @@ pub fn run(args: ViewArgs) -> Result<()> {
     let messages = gpu::validation_messages();
     let outcome = outcome?;
     if !messages.is_empty() {
-        bail!("{} validation message(s); the first: {}", messages.len(), messages[0]);
+        bail!(
+            "{} validation message(s); the first: {}",
+            messages.len(),
+            messages[0]
+        );
     }
     if args.frames.is_some() {
         let times = &outcome.gpu_times;

@@ -39,7 +39,12 @@ impl Quad {
     /// Its four corners in order around it.
     pub fn corners(&self) -> [Vec3; 4] {
         let c = self.corner;
-        [c, c + self.edge_u, c + self.edge_u + self.edge_v, c + self.edge_v]
+        [
+            c,
+            c + self.edge_u,
+            c + self.edge_u + self.edge_v,
+            c + self.edge_v,
+        ]
     }
 
     /// Where the ray `origin + t·dir` meets the quad (t > 0), if it does.
@@ -72,11 +77,13 @@ pub const BOX_COLOR: [f32; 3] = [0.62, 0.64, 0.7];
 /// y green, z blue, 1.25 × the box along each), as segments.
 pub fn guide_lines(extent: [f32; 3]) -> Vec<(Vec3, Vec3, [f32; 3])> {
     let e = Vec3::from(extent);
-    let corner = |n: usize| Vec3::new(
-        if n & 1 == 1 { e.x } else { 0.0 },
-        if n & 2 == 2 { e.y } else { 0.0 },
-        if n & 4 == 4 { e.z } else { 0.0 },
-    );
+    let corner = |n: usize| {
+        Vec3::new(
+            if n & 1 == 1 { e.x } else { 0.0 },
+            if n & 2 == 2 { e.y } else { 0.0 },
+            if n & 4 == 4 { e.z } else { 0.0 },
+        )
+    };
     let mut lines = Vec::new();
     for a in 0..8usize {
         for bit in [1, 2, 4] {
@@ -158,12 +165,23 @@ const COMPOSITE_FRAG: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/view_com
 impl Scene {
     /// Geometry for a volume of `extent` (with the demonstration quads when `quads`), drawn
     /// into `color_format` images.
-    pub fn new(device: &HostDevice, color_format: vk::Format, extent: [f32; 3], quads: bool) -> Result<Self> {
+    pub fn new(
+        device: &HostDevice,
+        color_format: vk::Format,
+        extent: [f32; 3],
+        quads: bool,
+    ) -> Result<Self> {
         let raw = &device.raw;
         let mut vertices = Vec::new();
         for (a, b, color) in guide_lines(extent) {
-            vertices.push(Vertex { position: a.to_array(), color });
-            vertices.push(Vertex { position: b.to_array(), color });
+            vertices.push(Vertex {
+                position: a.to_array(),
+                color,
+            });
+            vertices.push(Vertex {
+                position: b.to_array(),
+                color,
+            });
         }
         let lines = (0, vertices.len() as u32);
         let [first, second] = demo_quads(extent);
@@ -177,7 +195,11 @@ impl Scene {
         let before = push_quad(quads.then_some(first));
         let after = push_quad(quads.then_some(second));
         let bytes: &[u8] = bytemuck::cast_slice(&vertices);
-        let mut buffer = HostBuffer::new(device, bytes.len() as u64, vk::BufferUsageFlags::VERTEX_BUFFER)?;
+        let mut buffer = HostBuffer::new(
+            device,
+            bytes.len() as u64,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+        )?;
         buffer.write(bytes);
 
         let before_pass = render_pass(raw, color_format, vk::AttachmentLoadOp::CLEAR)?;
@@ -191,7 +213,8 @@ impl Scene {
         let info = vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&geometry_push);
         // SAFETY: valid create info; destroyed by the owner.
         let geometry_layout = unsafe { raw.create_pipeline_layout(&info, None) }?;
-        let geometry_layout = Owned::new(raw, geometry_layout, ash::Device::destroy_pipeline_layout);
+        let geometry_layout =
+            Owned::new(raw, geometry_layout, ash::Device::destroy_pipeline_layout);
         let bindings = [0, 1].map(|b| {
             vk::DescriptorSetLayoutBinding::default()
                 .binding(b)
@@ -202,7 +225,8 @@ impl Scene {
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
         // SAFETY: valid create info; destroyed by the owner.
         let set_layout = unsafe { raw.create_descriptor_set_layout(&info, None) }?;
-        let composite_set_layout = Owned::new(raw, set_layout, ash::Device::destroy_descriptor_set_layout);
+        let composite_set_layout =
+            Owned::new(raw, set_layout, ash::Device::destroy_descriptor_set_layout);
         let composite_push = push_range(4, vk::ShaderStageFlags::FRAGMENT);
         let set_layouts = [composite_set_layout.handle];
         let info = vk::PipelineLayoutCreateInfo::default()
@@ -210,24 +234,56 @@ impl Scene {
             .push_constant_ranges(&composite_push);
         // SAFETY: valid create info; destroyed by the owner.
         let composite_layout = unsafe { raw.create_pipeline_layout(&info, None) }?;
-        let composite_layout = Owned::new(raw, composite_layout, ash::Device::destroy_pipeline_layout);
+        let composite_layout =
+            Owned::new(raw, composite_layout, ash::Device::destroy_pipeline_layout);
 
-        let make = |shaders: (&[u8], &[u8]), topology, layout, depth_compare, vertex_input: bool| {
-            graphics_pipeline(raw, before_pass.handle, layout, shaders, topology, depth_compare, vertex_input)
-        };
+        let make =
+            |shaders: (&[u8], &[u8]), topology, layout, depth_compare, vertex_input: bool| {
+                graphics_pipeline(
+                    raw,
+                    before_pass.handle,
+                    layout,
+                    shaders,
+                    topology,
+                    depth_compare,
+                    vertex_input,
+                )
+            };
         let geometry = (GEOMETRY_VERT, GEOMETRY_FRAG);
         Ok(Self {
-            lines: make(geometry, vk::PrimitiveTopology::LINE_LIST, geometry_layout.handle, vk::CompareOp::LESS_OR_EQUAL, true)?,
-            triangles: make(geometry, vk::PrimitiveTopology::TRIANGLE_LIST, geometry_layout.handle, vk::CompareOp::LESS, true)?,
+            lines: make(
+                geometry,
+                vk::PrimitiveTopology::LINE_LIST,
+                geometry_layout.handle,
+                vk::CompareOp::LESS_OR_EQUAL,
+                true,
+            )?,
+            triangles: make(
+                geometry,
+                vk::PrimitiveTopology::TRIANGLE_LIST,
+                geometry_layout.handle,
+                vk::CompareOp::LESS,
+                true,
+            )?,
             // isocast's rays already stopped at the host's geometry: its hits always win.
-            composite: make((COMPOSITE_VERT, COMPOSITE_FRAG), vk::PrimitiveTopology::TRIANGLE_LIST, composite_layout.handle, vk::CompareOp::ALWAYS, false)?,
+            composite: make(
+                (COMPOSITE_VERT, COMPOSITE_FRAG),
+                vk::PrimitiveTopology::TRIANGLE_LIST,
+                composite_layout.handle,
+                vk::CompareOp::ALWAYS,
+                false,
+            )?,
             composite_set_layout,
             composite_layout,
             geometry_layout,
             before: before_pass,
             after: after_pass,
             vertices: buffer,
-            ranges: Ranges { lines, before, after },
+            ranges: Ranges {
+                lines,
+                before,
+                after,
+            },
             radius: (Vec3::from(extent) * 0.5).length().max(1e-3),
             device: raw.clone(),
         })
@@ -255,7 +311,8 @@ impl Scene {
         }
         // SAFETY: as in `bind_geometry`; the range lies inside the vertex buffer.
         unsafe {
-            self.device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+            self.device
+                .cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
             self.device.cmd_draw(cmd, count, 1, first, 0);
         }
     }
@@ -271,14 +328,33 @@ impl Scene {
 
     /// Inside `after`: isocast's composite (`set` holds its colour and host depth), then
     /// the second quad.
-    pub fn record_after(&self, cmd: vk::CommandBuffer, clip_from_world: &Mat4, set: vk::DescriptorSet, cleared_depth: f32) {
+    pub fn record_after(
+        &self,
+        cmd: vk::CommandBuffer,
+        clip_from_world: &Mat4,
+        set: vk::DescriptorSet,
+        cleared_depth: f32,
+    ) {
         let d = &self.device;
         // SAFETY: `cmd` is recording inside `after`; the set matches the composite layout and
         // its images are GENERAL with their writes made visible to fragment-shader reads.
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.composite.handle);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.composite_layout.handle, 0, &[set], &[]);
-            d.cmd_push_constants(cmd, self.composite_layout.handle, vk::ShaderStageFlags::FRAGMENT, 0, &cleared_depth.to_ne_bytes());
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.composite_layout.handle,
+                0,
+                &[set],
+                &[],
+            );
+            d.cmd_push_constants(
+                cmd,
+                self.composite_layout.handle,
+                vk::ShaderStageFlags::FRAGMENT,
+                0,
+                &cleared_depth.to_ne_bytes(),
+            );
             d.cmd_draw(cmd, 3, 1, 0, 0);
         }
         self.bind_geometry(cmd, clip_from_world);
@@ -289,7 +365,11 @@ impl Scene {
 /// A render pass with one colour attachment (kept `COLOR_ATTACHMENT_OPTIMAL`) and the depth
 /// attachment (kept `DEPTH_STENCIL_ATTACHMENT_OPTIMAL`): the frame's barriers change layouts
 /// and order access outside the passes, so the passes make no transitions of their own.
-fn render_pass(device: &ash::Device, color: vk::Format, load: vk::AttachmentLoadOp) -> Result<Owned<vk::RenderPass>> {
+fn render_pass(
+    device: &ash::Device,
+    color: vk::Format,
+    load: vk::AttachmentLoadOp,
+) -> Result<Owned<vk::RenderPass>> {
     let attachments = [
         vk::AttachmentDescription::default()
             .format(color)
@@ -322,7 +402,8 @@ fn render_pass(device: &ash::Device, color: vk::Format, load: vk::AttachmentLoad
         .attachments(&attachments)
         .subpasses(&subpasses);
     // SAFETY: valid create info; destroyed by the owner.
-    let pass = unsafe { device.create_render_pass(&info, None) }.context("creating a render pass")?;
+    let pass =
+        unsafe { device.create_render_pass(&info, None) }.context("creating a render pass")?;
     Ok(Owned::new(device, pass, ash::Device::destroy_render_pass))
 }
 
@@ -389,7 +470,8 @@ fn graphics_pipeline(
         .depth_test_enable(true)
         .depth_write_enable(true)
         .depth_compare_op(depth_compare);
-    let blend = [vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA)];
+    let blend = [vk::PipelineColorBlendAttachmentState::default()
+        .color_write_mask(vk::ColorComponentFlags::RGBA)];
     let blending = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
@@ -407,8 +489,9 @@ fn graphics_pipeline(
         .render_pass(pass)
         .subpass(0)];
     // SAFETY: the create info and everything it points to are alive for the call.
-    let pipeline = unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &info, None) }
-        .map_err(|(_, e)| e)
-        .context("creating a graphics pipeline")?[0];
+    let pipeline =
+        unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &info, None) }
+            .map_err(|(_, e)| e)
+            .context("creating a graphics pipeline")?[0];
     Ok(Owned::new(device, pipeline, ash::Device::destroy_pipeline))
 }

@@ -21,7 +21,11 @@ pub struct Swapchain {
 }
 
 /// The colour format every swapchain of this viewer uses on `surface`.
-pub fn pick_format(instance: &HostInstance, device: &HostDevice, surface: &Surface) -> Result<vk::SurfaceFormatKHR> {
+pub fn pick_format(
+    instance: &HostInstance,
+    device: &HostDevice,
+    surface: &Surface,
+) -> Result<vk::SurfaceFormatKHR> {
     // SAFETY: the surface and physical device belong to this instance.
     let formats = unsafe {
         instance
@@ -32,7 +36,10 @@ pub fn pick_format(instance: &HostInstance, device: &HostDevice, surface: &Surfa
         .iter()
         .copied()
         .find(|f| {
-            matches!(f.format, vk::Format::B8G8R8A8_UNORM | vk::Format::R8G8B8A8_UNORM)
+            matches!(
+                f.format,
+                vk::Format::B8G8R8A8_UNORM | vk::Format::R8G8B8A8_UNORM
+            )
         })
         .with_context(|| format!("the surface offers no 8-bit UNORM format ({formats:?})"))
 }
@@ -56,7 +63,9 @@ impl Swapchain {
             caps.current_extent
         } else {
             vk::Extent2D {
-                width: wanted.width.clamp(caps.min_image_extent.width, caps.max_image_extent.width),
+                width: wanted
+                    .width
+                    .clamp(caps.min_image_extent.width, caps.max_image_extent.width),
                 height: wanted
                     .height
                     .clamp(caps.min_image_extent.height, caps.max_image_extent.height),
@@ -70,7 +79,8 @@ impl Swapchain {
             bail!("the surface's images cannot be both drawn to and copied from");
         }
         // SAFETY: as above.
-        let modes = unsafe { sfn.get_physical_device_surface_present_modes(physical, surface.raw) }?;
+        let modes =
+            unsafe { sfn.get_physical_device_surface_present_modes(physical, surface.raw) }?;
         // Scripted runs do not wait for vertical blanks (FIFO is always there).
         let mode = [vk::PresentModeKHR::MAILBOX, vk::PresentModeKHR::IMMEDIATE]
             .into_iter()
@@ -117,13 +127,22 @@ impl Swapchain {
                 .subresource_range(super::gpu::COLOR_RANGE);
             // SAFETY: the image belongs to the swapchain; destroyed by the owner.
             let view = unsafe { device.raw.create_image_view(&view_info, None) }?;
-            chain.views.push(Owned::new(&device.raw, view, ash::Device::destroy_image_view));
+            chain.views.push(Owned::new(
+                &device.raw,
+                view,
+                ash::Device::destroy_image_view,
+            ));
             // SAFETY: valid create info; destroyed by the owner.
-            let semaphore =
-                unsafe { device.raw.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }?;
-            chain
-                .rendered
-                .push(Owned::new(&device.raw, semaphore, ash::Device::destroy_semaphore));
+            let semaphore = unsafe {
+                device
+                    .raw
+                    .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
+            }?;
+            chain.rendered.push(Owned::new(
+                &device.raw,
+                semaphore,
+                ash::Device::destroy_semaphore,
+            ));
         }
         Ok(Some(chain))
     }

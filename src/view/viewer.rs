@@ -21,7 +21,9 @@ use super::gpu::{
 };
 use super::scene::Scene;
 use super::swapchain::{pick_format, Swapchain};
-use crate::render::{Camera, DepthCompositor, HostProjection, HostTarget, RenderSettings, Renderer};
+use crate::render::{
+    Camera, DepthCompositor, HostProjection, HostTarget, RenderSettings, Renderer,
+};
 use crate::volume::Volume;
 use crate::Context;
 
@@ -92,8 +94,14 @@ impl Viewer {
         vsync: bool,
     ) -> Result<Self> {
         use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
-        let display = window.display_handle().context("the window's display")?.as_raw();
-        let handle = window.window_handle().context("the window's handle")?.as_raw();
+        let display = window
+            .display_handle()
+            .context("the window's display")?
+            .as_raw();
+        let handle = window
+            .window_handle()
+            .context("the window's handle")?
+            .as_raw();
         let validation = std::env::var("ISOCAST_VALIDATION").is_ok_and(|v| v == "1");
         let instance = HostInstance::new(display, validation)?;
         let surface = Surface::new(&instance, display, handle)?;
@@ -176,7 +184,11 @@ impl Viewer {
         if let Some(chain) = &self.swapchain {
             self.sized = Some(SizedFrames::new(&self.device, &self.scene, chain)?);
             let bytes = u64::from(chain.extent.width) * u64::from(chain.extent.height) * 4;
-            self.readback = Some(HostBuffer::new(&self.device, bytes, vk::BufferUsageFlags::TRANSFER_DST)?);
+            self.readback = Some(HostBuffer::new(
+                &self.device,
+                bytes,
+                vk::BufferUsageFlags::TRANSFER_DST,
+            )?);
         }
         Ok(())
     }
@@ -184,15 +196,22 @@ impl Viewer {
     fn wait_slot(&self, slot: usize) -> Result<()> {
         let fences = [self.sync[slot].fence.handle];
         // SAFETY: the fence belongs to this device.
-        unsafe { self.device.raw.wait_for_fences(&fences, true, FENCE_TIMEOUT.as_nanos() as u64) }
-            .context("waiting for a frame")
+        unsafe {
+            self.device
+                .raw
+                .wait_for_fences(&fences, true, FENCE_TIMEOUT.as_nanos() as u64)
+        }
+        .context("waiting for a frame")
     }
 
     /// Before a `record` that may rebuild isocast's skipping structures, waits until no
     /// frame in flight reads them (`Renderer::record`'s contract).
     fn wait_if_rebuilding(&mut self, input: &FrameInput, extent: vk::Extent2D) -> Result<()> {
         let key = (input.settings.iso, input.settings.skipping);
-        let octants = input.camera.basis(extent.width, extent.height)?.ray_octants();
+        let octants = input
+            .camera
+            .basis(extent.width, extent.height)?
+            .ray_octants();
         if self.built_for != Some(key) {
             self.device.wait_idle();
             self.built_for = Some(key);
@@ -206,7 +225,11 @@ impl Viewer {
 
     /// Draws and presents one frame. `Ok(None)`: nothing drawn (minimised, or the swapchain
     /// was out of date and has been recreated).
-    pub fn draw(&mut self, input: &FrameInput, wanted: vk::Extent2D) -> Result<Option<FrameOutput>> {
+    pub fn draw(
+        &mut self,
+        input: &FrameInput,
+        wanted: vk::Extent2D,
+    ) -> Result<Option<FrameOutput>> {
         if self.swapchain.is_none() {
             self.recreate(wanted)?;
         }
@@ -216,7 +239,9 @@ impl Viewer {
         let slot = (self.frame % FRAMES_IN_FLIGHT as u64) as usize;
         self.wait_slot(slot)?;
         let gpu_time = match self.sync[slot].record {
-            Some(index) => self.renderer.recorded_gpu_time_back((self.records - 1 - index) as usize)?,
+            Some(index) => self
+                .renderer
+                .recorded_gpu_time_back((self.records - 1 - index) as usize)?,
             None => None,
         };
         self.wait_if_rebuilding(input, extent)?;
@@ -225,7 +250,12 @@ impl Viewer {
         // SAFETY: the swapchain and semaphore belong to this device; the semaphore has no
         // pending signal (its last wait completed with the slot's fence).
         let next = unsafe {
-            self.device.swapchain_fn.acquire_next_image(chain.raw, FENCE_TIMEOUT.as_nanos() as u64, acquired, vk::Fence::null())
+            self.device.swapchain_fn.acquire_next_image(
+                chain.raw,
+                FENCE_TIMEOUT.as_nanos() as u64,
+                acquired,
+                vk::Fence::null(),
+            )
         };
         let image_index = match next {
             Ok((index, _suboptimal)) => index,
@@ -235,19 +265,24 @@ impl Viewer {
             }
             Err(e) => return Err(e).context("acquiring a swapchain image"),
         };
-        let mut settings = input.settings.clone();
+        let mut settings = input.settings;
         settings.width = extent.width;
         settings.height = extent.height;
-        let cmd = self.sync[slot].cmd;
+        let cmds = self.sync[slot].cmds;
         let raw = self.device.raw.clone();
-        // SAFETY: the slot's fence has signalled, so its command buffer is not pending.
-        unsafe { raw.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()) }?;
-        let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
-        // SAFETY: the command buffer is in the initial state.
-        unsafe { raw.begin_command_buffer(cmd, &begin) }?;
-        self.record_frame(cmd, slot, image_index as usize, input, &settings)?;
-        // SAFETY: recording.
-        unsafe { raw.end_command_buffer(cmd) }?;
+        let begin = vk::CommandBufferBeginInfo::default()
+            .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        for &cmd in &cmds {
+            // SAFETY: the slot's fence has signalled, so its command buffers are not pending.
+            unsafe { raw.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()) }?;
+            // SAFETY: the command buffer is in the initial state.
+            unsafe { raw.begin_command_buffer(cmd, &begin) }?;
+        }
+        self.record_frame(cmds, slot, image_index as usize, input, &settings)?;
+        for &cmd in &cmds {
+            // SAFETY: recording.
+            unsafe { raw.end_command_buffer(cmd) }?;
+        }
         self.sync[slot].record = Some(self.records);
         self.records += 1;
 
@@ -255,7 +290,6 @@ impl Viewer {
         let waits = [acquired];
         let wait_stages = [vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT];
         let signals = [chain.rendered[image_index as usize].handle];
-        let cmds = [cmd];
         let submit = [vk::SubmitInfo::default()
             .wait_semaphores(&waits)
             .wait_dst_stage_mask(&wait_stages)
@@ -266,7 +300,8 @@ impl Viewer {
         unsafe { raw.reset_fences(&[fence]) }?;
         // SAFETY: everything the command buffer uses lives until its fence signals (the
         // viewer waits for it before reusing or dropping any of it); one thread submits.
-        unsafe { raw.queue_submit(self.device.queue, &submit, fence) }.context("submitting a frame")?;
+        unsafe { raw.queue_submit(self.device.queue, &submit, fence) }
+            .context("submitting a frame")?;
         if input.screenshot {
             self.screenshot_ready = Some(self.frame);
         }
@@ -278,7 +313,11 @@ impl Viewer {
             .swapchains(&swapchains)
             .image_indices(&indices);
         // SAFETY: the image was acquired and its rendering submitted, signalling `signals`.
-        let presented = unsafe { self.device.swapchain_fn.queue_present(self.device.queue, &present) };
+        let presented = unsafe {
+            self.device
+                .swapchain_fn
+                .queue_present(self.device.queue, &present)
+        };
         match presented {
             Ok(false) => {}
             Ok(true) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => self.recreate(wanted)?,
@@ -318,9 +357,11 @@ impl Viewer {
         HostProjection::perspective(camera, extent.width, extent.height, near, far)
     }
 
+    /// Records the frame into `cmds` (submitted in order in one batch, so the barriers
+    /// order work across them as within one buffer).
     fn record_frame(
         &mut self,
-        cmd: vk::CommandBuffer,
+        [cmd, cast, post]: [vk::CommandBuffer; 3],
         slot: usize,
         image_index: usize,
         input: &FrameInput,
@@ -346,17 +387,35 @@ impl Viewer {
         // 0. Discard last use: the swapchain image (after the acquire semaphore's wait at
         // COLOR_ATTACHMENT_OUTPUT), the depth attachment, isocast's images.
         let mut first = vec![
-            image_barrier(swap_image, COLOR_RANGE, (L::UNDEFINED, L::COLOR_ATTACHMENT_OPTIMAL), (A::empty(), color_rw)),
-            image_barrier(frame.depth.image, DEPTH_RANGE, (L::UNDEFINED, L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL), (A::empty(), depth_rw)),
+            image_barrier(
+                swap_image,
+                COLOR_RANGE,
+                (L::UNDEFINED, L::COLOR_ATTACHMENT_OPTIMAL),
+                (A::empty(), color_rw),
+            ),
+            image_barrier(
+                frame.depth.image,
+                DEPTH_RANGE,
+                (L::UNDEFINED, L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
+                (A::empty(), depth_rw),
+            ),
         ];
         for image in frame.storage_images() {
-            first.push(image_barrier(image, COLOR_RANGE, (L::UNDEFINED, L::GENERAL), (A::empty(), A::SHADER_READ | A::SHADER_WRITE)));
+            first.push(image_barrier(
+                image,
+                COLOR_RANGE,
+                (L::UNDEFINED, L::GENERAL),
+                (A::empty(), A::SHADER_READ | A::SHADER_WRITE),
+            ));
         }
         record_barrier(
             &d,
             cmd,
             (
-                S::COLOR_ATTACHMENT_OUTPUT | fragment_tests | S::COMPUTE_SHADER | S::FRAGMENT_SHADER,
+                S::COLOR_ATTACHMENT_OUTPUT
+                    | fragment_tests
+                    | S::COMPUTE_SHADER
+                    | S::FRAGMENT_SHADER,
                 S::COLOR_ATTACHMENT_OUTPUT | fragment_tests | S::COMPUTE_SHADER,
             ),
             &first,
@@ -366,12 +425,20 @@ impl Viewer {
         // 1. The host's geometry that stops rays.
         let bg = settings.background;
         let clears = [
-            vk::ClearValue { color: vk::ClearColorValue { float32: bg } },
-            vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: projection.cleared_depth, stencil: 0 } },
+            vk::ClearValue {
+                color: vk::ClearColorValue { float32: bg },
+            },
+            vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: projection.cleared_depth,
+                    stencil: 0,
+                },
+            },
         ];
         let framebuffer = frame.framebuffers[image_index].handle;
         self.begin_pass(cmd, self.scene.before.handle, framebuffer, extent, &clears);
-        self.scene.record_before(cmd, &clip_from_world, input.guides);
+        self.scene
+            .record_before(cmd, &clip_from_world, input.guides);
         // SAFETY: inside the render pass begun above.
         unsafe { d.cmd_end_render_pass(cmd) };
 
@@ -380,7 +447,15 @@ impl Viewer {
             &d,
             cmd,
             (fragment_tests, S::COMPUTE_SHADER),
-            &[image_barrier(frame.depth.image, DEPTH_RANGE, (L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL, L::SHADER_READ_ONLY_OPTIMAL), (A::DEPTH_STENCIL_ATTACHMENT_WRITE, A::SHADER_READ))],
+            &[image_barrier(
+                frame.depth.image,
+                DEPTH_RANGE,
+                (
+                    L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+                    L::SHADER_READ_ONLY_OPTIMAL,
+                ),
+                (A::DEPTH_STENCIL_ATTACHMENT_WRITE, A::SHADER_READ),
+            )],
             &[],
         );
         let (w, h) = (extent.width, extent.height);
@@ -388,9 +463,32 @@ impl Viewer {
         // sizes, usages and layouts the method asks for (barriers above); the frame's fence
         // keeps them and the compositor alive until the submission completes, and at most
         // FRAMES_IN_FLIGHT < RECORD_SLOTS frames are pending.
-        unsafe { self.compositor.record_ray_limit(cmd, frame.depth.view, frame.ray_limit.view, camera, &projection, w, h) }?;
-        let compute_to = |image, dst: A| image_barrier(image, COLOR_RANGE, (L::GENERAL, L::GENERAL), (A::SHADER_WRITE, dst));
-        record_barrier(&d, cmd, (S::COMPUTE_SHADER, S::COMPUTE_SHADER), &[compute_to(frame.ray_limit.image, A::SHADER_READ)], &[]);
+        unsafe {
+            self.compositor.record_ray_limit(
+                cmd,
+                frame.depth.view,
+                frame.ray_limit.view,
+                camera,
+                &projection,
+                w,
+                h,
+            )
+        }?;
+        let compute_to = |image, dst: A| {
+            image_barrier(
+                image,
+                COLOR_RANGE,
+                (L::GENERAL, L::GENERAL),
+                (A::SHADER_WRITE, dst),
+            )
+        };
+        record_barrier(
+            &d,
+            cmd,
+            (S::COMPUTE_SHADER, S::COMPUTE_SHADER),
+            &[compute_to(frame.ray_limit.image, A::SHADER_READ)],
+            &[],
+        );
 
         // 3. The ray cast, stopping at the host's geometry.
         let target = HostTarget {
@@ -401,28 +499,75 @@ impl Viewer {
         };
         // SAFETY: as for the compositor above; the viewer waited for every pending frame if
         // this call may rebuild the skipping structures (`wait_if_rebuilding`).
-        unsafe { self.renderer.record_with_ray_limit(cmd, &target, frame.ray_limit.view, camera, settings, true) }?;
-        record_barrier(&d, cmd, (S::COMPUTE_SHADER, S::COMPUTE_SHADER), &[compute_to(frame.iso_depth.image, A::SHADER_READ)], &[]);
-
-        // 4. isocast's depth → host NDC depth.
-        // SAFETY: as for `record_ray_limit`.
-        unsafe { self.compositor.record_depth_to_host(cmd, frame.iso_depth.view, frame.iso_host_depth.view, camera, &projection, w, h) }?;
+        unsafe {
+            self.renderer.record_with_ray_limit(
+                cast,
+                &target,
+                frame.ray_limit.view,
+                camera,
+                settings,
+                true,
+            )
+        }?;
+        let cmd = post;
         record_barrier(
             &d,
             cmd,
-            (S::COMPUTE_SHADER | S::COLOR_ATTACHMENT_OUTPUT, S::FRAGMENT_SHADER | fragment_tests | S::COLOR_ATTACHMENT_OUTPUT),
+            (S::COMPUTE_SHADER, S::COMPUTE_SHADER),
+            &[compute_to(frame.iso_depth.image, A::SHADER_READ)],
+            &[],
+        );
+
+        // 4. isocast's depth → host NDC depth.
+        // SAFETY: as for `record_ray_limit`.
+        unsafe {
+            self.compositor.record_depth_to_host(
+                cmd,
+                frame.iso_depth.view,
+                frame.iso_host_depth.view,
+                camera,
+                &projection,
+                w,
+                h,
+            )
+        }?;
+        record_barrier(
+            &d,
+            cmd,
+            (
+                S::COMPUTE_SHADER | S::COLOR_ATTACHMENT_OUTPUT,
+                S::FRAGMENT_SHADER | fragment_tests | S::COLOR_ATTACHMENT_OUTPUT,
+            ),
             &[
                 compute_to(frame.iso_color.image, A::SHADER_READ),
                 compute_to(frame.iso_host_depth.image, A::SHADER_READ),
-                image_barrier(frame.depth.image, DEPTH_RANGE, (L::SHADER_READ_ONLY_OPTIMAL, L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL), (A::empty(), depth_rw)),
-                image_barrier(swap_image, COLOR_RANGE, (L::COLOR_ATTACHMENT_OPTIMAL, L::COLOR_ATTACHMENT_OPTIMAL), (A::COLOR_ATTACHMENT_WRITE, color_rw)),
+                image_barrier(
+                    frame.depth.image,
+                    DEPTH_RANGE,
+                    (
+                        L::SHADER_READ_ONLY_OPTIMAL,
+                        L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+                    ),
+                    (A::empty(), depth_rw),
+                ),
+                image_barrier(
+                    swap_image,
+                    COLOR_RANGE,
+                    (L::COLOR_ATTACHMENT_OPTIMAL, L::COLOR_ATTACHMENT_OPTIMAL),
+                    (A::COLOR_ATTACHMENT_WRITE, color_rw),
+                ),
             ],
             &[],
         );
 
         // 5. Composite, then the geometry that depth-tests against isocast.
         self.begin_pass(cmd, self.scene.after.handle, framebuffer, extent, &[]);
-        self.scene.record_after(cmd, &clip_from_world, frame.composite_set, projection.cleared_depth);
+        self.scene.record_after(
+            cmd,
+            &clip_from_world,
+            frame.composite_set,
+            projection.cleared_depth,
+        );
         // SAFETY: inside the render pass begun above.
         unsafe { d.cmd_end_render_pass(cmd) };
 
@@ -433,15 +578,32 @@ impl Viewer {
                 &d,
                 cmd,
                 (S::COLOR_ATTACHMENT_OUTPUT, S::TRANSFER),
-                &[image_barrier(swap_image, COLOR_RANGE, (L::COLOR_ATTACHMENT_OPTIMAL, L::TRANSFER_SRC_OPTIMAL), (A::COLOR_ATTACHMENT_WRITE, A::TRANSFER_READ))],
+                &[image_barrier(
+                    swap_image,
+                    COLOR_RANGE,
+                    (L::COLOR_ATTACHMENT_OPTIMAL, L::TRANSFER_SRC_OPTIMAL),
+                    (A::COLOR_ATTACHMENT_WRITE, A::TRANSFER_READ),
+                )],
                 &[],
             );
             let region = vk::BufferImageCopy::default()
-                .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1))
+                .image_subresource(
+                    vk::ImageSubresourceLayers::default()
+                        .aspect_mask(vk::ImageAspectFlags::COLOR)
+                        .layer_count(1),
+                )
                 .image_extent(extent.into());
             // SAFETY: the image is TRANSFER_SRC_OPTIMAL with TRANSFER_SRC usage; the buffer
             // holds the whole image, tightly packed.
-            unsafe { d.cmd_copy_image_to_buffer(cmd, swap_image, L::TRANSFER_SRC_OPTIMAL, readback.buffer, &[region]) };
+            unsafe {
+                d.cmd_copy_image_to_buffer(
+                    cmd,
+                    swap_image,
+                    L::TRANSFER_SRC_OPTIMAL,
+                    readback.buffer,
+                    &[region],
+                )
+            };
             let to_host = vk::BufferMemoryBarrier::default()
                 .src_access_mask(A::TRANSFER_WRITE)
                 .dst_access_mask(A::HOST_READ)
@@ -453,7 +615,12 @@ impl Viewer {
                 &d,
                 cmd,
                 (S::TRANSFER, S::BOTTOM_OF_PIPE | S::HOST),
-                &[image_barrier(swap_image, COLOR_RANGE, (L::TRANSFER_SRC_OPTIMAL, L::PRESENT_SRC_KHR), (A::empty(), A::empty()))],
+                &[image_barrier(
+                    swap_image,
+                    COLOR_RANGE,
+                    (L::TRANSFER_SRC_OPTIMAL, L::PRESENT_SRC_KHR),
+                    (A::empty(), A::empty()),
+                )],
                 &[to_host],
             );
         } else {
@@ -461,16 +628,31 @@ impl Viewer {
                 &d,
                 cmd,
                 (S::COLOR_ATTACHMENT_OUTPUT, S::BOTTOM_OF_PIPE),
-                &[image_barrier(swap_image, COLOR_RANGE, (L::COLOR_ATTACHMENT_OPTIMAL, L::PRESENT_SRC_KHR), (A::COLOR_ATTACHMENT_WRITE, A::empty()))],
+                &[image_barrier(
+                    swap_image,
+                    COLOR_RANGE,
+                    (L::COLOR_ATTACHMENT_OPTIMAL, L::PRESENT_SRC_KHR),
+                    (A::COLOR_ATTACHMENT_WRITE, A::empty()),
+                )],
                 &[],
             );
         }
         Ok(())
     }
 
-    fn begin_pass(&self, cmd: vk::CommandBuffer, pass: vk::RenderPass, framebuffer: vk::Framebuffer, extent: vk::Extent2D, clears: &[vk::ClearValue]) {
+    fn begin_pass(
+        &self,
+        cmd: vk::CommandBuffer,
+        pass: vk::RenderPass,
+        framebuffer: vk::Framebuffer,
+        extent: vk::Extent2D,
+        clears: &[vk::ClearValue],
+    ) {
         let d = &self.device.raw;
-        let area = vk::Rect2D { offset: vk::Offset2D::default(), extent };
+        let area = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent,
+        };
         let info = vk::RenderPassBeginInfo::default()
             .render_pass(pass)
             .framebuffer(framebuffer)
