@@ -130,6 +130,17 @@ fn the_viewer_composites_by_depth_and_matches_render() {
         "validation messages:\n{stderr}"
     );
     drop(xvfb);
+    // Every completed frame's GPU time came back through the record slots (all frames but
+    // the last ones in flight).
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let timed: u32 = stdout
+        .split("GPU time over ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no GPU time summary in:\n{stdout}"));
+    assert!(timed >= 230, "{timed} timed frames of 240:\n{stdout}");
+    assert!(!stdout.contains("mean 0.00 ms"), "{stdout}");
 
     let actual = image::open(&shot)
         .expect("reading the screenshot")
@@ -254,6 +265,10 @@ fn the_viewer_composites_by_depth_and_matches_render() {
         &wrong[..wrong.len().min(8)],
         shot.display()
     );
+    eprintln!(
+        "{checked} pixels checked: {plain} without host geometry, sphere nearer than quad \
+         {sphere_over_quad:?}, quad nearer than sphere {quad_over_sphere:?}"
+    );
     // The comparison saw every case it is about.
     assert!(plain > 1000, "only {plain} pixels without host geometry");
     for q in 0..2 {
@@ -265,4 +280,38 @@ fn the_viewer_composites_by_depth_and_matches_render() {
         );
     }
     assert!(frame.hit_count() > 1000);
+}
+
+/// Bad `isocast view` arguments are one-line errors before any window opens, and an
+/// existing screenshot is not overwritten without --force.
+#[test]
+fn bad_view_arguments_fail_before_a_window_opens() {
+    let dir = common::scratch_dir("view-args");
+    let existing = dir.join("exists.png");
+    std::fs::write(&existing, b"keep").unwrap();
+    let existing = existing.to_string_lossy().into_owned();
+    let cases: [(&[&str], &str); 5] = [
+        (&["--frames", "0"], "at least 1 frame"),
+        (&["--frames", "2", "--resize", "1:0x5"], "zero side"),
+        (&["--frames", "2", "--camera-path", "1,2,3,4"], "AZ,EL"),
+        (
+            &["--frames", "2", "--screenshot", "out.txt"],
+            "must be a .png",
+        ),
+        (&["--frames", "2", "--screenshot", &existing], "--force"),
+    ];
+    for (args, expected) in cases {
+        let output = Command::new(env!("CARGO_BIN_EXE_isocast"))
+            .args(["view", "--builtin", "sphere"])
+            .args(args)
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .output()
+            .expect("running isocast view");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(1), "{args:?}: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+    }
+    assert_eq!(std::fs::read(dir.join("exists.png")).unwrap(), b"keep");
 }
