@@ -88,11 +88,11 @@ pub struct ViewArgs {
     /// Scripted run: draw this many frames, then close.
     #[arg(long)]
     pub frames: Option<u32>,
-    /// Scripted camera: keyframes AZ,EL[,ZOOM] separated by ';' spread over --frames
+    /// Scripted camera: keyframes AZ,EL or AZ,EL,ZOOM separated by ';' spread over --frames
     /// (azimuth about +z and elevation in degrees, zoom on the framing distance).
     #[arg(long = "camera-path", requires = "frames", allow_hyphen_values = true)]
     pub camera_path: Option<CameraPath>,
-    /// Scripted resizes FRAME:WxH[,FRAME:WxH…]: before that frame, ask for that window size.
+    /// Scripted resizes FRAME:WxH, comma-separated: before that frame, ask for that window size.
     #[arg(long, requires = "frames")]
     pub resize: Option<ResizeSchedule>,
     /// Save the last frame's presented image as a PNG (with --frames).
