@@ -221,7 +221,8 @@ float refine_flip(Ray r, CellSearch cs, Flip f, inout uint samples) {
 
 // The whole ray: caps where it enters the box inside objects, the crossings cell by
 // cell, caps where it leaves the box inside objects; composited over the background.
-void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3 first_g, inout Stats st) {
+// Crossings beyond t_limit (the host's geometry, depth compositing) are not composited.
+void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float depth, out vec3 first_g, inout Stats st) {
     Composite acc;
     acc.rgb = vec3(0.0);
     acc.alpha = 0.0;
@@ -241,12 +242,15 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
             for (int i = 0; i < surface_count(); ++i) {
                 if (inside_surface(f0, i)) {
                     mask |= 1u << uint(i);
-                    add_crossing(acc, r, i, e.t, g_entry);
+                    if (e.t <= t_limit) {
+                        add_crossing(acc, r, i, e.t, g_entry);
+                    }
                 }
             }
             // The walk over the traced box: outside it no cell holds an iso value, so the
             // mask is the same at its entry as at the volume's.
             vec2 span = intersect_box(r, P.box_lo, P.box_hi);
+            span.y = min(span.y, t_limit);
             float t_enter = max(span.x, e.t);
             if (t_enter <= span.y) {
                 Walk w = start_walk(r, t_enter, span.y);
@@ -283,6 +287,9 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
                         break;
                     }
                     float t = refine_flip(r, cs, f, st.samples);
+                    if (t > t_limit) {
+                        break;
+                    }
                     float iso = surface_iso(f.surface);
                     vec3 g = surface_gradient_for(r, r.origin + r.dir * t, cs.cell, cs.c, iso);
                     add_crossing(acc, r, f.surface, t, g);
@@ -290,7 +297,7 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
             }
             vec3 g_exit = -volume_exit_axis(r) * sign(r.dir);
             for (int j = surface_count() - 1; j >= 0; --j) {
-                if (in_mask(mask, j)) {
+                if (in_mask(mask, j) && e.t_far <= t_limit) {
                     add_crossing(acc, r, j, e.t_far, g_exit);
                 }
             }

@@ -49,8 +49,10 @@ void main() {
     float depth = INF;
     vec3 g = vec3(0.0);
     bool hit = false;
+    // Depth compositing: the ray ends at the host's geometry.
+    float t_limit = RAY_LIMIT ? imageLoad(ray_limit, ivec2(pixel)).r : INF;
     if (COMPOSITE) {
-        composite_ray(r, pixel, color, depth, g, st);
+        composite_ray(r, pixel, t_limit, color, depth, g, st);
         hit = depth < INF;
     } else {
         Bracket br;
@@ -62,6 +64,9 @@ void main() {
         if (all(greaterThanEqual(P.dims, ivec3(2)))) {
             cap = starts_inside(r, t_cap, g_cap);
             vec2 span = intersect_box(r, P.box_lo, P.box_hi);
+            if (RAY_LIMIT) {
+                span.y = min(span.y, t_limit);
+            }
             float t_enter = max(span.x, 0.0);
             if (!cap && t_enter <= span.y) {
                 found = traverse(r, t_enter, span.y, br, st);
@@ -76,6 +81,13 @@ void main() {
             vec3 p = r.origin + r.dir * t;
             g = surface_gradient(r, p, br.cell, br.c);
             depth = t;
+        }
+        // Depth compositing: a hit behind the host's geometry (a cap, or the far end of
+        // the last cell's bracket) is hidden by it.
+        if (RAY_LIMIT && depth > t_limit) {
+            found = false;
+            cap = false;
+            depth = INF;
         }
         hit = found || cap;
         if (hit) {

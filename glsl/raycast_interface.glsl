@@ -23,6 +23,9 @@ layout(constant_id = SPEC_RAYCAST_TILED) const bool TILED = false;
 layout(constant_id = SPEC_RAYCAST_COMPOSITE) const bool COMPOSITE = false;
 // Composite: also write each surface's first crossing (SD below).
 layout(constant_id = SPEC_RAYCAST_WRITE_SURFACE_DEPTHS) const bool WRITE_SURFACE_DEPTHS = false;
+// Depth compositing: each ray ends at the host's geometry (ray_limit, a world distance
+// along the unit ray; +inf where the host drew nothing).
+layout(constant_id = SPEC_RAYCAST_RAY_LIMIT) const bool RAY_LIMIT = false;
 
 // std140; every vec3 row is completed by a scalar of its own name.
 layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
@@ -118,6 +121,9 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_MACRO_DISTANCE) readonly buffe
 layout(std430, set = 0, binding = RAYCAST_BINDING_SURFACE_DEPTHS) writeonly buffer SurfaceDepths {
     float depth[];
 } SD;
+// Depth compositing: the world distance along each pixel's unit ray to the host's nearest
+// geometry (+inf: none), written by host_depth.comp from the host's depth buffer.
+layout(set = 0, binding = RAYCAST_BINDING_RAY_LIMIT, r32f) uniform readonly image2D ray_limit;
 
 const float INF = 1.0 / 0.0;
 

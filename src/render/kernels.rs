@@ -19,7 +19,7 @@ use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayou
 use crate::vk::timer::GpuTimer;
 
 /// The ray-cast descriptor set's binding types, by binding number (kernel_ids.rs).
-const RAYCAST_LAYOUT: [(u32, Binding); 10] = [
+const RAYCAST_LAYOUT: [(u32, Binding); 11] = [
     (raycast_binding::PARAMS, Binding::Uniform),
     (raycast_binding::VOLUME, Binding::SampledImage),
     (raycast_binding::COLOR, Binding::StorageImage),
@@ -30,6 +30,7 @@ const RAYCAST_LAYOUT: [(u32, Binding); 10] = [
     (raycast_binding::TILES, Binding::Storage),
     (raycast_binding::MACRO_DISTANCE, Binding::Storage),
     (raycast_binding::SURFACE_DEPTHS, Binding::Storage),
+    (raycast_binding::RAY_LIMIT, Binding::StorageImage),
 ];
 
 const RANGES_LAYOUT: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
@@ -46,6 +47,8 @@ pub(crate) struct RaycastResources<'a> {
     pub tiles: &'a Buffer,
     pub macro_distance: &'a Buffer,
     pub surface_depths: &'a Buffer,
+    /// r32f; read only by a `with_ray_limit` variant (any r32f storage view otherwise).
+    pub ray_limit: vk::ImageView,
 }
 
 impl RaycastResources<'_> {
@@ -74,6 +77,10 @@ impl RaycastResources<'_> {
                 raycast_binding::SURFACE_DEPTHS,
                 Resource::Buffer(self.surface_depths),
             ),
+            (
+                raycast_binding::RAY_LIMIT,
+                Resource::StorageImage(self.ray_limit),
+            ),
         ]);
     }
 }
@@ -93,6 +100,7 @@ pub(crate) struct Variant {
     workgroup: [u32; 2],
     composite: bool,
     surface_depths: bool,
+    ray_limit: bool,
 }
 
 impl Variant {
@@ -118,6 +126,7 @@ impl Variant {
             workgroup: settings.workgroup,
             composite,
             surface_depths: composite && settings.output_surface_depths,
+            ray_limit: false,
         }
     }
 
@@ -127,7 +136,12 @@ impl Variant {
         self.surface_depths
     }
 
-    fn constants(&self) -> [(u32, u32); 13] {
+    /// This variant, with rays ending at the host's ray-length image or not.
+    pub fn with_ray_limit(self, ray_limit: bool) -> Self {
+        Self { ray_limit, ..self }
+    }
+
+    fn constants(&self) -> [(u32, u32); 14] {
         [
             (spec::METHOD, method_value(self.method)),
             (spec::NORMALS, normals_value(self.normals)),
@@ -142,6 +156,7 @@ impl Variant {
             (spec::WORKGROUP_Y, self.workgroup[1]),
             (spec::COMPOSITE, u32::from(self.composite)),
             (spec::WRITE_SURFACE_DEPTHS, u32::from(self.surface_depths)),
+            (spec::RAY_LIMIT, u32::from(self.ray_limit)),
         ]
     }
 }
