@@ -9,7 +9,7 @@
 
 use std::f64::consts::PI;
 
-/// p(u) = c[0] + c[1] u + c[2] u² + c[3] u³.
+/// p(u) = `c[0] + c[1] u + c[2] u² + c[3] u³`.
 pub fn eval(c: &[f64; 4], u: f64) -> f64 {
     ((c[3] * u + c[2]) * u + c[1]) * u + c[0]
 }
