@@ -8,8 +8,10 @@ CARGO ?= cargo
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 RUN_PACKAGES := libvulkan1 mesa-vulkan-drivers
 BUILD_PACKAGES := cmake python3 g++ ninja-build fonts-dejavu-core
-# xvfb: tests/view.rs runs `isocast view` on a virtual X display.
-TEST_PACKAGES := vulkan-validationlayers xvfb
+# xvfb: tests/view.rs runs `isocast view` on a virtual X display; winit loads the X
+# libraries below at run time (dlopen), which nothing else here pulls in.
+VIEW_PACKAGES := libxkbcommon-x11-0 libxcursor1 libxi6 libxrandr2 libx11-xcb1
+TEST_PACKAGES := vulkan-validationlayers xvfb $(VIEW_PACKAGES)
 
 .PHONY: demo test deps test-deps bench check embedder-deps
 
