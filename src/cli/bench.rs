@@ -5,11 +5,11 @@ use std::path::PathBuf;
 use anyhow::{bail, Context as _, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::args::{CameraArgs, Pair, Switch, VolumeArgs};
+use super::args::{CameraArgs, Pair, SurfaceArg, Switch, VolumeArgs};
 use super::output::{write_atomically, OutputPolicy};
 use crate::bench::{self, plot, report, SweepConfig};
 use crate::reference::{self, accuracy};
-use crate::render::{Method, Normals, RenderSettings, Renderer};
+use crate::render::{Method, Normals, RenderSettings, Renderer, Surface, Surfaces};
 use crate::vk::{Context, ContextOptions};
 
 /// Options of `isocast bench`.
@@ -66,6 +66,14 @@ pub struct BenchArgs {
     /// Also record cells/samples per frame from the kernel's counters mode.
     #[arg(long)]
     pub counters: bool,
+    /// Surface counts to sweep (comma-separated): 1 is the dataset's iso value; more add
+    /// higher iso values above it.
+    #[arg(long = "surfaces", value_delimiter = ',')]
+    pub surface_counts: Option<Vec<u32>>,
+    /// Opacities to sweep the surfaces at: opaque, transparent (every surface at 0.4) or
+    /// both (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub opacity: Option<Vec<Opacity>>,
     /// Write the records as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -87,6 +95,15 @@ pub struct BenchArgs {
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
+}
+
+/// The surfaces' opacity in a sweep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Opacity {
+    /// Every surface opaque.
+    Opaque,
+    /// Every surface at `bench::TRANSPARENT_OPACITY`.
+    Transparent,
 }
 
 impl BenchArgs {
@@ -114,6 +131,27 @@ impl BenchArgs {
         }
         if let Some(s) = &self.skipping {
             c.skipping = s.iter().map(|&s| s.into()).collect();
+        }
+        if let Some(counts) = &self.surface_counts {
+            if let Some(bad) = counts
+                .iter()
+                .find(|&&k| k == 0 || k as usize > crate::render::MAX_SURFACES)
+            {
+                bail!(
+                    "--surfaces {bad}: each count must be 1 to {}",
+                    crate::render::MAX_SURFACES
+                );
+            }
+            c.surface_counts = counts.clone();
+        }
+        if let Some(o) = &self.opacity {
+            c.opacities = o
+                .iter()
+                .map(|o| match o {
+                    Opacity::Opaque => 1.0,
+                    Opacity::Transparent => bench::TRANSPARENT_OPACITY,
+                })
+                .collect();
         }
         if let Some(Pair([w, h])) = self.size {
             if w == 0 || h == 0 {
@@ -194,6 +232,7 @@ pub fn bench(args: BenchArgs) -> Result<()> {
     };
     print!("{}", report::table(&records, false));
     print!("{}", report::parker_vs_neubauer(&records));
+    print!("{}", report::surfaces_table(&records));
     if let Some(path) = &args.json {
         write_atomically(path, |p| {
             Ok(std::fs::write(p, serde_json::to_string_pretty(&records)?)?)
@@ -247,6 +286,14 @@ pub struct AccuracyArgs {
     /// Iso value (data units); default: the volume's suggestion.
     #[arg(long)]
     pub iso: Option<f32>,
+    /// Several surfaces, as for `render` (ISO[:R,G,B[:OPACITY]], repeatable): the
+    /// composite of each method against the reference composite, per surface.
+    #[arg(
+        long = "surface",
+        value_name = "ISO[:R,G,B[:OPACITY]]",
+        allow_hyphen_values = true
+    )]
+    pub surfaces: Vec<SurfaceArg>,
     /// Image width in pixels.
     #[arg(long, default_value_t = RenderSettings::default().width)]
     pub width: u32,
@@ -269,6 +316,9 @@ pub struct AccuracyArgs {
 pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     let outputs: Vec<PathBuf> = args.json.iter().cloned().collect();
     OutputPolicy { force: args.force }.check(&outputs)?;
+    if !args.surfaces.is_empty() {
+        return composite_accuracy(args);
+    }
     let (volume, default_iso) = args.volume.load()?;
     let iso = args.iso.unwrap_or(default_iso);
     let camera = args.camera.camera_for(&volume);
@@ -282,36 +332,26 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
     base.validate()?;
     super::args::warn_if_iso_outside(&volume, iso);
     let exact = reference::render(&volume, &camera, args.width, args.height, f64::from(iso))?;
-    let ctx = Context::new(&ContextOptions::from_env())?;
-    let mut renderer = Renderer::new(&ctx)?;
-    renderer.set_tile_culling(super::tile_culling_from_env());
-    renderer.set_volume(&volume)?;
+    let (ctx, mut renderer) = accuracy_renderer(&volume)?;
     let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
     let mut rows = Vec::new();
-    for method in Method::ALL {
-        let counts: Vec<u32> = if method.uses_bisections() {
-            args.bisections.clone()
-        } else {
-            vec![0]
-        };
-        for n in counts {
-            RenderSettings {
-                bisections: n,
-                ..base
-            }
-            .validate()?;
-            for normals in Normals::ALL {
-                let frame = renderer.render(
-                    &camera,
-                    &RenderSettings {
-                        method,
-                        bisections: n,
-                        normals,
-                        ..base
-                    },
-                )?;
-                rows.push(accuracy::row(&frame, &exact, voxel, method, n, normals));
-            }
+    for (method, n) in method_points(&args.bisections) {
+        RenderSettings {
+            bisections: n,
+            ..base
+        }
+        .validate()?;
+        for normals in Normals::ALL {
+            let frame = renderer.render(
+                &camera,
+                &RenderSettings {
+                    method,
+                    bisections: n,
+                    normals,
+                    ..base
+                },
+            )?;
+            rows.push(accuracy::row(&frame, &exact, voxel, method, n, normals));
         }
     }
     println!(
@@ -329,4 +369,87 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
         })?;
     }
     Ok(())
+}
+
+/// `isocast accuracy --surface …`: each method's composite (gradient normals, so that its
+/// colours compare with the reference's exact shading) against the reference composite.
+fn composite_accuracy(args: AccuracyArgs) -> Result<()> {
+    let (volume, _) = args.volume.load()?;
+    let camera = args.camera.camera(volume.extent());
+    let list: Vec<Surface> = args
+        .surfaces
+        .iter()
+        .map(|s| Surface {
+            iso: s.iso,
+            color: s.color.unwrap_or(RenderSettings::default().diffuse),
+            opacity: s.opacity,
+        })
+        .collect();
+    let base = RenderSettings {
+        width: args.width,
+        height: args.height,
+        surfaces: Surfaces::new(&list)?,
+        normals: Normals::Gradient,
+        output_surface_depths: true,
+        ..RenderSettings::default()
+    };
+    base.validate()?;
+    for s in &list {
+        super::args::warn_if_iso_outside(&volume, s.iso);
+    }
+    let exact = reference::render_composite(&volume, &camera, &base)?;
+    let (ctx, mut renderer) = accuracy_renderer(&volume)?;
+    let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
+    let mut rows = Vec::new();
+    for (method, n) in method_points(&args.bisections) {
+        let settings = RenderSettings {
+            method,
+            bisections: n,
+            ..base
+        };
+        let frame = renderer.render(&camera, &settings)?;
+        rows.push(accuracy::composite_accuracy(
+            &frame, &exact, &list, voxel, method, n,
+        ));
+    }
+    println!(
+        "{}: {} surfaces, {}x{}, gradient normals, on {}",
+        volume.name,
+        list.len(),
+        args.width,
+        args.height,
+        ctx.info().describe()
+    );
+    print!("{}", accuracy::format_composite_table(&rows));
+    if let Some(path) = &args.json {
+        let record = serde_json::json!({"surfaces": list, "rows": rows});
+        write_atomically(path, |p| {
+            Ok(std::fs::write(p, serde_json::to_string_pretty(&record)?)?)
+        })?;
+    }
+    Ok(())
+}
+
+/// A renderer on the environment's device with `volume` uploaded, for the accuracy runs.
+fn accuracy_renderer(volume: &crate::volume::Volume) -> Result<(Context, Renderer)> {
+    let ctx = Context::new(&ContextOptions::from_env())?;
+    let mut renderer = Renderer::new(&ctx)?;
+    renderer.set_tile_culling(super::tile_culling_from_env());
+    renderer.set_volume(volume)?;
+    Ok((ctx, renderer))
+}
+
+/// Every method with each of `bisections` (the midpoint once, as 0).
+fn method_points(bisections: &[u32]) -> Vec<(Method, u32)> {
+    Method::ALL
+        .into_iter()
+        .flat_map(|m| {
+            let counts = if m.uses_bisections() {
+                bisections.to_vec()
+            } else {
+                vec![0]
+            };
+            counts.into_iter().map(move |n| (m, n))
+        })
+        .collect()
 }

@@ -10,6 +10,7 @@
 //! it is a truth to compare against.
 
 pub mod accuracy;
+pub mod composite;
 pub mod cubic;
 pub mod field;
 pub mod rays;
@@ -18,9 +19,10 @@ pub mod trace;
 use glam::DVec3;
 
 use crate::error::Result;
-use crate::render::Camera;
+use crate::render::{Camera, RenderSettings};
 use crate::volume::Volume;
 
+pub use composite::{CompositePixel, Crossing};
 pub use field::Trilinear;
 pub use rays::{CameraRays, IndexRays};
 pub use trace::{trace, HitKind, RayHit};
@@ -58,37 +60,12 @@ impl ReferenceFrame {
 /// One pixel's ray direction and hit.
 type Pixel = (DVec3, Option<RayHit>);
 
-/// Renders the exact first hits for `width`×`height` pixels, rows spread over the
-/// machine's threads.
-pub fn render(
-    volume: &Volume,
-    camera: &Camera,
-    width: u32,
-    height: u32,
-    iso: f64,
-) -> Result<ReferenceFrame> {
-    let rays = CameraRays::new(camera, width, height)?;
-    let field = Trilinear::new(volume);
-    // Traced in index space (unit spacing) through the volume's whole affine.
-    let index = IndexRays::new(&volume.world);
-    let pixel = |x: u32, y: u32| {
-        let dir = rays.direction(x, y);
-        let (eye, index_dir) = index.ray(rays.eye, dir);
-        let hit = trace(&field, DVec3::ONE, eye, index_dir, iso).map(|mut h| {
-            // The view-direction fallback of a flat hit is the world ray's own.
-            h.gradient = if h.kind == HitKind::Flat && h.gradient == index_dir {
-                dir
-            } else {
-                index.gradient_to_world(h.gradient)
-            };
-            h
-        });
-        (dir, hit)
-    };
-    // Rows are handed out one at a time: their cost varies a lot across the image.
+/// `pixel(x, y)` for every pixel, row-major, rows spread over the machine's threads (one
+/// row at a time: their cost varies a lot across the image).
+fn per_pixel<T: Send>(width: u32, height: u32, pixel: impl Fn(u32, u32) -> T + Sync) -> Vec<T> {
     let next_row = std::sync::atomic::AtomicU32::new(0);
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut rows: Vec<(u32, Vec<Pixel>)> = std::thread::scope(|scope| {
+    let mut rows: Vec<(u32, Vec<T>)> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
             .map(|_| {
                 scope.spawn(|| {
@@ -109,6 +86,30 @@ pub fn render(
             .collect()
     });
     rows.sort_by_key(|(y, _)| *y);
+    rows.into_iter().flat_map(|(_, row)| row).collect()
+}
+
+/// Renders the exact first hits for `width`×`height` pixels.
+pub fn render(
+    volume: &Volume,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    iso: f64,
+) -> Result<ReferenceFrame> {
+    let rays = CameraRays::new(camera, width, height)?;
+    let field = Trilinear::new(volume);
+    // Traced in index space (unit spacing) through the volume's whole affine.
+    let index = IndexRays::new(&volume.world);
+    let pixels = per_pixel(width, height, |x, y| -> Pixel {
+        let dir = rays.direction(x, y);
+        let (eye, index_dir) = index.ray(rays.eye, dir);
+        let hit = trace(&field, DVec3::ONE, eye, index_dir, iso).map(|mut h| {
+            h.gradient = world_gradient(&index, h.gradient, index_dir, dir);
+            h
+        });
+        (dir, hit)
+    });
     let n = width as usize * height as usize;
     let mut frame = ReferenceFrame {
         width,
@@ -118,7 +119,7 @@ pub fn render(
         direction: Vec::with_capacity(n),
         kind: Vec::with_capacity(n),
     };
-    for (dir, hit) in rows.into_iter().flat_map(|(_, row)| row) {
+    for (dir, hit) in pixels {
         frame.direction.push(dir);
         match hit {
             Some(h) => {
@@ -134,4 +135,39 @@ pub fn render(
         }
     }
     Ok(frame)
+}
+
+/// The exact composite of the settings' surfaces (`RenderSettings::surface_list`) for
+/// every pixel of `settings.width`×`settings.height`, shaded as the kernel shades with
+/// the interpolant's exact gradient (compare with GPU frames rendered with
+/// `Normals::Gradient`).
+pub fn render_composite(
+    volume: &Volume,
+    camera: &Camera,
+    settings: &RenderSettings,
+) -> Result<Vec<CompositePixel>> {
+    settings.validate()?;
+    let rays = CameraRays::new(camera, settings.width, settings.height)?;
+    let field = Trilinear::new(volume);
+    let index = IndexRays::new(&volume.world);
+    let surfaces = settings.surface_list();
+    Ok(per_pixel(settings.width, settings.height, |x, y| {
+        let dir = rays.direction(x, y);
+        let (eye, index_dir) = index.ray(rays.eye, dir);
+        let mut all = composite::crossings(&field, DVec3::ONE, eye, index_dir, &surfaces);
+        for c in &mut all {
+            c.gradient = world_gradient(&index, c.gradient, index_dir, dir);
+        }
+        composite::composite(settings, &surfaces, dir, all)
+    }))
+}
+
+/// A gradient found in index space as the world's; the view-direction fallback of a flat
+/// hit (the index ray's own direction) becomes the world ray's.
+fn world_gradient(index: &IndexRays, gradient: DVec3, index_dir: DVec3, dir: DVec3) -> DVec3 {
+    if gradient == index_dir {
+        dir
+    } else {
+        index.gradient_to_world(gradient)
+    }
 }
