@@ -229,3 +229,65 @@ fn every_format_renders_the_reference_depth_image_for_one_world_camera() {
     drop(renderer);
     v.finish();
 }
+
+/// Two surfaces, the outer one transparent, lit from a fixed world direction: the GPU's
+/// composite of the oblique, mirrored NRRD and of the DICOM series (not mirrored once
+/// sorted) equals the reference composite, which shades in the world with the world light.
+#[test]
+fn several_surfaces_under_a_world_light_match_the_reference_composite() {
+    use isocast::reference::accuracy::composite_accuracy;
+    use isocast::{Light, Surface, Surfaces};
+    let dir = scratch_dir("world-composite");
+    let grid = grid();
+    let files = files(&dir, &grid);
+    let surfaces = [
+        Surface {
+            iso: -200.0,
+            color: [0.9, 0.6, 0.4],
+            opacity: 0.45,
+        },
+        Surface {
+            iso: 400.0,
+            color: [0.95, 0.95, 0.9],
+            opacity: 1.0,
+        },
+    ];
+    let settings = RenderSettings {
+        width: 96,
+        height: 80,
+        method: Method::Parker,
+        bisections: 20,
+        normals: Normals::Gradient,
+        surfaces: Surfaces::new(&surfaces).unwrap(),
+        output_surface_depths: true,
+        light: Light::Direction([0.3, -0.8, 0.5]),
+        ..RenderSettings::default()
+    };
+    let v = Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    for (what, path) in files.iter().filter(|(w, _)| matches!(*w, "nrrd" | "dicom")) {
+        let volume = load_file(path, &RawOptions::default()).unwrap();
+        let camera = Camera::framing_volume(&volume, 30.0);
+        let exact = reference::render_composite(&volume, &camera, &settings).unwrap();
+        renderer.set_volume(&volume).unwrap();
+        let frame = renderer.render(&camera, &settings).unwrap();
+        let a = composite_accuracy(&frame, &exact, &surfaces, 1.0, Method::Parker, 20);
+        let compared: usize = a.surfaces.iter().map(|s| s.compared).sum();
+        let one_only: usize = a
+            .surfaces
+            .iter()
+            .map(|s| s.missed + s.extra + s.wrong_crossing)
+            .sum();
+        eprintln!(
+            "{what}: max rgba diff {:.2}/255 ({} pixels over 2), {compared} first crossings, {one_only} by one only",
+            a.max_rgba_diff, a.pixels_over_2
+        );
+        assert!(compared > 500, "{what}: too little compared");
+        assert!(
+            a.pixels_over_2 <= 2 && one_only <= 2,
+            "{what}: composite differs"
+        );
+    }
+    drop(renderer);
+    v.finish();
+}
