@@ -19,6 +19,7 @@ struct Composite {
     vec3 first_g;    // its gradient direction, for the normals output
     uint recorded;   // surfaces whose first crossing is written (WRITE_SURFACE_DEPTHS)
     uint pixel;      // row-major pixel index
+    uvec4 counts[MAX_SURFACES / 4];  // crossings used per surface (WRITE_SURFACE_DEPTHS)
 };
 
 bool composite_full(Composite acc) {
@@ -37,9 +38,12 @@ void add_crossing(inout Composite acc, Ray r, int surface, float t, vec3 g) {
     float w = (1.0 - acc.alpha) * s.a;
     acc.rgb += w * phong_colored(g, r.dir_world, s.rgb);
     acc.alpha = s.a >= 1.0 ? 1.0 : acc.alpha + w;
-    if (WRITE_SURFACE_DEPTHS && (acc.recorded & (1u << uint(surface))) == 0u) {
-        acc.recorded |= 1u << uint(surface);
-        SD.depth[acc.pixel * uint(MAX_SURFACES) + uint(surface)] = t;
+    if (WRITE_SURFACE_DEPTHS) {
+        acc.counts[surface >> 2][surface & 3] += 1u;
+        if ((acc.recorded & (1u << uint(surface))) == 0u) {
+            acc.recorded |= 1u << uint(surface);
+            SD.depth[acc.pixel * uint(2 * MAX_SURFACES) + uint(surface)] = t;
+        }
     }
 }
 
@@ -217,8 +221,18 @@ float refine_flip(Ray r, CellSearch cs, Flip f, inout uint samples) {
 
 // The whole ray: caps where it enters the box inside objects, the crossings cell by
 // cell, caps where it leaves the box inside objects; composited over the background.
-void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3 first_g, inout Stats st) {
-    Composite acc = Composite(vec3(0.0), 0.0, INF, vec3(0.0), 0u, pixel.y * P.image_size.x + pixel.x);
+// Crossings beyond t_limit (the host's geometry, depth compositing) are not composited.
+void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float depth, out vec3 first_g, inout Stats st) {
+    Composite acc;
+    acc.rgb = vec3(0.0);
+    acc.alpha = 0.0;
+    acc.depth = INF;
+    acc.first_g = vec3(0.0);
+    acc.recorded = 0u;
+    acc.pixel = pixel.y * P.image_size.x + pixel.x;
+    for (int i = 0; i < MAX_SURFACES / 4; ++i) {
+        acc.counts[i] = uvec4(0u);
+    }
     if (all(greaterThanEqual(P.dims, ivec3(2)))) {
         Entry e = volume_entry(r);
         if (e.t <= e.t_far) {
@@ -228,12 +242,15 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
             for (int i = 0; i < surface_count(); ++i) {
                 if (inside_surface(f0, i)) {
                     mask |= 1u << uint(i);
-                    add_crossing(acc, r, i, e.t, g_entry);
+                    if (e.t <= t_limit) {
+                        add_crossing(acc, r, i, e.t, g_entry);
+                    }
                 }
             }
             // The walk over the traced box: outside it no cell holds an iso value, so the
             // mask is the same at its entry as at the volume's.
             vec2 span = intersect_box(r, P.box_lo, P.box_hi);
+            span.y = min(span.y, t_limit);
             float t_enter = max(span.x, e.t);
             if (t_enter <= span.y) {
                 Walk w = start_walk(r, t_enter, span.y);
@@ -270,6 +287,9 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
                         break;
                     }
                     float t = refine_flip(r, cs, f, st.samples);
+                    if (t > t_limit) {
+                        break;
+                    }
                     float iso = surface_iso(f.surface);
                     vec3 g = surface_gradient_for(r, r.origin + r.dir * t, cs.cell, cs.c, iso);
                     add_crossing(acc, r, f.surface, t, g);
@@ -277,10 +297,15 @@ void composite_ray(Ray r, uvec2 pixel, out vec4 color, out float depth, out vec3
             }
             vec3 g_exit = -volume_exit_axis(r) * sign(r.dir);
             for (int j = surface_count() - 1; j >= 0; --j) {
-                if (in_mask(mask, j)) {
+                if (in_mask(mask, j) && e.t_far <= t_limit) {
                     add_crossing(acc, r, j, e.t_far, g_exit);
                 }
             }
+        }
+    }
+    if (WRITE_SURFACE_DEPTHS) {
+        for (int i = 0; i < surface_count(); ++i) {
+            SD.depth[acc.pixel * uint(2 * MAX_SURFACES) + uint(MAX_SURFACES + i)] = float(acc.counts[i >> 2][i & 3]);
         }
     }
     color = vec4(acc.rgb + (1.0 - acc.alpha) * P.background.rgb, acc.alpha + (1.0 - acc.alpha) * P.background.a);

@@ -105,7 +105,12 @@ pub fn render(
         let dir = rays.direction(x, y);
         let (eye, index_dir) = index.ray(rays.eye, dir);
         let hit = trace(&field, DVec3::ONE, eye, index_dir, iso).map(|mut h| {
-            h.gradient = world_gradient(&index, h.gradient, index_dir, dir);
+            // The view-direction fallback of a flat hit is the world ray's own.
+            h.gradient = if h.kind == HitKind::Flat && h.gradient == index_dir {
+                dir
+            } else {
+                index.gradient_to_world(h.gradient)
+            };
             h
         });
         (dir, hit)
@@ -149,6 +154,7 @@ pub fn render_composite(
     settings.validate()?;
     let rays = CameraRays::new(camera, settings.width, settings.height)?;
     let field = Trilinear::new(volume);
+    // Traced in index space (unit spacing) through the volume's whole affine, as `render`.
     let index = IndexRays::new(&volume.world);
     let surfaces = settings.surface_list();
     Ok(per_pixel(settings.width, settings.height, |x, y| {
@@ -156,18 +162,13 @@ pub fn render_composite(
         let (eye, index_dir) = index.ray(rays.eye, dir);
         let mut all = composite::crossings(&field, DVec3::ONE, eye, index_dir, &surfaces);
         for c in &mut all {
-            c.gradient = world_gradient(&index, c.gradient, index_dir, dir);
+            // A cap seen from an eye inside the box faces along the world ray.
+            c.gradient = if c.gradient == index_dir {
+                dir
+            } else {
+                index.gradient_to_world(c.gradient)
+            };
         }
         composite::composite(settings, &surfaces, dir, all)
     }))
-}
-
-/// A gradient found in index space as the world's; the view-direction fallback of a flat
-/// hit (the index ray's own direction) becomes the world ray's.
-fn world_gradient(index: &IndexRays, gradient: DVec3, index_dir: DVec3, dir: DVec3) -> DVec3 {
-    if gradient == index_dir {
-        dir
-    } else {
-        index.gradient_to_world(gradient)
-    }
 }

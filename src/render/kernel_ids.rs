@@ -30,6 +30,8 @@ pub(crate) mod raycast {
     pub const WORKGROUP_Y: u32 = 10;
     pub const COMPOSITE: u32 = 11;
     pub const WRITE_SURFACE_DEPTHS: u32 = 12;
+    /// Rays stop at the host's per-pixel ray length (depth compositing, host_depth.rs).
+    pub const RAY_LIMIT: u32 = 13;
 }
 
 /// Ids of glsl/ranges.comp's constants.
@@ -63,6 +65,7 @@ pub(crate) const TABLES: &[SpecTable] = &[
             ("WORKGROUP_Y", raycast::WORKGROUP_Y),
             ("COMPOSITE", raycast::COMPOSITE),
             ("WRITE_SURFACE_DEPTHS", raycast::WRITE_SURFACE_DEPTHS),
+            ("RAY_LIMIT", raycast::RAY_LIMIT),
         ],
     },
     SpecTable {
@@ -127,6 +130,8 @@ pub(crate) mod raycast_binding {
     pub const TILES: u32 = 7;
     pub const MACRO_DISTANCE: u32 = 8;
     pub const SURFACE_DEPTHS: u32 = 9;
+    /// r32f: the host's ray length per pixel (read when `RAY_LIMIT`).
+    pub const RAY_LIMIT: u32 = 10;
 }
 
 /// The ray-cast bindings by GLSL name.
@@ -141,6 +146,7 @@ pub(crate) const RAYCAST_BINDINGS: &[(&str, u32)] = &[
     ("TILES", raycast_binding::TILES),
     ("MACRO_DISTANCE", raycast_binding::MACRO_DISTANCE),
     ("SURFACE_DEPTHS", raycast_binding::SURFACE_DEPTHS),
+    ("RAY_LIMIT", raycast_binding::RAY_LIMIT),
 ];
 
 /// The GLSL header: one `#define` per id, value and binding.
