@@ -378,9 +378,14 @@ impl Sampler {
 
     /// The linear clamp-to-edge sampler, named `name`.
     pub(crate) fn linear_clamp_named(device: &Arc<Device>, name: &str) -> Result<Self> {
+        Self::clamp_to_edge(device, name, vk::Filter::LINEAR)
+    }
+
+    /// A clamp-to-edge sampler filtering with `filter`, no mipmaps, named `name`.
+    fn clamp_to_edge(device: &Arc<Device>, name: &str, filter: vk::Filter) -> Result<Self> {
         let info = vk::SamplerCreateInfo::default()
-            .mag_filter(vk::Filter::LINEAR)
-            .min_filter(vk::Filter::LINEAR)
+            .mag_filter(filter)
+            .min_filter(filter)
             .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
             .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
@@ -401,22 +406,7 @@ impl Sampler {
     /// A nearest, clamp-to-edge sampler named `name` (for `texelFetch` of formats that
     /// need not support linear filtering, such as depth).
     pub(crate) fn nearest_clamp_named(device: &Arc<Device>, name: &str) -> Result<Self> {
-        let info = vk::SamplerCreateInfo::default()
-            .mag_filter(vk::Filter::NEAREST)
-            .min_filter(vk::Filter::NEAREST)
-            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
-            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .max_lod(0.0);
-        // SAFETY: valid create info; destroyed in Drop.
-        let raw = unsafe { device.raw.create_sampler(&info, None) }
-            .context(|| format!("creating sampler {name}"))?;
-        device.set_name(raw, name);
-        Ok(Self {
-            device: device.clone(),
-            raw,
-        })
+        Self::clamp_to_edge(device, name, vk::Filter::NEAREST)
     }
 }
 

@@ -268,17 +268,14 @@ pub fn load(path: &Path) -> Result<Volume> {
         .and_then(|s| s.to_str())
         .unwrap_or("volume")
         .to_string();
-    match &header.data_file {
-        Some(data) => {
-            let data_path = path.parent().unwrap_or(Path::new(".")).join(data);
-            let payload = std::fs::read(&data_path).map_err(|e| Error::Io {
-                context: format!("reading MetaImage data file {}", data_path.display()),
-                source: e,
-            })?;
-            decode_data(&name, &header, &payload)
-        }
-        None => decode_data(&name, &header, &file[header.data_offset..]),
-    }
+    let payload = super::header_payload(
+        path,
+        header.data_file.as_deref(),
+        &file,
+        header.data_offset,
+        "MetaImage",
+    )?;
+    decode_data(&name, &header, &payload)
 }
 
 #[cfg(test)]

@@ -434,3 +434,25 @@ impl VoxelData {
         }
     }
 }
+
+/// A header format's payload: its detached data file (relative to the header's folder),
+/// or the header file's own bytes from `offset` (`format` names it in errors).
+pub(crate) fn header_payload<'a>(
+    path: &Path,
+    data_file: Option<&str>,
+    file: &'a [u8],
+    offset: usize,
+    format: &str,
+) -> Result<std::borrow::Cow<'a, [u8]>> {
+    match data_file {
+        Some(data) => {
+            let data_path = path.parent().unwrap_or(Path::new(".")).join(data);
+            let payload = std::fs::read(&data_path).map_err(|e| Error::Io {
+                context: format!("reading {format} data file {}", data_path.display()),
+                source: e,
+            })?;
+            Ok(std::borrow::Cow::Owned(payload))
+        }
+        None => Ok(std::borrow::Cow::Borrowed(&file[offset..])),
+    }
+}

@@ -4,7 +4,7 @@
 //! Comments, `key:=value` pairs and unknown fields are ignored, as the format asks.
 
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::{DMat3, DVec3};
 
@@ -307,17 +307,14 @@ pub fn load(path: &Path) -> Result<Volume> {
         .and_then(|s| s.to_str())
         .unwrap_or("volume")
         .to_string();
-    match &header.data_file {
-        Some(data) => {
-            let data_path: PathBuf = path.parent().unwrap_or(Path::new(".")).join(data);
-            let payload = std::fs::read(&data_path).map_err(|e| Error::Io {
-                context: format!("reading NRRD data file {}", data_path.display()),
-                source: e,
-            })?;
-            decode_payload(&name, &header, &payload)
-        }
-        None => decode_payload(&name, &header, &file[header.data_offset..]),
-    }
+    let payload = super::header_payload(
+        path,
+        header.data_file.as_deref(),
+        &file,
+        header.data_offset,
+        "NRRD",
+    )?;
+    decode_payload(&name, &header, &payload)
 }
 
 #[cfg(test)]
