@@ -65,6 +65,7 @@ struct CellSearch {
     // e0 < e1), and the pieces between them: piece -1 is the entry point itself (where
     // the cell's own cubic disagrees with the mask: rounding at the last cell's exit).
     vec3 qa;
+    vec4 k_raw;  // the cubic of f itself (no iso value subtracted): its extrema and slopes
     int n;
     float e0;
     float e1;
@@ -107,7 +108,8 @@ CellSearch start_cell(Ray r, ivec3 cell, float t_in, float t_out, uint mask, ino
     cs.pending = 0u;
     if (METHOD == METHOD_PARKER) {
         cs.qa = cell_local(r, cell, t_in);
-        cs.n = cubic_extrema(parker_cubic(cs.c, cs.qa, r.dir), t_out - t_in, cs.e0, cs.e1);
+        cs.k_raw = parker_cubic(cs.c, cs.qa, r.dir);
+        cs.n = cubic_extrema(cs.k_raw, t_out - t_in, cs.e0, cs.e1);
         cs.lo = cs.c[0];
         cs.hi = cs.c[0];
         for (int k = 1; k < 8; ++k) {
@@ -162,7 +164,6 @@ bool next_flip(Ray r, inout CellSearch cs, inout uint mask, out Flip f, inout St
     // surface, in iso order up or down the piece: crossings come in ray order unsorted.
     // Each surface's cubic is built from the corners minus its iso value, as the single
     // surface's is (exact differences near the iso value).
-    vec4 k_raw = parker_cubic(cs.c, cs.qa, r.dir);
     for (int step = 0; step < 4 * (MAX_SURFACES + 1); ++step) {
         if (cs.piece > cs.n) {
             return false;
@@ -174,7 +175,7 @@ bool next_flip(Ray r, inout CellSearch cs, inout uint mask, out Flip f, inout St
             cs.next = 0;
             continue;
         }
-        bool up = eval_cubic(k_raw, b) >= eval_cubic(k_raw, a);
+        bool up = eval_cubic(cs.k_raw, b) >= eval_cubic(cs.k_raw, a);
         int i = up ? cs.next : count - 1 - cs.next;
         cs.next += 1;
         float iso = surface_iso(i), slack = surface_slack(i);

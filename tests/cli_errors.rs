@@ -1,51 +1,16 @@
 //! Bad input gets a clear one-line error and exit status 1, never a panic.
 
+mod cli_run;
 mod common;
 
 use std::io::Write;
 use std::process::Command;
 
-struct Outcome {
-    code: Option<i32>,
-    stderr: String,
-}
+use cli_run::isocast;
 
-fn isocast(args: &[&str]) -> Outcome {
-    let out = Command::new(env!("CARGO_BIN_EXE_isocast"))
-        .args(args)
-        .env_remove("ISOCAST_VALIDATION")
-        .output()
-        .expect("running isocast");
-    Outcome {
-        code: out.status.code(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
-
+/// A clear error: exit 1, no panic, `expected` in it, at most two lines.
 fn assert_error(args: &[&str], expected: &str) {
-    let o = isocast(args);
-    assert!(
-        !o.stderr.contains("panicked"),
-        "{args:?} panicked: {}",
-        o.stderr
-    );
-    assert_eq!(
-        o.code,
-        Some(1),
-        "{args:?}: exit {:?}, stderr: {}",
-        o.code,
-        o.stderr
-    );
-    assert!(
-        o.stderr.contains(expected),
-        "{args:?}: expected '{expected}' in: {}",
-        o.stderr
-    );
-    assert!(
-        o.stderr.trim().lines().count() <= 2,
-        "{args:?}: error is not short: {}",
-        o.stderr
-    );
+    cli_run::assert_error(args, &[expected], 0..=2);
 }
 
 fn write(dir: &std::path::Path, name: &str, bytes: &[u8]) -> String {

@@ -5,11 +5,11 @@
 //! no pixel data; written series with duplicate slices, mixed sizes, unequal spacing —
 //! each a one-line error and exit status 1 from `isocast`, never a panic.
 
+mod cli_run;
 mod common;
 mod writers;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use glam::DVec3;
 use isocast::volume::{load, load_file, RawOptions, Space};
@@ -116,52 +116,11 @@ fn a_ct_series_loads_from_its_folder_and_from_its_dicomdir() {
     assert_eq!(seen, 5);
 }
 
-struct Outcome {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
+use cli_run::isocast;
 
-fn isocast(args: &[&str]) -> Outcome {
-    let out = Command::new(env!("CARGO_BIN_EXE_isocast"))
-        .args(args)
-        .env_remove("ISOCAST_VALIDATION")
-        .output()
-        .expect("running isocast");
-    Outcome {
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
-
+/// A clear error: exit 1, no panic, every `expected` text in it, one line.
 fn assert_error(args: &[&str], expected: &[&str]) {
-    let o = isocast(args);
-    assert!(
-        !o.stderr.contains("panicked"),
-        "{args:?} panicked: {}",
-        o.stderr
-    );
-    assert_eq!(
-        o.code,
-        Some(1),
-        "{args:?}: exit {:?}, stderr: {}",
-        o.code,
-        o.stderr
-    );
-    for e in expected {
-        assert!(
-            o.stderr.contains(e),
-            "{args:?}: expected '{e}' in: {}",
-            o.stderr
-        );
-    }
-    assert_eq!(
-        o.stderr.trim().lines().count(),
-        1,
-        "{args:?}: not one line: {}",
-        o.stderr
-    );
+    cli_run::assert_error(args, expected, 1..=1);
 }
 
 fn path_str(p: &Path) -> String {

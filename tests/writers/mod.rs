@@ -191,6 +191,28 @@ fn multi(values: &[f64]) -> String {
     values.iter().map(|&v| ds(v)).collect::<Vec<_>>().join("\\")
 }
 
+/// A text element.
+fn text(tag: dicom_core::Tag, vr: VR, value: String) -> DataElement<InMemDicomObject> {
+    DataElement::new(tag, vr, PrimitiveValue::from(value))
+}
+
+/// The image pixel module of unsigned 16-bit monochrome frames of `rows`×`columns`.
+fn put_pixel_module(obj: &mut InMemDicomObject, rows: u32, columns: u32) {
+    obj.put(text(
+        tags::PHOTOMETRIC_INTERPRETATION,
+        VR::CS,
+        "MONOCHROME2".into(),
+    ));
+    let us = |tag, v: u16| DataElement::new(tag, VR::US, PrimitiveValue::from(v));
+    obj.put(us(tags::SAMPLES_PER_PIXEL, 1));
+    obj.put(us(tags::ROWS, rows as u16));
+    obj.put(us(tags::COLUMNS, columns as u16));
+    obj.put(us(tags::BITS_ALLOCATED, 16));
+    obj.put(us(tags::BITS_STORED, 16));
+    obj.put(us(tags::HIGH_BIT, 15));
+    obj.put(us(tags::PIXEL_REPRESENTATION, 0));
+}
+
 /// How to write one DICOM slice file.
 #[derive(Clone)]
 pub struct Slice {
@@ -212,7 +234,6 @@ pub struct Slice {
 /// Writes one CT slice file, Explicit VR Little Endian.
 pub fn dicom_slice(path: &Path, s: &Slice) {
     let mut obj = InMemDicomObject::new_empty();
-    let text = |tag, vr, value: String| DataElement::new(tag, vr, PrimitiveValue::from(value));
     let sop_class = "1.2.840.10008.5.1.4.1.1.2"; // CT Image Storage
     let instance_uid = format!("{}.{}", s.series_uid, s.instance + 1);
     obj.put(text(tags::SOP_CLASS_UID, VR::UI, sop_class.into()));
@@ -248,19 +269,7 @@ pub fn dicom_slice(path: &Path, s: &Slice) {
     obj.put(text(tags::RESCALE_SLOPE, VR::DS, ds(s.slope)));
     obj.put(text(tags::RESCALE_INTERCEPT, VR::DS, ds(s.intercept)));
     obj.put(text(tags::RESCALE_TYPE, VR::LO, "HU".into()));
-    obj.put(text(
-        tags::PHOTOMETRIC_INTERPRETATION,
-        VR::CS,
-        "MONOCHROME2".into(),
-    ));
-    let us = |tag, v: u16| DataElement::new(tag, VR::US, PrimitiveValue::from(v));
-    obj.put(us(tags::SAMPLES_PER_PIXEL, 1));
-    obj.put(us(tags::ROWS, s.rows as u16));
-    obj.put(us(tags::COLUMNS, s.columns as u16));
-    obj.put(us(tags::BITS_ALLOCATED, 16));
-    obj.put(us(tags::BITS_STORED, 16));
-    obj.put(us(tags::HIGH_BIT, 15));
-    obj.put(us(tags::PIXEL_REPRESENTATION, 0));
+    put_pixel_module(&mut obj, s.rows, s.columns);
     obj.put(DataElement::new(
         tags::PIXEL_DATA,
         VR::OW,
@@ -329,7 +338,6 @@ fn holding(element: DataElement<InMemDicomObject>) -> InMemDicomObject {
 /// slices' order.
 pub fn dicom_multiframe(path: &Path, slices: &[Slice]) {
     let first = &slices[0];
-    let text = |tag, vr, value: String| DataElement::new(tag, vr, PrimitiveValue::from(value));
     let sop_class = "1.2.840.10008.5.1.4.1.1.2.1"; // Enhanced CT Image Storage
     let instance_uid = format!("{}.1000", first.series_uid);
     let mut obj = InMemDicomObject::new_empty();
@@ -390,19 +398,7 @@ pub fn dicom_multiframe(path: &Path, slices: &[Slice]) {
         })
         .collect();
     obj.put(sequence(tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE, frames));
-    obj.put(text(
-        tags::PHOTOMETRIC_INTERPRETATION,
-        VR::CS,
-        "MONOCHROME2".into(),
-    ));
-    let us = |tag, v: u16| DataElement::new(tag, VR::US, PrimitiveValue::from(v));
-    obj.put(us(tags::SAMPLES_PER_PIXEL, 1));
-    obj.put(us(tags::ROWS, first.rows as u16));
-    obj.put(us(tags::COLUMNS, first.columns as u16));
-    obj.put(us(tags::BITS_ALLOCATED, 16));
-    obj.put(us(tags::BITS_STORED, 16));
-    obj.put(us(tags::HIGH_BIT, 15));
-    obj.put(us(tags::PIXEL_REPRESENTATION, 0));
+    put_pixel_module(&mut obj, first.rows, first.columns);
     let stored: Vec<u16> = slices
         .iter()
         .flat_map(|s| s.stored.iter().copied())
