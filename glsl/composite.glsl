@@ -243,7 +243,7 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
             for (int i = 0; i < surface_count(); ++i) {
                 if (inside_surface(f0, i)) {
                     mask |= 1u << uint(i);
-                    if (e.t <= t_limit) {
+                    if (e.t <= t_limit && entry_capped(e)) {
                         add_crossing(acc, r, i, e.t, g_entry);
                     }
                 }
@@ -252,6 +252,9 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
             // mask is the same at its entry as at the volume's.
             vec2 span = intersect_box(r, P.box_lo, P.box_hi);
             span.y = min(span.y, t_limit);
+            if (P.clip_count > 0u) {
+                span.y = min(span.y, e.t_far);
+            }
             float t_enter = max(span.x, e.t);
             if (t_enter <= span.y) {
                 Walk w = start_walk(r, t_enter, span.y);
@@ -296,9 +299,9 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
                     add_crossing(acc, r, f.surface, t, g);
                 }
             }
-            vec3 g_exit = -volume_exit_axis(r) * sign(r.dir);
+            vec3 g_exit = exit_cap_gradient(r, e);
             for (int j = surface_count() - 1; j >= 0; --j) {
-                if (in_mask(mask, j) && e.t_far <= t_limit) {
+                if (in_mask(mask, j) && e.t_far <= t_limit && exit_capped(e)) {
                     add_crossing(acc, r, j, e.t_far, g_exit);
                 }
             }

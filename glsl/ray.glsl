@@ -150,12 +150,15 @@ bool inside_surface(float f, int i) {
     return f - surface_iso(i) >= -surface_slack(i);
 }
 
-// Where the ray enters the volume's box [0, dims - 1] (t >= 0), and through which face.
+// Where the ray enters the kept region (the volume's box [0, dims - 1] cut by the clip
+// faces, src/render/clip.rs; t >= 0) and leaves it, and through which faces.
 struct Entry {
     float t;
-    float t_far;  // t > t_far: the ray misses the box
-    bool face;    // false: the eye is inside the box
-    vec3 axis;    // one-hot entry axis when `face`
+    float t_far;  // t > t_far: the ray misses the region
+    bool face;    // false: the eye is inside the region
+    vec3 axis;    // one-hot entry axis when `face` on a box face
+    int clip_in;  // the clip face it enters through (-1: a box face, or the eye)
+    int clip_out; // the clip face it leaves through (-1: a box face)
 };
 
 Entry volume_entry(Ray r) {
@@ -175,12 +178,41 @@ Entry volume_entry(Ray r) {
     float t_near = max(max(tmin.x, tmin.y), tmin.z);
     Entry e;
     e.t_far = min(min(tmax.x, tmax.y), tmax.z);
+    e.clip_in = -1;
+    e.clip_out = -1;
+    // The clip faces cut [t_near, t_far] analytically: face k bounds t from below when the
+    // ray moves into its kept side, from above when it moves out (ties keep the box face).
+    for (uint k = 0u; k < P.clip_count; ++k) {
+        vec4 c = P.clip[k];
+        float across = dot(c.xyz, r.dir_world);
+        float t = c.w / across;
+        if (across < 0.0 && t > t_near) {
+            t_near = t;
+            e.clip_in = int(k);
+        } else if (across > 0.0 && t < e.t_far) {
+            e.t_far = t;
+            e.clip_out = int(k);
+        } else if (across == 0.0 && c.w < 0.0) {
+            e.t_far = -INF;  // parallel to the face, on its cut side
+        }
+    }
     e.face = t_near > 0.0;
     e.t = max(t_near, 0.0);
+    e.clip_in = e.face ? e.clip_in : -1;
     bool x = tmin.x >= tmin.y && tmin.x >= tmin.z;
     bool y = !x && tmin.y >= tmin.z;
     e.axis = vec3(x ? 1.0 : 0.0, y ? 1.0 : 0.0, (!x && !y) ? 1.0 : 0.0);
     return e;
+}
+
+// Whether a crossing at the ray's entry (exit) into the kept region is drawn: box faces
+// always, clip faces when caps are on.
+bool entry_capped(Entry e) {
+    return e.clip_in < 0 || P.clip_caps != 0u;
+}
+
+bool exit_capped(Entry e) {
+    return e.clip_out < 0 || P.clip_caps != 0u;
 }
 
 float lerp_exact(float a, float b, float t) {
@@ -197,7 +229,8 @@ float entry_value(Ray r, Entry e) {
     vec3 hi = vec3(P.dims - 1);
     vec3 p = r.origin + r.dir * e.t;
     vec3 face = mix(vec3(0.0), hi, lessThan(r.dir, vec3(0.0)));
-    p = clamp(mix(p, face, bvec3(e.face ? e.axis : vec3(0.0))), vec3(0.0), hi);
+    bool box_face = e.face && e.clip_in < 0;
+    p = clamp(mix(p, face, bvec3(box_face ? e.axis : vec3(0.0))), vec3(0.0), hi);
     ivec3 cell = min(ivec3(p), P.dims - 2);
     vec3 u = p - vec3(cell);
     float c[8];
@@ -209,14 +242,16 @@ float entry_value(Ray r, Entry e) {
     return lerp_exact(y0, y1, u.z);
 }
 
-// The entry cap's gradient direction: along the ray through the entry face (into the
-// object), or the view direction for an eye inside the box.
+// The entry cap's gradient direction: the entry face's inward normal (into the object),
+// or the view direction for an eye inside the region.
 vec3 entry_cap_gradient(Ray r, Entry e) {
+    if (e.clip_in >= 0) {
+        return -P.clip[e.clip_in].xyz;
+    }
     return e.face ? e.axis * sign(r.dir) : r.dir_world;
 }
 
-bool starts_inside(Ray r, out float t, out vec3 g) {
-    Entry e = volume_entry(r);
+bool starts_inside(Ray r, Entry e, out float t, out vec3 g) {
     t = e.t;
     g = entry_cap_gradient(r, e);
     if (e.t > e.t_far) {
@@ -234,4 +269,12 @@ vec3 volume_exit_axis(Ray r) {
     bool x = tmax.x <= tmax.y && tmax.x <= tmax.z;
     bool y = !x && tmax.y <= tmax.z;
     return vec3(x ? 1.0 : 0.0, y ? 1.0 : 0.0, (!x && !y) ? 1.0 : 0.0);
+}
+
+// The exit cap's gradient direction: the exit face's inward normal.
+vec3 exit_cap_gradient(Ray r, Entry e) {
+    if (e.clip_out >= 0) {
+        return -P.clip[e.clip_out].xyz;
+    }
+    return -volume_exit_axis(r) * sign(r.dir);
 }

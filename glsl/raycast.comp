@@ -62,12 +62,19 @@ void main() {
         float t_cap;
         vec3 g_cap;
         if (all(greaterThanEqual(P.dims, ivec3(2)))) {
-            cap = starts_inside(r, t_cap, g_cap);
+            Entry e = volume_entry(r);
+            cap = starts_inside(r, e, t_cap, g_cap);
             vec2 span = intersect_box(r, P.box_lo, P.box_hi);
             if (RAY_LIMIT) {
                 span.y = min(span.y, t_limit);
             }
             float t_enter = max(span.x, 0.0);
+            // Clipped: the kept region's span (a frame with clip faces and no caps takes
+            // the composite kernel, so a ray here never starts inside uncapped).
+            if (P.clip_count > 0u) {
+                t_enter = max(t_enter, e.t);
+                span.y = min(span.y, e.t_far);
+            }
             if (!cap && t_enter <= span.y) {
                 found = traverse(r, t_enter, span.y, br, st);
             }

@@ -10,7 +10,10 @@ use std::str::FromStr;
 
 use anyhow::Result;
 
-use crate::render::{Camera, Light, Method, Normals, RangeTest, RenderSettings, Surface, Surfaces};
+use crate::render::{
+    Camera, Clip, ClipPlane, CropBox, Light, Method, Normals, RangeTest, RenderSettings, Surface,
+    Surfaces,
+};
 use crate::volume::builtin::Builtin;
 use crate::volume::raw::Endian;
 use crate::volume::stats::summarize;
@@ -226,6 +229,19 @@ pub struct ShadingArgs {
     /// Step of the central-difference normals, in voxels.
     #[arg(long = "normal-step", default_value_t = RenderSettings::default().normal_step)]
     pub normal_step: f32,
+    /// A clip plane NX,NY,NZ,D in world coordinates: keeps the side where n·x <= d (cuts
+    /// away the side the normal points to). Repeat for up to 6 planes.
+    /// Example: --clip 0,0,1,60 keeps z <= 60.
+    #[arg(long = "clip", value_name = "NX,NY,NZ,D", allow_hyphen_values = true)]
+    pub clip: Vec<PlaneArg>,
+    /// A crop box X0,Y0,Z0,X1,Y1,Z1 in world coordinates: what lies outside it is cut away.
+    #[arg(long, value_name = "X0,Y0,Z0,X1,Y1,Z1", allow_hyphen_values = true)]
+    pub crop: Option<CropArg>,
+    /// Caps: draw the clip planes and crop box faces where they cut through an object
+    /// (off: the surface is seen from inside there). The volume's own faces are always
+    /// capped.
+    #[arg(long, value_enum, default_value_t = Switch::from(Clip::default().caps))]
+    pub caps: Switch,
     /// Image width in pixels.
     #[arg(long, default_value_t = RenderSettings::default().width)]
     pub width: u32,
@@ -257,6 +273,11 @@ impl ShadingArgs {
             secant_finish: self.secant_finish,
             normal_step: self.normal_step,
             surfaces: self.surface_list()?,
+            clip: Clip::new(
+                &self.clip.iter().map(|p| p.0).collect::<Vec<_>>(),
+                self.crop.map(|c| c.0),
+                self.caps.into(),
+            )?,
             ..RenderSettings::default()
         };
         settings.validate()?;
@@ -408,6 +429,41 @@ fn write_numbers(f: &mut fmt::Formatter<'_>, values: &[f32]) -> fmt::Result {
         write!(f, "{v}")?;
     }
     Ok(())
+}
+
+/// A clip plane `nx,ny,nz,d`: keeps n·x <= d.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaneArg(pub ClipPlane);
+
+impl FromStr for PlaneArg {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let [x, y, z, d] = parse_numbers(text, "a plane NX,NY,NZ,D (four numbers)")?;
+        if [x, y, z] == [0.0; 3] {
+            return Err(format!("plane '{text}' has a zero normal"));
+        }
+        Ok(Self(ClipPlane::new([x, y, z], d)))
+    }
+}
+
+/// A crop box `x0,y0,z0,x1,y1,z1` with x0 < x1, y0 < y1, z0 < z1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CropArg(pub CropBox);
+
+impl FromStr for CropArg {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let v: [f32; 6] = parse_numbers(text, "a box X0,Y0,Z0,X1,Y1,Z1 (six numbers)")?;
+        let (lo, hi) = ([v[0], v[1], v[2]], [v[3], v[4], v[5]]);
+        if (0..3).any(|a| lo[a] >= hi[a]) {
+            return Err(format!(
+                "crop box '{text}' must have X0 < X1, Y0 < Y1 and Z0 < Z1"
+            ));
+        }
+        Ok(Self(CropBox { lo, hi }))
+    }
 }
 
 /// Three finite numbers `x,y,z`: a position, direction, spacing or colour.

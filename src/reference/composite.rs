@@ -13,7 +13,7 @@ use glam::DVec3;
 
 use super::cubic;
 use super::field::{gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
-use super::trace::{axis, cell_base, tolerance, vanishing, BoxRay};
+use super::trace::{axis, cell_base, tolerance, vanishing, BoxRay, Cuts};
 use crate::render::{Light, RenderSettings, Surface, ALPHA_STOP};
 
 /// One crossing of one surface.
@@ -61,8 +61,9 @@ pub fn crossings(
     eye: DVec3,
     dir_world: DVec3,
     surfaces: &[Surface],
+    cuts: &Cuts,
 ) -> Vec<Crossing> {
-    let Some(ray) = BoxRay::new(field.dims(), spacing, eye, dir_world) else {
+    let Some(ray) = BoxRay::new(field.dims(), spacing, eye, dir_world, cuts) else {
         return Vec::new();
     };
     let isos: Vec<f64> = surfaces.iter().map(|s| f64::from(s.iso)).collect();
@@ -71,15 +72,16 @@ pub fn crossings(
     let cell0 = field.cell_of(ray.p0);
     let c0 = field.corners(cell0);
     let f0 = value_in(&c0, local(cell0, ray.p0));
-    let entry_gradient = match ray.entry_axis {
-        Some(a) => axis(a) * d[a].signum(),
-        None => dir_world,
-    };
+    let entry_gradient = ray.entry_gradient(dir_world);
     let mut inside: Vec<bool> = isos
         .iter()
         .map(|&iso| f0 - iso >= -tolerance(&c0, iso))
         .collect();
-    for (i, _) in inside.iter().enumerate().filter(|(_, &inside)| inside) {
+    for (i, _) in inside
+        .iter()
+        .enumerate()
+        .filter(|(_, &inside)| inside && ray.entry_capped())
+    {
         out.push(Crossing {
             t: ray.t0,
             surface: i,
@@ -116,9 +118,10 @@ pub fn crossings(
         found.sort_by(|a, b| a.t.total_cmp(&b.t).then(tie_order(a, b, &isos)));
         out.extend(found);
     }
-    let a = ray.exit_axis;
-    let exit_gradient = -axis(a) * d[a].signum();
-    let mut leaving: Vec<usize> = (0..isos.len()).filter(|&i| inside[i]).collect();
+    let exit_gradient = ray.exit_gradient();
+    let mut leaving: Vec<usize> = (0..isos.len())
+        .filter(|&i| inside[i] && ray.exit_capped())
+        .collect();
     leaving.sort_by(|&a, &b| isos[b].total_cmp(&isos[a]));
     out.extend(leaving.into_iter().map(|i| Crossing {
         t: ray.t_far,
@@ -141,7 +144,7 @@ fn tie_order(a: &Crossing, b: &Crossing, isos: &[f64]) -> std::cmp::Ordering {
 /// The crossings of one surface in the piece [ta, tb] of `cell`, as (t, entering), given
 /// whether the ray is inside the object at ta.
 #[allow(clippy::too_many_arguments)]
-fn cell_crossings(
+pub(crate) fn cell_crossings(
     c: &Corners,
     cell: [u32; 3],
     o: DVec3,

@@ -19,13 +19,13 @@ pub mod trace;
 use glam::DVec3;
 
 use crate::error::Result;
-use crate::render::{Camera, RenderSettings};
+use crate::render::{Camera, Clip, RenderSettings};
 use crate::volume::Volume;
 
 pub use composite::{CompositePixel, Crossing};
 pub use field::Trilinear;
 pub use rays::{CameraRays, IndexRays};
-pub use trace::{trace, HitKind, RayHit};
+pub use trace::{trace, trace_cut, Cuts, HitKind, RayHit};
 
 /// Exact hits for one image.
 #[derive(Clone, Debug)]
@@ -97,14 +97,28 @@ pub fn render(
     height: u32,
     iso: f64,
 ) -> Result<ReferenceFrame> {
+    render_clipped(volume, camera, width, height, iso, &Clip::none())
+}
+
+/// Renders the exact first hits within what `clip` keeps (world coordinates).
+pub fn render_clipped(
+    volume: &Volume,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    iso: f64,
+    clip: &Clip,
+) -> Result<ReferenceFrame> {
+    clip.validate()?;
     let rays = CameraRays::new(camera, width, height)?;
     let field = Trilinear::new(volume);
     // Traced in index space (unit spacing) through the volume's whole affine.
     let index = IndexRays::new(&volume.world);
+    let cuts = index.cuts(clip);
     let pixels = per_pixel(width, height, |x, y| -> Pixel {
         let dir = rays.direction(x, y);
         let (eye, index_dir) = index.ray(rays.eye, dir);
-        let hit = trace(&field, DVec3::ONE, eye, index_dir, iso).map(|mut h| {
+        let hit = trace_cut(&field, DVec3::ONE, eye, index_dir, iso, &cuts).map(|mut h| {
             // The view-direction fallback of a flat hit is the world ray's own.
             h.gradient = if h.kind == HitKind::Flat && h.gradient == index_dir {
                 dir
@@ -157,10 +171,11 @@ pub fn render_composite(
     // Traced in index space (unit spacing) through the volume's whole affine, as `render`.
     let index = IndexRays::new(&volume.world);
     let surfaces = settings.surface_list();
+    let cuts = index.cuts(&settings.clip);
     Ok(per_pixel(settings.width, settings.height, |x, y| {
         let dir = rays.direction(x, y);
         let (eye, index_dir) = index.ray(rays.eye, dir);
-        let mut all = composite::crossings(&field, DVec3::ONE, eye, index_dir, &surfaces);
+        let mut all = composite::crossings(&field, DVec3::ONE, eye, index_dir, &surfaces, &cuts);
         for c in &mut all {
             // A cap seen from an eye inside the box faces along the world ray.
             c.gradient = if c.gradient == index_dir {

@@ -96,6 +96,7 @@ impl CameraRays {
 #[derive(Clone, Copy, Debug)]
 pub struct IndexRays {
     origin: DVec3,
+    axes: glam::DMat3,
     inverse: glam::DMat3,
 }
 
@@ -104,6 +105,7 @@ impl IndexRays {
     pub fn new(world: &crate::volume::WorldTransform) -> Self {
         Self {
             origin: world.origin,
+            axes: world.axes,
             inverse: world.axes.inverse(),
         }
     }
@@ -111,6 +113,26 @@ impl IndexRays {
     /// The eye and (not unit) direction, in index units, of the world ray `eye + t·dir`.
     pub fn ray(&self, eye: DVec3, dir: DVec3) -> (DVec3, DVec3) {
         (self.inverse * (eye - self.origin), self.inverse * dir)
+    }
+
+    /// The world half-space n·x ≤ d in index space: (Aᵀn)·p ≤ d − n·origin.
+    pub fn half_space(&self, normal: DVec3, offset: f64) -> (DVec3, f64) {
+        (self.axes.transpose() * normal, offset - normal.dot(self.origin))
+    }
+
+    /// A frame's clip faces in index space.
+    pub fn cuts(&self, clip: &crate::render::Clip) -> super::trace::Cuts {
+        super::trace::Cuts {
+            faces: clip
+                .faces()
+                .iter()
+                .map(|f| {
+                    let n = DVec3::from(f.normal.map(f64::from));
+                    self.half_space(n, f64::from(f.offset))
+                })
+                .collect(),
+            caps: clip.caps,
+        }
     }
 
     /// An index-space gradient as the world gradient.

@@ -10,6 +10,7 @@
 use glam::DVec3;
 
 use super::cubic;
+use super::composite::cell_crossings;
 use super::field::{gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
 
 /// What a ray's hit is.
@@ -61,26 +62,55 @@ pub(crate) fn cell_base(cell: [u32; 3]) -> DVec3 {
     DVec3::new(f64::from(cell[0]), f64::from(cell[1]), f64::from(cell[2]))
 }
 
-/// A ray clipped to the volume's box [0, dims − 1], in index space: o + d·t is the index
-/// position at world distance t.
+/// Clip faces in the frame the ray is given in: each keeps {x : n·x ≤ d}; `caps`: whether
+/// a face through an object is drawn (src/render/clip.rs).
+#[derive(Clone, Debug, Default)]
+pub struct Cuts {
+    /// (n, d) of each face.
+    pub faces: Vec<(DVec3, f64)>,
+    /// Draw the faces where they pass through an object.
+    pub caps: bool,
+}
+
+impl Cuts {
+    /// Nothing cut.
+    pub fn none() -> Self {
+        Self::default()
+    }
+}
+
+/// A ray clipped to the volume's box [0, dims − 1] and the cuts, in index space: o + d·t
+/// is the index position at world distance t.
 pub(crate) struct BoxRay {
     pub o: DVec3,
     pub d: DVec3,
-    /// Where the ray enters the box (0 for an eye inside it) and leaves it.
+    /// Where the ray enters the kept region (0 for an eye inside it) and leaves it.
     pub t0: f64,
     pub t_far: f64,
-    /// The axis of the entry face (`None`: the eye is inside the box).
+    /// The axis of the entry face (`None`: the eye is inside the box, or a cut face).
     pub entry_axis: Option<usize>,
-    /// The axis of the exit face.
+    /// The axis of the exit face (meaningless when `exit_cut` is set).
     pub exit_axis: usize,
+    /// The cut face the ray enters (leaves) the region through.
+    pub entry_cut: Option<usize>,
+    pub exit_cut: Option<usize>,
     /// The entry point, exactly on its face.
     pub p0: DVec3,
+    /// Each cut face's inward normal in the ray's frame (a cap's gradient direction).
+    cut_gradients: Vec<DVec3>,
+    caps: bool,
 }
 
 impl BoxRay {
-    /// The ray from `eye` along unit `dir_world` (world units) clipped to the box; `None`
-    /// when it misses it (or the volume has no cell).
-    pub fn new(dims: [u32; 3], spacing: DVec3, eye: DVec3, dir_world: DVec3) -> Option<Self> {
+    /// The ray from `eye` along unit `dir_world` (world units) clipped to the box and the
+    /// cuts; `None` when it misses the region (or the volume has no cell).
+    pub fn new(
+        dims: [u32; 3],
+        spacing: DVec3,
+        eye: DVec3,
+        dir_world: DVec3,
+        cuts: &Cuts,
+    ) -> Option<Self> {
         if dims.iter().any(|&n| n < 2) {
             return None;
         }
@@ -105,11 +135,30 @@ impl BoxRay {
                 exit_axis = a;
             }
         }
-        // An eye inside the box starts the ray there, with no entry face.
-        let (t0, entry_axis) = if t_near > 0.0 {
-            (t_near, entry_axis)
+        let (mut entry_cut, mut exit_cut) = (None, None);
+        for (k, &(n, offset)) in cuts.faces.iter().enumerate() {
+            let across = n.dot(dir_world);
+            let inside = offset - n.dot(eye);
+            if across == 0.0 {
+                if inside < 0.0 {
+                    return None;
+                }
+                continue;
+            }
+            let t = inside / across;
+            if across < 0.0 && t > t_near {
+                t_near = t;
+                entry_cut = Some(k);
+            } else if across > 0.0 && t < t_far {
+                t_far = t;
+                exit_cut = Some(k);
+            }
+        }
+        // An eye inside the region starts the ray there, with no entry face.
+        let (t0, entry_axis, entry_cut) = if t_near > 0.0 {
+            (t_near, entry_axis.filter(|_| entry_cut.is_none()), entry_cut)
         } else {
-            (0.0, None)
+            (0.0, None, None)
         };
         if t0 > t_far {
             return None;
@@ -125,8 +174,40 @@ impl BoxRay {
             t_far,
             entry_axis,
             exit_axis,
+            entry_cut,
+            exit_cut,
             p0: p0.clamp(DVec3::ZERO, hi),
+            cut_gradients: cuts.faces.iter().map(|(n, _)| -n.normalize()).collect(),
+            caps: cuts.caps,
         })
+    }
+
+    /// The gradient direction of a cap where the ray enters: the face's inward normal, or
+    /// the view direction for an eye inside the region.
+    pub fn entry_gradient(&self, dir_world: DVec3) -> DVec3 {
+        match (self.entry_cut, self.entry_axis) {
+            (Some(k), _) => self.cut_gradients[k],
+            (None, Some(a)) => axis(a) * self.d[a].signum(),
+            (None, None) => dir_world,
+        }
+    }
+
+    /// The gradient direction of a cap where the ray leaves.
+    pub fn exit_gradient(&self) -> DVec3 {
+        match self.exit_cut {
+            Some(k) => self.cut_gradients[k],
+            None => -axis(self.exit_axis) * self.d[self.exit_axis].signum(),
+        }
+    }
+
+    /// Whether a crossing where the ray enters (leaves) the region is drawn: box faces
+    /// always, cut faces with caps on.
+    pub fn entry_capped(&self) -> bool {
+        self.entry_cut.is_none() || self.caps
+    }
+
+    pub fn exit_capped(&self) -> bool {
+        self.exit_cut.is_none() || self.caps
     }
 
     /// The pieces of the ray between its crossings of integer planes, in order.
@@ -239,19 +320,28 @@ pub fn trace(
     dir_world: DVec3,
     iso: f64,
 ) -> Option<RayHit> {
-    let ray = BoxRay::new(field.dims(), spacing, eye, dir_world)?;
+    trace_cut(field, spacing, eye, dir_world, iso, &Cuts::none())
+}
+
+/// The first hit of the ray within the region `cuts` keep.
+pub fn trace_cut(
+    field: &Trilinear<'_>,
+    spacing: DVec3,
+    eye: DVec3,
+    dir_world: DVec3,
+    iso: f64,
+    cuts: &Cuts,
+) -> Option<RayHit> {
+    let ray = BoxRay::new(field.dims(), spacing, eye, dir_world, cuts)?;
     let (o, d) = (ray.o, ray.d);
     let cell0 = field.cell_of(ray.p0);
     let c0 = field.corners(cell0);
-    if value_in(&c0, local(cell0, ray.p0)) - iso >= -tolerance(&c0, iso) {
-        let gradient = match ray.entry_axis {
-            Some(a) => axis(a) * d[a].signum(),
-            None => dir_world,
-        };
+    let inside = value_in(&c0, local(cell0, ray.p0)) - iso >= -tolerance(&c0, iso);
+    if inside && ray.entry_capped() {
         return Some(RayHit {
             t: ray.t0,
             kind: HitKind::Cap,
-            gradient,
+            gradient: ray.entry_gradient(dir_world),
         });
     }
     let mut previous: Option<([u32; 3], Corners)> = None;
@@ -264,7 +354,15 @@ pub fn trace(
                 (l.min(v), h.max(v))
             });
         if c_lo <= iso + tol && iso - tol <= c_hi {
-            if let Some(th) = first_root(&c, cell, o, d, piece.t_in, piece.t_out, iso) {
+            // From inside an uncapped cut: the first point where the ray leaves the object.
+            let root = if inside {
+                cell_crossings(&c, cell, o, d, piece.t_in, piece.t_out, iso, true)
+                    .first()
+                    .map(|&(t, _)| t)
+            } else {
+                first_root(&c, cell, o, d, piece.t_in, piece.t_out, iso)
+            };
+            if let Some(th) = root {
                 let p = o + d * th;
                 let g = gradient_in(&c, local(cell, p));
                 if g.length() > vanishing(&c, iso) {

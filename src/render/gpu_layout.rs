@@ -6,7 +6,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::kernel_ids::MAX_SURFACES;
+use super::kernel_ids::{MAX_CLIP_FACES, MAX_SURFACES};
 
 /// glsl/raycast_interface.glsl `Params` (std140).
 #[repr(C)]
@@ -58,6 +58,10 @@ pub(crate) struct RaycastParams {
     pub surface_count: u32,
     pub alpha_stop: f32,
     pub pad9: [u32; 2],
+    pub clip: [[f32; 4]; MAX_CLIP_FACES],
+    pub clip_count: u32,
+    pub clip_caps: u32,
+    pub pad10: [u32; 2],
 }
 
 /// glsl/ranges.comp `Push` (std430).
@@ -189,7 +193,7 @@ mod tests {
             distance_section_words, box_lo, pad0, box_hi, pad1, inv_dims, pad2, image_size,
             rect_lo, rect_hi, pad3, origin_lo, pad4, cam_corner_lo, pad5, cam_step_x_lo, pad6,
             cam_step_y_lo, pad7, inv_spacing_lo, pad8, surface_rgba, surface_iso, surface_count,
-            alpha_stop, pad9);
+            alpha_stop, pad9, clip, clip_count, clip_caps, pad10);
         check(glsl, "uniform Params {", rust, size_of::<RaycastParams>());
         assert_eq!(size_of::<RaycastParams>() % 16, 0);
     }

@@ -87,6 +87,10 @@ pub(crate) const TABLES: &[SpecTable] = &[
 
 /// The most surfaces one frame composites (the uniform block's arrays are this long).
 pub const MAX_SURFACES: usize = 8;
+/// The most clip planes a frame takes (besides the crop box's six faces).
+pub const MAX_CLIP_PLANES: usize = 6;
+/// The most faces the kernel cuts rays with: the planes and the crop box's faces.
+pub const MAX_CLIP_FACES: usize = MAX_CLIP_PLANES + 6;
 
 /// Values of the enumerated constants: `(GLSL name, value)`. `Method::constant` and the
 /// other settings' conversions return these.
@@ -116,6 +120,7 @@ pub(crate) const VALUES: &[(&str, u32)] = &[
     ("MAX_SURFACES", MAX_SURFACES as u32),
     ("DISTANCE_ISO_WORDS", 2 * MAX_SURFACES as u32),
     ("SURFACE_ISO_VECTORS", MAX_SURFACES as u32 / 4),
+    ("MAX_CLIP_FACES", MAX_CLIP_FACES as u32),
 ];
 
 /// The ray-cast kernel's descriptor set (set 0), by binding number.

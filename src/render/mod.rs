@@ -9,6 +9,7 @@
 //! compositing order are in surfaces.rs.
 
 pub mod camera;
+pub mod clip;
 pub(crate) mod cull;
 pub mod frame;
 pub(crate) mod gpu_layout;
@@ -29,6 +30,7 @@ pub(crate) mod targets;
 pub mod world;
 
 pub use camera::{Camera, CameraBasis};
+pub use clip::{Clip, ClipFace, ClipPlane, CropBox, MAX_CLIP_PLANES};
 pub use frame::{Frame, FrameCounters};
 pub use gpu_volume::{
     macrocell_cells_for, VolumeOptions, VolumeStats, MACROCELL_CELLS, OCTANT_MAP_BUDGET,

@@ -8,7 +8,7 @@ use super::camera::{Camera, CameraBasis};
 use super::cull::{BlockMask, BLOCK};
 use super::gpu_layout::RaycastParams;
 use super::gpu_volume::{ActiveMacrocells, GpuVolume};
-use super::kernel_ids::MAX_SURFACES;
+use super::kernel_ids::{MAX_CLIP_FACES, MAX_SURFACES};
 use super::kernels::{Kernels, Variant};
 use super::settings::{Light, RangeTest, RenderSettings};
 use super::skip::GpuIsos;
@@ -54,8 +54,9 @@ impl Planner<'_> {
         let basis = camera.basis(settings.width, settings.height)?;
         // The surfaces rays can reach, lowest iso value first; one opaque surface is the
         // single-surface kernel.
-        let order = composite_order(&settings.surface_list());
-        let composite = !(order.len() == 1 && order[0].1.is_opaque());
+        let uncapped = settings.has_uncapped_cuts();
+        let order = composite_order(&settings.surface_list(), uncapped);
+        let composite = uncapped || !(order.len() == 1 && order[0].1.is_opaque());
         let encoding = &self.volume.layout.encoding;
         let iso = GpuIsos::new(encoding, order.iter().map(|(_, s)| s.iso));
         let skipping = settings.skipping;
@@ -242,6 +243,17 @@ impl FrameParams<'_> {
             surface_iso[i / 4][i % 4] = v.encoding.to_gpu(f64::from(surface.iso));
         }
         let first = self.surfaces[0];
+        // Each clip face as a unit normal and the eye's distance inside it (the kernel's
+        // world frame), so that the kernel's t along the unit ray is one division.
+        let faces = s.clip.faces();
+        let mut clip = [[0.0; 4]; MAX_CLIP_FACES];
+        for (slot, face) in clip.iter_mut().zip(&faces) {
+            let n = DVec3::from(face.normal.map(f64::from));
+            let len = n.length();
+            let inside = (f64::from(face.offset) - n.dot(b.eye)) / len;
+            let [x, y, z] = (n / len).as_vec3().to_array();
+            *slot = [x, y, z, inside as f32];
+        }
         RaycastParams {
             origin: hi(origin),
             iso: surface_iso[0][0],
@@ -279,6 +291,9 @@ impl FrameParams<'_> {
             surface_iso,
             surface_count: self.surfaces.len() as u32,
             alpha_stop: ALPHA_STOP,
+            clip,
+            clip_count: faces.len() as u32,
+            clip_caps: u32::from(s.clip.caps),
             ..Default::default()
         }
     }

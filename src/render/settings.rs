@@ -1,5 +1,6 @@
 //! What to render: iso value, intersection method, normals, shading and image size.
 
+use super::clip::Clip;
 use super::surfaces::{Surface, Surfaces};
 use crate::error::{invalid, Result};
 
@@ -180,6 +181,8 @@ pub struct RenderSettings {
     pub surfaces: Surfaces,
     /// Also write and read back each surface's first crossing per pixel.
     pub output_surface_depths: bool,
+    /// Clip planes, crop box and caps (world coordinates); the default cuts nothing.
+    pub clip: Clip,
 }
 
 impl Default for RenderSettings {
@@ -207,6 +210,7 @@ impl Default for RenderSettings {
             output_normals: false,
             surfaces: Surfaces::default(),
             output_surface_depths: false,
+            clip: Clip::none(),
         }
     }
 }
@@ -221,10 +225,17 @@ impl RenderSettings {
         }
     }
 
+    /// Whether rays may start inside an object at a cut face without a cap there: the
+    /// frame then takes the composite kernel, which carries which objects the ray is in.
+    pub fn has_uncapped_cuts(&self) -> bool {
+        self.clip.is_active() && !self.clip.caps
+    }
+
     /// Checks that every setting is usable, e.g. a finite iso value and at most
     /// `MAX_BISECTIONS` bisections.
     pub fn validate(&self) -> Result<()> {
         self.surfaces.validate()?;
+        self.clip.validate()?;
         if !self.iso.is_finite() {
             return Err(invalid(
                 "iso value",

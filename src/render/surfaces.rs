@@ -107,12 +107,16 @@ impl Surfaces {
 
 /// The surfaces a frame composites, lowest iso value first, with each one's index in the
 /// caller's list; those that no ray can reach (above the lowest opaque iso value) dropped.
-/// Equal iso values keep the list's order.
-pub(crate) fn composite_order(surfaces: &[Surface]) -> Vec<(usize, Surface)> {
+/// Equal iso values keep the list's order. `uncapped_cuts`: clip faces without caps, where
+/// a ray may start inside every object and meet the inner surfaces first, so none is
+/// dropped.
+pub(crate) fn composite_order(surfaces: &[Surface], uncapped_cuts: bool) -> Vec<(usize, Surface)> {
     let mut order: Vec<(usize, Surface)> = surfaces.iter().copied().enumerate().collect();
     order.sort_by(|a, b| a.1.iso.total_cmp(&b.1.iso));
     if let Some(first_opaque) = order.iter().position(|(_, s)| s.is_opaque()) {
-        order.truncate(first_opaque + 1);
+        if !uncapped_cuts {
+            order.truncate(first_opaque + 1);
+        }
     }
     order
 }
@@ -137,10 +141,10 @@ mod tests {
             surface(2.0, 1.0),
             surface(2.5, 1.0),
         ];
-        let order: Vec<usize> = composite_order(&list).iter().map(|(i, _)| *i).collect();
+        let order: Vec<usize> = composite_order(&list, false).iter().map(|(i, _)| *i).collect();
         assert_eq!(order, [1, 2]);
         let transparent = [surface(2.0, 0.3), surface(1.0, 0.3)];
-        let order: Vec<usize> = composite_order(&transparent)
+        let order: Vec<usize> = composite_order(&transparent, false)
             .iter()
             .map(|(i, _)| *i)
             .collect();

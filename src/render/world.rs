@@ -104,9 +104,16 @@ impl VolumeFrame {
         }
     }
 
-    /// The settings with a world light direction turned into the kernel frame.
+    /// The settings with a world light direction and the clip faces turned into the
+    /// kernel frame.
     pub fn settings(&self, settings: &RenderSettings) -> RenderSettings {
         let mut s = *settings;
+        if !self.is_identity() && settings.clip.is_active() {
+            // n·x ≤ d with x = R x' + origin: (Rᵀn)·x' ≤ d − n·origin.
+            s.clip = settings.clip.mapped(|n, d| {
+                (self.direction_to_frame(n), d - n.dot(self.origin))
+            });
+        }
         if let Light::Direction(d) = settings.light {
             let d = self.direction_to_frame(Vec3::from(d).as_dvec3()).as_vec3();
             s.light = Light::Direction(d.to_array());
