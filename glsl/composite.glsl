@@ -19,6 +19,8 @@ struct Composite {
     vec3 first_g;    // its gradient direction, for the normals output
     uint recorded;   // surfaces whose first crossing is written (WRITE_SURFACE_DEPTHS)
     uint pixel;      // row-major pixel index
+    int first_surface;  // the first crossing's surface
+    int first_face;     // and what it is: -2 the surface, -1 a box cap, k a cap on clip face k
     uvec4 counts[MAX_SURFACES / 4];  // crossings used per surface (WRITE_SURFACE_DEPTHS)
 };
 
@@ -26,7 +28,9 @@ bool composite_full(Composite acc) {
     return acc.alpha >= P.alpha_stop;
 }
 
-void add_crossing(inout Composite acc, Ray r, int surface, float t, vec3 g) {
+// A crossing of `surface` at t: `face` -2 on the surface itself, -1 a cap on the box, k a
+// cap on clip face k.
+void add_crossing(inout Composite acc, Ray r, int surface, float t, vec3 g, int face) {
     if (composite_full(acc)) {
         return;
     }
@@ -34,6 +38,8 @@ void add_crossing(inout Composite acc, Ray r, int surface, float t, vec3 g) {
     if (acc.depth == INF) {
         acc.depth = t;
         acc.first_g = g;
+        acc.first_surface = surface;
+        acc.first_face = face;
     }
     float w = (1.0 - acc.alpha) * s.a;
     acc.rgb += w * phong_colored(g, r.dir_world, s.rgb);
@@ -223,7 +229,7 @@ float refine_flip(Ray r, CellSearch cs, Flip f, inout uint samples) {
 // The whole ray: caps where it enters the box inside objects, the crossings cell by
 // cell, caps where it leaves the box inside objects; composited over the background.
 // Crossings beyond t_limit (the host's geometry, depth compositing) are not composited.
-void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float depth, out vec3 first_g, inout Stats st) {
+void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float depth, out vec3 first_g, out int first_surface, out int first_face, inout Stats st) {
     Composite acc;
     acc.rgb = vec3(0.0);
     acc.alpha = 0.0;
@@ -231,6 +237,8 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
     acc.first_g = vec3(0.0);
     acc.recorded = 0u;
     acc.pixel = pixel.y * P.image_size.x + pixel.x;
+    acc.first_surface = 0;
+    acc.first_face = -2;
     for (int i = 0; i < MAX_SURFACES / 4; ++i) {
         acc.counts[i] = uvec4(0u);
     }
@@ -244,7 +252,7 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
                 if (inside_surface(f0, i)) {
                     mask |= 1u << uint(i);
                     if (e.t <= t_limit && entry_capped(e)) {
-                        add_crossing(acc, r, i, e.t, g_entry);
+                        add_crossing(acc, r, i, e.t, g_entry, e.clip_in);
                     }
                 }
             }
@@ -296,13 +304,13 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
                     }
                     float iso = surface_iso(f.surface);
                     vec3 g = surface_gradient_for(r, r.origin + r.dir * t, cs.cell, cs.c, iso);
-                    add_crossing(acc, r, f.surface, t, g);
+                    add_crossing(acc, r, f.surface, t, g, -2);
                 }
             }
             vec3 g_exit = exit_cap_gradient(r, e);
             for (int j = surface_count() - 1; j >= 0; --j) {
                 if (in_mask(mask, j) && e.t_far <= t_limit && exit_capped(e)) {
-                    add_crossing(acc, r, j, e.t_far, g_exit);
+                    add_crossing(acc, r, j, e.t_far, g_exit, e.clip_out);
                 }
             }
         }
@@ -315,4 +323,6 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
     color = vec4(acc.rgb + (1.0 - acc.alpha) * P.background.rgb, acc.alpha + (1.0 - acc.alpha) * P.background.a);
     depth = acc.depth;
     first_g = acc.first_g;
+    first_surface = acc.first_surface;
+    first_face = acc.first_face;
 }

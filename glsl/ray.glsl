@@ -219,6 +219,22 @@ float lerp_exact(float a, float b, float t) {
     return a + (b - a) * t;  // exactly a where a == b, unlike some mix() implementations
 }
 
+// The interpolated value at index position p (clamped into the volume), from the 8
+// corner samples as the reference interpolates.
+float value_at(vec3 p) {
+    vec3 hi = vec3(P.dims - 1);
+    p = clamp(p, vec3(0.0), hi);
+    ivec3 cell = min(ivec3(p), P.dims - 2);
+    vec3 u = p - vec3(cell);
+    float c[8];
+    for (int k = 0; k < 8; ++k) {
+        c[k] = fetch(cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1));
+    }
+    float y0 = lerp_exact(lerp_exact(c[0], c[1], u.x), lerp_exact(c[2], c[3], u.x), u.y);
+    float y1 = lerp_exact(lerp_exact(c[4], c[5], u.x), lerp_exact(c[6], c[7], u.x), u.y);
+    return lerp_exact(y0, y1, u.z);
+}
+
 // The definition's cap: a ray that enters the volume's box where f >= iso hits the box
 // there, its normal the face's (an eye inside the object: the hit is the eye, facing the
 // viewer). `g` is the normal's gradient direction (into the object), as surface_gradient.
@@ -230,16 +246,7 @@ float entry_value(Ray r, Entry e) {
     vec3 p = r.origin + r.dir * e.t;
     vec3 face = mix(vec3(0.0), hi, lessThan(r.dir, vec3(0.0)));
     bool box_face = e.face && e.clip_in < 0;
-    p = clamp(mix(p, face, bvec3(box_face ? e.axis : vec3(0.0))), vec3(0.0), hi);
-    ivec3 cell = min(ivec3(p), P.dims - 2);
-    vec3 u = p - vec3(cell);
-    float c[8];
-    for (int k = 0; k < 8; ++k) {
-        c[k] = fetch(cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1));
-    }
-    float y0 = lerp_exact(lerp_exact(c[0], c[1], u.x), lerp_exact(c[2], c[3], u.x), u.y);
-    float y1 = lerp_exact(lerp_exact(c[4], c[5], u.x), lerp_exact(c[6], c[7], u.x), u.y);
-    return lerp_exact(y0, y1, u.z);
+    return value_at(mix(p, face, bvec3(box_face ? e.axis : vec3(0.0))));
 }
 
 // The entry cap's gradient direction: the entry face's inward normal (into the object),

@@ -49,10 +49,12 @@ void main() {
     float depth = INF;
     vec3 g = vec3(0.0);
     bool hit = false;
+    int hit_surface = 0;
+    int hit_face = -2;  // as composite.glsl's first_face
     // Depth compositing: the ray ends at the host's geometry.
     float t_limit = RAY_LIMIT ? imageLoad(ray_limit, ivec2(pixel)).r : INF;
     if (COMPOSITE) {
-        composite_ray(r, pixel, t_limit, color, depth, g, st);
+        composite_ray(r, pixel, t_limit, color, depth, g, hit_surface, hit_face, st);
         hit = depth < INF;
     } else {
         Bracket br;
@@ -64,6 +66,7 @@ void main() {
         if (all(greaterThanEqual(P.dims, ivec3(2)))) {
             Entry e = volume_entry(r);
             cap = starts_inside(r, e, t_cap, g_cap);
+            hit_face = cap ? e.clip_in : -2;
             vec2 span = intersect_box(r, P.box_lo, P.box_hi);
             if (RAY_LIMIT) {
                 span.y = min(span.y, t_limit);
@@ -100,6 +103,14 @@ void main() {
         if (hit) {
             color = vec4(phong(g, r.dir_world), 1.0);
         }
+    }
+    if (PICK) {
+        PK.gradient = g;
+        PK.t = hit ? depth : INF;
+        PK.value = hit ? value_at(r.origin + r.dir * depth) : 0.0;
+        PK.kind = !hit ? PICK_MISS : (hit_face == -2 ? PICK_SURFACE : PICK_CAP);
+        PK.surface = hit_surface;
+        PK.face = hit_face;
     }
     if (WRITE_NORMALS) {
         float len = length(g);

@@ -26,6 +26,8 @@ layout(constant_id = SPEC_RAYCAST_WRITE_SURFACE_DEPTHS) const bool WRITE_SURFACE
 // Depth compositing: each ray ends at the host's geometry (ray_limit, a world distance
 // along the unit ray; +inf where the host drew nothing).
 layout(constant_id = SPEC_RAYCAST_RAY_LIMIT) const bool RAY_LIMIT = false;
+// Picking: the one dispatched pixel's hit is written to PK below.
+layout(constant_id = SPEC_RAYCAST_PICK) const bool PICK = false;
 
 // std140; every vec3 row is completed by a scalar of its own name.
 layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
@@ -131,6 +133,17 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_SURFACE_DEPTHS) writeonly buff
 // Depth compositing: the world distance along each pixel's unit ray to the host's nearest
 // geometry (+inf: none), written by host_depth.comp from the host's depth buffer.
 layout(set = 0, binding = RAYCAST_BINDING_RAY_LIMIT, r32f) uniform readonly image2D ray_limit;
+
+// Picking: what the dispatched pixel's ray hit first. Mirrors `PickRecord` in
+// src/render/gpu_layout.rs (a test compares them).
+layout(std430, set = 0, binding = RAYCAST_BINDING_PICK) writeonly buffer Pick {
+    vec3 gradient;  // the normal's gradient direction (into the object), kernel frame
+    float t;        // world distance along the unit ray (+inf: a miss)
+    float value;    // the interpolated value at the hit, GPU units
+    int kind;       // PICK_MISS, PICK_SURFACE or PICK_CAP
+    int surface;    // the surface, in the kernel's order
+    int face;       // a cap's face: -1 the volume's box (or the eye), k clip face k
+} PK;
 
 const float INF = 1.0 / 0.0;
 

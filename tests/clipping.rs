@@ -71,13 +71,34 @@ fn depth_bits(f: &Frame) -> Vec<u32> {
 fn skipping_is_exact(renderer: &mut Renderer, camera: &Camera, s: &RenderSettings, what: &str) {
     for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {
         let on = renderer
-            .render(camera, &RenderSettings { method, skipping: true, ..*s })
+            .render(
+                camera,
+                &RenderSettings {
+                    method,
+                    skipping: true,
+                    ..*s
+                },
+            )
             .unwrap();
         let off = renderer
-            .render(camera, &RenderSettings { method, skipping: false, ..*s })
+            .render(
+                camera,
+                &RenderSettings {
+                    method,
+                    skipping: false,
+                    ..*s
+                },
+            )
             .unwrap();
-        assert_eq!(on.rgba, off.rgba, "{what} {method:?}: skipping changed colours");
-        assert_eq!(depth_bits(&on), depth_bits(&off), "{what} {method:?}: skipping changed depths");
+        assert_eq!(
+            on.rgba, off.rgba,
+            "{what} {method:?}: skipping changed colours"
+        );
+        assert_eq!(
+            depth_bits(&on),
+            depth_bits(&off),
+            "{what} {method:?}: skipping changed depths"
+        );
     }
 }
 
@@ -127,8 +148,9 @@ fn a_plane_through_the_sphere_caps_it_exactly() {
             let s = settings(iso, Method::Parker, true, clip);
             skipping_is_exact(&mut renderer, &camera, &s, &what);
             let frame = renderer.render(&camera, &s).unwrap();
-            let exact = reference::render_clipped(&volume, &camera, SIZE, SIZE, f64::from(iso), &clip)
-                .unwrap();
+            let exact =
+                reference::render_clipped(&volume, &camera, SIZE, SIZE, f64::from(iso), &clip)
+                    .unwrap();
             let stats = accuracy::depth_stats(&frame, &exact, 1.0);
             eprintln!(
                 "{what}: {} hits, max depth error {:.2e} voxel, {} hit/miss disagree, {} caps",
@@ -154,13 +176,22 @@ fn a_plane_through_the_sphere_caps_it_exactly() {
                         // gradient direction points into the object: −n).
                         assert!((p - DVec3::splat(CENTRE)).length() <= RADIUS + 1e-6);
                         let t = (f64::from(plane.offset) - n.dot(rays.eye)) / n.dot(dir);
-                        assert!((f64::from(frame.depth[i]) - t).abs() <= 1e-4, "{what}: pixel {i}");
+                        assert!(
+                            (f64::from(frame.depth[i]) - t).abs() <= 1e-4,
+                            "{what}: pixel {i}"
+                        );
                         let g = DVec3::from(normals[i].map(f64::from));
-                        assert!((g + n).length() < 1e-5, "{what}: cap normal {g} at pixel {i}");
+                        assert!(
+                            (g + n).length() < 1e-5,
+                            "{what}: cap normal {g} at pixel {i}"
+                        );
                     }
                     HitKind::Surface => {
                         // Every surface hit is on the kept side.
-                        assert!(n.dot(p) <= f64::from(plane.offset) + 1e-6, "{what}: pixel {i}");
+                        assert!(
+                            n.dot(p) <= f64::from(plane.offset) + 1e-6,
+                            "{what}: pixel {i}"
+                        );
                     }
                     _ => {}
                 }
@@ -211,7 +242,12 @@ fn a_crop_box_on_white_noise_matches_the_reference() {
             assert!(stats.max <= 1e-4, "{what}: depth off by {:.2e}", stats.max);
             // Every hit lies in the box.
             let rays = reference::CameraRays::new(camera, SIZE, SIZE).unwrap();
-            for (i, &t) in exact.depth.iter().enumerate().filter(|(_, t)| t.is_finite()) {
+            for (i, &t) in exact
+                .depth
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| t.is_finite())
+            {
                 let p = rays.eye + rays.direction(i as u32 % SIZE, i as u32 / SIZE) * t;
                 assert!((0..3).all(|a| p[a] >= f64::from(crop.lo[a]) - 1e-6
                     && p[a] <= f64::from(crop.hi[a]) + 1e-6));
@@ -231,8 +267,16 @@ fn several_surfaces_are_cut_and_capped_in_ray_order() {
     let volume = sphere();
     renderer.set_volume(&volume).unwrap();
     let surfaces = [
-        Surface { iso: -15.0, color: [0.3, 0.6, 0.9], opacity: 0.4 },
-        Surface { iso: -8.0, color: [0.9, 0.5, 0.3], opacity: 1.0 },
+        Surface {
+            iso: -15.0,
+            color: [0.3, 0.6, 0.9],
+            opacity: 0.4,
+        },
+        Surface {
+            iso: -8.0,
+            color: [0.9, 0.5, 0.3],
+            opacity: 1.0,
+        },
     ];
     for caps in [true, false] {
         let clip = Clip::new(&[oblique_plane()], None, caps).unwrap();
@@ -246,19 +290,164 @@ fn several_surfaces_are_cut_and_capped_in_ray_order() {
             skipping_is_exact(&mut renderer, &camera, &s, &what);
             let frame = renderer.render(&camera, &s).unwrap();
             let exact = reference::render_composite(&volume, &camera, &s).unwrap();
-            let a = accuracy::composite_accuracy(&frame, &exact, &surfaces, 1.0, Method::Parker, 20);
-            let depth = a.surfaces.iter().map(|s| s.max_depth_error).fold(0.0, f64::max);
+            let a =
+                accuracy::composite_accuracy(&frame, &exact, &surfaces, 1.0, Method::Parker, 20);
+            let depth = a
+                .surfaces
+                .iter()
+                .map(|s| s.max_depth_error)
+                .fold(0.0, f64::max);
             let disagree: usize = a
                 .surfaces
                 .iter()
-                .map(|s| s.missed + s.extra + s.wrong_crossing + s.crossings_missed + s.crossings_extra)
+                .map(|s| {
+                    s.missed + s.extra + s.wrong_crossing + s.crossings_missed + s.crossings_extra
+                })
                 .sum();
-            eprintln!("{what}: rgba {:.2}/255, depth {depth:.2e}, {disagree} disagree", a.max_rgba_diff);
-            assert!(a.max_rgba_diff <= 2.0, "{what}: colour off by {:.2}/255", a.max_rgba_diff);
+            eprintln!(
+                "{what}: rgba {:.2}/255, depth {depth:.2e}, {disagree} disagree",
+                a.max_rgba_diff
+            );
+            assert!(
+                a.max_rgba_diff <= 2.0,
+                "{what}: colour off by {:.2}/255",
+                a.max_rgba_diff
+            );
             assert!(depth <= 1e-4, "{what}: depth off by {depth:.2e}");
             assert_eq!(disagree, 0, "{what}");
         }
     }
+    drop(renderer);
+    validated.finish();
+}
+
+/// `Renderer::pick` against the reference: the same point (within 1e-4 voxel), kind,
+/// surface and face, the interpolated value there and the normal; misses agree.
+#[test]
+fn picks_are_the_reference_points() {
+    let validated = Validated::new();
+    let mut renderer = Renderer::new(validated.ctx()).unwrap();
+    let volume = sphere();
+    renderer.set_volume(&volume).unwrap();
+    let field = reference::Trilinear::new(&volume);
+    let plane = oblique_plane();
+    let crop = CropBox {
+        lo: [0.0, 0.0, 0.0],
+        hi: [39.0, 39.0, 26.0],
+    };
+    let surfaces = [
+        Surface {
+            iso: -15.0,
+            color: [0.3, 0.6, 0.9],
+            opacity: 0.4,
+        },
+        Surface {
+            iso: -8.0,
+            color: [0.9, 0.5, 0.3],
+            opacity: 1.0,
+        },
+    ];
+    let (mut caps, mut hits, mut misses) = (0, 0, 0);
+    let mut views = cameras();
+    // Close to the uncut side: mostly surface.
+    views.push((
+        "close to the surface",
+        Camera {
+            eye: Vec3::new(-4.0, 12.0, 16.0),
+            look_at: Vec3::splat(19.5),
+            up: Vec3::Z,
+            fov_y_deg: 50.0,
+        },
+    ));
+    for (name, camera) in views {
+        let clip = Clip::new(&[plane], Some(crop), true).unwrap();
+        let single = settings(-12.0, Method::Parker, true, clip);
+        let several = RenderSettings {
+            surfaces: Surfaces::new(&surfaces).unwrap(),
+            ..single
+        };
+        let exact = reference::render_clipped(&volume, &camera, SIZE, SIZE, -12.0, &clip).unwrap();
+        let composite = reference::render_composite(&volume, &camera, &several).unwrap();
+        let rays = reference::CameraRays::new(&camera, SIZE, SIZE).unwrap();
+        let frame = renderer.render(&camera, &single).unwrap();
+        for y in (1..SIZE).step_by(7) {
+            for x in (3..SIZE).step_by(7) {
+                let i = (y * SIZE + x) as usize;
+                let what = format!("{name}: pixel {x},{y}");
+                let dir = rays.direction(x, y);
+                let pick = renderer.pick(&camera, &single, [x, y]).unwrap();
+                let Some(pick) = pick else {
+                    assert!(exact.depth[i].is_infinite(), "{what}: the reference hits");
+                    misses += 1;
+                    continue;
+                };
+                assert_eq!(
+                    pick.depth.to_bits(),
+                    frame.depth[i].to_bits(),
+                    "{what}: not the frame's depth"
+                );
+                let truth = rays.eye + dir * exact.depth[i];
+                let p = DVec3::from(pick.position);
+                assert!((p - truth).length() <= 1e-4, "{what}: {p} vs {truth}");
+                let value = field.value(truth);
+                assert!(
+                    (pick.value - value).abs() <= 1e-3,
+                    "{what}: value {} vs {value}",
+                    pick.value
+                );
+                let normal = -exact.gradient[i].normalize();
+                let n = DVec3::from(pick.normal.map(f64::from));
+                match (exact.kind[i], pick.hit) {
+                    (HitKind::Surface, isocast::PickHit::Surface { surface: 0 }) => {
+                        hits += 1;
+                        assert!(n.dot(normal) > 0.9999, "{what}: normal {n} vs {normal}");
+                    }
+                    (HitKind::Cap, isocast::PickHit::Cap { surface: 0, face }) => {
+                        caps += 1;
+                        assert!(
+                            n.dot(normal) > 0.999_999,
+                            "{what}: cap normal {n} vs {normal}"
+                        );
+                        // Which face: the one the point lies on.
+                        let on_plane = (DVec3::from(plane.normal.map(f64::from)).dot(truth)
+                            - f64::from(plane.offset))
+                        .abs()
+                            < 1e-5;
+                        let on_crop = (truth.z - 26.0).abs() < 1e-5;
+                        use isocast::{CapFace, ClipFace};
+                        match face {
+                            CapFace::Clip(ClipFace::Plane(0)) => assert!(on_plane, "{what}"),
+                            CapFace::Clip(ClipFace::Crop {
+                                axis: 2,
+                                high: true,
+                            }) => assert!(on_crop, "{what}"),
+                            CapFace::Volume => assert!(!on_plane && !on_crop, "{what}"),
+                            other => panic!("{what}: {other:?}"),
+                        }
+                    }
+                    (kind, hit) => panic!("{what}: reference {kind:?}, pick {hit:?}"),
+                }
+                // Several surfaces: the first crossing's surface, in the caller's list.
+                let pick = renderer.pick(&camera, &several, [x, y]).unwrap().unwrap();
+                let first = composite[i].crossings[0];
+                let surface = match pick.hit {
+                    isocast::PickHit::Surface { surface }
+                    | isocast::PickHit::Cap { surface, .. } => surface,
+                };
+                assert_eq!(surface, first.surface, "{what}");
+                let p = DVec3::from(pick.position);
+                assert!(
+                    (p - (rays.eye + dir * first.t)).length() <= 1e-4,
+                    "{what}: composite pick"
+                );
+            }
+        }
+    }
+    eprintln!("picked {hits} surface points, {caps} caps, {misses} misses");
+    assert!(
+        hits > 20 && caps > 20 && misses > 20,
+        "{hits} hits, {caps} caps, {misses} misses"
+    );
     drop(renderer);
     validated.finish();
 }

@@ -431,6 +431,21 @@ fn write_numbers(f: &mut fmt::Formatter<'_>, values: &[f32]) -> fmt::Result {
     Ok(())
 }
 
+/// A pixel `x,y`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelArg(pub [u32; 2]);
+
+impl FromStr for PixelArg {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let parse = |p: &str| p.trim().parse::<u32>().ok();
+        text.split_once(',')
+            .and_then(|(x, y)| Some(Self([parse(x)?, parse(y)?])))
+            .ok_or_else(|| format!("'{text}' is not a pixel X,Y (two whole numbers)"))
+    }
+}
+
 /// A clip plane `nx,ny,nz,d`: keeps n·x <= d.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlaneArg(pub ClipPlane);

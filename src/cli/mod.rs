@@ -11,7 +11,8 @@ use anyhow::{bail, Context as _, Result};
 use clap::{Parser, Subcommand};
 
 pub use args::{
-    CameraArgs, LightArg, Pair, RawFileArgs, Rgba, ShadingArgs, Switch, Triple, VolumeArgs,
+    CameraArgs, LightArg, Pair, PixelArg, RawFileArgs, Rgba, ShadingArgs, Switch, Triple,
+    VolumeArgs,
 };
 pub use output::{write_atomically, OutputPolicy};
 
@@ -96,6 +97,11 @@ pub struct RenderArgs {
     /// Print the frame's timings and settings as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Print what pixel X,Y (row 0 at the top) hits first as JSON on stdout: world
+    /// position, depth, interpolated value, normal, and which surface or cap (with
+    /// --json, as each frame's "pick").
+    #[arg(long, value_name = "X,Y")]
+    pub pick: Option<PixelArg>,
 }
 
 /// `OUT.png` → `OUT_0007.png`.
@@ -261,6 +267,15 @@ fn render(args: RenderArgs) -> Result<()> {
     let (volume, default_iso) = args.volume.load()?;
     let mut settings = args.shading.settings(default_iso)?;
     settings.output_normals = args.normals_out.is_some();
+    if let Some(PixelArg([x, y])) = args.pick {
+        if x >= settings.width || y >= settings.height {
+            bail!(
+                "--pick {x},{y} is outside the {}x{} image",
+                settings.width,
+                settings.height
+            );
+        }
+    }
     let camera = args.camera.camera_for(&volume);
     let ctx = Context::new(&ContextOptions::from_env())?;
     let mut renderer = Renderer::new(&ctx)?;
@@ -311,13 +326,24 @@ fn render(args: RenderArgs) -> Result<()> {
         if let Some(normals) = &args.normals_out {
             write_atomically(&name(normals, i), |p| Ok(frame.save_normals_npy(p)?))?;
         }
-        records.push(serde_json::json!({
+        let pick = match args.pick {
+            Some(PixelArg(pixel)) => Some(renderer.pick(&view, &settings, pixel)?),
+            None => None,
+        };
+        if let (Some(pick), false) = (&pick, args.json) {
+            println!("{}", serde_json::to_string(pick)?);
+        }
+        let mut record = serde_json::json!({
             "out": out,
             "gpu_ms": frame.gpu_time.map(|d| d.as_secs_f64() * 1e3),
             "wall_ms": frame.wall_time.as_secs_f64() * 1e3,
             "hits": frame.hit_count(),
             "eye": view.eye.to_array(),
-        }));
+        });
+        if let Some(pick) = pick {
+            record["pick"] = serde_json::to_value(pick)?;
+        }
+        records.push(record);
         if let Some(bar) = &bar {
             bar.inc(1);
         }

@@ -117,7 +117,10 @@ impl IndexRays {
 
     /// The world half-space n·x ≤ d in index space: (Aᵀn)·p ≤ d − n·origin.
     pub fn half_space(&self, normal: DVec3, offset: f64) -> (DVec3, f64) {
-        (self.axes.transpose() * normal, offset - normal.dot(self.origin))
+        (
+            self.axes.transpose() * normal,
+            offset - normal.dot(self.origin),
+        )
     }
 
     /// A frame's clip faces in index space.

@@ -9,8 +9,8 @@
 
 use glam::DVec3;
 
-use super::cubic;
 use super::composite::cell_crossings;
+use super::cubic;
 use super::field::{gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
 
 /// What a ray's hit is.
@@ -156,7 +156,11 @@ impl BoxRay {
         }
         // An eye inside the region starts the ray there, with no entry face.
         let (t0, entry_axis, entry_cut) = if t_near > 0.0 {
-            (t_near, entry_axis.filter(|_| entry_cut.is_none()), entry_cut)
+            (
+                t_near,
+                entry_axis.filter(|_| entry_cut.is_none()),
+                entry_cut,
+            )
         } else {
             (0.0, None, None)
         };

@@ -235,9 +235,9 @@ mod tests {
             hi: [4.0, 5.0, 6.0],
         };
         let inside = |p: [f32; 3]| {
-            b.faces().iter().all(|f| {
-                f.normal[0] * p[0] + f.normal[1] * p[1] + f.normal[2] * p[2] <= f.offset
-            })
+            b.faces()
+                .iter()
+                .all(|f| f.normal[0] * p[0] + f.normal[1] * p[1] + f.normal[2] * p[2] <= f.offset)
         };
         assert!(inside([2.0, 3.0, 4.0]));
         assert!(inside([1.0, 5.0, 6.0]));
@@ -257,10 +257,23 @@ mod tests {
             hi: [1.0, 0.0, 1.0],
         };
         assert!(Clip::new(&[], Some(flat), true).is_err());
-        let clip = Clip::new(&[p; 6], Some(CropBox { lo: [0.0; 3], hi: [1.0; 3] }), false)
-            .unwrap();
+        let clip = Clip::new(
+            &[p; 6],
+            Some(CropBox {
+                lo: [0.0; 3],
+                hi: [1.0; 3],
+            }),
+            false,
+        )
+        .unwrap();
         assert_eq!(clip.faces().len(), 12);
-        assert_eq!(clip.face(7), ClipFace::Crop { axis: 0, high: true });
+        assert_eq!(
+            clip.face(7),
+            ClipFace::Crop {
+                axis: 0,
+                high: true
+            }
+        );
         assert_eq!(clip.mapped(|n, d| (n, d)).faces(), clip.faces());
     }
 }

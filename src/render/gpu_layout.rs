@@ -64,6 +64,18 @@ pub(crate) struct RaycastParams {
     pub pad10: [u32; 2],
 }
 
+/// glsl/raycast_interface.glsl `Pick` (std430): the picked pixel's first hit.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub(crate) struct PickRecord {
+    pub gradient: [f32; 3],
+    pub t: f32,
+    pub value: f32,
+    pub kind: i32,
+    pub surface: i32,
+    pub face: i32,
+}
+
 /// glsl/ranges.comp `Push` (std430).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -196,6 +208,13 @@ mod tests {
             alpha_stop, pad9, clip, clip_count, clip_caps, pad10);
         check(glsl, "uniform Params {", rust, size_of::<RaycastParams>());
         assert_eq!(size_of::<RaycastParams>() % 16, 0);
+    }
+
+    #[test]
+    fn pick_record_matches_the_glsl_block() {
+        let glsl = include_str!("../../glsl/raycast_interface.glsl");
+        let rust = rust_layout!(PickRecord: gradient, t, value, kind, surface, face);
+        check(glsl, "buffer Pick {", rust, size_of::<PickRecord>());
     }
 
     #[test]

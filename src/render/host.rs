@@ -104,7 +104,7 @@ impl HostRecording {
             placeholder_image,
             placeholder_buffer: Buffer::new(
                 device,
-                "unused counters and tiles",
+                "unused counters, tiles and pick record",
                 64,
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::GpuOnly,
@@ -163,6 +163,7 @@ impl HostRecording {
             macro_distance: &volume.distance.macro_distance,
             surface_depths: &self.placeholder_buffer,
             ray_limit: ray_limit.unwrap_or(self.placeholder_limit.view()),
+            pick: &self.placeholder_buffer,
         }
         .write(&slot.set);
         slot.timed = timed && slot.timer.is_some();

@@ -32,6 +32,8 @@ pub(crate) mod raycast {
     pub const WRITE_SURFACE_DEPTHS: u32 = 12;
     /// Rays stop at the host's per-pixel ray length (depth compositing, host_depth.rs).
     pub const RAY_LIMIT: u32 = 13;
+    /// The one dispatched pixel's hit is written to the pick record (pick.rs).
+    pub const PICK: u32 = 14;
 }
 
 /// Ids of glsl/ranges.comp's constants.
@@ -66,6 +68,7 @@ pub(crate) const TABLES: &[SpecTable] = &[
             ("COMPOSITE", raycast::COMPOSITE),
             ("WRITE_SURFACE_DEPTHS", raycast::WRITE_SURFACE_DEPTHS),
             ("RAY_LIMIT", raycast::RAY_LIMIT),
+            ("PICK", raycast::PICK),
         ],
     },
     SpecTable {
@@ -104,6 +107,9 @@ pub(crate) mod values {
     pub const NORMALS_GRADIENT: u32 = 2;
     pub const RANGE_CORNERS: u32 = 0;
     pub const RANGE_ENTRY_EXIT: u32 = 1;
+    pub const PICK_MISS: u32 = 0;
+    pub const PICK_SURFACE: u32 = 1;
+    pub const PICK_CAP: u32 = 2;
 }
 
 /// The enumerated values by GLSL name.
@@ -117,6 +123,9 @@ pub(crate) const VALUES: &[(&str, u32)] = &[
     ("NORMALS_GRADIENT", values::NORMALS_GRADIENT),
     ("RANGE_CORNERS", values::RANGE_CORNERS),
     ("RANGE_ENTRY_EXIT", values::RANGE_ENTRY_EXIT),
+    ("PICK_MISS", values::PICK_MISS),
+    ("PICK_SURFACE", values::PICK_SURFACE),
+    ("PICK_CAP", values::PICK_CAP),
     ("MAX_SURFACES", MAX_SURFACES as u32),
     ("DISTANCE_ISO_WORDS", 2 * MAX_SURFACES as u32),
     ("SURFACE_ISO_VECTORS", MAX_SURFACES as u32 / 4),
@@ -137,6 +146,8 @@ pub(crate) mod raycast_binding {
     pub const SURFACE_DEPTHS: u32 = 9;
     /// r32f: the host's ray length per pixel (read when `RAY_LIMIT`).
     pub const RAY_LIMIT: u32 = 10;
+    /// The pick record (written when `PICK`).
+    pub const PICK: u32 = 11;
 }
 
 /// The ray-cast bindings by GLSL name.
@@ -152,6 +163,7 @@ pub(crate) const RAYCAST_BINDINGS: &[(&str, u32)] = &[
     ("MACRO_DISTANCE", raycast_binding::MACRO_DISTANCE),
     ("SURFACE_DEPTHS", raycast_binding::SURFACE_DEPTHS),
     ("RAY_LIMIT", raycast_binding::RAY_LIMIT),
+    ("PICK", raycast_binding::PICK),
 ];
 
 /// The GLSL header: one `#define` per id, value and binding.

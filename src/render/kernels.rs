@@ -19,7 +19,7 @@ use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayou
 use crate::vk::timer::GpuTimer;
 
 /// The ray-cast descriptor set's binding types, by binding number (kernel_ids.rs).
-const RAYCAST_LAYOUT: [(u32, Binding); 11] = [
+const RAYCAST_LAYOUT: [(u32, Binding); 12] = [
     (raycast_binding::PARAMS, Binding::Uniform),
     (raycast_binding::VOLUME, Binding::SampledImage),
     (raycast_binding::COLOR, Binding::StorageImage),
@@ -31,6 +31,7 @@ const RAYCAST_LAYOUT: [(u32, Binding); 11] = [
     (raycast_binding::MACRO_DISTANCE, Binding::Storage),
     (raycast_binding::SURFACE_DEPTHS, Binding::Storage),
     (raycast_binding::RAY_LIMIT, Binding::StorageImage),
+    (raycast_binding::PICK, Binding::Storage),
 ];
 
 const RANGES_LAYOUT: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
@@ -49,6 +50,8 @@ pub(crate) struct RaycastResources<'a> {
     pub surface_depths: &'a Buffer,
     /// r32f; read only by a `with_ray_limit` variant (any r32f storage view otherwise).
     pub ray_limit: vk::ImageView,
+    /// Written only by a pick variant.
+    pub pick: &'a Buffer,
 }
 
 impl RaycastResources<'_> {
@@ -81,6 +84,7 @@ impl RaycastResources<'_> {
                 raycast_binding::RAY_LIMIT,
                 Resource::StorageImage(self.ray_limit),
             ),
+            (raycast_binding::PICK, Resource::Buffer(self.pick)),
         ]);
     }
 }
@@ -101,6 +105,7 @@ pub(crate) struct Variant {
     composite: bool,
     surface_depths: bool,
     ray_limit: bool,
+    pick: bool,
 }
 
 impl Variant {
@@ -127,6 +132,7 @@ impl Variant {
             composite,
             surface_depths: composite && settings.output_surface_depths,
             ray_limit: false,
+            pick: false,
         }
     }
 
@@ -141,7 +147,17 @@ impl Variant {
         Self { ray_limit, ..self }
     }
 
-    fn constants(&self) -> [(u32, u32); 14] {
+    /// This variant for one pixel's pick: the dispatch is that pixel's workgroup (no block
+    /// list), and the kernel writes the pick record.
+    pub fn for_pick(self) -> Self {
+        Self {
+            pick: true,
+            tiled: false,
+            ..self
+        }
+    }
+
+    fn constants(&self) -> [(u32, u32); 15] {
         [
             (spec::METHOD, method_value(self.method)),
             (spec::NORMALS, normals_value(self.normals)),
@@ -157,6 +173,7 @@ impl Variant {
             (spec::COMPOSITE, u32::from(self.composite)),
             (spec::WRITE_SURFACE_DEPTHS, u32::from(self.surface_depths)),
             (spec::RAY_LIMIT, u32::from(self.ray_limit)),
+            (spec::PICK, u32::from(self.pick)),
         ]
     }
 }

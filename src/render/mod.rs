@@ -18,6 +18,7 @@ pub mod host;
 pub mod host_depth;
 pub(crate) mod kernel_ids;
 pub(crate) mod kernels;
+pub mod pick;
 pub(crate) mod plan;
 #[doc(hidden)]
 pub mod probe;
@@ -37,6 +38,7 @@ pub use gpu_volume::{
 };
 pub use host::{HostTarget, RECORD_SLOTS};
 pub use host_depth::{DepthCompositor, HostProjection};
+pub use pick::{CapFace, Pick, PickHit};
 pub use renderer::Renderer;
 pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 pub use surfaces::{Surface, Surfaces, ALPHA_STOP, MAX_SURFACES};

@@ -35,6 +35,20 @@ pub(crate) struct Plan {
     pub surface_order: Vec<usize>,
 }
 
+impl Plan {
+    /// The plan restricted to one pixel's pick.
+    pub fn for_pick(mut self, pixel: [u32; 2]) -> Self {
+        self.params.rect_lo = pixel;
+        self.params.rect_hi = [pixel[0] + 1, pixel[1] + 1];
+        self.params.tile_count = 0;
+        self.tiles = None;
+        self.groups = [1, 1, 1];
+        self.clipped = true;
+        self.variant = self.variant.for_pick();
+        self
+    }
+}
+
 /// What planning a frame may use besides the camera and settings.
 pub(crate) struct Planner<'a> {
     pub ctx: &'a Context,

@@ -9,16 +9,18 @@ use gpu_allocator::MemoryLocation;
 
 use super::camera::Camera;
 use super::frame::Frame;
-use super::gpu_layout::RaycastParams;
+use super::gpu_layout::{PickRecord, RaycastParams};
 use super::gpu_volume::{GpuVolume, VolumeImage, VolumeOptions, VolumeStats};
 use super::host::{HostRecording, HostTarget};
 use super::kernels::{Kernels, RaycastResources};
+use super::pick::{Pick, PickContext};
 use super::plan::{Plan, Planner};
 use super::settings::RenderSettings;
 use super::submit::Submitter;
 use super::targets::Targets;
 use super::world::VolumeFrame;
 use crate::error::{invalid, Error, Result};
+use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ};
 use crate::vk::buffer::Buffer;
 use crate::vk::image::Image3d;
 use crate::vk::pipeline::DescriptorSet;
@@ -37,6 +39,8 @@ pub struct Renderer {
     /// The standalone path's descriptor set and uniform buffer.
     set: DescriptorSet,
     params: Buffer,
+    /// Where a pick's dispatch writes its pixel's hit (host-visible).
+    pick_record: Buffer,
     volume: Option<GpuVolume>,
     targets: Option<Targets>,
     descriptors_dirty: bool,
@@ -73,6 +77,13 @@ impl Renderer {
                 std::mem::size_of::<RaycastParams>() as u64,
                 vk::BufferUsageFlags::UNIFORM_BUFFER,
                 MemoryLocation::CpuToGpu,
+            )?,
+            pick_record: Buffer::new(
+                device,
+                "pick record",
+                std::mem::size_of::<PickRecord>() as u64,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::GpuToCpu,
             )?,
             submitter,
             kernels,
@@ -248,6 +259,66 @@ impl Renderer {
             self.frame.normals_to_world(normals);
         }
         Ok(frame)
+    }
+
+    /// What the ray through `pixel` of the frame `render(camera, settings)` would show
+    /// hits first: the same kernel (method, skipping, surfaces, cut) dispatched for that
+    /// one pixel; `None` where the ray hits nothing. The outputs the settings ask for
+    /// (counters, normals, surface depths) are not produced.
+    pub fn pick(
+        &mut self,
+        camera: &Camera,
+        settings: &RenderSettings,
+        pixel: [u32; 2],
+    ) -> Result<Option<Pick>> {
+        if pixel[0] >= settings.width || pixel[1] >= settings.height {
+            return Err(invalid(
+                "pick",
+                format!(
+                    "pixel {pixel:?} is outside the {}x{} image",
+                    settings.width, settings.height
+                ),
+            ));
+        }
+        let camera = self.frame.camera(camera);
+        let quiet = RenderSettings {
+            counters: false,
+            output_normals: false,
+            output_surface_depths: false,
+            ..self.frame.settings(settings)
+        };
+        let plan = self.plan(&camera, &quiet, true)?.for_pick(pixel);
+        self.kernels.ensure_raycast(plan.variant)?;
+        self.ensure_targets(quiet.width, quiet.height, false)?;
+        self.submitter.wait_idle()?;
+        self.write_frame_inputs(&plan);
+        let targets = self.targets.as_ref().expect("targets ensured above");
+        let cmd = self.submitter.begin()?;
+        targets.record_before_dispatch(cmd, &quiet, plan.clipped, false);
+        self.kernels
+            .record_raycast(cmd, &self.set, None, &plan.variant, plan.groups);
+        barrier::buffer(
+            &self.ctx.device,
+            cmd,
+            &self.pick_record,
+            COMPUTE_WRITE,
+            HOST_READ,
+        );
+        self.submitter.submit_and_wait()?;
+        let record: PickRecord = bytemuck::pod_read_unaligned(
+            &self.pick_record.mapped()[..std::mem::size_of::<PickRecord>()],
+        );
+        let volume = self.volume.as_ref().expect("planned with a volume");
+        Ok(PickContext {
+            pixel,
+            basis: &camera.basis(quiet.width, quiet.height)?,
+            size: [quiet.width, quiet.height],
+            frame: &self.frame,
+            encoding: &volume.layout.encoding,
+            surface_order: &plan.surface_order,
+            clip: &settings.clip,
+        }
+        .decode(&record))
     }
 
     /// Records the ray-cast dispatch into the host's command buffer, writing the host's
@@ -430,6 +501,7 @@ impl Renderer {
                 surface_depths: &targets.surface_depths,
                 // Never read: the standalone variants have no ray limit.
                 ray_limit: self.host.unused_ray_limit(),
+                pick: &self.pick_record,
             }
             .write(&self.set);
             self.descriptors_dirty = false;

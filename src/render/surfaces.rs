@@ -141,7 +141,10 @@ mod tests {
             surface(2.0, 1.0),
             surface(2.5, 1.0),
         ];
-        let order: Vec<usize> = composite_order(&list, false).iter().map(|(i, _)| *i).collect();
+        let order: Vec<usize> = composite_order(&list, false)
+            .iter()
+            .map(|(i, _)| *i)
+            .collect();
         assert_eq!(order, [1, 2]);
         let transparent = [surface(2.0, 0.3), surface(1.0, 0.3)];
         let order: Vec<usize> = composite_order(&transparent, false)

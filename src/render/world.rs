@@ -79,6 +79,11 @@ impl VolumeFrame {
         self.rotation.transpose() * (p - self.origin)
     }
 
+    /// A kernel-frame point in the world.
+    pub fn point_to_world(&self, p: DVec3) -> DVec3 {
+        self.rotation * p + self.origin
+    }
+
     /// A world direction in the kernel frame.
     pub fn direction_to_frame(&self, v: DVec3) -> DVec3 {
         self.rotation.transpose() * v
@@ -110,9 +115,9 @@ impl VolumeFrame {
         let mut s = *settings;
         if !self.is_identity() && settings.clip.is_active() {
             // n·x ≤ d with x = R x' + origin: (Rᵀn)·x' ≤ d − n·origin.
-            s.clip = settings.clip.mapped(|n, d| {
-                (self.direction_to_frame(n), d - n.dot(self.origin))
-            });
+            s.clip = settings
+                .clip
+                .mapped(|n, d| (self.direction_to_frame(n), d - n.dot(self.origin)));
         }
         if let Light::Direction(d) = settings.light {
             let d = self.direction_to_frame(Vec3::from(d).as_dvec3()).as_vec3();

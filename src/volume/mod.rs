@@ -199,6 +199,11 @@ impl GpuEncoding {
     pub fn to_gpu(&self, value: f64) -> f32 {
         (self.scale * value + self.offset) as f32
     }
+
+    /// A value in GPU units back in data units.
+    pub fn to_data(&self, gpu: f32) -> f64 {
+        (f64::from(gpu) - self.offset) / self.scale
+    }
 }
 
 /// A scalar volume: sample (i, j, k) sits at world position `world.index_to_world(i, j,
