@@ -115,13 +115,13 @@ fn parse_dims(text: &str) -> Result<[u32; 3], String> {
 #[derive(clap::Args, Debug, Clone)]
 pub struct CameraArgs {
     /// Eye position x,y,z (world units); default: framing the whole volume.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub eye: Option<Triple>,
     /// Point looked at x,y,z; default: the volume's center.
-    #[arg(long = "look-at")]
+    #[arg(long = "look-at", allow_hyphen_values = true)]
     pub look_at: Option<Triple>,
     /// Up vector x,y,z.
-    #[arg(long, default_value_t = Triple(Camera::framing([1.0; 3]).up.to_array()))]
+    #[arg(long, allow_hyphen_values = true, default_value_t = Triple(Camera::framing([1.0; 3]).up.to_array()))]
     pub up: Triple,
     /// Vertical field of view in degrees.
     #[arg(long, default_value_t = Camera::framing([1.0; 3]).fov_y_deg)]
@@ -201,7 +201,7 @@ pub struct ShadingArgs {
     #[arg(long, default_value_t = RenderSettings::default().tolerance)]
     pub tolerance: f32,
     /// Light direction x,y,z (towards the light), or "headlight".
-    #[arg(long, default_value_t = LightArg(RenderSettings::default().light))]
+    #[arg(long, allow_hyphen_values = true, default_value_t = LightArg(RenderSettings::default().light))]
     pub light: LightArg,
     /// Workgroup shape WxH of the ray-cast kernel.
     #[arg(long, default_value_t = Pair(RenderSettings::default().workgroup))]
@@ -229,19 +229,9 @@ pub struct ShadingArgs {
     /// Step of the central-difference normals, in voxels.
     #[arg(long = "normal-step", default_value_t = RenderSettings::default().normal_step)]
     pub normal_step: f32,
-    /// A clip plane NX,NY,NZ,D in world coordinates: keeps the side where n·x <= d (cuts
-    /// away the side the normal points to). Repeat for up to 6 planes.
-    /// Example: --clip 0,0,1,60 keeps z <= 60.
-    #[arg(long = "clip", value_name = "NX,NY,NZ,D", allow_hyphen_values = true)]
-    pub clip: Vec<PlaneArg>,
-    /// A crop box X0,Y0,Z0,X1,Y1,Z1 in world coordinates: what lies outside it is cut away.
-    #[arg(long, value_name = "X0,Y0,Z0,X1,Y1,Z1", allow_hyphen_values = true)]
-    pub crop: Option<CropArg>,
-    /// Caps: draw the clip planes and crop box faces where they cut through an object
-    /// (off: the surface is seen from inside there). The volume's own faces are always
-    /// capped.
-    #[arg(long, value_enum, default_value_t = Switch::from(Clip::default().caps))]
-    pub caps: Switch,
+    /// Clip planes, crop box and caps.
+    #[command(flatten)]
+    pub clip: ClipArgs,
     /// Image width in pixels.
     #[arg(long, default_value_t = RenderSettings::default().width)]
     pub width: u32,
@@ -273,11 +263,7 @@ impl ShadingArgs {
             secant_finish: self.secant_finish,
             normal_step: self.normal_step,
             surfaces: self.surface_list()?,
-            clip: Clip::new(
-                &self.clip.iter().map(|p| p.0).collect::<Vec<_>>(),
-                self.crop.map(|c| c.0),
-                self.caps.into(),
-            )?,
+            clip: self.clip.clip()?,
             ..RenderSettings::default()
         };
         settings.validate()?;
@@ -304,6 +290,32 @@ impl ShadingArgs {
             }))
             .collect();
         Ok(Surfaces::new(&list)?)
+    }
+}
+
+/// Flags for clipping: planes, crop box and caps (world coordinates).
+#[derive(clap::Args, Debug, Clone)]
+pub struct ClipArgs {
+    /// A clip plane NX,NY,NZ,D in world coordinates: keeps the side where n·x <= d (cuts
+    /// away the side the normal points to). Repeat for up to 6 planes.
+    /// Example: --clip 0,0,1,60 keeps z <= 60.
+    #[arg(long = "clip", value_name = "NX,NY,NZ,D", allow_hyphen_values = true)]
+    pub clip: Vec<PlaneArg>,
+    /// A crop box X0,Y0,Z0,X1,Y1,Z1 in world coordinates: what lies outside it is cut away.
+    #[arg(long, value_name = "X0,Y0,Z0,X1,Y1,Z1", allow_hyphen_values = true)]
+    pub crop: Option<CropArg>,
+    /// Caps: draw the clip planes and crop box faces where they cut through an object
+    /// (off: the surface is seen from inside there). The volume's own faces are always
+    /// capped.
+    #[arg(long, value_enum, default_value_t = Switch::from(Clip::default().caps))]
+    pub caps: Switch,
+}
+
+impl ClipArgs {
+    /// The validated clip.
+    pub fn clip(&self) -> Result<Clip> {
+        let planes: Vec<ClipPlane> = self.clip.iter().map(|p| p.0).collect();
+        Ok(Clip::new(&planes, self.crop.map(|c| c.0), self.caps.into())?)
     }
 }
 

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context as _, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::args::{CameraArgs, Pair, SurfaceArg, Switch, VolumeArgs};
+use super::args::{CameraArgs, ClipArgs, Pair, SurfaceArg, Switch, VolumeArgs};
 use super::output::{write_atomically, OutputPolicy};
 use crate::bench::{self, plot, report, SweepConfig};
 use crate::reference::{self, accuracy};
@@ -294,6 +294,9 @@ pub struct AccuracyArgs {
         allow_hyphen_values = true
     )]
     pub surfaces: Vec<SurfaceArg>,
+    /// Clip planes, crop box and caps, as for `render`.
+    #[command(flatten)]
+    pub clip: ClipArgs,
     /// Image width in pixels.
     #[arg(long, default_value_t = RenderSettings::default().width)]
     pub width: u32,
@@ -327,11 +330,19 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
         height: args.height,
         iso,
         output_normals: true,
+        clip: args.clip.clip()?,
         ..RenderSettings::default()
     };
     base.validate()?;
     super::args::warn_if_iso_outside(&volume, iso);
-    let exact = reference::render(&volume, &camera, args.width, args.height, f64::from(iso))?;
+    let exact = reference::render_clipped(
+        &volume,
+        &camera,
+        args.width,
+        args.height,
+        f64::from(iso),
+        &base.clip,
+    )?;
     let (ctx, mut renderer) = accuracy_renderer(&volume)?;
     let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
     let mut rows = Vec::new();
@@ -391,6 +402,7 @@ fn composite_accuracy(args: AccuracyArgs) -> Result<()> {
         surfaces: Surfaces::new(&list)?,
         normals: Normals::Gradient,
         output_surface_depths: true,
+        clip: args.clip.clip()?,
         ..RenderSettings::default()
     };
     base.validate()?;
