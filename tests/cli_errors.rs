@@ -105,7 +105,15 @@ fn bad_settings_and_cameras_are_refused() {
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };
-    let cases: [(&[&str], &str); 21] = [
+    let seven_clips: Vec<&str> = ["--clip", "1,0,0,30"].repeat(7);
+    let cases: [(&[&str], &str); 28] = [
+        (&["--clip", "1,0,0"], "is not a plane NX,NY,NZ,D"),
+        (&["--clip", "0,0,0,1"], "zero normal"),
+        (&seven_clips, "at most 6"),
+        (&["--crop", "0,0,0,1,1"], "six numbers"),
+        (&["--crop", "0,0,0,1,-1,1"], "X0 < X1"),
+        (&["--caps", "maybe"], "possible values: on, off"),
+        (&["--pick", "10,500"], "outside the 500x500 image"),
         (&["--surface", "abc"], "is not an iso value"),
         (
             &["--surface", "0:1,0,0:0"],

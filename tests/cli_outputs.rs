@@ -536,3 +536,73 @@ fn several_surfaces_from_the_command_line() {
     assert!(record["frames"][0]["hits"].as_u64().unwrap() > 0);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--clip`, `--crop` and `--pick`: the record lists the cut, and the pick lies on the
+/// kept side with the frame's depth.
+#[test]
+fn clipping_and_picking_from_the_command_line() {
+    let dir = common::scratch_dir("cli-clip");
+    let out = dir.join("cut.png").display().to_string();
+    let depth = dir.join("cut.npy").display().to_string();
+    let o = isocast(&strings(&[
+        "render",
+        "--builtin",
+        "sphere",
+        "--clip",
+        "1,0,0,31.5",
+        "--crop",
+        "-1,-1,-1,70,70,40",
+        "--width",
+        "48",
+        "--height",
+        "40",
+        "--out",
+        &out,
+        "--depth",
+        &depth,
+        "--pick",
+        "24,20",
+        "--json",
+    ]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let record: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        record["clip_planes"][0]["normal"],
+        serde_json::json!([1.0, 0.0, 0.0])
+    );
+    assert_eq!(record["clip_planes"][0]["offset"], serde_json::json!(31.5));
+    assert_eq!(record["crop"]["hi"], serde_json::json!([70.0, 70.0, 40.0]));
+    assert_eq!(record["caps"], serde_json::json!(true));
+    let pick = &record["frames"][0]["pick"];
+    let kind = pick["hit"]["kind"].as_str().unwrap();
+    assert!(kind == "surface" || kind == "cap", "{pick}");
+    let x = pick["position"][0].as_f64().unwrap();
+    assert!(x <= 31.5 + 1e-4, "{pick}");
+    let frame_depth = read_npy(Path::new(&depth));
+    let d = frame_depth.values[20 * 48 + 24];
+    assert_eq!(pick["depth"].as_f64().unwrap() as f32, d, "{pick}");
+    // Without --json the pick is the one line on stdout.
+    let o = isocast(&strings(&[
+        "render",
+        "--builtin",
+        "sphere",
+        "--clip",
+        "1,0,0,31.5",
+        "--width",
+        "48",
+        "--height",
+        "40",
+        "--out",
+        &out,
+        "--force",
+        "--pick",
+        "0,0",
+    ]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let line: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        line.is_null() || line["pixel"] == serde_json::json!([0, 0]),
+        "{line}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -315,7 +315,11 @@ impl ClipArgs {
     /// The validated clip.
     pub fn clip(&self) -> Result<Clip> {
         let planes: Vec<ClipPlane> = self.clip.iter().map(|p| p.0).collect();
-        Ok(Clip::new(&planes, self.crop.map(|c| c.0), self.caps.into())?)
+        Ok(Clip::new(
+            &planes,
+            self.crop.map(|c| c.0),
+            self.caps.into(),
+        )?)
     }
 }
 
