@@ -18,7 +18,7 @@ use super::camera::{CameraPath, OrbitCamera};
 use super::frames::FRAMES_IN_FLIGHT;
 use super::viewer::{FrameInput, Screenshot, Viewer};
 use super::Resize;
-use crate::render::{Method, RenderSettings, MAX_BISECTIONS};
+use crate::render::{Clip, ClipPlane, Method, Pick, RenderSettings, MAX_BISECTIONS};
 use crate::volume::Volume;
 
 /// What `isocast view` was asked for.
@@ -56,6 +56,8 @@ pub fn run(options: Options) -> Result<Outcome> {
         guides: true,
         drag: None,
         cursor: None,
+        press_at: None,
+        picked: None,
         modifiers: ModifiersState::empty(),
         drawn: 0,
         pending_redraws: FRAMES_IN_FLIGHT as u32 + 1,
@@ -91,6 +93,10 @@ struct App {
     iso_step: f32,
     drag: Option<MouseButton>,
     cursor: Option<(f64, f64)>,
+    /// Where the left button went down (a release there is a click).
+    press_at: Option<(f64, f64)>,
+    /// The last click's pick.
+    picked: Option<Pick>,
     modifiers: ModifiersState,
     /// Frames drawn (presented) so far.
     drawn: u32,
@@ -129,8 +135,12 @@ impl App {
             format!("{:.2}", t.as_secs_f64() * 1e3)
         });
         let device = self.viewer.as_ref().map_or("", |v| v.device_name());
+        let picked = self.picked.map_or(String::new(), |p| {
+            let [x, y, z] = p.position;
+            format!(" — picked ({x:.2}, {y:.2}, {z:.2}) value {:.3}", p.value)
+        });
         format!(
-            "isocast — {} — iso {:.4} — {} ×{} — GPU {gpu} ms — {device}",
+            "isocast — {} — iso {:.4} — {} ×{} — GPU {gpu} ms — {device}{picked}",
             self.options.volume.name,
             s.iso,
             s.method.name(),
@@ -187,6 +197,46 @@ impl App {
         Ok(())
     }
 
+    /// A cut through the point looked at, facing the viewer (the near half removed), or
+    /// none again. The plane stays put while the camera moves.
+    fn toggle_view_cut(&mut self) {
+        let s = &mut self.options.settings;
+        let caps = s.clip.caps;
+        s.clip = if s.clip.is_active() {
+            Clip::new(&[], None, caps).expect("an empty cut")
+        } else {
+            let camera = self.camera.camera(self.options.volume.extent());
+            let towards_eye = (camera.eye - camera.look_at).normalize();
+            let plane = ClipPlane::new(towards_eye.to_array(), towards_eye.dot(camera.look_at));
+            Clip::new(&[plane], None, caps).expect("a finite plane")
+        };
+    }
+
+    /// Picks the pixel under the cursor: printed as JSON on stdout and shown in the title.
+    fn pick_at_cursor(&mut self) {
+        let (Some((x, y)), Some(viewer)) = (self.cursor, self.viewer.as_mut()) else {
+            return;
+        };
+        let input = FrameInput {
+            camera: self.camera.camera(self.options.volume.extent()),
+            settings: self.options.settings,
+            guides: self.guides,
+            screenshot: false,
+        };
+        match viewer.pick(&input, [x.max(0.0) as u32, y.max(0.0) as u32]) {
+            Ok(pick) => {
+                if let Ok(json) = serde_json::to_string(&pick) {
+                    println!("{json}");
+                }
+                self.picked = pick;
+                if let (Some(window), title) = (&self.window, self.title()) {
+                    window.set_title(&title);
+                }
+            }
+            Err(e) => log::warn!("pick failed: {e}"),
+        }
+    }
+
     fn key(&mut self, key: &Key, event_loop: &ActiveEventLoop) {
         let s = &mut self.options.settings;
         let coarse = if self.modifiers.shift_key() {
@@ -214,6 +264,8 @@ impl App {
                 "]" => s.bisections = (s.bisections + 1).min(MAX_BISECTIONS),
                 "[" => s.bisections = s.bisections.saturating_sub(1),
                 "k" | "K" => s.skipping = !s.skipping,
+                "c" | "C" => self.toggle_view_cut(),
+                "x" | "X" => s.clip.caps = !s.clip.caps,
                 "g" | "G" => self.guides = !self.guides,
                 "r" | "R" => self.camera = OrbitCamera::default(),
                 "+" | "=" => self.camera.zoom_by(1.0),
@@ -290,6 +342,14 @@ impl ApplicationHandler for App {
                 self.key(&event.logical_key, event_loop);
             }
             WindowEvent::MouseInput { state, button, .. } => {
+                // A left click that did not drag picks the pixel under the cursor.
+                if state == ElementState::Released
+                    && button == MouseButton::Left
+                    && self.press_at == self.cursor
+                {
+                    self.pick_at_cursor();
+                }
+                self.press_at = self.cursor.filter(|_| state == ElementState::Pressed);
                 self.drag = (state == ElementState::Pressed).then_some(button);
             }
             WindowEvent::CursorMoved { position, .. } => {

@@ -22,7 +22,7 @@ use super::gpu::{
 use super::scene::Scene;
 use super::swapchain::{pick_format, Swapchain};
 use crate::render::{
-    Camera, DepthCompositor, HostProjection, HostTarget, RenderSettings, Renderer,
+    Camera, DepthCompositor, HostProjection, HostTarget, Pick, RenderSettings, Renderer,
 };
 use crate::volume::Volume;
 use crate::Context;
@@ -152,6 +152,23 @@ impl Viewer {
             octants_seen: 0,
             screenshot_ready: None,
         })
+    }
+
+    /// What the window's pixel (`x`, `y`) shows first, as `Renderer::pick` finds it for
+    /// the frame `input` describes at the swapchain's size (`None`: a miss, or minimised).
+    pub fn pick(&mut self, input: &FrameInput, pixel: [u32; 2]) -> Result<Option<Pick>> {
+        let Some(extent) = self.extent() else {
+            return Ok(None);
+        };
+        if pixel[0] >= extent.width || pixel[1] >= extent.height {
+            return Ok(None);
+        }
+        let settings = RenderSettings {
+            width: extent.width,
+            height: extent.height,
+            ..input.settings
+        };
+        Ok(self.renderer.pick(&input.camera, &settings, pixel)?)
     }
 
     /// The device's name.
