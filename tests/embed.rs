@@ -27,10 +27,19 @@ fn recording_into_a_host_command_buffer_matches_render() {
         opacity: 0.5,
     }])
     .unwrap();
-    for (method, surfaces) in [
-        (Method::Neubauer, Surfaces::default()),
-        (Method::Parker, Surfaces::default()),
-        (Method::Parker, transparent),
+    // A cut through the torus's middle, capped and not (the composite kernel).
+    let centre = glam::Vec3::from(volume.extent()) * 0.5;
+    let cut = |caps| {
+        let plane =
+            isocast::ClipPlane::new([0.3, 1.0, 0.2], glam::Vec3::new(0.3, 1.0, 0.2).dot(centre));
+        isocast::Clip::new(&[plane], None, caps).unwrap()
+    };
+    for (method, surfaces, clip) in [
+        (Method::Neubauer, Surfaces::default(), isocast::Clip::none()),
+        (Method::Parker, Surfaces::default(), isocast::Clip::none()),
+        (Method::Parker, transparent, isocast::Clip::none()),
+        (Method::Neubauer, Surfaces::default(), cut(true)),
+        (Method::Parker, Surfaces::default(), cut(false)),
     ] {
         let settings = RenderSettings {
             width: 160,
@@ -38,6 +47,7 @@ fn recording_into_a_host_command_buffer_matches_render() {
             iso: builtin.default_iso(),
             method,
             surfaces,
+            clip,
             ..Default::default()
         };
         let host = embed::run(builtin, &camera, &settings).unwrap();
