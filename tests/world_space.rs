@@ -291,3 +291,81 @@ fn several_surfaces_under_a_world_light_match_the_reference_composite() {
     drop(renderer);
     v.finish();
 }
+
+/// A clip plane and a crop box given in world coordinates cut the oblique, mirrored
+/// volume where the reference (which applies the file's whole affine) cuts it: every
+/// format's clipped depth image, caps included, equals the reference's.
+#[test]
+fn world_clip_planes_cut_oblique_volumes_where_the_reference_does() {
+    use isocast::{Clip, ClipPlane, CropBox};
+    let dir = scratch_dir("world-clip");
+    let grid = grid();
+    let files = files(&dir, &grid);
+    let truth = load_file(&files[0].1, &RawOptions::default()).unwrap();
+    let (w, h) = (96, 80);
+    let centre = truth.world.box_center(DIMS);
+    let camera = Camera {
+        eye: (centre + DVec3::new(-15.0, 30.0, -22.0)).as_vec3(),
+        look_at: centre.as_vec3(),
+        up: Vec3::new(0.3, 0.0, 1.0),
+        fov_y_deg: 45.0,
+    };
+    // Through the centre, seen at a slant: the surface on one side, caps on the cut.
+    let n = DVec3::new(-15.0, 30.0, -22.0)
+        .normalize()
+        .cross(DVec3::new(0.3, 0.0, 1.0))
+        .normalize()
+        + DVec3::new(-15.0, 30.0, -22.0).normalize() * 0.6;
+    let v = Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    for (what, path) in &files {
+        let volume = load_file(path, &RawOptions::default()).unwrap();
+        // The same world cut in the file's frame (a RAS file flips x and y).
+        let n_file = lps(&volume, n);
+        let c_file = lps(&volume, centre);
+        let plane = ClipPlane::new(n_file.as_vec3().to_array(), n_file.dot(c_file) as f32);
+        let [a, b] = [c_file - DVec3::new(40.0, 40.0, 3.0), c_file + DVec3::splat(40.0)];
+        let crop = CropBox {
+            lo: a.min(b).as_vec3().to_array(),
+            hi: a.max(b).as_vec3().to_array(),
+        };
+        let clip = Clip::new(&[plane], Some(crop), true).unwrap();
+        let view = in_frame(&volume, &camera);
+        let exact = reference::render_clipped(&volume, &view, w, h, 0.0, &clip).unwrap();
+        let caps = exact.count(HitKind::Cap);
+        let surface = exact.count(HitKind::Surface);
+        assert!(caps > 100 && surface > 100, "{what}: {caps} cap and {surface} surface pixels");
+        renderer.set_volume(&volume).unwrap();
+        let settings = RenderSettings {
+            width: w,
+            height: h,
+            iso: 0.0,
+            method: Method::Parker,
+            bisections: 20,
+            normals: Normals::Gradient,
+            clip,
+            ..RenderSettings::default()
+        };
+        let frame = renderer.render(&view, &settings).unwrap();
+        let (mut max, mut off) = (0f64, 0);
+        for (i, &gpu) in frame.depth.iter().enumerate() {
+            let (g, e) = (f64::from(gpu), exact.depth[i]);
+            match (g.is_finite(), e.is_finite()) {
+                (true, true) if (g - e).abs() <= 1e-4 => max = max.max((g - e).abs()),
+                (false, false) => {}
+                _ => off += 1,
+            }
+        }
+        eprintln!(
+            "{what}: {} hits ({caps} caps), max |dt| {max:.2e} mm, {off} off",
+            exact.hit_count()
+        );
+        assert!(
+            off <= exact.hit_count() / 200 + 2,
+            "{what}: {off} pixels off"
+        );
+        assert!(max <= 1e-4, "{what}: depth off by {max}");
+    }
+    drop(renderer);
+    v.finish();
+}
