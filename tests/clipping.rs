@@ -164,7 +164,7 @@ fn a_plane_through_the_sphere_caps_it_exactly() {
             assert!(stats.max <= 1e-4, "{what}: depth off by {:.2e}", stats.max);
             let normals = frame.normals.as_ref().unwrap();
             let rays = reference::CameraRays::new(&camera, SIZE, SIZE).unwrap();
-            for i in 0..(SIZE * SIZE) as usize {
+            for (i, normal) in normals.iter().enumerate() {
                 let dir = rays.direction(i as u32 % SIZE, i as u32 / SIZE);
                 let p = rays.eye + dir * exact.depth[i];
                 let on_plane = (n.dot(p) - f64::from(plane.offset)).abs() < 1e-6;
@@ -180,7 +180,7 @@ fn a_plane_through_the_sphere_caps_it_exactly() {
                             (f64::from(frame.depth[i]) - t).abs() <= 1e-4,
                             "{what}: pixel {i}"
                         );
-                        let g = DVec3::from(normals[i].map(f64::from));
+                        let g = DVec3::from(normal.map(f64::from));
                         assert!(
                             (g + n).length() < 1e-5,
                             "{what}: cap normal {g} at pixel {i}"
