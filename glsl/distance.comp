@@ -3,7 +3,8 @@
 // leap (traversal.glsl). Either one map over all directions, or one per octant of ray
 // directions, counting only candidates the ray can reach: those ahead of the cell along
 // every axis, c - p with the signs of the direction (a leap only ever crosses the cube's
-// forward faces). Built once per set of iso values (and octant), in four stages over the grid:
+// forward faces). Built once per set of iso values (and octant), in four stages over the grid (each
+// whole, or slab by slab along z over several frames):
 //   0: candidates get 0, other cells the cap;
 //   1, 2, 3: the 1D transform d(c) = min over r of max(r, d(c +- r e_axis)) along x, y
 //      and z (L-infinity distance is separable this way; an octant's takes only its own
@@ -52,6 +53,7 @@ layout(push_constant) uniform Push {
     int cap;               // the transforms' cap R (at most S, or no shortcut below)
     int destination_base;  // first word of the destination's
     int iso_count;         // the frame's iso values (one per surface, equal ones once)
+    int z_first;           // the first cell along z of this dispatch's slab
     // Packed ranges: per iso value the 16-bit bounds a range [min, max] holds it within,
     // min <= word[2i] && word[2i + 1] <= max (src/render/skip/range.rs); float ranges and
     // corners: word[i] is the iso value in GPU units.
@@ -60,7 +62,8 @@ layout(push_constant) uniform Push {
 
 uint macro_distance(ivec3 cell) {
     ivec3 m = min(cell / PC.macro_cells, PC.macro_dims - 1);
-    return MD.d[m.x + PC.macro_dims.x * (m.y + PC.macro_dims.y * m.z)];
+    // The low byte: the distance (the face flags above it are the ray caster's).
+    return MD.d[m.x + PC.macro_dims.x * (m.y + PC.macro_dims.y * m.z)] & 0xffu;
 }
 
 // The plain traversal's per-cell test (traversal.glsl), or a superset of it: the range
@@ -142,7 +145,8 @@ uvec4 transform_yz(ivec3 w, uvec4 start, ivec3 axis, int side, uint cap) {
 }
 
 void main() {
-    ivec3 g = ivec3(gl_GlobalInvocationID);
+    // A build may be dispatched slab by slab along z (src/render/skip/schedule.rs).
+    ivec3 g = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, PC.z_first);
     if (g.x >= PC.words_per_row || g.y >= PC.cells.y || g.z >= PC.cells.z) {
         return;
     }

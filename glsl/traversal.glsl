@@ -77,12 +77,25 @@ int cell_distance(ivec3 cell, uint section) {
         uint w = DIST.word[section + (cell.x >> 2) + ((cells.x + 3) >> 2) * (cell.y + cells.y * cell.z)];
         return int((w >> (8u * uint(cell.x & 3))) & 0xffu);
     }
-    // Without the per-cell map (over maxStorageBufferRange): the macrocell bound, and the
-    // corner test inside active macrocells.
+    // Without the per-cell map (over maxStorageBufferRange, or not yet built for this iso
+    // value): the macrocell bound, and the corner test inside active macrocells. A
+    // candidate D >= 1 macrocells away is in a macrocell D away along some axis, so at
+    // least (D - 1) S cells plus the cell's distance to its own macrocell's face on that
+    // side: the nearest face, or at D = 1 the nearest face with an active macrocell
+    // across it (the flags above the distance byte, src/render/skip/distance.rs).
     ivec3 m = min(cell / P.macro_cells, P.macro_dims - 1);
-    int d_macro = int(MD.d[m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z)]);
+    uint word = MD.d[m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z)];
+    int d_macro = int(word & 0xffu);
+    ivec3 l = cell - m * P.macro_cells;
+    ivec3 up = ivec3(P.macro_cells) - l;   // cells to the next macrocell along +a
+    ivec3 down = l + 1;                    // and to the previous one along -a
+    uvec3 faces = (uvec3(word >> 8u) >> uvec3(0u, 2u, 4u)) & 3u;
+    bvec3 flag_up = d_macro == 1 ? notEqual(faces & 1u, uvec3(0u)) : bvec3(true);
+    bvec3 flag_down = d_macro == 1 ? notEqual(faces & 2u, uvec3(0u)) : bvec3(true);
+    ivec3 near = min(mix(ivec3(255), up, flag_up), mix(ivec3(255), down, flag_down));
+    int face = min(near.x, min(near.y, near.z));
     bool holds = range_holds(corner_range(cell));
-    return d_macro > 0 ? min(255, (d_macro - 1) * P.macro_cells + 1) : (holds ? 0 : 1);
+    return d_macro > 0 ? min(255, (d_macro - 1) * P.macro_cells + face) : (holds ? 0 : 1);
 }
 
 // A ray's walk over the cells from t_enter to t_leave, resumable: each next_candidate

@@ -293,6 +293,8 @@ pub fn run(
     let mut records = Vec::new();
     let mut renderer = Renderer::new(ctx)?;
     renderer.set_tile_culling(config.tile_culling);
+    // Steady frames: each iso value's whole distance map before its first frame.
+    renderer.set_deferred_distance_builds(false);
     let options = crate::render::VolumeOptions {
         macrocell_cells: config.macrocell,
         octant_map_budget: config.octant_budget,

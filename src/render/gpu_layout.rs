@@ -83,6 +83,7 @@ pub(crate) struct DistancePush {
     pub cap: i32,
     pub destination_base: i32,
     pub iso_count: i32,
+    pub z_first: i32,
     pub iso_words: [f32; 2 * MAX_SURFACES],
 }
 
@@ -205,7 +206,7 @@ mod tests {
     fn distance_push_matches_the_glsl_block() {
         let glsl = include_str!("../../glsl/distance.comp");
         let rust = rust_layout!(DistancePush: cells, words_per_row, macro_dims, macro_cells,
-            side, source_base, cap, destination_base, iso_count, iso_words);
+            side, source_base, cap, destination_base, iso_count, z_first, iso_words);
         check(glsl, "uniform Push {", rust, size_of::<DistancePush>());
         // Vulkan guarantees 128 bytes of push constants.
         assert!(size_of::<DistancePush>() <= 128);

@@ -2,6 +2,7 @@
 //! the distance maps of empty-space skipping, built from the image at upload and (the
 //! maps) per iso value. What the next upload builds is set by `VolumeOptions`.
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use ash::vk;
@@ -9,6 +10,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::gpu_layout::RangesPush;
 use super::kernels::Kernels;
+use super::skip::distance::{BuildShare, BuildWork};
 use super::skip::{DistanceMap, GpuIsos, OCTANTS};
 use super::submit::Submitter;
 use crate::error::{invalid, Error, Result};
@@ -16,6 +18,7 @@ use crate::vk::barrier::{
     self, COMPUTE_READ_WRITE, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE,
 };
 use crate::vk::buffer::{record_copy_range, Buffer};
+use crate::vk::context::Device;
 use crate::vk::image::{Image3d, Sampler};
 use crate::vk::pipeline::{DescriptorSet, Resource};
 use crate::vk::Context;
@@ -355,9 +358,52 @@ impl GpuVolume {
         (self.image.view(), self.sampler.raw)
     }
 
+    /// Prepares the skipping distance maps for a frame at `iso` whose rays lie in
+    /// `octants`: at a new iso value, the macrocell level (on the host, once no submission
+    /// reads it), abandoning the per-cell build in progress; then the per-cell sections the
+    /// frame reads are queued and the frame's share of the pending build taken, to be
+    /// recorded before its dispatch (`record_distance_build`). Deferred, the first frame
+    /// at an iso value takes none of it and later ones the budget's share; else all.
+    /// `standalone`: the renderer's own submission, read back after its fence.
+    pub fn schedule_distance(
+        &mut self,
+        submitter: &mut Submitter,
+        iso: &GpuIsos,
+        octants: u8,
+        deferred: bool,
+        standalone: bool,
+    ) -> Result<BuildWork> {
+        let new_iso = !self.distance.holds_iso(iso);
+        if new_iso {
+            // An earlier frame may still read the maps.
+            submitter.wait_idle()?;
+            let active = self.macrocells_holding(iso);
+            self.distance.write_macro_level(&active, iso);
+        }
+        let share = match (deferred, new_iso) {
+            (false, _) => BuildShare::All,
+            (true, true) => BuildShare::Nothing,
+            (true, false) => BuildShare::Budget,
+        };
+        Ok(self.distance.take_build(octants, share, standalone))
+    }
+
+    /// Records `work` (from `schedule_distance`) into `cmd`.
+    pub fn record_distance_build(
+        &self,
+        device: &Arc<Device>,
+        kernels: &mut Kernels,
+        cmd: vk::CommandBuffer,
+        work: &BuildWork,
+    ) -> Result<()> {
+        let formats = (self.packed16, self.cell_level);
+        self.distance
+            .record_build(device, &mut kernels.distance, cmd, formats, work)
+    }
+
     /// Builds the skipping distance maps for `iso` unless they hold it already: the
-    /// macrocell level on the host, and on the GPU the per-cell sections a frame with
-    /// rays in `octants` reads (its own submission, waited for).
+    /// macrocell level on the host, and on the GPU every per-cell section pending, those
+    /// a frame with rays in `octants` reads included (its own submission, waited for).
     pub fn ensure_distance(
         &mut self,
         ctx: &Context,
@@ -366,29 +412,39 @@ impl GpuVolume {
         iso: &GpuIsos,
         octants: u8,
     ) -> Result<()> {
-        let same_iso = self.distance.holds_iso(iso);
-        if same_iso && self.distance.missing_sections(octants) == 0 {
+        let work = self.schedule_distance(submitter, iso, octants, false, true)?;
+        self.run_distance_build(ctx, submitter, kernels, work)
+    }
+
+    /// Builds every per-cell section still pending for the current iso value (its own
+    /// submission, waited for); nothing before a frame has set one.
+    pub fn finish_distance(
+        &mut self,
+        ctx: &Context,
+        submitter: &mut Submitter,
+        kernels: &mut Kernels,
+    ) -> Result<()> {
+        if !self.distance.has_iso() {
             return Ok(());
         }
-        // An earlier frame may still read the maps.
-        submitter.wait_idle()?;
-        if !same_iso {
-            let active = self.macrocells_holding(iso);
-            self.distance.write_macro_level(&active, iso);
+        let work = self.distance.take_build(0, BuildShare::All, true);
+        self.run_distance_build(ctx, submitter, kernels, work)
+    }
+
+    /// Records `work` in a submission of its own, waits for it and marks it built.
+    fn run_distance_build(
+        &mut self,
+        ctx: &Context,
+        submitter: &mut Submitter,
+        kernels: &mut Kernels,
+        work: BuildWork,
+    ) -> Result<()> {
+        if !work.is_empty() {
+            let cmd = submitter.begin()?;
+            self.record_distance_build(&ctx.device, kernels, cmd, &work)?;
+            submitter.submit_and_wait()?;
         }
-        let missing = self.distance.missing_sections(octants);
-        if !self.distance.has_cells() {
-            self.distance.mark_built(missing, None);
-            return Ok(());
-        }
-        let device = ctx.device.clone();
-        let formats = (self.packed16, self.cell_level);
-        let distance = &self.distance;
-        let build_time = submitter.run_timed(|cmd| {
-            distance.record_cell_build(&device, &mut kernels.distance, cmd, formats, iso, missing)
-        })?;
-        self.distance.mark_built(missing, build_time);
-        Ok(())
+        self.distance.complete_build(&work, true)
     }
 
     /// Whether each macrocell's range holds `iso` (x fastest), tested as the GPU tests

@@ -11,6 +11,7 @@ use super::gpu_volume::{ActiveMacrocells, GpuVolume};
 use super::kernel_ids::MAX_SURFACES;
 use super::kernels::{Kernels, Variant};
 use super::settings::{Light, RangeTest, RenderSettings};
+use super::skip::distance::BuildWork;
 use super::skip::GpuIsos;
 use super::submit::Submitter;
 use super::surfaces::{composite_order, Surface, ALPHA_STOP};
@@ -33,6 +34,8 @@ pub(crate) struct Plan {
     /// The index in the settings' surface list of each composited surface, in the
     /// kernel's order (lowest iso value first): per-surface outputs are by this order.
     pub surface_order: Vec<usize>,
+    /// The per-cell distance build work to record before the dispatch.
+    pub build: BuildWork,
 }
 
 /// What planning a frame may use besides the camera and settings.
@@ -43,12 +46,17 @@ pub(crate) struct Planner<'a> {
     pub volume: &'a mut GpuVolume,
     /// Cull pixel blocks by the candidates they can see (`Renderer::set_tile_culling`).
     pub tile_culling: bool,
+    /// Spread per-cell distance builds over frames (`Renderer::set_deferred_distance_builds`).
+    pub deferred: bool,
 }
 
 impl Planner<'_> {
-    /// Checks the inputs and works out one frame's dispatch, building the skipping
-    /// distance maps first if the iso value or the ray directions need new ones. `clip`
-    /// allows dispatching only the box's rectangle (the caller then clears the rest).
+    /// Checks the inputs and works out one frame's dispatch, with the skipping distance
+    /// maps' work for it: the macrocell level at a new iso value, and the per-cell build,
+    /// all of it first in its own submission, or deferred a share of it for the caller to
+    /// record before the dispatch (`Plan::build`); the frame reads the per-cell map only
+    /// where that is then complete for it. `clip` allows dispatching only the box's
+    /// rectangle (the caller then clears the rest): the standalone path.
     pub fn plan(&mut self, camera: &Camera, settings: &RenderSettings, clip: bool) -> Result<Plan> {
         settings.validate()?;
         let basis = camera.basis(settings.width, settings.height)?;
@@ -59,16 +67,25 @@ impl Planner<'_> {
         let encoding = &self.volume.layout.encoding;
         let iso = GpuIsos::new(encoding, order.iter().map(|(_, s)| s.iso));
         let skipping = settings.skipping;
-        if skipping {
-            // Before the culling, which may use the map's candidate cells.
-            self.volume.ensure_distance(
-                self.ctx,
-                self.submitter,
-                self.kernels,
-                &iso,
-                basis.ray_octants(),
-            )?;
-        }
+        let octants = basis.ray_octants();
+        // Before the culling, which may use the map's candidate cells.
+        let build = match (skipping, self.deferred) {
+            (false, _) => BuildWork::default(),
+            (true, true) => {
+                self.volume
+                    .schedule_distance(self.submitter, &iso, octants, true, clip)?
+            }
+            (true, false) => {
+                self.volume.ensure_distance(
+                    self.ctx,
+                    self.submitter,
+                    self.kernels,
+                    &iso,
+                    octants,
+                )?;
+                BuildWork::default()
+            }
+        };
         let volume = &*self.volume;
         let layout = volume.layout;
         // The boxes of the active macrocells, found once for the clip box and the culling.
@@ -147,7 +164,7 @@ impl Planner<'_> {
         }
         let variant = Variant::new(
             settings,
-            volume.distance.has_cells(),
+            volume.distance.cells_ready(octants, &build),
             tiles.is_some(),
             composite,
         );
@@ -171,6 +188,7 @@ impl Planner<'_> {
             clipped: rect != full || tiles.is_some(),
             tiles,
             surface_order: order.iter().map(|(i, _)| *i).collect(),
+            build,
         })
     }
 }

@@ -30,6 +30,15 @@ use crate::volume::{GpuEncoding, Volume};
 ///
 /// GPU time: both [`render`](Self::render) and [`record`](Self::record) time exactly the
 /// ray-cast dispatch (not the clears, copies or distance-map builds around it).
+///
+/// A new iso value costs no build before its first frame: with skipping, that frame
+/// leaps by the macrocell level alone (computed on the host), and the per-cell distance
+/// map for the iso value is built in slices that later frames record before their
+/// dispatch, each a bounded share of a frame's time; frames read it once it is complete
+/// for them. Every frame gives the same image either way.
+/// [`set_deferred_distance_builds(false)`](Self::set_deferred_distance_builds) builds
+/// the whole map before the frame instead, and
+/// [`finish_distance_builds`](Self::finish_distance_builds) completes a pending one.
 pub struct Renderer {
     submitter: Submitter,
     kernels: Kernels,
@@ -41,6 +50,7 @@ pub struct Renderer {
     targets: Option<Targets>,
     descriptors_dirty: bool,
     tile_culling: bool,
+    deferred_builds: bool,
     /// How world cameras map into the kernel's frame for the current volume.
     frame: VolumeFrame,
     ctx: Context,
@@ -81,6 +91,7 @@ impl Renderer {
             targets: None,
             descriptors_dirty: true,
             tile_culling: true,
+            deferred_builds: true,
             frame: VolumeFrame::IDENTITY,
             ctx: ctx.clone(),
         })
@@ -101,6 +112,26 @@ impl Renderer {
     /// are the same either way.
     pub fn set_tile_culling(&mut self, enabled: bool) {
         self.tile_culling = enabled;
+    }
+
+    /// Whether the per-cell skipping distance map of a new iso value is built in slices
+    /// over the frames after its first (default true), or all of it in a submission of
+    /// its own before the frame that needs it. Images are the same either way.
+    pub fn set_deferred_distance_builds(&mut self, deferred: bool) {
+        self.deferred_builds = deferred;
+    }
+
+    /// Builds what is left of the current iso value's per-cell distance map (the
+    /// sections frames since it was set have needed) in a submission of its own and
+    /// waits for it, so that the next frame at that iso value and view is a steady one.
+    /// Nothing to do without a volume or before a skipping frame.
+    pub fn finish_distance_builds(&mut self) -> Result<()> {
+        match &mut self.volume {
+            Some(volume) => {
+                volume.finish_distance(&self.ctx, &mut self.submitter, &mut self.kernels)
+            }
+            None => Ok(()),
+        }
     }
 
     /// The statistics of the current volume's upload, if one is set.
@@ -208,8 +239,9 @@ impl Renderer {
     }
 
     /// GPU time spent building the skipping distance map for the current volume and iso
-    /// value: all its sections built so far together (octant sections are built as frames
-    /// first need them); `None` before the first skipping frame or without timestamps.
+    /// value: all its sections and slices built so far together (octant sections are
+    /// built as frames first need them); `None` before the first build or without
+    /// timestamps. Slices recorded into a host's command buffer are not timed.
     pub fn distance_build_time(&self) -> Option<Duration> {
         self.volume.as_ref().and_then(|v| v.distance.build_time)
     }
@@ -227,6 +259,8 @@ impl Renderer {
         self.write_frame_inputs(&plan);
         let targets = self.targets.as_ref().expect("targets ensured above");
         let cmd = self.submitter.begin()?;
+        let volume = self.volume.as_ref().expect("planned with a volume");
+        volume.record_distance_build(&self.ctx.device, &mut self.kernels, cmd, &plan.build)?;
         let surface_depths = plan.variant.writes_surface_depths();
         targets.record_before_dispatch(cmd, settings, plan.clipped, surface_depths);
         let timer = self.submitter.timer();
@@ -237,6 +271,13 @@ impl Renderer {
         self.submitter.submit_and_wait()?;
         let wall_time = submitted.elapsed();
         let gpu_time = self.submitter.gpu_time()?;
+        let distance = &mut self
+            .volume
+            .as_mut()
+            .expect("planned with a volume")
+            .distance;
+        distance.complete_build(&plan.build, true)?;
+        distance.frame_time = gpu_time;
         let mut frame = targets.read_frame(
             settings,
             &plan.surface_order,
@@ -254,9 +295,11 @@ impl Renderer {
     /// images; the host submits it. Plans the frame exactly as [`render`](Self::render)
     /// does, except that every pixel is dispatched (no clear: misses write the background).
     ///
-    /// With skipping on, the first call for a volume and iso value first builds the
-    /// skipping distance map with the renderer's own submission on the queue, and waits
-    /// for it; the host's command buffer only ever receives the ray cast.
+    /// With skipping on, the skipping distance maps are scheduled as for `render`: at a
+    /// new iso value the macrocell level is written on the host, and the per-cell map's
+    /// slices are recorded into the host's command buffer before the ray cast of later
+    /// calls (untimed); with deferred builds off, the first call for a volume and iso
+    /// value builds the whole map with the renderer's own submission and waits for it.
     ///
     /// `timed` records timestamps around the dispatch (the same scope `render` times);
     /// read them with [`recorded_gpu_time`](Self::recorded_gpu_time) once the host's fence
@@ -276,15 +319,16 @@ impl Renderer {
     ///   `GENERAL` layout when the commands execute.
     /// - Until that submission has completed, the renderer and the views stay alive and the
     ///   renderer's `render`, `set_volume` and `set_volume_image` are not called.
+    /// - The recorded command buffers are submitted in the order of the calls, to one
+    ///   queue: a call's distance-map slices are ordered after earlier calls' reads, and
+    ///   later calls' reads after them, by the barriers recorded with them.
     /// - `record` may be called again while up to [`RECORD_SLOTS`] − 1 earlier submissions
     ///   with recorded commands are pending (frames in flight), but only if the call
-    ///   rebuilds no skipping structure those submissions read: with skipping on, wait for
+    ///   rewrites no skipping structure those submissions read: with skipping on, wait for
     ///   all of them first when the iso value or skipping setting changed since the last
-    ///   call, or the camera's rays reach an octant ([`CameraBasis::ray_octants`]) no
-    ///   frame since the iso value last changed has needed.
+    ///   call (the host writes the macrocell level).
     ///
     /// [`RECORD_SLOTS`]: super::host::RECORD_SLOTS
-    /// [`CameraBasis::ray_octants`]: super::CameraBasis::ray_octants
     pub unsafe fn record(
         &mut self,
         cmd: vk::CommandBuffer,
@@ -338,6 +382,7 @@ impl Renderer {
         let variant = plan.variant.with_ray_limit(ray_limit.is_some());
         self.kernels.ensure_raycast(variant)?;
         let volume = self.volume.as_ref().expect("planned with a volume");
+        volume.record_distance_build(&self.ctx.device, &mut self.kernels, cmd, &plan.build)?;
         self.host.record(
             cmd,
             target,
@@ -347,6 +392,8 @@ impl Renderer {
             &self.kernels,
             timed,
         );
+        let volume = self.volume.as_mut().expect("planned with a volume");
+        volume.distance.complete_build(&plan.build, false)?;
         Ok(())
     }
 
@@ -374,6 +421,7 @@ impl Renderer {
             kernels: &mut self.kernels,
             volume,
             tile_culling: self.tile_culling,
+            deferred: self.deferred_builds,
         }
         .plan(camera, settings, clip)
     }

@@ -61,23 +61,6 @@ impl Submitter {
         self.timer.as_ref().map(GpuTimer::read).transpose()
     }
 
-    /// Records `body` between timestamps, submits it and waits: its GPU time.
-    pub fn run_timed(
-        &mut self,
-        body: impl FnOnce(vk::CommandBuffer) -> Result<()>,
-    ) -> Result<Option<Duration>> {
-        let cmd = self.begin()?;
-        if let Some(timer) = &self.timer {
-            timer.record_start(cmd);
-        }
-        body(cmd)?;
-        if let Some(timer) = &self.timer {
-            timer.record_end(cmd);
-        }
-        self.submit_and_wait()?;
-        self.gpu_time()
-    }
-
     /// Waits until no submission of the renderer is pending.
     pub fn wait_idle(&mut self) -> Result<()> {
         self.commands.wait(self.timeout)

@@ -15,6 +15,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::oracle::chessboard_distances;
 use super::range::GpuIsos;
+use super::schedule::{BuildCursor, Slice, SliceBudget};
 use crate::error::Result;
 use crate::render::gpu_layout::DistancePush;
 use crate::render::kernel_ids::distance as spec;
@@ -25,6 +26,7 @@ use crate::vk::barrier::{
 use crate::vk::buffer::{record_copy_range, Buffer};
 use crate::vk::context::Device;
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
+use crate::vk::timer::GpuTimer;
 
 const BINDINGS: [Binding; 5] = [
     Binding::SampledImage,
@@ -40,6 +42,11 @@ pub(crate) const OCTANTS: u32 = 8;
 pub(crate) const CELL_CAP: u32 = 8;
 /// Distances are stored in bytes; larger ones are clamped (still a lower bound).
 pub(crate) const MAX_DISTANCE: u32 = 255;
+/// A macrocell's word holds its distance in the low byte and, from this bit, one flag per
+/// face (bit 2a: +a, bit 2a + 1: −a) when a neighbour across that face (the 26 neighbours,
+/// diagonal ones by each axis they step along) is active: the traversal's per-cell bound
+/// in macrocells at distance 1 without the per-cell map (glsl/traversal.glsl).
+pub(crate) const FACE_SHIFT: u32 = 8;
 /// Per-cell maps up to this size are read back after each build, for the host to cull
 /// pixel blocks by the candidate cells themselves (Bucky's map is 76 KiB).
 const READBACK_BYTES: u64 = 1 << 20;
@@ -112,11 +119,61 @@ pub(crate) struct DistanceMap {
     built_for: Option<GpuIsos>,
     /// The per-cell sections built for it (bit k: section k).
     built_sections: u8,
-    /// GPU time of the per-cell builds for the current iso value, all sections together.
+    /// The per-cell build in progress for it: sections queued, how far it got.
+    cursor: BuildCursor,
+    /// How many slab cells a frame's share of the build may take.
+    budget: SliceBudget,
+    /// Times the slices a frame of the standalone path records.
+    timer: Option<GpuTimer>,
+    /// A section of this iso value's map was copied to the readback buffer.
+    copied: bool,
+    /// GPU time of the per-cell builds for the current iso value, all sections together
+    /// (the standalone path's slices only: the host's are not timed).
     pub build_time: Option<std::time::Duration>,
+    /// GPU time of the last ray cast of the standalone path: the budget's reference.
+    pub frame_time: Option<std::time::Duration>,
     /// The candidate cells of the built map as boxes (voxel-index corners), for small maps
     /// with few enough of them.
     candidates: Option<Vec<[[u32; 3]; 2]>>,
+}
+
+/// The per-cell build work one frame records before its dispatch (`DistanceMap::take_build`).
+#[derive(Debug, Default)]
+pub(crate) struct BuildWork {
+    /// The dispatches, in order.
+    slices: Vec<Slice>,
+    /// The sections they finish (bit k: section k).
+    pub finished: u8,
+    /// After them, copy this finished section for the host (its candidate cells).
+    copy: Option<u32>,
+    /// Time the slices (the standalone path, which reads the timer after its fence).
+    timed: bool,
+}
+
+impl BuildWork {
+    /// Whether there is nothing to record.
+    pub fn is_empty(&self) -> bool {
+        self.slices.is_empty()
+    }
+
+    /// Slab cells the slices cover (the budget's unit).
+    fn cells(&self) -> u64 {
+        self.slices
+            .iter()
+            .map(|s| u64::from(s.z_end - s.z_first))
+            .sum()
+    }
+}
+
+/// How much of the pending per-cell build a frame takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum BuildShare {
+    /// None of it (the first frame at a new iso value).
+    Nothing,
+    /// The budget's share of the last frame's time.
+    Budget,
+    /// All of it (the map is complete for the frame).
+    All,
 }
 
 impl DistanceMap {
@@ -206,7 +263,12 @@ impl DistanceMap {
             sections: if with_cells { sections } else { 1 },
             built_for: None,
             built_sections: 0,
+            cursor: BuildCursor::new(cell_dims[2]),
+            budget: SliceBudget::new(),
+            timer: GpuTimer::new(device).ok(),
+            copied: false,
             build_time: None,
+            frame_time: None,
             candidates: None,
         })
     }
@@ -258,6 +320,11 @@ impl DistanceMap {
         }
     }
 
+    /// Whether a macrocell level was written (a frame has set an iso value).
+    pub fn has_iso(&self) -> bool {
+        self.built_for.is_some()
+    }
+
     /// Whether the macrocell level holds `iso` (the per-cell sections may not yet).
     pub fn holds_iso(&self, iso: &GpuIsos) -> bool {
         self.built_for.as_ref() == Some(iso)
@@ -270,36 +337,77 @@ impl DistanceMap {
         wanted & !self.built_sections
     }
 
+    /// Whether a frame whose rays lie in `octants` may read the per-cell map once `work`
+    /// has run before it: the map exists and every section it reads is complete.
+    pub fn cells_ready(&self, octants: u8, work: &BuildWork) -> bool {
+        self.has_cells() && self.missing_sections(octants) & !work.finished == 0
+    }
+
     /// Writes the macrocell map for `active` (one flag per macrocell, x fastest) for
-    /// `iso`, dropping every per-cell section. No pending work may read them.
+    /// `iso`, dropping every per-cell section and abandoning the build in progress. No
+    /// pending work may read the maps.
     pub fn write_macro_level(&mut self, active: &[bool], iso: &GpuIsos) {
         self.built_for = Some(*iso);
         self.built_sections = 0;
+        self.cursor = BuildCursor::new(self.cell_dims[2]);
+        self.copied = false;
         self.build_time = None;
         self.candidates = None;
-        let distances = chessboard_distances(active, self.macro_dims);
-        let bytes: Vec<u8> = distances.iter().flat_map(|d| d.to_ne_bytes()).collect();
-        self.macro_distance.write(&bytes);
+        let words = macro_words(active, self.macro_dims);
+        self.macro_distance.write(bytemuck::cast_slice(&words));
     }
 
-    /// Records the per-cell build of `sections` (bit k: section k) for `iso` (after
-    /// `write_macro_level`), ending with a barrier that makes the map visible to later
-    /// compute reads, and, with the iso value's first build of a small map, a copy of one
-    /// section for the host. Nothing to record without the per-cell level.
-    pub fn record_cell_build(
+    /// Queues the per-cell sections a frame with rays in `octants` reads and that are
+    /// neither built nor queued, then takes `share` of the pending build for one frame.
+    /// `standalone`: the slices are timed and a finished section may be copied for the
+    /// host (the standalone path, which reads both after its fence).
+    pub fn take_build(&mut self, octants: u8, share: BuildShare, standalone: bool) -> BuildWork {
+        if self.cells.is_none() {
+            return BuildWork::default();
+        }
+        self.cursor.queue(self.missing_sections(octants));
+        let budget = match share {
+            BuildShare::Nothing => return BuildWork::default(),
+            BuildShare::Budget => Some(self.budget.cells_for(self.frame_time)),
+            BuildShare::All => None,
+        };
+        let (slices, finished) = self.cursor.take(budget);
+        let has_readback = self.cells.as_ref().is_some_and(|c| c.readback.is_some());
+        let copy = (standalone && has_readback && !self.copied && finished != 0)
+            .then(|| finished.trailing_zeros());
+        BuildWork {
+            slices,
+            finished,
+            copy,
+            timed: standalone && self.timer.is_some(),
+        }
+    }
+
+    /// Records `work` (from `take_build`, for the iso value it was taken at): a barrier after earlier reads of the
+    /// maps, the slices, each followed by a barrier that makes its writes visible to later
+    /// compute reads, and the section copy for the host.
+    pub fn record_build(
         &self,
         device: &Arc<Device>,
         kernels: &mut DistanceKernels,
         cmd: vk::CommandBuffer,
         (packed16, cell_ranges): (bool, bool),
-        iso: &GpuIsos,
-        sections: u8,
+        work: &BuildWork,
     ) -> Result<()> {
-        let Some(cells) = &self.cells else {
+        let (Some(cells), Some(iso), false) = (&self.cells, &self.built_for, work.is_empty())
+        else {
             return Ok(());
         };
         kernels.ensure(device, packed16, cell_ranges)?;
         let stages = &kernels.pipelines[&(packed16, cell_ranges)];
+        let timer = self.timer.as_ref().filter(|_| work.timed);
+        if let Some(timer) = timer {
+            timer.record_start(cmd);
+        }
+        // Earlier frames' ray casts read `result`, earlier slices wrote both maps.
+        for map in [&cells.result, &cells.scratch] {
+            barrier::buffer(device, cmd, map, COMPUTE_READ_WRITE, COMPUTE_READ_WRITE);
+        }
         let [cx, cy, cz] = self.cell_dims;
         let words_per_row = cx.div_ceil(4);
         let section_words = words_per_row * cy * cz;
@@ -316,9 +424,8 @@ impl DistanceMap {
             cap: CELL_CAP.max(self.macro_size) as i32,
             ..Default::default()
         };
-        let mut first = None;
-        for section in (0..self.sections).filter(|k| sections & (1 << k) != 0) {
-            first.get_or_insert(section);
+        for slice in &work.slices {
+            let (section, stage) = (slice.section, slice.stage);
             // Octant k moves backwards along axis a when bit a of k is set.
             let side = |axis: u32| match (self.sections == OCTANTS, section & (1 << axis) != 0) {
                 (false, _) => 0i32,
@@ -328,32 +435,34 @@ impl DistanceMap {
             let base = section * section_words;
             // Even stages write `scratch`, odd ones this section of `result`, the last (z)
             // included.
-            for stage in 0..4u32 {
-                let set = &cells.sets[usize::from(stage % 2 == 1)];
-                let (dst, source_base, destination_base) = if stage % 2 == 0 {
-                    (&cells.scratch, base, 0)
-                } else {
-                    (&cells.result, 0, base)
-                };
-                let push = DistancePush {
-                    side: [side(0), side(1), side(2)],
-                    source_base: source_base as i32,
-                    destination_base: destination_base as i32,
-                    ..shared
-                };
-                stages[stage as usize].record_dispatch(
-                    cmd,
-                    &kernels.layout,
-                    set,
-                    bytemuck::bytes_of(&push),
-                    [words_per_row.div_ceil(4), cy.div_ceil(4), cz.div_ceil(4)],
-                );
-                barrier::buffer(device, cmd, dst, COMPUTE_WRITE, COMPUTE_READ_WRITE);
-            }
+            let set = &cells.sets[usize::from(stage % 2 == 1)];
+            let (dst, source_base, destination_base) = if stage % 2 == 0 {
+                (&cells.scratch, base, 0)
+            } else {
+                (&cells.result, 0, base)
+            };
+            let push = DistancePush {
+                side: [side(0), side(1), side(2)],
+                source_base: source_base as i32,
+                destination_base: destination_base as i32,
+                z_first: slice.z_first as i32,
+                ..shared
+            };
+            stages[stage as usize].record_dispatch(
+                cmd,
+                &kernels.layout,
+                set,
+                bytemuck::bytes_of(&push),
+                [
+                    words_per_row.div_ceil(4),
+                    cy.div_ceil(4),
+                    (slice.z_end - slice.z_first).div_ceil(4),
+                ],
+            );
+            barrier::buffer(device, cmd, dst, COMPUTE_WRITE, COMPUTE_READ_WRITE);
         }
         // Candidates (distance 0) are the same in every section: copy the iso value's first.
-        let first_build = self.built_sections == 0;
-        if let (Some(readback), Some(section), true) = (&cells.readback, first, first_build) {
+        if let (Some(readback), Some(section)) = (&cells.readback, work.copy) {
             barrier::buffer(device, cmd, &cells.result, COMPUTE_WRITE, TRANSFER_READ);
             let offset = u64::from(section * section_words) * 4;
             record_copy_range(
@@ -366,22 +475,32 @@ impl DistanceMap {
             );
             barrier::buffer(device, cmd, readback, TRANSFER_WRITE, HOST_READ);
         }
+        if let Some(timer) = timer {
+            timer.record_end(cmd);
+        }
         Ok(())
     }
 
-    /// Marks `sections` as built for the current iso value in `build_time` (their
-    /// submission has completed: a readback recorded with them is read here).
-    pub fn mark_built(&mut self, sections: u8, build_time: Option<std::time::Duration>) {
+    /// Marks `work`'s sections as built once it is recorded for a frame that will run
+    /// (later frames on the queue see them through its barriers). `fenced`: its
+    /// submission has completed, so its timer and section copy are read here (the
+    /// standalone path; the host's submissions are not waited for).
+    pub fn complete_build(&mut self, work: &BuildWork, fenced: bool) -> Result<()> {
         if self.cells.is_none() {
             self.built_sections = u8::MAX;
-            return;
+            return Ok(());
         }
-        let first_build = self.built_sections == 0;
-        self.built_sections |= sections;
-        if let Some(time) = build_time {
+        self.built_sections |= work.finished;
+        if !fenced || work.is_empty() {
+            return Ok(());
+        }
+        if let (true, Some(timer)) = (work.timed, &self.timer) {
+            let time = timer.read()?;
             self.build_time = Some(self.build_time.unwrap_or_default() + time);
+            self.budget.observe(work.cells(), time);
         }
-        if first_build {
+        if work.copy.is_some() {
+            self.copied = true;
             self.candidates = self
                 .cells
                 .as_ref()
@@ -391,7 +510,33 @@ impl DistanceMap {
                 log::info!("culling by {} boxes of candidate cells", boxes.len());
             }
         }
+        Ok(())
     }
+}
+
+/// The macrocell level's words: each macrocell's chessboard distance (in macrocells) to
+/// the nearest `active` one, with its face flags (`FACE_SHIFT`).
+fn macro_words(active: &[bool], dims: [u32; 3]) -> Vec<u32> {
+    let mut words = chessboard_distances(active, dims);
+    let [nx, ny, nz] = dims.map(|d| d as i64);
+    for (i, _) in active.iter().enumerate().filter(|(_, &a)| a) {
+        let i = i as i64;
+        let m = [i % nx, (i / nx) % ny, i / (nx * ny)];
+        for o in 0..27 {
+            // The neighbour n that sees the active macrocell at offset `step` from it.
+            let step = [o % 3 - 1, (o / 3) % 3 - 1, o / 9 - 1];
+            let n = [0, 1, 2].map(|a| m[a] - step[a]);
+            if step == [0; 3] || (0..3).any(|a| !(0..[nx, ny, nz][a]).contains(&n[a])) {
+                continue;
+            }
+            let flags = (0..3)
+                .filter(|&a| step[a] != 0)
+                .map(|a| 1u32 << (2 * a + usize::from(step[a] < 0)))
+                .fold(0, |f, b| f | b);
+            words[(n[0] + nx * (n[1] + ny * n[2])) as usize] |= flags << FACE_SHIFT;
+        }
+    }
+    words
 }
 
 /// The cells at distance 0 of a per-cell map (`map`: bytes, rows of whole words), merged

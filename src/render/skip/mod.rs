@@ -5,6 +5,7 @@
 pub(crate) mod distance;
 pub(crate) mod oracle;
 pub(crate) mod range;
+pub(crate) mod schedule;
 
 pub(crate) use distance::{DistanceKernels, DistanceMap, OCTANTS};
 pub(crate) use range::GpuIsos;
