@@ -1,7 +1,8 @@
-//! A new iso value in one frame: its first frame (the macrocell level only, the per-cell
-//! distance map not yet built), the frames while the map is built slice by slice, and the
-//! steady frame once it is complete give the same bytes as each other and as the plain
-//! traversal, through iso values changed in sequence, mid-build and back.
+//! A new iso value in one frame: its first frame (the macrocell level only, unless the
+//! per-cell distance map fits the frame's share of the build), the frames while the map
+//! is built slice by slice, and the steady frame once it is complete give the same bytes
+//! as each other and as the plain traversal, through iso values changed in sequence,
+//! mid-build and back. (tests/skipping.rs checks the macrocell-only traversal alone.)
 
 mod common;
 
@@ -67,11 +68,6 @@ fn a_new_iso_values_first_frame_matches_its_steady_frame_and_the_plain_traversal
             let mut steady = Vec::new();
             for &iso in isos {
                 let first = renderer.render(&camera, &at(iso, true)).unwrap();
-                assert!(
-                    renderer.distance_build_time().is_none(),
-                    "{}",
-                    what(iso, "the first frame builds nothing")
-                );
                 let second = renderer.render(&camera, &at(iso, true)).unwrap();
                 renderer.finish_distance_builds().unwrap();
                 let built = renderer.distance_build_time();

@@ -3,6 +3,7 @@
 //! `isocast bench` and `cargo bench` both run [`run`].
 
 pub mod datasets;
+pub mod iso_sweep;
 mod output;
 pub mod plot;
 pub mod provenance;

@@ -16,7 +16,7 @@ const FONT_PATHS: [&str; 2] = [
     "/usr/share/fonts/dejavu/DejaVuSans.ttf",
 ];
 
-fn plot_error(e: impl std::fmt::Display) -> Error {
+pub(crate) fn plot_error(e: impl std::fmt::Display) -> Error {
     Error::Io {
         context: "drawing a plot".into(),
         source: std::io::Error::other(e.to_string()),
@@ -24,7 +24,7 @@ fn plot_error(e: impl std::fmt::Display) -> Error {
 }
 
 /// Registers a font for plotters once per process.
-fn ensure_font() -> Result<()> {
+pub(crate) fn ensure_font() -> Result<()> {
     static FONT: OnceLock<std::result::Result<(), String>> = OnceLock::new();
     FONT.get_or_init(|| {
         let candidates: Vec<String> = std::env::var("ISOCAST_FONT").into_iter().chain(FONT_PATHS.iter().map(|s| s.to_string())).collect();

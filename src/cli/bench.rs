@@ -7,7 +7,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::args::{CameraArgs, Pair, SurfaceArg, Switch, VolumeArgs};
 use super::output::{write_atomically, OutputPolicy};
-use crate::bench::{self, plot, report, SweepConfig};
+use crate::bench::{self, iso_sweep, plot, report, SweepConfig};
 use crate::reference::{self, accuracy};
 use crate::render::{Method, Normals, RenderSettings, Renderer, Surface, Surfaces};
 use crate::vk::{Context, ContextOptions};
@@ -74,6 +74,15 @@ pub struct BenchArgs {
     /// both (comma-separated).
     #[arg(long, value_enum, value_delimiter = ',')]
     pub opacity: Option<Vec<Opacity>>,
+    /// Measure what a new iso value costs instead: N iso values across each dataset's
+    /// data range in a seeded random order, each one's first frame against its steady
+    /// frame (one camera; --methods and --bisections take their first value; --plot draws
+    /// first and steady frame time per iso value).
+    #[arg(long = "iso-sweep", value_name = "N")]
+    pub iso_sweep: Option<u32>,
+    /// Seed of the iso sweep's order.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
     /// Write the records as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -206,6 +215,9 @@ pub fn bench(args: BenchArgs) -> Result<()> {
     .cloned()
     .collect();
     OutputPolicy { force: args.force }.check(&outputs)?;
+    if let Some(count) = args.iso_sweep {
+        return iso_sweep(&args, count);
+    }
     let records: Vec<bench::Record> = match &args.from_json {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -270,6 +282,63 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                 &format!("Depth error vs GPU time, {device}"),
             )?)
         })?;
+    }
+    Ok(())
+}
+
+/// Runs `isocast bench --iso-sweep N`: measures (or reads `--from-json`), prints the
+/// table and writes the JSON, CSV and plot asked for.
+fn iso_sweep(args: &BenchArgs, count: u32) -> Result<()> {
+    if count == 0 {
+        bail!("--iso-sweep needs at least 1 iso value");
+    }
+    let records: Vec<iso_sweep::IsoRecord> = match &args.from_json {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            serde_json::from_str(&text)
+                .with_context(|| format!("{} is not an iso-sweep JSON", path.display()))?
+        }
+        None => {
+            let sweep = args.config()?;
+            let (method, bisections) = sweep.method_points()[0];
+            let config = iso_sweep::IsoSweepConfig {
+                datasets: sweep.datasets,
+                count,
+                seed: args.seed,
+                method,
+                bisections,
+                width: sweep.width,
+                height: sweep.height,
+                steady_frames: sweep.repeats.max(3),
+                data_dir: sweep.data_dir,
+            };
+            let ctx = Context::new(&ContextOptions::from_env())?;
+            eprintln!("iso sweep on {}", ctx.info().describe());
+            let bar = ProgressBar::new((config.datasets.len() * count as usize) as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed_precise} {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            let records = iso_sweep::run(&ctx, &config, |done, _, label| {
+                bar.set_position(done as u64);
+                bar.set_message(label.to_string());
+            })?;
+            bar.finish_and_clear();
+            records
+        }
+    };
+    print!("{}", iso_sweep::table(&records));
+    if let Some(path) = &args.json {
+        write_atomically(path, |p| {
+            Ok(std::fs::write(p, serde_json::to_string_pretty(&records)?)?)
+        })?;
+    }
+    if let Some(path) = &args.csv {
+        write_atomically(path, |p| Ok(std::fs::write(p, iso_sweep::csv(&records))?))?;
+    }
+    if let Some(path) = &args.plot {
+        write_atomically(path, |p| Ok(iso_sweep::plot(&records, p)?))?;
     }
     Ok(())
 }

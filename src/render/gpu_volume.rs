@@ -362,8 +362,9 @@ impl GpuVolume {
     /// `octants`: at a new iso value, the macrocell level (on the host, once no submission
     /// reads it), abandoning the per-cell build in progress; then the per-cell sections the
     /// frame reads are queued and the frame's share of the pending build taken, to be
-    /// recorded before its dispatch (`record_distance_build`). Deferred, the first frame
-    /// at an iso value takes none of it and later ones the budget's share; else all.
+    /// recorded before its dispatch (`record_distance_build`). Deferred, every frame (the
+    /// first at an iso value included) takes the budget's share, so a small map is built
+    /// whole before the first frame and a large one over several; else all of it.
     /// `standalone`: the renderer's own submission, read back after its fence.
     pub fn schedule_distance(
         &mut self,
@@ -380,10 +381,10 @@ impl GpuVolume {
             let active = self.macrocells_holding(iso);
             self.distance.write_macro_level(&active, iso);
         }
-        let share = match (deferred, new_iso) {
-            (false, _) => BuildShare::All,
-            (true, true) => BuildShare::Nothing,
-            (true, false) => BuildShare::Budget,
+        let share = if deferred {
+            BuildShare::Budget
+        } else {
+            BuildShare::All
         };
         Ok(self.distance.take_build(octants, share, standalone))
     }

@@ -31,11 +31,11 @@ use crate::volume::{GpuEncoding, Volume};
 /// GPU time: both [`render`](Self::render) and [`record`](Self::record) time exactly the
 /// ray-cast dispatch (not the clears, copies or distance-map builds around it).
 ///
-/// A new iso value costs no build before its first frame: with skipping, that frame
-/// leaps by the macrocell level alone (computed on the host), and the per-cell distance
-/// map for the iso value is built in slices that later frames record before their
-/// dispatch, each a bounded share of a frame's time; frames read it once it is complete
-/// for them. Every frame gives the same image either way.
+/// A new iso value never waits for a whole build: with skipping, the per-cell distance
+/// map for the iso value is built in slices that frames, the first included, record
+/// before their dispatch, each a bounded share of a frame's time (small maps fit in the
+/// first frame's); until it is complete for a frame, the frame leaps by the macrocell
+/// level alone (computed on the host). Every frame gives the same image either way.
 /// [`set_deferred_distance_builds(false)`](Self::set_deferred_distance_builds) builds
 /// the whole map before the frame instead, and
 /// [`finish_distance_builds`](Self::finish_distance_builds) completes a pending one.

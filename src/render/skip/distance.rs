@@ -168,8 +168,6 @@ impl BuildWork {
 /// How much of the pending per-cell build a frame takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum BuildShare {
-    /// None of it (the first frame at a new iso value).
-    Nothing,
     /// The budget's share of the last frame's time.
     Budget,
     /// All of it (the map is complete for the frame).
@@ -367,7 +365,6 @@ impl DistanceMap {
         }
         self.cursor.queue(self.missing_sections(octants));
         let budget = match share {
-            BuildShare::Nothing => return BuildWork::default(),
             BuildShare::Budget => Some(self.budget.cells_for(self.frame_time)),
             BuildShare::All => None,
         };
