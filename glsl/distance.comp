@@ -62,8 +62,7 @@ layout(push_constant) uniform Push {
 
 uint macro_distance(ivec3 cell) {
     ivec3 m = min(cell / PC.macro_cells, PC.macro_dims - 1);
-    // The low byte: the distance (the face flags above it are the ray caster's).
-    return MD.d[m.x + PC.macro_dims.x * (m.y + PC.macro_dims.y * m.z)] & 0xffu;
+    return MD.d[m.x + PC.macro_dims.x * (m.y + PC.macro_dims.y * m.z)];
 }
 
 // The plain traversal's per-cell test (traversal.glsl), or a superset of it: the range

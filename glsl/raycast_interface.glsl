@@ -46,11 +46,11 @@ layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
     vec3 diffuse;                // diffuse colour
     float shininess;             // Phong exponent
     vec3 specular;               // specular colour
-    int macro_cells;             // cells per macrocell edge
+    int macro_cells;             // cells per brick edge (the leap level without the per-cell map)
     vec4 background;             // rgba of rays that miss
     ivec3 dims;                  // samples per axis
     uint tile_count;             // blocks listed for a tiled dispatch
-    ivec3 macro_dims;            // macrocells per axis
+    ivec3 macro_dims;            // bricks per axis
     uint distance_section_words; // words per octant section of the distance map (0: one)
     vec3 box_lo;                 // the traced box in voxel-index units: the whole volume,
     uint pad0;

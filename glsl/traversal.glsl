@@ -78,11 +78,12 @@ int cell_distance(ivec3 cell, uint section) {
         return int((w >> (8u * uint(cell.x & 3))) & 0xffu);
     }
     // Without the per-cell map (over maxStorageBufferRange, or not yet built for this iso
-    // value): the macrocell bound, and the corner test inside active macrocells. A
-    // candidate D >= 1 macrocells away is in a macrocell D away along some axis, so at
-    // least (D - 1) S cells plus the cell's distance to its own macrocell's face on that
-    // side: the nearest face, or at D = 1 the nearest face with an active macrocell
-    // across it (the flags above the distance byte, src/render/skip/distance.rs).
+    // value): the bound of the brick level (P.macro_cells, P.macro_dims and MD are the
+    // bricks', host-computed per iso value), and the corner test inside active bricks. A
+    // candidate D >= 1 bricks away is in a brick D away along some axis, so at least
+    // (D - 1) S cells plus the cell's distance to its own brick's face on that side: the
+    // nearest face, or at D = 1 the nearest face with an active brick across it (the
+    // flags above the distance byte, src/render/skip/distance.rs).
     ivec3 m = min(cell / P.macro_cells, P.macro_dims - 1);
     uint word = MD.d[m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z)];
     int d_macro = int(word & 0xffu);

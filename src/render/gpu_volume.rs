@@ -44,6 +44,14 @@ pub fn macrocell_cells_for(dims: [u32; 3]) -> u32 {
     }
 }
 
+/// The brick edge (in cells) of the level the traversal leaps by until an iso value's
+/// per-cell distance map is built: half a macrocell's, at least 2. Its min/max is built at
+/// upload with the macrocells'; per iso value the host computes each brick's distance
+/// from it (Bonsai: 64³ bricks).
+pub fn brick_cells_for(macro_cells: u32) -> u32 {
+    (macro_cells / 2).max(2)
+}
+
 /// What an upload builds besides the image; taken by `Renderer::set_volume_with`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct VolumeOptions {
@@ -152,6 +160,10 @@ pub(crate) struct VolumeLayout {
     pub macro_dims: [u32; 3],
     /// Cells per macrocell edge.
     pub macro_size: u32,
+    /// Bricks along x, y and z (`brick_cells_for`).
+    pub brick_dims: [u32; 3],
+    /// Cells per brick edge.
+    pub brick_size: u32,
 }
 
 /// One frame's active macrocells (`GpuVolume::active_macrocells`), as boxes.
@@ -178,6 +190,8 @@ pub(crate) struct GpuVolume {
     cell_level: bool,
     /// The macrocell level as the kernel stores it (one word per entry when packed, else two).
     macro_words: Vec<u32>,
+    /// The brick level, stored the same way.
+    brick_words: Vec<u32>,
     pub layout: VolumeLayout,
     pub stats: VolumeStats,
 }
@@ -205,15 +219,20 @@ impl GpuVolume {
         let cells = dims.map(|d| d - 1);
         let count = |g: [u32; 3]| g.iter().map(|&c| u64::from(c)).product::<u64>();
         let (cell_count, macro_count) = (count(cells), count(macro_dims));
+        let brick_size = brick_cells_for(macro_size);
+        let brick_dims = cells.map(|c| c.div_ceil(brick_size));
+        let brick_count = count(brick_dims);
+        // The host's levels, read back: macrocells, then bricks.
+        let coarse_count = macro_count + brick_count;
         // 16-bit data packs min | max into one word per entry; f32 data takes two.
         let packed16 = encoding.format == vk::Format::R16_UNORM;
         let entry_bytes = if packed16 { 4 } else { 8 };
         let max_range = u64::from(device.info.max_storage_buffer_range);
         // The cell level is left out when the buffer would exceed the device's limit.
         let cell_level =
-            options.cell_ranges && (cell_count + macro_count) * entry_bytes <= max_range;
+            options.cell_ranges && (cell_count + coarse_count) * entry_bytes <= max_range;
         let stored_cells = if cell_level { cell_count } else { 0 };
-        let range_bytes = (stored_cells + macro_count) * entry_bytes;
+        let range_bytes = (stored_cells + coarse_count) * entry_bytes;
         if range_bytes > max_range {
             return Err(Error::OverLimit {
                 what: "macrocell min/max buffer in bytes".into(),
@@ -236,12 +255,13 @@ impl GpuVolume {
             (0, Resource::SampledImage(image.view(), sampler.raw)),
             (1, Resource::Buffer(&ranges)),
         ]);
-        // The host keeps the macrocell level to bound each frame's rays (a few KiB).
+        // The host keeps the macrocell level to bound each frame's rays (a few KiB), and
+        // the brick level for the leaps before the per-cell map (Bonsai: 1 MiB).
         let macro_offset = stored_cells * entry_bytes;
         let macro_readback = Buffer::new(
             &device,
-            "macrocell readback",
-            macro_count * entry_bytes,
+            "macrocell and brick readback",
+            coarse_count * entry_bytes,
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
@@ -250,7 +270,11 @@ impl GpuVolume {
             timer.record_start(cmd);
         }
         {
-            let levels = [(cells, 1, 0), (macro_dims, macro_size, stored_cells as u32)];
+            let levels = [
+                (cells, 1, 0),
+                (macro_dims, macro_size, stored_cells as u32),
+                (brick_dims, brick_size, (stored_cells + macro_count) as u32),
+            ];
             for (grid, size, first) in levels.into_iter().skip(usize::from(!cell_level)) {
                 let push = RangesPush {
                     dims: dims.map(|d| d as i32),
@@ -292,14 +316,15 @@ impl GpuVolume {
             &ranges,
             macro_offset,
             &macro_readback,
-            macro_count * entry_bytes,
+            coarse_count * entry_bytes,
         );
         barrier::buffer(&device, cmd, &macro_readback, TRANSFER_WRITE, HOST_READ);
         submitter.submit_and_wait()?;
         let minmax_gpu_time = submitter.gpu_time()?;
-        let macro_words: Vec<u32> = bytemuck::pod_collect_to_vec(
-            &macro_readback.mapped()[..(macro_count * entry_bytes) as usize],
+        let mut macro_words: Vec<u32> = bytemuck::pod_collect_to_vec(
+            &macro_readback.mapped()[..(coarse_count * entry_bytes) as usize],
         );
+        let brick_words = macro_words.split_off((macro_count * entry_bytes / 4) as usize);
         let (distance_cell_bytes, _) = DistanceMap::sizes(cells, macro_count);
         let distance_cells = options.cell_ranges && distance_cell_bytes <= max_range;
         if !distance_cells {
@@ -318,8 +343,8 @@ impl GpuVolume {
             (image.view(), sampler.raw),
             &ranges,
             cells,
-            macro_dims,
-            macro_size,
+            (macro_dims, macro_size),
+            brick_dims,
             distance_cells,
             sections,
         )?;
@@ -342,12 +367,15 @@ impl GpuVolume {
             packed16,
             cell_level,
             macro_words,
+            brick_words,
             layout: VolumeLayout {
                 dims,
                 spacing,
                 encoding,
                 macro_dims,
                 macro_size,
+                brick_dims,
+                brick_size,
             },
             stats,
         })
@@ -379,7 +407,8 @@ impl GpuVolume {
             // An earlier frame may still read the maps.
             submitter.wait_idle()?;
             let active = self.macrocells_holding(iso);
-            self.distance.write_macro_level(&active, iso);
+            let bricks = self.holding(&self.brick_words, iso);
+            self.distance.write_macro_level(&active, &bricks, iso);
         }
         let share = if deferred {
             BuildShare::Budget
@@ -451,19 +480,19 @@ impl GpuVolume {
     /// Whether each macrocell's range holds `iso` (x fastest), tested as the GPU tests
     /// ranges.
     pub fn macrocells_holding(&self, iso: &GpuIsos) -> Vec<bool> {
-        let count = self.layout.macro_dims.iter().product::<u32>() as usize;
-        (0..count)
-            .map(|i| {
-                if self.packed16 {
-                    iso.in_packed_range(self.macro_words[i])
-                } else {
-                    iso.in_float_range(
-                        f32::from_bits(self.macro_words[2 * i]),
-                        f32::from_bits(self.macro_words[2 * i + 1]),
-                    )
-                }
-            })
-            .collect()
+        self.holding(&self.macro_words, iso)
+    }
+
+    /// Whether each range of a level (`words` as the kernel stores them) holds `iso`.
+    fn holding(&self, words: &[u32], iso: &GpuIsos) -> Vec<bool> {
+        if self.packed16 {
+            words.iter().map(|&w| iso.in_packed_range(w)).collect()
+        } else {
+            words
+                .chunks_exact(2)
+                .map(|w| iso.in_float_range(f32::from_bits(w[0]), f32::from_bits(w[1])))
+                .collect()
+        }
     }
 
     /// The boxes (voxel-index corners) of the macrocells a ray can meet the surface in at

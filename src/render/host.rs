@@ -160,7 +160,7 @@ impl HostRecording {
             cell_distance: volume.distance.cell_buffer(),
             normal: self.placeholder_image.view(),
             tiles: &self.placeholder_buffer,
-            macro_distance: &volume.distance.macro_distance,
+            brick_distance: &volume.distance.brick_distance,
             surface_depths: &self.placeholder_buffer,
             ray_limit: ray_limit.unwrap_or(self.placeholder_limit.view()),
         }

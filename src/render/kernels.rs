@@ -45,7 +45,7 @@ pub(crate) struct RaycastResources<'a> {
     pub cell_distance: &'a Buffer,
     pub normal: vk::ImageView,
     pub tiles: &'a Buffer,
-    pub macro_distance: &'a Buffer,
+    pub brick_distance: &'a Buffer,
     pub surface_depths: &'a Buffer,
     /// r32f; read only by a `with_ray_limit` variant (any r32f storage view otherwise).
     pub ray_limit: vk::ImageView,
@@ -71,7 +71,7 @@ impl RaycastResources<'_> {
             (raycast_binding::TILES, Resource::Buffer(self.tiles)),
             (
                 raycast_binding::MACRO_DISTANCE,
-                Resource::Buffer(self.macro_distance),
+                Resource::Buffer(self.brick_distance),
             ),
             (
                 raycast_binding::SURFACE_DEPTHS,

@@ -474,7 +474,7 @@ impl Renderer {
                 cell_distance: volume.distance.cell_buffer(),
                 normal: targets.normal.view(),
                 tiles: &targets.tiles,
-                macro_distance: &volume.distance.macro_distance,
+                brick_distance: &volume.distance.brick_distance,
                 surface_depths: &targets.surface_depths,
                 // Never read: the standalone variants have no ray limit.
                 ray_limit: self.host.unused_ray_limit(),

@@ -42,10 +42,10 @@ pub(crate) const OCTANTS: u32 = 8;
 pub(crate) const CELL_CAP: u32 = 8;
 /// Distances are stored in bytes; larger ones are clamped (still a lower bound).
 pub(crate) const MAX_DISTANCE: u32 = 255;
-/// A macrocell's word holds its distance in the low byte and, from this bit, one flag per
+/// A brick's word holds its distance in the low byte and, from this bit, one flag per
 /// face (bit 2a: +a, bit 2a + 1: −a) when a neighbour across that face (the 26 neighbours,
 /// diagonal ones by each axis they step along) is active: the traversal's per-cell bound
-/// in macrocells at distance 1 without the per-cell map (glsl/traversal.glsl).
+/// in bricks at distance 1 without the per-cell map (glsl/traversal.glsl).
 pub(crate) const FACE_SHIFT: u32 = 8;
 /// Per-cell maps up to this size are read back after each build, for the host to cull
 /// pixel blocks by the candidate cells themselves (Bucky's map is 76 KiB).
@@ -109,10 +109,14 @@ struct CellMaps {
 pub(crate) struct DistanceMap {
     /// One `u32` per macrocell, x fastest.
     pub macro_distance: Buffer,
+    /// One `u32` per brick, x fastest, with its face flags (`FACE_SHIFT`): what the
+    /// traversal leaps by without the per-cell map.
+    pub brick_distance: Buffer,
     cells: Option<CellMaps>,
     cell_dims: [u32; 3],
     macro_dims: [u32; 3],
     macro_size: u32,
+    brick_dims: [u32; 3],
     /// Sections of the per-cell map: 1 (all directions) or `OCTANTS`.
     sections: u32,
     /// The iso values the macrocell level holds, if written.
@@ -193,20 +197,25 @@ impl DistanceMap {
         volume: (vk::ImageView, vk::Sampler),
         ranges: &Buffer,
         cell_dims: [u32; 3],
-        macro_dims: [u32; 3],
-        macro_size: u32,
+        (macro_dims, macro_size): ([u32; 3], u32),
+        brick_dims: [u32; 3],
         with_cells: bool,
         sections: u32,
     ) -> Result<Self> {
-        let macro_count = macro_dims.iter().map(|&d| u64::from(d)).product::<u64>();
+        let count = |g: [u32; 3]| g.iter().map(|&d| u64::from(d)).product::<u64>();
+        let macro_count = count(macro_dims);
         let (cell_bytes, macro_bytes) = Self::sizes(cell_dims, macro_count);
-        let macro_distance = Buffer::new(
-            device,
-            "macrocell distances",
-            macro_bytes,
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
+        let host_map = |name: &str, bytes: u64| {
+            Buffer::new(
+                device,
+                name,
+                bytes,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )
+        };
+        let macro_distance = host_map("macrocell distances", macro_bytes)?;
+        let brick_distance = host_map("brick distances", count(brick_dims) * 4)?;
         let cells = if with_cells {
             let map = |name: &str, bytes: u64| {
                 Buffer::new(
@@ -254,6 +263,8 @@ impl DistanceMap {
         };
         Ok(Self {
             macro_distance,
+            brick_distance,
+            brick_dims,
             cells,
             cell_dims,
             macro_dims,
@@ -287,6 +298,7 @@ impl DistanceMap {
     /// Bytes on the device (the host-visible readback included).
     pub fn bytes(&self) -> u64 {
         self.macro_distance.size()
+            + self.brick_distance.size()
             + self.cells.as_ref().map_or(0, |c| {
                 c.result.size() + c.scratch.size() + c.readback.as_ref().map_or(0, Buffer::size)
             })
@@ -341,18 +353,20 @@ impl DistanceMap {
         self.has_cells() && self.missing_sections(octants) & !work.finished == 0
     }
 
-    /// Writes the macrocell map for `active` (one flag per macrocell, x fastest) for
-    /// `iso`, dropping every per-cell section and abandoning the build in progress. No
-    /// pending work may read the maps.
-    pub fn write_macro_level(&mut self, active: &[bool], iso: &GpuIsos) {
+    /// Writes the macrocell and brick maps for `active` and `bricks` (one flag per
+    /// macrocell or brick whose range holds `iso`, x fastest), dropping every per-cell
+    /// section and abandoning the build in progress. No pending work may read the maps.
+    pub fn write_macro_level(&mut self, active: &[bool], bricks: &[bool], iso: &GpuIsos) {
         self.built_for = Some(*iso);
         self.built_sections = 0;
         self.cursor = BuildCursor::new(self.cell_dims[2]);
         self.copied = false;
         self.build_time = None;
         self.candidates = None;
-        let words = macro_words(active, self.macro_dims);
-        self.macro_distance.write(bytemuck::cast_slice(&words));
+        let distances = chessboard_distances(active, self.macro_dims);
+        self.macro_distance.write(bytemuck::cast_slice(&distances));
+        let words = brick_words(bricks, self.brick_dims);
+        self.brick_distance.write(bytemuck::cast_slice(&words));
     }
 
     /// Queues the per-cell sections a frame with rays in `octants` reads and that are
@@ -511,9 +525,9 @@ impl DistanceMap {
     }
 }
 
-/// The macrocell level's words: each macrocell's chessboard distance (in macrocells) to
-/// the nearest `active` one, with its face flags (`FACE_SHIFT`).
-fn macro_words(active: &[bool], dims: [u32; 3]) -> Vec<u32> {
+/// The brick level's words: each brick's chessboard distance (in bricks) to the nearest
+/// `active` one, with its face flags (`FACE_SHIFT`).
+fn brick_words(active: &[bool], dims: [u32; 3]) -> Vec<u32> {
     let mut words = chessboard_distances(active, dims);
     let [nx, ny, nz] = dims.map(|d| d as i64);
     for (i, _) in active.iter().enumerate().filter(|(_, &a)| a) {
@@ -585,6 +599,78 @@ fn candidate_boxes(map: &[u8], cell_dims: [u32; 3]) -> Option<Vec<[[u32; 3]; 2]>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// glsl/traversal.glsl `cell_distance` without the per-cell map, for a cell of a grid
+    /// of bricks of `size` cells with words `words`.
+    fn brick_bound(words: &[u32], brick_dims: [u32; 3], size: u32, cell: [u32; 3]) -> u32 {
+        let m = [0, 1, 2].map(|a| (cell[a] / size).min(brick_dims[a] - 1));
+        let word = words[(m[0] + brick_dims[0] * (m[1] + brick_dims[1] * m[2])) as usize];
+        let d = word & 0xff;
+        let faces = word >> FACE_SHIFT;
+        let face = (0..3)
+            .flat_map(|a| {
+                let l = cell[a] - m[a] * size;
+                let (up, down) = (faces >> (2 * a) & 1 != 0, faces >> (2 * a + 1) & 1 != 0);
+                [(up || d != 1, size - l), (down || d != 1, l + 1)]
+            })
+            .filter(|&(flagged, _)| flagged)
+            .map(|(_, distance)| distance)
+            .min()
+            .unwrap_or(255);
+        if d == 0 {
+            0
+        } else {
+            ((d - 1) * size + face).min(255)
+        }
+    }
+
+    #[test]
+    fn brick_bounds_never_exceed_the_distance_to_an_active_brick() {
+        let (size, brick_dims) = (3u32, [5u32, 4, 6]);
+        // Cells: the last brick along x is partial.
+        let cells = [14u32, 12, 18];
+        let mut state = 99u32;
+        for density in [1u32, 4, 30] {
+            let active: Vec<bool> = (0..brick_dims.iter().product::<u32>())
+                .map(|_| {
+                    state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+                    (state >> 24) % 100 < density
+                })
+                .collect();
+            let words = brick_words(&active, brick_dims);
+            let distances = chessboard_distances(&active, brick_dims);
+            for (i, (&w, &d)) in words.iter().zip(&distances).enumerate() {
+                assert_eq!(w & 0xff, d, "brick {i}: the low byte is the distance");
+            }
+            let active_cells: Vec<[u32; 3]> = (0..cells[2])
+                .flat_map(|z| {
+                    (0..cells[1]).flat_map(move |y| (0..cells[0]).map(move |x| [x, y, z]))
+                })
+                .filter(|c| {
+                    let m = c.map(|v| v / size);
+                    active[(m[0] + brick_dims[0] * (m[1] + brick_dims[1] * m[2])) as usize]
+                })
+                .collect();
+            let mut tight = 0;
+            for z in 0..cells[2] {
+                for y in 0..cells[1] {
+                    for x in 0..cells[0] {
+                        let bound = brick_bound(&words, brick_dims, size, [x, y, z]);
+                        let exact = active_cells
+                            .iter()
+                            .map(|c| (0..3).map(|a| c[a].abs_diff([x, y, z][a])).max().unwrap())
+                            .min()
+                            .unwrap_or(255)
+                            .min(255);
+                        assert!(bound <= exact, "cell {x},{y},{z}: bound {bound} > {exact}");
+                        tight += u32::from(bound == exact && bound > 1);
+                    }
+                }
+            }
+            // The faces make the bound useful, not just safe.
+            assert!(tight > 0 || active_cells.is_empty(), "density {density}");
+        }
+    }
 
     #[test]
     fn candidate_boxes_cover_exactly_the_zero_cells() {
