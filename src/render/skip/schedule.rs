@@ -213,8 +213,7 @@ mod tests {
         for &section in sections {
             let last = slices
                 .iter()
-                .filter(|(_, s)| s.section == section)
-                .last()
+                .rfind(|(_, s)| s.section == section)
                 .unwrap()
                 .0;
             for (i, (_, finished)) in takes.iter().enumerate() {
