@@ -406,9 +406,14 @@ impl GpuVolume {
         if new_iso {
             // An earlier frame may still read the maps.
             submitter.wait_idle()?;
+            let started = Instant::now();
             let active = self.macrocells_holding(iso);
             let bricks = self.holding(&self.brick_words, iso);
             self.distance.write_macro_level(&active, &bricks, iso);
+            log::debug!(
+                "macrocell and brick levels for a new iso value: {:.1} ms",
+                started.elapsed().as_secs_f64() * 1e3
+            );
         }
         let share = if deferred {
             BuildShare::Budget

@@ -528,26 +528,82 @@ impl DistanceMap {
 /// The brick level's words: each brick's chessboard distance (in bricks) to the nearest
 /// `active` one, with its face flags (`FACE_SHIFT`).
 fn brick_words(active: &[bool], dims: [u32; 3]) -> Vec<u32> {
-    let mut words = chessboard_distances(active, dims);
-    let [nx, ny, nz] = dims.map(|d| d as i64);
-    for (i, _) in active.iter().enumerate().filter(|(_, &a)| a) {
-        let i = i as i64;
-        let m = [i % nx, (i / nx) % ny, i / (nx * ny)];
-        for o in 0..27 {
-            // The neighbour n that sees the active macrocell at offset `step` from it.
-            let step = [o % 3 - 1, (o / 3) % 3 - 1, o / 9 - 1];
-            let n = [0, 1, 2].map(|a| m[a] - step[a]);
-            if step == [0; 3] || (0..3).any(|a| !(0..[nx, ny, nz][a]).contains(&n[a])) {
-                continue;
+    let mut words = raster_chessboard(active, dims);
+    let [nx, ny, nz] = dims.map(|d| d as usize);
+    // Each brick at distance 1 flags the faces its active neighbours lie across.
+    for z in 0..nz {
+        for y in 0..ny {
+            for x in 0..nx {
+                let i = x + nx * (y + ny * z);
+                if words[i] != 1 {
+                    continue;
+                }
+                let mut flags = 0u32;
+                for dz in z.saturating_sub(1)..=(z + 1).min(nz - 1) {
+                    for dy in y.saturating_sub(1)..=(y + 1).min(ny - 1) {
+                        for dx in x.saturating_sub(1)..=(x + 1).min(nx - 1) {
+                            if !active[dx + nx * (dy + ny * dz)] {
+                                continue;
+                            }
+                            for (a, (c, d)) in [(x, dx), (y, dy), (z, dz)].into_iter().enumerate() {
+                                if d != c {
+                                    flags |= 1 << (2 * a + usize::from(d < c));
+                                }
+                            }
+                        }
+                    }
+                }
+                words[i] |= flags << FACE_SHIFT;
             }
-            let flags = (0..3)
-                .filter(|&a| step[a] != 0)
-                .map(|a| 1u32 << (2 * a + usize::from(step[a] < 0)))
-                .fold(0, |f, b| f | b);
-            words[(n[0] + nx * (n[1] + ny * n[2])) as usize] |= flags << FACE_SHIFT;
         }
     }
     words
+}
+
+/// Exact chessboard distance from each cell of a `dims` grid to the nearest `active` one,
+/// clamped to `MAX_DISTANCE`, in two raster passes over the 26 neighbours (a chessboard
+/// path can always be taken monotone along every axis, so the neighbours before a cell
+/// in raster order, then those after it, carry every distance): the same result as
+/// `chessboard_distances` at a fraction of its cost, for the per-iso brick level.
+fn raster_chessboard(active: &[bool], dims: [u32; 3]) -> Vec<u32> {
+    let [nx, ny, nz] = dims.map(|d| d as usize);
+    let mut d: Vec<u32> = active
+        .iter()
+        .map(|&a| if a { 0 } else { MAX_DISTANCE })
+        .collect();
+    let index = |x: usize, y: usize, z: usize| x + nx * (y + ny * z);
+    // The 13 neighbours before a cell in raster order (z, then y, then x).
+    let before: Vec<[i64; 3]> = (0..27)
+        .map(|o: i64| [o % 3 - 1, (o / 3) % 3 - 1, o / 9 - 1])
+        .filter(|o| (o[2], o[1], o[0]) < (0, 0, 0))
+        .collect();
+    let pass = |d: &mut Vec<u32>, offsets: &[[i64; 3]], cells: &mut dyn Iterator<Item = usize>| {
+        for i in cells {
+            let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+            let mut best = d[i];
+            if best == 0 {
+                continue;
+            }
+            for o in offsets {
+                let (a, b, c) = (x as i64 + o[0], y as i64 + o[1], z as i64 + o[2]);
+                if a >= 0
+                    && b >= 0
+                    && c >= 0
+                    && (a as usize) < nx
+                    && (b as usize) < ny
+                    && (c as usize) < nz
+                {
+                    best = best.min(d[index(a as usize, b as usize, c as usize)] + 1);
+                }
+            }
+            d[i] = best.min(MAX_DISTANCE);
+        }
+    };
+    let after: Vec<[i64; 3]> = before.iter().map(|o| o.map(|c| -c)).collect();
+    let n = d.len();
+    pass(&mut d, &before, &mut (0..n));
+    pass(&mut d, &after, &mut (0..n).rev());
+    d
 }
 
 /// The cells at distance 0 of a per-cell map (`map`: bytes, rows of whole words), merged
@@ -622,6 +678,37 @@ mod tests {
         } else {
             ((d - 1) * size + face).min(255)
         }
+    }
+
+    #[test]
+    fn raster_chessboard_matches_breadth_first() {
+        let mut state = 7u32;
+        for (dims, density) in [
+            ([9u32, 7, 5], 3u32),
+            ([16, 3, 11], 1),
+            ([4, 4, 4], 0),
+            ([6, 5, 4], 40),
+        ] {
+            let active: Vec<bool> = (0..dims.iter().product::<u32>())
+                .map(|_| {
+                    state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+                    (state >> 24) % 100 < density
+                })
+                .collect();
+            assert_eq!(
+                raster_chessboard(&active, dims),
+                chessboard_distances(&active, dims),
+                "{dims:?} at {density} %"
+            );
+        }
+        // Past the clamp: one active cell at a corner of a long grid.
+        let dims = [300u32, 2, 1];
+        let mut active = vec![false; 600];
+        active[0] = true;
+        assert_eq!(
+            raster_chessboard(&active, dims),
+            chessboard_distances(&active, dims)
+        );
     }
 
     #[test]
