@@ -3,6 +3,7 @@
 //! `isocast bench` and `cargo bench` both run [`run`].
 
 pub mod datasets;
+pub mod iso_sweep;
 mod output;
 pub mod plot;
 pub mod provenance;
@@ -293,6 +294,8 @@ pub fn run(
     let mut records = Vec::new();
     let mut renderer = Renderer::new(ctx)?;
     renderer.set_tile_culling(config.tile_culling);
+    // Steady frames: each iso value's whole distance map before its first frame.
+    renderer.set_deferred_distance_builds(false);
     let options = crate::render::VolumeOptions {
         macrocell_cells: config.macrocell,
         octant_map_budget: config.octant_budget,

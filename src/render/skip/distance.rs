@@ -15,6 +15,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::oracle::chessboard_distances;
 use super::range::GpuIsos;
+use super::schedule::{BuildCursor, Slice, SliceBudget};
 use crate::error::Result;
 use crate::render::gpu_layout::DistancePush;
 use crate::render::kernel_ids::distance as spec;
@@ -25,6 +26,7 @@ use crate::vk::barrier::{
 use crate::vk::buffer::{record_copy_range, Buffer};
 use crate::vk::context::Device;
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
+use crate::vk::timer::GpuTimer;
 
 const BINDINGS: [Binding; 5] = [
     Binding::SampledImage,
@@ -40,6 +42,11 @@ pub(crate) const OCTANTS: u32 = 8;
 pub(crate) const CELL_CAP: u32 = 8;
 /// Distances are stored in bytes; larger ones are clamped (still a lower bound).
 pub(crate) const MAX_DISTANCE: u32 = 255;
+/// A brick's word holds its distance in the low byte and, from this bit, one flag per
+/// face (bit 2a: +a, bit 2a + 1: −a) when a neighbour across that face (the 26 neighbours,
+/// diagonal ones by each axis they step along) is active: the traversal's per-cell bound
+/// in bricks at distance 1 without the per-cell map (glsl/traversal.glsl).
+pub(crate) const FACE_SHIFT: u32 = 8;
 /// Per-cell maps up to this size are read back after each build, for the host to cull
 /// pixel blocks by the candidate cells themselves (Bucky's map is 76 KiB).
 const READBACK_BYTES: u64 = 1 << 20;
@@ -102,21 +109,73 @@ struct CellMaps {
 pub(crate) struct DistanceMap {
     /// One `u32` per macrocell, x fastest.
     pub macro_distance: Buffer,
+    /// One `u32` per brick, x fastest, with its face flags (`FACE_SHIFT`): what the
+    /// traversal leaps by without the per-cell map.
+    pub brick_distance: Buffer,
     cells: Option<CellMaps>,
     cell_dims: [u32; 3],
     macro_dims: [u32; 3],
     macro_size: u32,
+    brick_dims: [u32; 3],
     /// Sections of the per-cell map: 1 (all directions) or `OCTANTS`.
     sections: u32,
     /// The iso values the macrocell level holds, if written.
     built_for: Option<GpuIsos>,
     /// The per-cell sections built for it (bit k: section k).
     built_sections: u8,
-    /// GPU time of the per-cell builds for the current iso value, all sections together.
+    /// The per-cell build in progress for it: sections queued, how far it got.
+    cursor: BuildCursor,
+    /// How many slab cells a frame's share of the build may take.
+    budget: SliceBudget,
+    /// Times the slices a frame of the standalone path records.
+    timer: Option<GpuTimer>,
+    /// A section of this iso value's map was copied to the readback buffer.
+    copied: bool,
+    /// GPU time of the per-cell builds for the current iso value, all sections together
+    /// (the standalone path's slices only: the host's are not timed).
     pub build_time: Option<std::time::Duration>,
+    /// GPU time of the last ray cast of the standalone path: the budget's reference.
+    pub frame_time: Option<std::time::Duration>,
     /// The candidate cells of the built map as boxes (voxel-index corners), for small maps
     /// with few enough of them.
     candidates: Option<Vec<[[u32; 3]; 2]>>,
+}
+
+/// The per-cell build work one frame records before its dispatch (`DistanceMap::take_build`).
+#[derive(Debug, Default)]
+pub(crate) struct BuildWork {
+    /// The dispatches, in order.
+    slices: Vec<Slice>,
+    /// The sections they finish (bit k: section k).
+    pub finished: u8,
+    /// After them, copy this finished section for the host (its candidate cells).
+    copy: Option<u32>,
+    /// Time the slices (the standalone path, which reads the timer after its fence).
+    timed: bool,
+}
+
+impl BuildWork {
+    /// Whether there is nothing to record.
+    pub fn is_empty(&self) -> bool {
+        self.slices.is_empty()
+    }
+
+    /// Slab cells the slices cover (the budget's unit).
+    fn cells(&self) -> u64 {
+        self.slices
+            .iter()
+            .map(|s| u64::from(s.z_end - s.z_first))
+            .sum()
+    }
+}
+
+/// How much of the pending per-cell build a frame takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum BuildShare {
+    /// The budget's share of the last frame's time.
+    Budget,
+    /// All of it (the map is complete for the frame).
+    All,
 }
 
 impl DistanceMap {
@@ -138,20 +197,25 @@ impl DistanceMap {
         volume: (vk::ImageView, vk::Sampler),
         ranges: &Buffer,
         cell_dims: [u32; 3],
-        macro_dims: [u32; 3],
-        macro_size: u32,
+        (macro_dims, macro_size): ([u32; 3], u32),
+        brick_dims: [u32; 3],
         with_cells: bool,
         sections: u32,
     ) -> Result<Self> {
-        let macro_count = macro_dims.iter().map(|&d| u64::from(d)).product::<u64>();
+        let count = |g: [u32; 3]| g.iter().map(|&d| u64::from(d)).product::<u64>();
+        let macro_count = count(macro_dims);
         let (cell_bytes, macro_bytes) = Self::sizes(cell_dims, macro_count);
-        let macro_distance = Buffer::new(
-            device,
-            "macrocell distances",
-            macro_bytes,
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
+        let host_map = |name: &str, bytes: u64| {
+            Buffer::new(
+                device,
+                name,
+                bytes,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )
+        };
+        let macro_distance = host_map("macrocell distances", macro_bytes)?;
+        let brick_distance = host_map("brick distances", count(brick_dims) * 4)?;
         let cells = if with_cells {
             let map = |name: &str, bytes: u64| {
                 Buffer::new(
@@ -199,6 +263,8 @@ impl DistanceMap {
         };
         Ok(Self {
             macro_distance,
+            brick_distance,
+            brick_dims,
             cells,
             cell_dims,
             macro_dims,
@@ -206,7 +272,12 @@ impl DistanceMap {
             sections: if with_cells { sections } else { 1 },
             built_for: None,
             built_sections: 0,
+            cursor: BuildCursor::new(cell_dims[2]),
+            budget: SliceBudget::new(),
+            timer: GpuTimer::new(device).ok(),
+            copied: false,
             build_time: None,
+            frame_time: None,
             candidates: None,
         })
     }
@@ -227,6 +298,7 @@ impl DistanceMap {
     /// Bytes on the device (the host-visible readback included).
     pub fn bytes(&self) -> u64 {
         self.macro_distance.size()
+            + self.brick_distance.size()
             + self.cells.as_ref().map_or(0, |c| {
                 c.result.size() + c.scratch.size() + c.readback.as_ref().map_or(0, Buffer::size)
             })
@@ -258,6 +330,11 @@ impl DistanceMap {
         }
     }
 
+    /// Whether a macrocell level was written (a frame has set an iso value).
+    pub fn has_iso(&self) -> bool {
+        self.built_for.is_some()
+    }
+
     /// Whether the macrocell level holds `iso` (the per-cell sections may not yet).
     pub fn holds_iso(&self, iso: &GpuIsos) -> bool {
         self.built_for.as_ref() == Some(iso)
@@ -270,36 +347,78 @@ impl DistanceMap {
         wanted & !self.built_sections
     }
 
-    /// Writes the macrocell map for `active` (one flag per macrocell, x fastest) for
-    /// `iso`, dropping every per-cell section. No pending work may read them.
-    pub fn write_macro_level(&mut self, active: &[bool], iso: &GpuIsos) {
+    /// Whether a frame whose rays lie in `octants` may read the per-cell map once `work`
+    /// has run before it: the map exists and every section it reads is complete.
+    pub fn cells_ready(&self, octants: u8, work: &BuildWork) -> bool {
+        self.has_cells() && self.missing_sections(octants) & !work.finished == 0
+    }
+
+    /// Writes the macrocell and brick maps for `active` and `bricks` (one flag per
+    /// macrocell or brick whose range holds `iso`, x fastest), dropping every per-cell
+    /// section and abandoning the build in progress. No pending work may read the maps.
+    pub fn write_macro_level(&mut self, active: &[bool], bricks: &[bool], iso: &GpuIsos) {
         self.built_for = Some(*iso);
         self.built_sections = 0;
+        self.cursor = BuildCursor::new(self.cell_dims[2]);
+        self.copied = false;
         self.build_time = None;
         self.candidates = None;
         let distances = chessboard_distances(active, self.macro_dims);
-        let bytes: Vec<u8> = distances.iter().flat_map(|d| d.to_ne_bytes()).collect();
-        self.macro_distance.write(&bytes);
+        self.macro_distance.write(bytemuck::cast_slice(&distances));
+        let words = brick_words(bricks, self.brick_dims);
+        self.brick_distance.write(bytemuck::cast_slice(&words));
     }
 
-    /// Records the per-cell build of `sections` (bit k: section k) for `iso` (after
-    /// `write_macro_level`), ending with a barrier that makes the map visible to later
-    /// compute reads, and, with the iso value's first build of a small map, a copy of one
-    /// section for the host. Nothing to record without the per-cell level.
-    pub fn record_cell_build(
+    /// Queues the per-cell sections a frame with rays in `octants` reads and that are
+    /// neither built nor queued, then takes `share` of the pending build for one frame.
+    /// `standalone`: the slices are timed and a finished section may be copied for the
+    /// host (the standalone path, which reads both after its fence).
+    pub fn take_build(&mut self, octants: u8, share: BuildShare, standalone: bool) -> BuildWork {
+        if self.cells.is_none() {
+            return BuildWork::default();
+        }
+        self.cursor.queue(self.missing_sections(octants));
+        let budget = match share {
+            BuildShare::Budget => Some(self.budget.cells_for(self.frame_time)),
+            BuildShare::All => None,
+        };
+        let (slices, finished) = self.cursor.take(budget);
+        let has_readback = self.cells.as_ref().is_some_and(|c| c.readback.is_some());
+        let copy = (standalone && has_readback && !self.copied && finished != 0)
+            .then(|| finished.trailing_zeros());
+        BuildWork {
+            slices,
+            finished,
+            copy,
+            timed: standalone && self.timer.is_some(),
+        }
+    }
+
+    /// Records `work` (from `take_build`, for the iso value it was taken at): a barrier after earlier reads of the
+    /// maps, the slices, each followed by a barrier that makes its writes visible to later
+    /// compute reads, and the section copy for the host.
+    pub fn record_build(
         &self,
         device: &Arc<Device>,
         kernels: &mut DistanceKernels,
         cmd: vk::CommandBuffer,
         (packed16, cell_ranges): (bool, bool),
-        iso: &GpuIsos,
-        sections: u8,
+        work: &BuildWork,
     ) -> Result<()> {
-        let Some(cells) = &self.cells else {
+        let (Some(cells), Some(iso), false) = (&self.cells, &self.built_for, work.is_empty())
+        else {
             return Ok(());
         };
         kernels.ensure(device, packed16, cell_ranges)?;
         let stages = &kernels.pipelines[&(packed16, cell_ranges)];
+        let timer = self.timer.as_ref().filter(|_| work.timed);
+        if let Some(timer) = timer {
+            timer.record_start(cmd);
+        }
+        // Earlier frames' ray casts read `result`, earlier slices wrote both maps.
+        for map in [&cells.result, &cells.scratch] {
+            barrier::buffer(device, cmd, map, COMPUTE_READ_WRITE, COMPUTE_READ_WRITE);
+        }
         let [cx, cy, cz] = self.cell_dims;
         let words_per_row = cx.div_ceil(4);
         let section_words = words_per_row * cy * cz;
@@ -316,9 +435,8 @@ impl DistanceMap {
             cap: CELL_CAP.max(self.macro_size) as i32,
             ..Default::default()
         };
-        let mut first = None;
-        for section in (0..self.sections).filter(|k| sections & (1 << k) != 0) {
-            first.get_or_insert(section);
+        for slice in &work.slices {
+            let (section, stage) = (slice.section, slice.stage);
             // Octant k moves backwards along axis a when bit a of k is set.
             let side = |axis: u32| match (self.sections == OCTANTS, section & (1 << axis) != 0) {
                 (false, _) => 0i32,
@@ -328,32 +446,34 @@ impl DistanceMap {
             let base = section * section_words;
             // Even stages write `scratch`, odd ones this section of `result`, the last (z)
             // included.
-            for stage in 0..4u32 {
-                let set = &cells.sets[usize::from(stage % 2 == 1)];
-                let (dst, source_base, destination_base) = if stage % 2 == 0 {
-                    (&cells.scratch, base, 0)
-                } else {
-                    (&cells.result, 0, base)
-                };
-                let push = DistancePush {
-                    side: [side(0), side(1), side(2)],
-                    source_base: source_base as i32,
-                    destination_base: destination_base as i32,
-                    ..shared
-                };
-                stages[stage as usize].record_dispatch(
-                    cmd,
-                    &kernels.layout,
-                    set,
-                    bytemuck::bytes_of(&push),
-                    [words_per_row.div_ceil(4), cy.div_ceil(4), cz.div_ceil(4)],
-                );
-                barrier::buffer(device, cmd, dst, COMPUTE_WRITE, COMPUTE_READ_WRITE);
-            }
+            let set = &cells.sets[usize::from(stage % 2 == 1)];
+            let (dst, source_base, destination_base) = if stage % 2 == 0 {
+                (&cells.scratch, base, 0)
+            } else {
+                (&cells.result, 0, base)
+            };
+            let push = DistancePush {
+                side: [side(0), side(1), side(2)],
+                source_base: source_base as i32,
+                destination_base: destination_base as i32,
+                z_first: slice.z_first as i32,
+                ..shared
+            };
+            stages[stage as usize].record_dispatch(
+                cmd,
+                &kernels.layout,
+                set,
+                bytemuck::bytes_of(&push),
+                [
+                    words_per_row.div_ceil(4),
+                    cy.div_ceil(4),
+                    (slice.z_end - slice.z_first).div_ceil(4),
+                ],
+            );
+            barrier::buffer(device, cmd, dst, COMPUTE_WRITE, COMPUTE_READ_WRITE);
         }
         // Candidates (distance 0) are the same in every section: copy the iso value's first.
-        let first_build = self.built_sections == 0;
-        if let (Some(readback), Some(section), true) = (&cells.readback, first, first_build) {
+        if let (Some(readback), Some(section)) = (&cells.readback, work.copy) {
             barrier::buffer(device, cmd, &cells.result, COMPUTE_WRITE, TRANSFER_READ);
             let offset = u64::from(section * section_words) * 4;
             record_copy_range(
@@ -366,22 +486,32 @@ impl DistanceMap {
             );
             barrier::buffer(device, cmd, readback, TRANSFER_WRITE, HOST_READ);
         }
+        if let Some(timer) = timer {
+            timer.record_end(cmd);
+        }
         Ok(())
     }
 
-    /// Marks `sections` as built for the current iso value in `build_time` (their
-    /// submission has completed: a readback recorded with them is read here).
-    pub fn mark_built(&mut self, sections: u8, build_time: Option<std::time::Duration>) {
+    /// Marks `work`'s sections as built once it is recorded for a frame that will run
+    /// (later frames on the queue see them through its barriers). `fenced`: its
+    /// submission has completed, so its timer and section copy are read here (the
+    /// standalone path; the host's submissions are not waited for).
+    pub fn complete_build(&mut self, work: &BuildWork, fenced: bool) -> Result<()> {
         if self.cells.is_none() {
             self.built_sections = u8::MAX;
-            return;
+            return Ok(());
         }
-        let first_build = self.built_sections == 0;
-        self.built_sections |= sections;
-        if let Some(time) = build_time {
+        self.built_sections |= work.finished;
+        if !fenced || work.is_empty() {
+            return Ok(());
+        }
+        if let (true, Some(timer)) = (work.timed, &self.timer) {
+            let time = timer.read()?;
             self.build_time = Some(self.build_time.unwrap_or_default() + time);
+            self.budget.observe(work.cells(), time);
         }
-        if first_build {
+        if work.copy.is_some() {
+            self.copied = true;
             self.candidates = self
                 .cells
                 .as_ref()
@@ -391,7 +521,89 @@ impl DistanceMap {
                 log::info!("culling by {} boxes of candidate cells", boxes.len());
             }
         }
+        Ok(())
     }
+}
+
+/// The brick level's words: each brick's chessboard distance (in bricks) to the nearest
+/// `active` one, with its face flags (`FACE_SHIFT`).
+fn brick_words(active: &[bool], dims: [u32; 3]) -> Vec<u32> {
+    let mut words = raster_chessboard(active, dims);
+    let [nx, ny, nz] = dims.map(|d| d as usize);
+    // Each brick at distance 1 flags the faces its active neighbours lie across.
+    for z in 0..nz {
+        for y in 0..ny {
+            for x in 0..nx {
+                let i = x + nx * (y + ny * z);
+                if words[i] != 1 {
+                    continue;
+                }
+                let mut flags = 0u32;
+                for dz in z.saturating_sub(1)..=(z + 1).min(nz - 1) {
+                    for dy in y.saturating_sub(1)..=(y + 1).min(ny - 1) {
+                        for dx in x.saturating_sub(1)..=(x + 1).min(nx - 1) {
+                            if !active[dx + nx * (dy + ny * dz)] {
+                                continue;
+                            }
+                            for (a, (c, d)) in [(x, dx), (y, dy), (z, dz)].into_iter().enumerate() {
+                                if d != c {
+                                    flags |= 1 << (2 * a + usize::from(d < c));
+                                }
+                            }
+                        }
+                    }
+                }
+                words[i] |= flags << FACE_SHIFT;
+            }
+        }
+    }
+    words
+}
+
+/// Exact chessboard distance from each cell of a `dims` grid to the nearest `active` one,
+/// clamped to `MAX_DISTANCE`, in two raster passes over the 26 neighbours (a chessboard
+/// path can always be taken monotone along every axis, so the neighbours before a cell
+/// in raster order, then those after it, carry every distance): the same result as
+/// `chessboard_distances` at a fraction of its cost, for the per-iso brick level.
+fn raster_chessboard(active: &[bool], dims: [u32; 3]) -> Vec<u32> {
+    let [nx, ny, nz] = dims.map(|d| d as usize);
+    let mut d: Vec<u32> = active
+        .iter()
+        .map(|&a| if a { 0 } else { MAX_DISTANCE })
+        .collect();
+    let index = |x: usize, y: usize, z: usize| x + nx * (y + ny * z);
+    // The 13 neighbours before a cell in raster order (z, then y, then x).
+    let before: Vec<[i64; 3]> = (0..27)
+        .map(|o: i64| [o % 3 - 1, (o / 3) % 3 - 1, o / 9 - 1])
+        .filter(|o| (o[2], o[1], o[0]) < (0, 0, 0))
+        .collect();
+    let pass = |d: &mut Vec<u32>, offsets: &[[i64; 3]], cells: &mut dyn Iterator<Item = usize>| {
+        for i in cells {
+            let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+            let mut best = d[i];
+            if best == 0 {
+                continue;
+            }
+            for o in offsets {
+                let (a, b, c) = (x as i64 + o[0], y as i64 + o[1], z as i64 + o[2]);
+                if a >= 0
+                    && b >= 0
+                    && c >= 0
+                    && (a as usize) < nx
+                    && (b as usize) < ny
+                    && (c as usize) < nz
+                {
+                    best = best.min(d[index(a as usize, b as usize, c as usize)] + 1);
+                }
+            }
+            d[i] = best.min(MAX_DISTANCE);
+        }
+    };
+    let after: Vec<[i64; 3]> = before.iter().map(|o| o.map(|c| -c)).collect();
+    let n = d.len();
+    pass(&mut d, &before, &mut (0..n));
+    pass(&mut d, &after, &mut (0..n).rev());
+    d
 }
 
 /// The cells at distance 0 of a per-cell map (`map`: bytes, rows of whole words), merged
@@ -443,6 +655,109 @@ fn candidate_boxes(map: &[u8], cell_dims: [u32; 3]) -> Option<Vec<[[u32; 3]; 2]>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// glsl/traversal.glsl `cell_distance` without the per-cell map, for a cell of a grid
+    /// of bricks of `size` cells with words `words`.
+    fn brick_bound(words: &[u32], brick_dims: [u32; 3], size: u32, cell: [u32; 3]) -> u32 {
+        let m = [0, 1, 2].map(|a| (cell[a] / size).min(brick_dims[a] - 1));
+        let word = words[(m[0] + brick_dims[0] * (m[1] + brick_dims[1] * m[2])) as usize];
+        let d = word & 0xff;
+        let faces = word >> FACE_SHIFT;
+        let face = (0..3)
+            .flat_map(|a| {
+                let l = cell[a] - m[a] * size;
+                let (up, down) = (faces >> (2 * a) & 1 != 0, faces >> (2 * a + 1) & 1 != 0);
+                [(up || d != 1, size - l), (down || d != 1, l + 1)]
+            })
+            .filter(|&(flagged, _)| flagged)
+            .map(|(_, distance)| distance)
+            .min()
+            .unwrap_or(255);
+        if d == 0 {
+            0
+        } else {
+            ((d - 1) * size + face).min(255)
+        }
+    }
+
+    #[test]
+    fn raster_chessboard_matches_breadth_first() {
+        let mut state = 7u32;
+        for (dims, density) in [
+            ([9u32, 7, 5], 3u32),
+            ([16, 3, 11], 1),
+            ([4, 4, 4], 0),
+            ([6, 5, 4], 40),
+        ] {
+            let active: Vec<bool> = (0..dims.iter().product::<u32>())
+                .map(|_| {
+                    state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+                    (state >> 24) % 100 < density
+                })
+                .collect();
+            assert_eq!(
+                raster_chessboard(&active, dims),
+                chessboard_distances(&active, dims),
+                "{dims:?} at {density} %"
+            );
+        }
+        // Past the clamp: one active cell at a corner of a long grid.
+        let dims = [300u32, 2, 1];
+        let mut active = vec![false; 600];
+        active[0] = true;
+        assert_eq!(
+            raster_chessboard(&active, dims),
+            chessboard_distances(&active, dims)
+        );
+    }
+
+    #[test]
+    fn brick_bounds_never_exceed_the_distance_to_an_active_brick() {
+        let (size, brick_dims) = (3u32, [5u32, 4, 6]);
+        // Cells: the last brick along x is partial.
+        let cells = [14u32, 12, 18];
+        let mut state = 99u32;
+        for density in [1u32, 4, 30] {
+            let active: Vec<bool> = (0..brick_dims.iter().product::<u32>())
+                .map(|_| {
+                    state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+                    (state >> 24) % 100 < density
+                })
+                .collect();
+            let words = brick_words(&active, brick_dims);
+            let distances = chessboard_distances(&active, brick_dims);
+            for (i, (&w, &d)) in words.iter().zip(&distances).enumerate() {
+                assert_eq!(w & 0xff, d, "brick {i}: the low byte is the distance");
+            }
+            let active_cells: Vec<[u32; 3]> = (0..cells[2])
+                .flat_map(|z| {
+                    (0..cells[1]).flat_map(move |y| (0..cells[0]).map(move |x| [x, y, z]))
+                })
+                .filter(|c| {
+                    let m = c.map(|v| v / size);
+                    active[(m[0] + brick_dims[0] * (m[1] + brick_dims[1] * m[2])) as usize]
+                })
+                .collect();
+            let mut tight = 0;
+            for z in 0..cells[2] {
+                for y in 0..cells[1] {
+                    for x in 0..cells[0] {
+                        let bound = brick_bound(&words, brick_dims, size, [x, y, z]);
+                        let exact = active_cells
+                            .iter()
+                            .map(|c| (0..3).map(|a| c[a].abs_diff([x, y, z][a])).max().unwrap())
+                            .min()
+                            .unwrap_or(255)
+                            .min(255);
+                        assert!(bound <= exact, "cell {x},{y},{z}: bound {bound} > {exact}");
+                        tight += u32::from(bound == exact && bound > 1);
+                    }
+                }
+            }
+            // The faces make the bound useful, not just safe.
+            assert!(tight > 0 || active_cells.is_empty(), "density {density}");
+        }
+    }
 
     #[test]
     fn candidate_boxes_cover_exactly_the_zero_cells() {
