@@ -324,7 +324,10 @@ fn world_clip_planes_cut_oblique_volumes_where_the_reference_does() {
         let n_file = lps(&volume, n);
         let c_file = lps(&volume, centre);
         let plane = ClipPlane::new(n_file.as_vec3().to_array(), n_file.dot(c_file) as f32);
-        let [a, b] = [c_file - DVec3::new(40.0, 40.0, 3.0), c_file + DVec3::splat(40.0)];
+        let [a, b] = [
+            c_file - DVec3::new(40.0, 40.0, 3.0),
+            c_file + DVec3::splat(40.0),
+        ];
         let crop = CropBox {
             lo: a.min(b).as_vec3().to_array(),
             hi: a.max(b).as_vec3().to_array(),
@@ -334,7 +337,10 @@ fn world_clip_planes_cut_oblique_volumes_where_the_reference_does() {
         let exact = reference::render_clipped(&volume, &view, w, h, 0.0, &clip).unwrap();
         let caps = exact.count(HitKind::Cap);
         let surface = exact.count(HitKind::Surface);
-        assert!(caps > 100 && surface > 100, "{what}: {caps} cap and {surface} surface pixels");
+        assert!(
+            caps > 100 && surface > 100,
+            "{what}: {caps} cap and {surface} surface pixels"
+        );
         renderer.set_volume(&volume).unwrap();
         let settings = RenderSettings {
             width: w,

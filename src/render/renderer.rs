@@ -335,6 +335,9 @@ impl Renderer {
         self.write_frame_inputs(&plan);
         let targets = self.targets.as_ref().expect("targets ensured above");
         let cmd = self.submitter.begin()?;
+        // The distance-map slices this frame's plan took, as for `render`.
+        let volume = self.volume.as_ref().expect("planned with a volume");
+        volume.record_distance_build(&self.ctx.device, &mut self.kernels, cmd, &plan.build)?;
         targets.record_before_dispatch(cmd, &quiet, plan.clipped, false);
         self.kernels
             .record_raycast(cmd, &self.set, None, &plan.variant, plan.groups);
@@ -346,6 +349,11 @@ impl Renderer {
             HOST_READ,
         );
         self.submitter.submit_and_wait()?;
+        self.volume
+            .as_mut()
+            .expect("planned with a volume")
+            .distance
+            .complete_build(&plan.build, true)?;
         let record: PickRecord = bytemuck::pod_read_unaligned(
             &self.pick_record.mapped()[..std::mem::size_of::<PickRecord>()],
         );
