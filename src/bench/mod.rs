@@ -16,7 +16,8 @@ use std::path::PathBuf;
 use crate::error::Result;
 use crate::reference::{self, accuracy};
 use crate::render::{
-    Camera, FrameCounters, Method, Normals, RenderSettings, Renderer, Surface, Surfaces,
+    Camera, Clip, ClipPlane, CropBox, FrameCounters, Method, Normals, RenderSettings, Renderer,
+    Surface, Surfaces,
 };
 use crate::vk::Context;
 
@@ -64,6 +65,54 @@ pub struct SweepConfig {
     pub surface_counts: Vec<u32>,
     /// Opacities to measure the surfaces at: 1 (opaque) and/or `TRANSPARENT_OPACITY`.
     pub opacities: Vec<f32>,
+    /// Cuts to measure every configuration with.
+    pub clips: Vec<ClipMode>,
+}
+
+/// A cut the sweep can measure each configuration with, placed from the dataset's box.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum ClipMode {
+    /// Nothing cut.
+    #[default]
+    None,
+    /// The plane through the box's centre with normal (1, 1, 1)/√3, the far half kept
+    /// where the normal points away, capped.
+    Plane,
+    /// The same plane without caps (the composite kernel).
+    PlaneUncapped,
+    /// The crop box of the middle half of every axis, capped.
+    Box,
+}
+
+impl ClipMode {
+    /// The cut for a volume of world `extent` (from the origin).
+    pub fn clip(self, extent: [f32; 3]) -> Result<Clip> {
+        let centre = glam::Vec3::from(extent) * 0.5;
+        let diagonal = glam::Vec3::ONE.normalize();
+        let plane = || ClipPlane::new(diagonal.to_array(), diagonal.dot(centre));
+        let middle = CropBox {
+            lo: (glam::Vec3::from(extent) * 0.25).to_array(),
+            hi: (glam::Vec3::from(extent) * 0.75).to_array(),
+        };
+        match self {
+            Self::None => Ok(Clip::none()),
+            Self::Plane => Clip::new(&[plane()], None, true),
+            Self::PlaneUncapped => Clip::new(&[plane()], None, false),
+            Self::Box => Clip::new(&[], Some(middle), true),
+        }
+    }
+
+    /// The mode's name, as the command line and the records spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Plane => "plane",
+            Self::PlaneUncapped => "plane-uncapped",
+            Self::Box => "box",
+        }
+    }
 }
 
 /// The opacity of every surface in the sweep's transparent configurations.
@@ -117,6 +166,7 @@ impl SweepConfig {
             tile_culling: true,
             surface_counts: vec![1],
             opacities: vec![1.0],
+            clips: vec![ClipMode::None],
         }
     }
 
@@ -153,6 +203,7 @@ impl SweepConfig {
             * self.skipping.len()
             * self.surface_counts.len()
             * self.opacities.len()
+            * self.clips.len()
             * self.passes.max(1) as usize
     }
 }
@@ -171,6 +222,9 @@ pub struct Record {
     /// The surfaces rendered (one: the dataset's iso value, opaque).
     #[serde(default)]
     pub surfaces: Vec<SurfaceRecord>,
+    /// The cut rendered with.
+    #[serde(default)]
+    pub clip: ClipMode,
     /// Intersection method.
     pub method: Method,
     /// Bisection count (0 for the midpoint).
@@ -308,17 +362,24 @@ pub fn run(
         let loaded = datasets::load(&dataset, &config.data_dir)?;
         let stats = renderer.set_volume_with(&loaded.volume, &options)?;
         let views = cameras(loaded.volume.extent(), loaded.up_axis, config.cameras);
-        let exact = if config.accuracy {
-            Some(reference::render(
-                &loaded.volume,
-                &views[0],
-                config.width,
-                config.height,
-                f64::from(loaded.iso),
-            )?)
-        } else {
-            None
-        };
+        let extent = loaded.volume.extent();
+        // The reference of camera 0's frame for each cut.
+        let mut exact = Vec::new();
+        for &mode in &config.clips {
+            if config.accuracy {
+                exact.push((
+                    mode,
+                    reference::render_clipped(
+                        &loaded.volume,
+                        &views[0],
+                        config.width,
+                        config.height,
+                        f64::from(loaded.iso),
+                        &mode.clip(extent)?,
+                    )?,
+                ));
+            }
+        }
         let voxel = f64::from(
             loaded
                 .volume
@@ -337,21 +398,25 @@ pub fn run(
                 } else {
                     Surfaces::new(&sweep_surfaces(loaded.iso, max_value, count, opacity))?
                 };
-                for &skipping in &config.skipping {
-                    for &normals in &config.normals {
-                        for (method, bisections) in config.method_points() {
-                            points.push(RenderSettings {
-                                width: config.width,
-                                height: config.height,
-                                iso: loaded.iso,
-                                method,
-                                bisections,
-                                normals,
-                                skipping,
-                                workgroup: config.workgroup,
-                                surfaces,
-                                ..RenderSettings::default()
-                            });
+                for &mode in &config.clips {
+                    for &skipping in &config.skipping {
+                        for &normals in &config.normals {
+                            for (method, bisections) in config.method_points() {
+                                let settings = RenderSettings {
+                                    width: config.width,
+                                    height: config.height,
+                                    iso: loaded.iso,
+                                    method,
+                                    bisections,
+                                    normals,
+                                    skipping,
+                                    workgroup: config.workgroup,
+                                    surfaces,
+                                    clip: mode.clip(extent)?,
+                                    ..RenderSettings::default()
+                                };
+                                points.push((mode, settings));
+                            }
                         }
                     }
                 }
@@ -361,7 +426,7 @@ pub fn run(
         // machine then spoils a minority of each configuration's frames, not all of them.
         let mut measured: Vec<Measured> = points.iter().map(|_| Measured::default()).collect();
         for pass in 0..config.passes.max(1) {
-            for (settings, m) in points.iter().zip(&mut measured) {
+            for ((mode, settings), m) in points.iter().zip(&mut measured) {
                 for (c, camera) in views.iter().enumerate() {
                     for _ in 0..config.warmup {
                         renderer.render(camera, settings)?;
@@ -372,9 +437,11 @@ pub fn run(
                             .push(frame.gpu_time.map_or(f64::NAN, |d| d.as_secs_f64() * 1e3));
                         m.wall.push(frame.wall_time.as_secs_f64() * 1e3);
                         if pass == 0 && c == 0 && repeat == 0 {
+                            // Depths against the reference (one surface's: the lowest).
                             m.accuracy = exact
-                                .as_ref()
-                                .map(|exact| accuracy::depth_stats(&frame, exact, voxel));
+                                .iter()
+                                .find(|(m, _)| m == mode)
+                                .map(|(_, exact)| accuracy::depth_stats(&frame, exact, voxel));
                         }
                     }
                 }
@@ -399,7 +466,7 @@ pub fn run(
                 done += 1;
                 let list = settings.surface_list();
                 let label = format!(
-                    "{} {} N={} {} {} surface(s){}",
+                    "{} {} N={} {} {} surface(s){} clip {}",
                     loaded.measured,
                     settings.method.name(),
                     settings.bisections,
@@ -409,12 +476,13 @@ pub fn run(
                         ""
                     } else {
                         " transparent"
-                    }
+                    },
+                    mode.name()
                 );
                 progress(done, total, &label);
             }
         }
-        for (settings, mut m) in points.into_iter().zip(measured) {
+        for ((clip, settings), mut m) in points.into_iter().zip(measured) {
             let frames = m.gpu.len();
             let gpu_min = m.gpu.iter().cloned().fold(f64::INFINITY, f64::min);
             let accuracy = m.accuracy;
@@ -431,6 +499,7 @@ pub fn run(
                         opacity: s.opacity,
                     })
                     .collect(),
+                clip,
                 method: settings.method,
                 bisections: settings.bisections,
                 normals: settings.normals,

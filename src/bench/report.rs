@@ -2,7 +2,7 @@
 //! Parker-versus-Neubauer comparison behind the paper's CPU/GPU claim.
 
 use super::datasets;
-use super::Record;
+use super::{ClipMode, Record};
 use crate::render::Method;
 
 fn datasets_in(records: &[Record]) -> Vec<String> {
@@ -132,7 +132,47 @@ pub fn table(records: &[Record], markdown: bool) -> String {
 
 /// Whether a record is of one opaque surface (the paper's configuration).
 fn is_single_surface(r: &Record) -> bool {
-    r.surfaces.len() <= 1 && r.surfaces.iter().all(|s| s.opacity >= 1.0)
+    r.surfaces.len() <= 1 && r.surfaces.iter().all(|s| s.opacity >= 1.0) && r.clip == ClipMode::None
+}
+
+/// Cuts against none: for each cut record, GPU ms and the ratio to the uncut record of
+/// the same dataset, method, bisections, skipping and surfaces. Empty without cuts.
+pub fn clip_table(records: &[Record]) -> String {
+    if records.iter().all(|r| r.clip == ClipMode::None) {
+        return String::new();
+    }
+    let mut out = String::from("Clipping: GPU ms and the ratio to the uncut frame\n");
+    out.push_str(&format!(
+        "{:<10} {:<14} {:>4} {:>8} {:>16} {:>10} {:>8}\n",
+        "dataset", "method", "N", "skipping", "clip", "GPU ms", "ratio"
+    ));
+    for r in records.iter().filter(|r| r.clip != ClipMode::None) {
+        let uncut = records.iter().find(|o| {
+            o.clip == ClipMode::None
+                && o.dataset == r.dataset
+                && o.method == r.method
+                && o.bisections == r.bisections
+                && o.skipping == r.skipping
+                && o.normals == r.normals
+                && o.surfaces.len() == r.surfaces.len()
+                && o.surfaces
+                    .iter()
+                    .zip(&r.surfaces)
+                    .all(|(a, b)| a.opacity == b.opacity)
+        });
+        let ratio = uncut.map_or(f64::NAN, |o| r.gpu_ms_median / o.gpu_ms_median);
+        out.push_str(&format!(
+            "{:<10} {:<14} {:>4} {:>8} {:>16} {:>10.1} {:>8.2}\n",
+            r.dataset,
+            r.method.name(),
+            r.bisections,
+            if r.skipping { "on" } else { "off" },
+            r.clip.name(),
+            r.gpu_ms_median,
+            ratio
+        ));
+    }
+    out
 }
 
 /// Several surfaces against one: for each record, its surfaces, GPU ms, and the ratio to
@@ -140,7 +180,11 @@ fn is_single_surface(r: &Record) -> bool {
 /// ratio of candidate cells tested when the sweep counted them). Empty when the sweep had
 /// only one surface.
 pub fn surfaces_table(records: &[Record]) -> String {
-    if records.iter().all(is_single_surface) {
+    if records
+        .iter()
+        .filter(|r| r.clip == ClipMode::None)
+        .all(is_single_surface)
+    {
         return String::new();
     }
     let mut out = String::from(
@@ -152,7 +196,7 @@ pub fn surfaces_table(records: &[Record]) -> String {
 ",
         "dataset", "method", "N", "surfaces", "opacity", "GPU ms", "ratio", "cells"
     ));
-    for r in records {
+    for r in records.iter().filter(|r| r.clip == ClipMode::None) {
         let single = records.iter().find(|o| {
             is_single_surface(o)
                 && o.dataset == r.dataset
@@ -220,12 +264,12 @@ pub fn parker_vs_neubauer(records: &[Record]) -> String {
 /// The records as CSV: a header line, then one line per record.
 pub fn csv(records: &[Record]) -> String {
     let mut out = String::from(
-        "dataset,substitute_for,method,bisections,normals,skipping,width,height,cameras,frames,gpu_ms_median,gpu_ms_min,wall_ms_median,mean_depth_error,device,driver,surfaces,min_opacity\n",
+        "dataset,substitute_for,method,bisections,normals,skipping,width,height,cameras,frames,gpu_ms_median,gpu_ms_min,wall_ms_median,mean_depth_error,device,driver,surfaces,min_opacity,clip\n",
     );
     let opt = |v: Option<f64>| v.map(|x| format!("{x:.6e}")).unwrap_or_default();
     for r in records {
         out.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{},\"{}\",\"{}\",{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{},\"{}\",\"{}\",{},{},{}\n",
             r.dataset,
             r.substitute_for.as_deref().unwrap_or(""),
             r.method.name(),
@@ -243,7 +287,8 @@ pub fn csv(records: &[Record]) -> String {
             r.device,
             r.driver,
             r.surfaces.len().max(1),
-            r.surfaces.iter().map(|s| s.opacity).fold(1.0, f32::min)
+            r.surfaces.iter().map(|s| s.opacity).fold(1.0, f32::min),
+            r.clip.name()
         ));
     }
     out

@@ -74,6 +74,11 @@ pub struct BenchArgs {
     /// both (comma-separated).
     #[arg(long, value_enum, value_delimiter = ',')]
     pub opacity: Option<Vec<Opacity>>,
+    /// Cuts to measure every configuration with (comma-separated): none, plane (through
+    /// the centre, normal (1,1,1), capped), plane-uncapped, box (the middle half of every
+    /// axis, capped).
+    #[arg(long = "clip-modes", value_enum, value_delimiter = ',')]
+    pub clip_modes: Option<Vec<bench::ClipMode>>,
     /// Measure what a new iso value costs instead: N iso values across each dataset's
     /// data range in a seeded random order, each one's first frame against its steady
     /// frame (one camera; --methods and --bisections take their first value; --plot draws
@@ -162,6 +167,9 @@ impl BenchArgs {
                 })
                 .collect();
         }
+        if let Some(modes) = &self.clip_modes {
+            c.clips = modes.clone();
+        }
         if let Some(Pair([w, h])) = self.size {
             if w == 0 || h == 0 {
                 bail!("--size {w}x{h} has a zero side");
@@ -245,6 +253,7 @@ pub fn bench(args: BenchArgs) -> Result<()> {
     print!("{}", report::table(&records, false));
     print!("{}", report::parker_vs_neubauer(&records));
     print!("{}", report::surfaces_table(&records));
+    print!("{}", report::clip_table(&records));
     if let Some(path) = &args.json {
         write_atomically(path, |p| {
             Ok(std::fs::write(p, serde_json::to_string_pretty(&records)?)?)
