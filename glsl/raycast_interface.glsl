@@ -80,8 +80,8 @@ layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
     uint surface_count;
     float alpha_stop;                     // stop once the accumulated opacity reaches it
     uvec2 pad9;
-    // Clipping (src/render/clip.rs), in the kernel's world frame: face k keeps
-    // {x : dot(clip[k].xyz, x - eye) <= clip[k].w}, its unit outward normal and the eye's
+    // Clipping (src/render/clip.rs), in the kernel's world frame: face k keeps the points
+    // x with dot(clip[k].xyz, x - eye) <= clip[k].w: its unit outward normal and the eye's
     // distance inside it (negative: the eye is cut away).
     vec4 clip[MAX_CLIP_FACES];
     uint clip_count;
