@@ -4,28 +4,16 @@
 
 mod common;
 
-use common::Validated;
+use common::{f32_volume, Validated};
 use glam::{DVec3, Vec3};
 use isocast::reference::{self, accuracy, HitKind};
 use isocast::{
     Camera, Clip, ClipPlane, CropBox, Frame, Method, Normals, RenderSettings, Renderer, Surface,
-    Surfaces, Volume, VoxelData,
+    Surfaces, Volume,
 };
 use rand::{Rng, SeedableRng};
 
 const SIZE: u32 = 64;
-
-fn f32_volume(name: &str, dims: [u32; 3], mut f: impl FnMut(DVec3) -> f64) -> Volume {
-    let mut data = Vec::new();
-    for k in 0..dims[2] {
-        for j in 0..dims[1] {
-            for i in 0..dims[0] {
-                data.push(f(DVec3::new(f64::from(i), f64::from(j), f64::from(k))) as f32);
-            }
-        }
-    }
-    Volume::new(name, dims, [1.0; 3], VoxelData::F32(data)).unwrap()
-}
 
 const CENTRE: f64 = 19.5;
 const RADIUS: f64 = 12.0;

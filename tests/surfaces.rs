@@ -4,27 +4,15 @@
 
 mod common;
 
-use common::Validated;
+use common::{f32_volume, Validated};
 use glam::{DVec3, Vec3};
 use isocast::reference::{self, accuracy, CompositePixel};
 use isocast::{
-    Camera, Frame, Method, Normals, RenderSettings, Renderer, Surface, Surfaces, Volume, VoxelData,
+    Camera, Frame, Method, Normals, RenderSettings, Renderer, Surface, Surfaces, Volume,
 };
 use rand::{Rng, SeedableRng};
 
 const SIZE: u32 = 64;
-
-fn f32_volume(name: &str, dims: [u32; 3], mut f: impl FnMut(DVec3) -> f64) -> Volume {
-    let mut data = Vec::new();
-    for k in 0..dims[2] {
-        for j in 0..dims[1] {
-            for i in 0..dims[0] {
-                data.push(f(DVec3::new(f64::from(i), f64::from(j), f64::from(k))) as f32);
-            }
-        }
-    }
-    Volume::new(name, dims, [1.0; 3], VoxelData::F32(data)).unwrap()
-}
 
 /// Minus the distance to the centre: values rise inwards, so iso −r is the sphere of
 /// radius r and lower iso values are outer spheres.

@@ -51,3 +51,21 @@ pub fn scratch_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("creating a scratch directory");
     dir
 }
+
+/// A float volume of unit spacing sampling `f` at each index position (i, j, k).
+pub fn f32_volume(
+    name: &str,
+    dims: [u32; 3],
+    mut f: impl FnMut(glam::DVec3) -> f64,
+) -> isocast::Volume {
+    let mut data = Vec::new();
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                let p = glam::DVec3::new(f64::from(i), f64::from(j), f64::from(k));
+                data.push(f(p) as f32);
+            }
+        }
+    }
+    isocast::Volume::new(name, dims, [1.0; 3], isocast::VoxelData::F32(data)).unwrap()
+}
