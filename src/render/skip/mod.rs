@@ -2,6 +2,7 @@
 //! traversal leaps by (built on the GPU), and the host's exact transforms they are
 //! checked against.
 
+pub(crate) mod bricks;
 pub(crate) mod distance;
 pub(crate) mod oracle;
 pub(crate) mod range;
