@@ -12,7 +12,7 @@
 use glam::DVec3;
 
 use super::cubic;
-use super::field::{gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
+use super::field::{corner_range, gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
 use super::trace::{axis, cell_base, tolerance, vanishing, BoxRay, Cuts};
 use crate::render::{Light, RenderSettings, Surface, ALPHA_STOP};
 
@@ -155,11 +155,7 @@ pub(crate) fn cell_crossings(
     mut inside: bool,
 ) -> Vec<(f64, bool)> {
     let tol = tolerance(c, iso);
-    let (lo, hi) = c
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
-            (l.min(v), h.max(v))
-        });
+    let (lo, hi) = corner_range(c);
     let g = |t: f64| value_in(c, local(cell, o + d * t)) - iso;
     let mut out = Vec::new();
     if !(lo <= iso + tol && iso - tol <= hi) {

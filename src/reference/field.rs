@@ -67,6 +67,14 @@ fn weight(n: usize, a: usize, u: f64) -> f64 {
     }
 }
 
+/// The smallest and largest corner value: the interpolant's range over the cell.
+pub fn corner_range(c: &Corners) -> (f64, f64) {
+    c.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        })
+}
+
 /// The interpolant at local position `u`, as the weighted sum over corners.
 pub fn value_in(c: &Corners, u: DVec3) -> f64 {
     (0..8)

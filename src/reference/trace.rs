@@ -11,7 +11,7 @@ use glam::DVec3;
 
 use super::composite::cell_crossings;
 use super::cubic;
-use super::field::{gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
+use super::field::{corner_range, gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
 
 /// What a ray's hit is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -352,11 +352,7 @@ pub fn trace_cut(
     for piece in ray.pieces(field) {
         let (cell, c) = (piece.cell, piece.corners);
         let tol = tolerance(&c, iso);
-        let (c_lo, c_hi) = c
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
-                (l.min(v), h.max(v))
-            });
+        let (c_lo, c_hi) = corner_range(&c);
         if c_lo <= iso + tol && iso - tol <= c_hi {
             // From inside an uncapped cut: the first point where the ray leaves the object.
             let root = if inside {

@@ -261,34 +261,12 @@ impl Renderer {
     pub fn render(&mut self, camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
         let (camera, settings) = (&self.frame.camera(camera), &self.frame.settings(settings));
         let plan = self.plan(camera, settings, true)?;
-        self.ensure_targets(
-            settings.width,
-            settings.height,
-            settings.output_surface_depths,
-        )?;
-        self.submitter.wait_idle()?;
-        self.write_frame_inputs(&plan);
-        let targets = self.targets.as_ref().expect("targets ensured above");
-        let cmd = self.submitter.begin()?;
-        let volume = self.volume.as_ref().expect("planned with a volume");
-        volume.record_distance_build(&self.ctx.device, &mut self.kernels, cmd, &plan.build)?;
+        let (gpu_time, wall_time) = self.submit_plan(&plan, settings, Readback::Frame)?;
+        let targets = self
+            .targets
+            .as_ref()
+            .expect("targets ensured by submit_plan");
         let surface_depths = plan.variant.writes_surface_depths();
-        targets.record_before_dispatch(cmd, settings, plan.clipped, surface_depths);
-        let timer = self.submitter.timer();
-        self.kernels
-            .record_raycast(cmd, &self.set, timer, &plan.variant, plan.groups);
-        targets.record_readback(cmd, settings);
-        let submitted = Instant::now();
-        self.submitter.submit_and_wait()?;
-        let wall_time = submitted.elapsed();
-        let gpu_time = self.submitter.gpu_time()?;
-        let distance = &mut self
-            .volume
-            .as_mut()
-            .expect("planned with a volume")
-            .distance;
-        distance.complete_build(&plan.build, true)?;
-        distance.frame_time = gpu_time;
         let mut frame = targets.read_frame(
             settings,
             &plan.surface_order,
@@ -330,30 +308,7 @@ impl Renderer {
         };
         let plan = self.plan(&camera, &quiet, true)?.for_pick(pixel);
         self.kernels.ensure_raycast(plan.variant)?;
-        self.ensure_targets(quiet.width, quiet.height, false)?;
-        self.submitter.wait_idle()?;
-        self.write_frame_inputs(&plan);
-        let targets = self.targets.as_ref().expect("targets ensured above");
-        let cmd = self.submitter.begin()?;
-        // The distance-map slices this frame's plan took, as for `render`.
-        let volume = self.volume.as_ref().expect("planned with a volume");
-        volume.record_distance_build(&self.ctx.device, &mut self.kernels, cmd, &plan.build)?;
-        targets.record_before_dispatch(cmd, &quiet, plan.clipped, false);
-        self.kernels
-            .record_raycast(cmd, &self.set, None, &plan.variant, plan.groups);
-        barrier::buffer(
-            &self.ctx.device,
-            cmd,
-            &self.pick_record,
-            COMPUTE_WRITE,
-            HOST_READ,
-        );
-        self.submitter.submit_and_wait()?;
-        self.volume
-            .as_mut()
-            .expect("planned with a volume")
-            .distance
-            .complete_build(&plan.build, true)?;
+        self.submit_plan(&plan, &quiet, Readback::Pick)?;
         let record: PickRecord = bytemuck::pod_read_unaligned(
             &self.pick_record.mapped()[..std::mem::size_of::<PickRecord>()],
         );
@@ -368,6 +323,63 @@ impl Renderer {
             clip: &settings.clip,
         }
         .decode(&record))
+    }
+
+    /// Runs a planned frame in the renderer's own submission and waits for it: the plan's
+    /// distance-map slices, the targets' clears, the ray cast, then `readback`'s copies.
+    /// Returns the dispatch's GPU time (a frame's only: a pick is not timed) and the host
+    /// time from submit to fence.
+    fn submit_plan(
+        &mut self,
+        plan: &Plan,
+        settings: &RenderSettings,
+        readback: Readback,
+    ) -> Result<(Option<Duration>, Duration)> {
+        self.ensure_targets(
+            settings.width,
+            settings.height,
+            settings.output_surface_depths,
+        )?;
+        self.submitter.wait_idle()?;
+        self.write_frame_inputs(plan);
+        let targets = self.targets.as_ref().expect("targets ensured above");
+        let cmd = self.submitter.begin()?;
+        let volume = self.volume.as_ref().expect("planned with a volume");
+        volume.record_distance_build(&self.ctx.device, &mut self.kernels, cmd, &plan.build)?;
+        let surface_depths = plan.variant.writes_surface_depths();
+        targets.record_before_dispatch(cmd, settings, plan.clipped, surface_depths);
+        let timed = readback == Readback::Frame;
+        let timer = self.submitter.timer().filter(|_| timed);
+        self.kernels
+            .record_raycast(cmd, &self.set, timer, &plan.variant, plan.groups);
+        match readback {
+            Readback::Frame => targets.record_readback(cmd, settings),
+            Readback::Pick => barrier::buffer(
+                &self.ctx.device,
+                cmd,
+                &self.pick_record,
+                COMPUTE_WRITE,
+                HOST_READ,
+            ),
+        }
+        let submitted = Instant::now();
+        self.submitter.submit_and_wait()?;
+        let wall_time = submitted.elapsed();
+        let gpu_time = if timed {
+            self.submitter.gpu_time()?
+        } else {
+            None
+        };
+        let distance = &mut self
+            .volume
+            .as_mut()
+            .expect("planned with a volume")
+            .distance;
+        distance.complete_build(&plan.build, true)?;
+        if timed {
+            distance.frame_time = gpu_time;
+        }
+        Ok((gpu_time, wall_time))
     }
 
     /// Records the ray-cast dispatch into the host's command buffer, writing the host's
@@ -581,6 +593,15 @@ impl Renderer {
             self.volume.as_mut(),
         )
     }
+}
+
+/// What a renderer's own submission reads back after the ray cast.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Readback {
+    /// The frame's images (and the outputs the settings ask for).
+    Frame,
+    /// The pick record.
+    Pick,
 }
 
 fn check_grid(dims: [u32; 3], spacing: [f32; 3]) -> Result<()> {
