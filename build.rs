@@ -6,7 +6,9 @@
 //! Includes (`#include "ray.glsl"`) resolve against `glsl/`, then `OUT_DIR`; every file read is
 //! recorded for `rerun-if-changed`. A compile error fails the build with the
 //! compiler's file:line messages. The SPIR-V lands in `OUT_DIR` and is embedded
-//! with `include_bytes!` by `src/shaders.rs`, so nothing is read at run time.
+//! with `include_bytes!` by `src/shaders.rs`, so nothing is read at run time. A kernel
+//! with a line `// variant SUFFIX = MACRO` is compiled a second time with `MACRO`
+//! defined, to `NAME_SUFFIX.spv` (the bricked-volume kernels).
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -40,8 +42,19 @@ fn main() {
     let compiler = shaderc::Compiler::new().expect("initialising shaderc");
     let mut failures = Vec::new();
     for path in entries.iter().filter(|p| shader_kind(p).is_some()) {
-        if let Err(message) = compile(&compiler, &glsl_dir, path, &out_dir) {
-            failures.push(message);
+        let source = match fs::read_to_string(path) {
+            Ok(source) => source,
+            Err(e) => {
+                failures.push(format!("{}: {e}", path.display()));
+                continue;
+            }
+        };
+        let plain = std::iter::once(None);
+        for variant in plain.chain(variants(&source).map(Some)) {
+            if let Err(message) = compile(&compiler, &glsl_dir, path, &source, variant, &out_dir)
+            {
+                failures.push(message);
+            }
         }
     }
     if !failures.is_empty() {
@@ -64,6 +77,16 @@ fn shader_kind(path: &Path) -> Option<shaderc::ShaderKind> {
     }
 }
 
+/// The `// variant SUFFIX = MACRO` lines of a kernel: (suffix, macro).
+fn variants(source: &str) -> impl Iterator<Item = (&str, &str)> {
+    source.lines().filter_map(|line| {
+        let rest = line.trim().strip_prefix("// variant ")?;
+        let (suffix, define) = rest.split_once('=')?;
+        let define = define.split_whitespace().next()?;
+        Some((suffix.trim(), define))
+    })
+}
+
 fn env(name: &str) -> String {
     std::env::var(name).unwrap_or_else(|_| panic!("{name} is not set"))
 }
@@ -72,10 +95,14 @@ fn compile(
     compiler: &shaderc::Compiler,
     glsl_dir: &Path,
     path: &Path,
+    source: &str,
+    variant: Option<(&str, &str)>,
     out_dir: &Path,
 ) -> Result<(), String> {
-    let source = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut options = shaderc::CompileOptions::new().ok_or("shaderc options")?;
+    if let Some((_, define)) = variant {
+        options.add_macro_definition(define, Some("1"));
+    }
     options.set_target_env(
         shaderc::TargetEnv::Vulkan,
         shaderc::EnvVersion::Vulkan1_1 as u32,
@@ -103,13 +130,16 @@ fn compile(
     let name = path.display().to_string();
     let artifact = compiler
         .compile_into_spirv(
-            &source,
+            source,
             shader_kind(path).ok_or("not a shader")?,
             &name,
             "main",
             Some(&options),
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| match variant {
+            Some((suffix, _)) => format!("{suffix} variant: {e}"),
+            None => e.to_string(),
+        })?;
     if artifact.get_num_warnings() > 0 {
         for line in artifact.get_warning_messages().lines() {
             println!("cargo:warning={line}");
@@ -119,6 +149,10 @@ fn compile(
         .file_stem()
         .and_then(|s| s.to_str())
         .ok_or("bad kernel file name")?;
+    let stem = match variant {
+        Some((suffix, _)) => format!("{stem}_{suffix}"),
+        None => stem.to_owned(),
+    };
     // Kernels are `NAME.spv`; the viewer's stages keep their extension (`NAME.vert.spv`).
     let out = match path.extension().and_then(|e| e.to_str()) {
         Some("comp") | None => out_dir.join(format!("{stem}.spv")),

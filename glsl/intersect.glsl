@@ -33,12 +33,6 @@ float trilinear(float c[8], vec3 u) {
     return mix(mix(x00, x10, u.y), mix(x01, x11, u.y), u.z);
 }
 
-void fetch_corners(ivec3 cell, out float c[8]) {
-    for (int k = 0; k < 8; ++k) {
-        c[k] = fetch(cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1));
-    }
-}
-
 // f(t) along the ray, by the method's sampling path.
 float sample_value(Ray r, ivec3 cell, float c[8], float t) {
     vec3 p = r.origin + r.dir * t;

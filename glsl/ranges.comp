@@ -1,6 +1,11 @@
 // The skipping structure: min/max of the samples of each cell (level 0: its 8 corners) or
 // of each macrocell (level 1: its cells' corners, one-sample border included).
 #version 450
+// variant bricked = BRICKED_VOLUME (build.rs also compiles ranges_bricked.spv, with it defined)
+#ifdef BRICKED_VOLUME
+#extension GL_EXT_buffer_reference : require
+#extension GL_EXT_buffer_reference_uvec2 : require
+#endif
 
 #include "kernel_ids.glsl"
 
@@ -12,6 +17,7 @@ layout(constant_id = SPEC_RANGES_PACKED16) const bool PACKED16 = true;
 // columns: 20 fetches for 4 cells instead of 32). Otherwise one macrocell per invocation.
 layout(constant_id = SPEC_RANGES_CELL_LEVEL) const bool CELL_LEVEL = false;
 
+// The volume's image (a bricked volume's samples are in its bricks instead, bricks.glsl).
 layout(set = 0, binding = 0) uniform sampler3D volume_tex;
 layout(std430, set = 0, binding = 1) writeonly buffer Ranges {
     uint word[];
@@ -23,7 +29,28 @@ layout(push_constant) uniform Push {
     int first;             // index of this level's first entry in the buffer
     ivec3 grid;            // entries per axis at this level
     int cells_per_entry;   // cells per entry edge (1 or the macrocell size)
+    uvec2 brick_table;     // a bricked volume's brick table (device address, bricks.glsl)
+    uint brick_shifts;     // and log2 of its cells per brick edge, 5 bits per axis
+    uint pad;
 } PC;
+
+#ifdef BRICKED_VOLUME
+#define BRICK_DIMS PC.dims
+#define BRICK_TABLE PC.brick_table
+#define BRICK_SHIFTS PC.brick_shifts
+#include "bricks.glsl"
+#endif
+
+// Samples are read relative to a home cell whose brick holds them all: a bricked volume's
+// bricks are at least 4 cells along x and a whole number of macrocells per edge
+// (src/render/bricks.rs), so an invocation's samples are in the brick of its first cell.
+#ifdef BRICKED_VOLUME
+#define HOME_BRICK(cell) Brick home = brick_of_cell(cell)
+#define FETCH(c) brick_fetch(home, c)
+#else
+#define HOME_BRICK(cell)
+#define FETCH(c) texelFetch(volume_tex, c, 0).r
+#endif
 
 void store(int i, float vmin, float vmax) {
     if (PACKED16) {
@@ -42,13 +69,14 @@ void main() {
             return;
         }
         // Min and max of each texel column (x, y..y+1, z..z+1) for x = cell.x .. cell.x + 4.
+        HOME_BRICK(cell);
         float col_min[5], col_max[5];
         for (int k = 0; k < 5; ++k) {
             int x = min(cell.x + k, PC.dims.x - 1);
-            float a = texelFetch(volume_tex, ivec3(x, cell.y, cell.z), 0).r;
-            float b = texelFetch(volume_tex, ivec3(x, cell.y + 1, cell.z), 0).r;
-            float c = texelFetch(volume_tex, ivec3(x, cell.y, cell.z + 1), 0).r;
-            float d = texelFetch(volume_tex, ivec3(x, cell.y + 1, cell.z + 1), 0).r;
+            float a = FETCH(ivec3(x, cell.y, cell.z));
+            float b = FETCH(ivec3(x, cell.y + 1, cell.z));
+            float c = FETCH(ivec3(x, cell.y, cell.z + 1));
+            float d = FETCH(ivec3(x, cell.y + 1, cell.z + 1));
             col_min[k] = min(min(a, b), min(c, d));
             col_max[k] = max(max(a, b), max(c, d));
         }
@@ -67,10 +95,11 @@ void main() {
     ivec3 hi = min(lo + PC.cells_per_entry, PC.dims - 1);
     float vmin = 1.0 / 0.0;
     float vmax = -1.0 / 0.0;
+    HOME_BRICK(lo);
     for (int z = lo.z; z <= hi.z; ++z) {
         for (int y = lo.y; y <= hi.y; ++y) {
             for (int x = lo.x; x <= hi.x; ++x) {
-                float v = texelFetch(volume_tex, ivec3(x, y, z), 0).r;
+                float v = FETCH(ivec3(x, y, z));
                 vmin = min(vmin, v);
                 vmax = max(vmax, v);
             }

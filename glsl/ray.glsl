@@ -227,9 +227,7 @@ float value_at(vec3 p) {
     ivec3 cell = min(ivec3(p), P.dims - 2);
     vec3 u = p - vec3(cell);
     float c[8];
-    for (int k = 0; k < 8; ++k) {
-        c[k] = fetch(cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1));
-    }
+    fetch_corners(cell, c);
     float y0 = lerp_exact(lerp_exact(c[0], c[1], u.x), lerp_exact(c[2], c[3], u.x), u.y);
     float y1 = lerp_exact(lerp_exact(c[4], c[5], u.x), lerp_exact(c[6], c[7], u.x), u.y);
     return lerp_exact(y0, y1, u.z);

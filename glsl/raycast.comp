@@ -1,5 +1,10 @@
 // Ray casting of the trilinear isosurface: one invocation per pixel (Hagan & Braley, Alg. 1).
 #version 450
+// variant bricked = BRICKED_VOLUME (build.rs also compiles raycast_bricked.spv, with it defined)
+#ifdef BRICKED_VOLUME
+#extension GL_EXT_buffer_reference : require
+#extension GL_EXT_buffer_reference_uvec2 : require
+#endif
 
 #include "raycast_interface.glsl"
 #include "ray.glsl"

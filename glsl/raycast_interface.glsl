@@ -87,8 +87,14 @@ layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
     uint clip_count;
     uint clip_caps;                       // 1: cut faces through an object are drawn
     uvec2 pad10;
+    // A bricked volume (bricks.glsl): the device address of its brick table, and log2 of
+    // the cells per brick edge, 5 bits per axis.
+    uvec2 brick_table;
+    uint brick_shifts;
+    uint pad11;
 } P;
 
+// The volume's image (a bricked volume's samples are in its bricks instead, bricks.glsl).
 layout(set = 0, binding = RAYCAST_BINDING_VOLUME) uniform sampler3D volume_tex;
 layout(set = 0, binding = RAYCAST_BINDING_COLOR, rgba8) uniform writeonly image2D out_color;
 layout(set = 0, binding = RAYCAST_BINDING_DEPTH, r32f) uniform writeonly image2D out_depth;
@@ -149,12 +155,39 @@ const float INF = 1.0 / 0.0;
 
 float iso_value() { return P.iso; }
 
+#ifdef BRICKED_VOLUME
+#define BRICK_DIMS P.dims
+#define BRICK_TABLE P.brick_table
+#define BRICK_SHIFTS P.brick_shifts
+#include "bricks.glsl"
+#endif
+
 // Hardware trilinear sample at a position in voxel-index coordinates
 // (sample (i,j,k) sits at (i,j,k); texel centers are at +0.5 in texel space).
+// A bricked volume samples in software: the trilinear interpolant of the cell holding p.
 float sample_hw(vec3 p) {
+#ifdef BRICKED_VOLUME
+    return brick_trilinear(p);
+#else
     return textureLod(volume_tex, (p + 0.5) * P.inv_dims, 0.0).r;
+#endif
 }
 
 float fetch(ivec3 c) {
+#ifdef BRICKED_VOLUME
+    return brick_fetch(brick_of_cell(min(c, P.dims - 2)), c);
+#else
     return texelFetch(volume_tex, c, 0).r;
+#endif
+}
+
+// The 8 corner samples of a cell. Corner index: bit 0 = +x, bit 1 = +y, bit 2 = +z.
+void fetch_corners(ivec3 cell, out float c[8]) {
+#ifdef BRICKED_VOLUME
+    brick_corners(cell, c);
+#else
+    for (int k = 0; k < 8; ++k) {
+        c[k] = fetch(cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1));
+    }
+#endif
 }

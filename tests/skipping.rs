@@ -57,6 +57,7 @@ fn skipping_on_and_off_give_the_same_depth() {
             cell_ranges: cell_level,
             macrocell_cells: macrocell,
             octant_map_budget: if octants { u64::MAX } else { 0 },
+            ..Default::default()
         };
         renderer.set_volume_with(&volume, &options).unwrap();
         for (name, camera) in cameras(volume.extent()) {

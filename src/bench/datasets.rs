@@ -120,6 +120,7 @@ pub fn load(dataset: &Dataset, data_dir: &Path) -> Result<Loaded> {
                 Some(VoxelType::U8),
                 Endian::Little,
                 [1.0; 3],
+                false,
             )?;
             return Ok(Loaded {
                 volume,

@@ -52,6 +52,9 @@ pub struct SweepConfig {
     pub counters: bool,
     /// Cells per macrocell edge; `None`: the renderer's choice for each volume.
     pub macrocell: Option<u32>,
+    /// Store every volume as bricks of this many cells per edge
+    /// (`VolumeOptions::brick_cells`); `None`: bricks only beyond the device's limits.
+    pub brick_cells: Option<u32>,
     /// Workgroup shape of the ray-cast kernel.
     pub workgroup: [u32; 2],
     /// Most bytes of octant distance-map sections per volume (`VolumeOptions::octant_map_budget`).
@@ -160,6 +163,7 @@ impl SweepConfig {
             accuracy: true,
             counters: false,
             macrocell: None,
+            brick_cells: None,
             workgroup: RenderSettings::default().workgroup,
             octant_budget: crate::render::OCTANT_MAP_BUDGET,
             passes: 1,
@@ -278,6 +282,9 @@ pub struct Record {
     /// Sections of the per-cell distance map: 8 octant sections, 1, or 0 (none).
     #[serde(default)]
     pub distance_sections: u32,
+    /// The volume's bricks (`None`: one 3D image).
+    #[serde(default)]
+    pub bricks: Option<crate::render::bricks::BrickLayout>,
     /// Counter totals of one extra frame from camera 0, when the sweep asked for counters.
     pub counters: Option<FrameCounters>,
     /// `git rev-parse HEAD` of the checkout measured ("unknown" outside a git checkout).
@@ -353,6 +360,7 @@ pub fn run(
     let options = crate::render::VolumeOptions {
         macrocell_cells: config.macrocell,
         octant_map_budget: config.octant_budget,
+        brick_cells: config.brick_cells,
         ..Default::default()
     };
     let info = ctx.info().clone();
@@ -524,6 +532,7 @@ pub fn run(
                 distance_ms: m.distance_ms.map(|d| d.as_secs_f64() * 1e3),
                 distance_bytes: stats.distance_bytes,
                 distance_sections: stats.distance_sections,
+                bricks: stats.bricks,
                 counters: m.counters,
                 commit: checkout.commit.clone(),
                 dirty: checkout.dirty,

@@ -39,6 +39,11 @@ pub struct VolumeArgs {
     /// Render in the file's world (patient) coordinates, or in index space.
     #[arg(long, value_enum, default_value_t = WorldArg::default())]
     pub world: WorldArg,
+    /// Store the volume on the GPU as bricks of N cells per edge (a power of two, at
+    /// least 4) even where it fits one 3D image; by default bricks are used only beyond
+    /// the device's image and allocation limits.
+    #[arg(long = "brick-cells", value_name = "N")]
+    pub brick_cells: Option<u32>,
 }
 
 /// How to read a raw file, and a spacing that overrides any file's.
@@ -56,6 +61,10 @@ pub struct RawFileArgs {
     /// Voxel spacing X,Y,Z (default: the file's, or 1,1,1).
     #[arg(long)]
     pub spacing: Option<Triple>,
+    /// Read the samples of a raw file or raw NRRD from the file while uploading, brick by
+    /// brick, instead of into memory first (always for data of 1 GiB or more).
+    #[arg(long)]
+    pub stream: bool,
 }
 
 impl RawFileArgs {
@@ -66,11 +75,20 @@ impl RawFileArgs {
             voxel_type: self.voxel_type,
             endian: self.endian,
             spacing: self.spacing.map(|t| t.0),
+            stream: self.stream,
         }
     }
 }
 
 impl VolumeArgs {
+    /// What the upload builds (`--brick-cells`).
+    pub fn volume_options(&self) -> crate::render::VolumeOptions {
+        crate::render::VolumeOptions {
+            brick_cells: self.brick_cells,
+            ..Default::default()
+        }
+    }
+
     /// The volume and an iso value that suits it.
     pub fn load(&self) -> Result<(Volume, f32)> {
         if let Some(path) = &self.volume {

@@ -55,6 +55,10 @@ pub struct BenchArgs {
     /// Cells per macrocell edge (default: chosen per volume).
     #[arg(long)]
     pub macrocell: Option<u32>,
+    /// Store every volume as bricks of N cells per edge (default: one 3D image where the
+    /// device allows).
+    #[arg(long = "brick-cells", value_name = "N")]
+    pub brick_cells: Option<u32>,
     /// Passes over all configurations, each record's median taken over all of them (robust
     /// to bursts of load on a shared machine).
     #[arg(long, default_value_t = SweepConfig::full().passes)]
@@ -190,6 +194,7 @@ impl BenchArgs {
         }
         c.counters = self.counters;
         c.macrocell = self.macrocell;
+        c.brick_cells = self.brick_cells;
         c.tile_culling = super::tile_culling_from_env();
         c.octant_budget = self.octant_budget_mib.saturating_mul(1 << 20);
         if self.passes == 0 {
@@ -421,7 +426,7 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
         f64::from(iso),
         &base.clip,
     )?;
-    let (ctx, mut renderer) = accuracy_renderer(&volume)?;
+    let (ctx, mut renderer) = accuracy_renderer(&volume, &args.volume.volume_options())?;
     let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
     let mut rows = Vec::new();
     for (method, n) in method_points(&args.bisections) {
@@ -488,7 +493,7 @@ fn composite_accuracy(args: AccuracyArgs) -> Result<()> {
         super::args::warn_if_iso_outside(&volume, s.iso);
     }
     let exact = reference::render_composite(&volume, &camera, &base)?;
-    let (ctx, mut renderer) = accuracy_renderer(&volume)?;
+    let (ctx, mut renderer) = accuracy_renderer(&volume, &args.volume.volume_options())?;
     let voxel = f64::from(volume.spacing.iter().cloned().fold(f32::INFINITY, f32::min));
     let mut rows = Vec::new();
     for (method, n) in method_points(&args.bisections) {
@@ -521,11 +526,14 @@ fn composite_accuracy(args: AccuracyArgs) -> Result<()> {
 }
 
 /// A renderer on the environment's device with `volume` uploaded, for the accuracy runs.
-fn accuracy_renderer(volume: &crate::volume::Volume) -> Result<(Context, Renderer)> {
+fn accuracy_renderer(
+    volume: &crate::volume::Volume,
+    options: &crate::render::VolumeOptions,
+) -> Result<(Context, Renderer)> {
     let ctx = Context::new(&ContextOptions::from_env())?;
     let mut renderer = Renderer::new(&ctx)?;
     renderer.set_tile_culling(super::tile_culling_from_env());
-    renderer.set_volume(volume)?;
+    renderer.set_volume_with(volume, options)?;
     Ok((ctx, renderer))
 }
 

@@ -174,11 +174,16 @@ fn info(args: InfoArgs) -> Result<()> {
     let volume = crate::volume::load(&args.file, &args.raw.raw_options(), args.series.as_deref())?;
     let summary = crate::volume::stats::summarize(&volume, 16);
     let affine = volume.world.rows();
+    let storage = gpu_storage(&volume);
+    let streamed = matches!(volume.data, crate::volume::VoxelData::File(_));
     if args.json {
         let record = serde_json::json!({
             "file": args.file, "dims": volume.dims, "type": volume.voxel_type().name(), "spacing": volume.spacing,
             "space": volume.world.space.name(), "index_to_world": affine,
             "min": summary.min, "max": summary.max, "histogram": summary.histogram, "suggested_iso": summary.suggested_iso,
+            "streamed": streamed, "gpu_storage": storage.as_ref().map(|(device, layout, bytes)| serde_json::json!({
+                "device": device, "bricks": layout, "bytes": bytes,
+            })),
         });
         println!("{}", serde_json::to_string_pretty(&record)?);
         return Ok(());
@@ -191,7 +196,11 @@ fn info(args: InfoArgs) -> Result<()> {
         volume.dims[2],
         volume.sample_count()
     );
-    println!("  type     {}", volume.voxel_type().name());
+    println!(
+        "  type     {}{}",
+        volume.voxel_type().name(),
+        if streamed { " (read from the file while uploading)" } else { "" }
+    );
     println!(
         "  spacing  {} {} {}",
         volume.spacing[0], volume.spacing[1], volume.spacing[2]
@@ -217,7 +226,42 @@ fn info(args: InfoArgs) -> Result<()> {
         "  suggested iso {:.2} (Otsu threshold)",
         summary.suggested_iso
     );
+    match storage {
+        Some((device, None, bytes)) => {
+            println!("  on GPU   one 3D image, {bytes} bytes ({device})")
+        }
+        Some((device, Some(layout), bytes)) => println!(
+            "  on GPU   {} bricks ({} x {} x {}) of {} x {} x {} cells, {bytes} bytes ({device})",
+            layout.count(),
+            layout.grid[0],
+            layout.grid[1],
+            layout.grid[2],
+            layout.brick_cells[0],
+            layout.brick_cells[1],
+            layout.brick_cells[2]
+        ),
+        None => println!("  on GPU   (no Vulkan device to ask)"),
+    }
     Ok(())
+}
+
+/// How the default device would store `volume` (`render::bricks::storage_layout`): its
+/// name, the brick layout (`None`: one image) and the bytes; `None` without a device.
+fn gpu_storage(
+    volume: &crate::volume::Volume,
+) -> Option<(String, Option<crate::render::bricks::BrickLayout>, u64)> {
+    let infos = list_devices().ok()?;
+    let wanted = std::env::var("ISOCAST_DEVICE").ok();
+    let index = crate::vk::adapter::pick(&infos, wanted.as_deref()).ok()?;
+    let info = infos.into_iter().find(|d| d.index == index)?;
+    let encoding = volume.encoding();
+    let options = crate::render::VolumeOptions::default();
+    let layout = crate::render::bricks::storage_layout(volume.dims, &encoding, &options, &info).ok()?;
+    let bytes = match &layout {
+        Some(l) => l.bytes(encoding.texel_bytes),
+        None => volume.sample_count() as u64 * encoding.texel_bytes,
+    };
+    Some((info.describe(), layout, bytes))
 }
 
 fn devices() -> Result<()> {
@@ -281,7 +325,7 @@ fn render(args: RenderArgs) -> Result<()> {
     let mut renderer = Renderer::new(&ctx)?;
     renderer.set_tile_culling(tile_culling_from_env());
     renderer
-        .set_volume(&volume)
+        .set_volume_with(&volume, &args.volume.volume_options())
         .with_context(|| format!("uploading {}", volume.name))?;
     for surface in settings.surface_list() {
         args::warn_if_iso_outside(&volume, surface.iso);

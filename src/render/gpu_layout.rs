@@ -62,6 +62,9 @@ pub(crate) struct RaycastParams {
     pub clip_count: u32,
     pub clip_caps: u32,
     pub pad10: [u32; 2],
+    pub brick_table: [u32; 2],
+    pub brick_shifts: u32,
+    pub pad11: u32,
 }
 
 /// glsl/raycast_interface.glsl `Pick` (std430): the picked pixel's first hit.
@@ -84,6 +87,9 @@ pub(crate) struct RangesPush {
     pub first: i32,
     pub grid: [i32; 3],
     pub cells_per_entry: i32,
+    pub brick_table: [u32; 2],
+    pub brick_shifts: u32,
+    pub pad: u32,
 }
 
 /// glsl/distance.comp `Push` (std430).
@@ -206,7 +212,7 @@ mod tests {
             distance_section_words, box_lo, pad0, box_hi, pad1, inv_dims, pad2, image_size,
             rect_lo, rect_hi, pad3, origin_lo, pad4, cam_corner_lo, pad5, cam_step_x_lo, pad6,
             cam_step_y_lo, pad7, inv_spacing_lo, pad8, surface_rgba, surface_iso, surface_count,
-            alpha_stop, pad9, clip, clip_count, clip_caps, pad10);
+            alpha_stop, pad9, clip, clip_count, clip_caps, pad10, brick_table, brick_shifts, pad11);
         check(glsl, "uniform Params {", rust, size_of::<RaycastParams>());
         assert_eq!(size_of::<RaycastParams>() % 16, 0);
     }
@@ -221,7 +227,8 @@ mod tests {
     #[test]
     fn ranges_push_matches_the_glsl_block() {
         let glsl = include_str!("../../glsl/ranges.comp");
-        let rust = rust_layout!(RangesPush: dims, first, grid, cells_per_entry);
+        let rust = rust_layout!(RangesPush: dims, first, grid, cells_per_entry,
+            brick_table, brick_shifts, pad);
         check(glsl, "uniform Push {", rust, size_of::<RangesPush>());
     }
 

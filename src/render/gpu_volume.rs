@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
+use super::bricks::{BrickLayout, GpuBricks, DEFAULT_BRICK_BYTES};
 use super::gpu_layout::RangesPush;
 use super::kernels::Kernels;
 use super::skip::distance::{BuildShare, BuildWork};
@@ -71,6 +72,13 @@ pub struct VolumeOptions {
     /// Cells per macrocell edge, 2..=64; `None` chooses from the volume's size
     /// ([`macrocell_cells_for`]).
     pub macrocell_cells: Option<u32>,
+    /// Store the volume as bricks of this many cells per edge (a power of two, at least 4
+    /// and a multiple of the macrocell size) even where it fits one 3D image; `None`:
+    /// bricks only where it does not (bricks.rs).
+    pub brick_cells: Option<u32>,
+    /// The most bytes one brick may take when the split is chosen (default
+    /// [`DEFAULT_BRICK_BYTES`], capped by `maxMemoryAllocationSize`).
+    pub brick_bytes: u64,
 }
 
 impl Default for VolumeOptions {
@@ -79,6 +87,8 @@ impl Default for VolumeOptions {
             cell_ranges: true,
             octant_map_budget: OCTANT_MAP_BUDGET,
             macrocell_cells: None,
+            brick_cells: None,
+            brick_bytes: DEFAULT_BRICK_BYTES,
         }
     }
 }
@@ -94,7 +104,42 @@ impl VolumeOptions {
                 ));
             }
         }
+        if let Some(cells) = self.brick_cells {
+            if !cells.is_power_of_two() || cells < 4 {
+                return Err(invalid(
+                    "brick size",
+                    format!("{cells} cells must be a power of two of at least 4"),
+                ));
+            }
+            if let Some(m) = self.macrocell_cells.filter(|m| cells % m != 0) {
+                return Err(invalid(
+                    "brick size",
+                    format!("{cells} cells must be a multiple of the macrocell size {m}"),
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// The macrocell edge (cells) for a volume of `dims` samples: the option, or
+    /// [`macrocell_cells_for`] doubled until the macrocell and brick levels fit one
+    /// storage binding of `max_range` bytes at `entry_bytes` per entry.
+    pub fn macro_size(&self, dims: [u32; 3], entry_bytes: u64, max_range: u64) -> u32 {
+        if let Some(cells) = self.macrocell_cells {
+            return cells;
+        }
+        let mut size = macrocell_cells_for(dims);
+        let entries = |cells_per_entry: u32| -> u64 {
+            dims.iter()
+                .map(|&d| u64::from((d - 1).div_ceil(cells_per_entry)))
+                .product()
+        };
+        while size < 64
+            && (entries(size) + entries(brick_cells_for(size))) * entry_bytes > max_range
+        {
+            size *= 2;
+        }
+        size
     }
 }
 
@@ -118,6 +163,8 @@ pub struct VolumeStats {
     /// Sections of the per-cell distance map: 8 (one per octant of ray directions), 1, or
     /// 0 without the per-cell map.
     pub distance_sections: u32,
+    /// The brick layout of a bricked volume (`None`: one 3D image).
+    pub bricks: Option<BrickLayout>,
     /// GPU time of the two min/max kernels (cells and macrocells).
     #[cfg_attr(
         feature = "serde",
@@ -132,10 +179,16 @@ pub struct VolumeStats {
     pub upload_wall_time: Duration,
 }
 
-/// The volume's 3D image: uploaded by isocast, or the host's own.
+/// The volume's samples: a 3D image uploaded by isocast, the host's own image, or bricks.
 pub(crate) enum VolumeImage {
     Owned(Image3d),
     Host(vk::ImageView),
+    /// A bricked volume (bricks.rs): the kernels read its bricks, and the image bindings
+    /// take a 2x2x2 placeholder.
+    Bricked {
+        bricks: GpuBricks,
+        placeholder: Image3d,
+    },
 }
 
 impl VolumeImage {
@@ -143,8 +196,33 @@ impl VolumeImage {
         match self {
             VolumeImage::Owned(image) => image.view(),
             VolumeImage::Host(view) => *view,
+            VolumeImage::Bricked { placeholder, .. } => placeholder.view(),
         }
     }
+
+    /// How the kernels find a bricked volume's bricks.
+    fn brick_refs(&self, encoding: &GpuEncoding) -> Option<BrickRefs> {
+        match self {
+            VolumeImage::Bricked { bricks, .. } => Some(BrickRefs {
+                table: bricks.table_address(),
+                shifts: bricks
+                    .layout
+                    .shifts_word(encoding.format == vk::Format::R32_SFLOAT),
+                layout: bricks.layout,
+            }),
+            _ => None,
+        }
+    }
+}
+
+/// A bricked volume as the kernels address it (glsl/bricks.glsl).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BrickRefs {
+    /// The brick table's device address, low word first.
+    pub table: [u32; 2],
+    /// log2 of the cells per brick edge, 5 bits per axis, and bit 15 for f32 samples.
+    pub shifts: u32,
+    pub layout: BrickLayout,
 }
 
 /// The volume's grid as the kernels see it.
@@ -164,6 +242,8 @@ pub(crate) struct VolumeLayout {
     pub brick_dims: [u32; 3],
     /// Cells per brick edge.
     pub brick_size: u32,
+    /// The storage bricks of a bricked volume (not the skipping level's bricks above).
+    pub bricked: Option<BrickRefs>,
 }
 
 /// One frame's active macrocells (`GpuVolume::active_macrocells`), as boxes.
@@ -203,7 +283,7 @@ impl GpuVolume {
     pub fn build(
         ctx: &Context,
         submitter: &mut Submitter,
-        kernels: &Kernels,
+        kernels: &mut Kernels,
         image: VolumeImage,
         (dims, spacing, encoding): ([u32; 3], [f32; 3], GpuEncoding),
         image_bytes: u64,
@@ -212,9 +292,21 @@ impl GpuVolume {
     ) -> Result<Self> {
         let device = ctx.device.clone();
         let sampler = Sampler::linear_clamp(&device)?;
-        let macro_size = options
-            .macrocell_cells
-            .unwrap_or_else(|| macrocell_cells_for(dims));
+        let bricked = image.brick_refs(&encoding);
+        // 16-bit data packs min | max into one word per entry; f32 data takes two.
+        let packed16 = encoding.format == vk::Format::R16_UNORM;
+        let entry_bytes = if packed16 { 4 } else { 8 };
+        let max_range = u64::from(device.info.max_storage_buffer_range);
+        let macro_size = options.macro_size(dims, entry_bytes, max_range);
+        if let Some(b) = bricked.filter(|b| b.layout.brick_cells.iter().any(|c| c % macro_size != 0)) {
+            return Err(invalid(
+                "brick size",
+                format!(
+                    "{:?} cells must be multiples of the macrocell size {macro_size}",
+                    b.layout.brick_cells
+                ),
+            ));
+        }
         let macro_dims = dims.map(|d| (d - 1).div_ceil(macro_size));
         let cells = dims.map(|d| d - 1);
         let count = |g: [u32; 3]| g.iter().map(|&c| u64::from(c)).product::<u64>();
@@ -224,10 +316,6 @@ impl GpuVolume {
         let brick_count = count(brick_dims);
         // The host's levels, read back: macrocells, then bricks.
         let coarse_count = macro_count + brick_count;
-        // 16-bit data packs min | max into one word per entry; f32 data takes two.
-        let packed16 = encoding.format == vk::Format::R16_UNORM;
-        let entry_bytes = if packed16 { 4 } else { 8 };
-        let max_range = u64::from(device.info.max_storage_buffer_range);
         // The cell level is left out when the buffer would exceed the device's limit.
         let cell_level =
             options.cell_ranges && (cell_count + coarse_count) * entry_bytes <= max_range;
@@ -265,6 +353,7 @@ impl GpuVolume {
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
+        kernels.ensure_ranges(packed16, bricked.is_some())?;
         let cmd = submitter.begin()?;
         if let Some(timer) = submitter.timer() {
             timer.record_start(cmd);
@@ -281,6 +370,9 @@ impl GpuVolume {
                     first: first as i32,
                     grid: grid.map(|g| g as i32),
                     cells_per_entry: size as i32,
+                    brick_table: bricked.map_or([0; 2], |b| b.table),
+                    brick_shifts: bricked.map_or(0, |b| b.shifts),
+                    pad: 0,
                 };
                 // The cell level takes 4 cells along x per invocation.
                 let is_cells = size == 1;
@@ -292,7 +384,7 @@ impl GpuVolume {
                 kernels.record_ranges(
                     cmd,
                     &ranges_set,
-                    (packed16, is_cells),
+                    (packed16, is_cells, bricked.is_some()),
                     &push,
                     invocations.map(|d| d.div_ceil(4)),
                 );
@@ -326,7 +418,11 @@ impl GpuVolume {
         );
         let brick_words = macro_words.split_off((macro_count * entry_bytes / 4) as usize);
         let (distance_cell_bytes, _) = DistanceMap::sizes(cells, macro_count);
-        let distance_cells = options.cell_ranges && distance_cell_bytes <= max_range;
+        // The per-cell map's build reads the image where the cell level is absent, so a
+        // bricked volume without the cell level leaps by the brick level's bounds instead.
+        let distance_cells = options.cell_ranges
+            && distance_cell_bytes <= max_range
+            && (cell_level || bricked.is_none());
         if !distance_cells {
             log::info!("per-cell distances ({distance_cell_bytes} bytes) exceed maxStorageBufferRange ({max_range}): cells take their macrocell's bound");
         }
@@ -356,6 +452,7 @@ impl GpuVolume {
             macrocell_cells: macro_size,
             distance_bytes: distance.bytes(),
             distance_sections: distance.section_count(),
+            bricks: bricked.map(|b| b.layout),
             minmax_gpu_time,
             upload_wall_time: started.elapsed(),
         };
@@ -376,6 +473,7 @@ impl GpuVolume {
                 macro_size,
                 brick_dims,
                 brick_size,
+                bricked,
             },
             stats,
         })

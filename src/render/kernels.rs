@@ -106,6 +106,8 @@ pub(crate) struct Variant {
     surface_depths: bool,
     ray_limit: bool,
     pick: bool,
+    /// The volume is bricked (bricks.rs): the kernel built with BRICKED_VOLUME.
+    bricked: bool,
 }
 
 impl Variant {
@@ -133,7 +135,13 @@ impl Variant {
             surface_depths: composite && settings.output_surface_depths,
             ray_limit: false,
             pick: false,
+            bricked: false,
         }
+    }
+
+    /// This variant for a bricked volume or one 3D image.
+    pub fn with_bricks(self, bricked: bool) -> Self {
+        Self { bricked, ..self }
     }
 
     /// Whether the kernel writes each surface's first crossing (else the host fills
@@ -207,8 +215,8 @@ pub(crate) struct Kernels {
     raycast_layout: PipelineLayout,
     raycast: HashMap<Variant, ComputePipeline>,
     ranges_layout: PipelineLayout,
-    /// ranges.comp by [packed 16-bit][cell level].
-    ranges: [[ComputePipeline; 2]; 2],
+    /// ranges.comp by (packed 16-bit, cell level, bricked volume).
+    ranges: HashMap<(bool, bool, bool), ComputePipeline>,
     /// The skipping distance build.
     pub distance: DistanceKernels,
     device: Arc<Device>,
@@ -222,27 +230,11 @@ impl Kernels {
             &RANGES_LAYOUT,
             std::mem::size_of::<RangesPush>() as u32,
         )?;
-        let ranges_kernel = |packed16: bool, cell_level: bool| {
-            ComputePipeline::new(
-                device,
-                &ranges_layout,
-                "ranges",
-                shaders::RANGES,
-                &[
-                    (ranges_spec::PACKED16, u32::from(packed16)),
-                    (ranges_spec::CELL_LEVEL, u32::from(cell_level)),
-                ],
-            )
-        };
-        let ranges = [
-            [ranges_kernel(false, false)?, ranges_kernel(false, true)?],
-            [ranges_kernel(true, false)?, ranges_kernel(true, true)?],
-        ];
         Ok(Self {
             raycast_layout,
             raycast: HashMap::new(),
             ranges_layout,
-            ranges,
+            ranges: HashMap::new(),
             distance: DistanceKernels::new(device)?,
             device: device.clone(),
         })
@@ -265,7 +257,11 @@ impl Kernels {
                 &self.device,
                 &self.raycast_layout,
                 "raycast",
-                shaders::RAYCAST,
+                if variant.bricked {
+                    shaders::RAYCAST_BRICKED
+                } else {
+                    shaders::RAYCAST
+                },
                 &variant.constants(),
             )?;
             self.raycast.insert(variant, pipeline);
@@ -295,16 +291,39 @@ impl Kernels {
         }
     }
 
-    /// Records one level of the min/max build (ranges.comp).
+    /// Builds the min/max pipelines (both levels) for a volume's sample format unless
+    /// they are cached.
+    pub fn ensure_ranges(&mut self, packed16: bool, bricked: bool) -> Result<()> {
+        for cell_level in [false, true] {
+            let key = (packed16, cell_level, bricked);
+            if !self.ranges.contains_key(&key) {
+                let pipeline = ComputePipeline::new(
+                    &self.device,
+                    &self.ranges_layout,
+                    "ranges",
+                    if bricked { shaders::RANGES_BRICKED } else { shaders::RANGES },
+                    &[
+                        (ranges_spec::PACKED16, u32::from(packed16)),
+                        (ranges_spec::CELL_LEVEL, u32::from(cell_level)),
+                    ],
+                )?;
+                self.ranges.insert(key, pipeline);
+            }
+        }
+        Ok(())
+    }
+
+    /// Records one level of the min/max build (ranges.comp); `ensure_ranges` made its
+    /// pipeline.
     pub fn record_ranges(
         &self,
         cmd: vk::CommandBuffer,
         set: &DescriptorSet,
-        (packed16, cell_level): (bool, bool),
+        key: (bool, bool, bool),
         push: &RangesPush,
         groups: [u32; 3],
     ) {
-        self.ranges[usize::from(packed16)][usize::from(cell_level)].record_dispatch(
+        self.ranges[&key].record_dispatch(
             cmd,
             &self.ranges_layout,
             set,

@@ -8,6 +8,7 @@
 //! host_depth.rs) and its queue work (submit.rs); a frame's several surfaces and their
 //! compositing order are in surfaces.rs.
 
+pub mod bricks;
 pub mod camera;
 pub mod clip;
 pub(crate) mod cull;

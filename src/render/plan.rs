@@ -182,7 +182,8 @@ impl Planner<'_> {
             volume.distance.cells_ready(octants, &build),
             tiles.is_some(),
             composite,
-        );
+        )
+        .with_bricks(volume.layout.bricked.is_some());
         self.kernels.ensure_raycast(variant)?;
         let tile_count = tiles.as_ref().map_or(0, |t| t.len() as u32);
         let surfaces: Vec<Surface> = order.iter().map(|(_, s)| *s).collect();
@@ -327,6 +328,8 @@ impl FrameParams<'_> {
             clip,
             clip_count: faces.len() as u32,
             clip_caps: u32::from(s.clip.caps),
+            brick_table: v.bricked.map_or([0; 2], |b| b.table),
+            brick_shifts: v.bricked.map_or(0, |b| b.shifts),
             ..Default::default()
         }
     }

@@ -64,7 +64,10 @@ pub fn sample_volume(
         encoding.texel_bytes,
         DEFAULT_TIMEOUT,
         |z0, _z1, out| match (&volume.data, encoding.texel_bytes) {
-            (VoxelData::U8(v), 1) => out.copy_from_slice(&v[z0 as usize * slice..][..out.len()]),
+            (VoxelData::U8(v), 1) => {
+                out.copy_from_slice(&v[z0 as usize * slice..][..out.len()]);
+                Ok(())
+            }
             _ => volume.encode_into(z0 as usize * slice, out),
         },
     )?;

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
+use super::bricks::{storage_layout, GpuBricks};
 use super::camera::Camera;
 use super::frame::Frame;
 use super::gpu_layout::{PickRecord, RaycastParams};
@@ -183,27 +184,61 @@ impl Renderer {
             "volume {} {}x{}x{}",
             volume.name, volume.dims[0], volume.dims[1], volume.dims[2]
         );
-        let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
-        let slice = volume.dims[0] as usize * volume.dims[1] as usize;
         let timeout = self.submitter.timeout;
-        image.upload(
-            self.submitter.commands(),
-            encoding.texel_bytes,
-            timeout,
-            |z0, _z1, out| {
-                if frame.mirrored_x() {
-                    volume.encode_mirrored_x_into(z0 as usize * slice, out)
-                } else {
-                    volume.encode_into(z0 as usize * slice, out)
-                }
-            },
-        )?;
+        let image = match storage_layout(volume.dims, &encoding, options, &device.info)? {
+            None => {
+                let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
+                let slice = volume.dims[0] as usize * volume.dims[1] as usize;
+                image.upload(
+                    self.submitter.commands(),
+                    encoding.texel_bytes,
+                    timeout,
+                    |z0, _z1, out| {
+                        if frame.mirrored_x() {
+                            volume.encode_mirrored_x_into(z0 as usize * slice, out)
+                        } else {
+                            volume.encode_into(z0 as usize * slice, out)
+                        }
+                    },
+                )?;
+                VolumeImage::Owned(image)
+            }
+            Some(layout) => {
+                let mirrored = frame.mirrored_x();
+                let bricks = GpuBricks::upload(
+                    &device,
+                    self.submitter.commands(),
+                    timeout,
+                    layout,
+                    encoding.texel_bytes,
+                    |brick, z, out| {
+                        let row = out.len() / brick.size[1] as usize;
+                        for (y, dst) in (0..brick.size[1]).zip(out.chunks_exact_mut(row)) {
+                            let [x0, y0, z0] = brick.origin;
+                            volume.encode_row([x0, y0 + y, z0 + z], mirrored, dst)?;
+                        }
+                        Ok(())
+                    },
+                )?;
+                let placeholder = Image3d::new(&device, "bricked volume placeholder", [2; 3], encoding.format)?;
+                placeholder.upload(
+                    self.submitter.commands(),
+                    encoding.texel_bytes,
+                    timeout,
+                    |_, _, out| {
+                        out.fill(0);
+                        Ok(())
+                    },
+                )?;
+                VolumeImage::Bricked { bricks, placeholder }
+            }
+        };
         self.frame = frame;
         let gpu = GpuVolume::build(
             &self.ctx,
             &mut self.submitter,
-            &self.kernels,
-            VolumeImage::Owned(image),
+            &mut self.kernels,
+            image,
             (volume.dims, volume.spacing, encoding),
             image_bytes,
             options,
@@ -239,7 +274,7 @@ impl Renderer {
         let gpu = GpuVolume::build(
             &self.ctx,
             &mut self.submitter,
-            &self.kernels,
+            &mut self.kernels,
             VolumeImage::Host(view),
             (dims, spacing, encoding),
             0,

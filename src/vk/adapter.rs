@@ -38,6 +38,11 @@ pub struct DeviceInfo {
     pub max_storage_buffer_range: u32,
     /// Size of the largest device-local memory heap, in bytes (0 if none).
     pub device_local_heap_bytes: u64,
+    /// Largest single memory allocation, in bytes (`maxMemoryAllocationSize`).
+    pub max_memory_allocation_size: u64,
+    /// Whether the device can give shaders buffer device addresses (Vulkan 1.2's
+    /// `bufferDeviceAddress`): bricked volumes are read through them.
+    pub buffer_device_address: bool,
 }
 
 impl DeviceInfo {
@@ -93,10 +98,19 @@ pub(crate) fn describe(
     index: usize,
 ) -> DeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
-    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
-    // SAFETY: `pd` came from this instance; the chain holds a struct core in Vulkan 1.2.
+    let mut maintenance3 = vk::PhysicalDeviceMaintenance3Properties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default()
+        .push_next(&mut driver)
+        .push_next(&mut maintenance3);
+    // SAFETY: `pd` came from this instance; the chain holds structs core in Vulkan 1.2.
     unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
     let props = props2.properties;
+    let max_memory_allocation_size = maintenance3.max_memory_allocation_size;
+    let mut features12 = vk::PhysicalDeviceVulkan12Features::default();
+    let mut features2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut features12);
+    // SAFETY: as above.
+    unsafe { instance.get_physical_device_features2(pd, &mut features2) };
+    let buffer_device_address = features12.buffer_device_address == vk::TRUE;
     let text = |s: std::result::Result<&std::ffi::CStr, _>| {
         s.map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default()
@@ -133,6 +147,8 @@ pub(crate) fn describe(
         max_compute_work_group_count: limits.max_compute_work_group_count,
         max_storage_buffer_range: limits.max_storage_buffer_range,
         device_local_heap_bytes,
+        max_memory_allocation_size,
+        buffer_device_address,
     }
 }
 
@@ -215,6 +231,8 @@ mod tests {
             max_compute_work_group_count: [65535; 3],
             max_storage_buffer_range: 1 << 27,
             device_local_heap_bytes: 1 << 30,
+            max_memory_allocation_size: 1 << 31,
+            buffer_device_address: true,
         }
     }
 

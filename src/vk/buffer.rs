@@ -69,6 +69,15 @@ impl Buffer {
         self.size
     }
 
+    /// The buffer's device address (it was made with `SHADER_DEVICE_ADDRESS` usage on a
+    /// device with `bufferDeviceAddress` enabled).
+    pub(crate) fn device_address(&self) -> u64 {
+        debug_assert!(self.usage.contains(vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS));
+        let info = vk::BufferDeviceAddressInfo::default().buffer(self.raw);
+        // SAFETY: the buffer is alive, of this device, and has the usage (debug-checked).
+        unsafe { self.device.raw.get_buffer_device_address(&info) }
+    }
+
     /// The mapped bytes of a host-visible buffer.
     pub(crate) fn mapped(&self) -> &[u8] {
         self.allocation
@@ -137,6 +146,21 @@ pub(crate) fn record_copy(
 }
 
 /// Records a copy of `size` bytes from `src` at `src_offset` to the start of `dst`.
+/// Records a copy of `size` bytes from the start of `src` to `dst_offset` in `dst`.
+pub(crate) fn record_copy_to(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    src: &Buffer,
+    dst: &Buffer,
+    dst_offset: u64,
+    size: u64,
+) {
+    let region = vk::BufferCopy::default().dst_offset(dst_offset).size(size);
+    // SAFETY: `cmd` is recording; the range lies inside both buffers, which have the
+    // TRANSFER_SRC / TRANSFER_DST usages.
+    unsafe { device.raw.cmd_copy_buffer(cmd, src.raw, dst.raw, &[region]) };
+}
+
 pub(crate) fn record_copy_range(
     device: &Device,
     cmd: vk::CommandBuffer,

@@ -82,6 +82,9 @@ pub(crate) struct Device {
     report: Option<Arc<ValidationReport>>,
     /// The device (and instance) isocast created; `None` for a host's (`from_raw`).
     owned: Option<OwnedDevice>,
+    /// `bufferDeviceAddress` is enabled (isocast's own device, where supported): bricked
+    /// volumes need it.
+    pub device_addresses: bool,
     /// Keeps the loader library (whose functions `raw` and `instance` call) loaded.
     _entry: ash::Entry,
 }
@@ -190,7 +193,13 @@ impl Context {
         let queue_infos = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
-        let device_create = vk::DeviceCreateInfo::default().queue_create_infos(&queue_infos);
+        // Bricked volumes read their bricks through buffer device addresses.
+        let device_addresses = info.buffer_device_address;
+        let mut features12 =
+            vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(device_addresses);
+        let device_create = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queue_infos)
+            .push_next(&mut features12);
         // SAFETY: the create info is valid and `physical` belongs to this instance.
         let raw = unsafe { instance.raw.create_device(physical, &device_create, None) }
             .context(|| format!("creating a logical device on {}", info.name))?;
@@ -201,7 +210,7 @@ impl Context {
         };
         // SAFETY: queue 0 of this family was requested above.
         let queue = unsafe { raw.get_device_queue(queue_family, 0) };
-        let allocator = make_allocator(&instance.raw, &raw, physical)?;
+        let allocator = make_allocator(&instance.raw, &raw, physical, device_addresses)?;
         let names = instance
             .debug_utils
             .then(|| ObjectNames::new(&instance.raw, &raw));
@@ -217,6 +226,7 @@ impl Context {
             names,
             report: instance.report().cloned(),
             owned: Some(owned),
+            device_addresses,
             _entry: instance.entry.clone(),
         };
         device.set_name(queue, "isocast compute queue");
@@ -230,7 +240,8 @@ impl Context {
     ///
     /// Requirements: the physical device supports Vulkan 1.2 and the device was created
     /// with API version ≥ 1.2 from `instance`; `queue_family` supports compute and
-    /// `queue_index` was requested in it. No extension or feature beyond core is needed.
+    /// `queue_index` was requested in it. No extension or feature beyond core is needed
+    /// (bricked volumes, which need `bufferDeviceAddress`, are refused on such a context).
     /// Timestamps are used when the family has `timestampValidBits > 0`. isocast names
     /// no objects on a host's device and counts no validation messages: the host's own
     /// messenger hears them.
@@ -278,7 +289,7 @@ impl Context {
         };
         // SAFETY: the queue was requested at device creation (caller's contract).
         let queue = unsafe { device.get_device_queue(queue_family, queue_index) };
-        let allocator = make_allocator(&instance, &device, physical)?;
+        let allocator = make_allocator(&instance, &device, physical, false)?;
         Ok(Self {
             device: Arc::new(Device {
                 raw: device,
@@ -291,6 +302,7 @@ impl Context {
                 names: None,
                 report: None,
                 owned: None,
+                device_addresses: false,
                 _entry: entry,
             }),
         })
@@ -317,13 +329,14 @@ fn make_allocator(
     instance: &ash::Instance,
     device: &ash::Device,
     physical: vk::PhysicalDevice,
+    buffer_device_address: bool,
 ) -> Result<Allocator> {
     Allocator::new(&AllocatorCreateDesc {
         instance: instance.clone(),
         device: device.clone(),
         physical_device: physical,
         debug_settings: Default::default(),
-        buffer_device_address: false,
+        buffer_device_address,
         allocation_sizes: Default::default(),
     })
     .map_err(|source| Error::Allocation {

@@ -180,7 +180,7 @@ impl Image3d {
         commands: &mut Commands,
         texel_bytes: u64,
         timeout: Duration,
-        mut fill: impl FnMut(u32, u32, &mut [u8]),
+        mut fill: impl FnMut(u32, u32, &mut [u8]) -> Result<()>,
     ) -> Result<()> {
         let device = &self.core.device;
         let [nx, ny, nz] = self.extent;
@@ -197,7 +197,7 @@ impl Image3d {
         while z0 < nz {
             let z1 = (z0 + slices_per_chunk).min(nz);
             let bytes = (slice_bytes * u64::from(z1 - z0)) as usize;
-            fill(z0, z1, &mut staging.mapped_mut()[..bytes]);
+            fill(z0, z1, &mut staging.mapped_mut()[..bytes])?;
             let cmd = commands.begin()?;
             // The first chunk discards the old contents; later ones keep the layout.
             let layouts = if z0 == 0 {

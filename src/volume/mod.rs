@@ -5,6 +5,7 @@
 pub mod builtin;
 #[cfg(feature = "dicom")]
 pub mod dicom;
+pub mod file_samples;
 pub mod metaimage;
 pub mod nifti;
 pub mod nrrd;
@@ -15,6 +16,7 @@ pub mod world;
 use std::path::Path;
 
 use crate::error::{Error, Result};
+pub use file_samples::{FileSamples, STREAM_THRESHOLD_BYTES};
 pub use world::{Space, WorldTransform};
 
 /// How to read a headerless raw file (ignored for formats with a header).
@@ -28,6 +30,10 @@ pub struct RawOptions {
     pub endian: raw::Endian,
     /// Voxel spacing (world units); `None` keeps the file's, or 1 for raw files.
     pub spacing: Option<[f32; 3]>,
+    /// Leave the samples of a raw file or raw-encoded NRRD in the file and read them
+    /// while uploading ([`FileSamples`]); data of [`STREAM_THRESHOLD_BYTES`] or more
+    /// always is.
+    pub stream: bool,
 }
 
 /// Loads a volume file by its extension: `.nrrd`/`.nhdr` (NRRD), `.nii`/`.nii.gz`
@@ -69,7 +75,7 @@ pub fn load(path: &Path, raw_options: &RawOptions, series: Option<&str>) -> Resu
         )));
     }
     let volume = if name.ends_with(".nrrd") || name.ends_with(".nhdr") {
-        nrrd::load(path)?
+        nrrd::load(path, raw_options.stream)?
     } else if name.ends_with(".nii") || name.ends_with(".nii.gz") {
         nifti::load(path)?
     } else if name.ends_with(".mhd") || name.ends_with(".mha") {
@@ -81,6 +87,7 @@ pub fn load(path: &Path, raw_options: &RawOptions, series: Option<&str>) -> Resu
             raw_options.voxel_type,
             raw_options.endian,
             raw_options.spacing.unwrap_or([1.0; 3]),
+            raw_options.stream,
         )?
     };
     with_spacing(volume, raw_options.spacing)
@@ -128,6 +135,8 @@ pub enum VoxelData {
     I16(Vec<i16>),
     /// 32-bit float samples.
     F32(Vec<f32>),
+    /// Samples left in their file, read when uploaded ([`FileSamples`]).
+    File(FileSamples),
 }
 
 /// A voxel type, as named on the command line and in raw file names.
@@ -303,11 +312,12 @@ impl Volume {
 
     /// The type of the samples.
     pub fn voxel_type(&self) -> VoxelType {
-        match self.data {
+        match &self.data {
             VoxelData::U8(_) => VoxelType::U8,
             VoxelData::U16(_) => VoxelType::U16,
             VoxelData::I16(_) => VoxelType::I16,
             VoxelData::F32(_) => VoxelType::F32,
+            VoxelData::File(f) => f.voxel_type(),
         }
     }
 
@@ -325,11 +335,12 @@ impl Volume {
 
     /// Smallest and largest sample.
     pub fn value_range(&self) -> (f64, f64) {
-        (0..self.data.len())
-            .map(|i| self.data.get(i))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                (lo.min(v), hi.max(v))
-            })
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        self.data.for_each(|v| {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        });
+        (lo, hi)
     }
 
     /// The world-space box the surface lives in: [0, (n-1)·s] per axis.
@@ -340,26 +351,26 @@ impl Volume {
     /// How this volume's samples are stored on the GPU.
     pub fn encoding(&self) -> GpuEncoding {
         use ash::vk::Format;
-        match self.data {
-            VoxelData::U8(_) => GpuEncoding {
+        match self.voxel_type() {
+            VoxelType::U8 => GpuEncoding {
                 format: Format::R16_UNORM,
                 texel_bytes: 2,
                 scale: 1.0 / 255.0,
                 offset: 0.0,
             },
-            VoxelData::U16(_) => GpuEncoding {
+            VoxelType::U16 => GpuEncoding {
                 format: Format::R16_UNORM,
                 texel_bytes: 2,
                 scale: 1.0 / 65535.0,
                 offset: 0.0,
             },
-            VoxelData::I16(_) => GpuEncoding {
+            VoxelType::I16 => GpuEncoding {
                 format: Format::R16_UNORM,
                 texel_bytes: 2,
                 scale: 1.0 / 65535.0,
                 offset: 32768.0 / 65535.0,
             },
-            VoxelData::F32(_) => GpuEncoding {
+            VoxelType::F32 => GpuEncoding {
                 format: Format::R32_SFLOAT,
                 texel_bytes: 4,
                 scale: 1.0,
@@ -370,24 +381,57 @@ impl Volume {
 
     /// Like [`encode_into`](Self::encode_into) for whole rows (`first` starts a row), each
     /// row written in reverse order: the volume mirrored along x.
-    pub(crate) fn encode_mirrored_x_into(&self, first: usize, out: &mut [u8]) {
+    pub(crate) fn encode_mirrored_x_into(&self, first: usize, out: &mut [u8]) -> Result<()> {
         let row = self.dims[0] as usize;
         let texel = self.encoding().texel_bytes as usize;
-        let mut reversed = vec![0u8; row * texel];
         for (r, dst) in out.chunks_exact_mut(row * texel).enumerate() {
-            self.encode_into(first + r * row, &mut reversed);
-            for (d, s) in dst
-                .chunks_exact_mut(texel)
-                .zip(reversed.chunks_exact(texel).rev())
-            {
-                d.copy_from_slice(s);
-            }
+            self.encode_into(first + r * row, dst)?;
+            reverse_texels(dst, texel);
         }
+        Ok(())
+    }
+
+    /// Writes the samples `x0..x0 + n` of row (y, z) in the GPU encoding, `n` from
+    /// `out`'s length; `mirrored`: of the volume mirrored along x (x counted from the
+    /// row's end), as the GPU stores a mirrored volume.
+    pub(crate) fn encode_row(
+        &self,
+        [x0, y, z]: [u32; 3],
+        mirrored: bool,
+        out: &mut [u8],
+    ) -> Result<()> {
+        let [nx, ny, _] = self.dims.map(|d| d as usize);
+        let texel = self.encoding().texel_bytes as usize;
+        let n = out.len() / texel;
+        let row = (z as usize * ny + y as usize) * nx;
+        if !mirrored {
+            return self.encode_into(row + x0 as usize, out);
+        }
+        self.encode_into(row + nx - x0 as usize - n, out)?;
+        reverse_texels(out, texel);
+        Ok(())
     }
 
     /// Writes samples `first..first + out.len() / texel_bytes` in the GPU encoding.
-    pub(crate) fn encode_into(&self, first: usize, out: &mut [u8]) {
-        match &self.data {
+    pub(crate) fn encode_into(&self, first: usize, out: &mut [u8]) -> Result<()> {
+        self.data.encode_into(first, out)
+    }
+}
+
+/// Reverses the order of the `texel`-byte texels of `row` in place.
+fn reverse_texels(row: &mut [u8], texel: usize) {
+    let n = row.len() / texel;
+    for i in 0..n / 2 {
+        let (head, tail) = row.split_at_mut((n - 1 - i) * texel);
+        head[i * texel..(i + 1) * texel].swap_with_slice(&mut tail[..texel]);
+    }
+}
+
+impl VoxelData {
+    /// Writes samples `first..first + out.len() / texel_bytes` in the GPU encoding
+    /// ([`Volume::encoding`]); a file's are read first.
+    pub(crate) fn encode_into(&self, first: usize, out: &mut [u8]) -> Result<()> {
+        match self {
             VoxelData::U8(v) => {
                 for (dst, &x) in out.chunks_exact_mut(2).zip(&v[first..]) {
                     // x * 257 maps 0..255 onto 0..65535 exactly, so texel / 65535 == x / 255.
@@ -409,11 +453,15 @@ impl Volume {
                     dst.copy_from_slice(&x.to_ne_bytes());
                 }
             }
+            VoxelData::File(f) => {
+                let texel = if f.voxel_type() == VoxelType::F32 { 4 } else { 2 };
+                f.read(first as u64, out.len() / texel)?
+                    .encode_into(0, out)?;
+            }
         }
+        Ok(())
     }
-}
 
-impl VoxelData {
     /// Number of samples.
     pub fn len(&self) -> usize {
         match self {
@@ -421,6 +469,7 @@ impl VoxelData {
             Self::U16(v) => v.len(),
             Self::I16(v) => v.len(),
             Self::F32(v) => v.len(),
+            Self::File(f) => f.len(),
         }
     }
 
@@ -429,13 +478,34 @@ impl VoxelData {
         self.len() == 0
     }
 
-    /// Sample `index` as f64, in data units.
+    /// Sample `index` as f64, in data units. A sample of a file that can no longer be
+    /// read is NaN (the error is logged); whole passes take [`for_each`](Self::for_each).
     pub fn get(&self, index: usize) -> f64 {
         match self {
             Self::U8(v) => f64::from(v[index]),
             Self::U16(v) => f64::from(v[index]),
             Self::I16(v) => f64::from(v[index]),
             Self::F32(v) => f64::from(v[index]),
+            Self::File(f) => match f.read(index as u64, 1) {
+                Ok(chunk) => chunk.get(0),
+                Err(e) => {
+                    log::error!("{e}");
+                    f64::NAN
+                }
+            },
+        }
+    }
+
+    /// Calls `f` with every sample in order (a file's in chunks; a read error is logged
+    /// and ends the pass).
+    pub fn for_each(&self, mut f: impl FnMut(f64)) {
+        match self {
+            Self::File(samples) => {
+                if let Err(e) = samples.for_each(f) {
+                    log::error!("{e}");
+                }
+            }
+            _ => (0..self.len()).for_each(|i| f(self.get(i))),
         }
     }
 }

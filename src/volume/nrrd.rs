@@ -10,7 +10,8 @@ use glam::{DMat3, DVec3};
 
 use super::raw::{decode, Endian};
 use super::world::{Space, WorldTransform};
-use super::{Volume, VoxelType};
+use super::file_samples::{FileSamples, STREAM_THRESHOLD_BYTES};
+use super::{Volume, VoxelData, VoxelType};
 use crate::error::{Error, Result};
 
 /// A parsed NRRD header.
@@ -294,19 +295,53 @@ pub fn decode_payload(name: &str, header: &Header, payload: &[u8]) -> Result<Vol
     Ok(volume)
 }
 
-/// Loads a `.nrrd` (attached) or `.nhdr` (detached) file.
-pub fn load(path: &Path) -> Result<Volume> {
+/// The most header bytes read before the payload of an attached NRRD is known to start.
+const HEADER_READ_BYTES: u64 = 1 << 20;
+
+/// Loads a `.nrrd` (attached) or `.nhdr` (detached) file. Raw data is left in the file
+/// ([`FileSamples`]) when `stream` or when it is [`STREAM_THRESHOLD_BYTES`] or more;
+/// gzip data must fit in memory, and is refused with a message when it cannot.
+pub fn load(path: &Path, stream: bool) -> Result<Volume> {
     let io = |e| Error::Io {
         context: format!("reading {}", path.display()),
         source: e,
     };
-    let file = std::fs::read(path).map_err(io)?;
-    let header = parse_header(&file)?;
+    let mut head = Vec::new();
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(HEADER_READ_BYTES)
+        .read_to_end(&mut head)
+        .map_err(io)?;
+    let header = parse_header(&head)?;
     let name = path
         .file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or("volume")
         .to_string();
+    let expected = expected_bytes(&header)?;
+    if !header.gzip && (stream || expected >= STREAM_THRESHOLD_BYTES) {
+        let (data_path, offset) = match header.data_file.as_deref() {
+            Some(data) => (path.parent().unwrap_or(Path::new(".")).join(data), 0),
+            None => (path.to_path_buf(), header.data_offset as u64),
+        };
+        let count = expected / header.voxel_type.bytes() as u64;
+        let samples = FileSamples::open(&data_path, offset, count, header.voxel_type, header.endian)?;
+        let mut volume = Volume::new(&name, header.dims, header.spacing, VoxelData::File(samples))?;
+        if let Some(world) = header.world {
+            volume.set_world(world)?;
+        }
+        return Ok(volume);
+    }
+    if header.gzip {
+        if let Some(available) = available_memory() {
+            if expected > available {
+                return Err(bad(format!(
+                    "{name}: gzip-encoded data of {expected} bytes does not fit the {available} bytes of memory available; re-encode it raw (e.g. `unu save -e raw`) to stream it"
+                )));
+            }
+        }
+    }
+    let file = std::fs::read(path).map_err(io)?;
     let payload = super::header_payload(
         path,
         header.data_file.as_deref(),
@@ -315,6 +350,14 @@ pub fn load(path: &Path) -> Result<Volume> {
         "NRRD",
     )?;
     decode_payload(&name, &header, &payload)
+}
+
+/// `MemAvailable` of /proc/meminfo in bytes, where there is one.
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 #[cfg(test)]

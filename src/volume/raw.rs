@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use super::file_samples::{FileSamples, STREAM_THRESHOLD_BYTES};
 use super::{Volume, VoxelData, VoxelType};
 use crate::error::{Error, Result};
 
@@ -64,7 +65,12 @@ pub fn decode(
             bytes.len()
         )));
     }
-    let data = match ty {
+    Volume::new(name, dims, spacing, decode_samples(bytes, ty, endian))
+}
+
+/// Samples of `ty` in `endian` byte order, decoded.
+pub(crate) fn decode_samples(bytes: &[u8], ty: VoxelType, endian: Endian) -> VoxelData {
+    match ty {
         VoxelType::U8 => VoxelData::U8(bytes.to_vec()),
         VoxelType::U16 => {
             VoxelData::U16(bytes.chunks_exact(2).map(|b| order16(b, endian)).collect())
@@ -88,8 +94,7 @@ pub fn decode(
                 })
                 .collect(),
         ),
-    };
-    Volume::new(name, dims, spacing, data)
+    }
 }
 
 fn order16(b: &[u8], endian: Endian) -> u16 {
@@ -108,6 +113,7 @@ pub fn load(
     ty: Option<VoxelType>,
     endian: Endian,
     spacing: [f32; 3],
+    stream: bool,
 ) -> Result<Volume> {
     let from_name = parse_name(path);
     let dims = dims.or(from_name.map(|(d, _)| d)).ok_or_else(|| {
@@ -133,14 +139,19 @@ pub fn load(
             meta.len()
         )));
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::Io {
-        context: format!("reading {}", path.display()),
-        source: e,
-    })?;
     let name = path
         .file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or("volume")
         .to_string();
+    if stream || expected >= STREAM_THRESHOLD_BYTES {
+        let count = expected / ty.bytes() as u64;
+        let samples = FileSamples::open(path, 0, count, ty, endian)?;
+        return Volume::new(&name, dims, spacing, VoxelData::File(samples));
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::Io {
+        context: format!("reading {}", path.display()),
+        source: e,
+    })?;
     decode(&name, &bytes, dims, ty, endian, spacing)
 }

@@ -23,11 +23,10 @@ pub fn summarize(volume: &Volume, bins: usize) -> VolumeSummary {
     let fine = 256;
     let width = (max - min).max(f64::MIN_POSITIVE);
     let mut counts = vec![0u64; fine];
-    for i in 0..volume.sample_count() {
-        let v = volume.data.get(i);
+    volume.data.for_each(|v| {
         let b = (((v - min) / width) * fine as f64) as usize;
         counts[b.min(fine - 1)] += 1;
-    }
+    });
     let total: u64 = counts.iter().sum();
     let weighted: f64 = counts
         .iter()

@@ -1,0 +1,341 @@
+//! Bricked volumes: a volume larger than one 3D image (`maxImageDimension3D`) or one
+//! allocation (`maxMemoryAllocationSize`) is stored as bricks, each a storage buffer of
+//! the samples of 2^s cells per axis (the last ones fewer). A brick holds its cells'
+//! corners, so neighbours share one plane of samples; the kernels resolve every sample
+//! through the brick of its own cell (glsl/bricks.glsl), which is why no wider border is
+//! needed for the trilinear interpolant, Parker's cubic or the central differences of the
+//! normals: each reads exactly the samples the unbricked image holds. The kernels find the
+//! bricks through a table of buffer device addresses.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+use super::gpu_volume::VolumeOptions;
+use crate::error::{invalid, Error, Result};
+use crate::vk::DeviceInfo;
+use crate::volume::GpuEncoding;
+use crate::vk::barrier::{self, COMPUTE_READ, TRANSFER_WRITE};
+use crate::vk::buffer::{record_copy_to, Buffer};
+use crate::vk::commands::Commands;
+use crate::vk::context::Device;
+use crate::vk::STAGING_BYTES;
+
+/// The most bytes one brick takes unless the device's allocation limit is lower: bricks
+/// this size keep a volume's split coarse (few table entries, few brick faces) while
+/// leaving room for a cache of resident bricks later.
+pub const DEFAULT_BRICK_BYTES: u64 = 256 << 20;
+
+/// The smallest brick edge in cells along x: the min/max kernel takes 4 cells per
+/// invocation from one brick (glsl/ranges.comp).
+const MIN_BRICK_SHIFT: u32 = 2;
+
+/// How a volume's cells are split into bricks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct BrickLayout {
+    /// Samples of the whole volume along x, y and z.
+    pub dims: [u32; 3],
+    /// Cells per brick edge along x, y and z (powers of two).
+    pub brick_cells: [u32; 3],
+    /// Bricks along x, y and z.
+    pub grid: [u32; 3],
+}
+
+/// One brick's samples: the voxel index of its first and how many along each axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BrickBox {
+    /// Voxel index of the brick's first sample.
+    pub origin: [u32; 3],
+    /// Samples along x, y and z (its cells plus one).
+    pub size: [u32; 3],
+}
+
+impl BrickBox {
+    /// Samples in the brick.
+    pub fn samples(&self) -> u64 {
+        self.size.iter().map(|&s| u64::from(s)).product()
+    }
+}
+
+impl BrickLayout {
+    /// Bricks of `brick_cells` cells per edge (powers of two, at least 4) over a volume of
+    /// `dims` samples.
+    pub fn new(dims: [u32; 3], brick_cells: [u32; 3]) -> Result<Self> {
+        for &c in &brick_cells {
+            if !c.is_power_of_two() || c < 1 << MIN_BRICK_SHIFT || c > 1 << 30 {
+                return Err(invalid(
+                    "brick size",
+                    format!("{c} cells must be a power of two of at least 4"),
+                ));
+            }
+        }
+        if dims.iter().any(|&d| d < 2) {
+            return Err(invalid(
+                "brick layout",
+                format!("a volume of {dims:?} samples has no cells"),
+            ));
+        }
+        let grid = [0, 1, 2].map(|a| (dims[a] - 1).div_ceil(brick_cells[a]));
+        Ok(Self {
+            dims,
+            brick_cells,
+            grid,
+        })
+    }
+
+    /// The coarsest split whose bricks each fit `max_edge` samples per axis and
+    /// `max_bytes` at `texel_bytes` per sample, every brick edge a multiple of
+    /// `multiple_of` cells (the macrocell size, a power of two): halves the brick along
+    /// its longest axis until it fits.
+    pub fn fitting(
+        dims: [u32; 3],
+        texel_bytes: u64,
+        max_edge: u32,
+        max_bytes: u64,
+        multiple_of: u32,
+    ) -> Result<Self> {
+        let cells = dims.map(|d| d.saturating_sub(1).max(1));
+        let floor = multiple_of.max(1 << MIN_BRICK_SHIFT).next_power_of_two();
+        let mut brick = cells.map(|c| c.next_power_of_two().max(floor));
+        loop {
+            let layout = Self::new(dims, brick)?;
+            let largest = layout.brick(0);
+            let fits = largest.size.iter().all(|&s| s <= max_edge)
+                && brick_bytes(largest.samples(), texel_bytes) <= max_bytes;
+            if fits {
+                return Ok(layout);
+            }
+            // Halve the axis whose brick holds the most samples.
+            let axis = (0..3)
+                .filter(|&a| brick[a] > floor)
+                .max_by_key(|&a| largest.size[a])
+                .ok_or_else(|| Error::OverLimit {
+                    what: format!(
+                        "brick of {floor}³ cells in bytes (texel {texel_bytes} bytes)"
+                    ),
+                    value: brick_bytes(u64::from(floor + 1).pow(3), texel_bytes),
+                    limit: max_bytes,
+                })?;
+            brick[axis] /= 2;
+        }
+    }
+
+    /// Bricks in the layout.
+    pub fn count(&self) -> usize {
+        self.grid.iter().map(|&g| g as usize).product()
+    }
+
+    /// Brick `index` (x fastest): its first sample and extent.
+    pub fn brick(&self, index: usize) -> BrickBox {
+        let [gx, gy, _] = self.grid.map(|g| g as usize);
+        let b = [index % gx, (index / gx) % gy, index / (gx * gy)].map(|c| c as u32);
+        let origin = [0, 1, 2].map(|a| b[a] * self.brick_cells[a]);
+        let size = [0, 1, 2].map(|a| (origin[a] + self.brick_cells[a]).min(self.dims[a] - 1) - origin[a] + 1);
+        BrickBox { origin, size }
+    }
+
+    /// The kernels' `brick_shifts` word: log2 of the cells per brick edge, 5 bits per axis,
+    /// and bit 15 for f32 samples (else 16-bit unorm).
+    pub(crate) fn shifts_word(&self, f32_samples: bool) -> u32 {
+        let s = self.brick_cells.map(|c| c.trailing_zeros());
+        s[0] | s[1] << 5 | s[2] << 10 | u32::from(f32_samples) << 15
+    }
+
+    /// Bytes of all bricks at `texel_bytes` per sample.
+    pub fn bytes(&self, texel_bytes: u64) -> u64 {
+        (0..self.count())
+            .map(|i| brick_bytes(self.brick(i).samples(), texel_bytes))
+            .sum()
+    }
+}
+
+/// How a volume of `dims` samples in `encoding` is stored on a device: one 3D image
+/// (`None`) where it fits the device's image and allocation limits and `options` force no
+/// bricks, else the bricks [`BrickLayout::fitting`] chooses.
+pub fn storage_layout(
+    dims: [u32; 3],
+    encoding: &GpuEncoding,
+    options: &VolumeOptions,
+    info: &DeviceInfo,
+) -> Result<Option<BrickLayout>> {
+    let packed16 = encoding.format == vk::Format::R16_UNORM;
+    let entry_bytes = if packed16 { 4 } else { 8 };
+    let max_range = u64::from(info.max_storage_buffer_range);
+    let macro_size = options.macro_size(dims, entry_bytes, max_range);
+    if let Some(cells) = options.brick_cells {
+        return BrickLayout::new(dims, [cells; 3]).map(Some);
+    }
+    let image_bytes = dims.iter().map(|&d| u64::from(d)).product::<u64>() * encoding.texel_bytes;
+    let max_allocation = match info.max_memory_allocation_size {
+        0 => u64::MAX,
+        bytes => bytes,
+    };
+    let fits = dims.iter().all(|&d| d <= info.max_image_dimension_3d) && image_bytes <= max_allocation;
+    if fits {
+        return Ok(None);
+    }
+    let max_bytes = options.brick_bytes.min(max_allocation).min(u64::from(u32::MAX));
+    BrickLayout::fitting(
+        dims,
+        encoding.texel_bytes,
+        info.max_image_dimension_3d,
+        max_bytes,
+        macro_size,
+    )
+    .map(Some)
+}
+
+/// A brick buffer's size: whole 32-bit words (16-bit samples are read in pairs).
+fn brick_bytes(samples: u64, texel_bytes: u64) -> u64 {
+    (samples * texel_bytes).div_ceil(4) * 4
+}
+
+/// A bricked volume on the GPU: one device-local buffer per brick and the table of their
+/// addresses.
+pub(crate) struct GpuBricks {
+    pub layout: BrickLayout,
+    /// Read by the kernels through `table`; kept alive here.
+    _bricks: Vec<Buffer>,
+    table: Buffer,
+    /// Bytes of all bricks.
+    pub bytes: u64,
+}
+
+impl GpuBricks {
+    /// Allocates the bricks of `layout` and fills each through a staging buffer of at most
+    /// [`STAGING_BYTES`] (or one z-slice of a brick): `fill(brick, z, out)` writes z-slice
+    /// `z` of the brick's samples, x fastest, `texel_bytes` each in the GPU encoding.
+    pub fn upload(
+        device: &Arc<Device>,
+        commands: &mut Commands,
+        timeout: Duration,
+        layout: BrickLayout,
+        texel_bytes: u64,
+        mut fill: impl FnMut(&BrickBox, u32, &mut [u8]) -> Result<()>,
+    ) -> Result<Self> {
+        if !device.device_addresses {
+            return Err(Error::MissingFeature {
+                device: device.info.name.clone(),
+                what: "bufferDeviceAddress enabled on isocast's own context (bricked volumes read their bricks through it)".into(),
+            });
+        }
+        let boxes: Vec<BrickBox> = (0..layout.count()).map(|i| layout.brick(i)).collect();
+        let largest_slice = boxes
+            .iter()
+            .map(|b| u64::from(b.size[0]) * u64::from(b.size[1]) * texel_bytes)
+            .max()
+            .unwrap_or(4);
+        let staging_bytes = STAGING_BYTES.max(largest_slice + 4);
+        let mut staging = Buffer::new(
+            device,
+            "brick staging",
+            staging_bytes,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let usage = vk::BufferUsageFlags::STORAGE_BUFFER
+            | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS
+            | vk::BufferUsageFlags::TRANSFER_DST;
+        let mut bricks = Vec::with_capacity(boxes.len());
+        let mut bytes = 0;
+        for (index, b) in boxes.iter().enumerate() {
+            let size = brick_bytes(b.samples(), texel_bytes);
+            let name = format!("brick {index} at {:?}", b.origin);
+            let buffer = Buffer::new(device, &name, size, usage, MemoryLocation::GpuOnly)?;
+            let slice = (u64::from(b.size[0]) * u64::from(b.size[1]) * texel_bytes) as usize;
+            let slices_per_chunk = (staging_bytes as usize / slice).clamp(1, b.size[2] as usize);
+            let mut z0 = 0;
+            while z0 < b.size[2] {
+                let z1 = (z0 + slices_per_chunk as u32).min(b.size[2]);
+                let chunk = slice * (z1 - z0) as usize;
+                {
+                    let out = &mut staging.mapped_mut()[..chunk];
+                    for (z, dst) in (z0..z1).zip(out.chunks_exact_mut(slice)) {
+                        fill(b, z, dst)?;
+                    }
+                }
+                // A copy of whole words; the odd 16-bit sample at the end pads.
+                let copy = if z1 == b.size[2] { size - u64::from(z0) * slice as u64 } else { chunk as u64 };
+                let cmd = commands.begin()?;
+                record_copy_to(device, cmd, &staging, &buffer, u64::from(z0) * slice as u64, copy);
+                if z1 == b.size[2] {
+                    barrier::buffer(device, cmd, &buffer, TRANSFER_WRITE, COMPUTE_READ);
+                }
+                // The staging memory is rewritten next round.
+                commands.submit_and_wait(timeout)?;
+                z0 = z1;
+            }
+            bytes += size;
+            bricks.push(buffer);
+        }
+        let mut table = Buffer::new(
+            device,
+            "brick table",
+            8 * bricks.len() as u64,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let addresses: Vec<u64> = bricks.iter().map(Buffer::device_address).collect();
+        table.mapped_mut()[..8 * addresses.len()].copy_from_slice(bytemuck::cast_slice(&addresses));
+        Ok(Self {
+            layout,
+            _bricks: bricks,
+            table,
+            bytes,
+        })
+    }
+
+    /// The table's device address, as the kernels' `uvec2` (low word first).
+    pub fn table_address(&self) -> [u32; 2] {
+        let a = self.table.device_address();
+        [a as u32, (a >> 32) as u32]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bricks_cover_every_cell_once_and_share_one_sample_plane() {
+        let layout = BrickLayout::new([37, 16, 5], [16, 8, 4]).unwrap();
+        assert_eq!(layout.grid, [3, 2, 1]);
+        let mut owners = vec![0u32; 36 * 15 * 4];
+        for i in 0..layout.count() {
+            let b = layout.brick(i);
+            for a in 0..3 {
+                assert!(b.origin[a] + b.size[a] <= layout.dims[a]);
+            }
+            // Its cells: all but the last sample plane along each axis.
+            for z in b.origin[2]..b.origin[2] + b.size[2] - 1 {
+                for y in b.origin[1]..b.origin[1] + b.size[1] - 1 {
+                    for x in b.origin[0]..b.origin[0] + b.size[0] - 1 {
+                        owners[(x + 36 * (y + 15 * z)) as usize] += 1;
+                    }
+                }
+            }
+        }
+        assert!(owners.iter().all(|&n| n == 1));
+        assert_eq!(layout.brick(2).size, [5, 9, 5]);
+        assert_eq!(layout.shifts_word(true), 4 | 3 << 5 | 2 << 10 | 1 << 15);
+    }
+
+    #[test]
+    fn fitting_halves_the_longest_axis_until_a_brick_fits() {
+        // 2048 x 2048 x 1024 u8 as 16-bit texels under a 2 GiB allocation and 4096 texels.
+        let layout = BrickLayout::fitting([2048, 2048, 1024], 2, 4096, 1 << 31, 8).unwrap();
+        assert_eq!(layout.count(), 8);
+        assert!(brick_bytes(layout.brick(0).samples(), 2) <= 1 << 31);
+        // One brick when everything fits.
+        let one = BrickLayout::fitting([64, 64, 64], 2, 4096, 1 << 31, 2).unwrap();
+        assert_eq!(one.count(), 1);
+        // Edges stay whole macrocells.
+        let small = BrickLayout::fitting([300, 300, 300], 4, 4096, 1 << 16, 8).unwrap();
+        assert!(small.brick_cells.iter().all(|&c| c % 8 == 0));
+        assert!(BrickLayout::fitting([300, 300, 300], 4, 4096, 64, 8).is_err());
+        assert!(BrickLayout::new([10, 10, 10], [6, 8, 8]).is_err());
+    }
+}

@@ -1,0 +1,165 @@
+//! Bricked volumes render what the single image renders: small volumes forced into small
+//! bricks, every method and normals mode, cameras outside and inside, rays along brick
+//! faces and through brick corners. Methods that read samples (Parker, the software
+//! Neubauer, gradient normals) give identical bytes; hardware filtering has no bricked
+//! counterpart (bricks are filtered in software), so those differ by the filter's rounding,
+//! bounded here.
+
+mod common;
+
+use common::Validated;
+use glam::Vec3;
+use isocast::{
+    Builtin, Camera, Frame, Method, Normals, RenderSettings, Renderer, Volume, VolumeOptions,
+    VoxelData,
+};
+
+/// Cameras for a volume whose bricks are `brick` cells: outside, inside, and two whose
+/// centre pixel's ray runs along a brick edge (x and y on brick planes), the row through it
+/// in a brick face, one looking along z and one along x.
+fn cameras(extent: [f32; 3], brick: f32) -> Vec<(&'static str, Camera)> {
+    let center = Vec3::from(extent) * 0.5;
+    vec![
+        ("outside", Camera::orbit(extent, -60.0, 25.0, 40.0)),
+        ("below", Camera::orbit(extent, 140.0, -50.0, 30.0)),
+        (
+            "inside",
+            Camera {
+                eye: center * Vec3::new(0.4, 0.5, 0.6),
+                look_at: center * 1.5,
+                up: Vec3::Z,
+                fov_y_deg: 70.0,
+            },
+        ),
+        (
+            "along a brick edge (z)",
+            Camera {
+                eye: Vec3::new(brick, brick, extent[2] * 2.5),
+                look_at: Vec3::new(brick, brick, 0.0),
+                up: Vec3::Y,
+                fov_y_deg: 40.0,
+            },
+        ),
+        (
+            "along a brick edge (x), from inside",
+            Camera {
+                eye: Vec3::new(extent[0] * 0.8, brick, brick),
+                look_at: Vec3::new(0.0, brick, brick),
+                up: Vec3::Z,
+                fov_y_deg: 60.0,
+            },
+        ),
+    ]
+}
+
+/// White noise in [0, 1], 16-bit.
+fn noise(dims: [u32; 3]) -> Volume {
+    let mut state = 0x2545_f491_u32;
+    let count = dims.iter().product::<u32>() as usize;
+    let data = (0..count)
+        .map(|_| {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            (state >> 16) as u16
+        })
+        .collect();
+    Volume::new("noise", dims, [1.0; 3], VoxelData::U16(data)).unwrap()
+}
+
+fn real_dataset() -> Option<(Volume, f32)> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/datasets/nucleon_41x41x41_uint8.raw");
+    let volume = isocast::load_file(&path, &Default::default()).ok()?;
+    Some((volume, 140.0))
+}
+
+/// Largest |Δ| between two depth images (equal infinities count 0) and how many pixels
+/// differ in hit/miss.
+fn depth_difference(a: &Frame, b: &Frame) -> (f32, usize) {
+    let mut max = 0.0f32;
+    let mut disagree = 0;
+    for (&x, &y) in a.depth.iter().zip(&b.depth) {
+        match (x.is_finite(), y.is_finite()) {
+            (true, true) => max = max.max((x - y).abs()),
+            (false, false) => {}
+            _ => disagree += 1,
+        }
+    }
+    (max, disagree)
+}
+
+fn max_channel_difference(a: &Frame, b: &Frame) -> u8 {
+    a.rgba
+        .iter()
+        .zip(&b.rgba)
+        .map(|(&x, &y)| x.abs_diff(y))
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn bricked_volumes_render_the_single_image_bytes() {
+    let v = Validated::new();
+    let mut single = Renderer::new(v.ctx()).unwrap();
+    let mut bricked = Renderer::new(v.ctx()).unwrap();
+    let mut volumes: Vec<(String, Volume, f32, u32)> = Builtin::ALL
+        .iter()
+        .map(|b| (b.name().to_string(), b.volume(), b.default_iso(), 8))
+        .collect();
+    volumes.push(("noise".into(), noise([37, 29, 23]), 0.5, 4));
+    if let Some((volume, iso)) = real_dataset() {
+        volumes.push(("nucleon".into(), volume, iso, 16));
+    }
+    let mut exact_cases = 0;
+    let mut worst_hw = (0.0f32, 0u8);
+    for (name, volume, iso, brick) in &volumes {
+        single.set_volume(volume).unwrap();
+        let options = VolumeOptions {
+            brick_cells: Some(*brick),
+            ..Default::default()
+        };
+        let stats = bricked.set_volume_with(volume, &options).unwrap();
+        let layout = stats.bricks.expect("a bricked upload reports its layout");
+        assert!(layout.count() > 1, "{name}: {} bricks", layout.count());
+        for (view, camera) in cameras(volume.extent(), *brick as f32) {
+            for method in Method::ALL {
+                for normals in [Normals::Central2, Normals::Central4, Normals::Gradient] {
+                    for skipping in [false, true] {
+                        let settings = RenderSettings {
+                            width: 63,
+                            height: 47,
+                            iso: *iso,
+                            method,
+                            normals,
+                            skipping,
+                            bisections: 10,
+                            ..Default::default()
+                        };
+                        let a = single.render(&camera, &settings).unwrap();
+                        let b = bricked.render(&camera, &settings).unwrap();
+                        let what = format!("{name} {view} {method:?} {normals:?} skipping {skipping}");
+                        let reads_samples = matches!(method, Method::Parker | Method::NeubauerSoft)
+                            && normals == Normals::Gradient;
+                        if reads_samples {
+                            assert!(a.depth.iter().zip(&b.depth).all(|(x, y)| x.to_bits() == y.to_bits()), "{what}: depth bytes differ");
+                            assert_eq!(a.rgba, b.rgba, "{what}: RGBA bytes differ");
+                            exact_cases += 1;
+                        } else {
+                            let (depth, disagree) = depth_difference(&a, &b);
+                            let rgba = max_channel_difference(&a, &b);
+                            assert!(disagree <= 2 && depth < 2e-3 && rgba <= 3, "{what}: |Δt| {depth}, {disagree} hit/miss, RGBA {rgba}");
+                            worst_hw = (worst_hw.0.max(depth), worst_hw.1.max(rgba));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{exact_cases} sample-reading cases identical; hardware-filtered cases within |Δt| {:.2e}, RGBA {}",
+        worst_hw.0, worst_hw.1
+    );
+    drop((single, bricked));
+    v.finish();
+}
