@@ -51,8 +51,7 @@ fn main() {
         };
         let plain = std::iter::once(None);
         for variant in plain.chain(variants(&source).map(Some)) {
-            if let Err(message) = compile(&compiler, &glsl_dir, path, &source, variant, &out_dir)
-            {
+            if let Err(message) = compile(&compiler, &glsl_dir, path, &source, variant, &out_dir) {
                 failures.push(message);
             }
         }

@@ -64,19 +64,3 @@ void brick_corners(ivec3 cell, out float c[8]) {
         c[k] = brick_sample_at(b.address, i + offset);
     }
 }
-
-// The trilinear interpolant at index position p (clamped into the volume, as the image's
-// clamp-to-edge sampler does), from the corners of the cell holding it.
-float brick_trilinear(vec3 p) {
-    ivec3 dims = BRICK_DIMS;
-    p = clamp(p, vec3(0.0), vec3(dims - 1));
-    ivec3 cell = min(ivec3(p), dims - 2);
-    vec3 u = p - vec3(cell);
-    float c[8];
-    brick_corners(cell, c);
-    float x00 = mix(c[0], c[1], u.x);
-    float x10 = mix(c[2], c[3], u.x);
-    float x01 = mix(c[4], c[5], u.x);
-    float x11 = mix(c[6], c[7], u.x);
-    return mix(mix(x00, x10, u.y), mix(x01, x11, u.y), u.z);
-}

@@ -23,23 +23,13 @@ struct Bracket {
     vec4 k;      // Parker's cubic (D - iso, C, B, A)
 };
 
-// Software trilinear from the 8 corners; u is the cell-local position in [0,1]^3.
-// Corner index: bit 0 = +x, bit 1 = +y, bit 2 = +z.
-float trilinear(float c[8], vec3 u) {
-    float x00 = mix(c[0], c[1], u.x);
-    float x10 = mix(c[2], c[3], u.x);
-    float x01 = mix(c[4], c[5], u.x);
-    float x11 = mix(c[6], c[7], u.x);
-    return mix(mix(x00, x10, u.y), mix(x01, x11, u.y), u.z);
-}
-
 // f(t) along the ray, by the method's sampling path.
 float sample_value(Ray r, ivec3 cell, float c[8], float t) {
     vec3 p = r.origin + r.dir * t;
     if (METHOD == METHOD_NEUBAUER_SOFT) {
         return trilinear(c, clamp(p - vec3(cell), 0.0, 1.0));
     }
-    return sample_hw(p);
+    return sample_filtered(p);
 }
 
 // f(t) - iso along the ray.

@@ -8,7 +8,7 @@ vec3 gradient_central2(vec3 p, float h) {
     for (int a = 0; a < 3; ++a) {
         vec3 e = vec3(0.0);
         e[a] = h;
-        g[a] = (sample_hw(p + e) - sample_hw(p - e)) / (2.0 * h);
+        g[a] = (sample_filtered(p + e) - sample_filtered(p - e)) / (2.0 * h);
     }
     return g;
 }
@@ -18,8 +18,8 @@ vec3 gradient_central4(vec3 p, float h) {
     for (int a = 0; a < 3; ++a) {
         vec3 e = vec3(0.0);
         e[a] = h;
-        g[a] = (-sample_hw(p + 2.0 * e) + 8.0 * sample_hw(p + e) - 8.0 * sample_hw(p - e)
-                + sample_hw(p - 2.0 * e)) / (12.0 * h);
+        g[a] = (-sample_filtered(p + 2.0 * e) + 8.0 * sample_filtered(p + e) - 8.0 * sample_filtered(p - e)
+                + sample_filtered(p - 2.0 * e)) / (12.0 * h);
     }
     return g;
 }

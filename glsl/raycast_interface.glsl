@@ -28,6 +28,8 @@ layout(constant_id = SPEC_RAYCAST_WRITE_SURFACE_DEPTHS) const bool WRITE_SURFACE
 layout(constant_id = SPEC_RAYCAST_RAY_LIMIT) const bool RAY_LIMIT = false;
 // Picking: the one dispatched pixel's hit is written to PK below.
 layout(constant_id = SPEC_RAYCAST_PICK) const bool PICK = false;
+// Filtered samples in software from the cell's corners (a bricked volume always is).
+layout(constant_id = SPEC_RAYCAST_SOFTWARE_FILTER) const bool SOFTWARE_FILTER = false;
 
 // std140; every vec3 row is completed by a scalar of its own name.
 layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
@@ -162,17 +164,6 @@ float iso_value() { return P.iso; }
 #include "bricks.glsl"
 #endif
 
-// Hardware trilinear sample at a position in voxel-index coordinates
-// (sample (i,j,k) sits at (i,j,k); texel centers are at +0.5 in texel space).
-// A bricked volume samples in software: the trilinear interpolant of the cell holding p.
-float sample_hw(vec3 p) {
-#ifdef BRICKED_VOLUME
-    return brick_trilinear(p);
-#else
-    return textureLod(volume_tex, (p + 0.5) * P.inv_dims, 0.0).r;
-#endif
-}
-
 float fetch(ivec3 c) {
 #ifdef BRICKED_VOLUME
     return brick_fetch(brick_of_cell(min(c, P.dims - 2)), c);
@@ -189,5 +180,40 @@ void fetch_corners(ivec3 cell, out float c[8]) {
     for (int k = 0; k < 8; ++k) {
         c[k] = fetch(cell + ivec3(k & 1, (k >> 1) & 1, (k >> 2) & 1));
     }
+#endif
+}
+
+// Software trilinear from the 8 corners; u is the cell-local position in [0,1]^3.
+float trilinear(float c[8], vec3 u) {
+    float x00 = mix(c[0], c[1], u.x);
+    float x10 = mix(c[2], c[3], u.x);
+    float x01 = mix(c[4], c[5], u.x);
+    float x11 = mix(c[6], c[7], u.x);
+    return mix(mix(x00, x10, u.y), mix(x01, x11, u.y), u.z);
+}
+
+// The trilinear interpolant at index position p (clamped into the volume, as the
+// image's clamp-to-edge sampler does), from the corners of the cell holding p. The same
+// function of the same samples in a bricked volume and one image: bytes agree.
+float software_sample(vec3 p) {
+    vec3 hi = vec3(P.dims - 1);
+    p = clamp(p, vec3(0.0), hi);
+    ivec3 cell = min(ivec3(p), P.dims - 2);
+    float c[8];
+    fetch_corners(cell, c);
+    return trilinear(c, p - vec3(cell));
+}
+
+// The volume's value at a position in voxel-index coordinates, filtered: the sampler's
+// trilinear filter (sample (i,j,k) sits at (i,j,k); texel centers are at +0.5 in texel
+// space), or software_sample.
+float sample_filtered(vec3 p) {
+#ifdef BRICKED_VOLUME
+    return software_sample(p);
+#else
+    if (SOFTWARE_FILTER) {
+        return software_sample(p);
+    }
+    return textureLod(volume_tex, (p + 0.5) * P.inv_dims, 0.0).r;
 #endif
 }

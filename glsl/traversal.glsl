@@ -61,8 +61,8 @@ bool range_holds(vec2 range) {
 // leaves the cell.
 bool cell_holds(Ray r, ivec3 cell, float t_in, float t_out) {
     if (RANGE_TEST == RANGE_ENTRY_EXIT) {
-        float fa = sample_hw(r.origin + r.dir * t_in);
-        float fb = sample_hw(r.origin + r.dir * t_out);
+        float fa = sample_filtered(r.origin + r.dir * t_in);
+        float fb = sample_filtered(r.origin + r.dir * t_out);
         return range_holds(vec2(min(fa, fb), max(fa, fb)));
     }
     return range_holds(corner_range(cell));

@@ -44,8 +44,8 @@ pub mod volume;
 
 pub use error::{Error, Result};
 pub use render::{
-    Camera, CapFace, Clip, ClipFace, ClipPlane, CropBox, Frame, Light, Method, Normals, Pick,
-    PickHit, RangeTest, RenderSettings, Renderer, Surface, Surfaces, VolumeOptions,
+    Camera, CapFace, Clip, ClipFace, ClipPlane, CropBox, Filter, Frame, Light, Method, Normals,
+    Pick, PickHit, RangeTest, RenderSettings, Renderer, Surface, Surfaces, VolumeOptions,
 };
 pub use vk::{Context, ContextOptions};
 pub use volume::builtin::Builtin;

@@ -1,17 +1,16 @@
 //! Bricked volumes render what the single image renders: small volumes forced into small
-//! bricks, every method and normals mode, cameras outside and inside, rays along brick
-//! faces and through brick corners. Methods that read samples (Parker, the software
-//! Neubauer, gradient normals) give identical bytes; hardware filtering has no bricked
-//! counterpart (bricks are filtered in software), so those differ by the filter's rounding,
-//! bounded here.
+//! bricks, every method and normals mode, skipping on and off, cameras outside and inside,
+//! rays along brick edges and faces. Bricks are filtered in software, so the bytes must
+//! equal one image's with `Filter::Software`; against the sampler's filter they differ by
+//! its rounding only, bounded here.
 
 mod common;
 
 use common::Validated;
 use glam::Vec3;
 use isocast::{
-    Builtin, Camera, Frame, Method, Normals, RenderSettings, Renderer, Volume, VolumeOptions,
-    VoxelData,
+    Builtin, Camera, Filter, Frame, Method, Normals, RenderSettings, Renderer, Volume,
+    VolumeOptions, VoxelData,
 };
 
 /// Cameras for a volume whose bricks are `brick` cells: outside, inside, and two whose
@@ -70,7 +69,7 @@ fn noise(dims: [u32; 3]) -> Volume {
 fn real_dataset() -> Option<(Volume, f32)> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/datasets/nucleon_41x41x41_uint8.raw");
-    let volume = isocast::load_file(&path, &Default::default()).ok()?;
+    let volume = isocast::volume::load_file(&path, &Default::default()).ok()?;
     Some((volume, 140.0))
 }
 
@@ -111,7 +110,7 @@ fn bricked_volumes_render_the_single_image_bytes() {
     if let Some((volume, iso)) = real_dataset() {
         volumes.push(("nucleon".into(), volume, iso, 16));
     }
-    let mut exact_cases = 0;
+    let mut identical = 0;
     let mut worst_hw = (0.0f32, 0u8);
     for (name, volume, iso, brick) in &volumes {
         single.set_volume(volume).unwrap();
@@ -136,19 +135,30 @@ fn bricked_volumes_render_the_single_image_bytes() {
                             bisections: 10,
                             ..Default::default()
                         };
-                        let a = single.render(&camera, &settings).unwrap();
+                        // Bricks filter in software whatever `filter` says.
                         let b = bricked.render(&camera, &settings).unwrap();
-                        let what = format!("{name} {view} {method:?} {normals:?} skipping {skipping}");
-                        let reads_samples = matches!(method, Method::Parker | Method::NeubauerSoft)
-                            && normals == Normals::Gradient;
-                        if reads_samples {
-                            assert!(a.depth.iter().zip(&b.depth).all(|(x, y)| x.to_bits() == y.to_bits()), "{what}: depth bytes differ");
-                            assert_eq!(a.rgba, b.rgba, "{what}: RGBA bytes differ");
-                            exact_cases += 1;
-                        } else {
-                            let (depth, disagree) = depth_difference(&a, &b);
-                            let rgba = max_channel_difference(&a, &b);
-                            assert!(disagree <= 2 && depth < 2e-3 && rgba <= 3, "{what}: |Δt| {depth}, {disagree} hit/miss, RGBA {rgba}");
+                        let software = RenderSettings {
+                            filter: Filter::Software,
+                            ..settings
+                        };
+                        let a = single.render(&camera, &software).unwrap();
+                        let what =
+                            format!("{name} {view} {method:?} {normals:?} skipping {skipping}");
+                        assert!(
+                            a.depth
+                                .iter()
+                                .zip(&b.depth)
+                                .all(|(x, y)| x.to_bits() == y.to_bits()),
+                            "{what}: depth bytes differ"
+                        );
+                        assert_eq!(a.rgba, b.rgba, "{what}: RGBA bytes differ");
+                        identical += 1;
+                        if method == Method::Neubauer && normals == Normals::Central2 {
+                            // The sampler's filter against the software one: rounding only.
+                            let h = single.render(&camera, &settings).unwrap();
+                            let (depth, disagree) = depth_difference(&h, &b);
+                            let rgba = max_channel_difference(&h, &b);
+                            assert!(disagree <= 2 && depth < 2e-3 && rgba <= 3, "{what}, hardware filter: |Δt| {depth}, {disagree} hit/miss, RGBA {rgba}");
                             worst_hw = (worst_hw.0.max(depth), worst_hw.1.max(rgba));
                         }
                     }
@@ -157,7 +167,7 @@ fn bricked_volumes_render_the_single_image_bytes() {
         }
     }
     eprintln!(
-        "{exact_cases} sample-reading cases identical; hardware-filtered cases within |Δt| {:.2e}, RGBA {}",
+        "{identical} cases identical to one image filtered in software; the sampler's filter within |Δt| {:.2e}, RGBA {}",
         worst_hw.0, worst_hw.1
     );
     drop((single, bricked));

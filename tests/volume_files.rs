@@ -57,6 +57,7 @@ fn bytes_of(data: &VoxelData, endian: Endian) -> Vec<u8> {
         VoxelData::U16(v) => bytes!(v),
         VoxelData::I16(v) => bytes!(v),
         VoxelData::F32(v) => bytes!(v),
+        other => panic!("no file bytes for {other:?}"),
     }
 }
 
@@ -70,12 +71,7 @@ fn all_types() -> [VoxelData; 4] {
 }
 
 fn type_of(data: &VoxelData) -> VoxelType {
-    match data {
-        VoxelData::U8(_) => VoxelType::U8,
-        VoxelData::U16(_) => VoxelType::U16,
-        VoxelData::I16(_) => VoxelType::I16,
-        VoxelData::F32(_) => VoxelType::F32,
-    }
+    data.voxel_type()
 }
 
 fn gzip(bytes: &[u8]) -> Vec<u8> {
@@ -211,11 +207,11 @@ fn nifti(data: &VoxelData, endian: Endian, spacing: [f32; 3]) -> Vec<u8> {
     for (i, d) in dim.iter().enumerate() {
         h[40 + 2 * i..42 + 2 * i].copy_from_slice(&i16b(*d));
     }
-    let (datatype, bitpix) = match data {
-        VoxelData::U8(_) => (2, 8),
-        VoxelData::I16(_) => (4, 16),
-        VoxelData::F32(_) => (16, 32),
-        VoxelData::U16(_) => (512, 16),
+    let (datatype, bitpix) = match data.voxel_type() {
+        VoxelType::U8 => (2, 8),
+        VoxelType::I16 => (4, 16),
+        VoxelType::F32 => (16, 32),
+        VoxelType::U16 => (512, 16),
     };
     h[70..72].copy_from_slice(&i16b(datatype));
     h[72..74].copy_from_slice(&i16b(bitpix));

@@ -11,8 +11,8 @@ use std::str::FromStr;
 use anyhow::Result;
 
 use crate::render::{
-    Camera, Clip, ClipPlane, CropBox, Light, Method, Normals, RangeTest, RenderSettings, Surface,
-    Surfaces,
+    Camera, Clip, ClipPlane, CropBox, Filter, Light, Method, Normals, RangeTest, RenderSettings,
+    Surface, Surfaces,
 };
 use crate::volume::builtin::Builtin;
 use crate::volume::raw::Endian;
@@ -247,6 +247,10 @@ pub struct ShadingArgs {
     /// Step of the central-difference normals, in voxels.
     #[arg(long = "normal-step", default_value_t = RenderSettings::default().normal_step)]
     pub normal_step: f32,
+    /// How samples between texels are filtered: the sampler's hardware trilinear, or the
+    /// software interpolant of the cell's corners (what bricked volumes always use).
+    #[arg(long, value_enum, default_value = "hardware")]
+    pub filter: Filter,
     /// Clip planes, crop box and caps.
     #[command(flatten)]
     pub clip: ClipArgs,
@@ -280,6 +284,7 @@ impl ShadingArgs {
             background: self.background.0,
             secant_finish: self.secant_finish,
             normal_step: self.normal_step,
+            filter: self.filter,
             surfaces: self.surface_list()?,
             clip: self.clip.clip()?,
             ..RenderSettings::default()

@@ -199,7 +199,11 @@ fn info(args: InfoArgs) -> Result<()> {
     println!(
         "  type     {}{}",
         volume.voxel_type().name(),
-        if streamed { " (read from the file while uploading)" } else { "" }
+        if streamed {
+            " (read from the file while uploading)"
+        } else {
+            ""
+        }
     );
     println!(
         "  spacing  {} {} {}",
@@ -256,7 +260,8 @@ fn gpu_storage(
     let info = infos.into_iter().find(|d| d.index == index)?;
     let encoding = volume.encoding();
     let options = crate::render::VolumeOptions::default();
-    let layout = crate::render::bricks::storage_layout(volume.dims, &encoding, &options, &info).ok()?;
+    let layout =
+        crate::render::bricks::storage_layout(volume.dims, &encoding, &options, &info).ok()?;
     let bytes = match &layout {
         Some(l) => l.bytes(encoding.texel_bytes),
         None => volume.sample_count() as u64 * encoding.texel_bytes,
@@ -324,7 +329,7 @@ fn render(args: RenderArgs) -> Result<()> {
     let ctx = Context::new(&ContextOptions::from_env())?;
     let mut renderer = Renderer::new(&ctx)?;
     renderer.set_tile_culling(tile_culling_from_env());
-    renderer
+    let stats = renderer
         .set_volume_with(&volume, &args.volume.volume_options())
         .with_context(|| format!("uploading {}", volume.name))?;
     for surface in settings.surface_list() {
@@ -430,6 +435,9 @@ fn render(args: RenderArgs) -> Result<()> {
             "method": settings.method,
             "bisections": settings.bisections,
             "normals": settings.normals,
+            // Bricks are always filtered in software.
+            "filter": if stats.bricks.is_some() { crate::Filter::Software } else { settings.filter },
+            "bricks": stats.bricks,
             "range_test": settings.range_test,
             "skipping": settings.skipping,
             "width": settings.width,

@@ -15,13 +15,13 @@ use gpu_allocator::MemoryLocation;
 
 use super::gpu_volume::VolumeOptions;
 use crate::error::{invalid, Error, Result};
-use crate::vk::DeviceInfo;
-use crate::volume::GpuEncoding;
 use crate::vk::barrier::{self, COMPUTE_READ, TRANSFER_WRITE};
 use crate::vk::buffer::{record_copy_to, Buffer};
 use crate::vk::commands::Commands;
 use crate::vk::context::Device;
+use crate::vk::DeviceInfo;
 use crate::vk::STAGING_BYTES;
+use crate::volume::GpuEncoding;
 
 /// The most bytes one brick takes unless the device's allocation limit is lower: bricks
 /// this size keep a volume's split coarse (few table entries, few brick faces) while
@@ -113,9 +113,7 @@ impl BrickLayout {
                 .filter(|&a| brick[a] > floor)
                 .max_by_key(|&a| largest.size[a])
                 .ok_or_else(|| Error::OverLimit {
-                    what: format!(
-                        "brick of {floor}³ cells in bytes (texel {texel_bytes} bytes)"
-                    ),
+                    what: format!("brick of {floor}³ cells in bytes (texel {texel_bytes} bytes)"),
                     value: brick_bytes(u64::from(floor + 1).pow(3), texel_bytes),
                     limit: max_bytes,
                 })?;
@@ -133,7 +131,8 @@ impl BrickLayout {
         let [gx, gy, _] = self.grid.map(|g| g as usize);
         let b = [index % gx, (index / gx) % gy, index / (gx * gy)].map(|c| c as u32);
         let origin = [0, 1, 2].map(|a| b[a] * self.brick_cells[a]);
-        let size = [0, 1, 2].map(|a| (origin[a] + self.brick_cells[a]).min(self.dims[a] - 1) - origin[a] + 1);
+        let size = [0, 1, 2]
+            .map(|a| (origin[a] + self.brick_cells[a]).min(self.dims[a] - 1) - origin[a] + 1);
         BrickBox { origin, size }
     }
 
@@ -173,11 +172,15 @@ pub fn storage_layout(
         0 => u64::MAX,
         bytes => bytes,
     };
-    let fits = dims.iter().all(|&d| d <= info.max_image_dimension_3d) && image_bytes <= max_allocation;
+    let fits =
+        dims.iter().all(|&d| d <= info.max_image_dimension_3d) && image_bytes <= max_allocation;
     if fits {
         return Ok(None);
     }
-    let max_bytes = options.brick_bytes.min(max_allocation).min(u64::from(u32::MAX));
+    let max_bytes = options
+        .brick_bytes
+        .min(max_allocation)
+        .min(u64::from(u32::MAX));
     BrickLayout::fitting(
         dims,
         encoding.texel_bytes,
@@ -258,9 +261,20 @@ impl GpuBricks {
                     }
                 }
                 // A copy of whole words; the odd 16-bit sample at the end pads.
-                let copy = if z1 == b.size[2] { size - u64::from(z0) * slice as u64 } else { chunk as u64 };
+                let copy = if z1 == b.size[2] {
+                    size - u64::from(z0) * slice as u64
+                } else {
+                    chunk as u64
+                };
                 let cmd = commands.begin()?;
-                record_copy_to(device, cmd, &staging, &buffer, u64::from(z0) * slice as u64, copy);
+                record_copy_to(
+                    device,
+                    cmd,
+                    &staging,
+                    &buffer,
+                    u64::from(z0) * slice as u64,
+                    copy,
+                );
                 if z1 == b.size[2] {
                     barrier::buffer(device, cmd, &buffer, TRANSFER_WRITE, COMPUTE_READ);
                 }

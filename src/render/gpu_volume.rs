@@ -298,7 +298,9 @@ impl GpuVolume {
         let entry_bytes = if packed16 { 4 } else { 8 };
         let max_range = u64::from(device.info.max_storage_buffer_range);
         let macro_size = options.macro_size(dims, entry_bytes, max_range);
-        if let Some(b) = bricked.filter(|b| b.layout.brick_cells.iter().any(|c| c % macro_size != 0)) {
+        if let Some(b) =
+            bricked.filter(|b| b.layout.brick_cells.iter().any(|c| c % macro_size != 0))
+        {
             return Err(invalid(
                 "brick size",
                 format!(

@@ -34,6 +34,9 @@ pub(crate) mod raycast {
     pub const RAY_LIMIT: u32 = 13;
     /// The one dispatched pixel's hit is written to the pick record (pick.rs).
     pub const PICK: u32 = 14;
+    /// Samples between texels are the software trilinear interpolant of the cell's
+    /// corners, not the sampler's (settings.rs `Filter`; always for bricked volumes).
+    pub const SOFTWARE_FILTER: u32 = 15;
 }
 
 /// Ids of glsl/ranges.comp's constants.
@@ -69,6 +72,7 @@ pub(crate) const TABLES: &[SpecTable] = &[
             ("WRITE_SURFACE_DEPTHS", raycast::WRITE_SURFACE_DEPTHS),
             ("RAY_LIMIT", raycast::RAY_LIMIT),
             ("PICK", raycast::PICK),
+            ("SOFTWARE_FILTER", raycast::SOFTWARE_FILTER),
         ],
     },
     SpecTable {

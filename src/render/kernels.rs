@@ -8,7 +8,7 @@ use std::sync::Arc;
 use ash::vk;
 
 use super::kernel_ids::{ranges as ranges_spec, raycast as spec, raycast_binding, values};
-use super::settings::{Method, Normals, RangeTest, RenderSettings};
+use super::settings::{Filter, Method, Normals, RangeTest, RenderSettings};
 use super::skip::DistanceKernels;
 use crate::error::Result;
 use crate::render::gpu_layout::RangesPush;
@@ -108,6 +108,7 @@ pub(crate) struct Variant {
     pick: bool,
     /// The volume is bricked (bricks.rs): the kernel built with BRICKED_VOLUME.
     bricked: bool,
+    software_filter: bool,
 }
 
 impl Variant {
@@ -136,12 +137,17 @@ impl Variant {
             ray_limit: false,
             pick: false,
             bricked: false,
+            software_filter: settings.filter == Filter::Software,
         }
     }
 
-    /// This variant for a bricked volume or one 3D image.
+    /// This variant for a bricked volume or one 3D image (bricks filter in software).
     pub fn with_bricks(self, bricked: bool) -> Self {
-        Self { bricked, ..self }
+        Self {
+            bricked,
+            software_filter: self.software_filter || bricked,
+            ..self
+        }
     }
 
     /// Whether the kernel writes each surface's first crossing (else the host fills
@@ -165,7 +171,7 @@ impl Variant {
         }
     }
 
-    fn constants(&self) -> [(u32, u32); 15] {
+    fn constants(&self) -> [(u32, u32); 16] {
         [
             (spec::METHOD, method_value(self.method)),
             (spec::NORMALS, normals_value(self.normals)),
@@ -182,6 +188,7 @@ impl Variant {
             (spec::WRITE_SURFACE_DEPTHS, u32::from(self.surface_depths)),
             (spec::RAY_LIMIT, u32::from(self.ray_limit)),
             (spec::PICK, u32::from(self.pick)),
+            (spec::SOFTWARE_FILTER, u32::from(self.software_filter)),
         ]
     }
 }
@@ -301,7 +308,11 @@ impl Kernels {
                     &self.device,
                     &self.ranges_layout,
                     "ranges",
-                    if bricked { shaders::RANGES_BRICKED } else { shaders::RANGES },
+                    if bricked {
+                        shaders::RANGES_BRICKED
+                    } else {
+                        shaders::RANGES
+                    },
                     &[
                         (ranges_spec::PACKED16, u32::from(packed16)),
                         (ranges_spec::CELL_LEVEL, u32::from(cell_level)),

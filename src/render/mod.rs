@@ -41,7 +41,7 @@ pub use host::{HostTarget, RECORD_SLOTS};
 pub use host_depth::{DepthCompositor, HostProjection};
 pub use pick::{CapFace, Pick, PickHit};
 pub use renderer::Renderer;
-pub use settings::{Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
+pub use settings::{Filter, Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 pub use surfaces::{Surface, Surfaces, ALPHA_STOP, MAX_SURFACES};
 pub use world::VolumeFrame;
 

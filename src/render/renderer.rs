@@ -185,54 +185,67 @@ impl Renderer {
             volume.name, volume.dims[0], volume.dims[1], volume.dims[2]
         );
         let timeout = self.submitter.timeout;
-        let image = match storage_layout(volume.dims, &encoding, options, &device.info)? {
-            None => {
-                let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
-                let slice = volume.dims[0] as usize * volume.dims[1] as usize;
-                image.upload(
-                    self.submitter.commands(),
-                    encoding.texel_bytes,
-                    timeout,
-                    |z0, _z1, out| {
-                        if frame.mirrored_x() {
-                            volume.encode_mirrored_x_into(z0 as usize * slice, out)
-                        } else {
-                            volume.encode_into(z0 as usize * slice, out)
-                        }
-                    },
-                )?;
-                VolumeImage::Owned(image)
-            }
-            Some(layout) => {
-                let mirrored = frame.mirrored_x();
-                let bricks = GpuBricks::upload(
-                    &device,
-                    self.submitter.commands(),
-                    timeout,
-                    layout,
-                    encoding.texel_bytes,
-                    |brick, z, out| {
-                        let row = out.len() / brick.size[1] as usize;
-                        for (y, dst) in (0..brick.size[1]).zip(out.chunks_exact_mut(row)) {
-                            let [x0, y0, z0] = brick.origin;
-                            volume.encode_row([x0, y0 + y, z0 + z], mirrored, dst)?;
-                        }
-                        Ok(())
-                    },
-                )?;
-                let placeholder = Image3d::new(&device, "bricked volume placeholder", [2; 3], encoding.format)?;
-                placeholder.upload(
-                    self.submitter.commands(),
-                    encoding.texel_bytes,
-                    timeout,
-                    |_, _, out| {
-                        out.fill(0);
-                        Ok(())
-                    },
-                )?;
-                VolumeImage::Bricked { bricks, placeholder }
-            }
-        };
+        let (image, image_bytes) =
+            match storage_layout(volume.dims, &encoding, options, &device.info)? {
+                None => {
+                    let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
+                    let slice = volume.dims[0] as usize * volume.dims[1] as usize;
+                    image.upload(
+                        self.submitter.commands(),
+                        encoding.texel_bytes,
+                        timeout,
+                        |z0, _z1, out| {
+                            if frame.mirrored_x() {
+                                volume.encode_mirrored_x_into(z0 as usize * slice, out)
+                            } else {
+                                volume.encode_into(z0 as usize * slice, out)
+                            }
+                        },
+                    )?;
+                    (VolumeImage::Owned(image), image_bytes)
+                }
+                Some(layout) => {
+                    let mirrored = frame.mirrored_x();
+                    let bricks = GpuBricks::upload(
+                        &device,
+                        self.submitter.commands(),
+                        timeout,
+                        layout,
+                        encoding.texel_bytes,
+                        |brick, z, out| {
+                            let row = out.len() / brick.size[1] as usize;
+                            for (y, dst) in (0..brick.size[1]).zip(out.chunks_exact_mut(row)) {
+                                let [x0, y0, z0] = brick.origin;
+                                volume.encode_row([x0, y0 + y, z0 + z], mirrored, dst)?;
+                            }
+                            Ok(())
+                        },
+                    )?;
+                    let placeholder = Image3d::new(
+                        &device,
+                        "bricked volume placeholder",
+                        [2; 3],
+                        encoding.format,
+                    )?;
+                    placeholder.upload(
+                        self.submitter.commands(),
+                        encoding.texel_bytes,
+                        timeout,
+                        |_, _, out| {
+                            out.fill(0);
+                            Ok(())
+                        },
+                    )?;
+                    let bytes = bricks.bytes;
+                    (
+                        VolumeImage::Bricked {
+                            bricks,
+                            placeholder,
+                        },
+                        bytes,
+                    )
+                }
+            };
         self.frame = frame;
         let gpu = GpuVolume::build(
             &self.ctx,

@@ -121,6 +121,34 @@ pub enum RangeTest {
     EntryExit,
 }
 
+/// How the volume is sampled between its samples (midpoint, Neubauer, the central
+/// differences and the entry/exit range test read filtered samples).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum Filter {
+    /// The 3D image's sampler (linear filtering: the GPU's own weights and rounding).
+    #[default]
+    Hardware,
+    /// The trilinear interpolant of the cell's 8 fetched corners, in f32. A bricked
+    /// volume is always filtered this way, and gives the same bytes as one image with it.
+    Software,
+}
+
+impl Filter {
+    /// The filter's name on the command line and in records: hardware or software.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Hardware => "hardware",
+            Self::Software => "software",
+        }
+    }
+}
+
 /// Where the light comes from.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Light {
@@ -158,6 +186,8 @@ pub struct RenderSettings {
     pub secant_finish: bool,
     /// Normal step for the central differences, in voxels.
     pub normal_step: f32,
+    /// How samples between texels are filtered (bricked volumes: always in software).
+    pub filter: Filter,
     /// Where the light comes from.
     pub light: Light,
     /// Diffuse colour r, g, b in 0..=1.
@@ -199,6 +229,7 @@ impl Default for RenderSettings {
             tolerance: 0.0,
             secant_finish: false,
             normal_step: 1.0,
+            filter: Filter::Hardware,
             light: Light::Headlight,
             diffuse: [0.85, 0.72, 0.45],
             ambient: 0.15,

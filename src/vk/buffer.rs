@@ -72,7 +72,9 @@ impl Buffer {
     /// The buffer's device address (it was made with `SHADER_DEVICE_ADDRESS` usage on a
     /// device with `bufferDeviceAddress` enabled).
     pub(crate) fn device_address(&self) -> u64 {
-        debug_assert!(self.usage.contains(vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS));
+        debug_assert!(self
+            .usage
+            .contains(vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS));
         let info = vk::BufferDeviceAddressInfo::default().buffer(self.raw);
         // SAFETY: the buffer is alive, of this device, and has the usage (debug-checked).
         unsafe { self.device.raw.get_buffer_device_address(&info) }

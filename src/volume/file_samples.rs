@@ -31,8 +31,19 @@ pub struct FileSamples {
 
 impl PartialEq for FileSamples {
     fn eq(&self, other: &Self) -> bool {
-        (&self.path, self.offset, self.count, self.voxel_type, self.endian)
-            == (&other.path, other.offset, other.count, other.voxel_type, other.endian)
+        (
+            &self.path,
+            self.offset,
+            self.count,
+            self.voxel_type,
+            self.endian,
+        ) == (
+            &other.path,
+            other.offset,
+            other.count,
+            other.voxel_type,
+            other.endian,
+        )
     }
 }
 
@@ -99,7 +110,11 @@ impl FileSamples {
                 source: e,
             }
         })?;
-        Ok(super::raw::decode_samples(&raw, self.voxel_type, self.endian))
+        Ok(super::raw::decode_samples(
+            &raw,
+            self.voxel_type,
+            self.endian,
+        ))
     }
 
     /// Calls `f` with every sample in order, reading the file in chunks.

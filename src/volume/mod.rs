@@ -126,6 +126,7 @@ fn load_dicom(path: &Path, _series: Option<&str>) -> Result<Volume> {
 
 /// The samples of a volume, x fastest, then y, then z.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum VoxelData {
     /// Unsigned 8-bit samples.
     U8(Vec<u8>),
@@ -312,13 +313,7 @@ impl Volume {
 
     /// The type of the samples.
     pub fn voxel_type(&self) -> VoxelType {
-        match &self.data {
-            VoxelData::U8(_) => VoxelType::U8,
-            VoxelData::U16(_) => VoxelType::U16,
-            VoxelData::I16(_) => VoxelType::I16,
-            VoxelData::F32(_) => VoxelType::F32,
-            VoxelData::File(f) => f.voxel_type(),
-        }
+        self.data.voxel_type()
     }
 
     /// Number of samples.
@@ -428,6 +423,17 @@ fn reverse_texels(row: &mut [u8], texel: usize) {
 }
 
 impl VoxelData {
+    /// The type of the samples.
+    pub fn voxel_type(&self) -> VoxelType {
+        match self {
+            VoxelData::U8(_) => VoxelType::U8,
+            VoxelData::U16(_) => VoxelType::U16,
+            VoxelData::I16(_) => VoxelType::I16,
+            VoxelData::F32(_) => VoxelType::F32,
+            VoxelData::File(f) => f.voxel_type(),
+        }
+    }
+
     /// Writes samples `first..first + out.len() / texel_bytes` in the GPU encoding
     /// ([`Volume::encoding`]); a file's are read first.
     pub(crate) fn encode_into(&self, first: usize, out: &mut [u8]) -> Result<()> {
@@ -454,7 +460,11 @@ impl VoxelData {
                 }
             }
             VoxelData::File(f) => {
-                let texel = if f.voxel_type() == VoxelType::F32 { 4 } else { 2 };
+                let texel = if f.voxel_type() == VoxelType::F32 {
+                    4
+                } else {
+                    2
+                };
                 f.read(first as u64, out.len() / texel)?
                     .encode_into(0, out)?;
             }

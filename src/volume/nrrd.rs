@@ -8,9 +8,9 @@ use std::path::Path;
 
 use glam::{DMat3, DVec3};
 
+use super::file_samples::{FileSamples, STREAM_THRESHOLD_BYTES};
 use super::raw::{decode, Endian};
 use super::world::{Space, WorldTransform};
-use super::file_samples::{FileSamples, STREAM_THRESHOLD_BYTES};
 use super::{Volume, VoxelData, VoxelType};
 use crate::error::{Error, Result};
 
@@ -325,7 +325,8 @@ pub fn load(path: &Path, stream: bool) -> Result<Volume> {
             None => (path.to_path_buf(), header.data_offset as u64),
         };
         let count = expected / header.voxel_type.bytes() as u64;
-        let samples = FileSamples::open(&data_path, offset, count, header.voxel_type, header.endian)?;
+        let samples =
+            FileSamples::open(&data_path, offset, count, header.voxel_type, header.endian)?;
         let mut volume = Volume::new(&name, header.dims, header.spacing, VoxelData::File(samples))?;
         if let Some(world) = header.world {
             volume.set_world(world)?;

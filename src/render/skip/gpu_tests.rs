@@ -84,7 +84,7 @@ fn candidates(volume: &Volume, iso: f32) -> Vec<bool> {
     let encoding = volume.encoding();
     let n = volume.sample_count();
     let mut bytes = vec![0u8; n * encoding.texel_bytes as usize];
-    volume.encode_into(0, &mut bytes);
+    volume.encode_into(0, &mut bytes).unwrap();
     let iso = GpuIso::new(&encoding, iso);
     let packed16 = encoding.format == vk::Format::R16_UNORM;
     let texel: Vec<f32> = if packed16 {
