@@ -9,7 +9,7 @@
 //
 // The includer enables GL_EXT_buffer_reference(_uvec2) and defines BRICK_DIMS (samples per
 // axis), BRICK_TABLE (the table's address) and BRICK_SHIFTS (log2 of the cells per brick
-// edge, 5 bits per axis; bit 15: f32 samples, else 16-bit unorm).
+// edge, 5 bits per axis; bits 15-16: the samples' encoding, BRICK_SAMPLES_*).
 
 layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer BrickTable {
     uvec2 address[];
@@ -38,13 +38,22 @@ Brick brick_of_cell(ivec3 cell) {
 }
 
 // Sample `i` of a brick (its linear index there), in GPU units: 16-bit unorm as the
-// image's texel fetch converts it, or f32.
+// image's texel fetch converts it, f32, or 8-bit as the 16-bit unorm v * 257 the image
+// holds for it.
 float brick_sample_at(uvec2 address, uint i) {
-    if ((BRICK_SHIFTS & 0x8000u) != 0u) {
+    uint samples = (BRICK_SHIFTS >> 15u) & 3u;
+    if (samples == BRICK_SAMPLES_F32) {
         return uintBitsToFloat(BrickWords(address).word[i]);
     }
-    uint w = BrickWords(address).word[i >> 1u];
-    return float((w >> (16u * (i & 1u))) & 0xffffu) * (1.0 / 65535.0);
+    uint unorm16;
+    if (samples == BRICK_SAMPLES_U8) {
+        uint w = BrickWords(address).word[i >> 2u];
+        unorm16 = ((w >> (8u * (i & 3u))) & 0xffu) * 257u;
+    } else {
+        uint w = BrickWords(address).word[i >> 1u];
+        unorm16 = (w >> (16u * (i & 1u))) & 0xffffu;
+    }
+    return float(unorm16) * (1.0 / 65535.0);
 }
 
 // Sample `c` (a voxel index inside the brick).

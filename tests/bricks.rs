@@ -107,6 +107,14 @@ fn bricked_volumes_render_the_single_image_bytes() {
         .map(|b| (b.name().to_string(), b.volume(), b.default_iso(), 8))
         .collect();
     volumes.push(("noise".into(), noise([37, 29, 23]), 0.5, 4));
+    // 8-bit data: bricks keep its bytes and decode them as the image's widened texels.
+    let noise8 = noise([21, 34, 19]);
+    let VoxelData::U16(samples) = &noise8.data else {
+        unreachable!()
+    };
+    let bytes = samples.iter().map(|&s| (s >> 8) as u8).collect();
+    let noise8 = Volume::new("noise8", noise8.dims, [1.0; 3], VoxelData::U8(bytes)).unwrap();
+    volumes.push(("noise8".into(), noise8, 128.0, 4));
     if let Some((volume, iso)) = real_dataset() {
         volumes.push(("nucleon".into(), volume, iso, 16));
     }

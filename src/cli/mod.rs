@@ -261,9 +261,10 @@ fn gpu_storage(
     let encoding = volume.encoding();
     let options = crate::render::VolumeOptions::default();
     let layout =
-        crate::render::bricks::storage_layout(volume.dims, &encoding, &options, &info).ok()?;
+        crate::render::bricks::storage_layout(volume.dims, volume.voxel_type(), &options, &info)
+            .ok()?;
     let bytes = match &layout {
-        Some(l) => l.bytes(encoding.texel_bytes),
+        Some(l) => l.bytes(),
         None => volume.sample_count() as u64 * encoding.texel_bytes,
     };
     Some((info.describe(), layout, bytes))

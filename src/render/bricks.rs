@@ -14,6 +14,7 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use super::gpu_volume::VolumeOptions;
+use super::kernel_ids::values;
 use crate::error::{invalid, Error, Result};
 use crate::vk::barrier::{self, COMPUTE_READ, TRANSFER_WRITE};
 use crate::vk::buffer::{record_copy_to, Buffer};
@@ -21,7 +22,7 @@ use crate::vk::commands::Commands;
 use crate::vk::context::Device;
 use crate::vk::DeviceInfo;
 use crate::vk::STAGING_BYTES;
-use crate::volume::GpuEncoding;
+use crate::volume::{GpuEncoding, VoxelType};
 
 /// The most bytes one brick takes unless the device's allocation limit is lower: bricks
 /// this size keep a volume's split coarse (few table entries, few brick faces) while
@@ -31,6 +32,53 @@ pub const DEFAULT_BRICK_BYTES: u64 = 256 << 20;
 /// The smallest brick edge in cells along x: the min/max kernel takes 4 cells per
 /// invocation from one brick (glsl/ranges.comp).
 const MIN_BRICK_SHIFT: u32 = 2;
+
+/// How a brick stores its samples. The kernels decode each to the value the volume's 3D
+/// image would hold (8-bit data as the 16-bit unorm it is widened to there), so bricks of
+/// 8-bit data take half the image's memory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum BrickSamples {
+    /// 8-bit data as it is (decoded as v·257 / 65535).
+    U8,
+    /// 16-bit unorm, as the image's R16_UNORM texels.
+    Unorm16,
+    /// 32-bit float.
+    F32,
+}
+
+impl BrickSamples {
+    /// The brick encoding of a volume of `voxel_type`.
+    pub fn for_voxel_type(voxel_type: VoxelType) -> Self {
+        match voxel_type {
+            VoxelType::U8 => Self::U8,
+            VoxelType::U16 | VoxelType::I16 => Self::Unorm16,
+            VoxelType::F32 => Self::F32,
+        }
+    }
+
+    /// Bytes per sample.
+    pub fn bytes(self) -> u64 {
+        match self {
+            Self::U8 => 1,
+            Self::Unorm16 => 2,
+            Self::F32 => 4,
+        }
+    }
+
+    /// The encoding's code in the kernels' `brick_shifts` word (glsl/bricks.glsl).
+    fn code(self) -> u32 {
+        match self {
+            Self::Unorm16 => values::BRICK_SAMPLES_UNORM16,
+            Self::F32 => values::BRICK_SAMPLES_F32,
+            Self::U8 => values::BRICK_SAMPLES_U8,
+        }
+    }
+}
 
 /// How a volume's cells are split into bricks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -42,6 +90,8 @@ pub struct BrickLayout {
     pub brick_cells: [u32; 3],
     /// Bricks along x, y and z.
     pub grid: [u32; 3],
+    /// How each brick stores its samples.
+    pub samples: BrickSamples,
 }
 
 /// One brick's samples: the voxel index of its first and how many along each axis.
@@ -62,8 +112,8 @@ impl BrickBox {
 
 impl BrickLayout {
     /// Bricks of `brick_cells` cells per edge (powers of two, at least 4) over a volume of
-    /// `dims` samples.
-    pub fn new(dims: [u32; 3], brick_cells: [u32; 3]) -> Result<Self> {
+    /// `dims` samples, stored as `samples`.
+    pub fn new(dims: [u32; 3], brick_cells: [u32; 3], samples: BrickSamples) -> Result<Self> {
         for &c in &brick_cells {
             if !c.is_power_of_two() || c < 1 << MIN_BRICK_SHIFT || c > 1 << 30 {
                 return Err(invalid(
@@ -83,25 +133,27 @@ impl BrickLayout {
             dims,
             brick_cells,
             grid,
+            samples,
         })
     }
 
     /// The coarsest split whose bricks each fit `max_edge` samples per axis and
-    /// `max_bytes` at `texel_bytes` per sample, every brick edge a multiple of
-    /// `multiple_of` cells (the macrocell size, a power of two): halves the brick along
-    /// its longest axis until it fits.
+    /// `max_bytes` stored as `samples`, every brick edge a multiple of `multiple_of` cells
+    /// (the macrocell size, a power of two): halves the brick along its longest axis until
+    /// it fits.
     pub fn fitting(
         dims: [u32; 3],
-        texel_bytes: u64,
+        samples: BrickSamples,
         max_edge: u32,
         max_bytes: u64,
         multiple_of: u32,
     ) -> Result<Self> {
         let cells = dims.map(|d| d.saturating_sub(1).max(1));
         let floor = multiple_of.max(1 << MIN_BRICK_SHIFT).next_power_of_two();
+        let texel_bytes = samples.bytes();
         let mut brick = cells.map(|c| c.next_power_of_two().max(floor));
         loop {
-            let layout = Self::new(dims, brick)?;
+            let layout = Self::new(dims, brick, samples)?;
             let largest = layout.brick(0);
             let fits = largest.size.iter().all(|&s| s <= max_edge)
                 && brick_bytes(largest.samples(), texel_bytes) <= max_bytes;
@@ -137,35 +189,37 @@ impl BrickLayout {
     }
 
     /// The kernels' `brick_shifts` word: log2 of the cells per brick edge, 5 bits per axis,
-    /// and bit 15 for f32 samples (else 16-bit unorm).
-    pub(crate) fn shifts_word(&self, f32_samples: bool) -> u32 {
+    /// then the samples' encoding from bit 15.
+    pub(crate) fn shifts_word(&self) -> u32 {
         let s = self.brick_cells.map(|c| c.trailing_zeros());
-        s[0] | s[1] << 5 | s[2] << 10 | u32::from(f32_samples) << 15
+        s[0] | s[1] << 5 | s[2] << 10 | self.samples.code() << 15
     }
 
-    /// Bytes of all bricks at `texel_bytes` per sample.
-    pub fn bytes(&self, texel_bytes: u64) -> u64 {
+    /// Bytes of all bricks.
+    pub fn bytes(&self) -> u64 {
         (0..self.count())
-            .map(|i| brick_bytes(self.brick(i).samples(), texel_bytes))
+            .map(|i| brick_bytes(self.brick(i).samples(), self.samples.bytes()))
             .sum()
     }
 }
 
-/// How a volume of `dims` samples in `encoding` is stored on a device: one 3D image
+/// How a volume of `dims` samples of `voxel_type` is stored on a device: one 3D image
 /// (`None`) where it fits the device's image and allocation limits and `options` force no
 /// bricks, else the bricks [`BrickLayout::fitting`] chooses.
 pub fn storage_layout(
     dims: [u32; 3],
-    encoding: &GpuEncoding,
+    voxel_type: VoxelType,
     options: &VolumeOptions,
     info: &DeviceInfo,
 ) -> Result<Option<BrickLayout>> {
+    let encoding = GpuEncoding::of(voxel_type);
+    let samples = BrickSamples::for_voxel_type(voxel_type);
     let packed16 = encoding.format == vk::Format::R16_UNORM;
     let entry_bytes = if packed16 { 4 } else { 8 };
     let max_range = u64::from(info.max_storage_buffer_range);
     let macro_size = options.macro_size(dims, entry_bytes, max_range);
     if let Some(cells) = options.brick_cells {
-        return BrickLayout::new(dims, [cells; 3]).map(Some);
+        return BrickLayout::new(dims, [cells; 3], samples).map(Some);
     }
     let image_bytes = dims.iter().map(|&d| u64::from(d)).product::<u64>() * encoding.texel_bytes;
     let max_allocation = match info.max_memory_allocation_size {
@@ -183,7 +237,7 @@ pub fn storage_layout(
         .min(u64::from(u32::MAX));
     BrickLayout::fitting(
         dims,
-        encoding.texel_bytes,
+        samples,
         info.max_image_dimension_3d,
         max_bytes,
         macro_size,
@@ -210,13 +264,12 @@ pub(crate) struct GpuBricks {
 impl GpuBricks {
     /// Allocates the bricks of `layout` and fills each through a staging buffer of at most
     /// [`STAGING_BYTES`] (or one z-slice of a brick): `fill(brick, z, out)` writes z-slice
-    /// `z` of the brick's samples, x fastest, `texel_bytes` each in the GPU encoding.
+    /// `z` of the brick's samples, x fastest, encoded as `layout.samples`.
     pub fn upload(
         device: &Arc<Device>,
         commands: &mut Commands,
         timeout: Duration,
         layout: BrickLayout,
-        texel_bytes: u64,
         mut fill: impl FnMut(&BrickBox, u32, &mut [u8]) -> Result<()>,
     ) -> Result<Self> {
         if !device.device_addresses {
@@ -225,6 +278,7 @@ impl GpuBricks {
                 what: "bufferDeviceAddress enabled on isocast's own context (bricked volumes read their bricks through it)".into(),
             });
         }
+        let texel_bytes = layout.samples.bytes();
         let boxes: Vec<BrickBox> = (0..layout.count()).map(|i| layout.brick(i)).collect();
         let largest_slice = boxes
             .iter()
@@ -315,7 +369,7 @@ mod tests {
 
     #[test]
     fn bricks_cover_every_cell_once_and_share_one_sample_plane() {
-        let layout = BrickLayout::new([37, 16, 5], [16, 8, 4]).unwrap();
+        let layout = BrickLayout::new([37, 16, 5], [16, 8, 4], BrickSamples::F32).unwrap();
         assert_eq!(layout.grid, [3, 2, 1]);
         let mut owners = vec![0u32; 36 * 15 * 4];
         for i in 0..layout.count() {
@@ -334,22 +388,31 @@ mod tests {
         }
         assert!(owners.iter().all(|&n| n == 1));
         assert_eq!(layout.brick(2).size, [5, 9, 5]);
-        assert_eq!(layout.shifts_word(true), 4 | 3 << 5 | 2 << 10 | 1 << 15);
+        assert_eq!(layout.shifts_word(), 4 | 3 << 5 | 2 << 10 | 1 << 15);
     }
 
     #[test]
     fn fitting_halves_the_longest_axis_until_a_brick_fits() {
         // 2048 x 2048 x 1024 u8 as 16-bit texels under a 2 GiB allocation and 4096 texels.
-        let layout = BrickLayout::fitting([2048, 2048, 1024], 2, 4096, 1 << 31, 8).unwrap();
+        let layout =
+            BrickLayout::fitting([2048, 2048, 1024], BrickSamples::Unorm16, 4096, 1 << 31, 8)
+                .unwrap();
         assert_eq!(layout.count(), 8);
         assert!(brick_bytes(layout.brick(0).samples(), 2) <= 1 << 31);
+        // The same volume kept as 8-bit bricks: half as many.
+        let bytes8 =
+            BrickLayout::fitting([2048, 2048, 1024], BrickSamples::U8, 4096, 1 << 31, 8).unwrap();
+        assert_eq!(bytes8.count(), 4);
+        assert!(bytes8.bytes() < (1 << 32) + (1 << 26));
         // One brick when everything fits.
-        let one = BrickLayout::fitting([64, 64, 64], 2, 4096, 1 << 31, 2).unwrap();
+        let one =
+            BrickLayout::fitting([64, 64, 64], BrickSamples::Unorm16, 4096, 1 << 31, 2).unwrap();
         assert_eq!(one.count(), 1);
         // Edges stay whole macrocells.
-        let small = BrickLayout::fitting([300, 300, 300], 4, 4096, 1 << 16, 8).unwrap();
+        let small =
+            BrickLayout::fitting([300, 300, 300], BrickSamples::F32, 4096, 1 << 16, 8).unwrap();
         assert!(small.brick_cells.iter().all(|&c| c % 8 == 0));
-        assert!(BrickLayout::fitting([300, 300, 300], 4, 4096, 64, 8).is_err());
-        assert!(BrickLayout::new([10, 10, 10], [6, 8, 8]).is_err());
+        assert!(BrickLayout::fitting([300, 300, 300], BrickSamples::F32, 4096, 64, 8).is_err());
+        assert!(BrickLayout::new([10, 10, 10], [6, 8, 8], BrickSamples::U8).is_err());
     }
 }

@@ -201,13 +201,11 @@ impl VolumeImage {
     }
 
     /// How the kernels find a bricked volume's bricks.
-    fn brick_refs(&self, encoding: &GpuEncoding) -> Option<BrickRefs> {
+    fn brick_refs(&self) -> Option<BrickRefs> {
         match self {
             VolumeImage::Bricked { bricks, .. } => Some(BrickRefs {
                 table: bricks.table_address(),
-                shifts: bricks
-                    .layout
-                    .shifts_word(encoding.format == vk::Format::R32_SFLOAT),
+                shifts: bricks.layout.shifts_word(),
                 layout: bricks.layout,
             }),
             _ => None,
@@ -292,7 +290,7 @@ impl GpuVolume {
     ) -> Result<Self> {
         let device = ctx.device.clone();
         let sampler = Sampler::linear_clamp(&device)?;
-        let bricked = image.brick_refs(&encoding);
+        let bricked = image.brick_refs();
         // 16-bit data packs min | max into one word per entry; f32 data takes two.
         let packed16 = encoding.format == vk::Format::R16_UNORM;
         let entry_bytes = if packed16 { 4 } else { 8 };

@@ -114,6 +114,9 @@ pub(crate) mod values {
     pub const PICK_MISS: u32 = 0;
     pub const PICK_SURFACE: u32 = 1;
     pub const PICK_CAP: u32 = 2;
+    pub const BRICK_SAMPLES_UNORM16: u32 = 0;
+    pub const BRICK_SAMPLES_F32: u32 = 1;
+    pub const BRICK_SAMPLES_U8: u32 = 2;
 }
 
 /// The enumerated values by GLSL name.
@@ -130,6 +133,9 @@ pub(crate) const VALUES: &[(&str, u32)] = &[
     ("PICK_MISS", values::PICK_MISS),
     ("PICK_SURFACE", values::PICK_SURFACE),
     ("PICK_CAP", values::PICK_CAP),
+    ("BRICK_SAMPLES_UNORM16", values::BRICK_SAMPLES_UNORM16),
+    ("BRICK_SAMPLES_F32", values::BRICK_SAMPLES_F32),
+    ("BRICK_SAMPLES_U8", values::BRICK_SAMPLES_U8),
     ("MAX_SURFACES", MAX_SURFACES as u32),
     ("DISTANCE_ISO_WORDS", 2 * MAX_SURFACES as u32),
     ("SURFACE_ISO_VECTORS", MAX_SURFACES as u32 / 4),

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::bricks::{storage_layout, GpuBricks};
+use super::bricks::{storage_layout, BrickSamples, GpuBricks};
 use super::camera::Camera;
 use super::frame::Frame;
 use super::gpu_layout::{PickRecord, RaycastParams};
@@ -186,7 +186,7 @@ impl Renderer {
         );
         let timeout = self.submitter.timeout;
         let (image, image_bytes) =
-            match storage_layout(volume.dims, &encoding, options, &device.info)? {
+            match storage_layout(volume.dims, volume.voxel_type(), options, &device.info)? {
                 None => {
                     let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
                     let slice = volume.dims[0] as usize * volume.dims[1] as usize;
@@ -206,17 +206,17 @@ impl Renderer {
                 }
                 Some(layout) => {
                     let mirrored = frame.mirrored_x();
+                    let raw_u8 = layout.samples == BrickSamples::U8;
                     let bricks = GpuBricks::upload(
                         &device,
                         self.submitter.commands(),
                         timeout,
                         layout,
-                        encoding.texel_bytes,
                         |brick, z, out| {
                             let row = out.len() / brick.size[1] as usize;
                             for (y, dst) in (0..brick.size[1]).zip(out.chunks_exact_mut(row)) {
                                 let [x0, y0, z0] = brick.origin;
-                                volume.encode_row([x0, y0 + y, z0 + z], mirrored, dst)?;
+                                volume.encode_row([x0, y0 + y, z0 + z], mirrored, raw_u8, dst)?;
                             }
                             Ok(())
                         },

@@ -117,6 +117,20 @@ impl FileSamples {
         ))
     }
 
+    /// Reads the bytes of samples `first..first + out.len() / bytes` as the file holds
+    /// them (8-bit samples: their values; no decoding, no copy).
+    pub(crate) fn read_raw_into(&self, first: u64, out: &mut [u8]) -> Result<()> {
+        let bytes = self.voxel_type.bytes() as u64;
+        read_exact_at(&self.file, out, self.offset + first * bytes).map_err(|e| Error::Io {
+            context: format!(
+                "reading samples {first}..{} of {}",
+                first + out.len() as u64 / bytes,
+                self.path.display()
+            ),
+            source: e,
+        })
+    }
+
     /// Calls `f` with every sample in order, reading the file in chunks.
     pub fn for_each(&self, mut f: impl FnMut(f64)) -> Result<()> {
         let mut first = 0;

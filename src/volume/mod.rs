@@ -15,7 +15,7 @@ pub mod world;
 
 use std::path::Path;
 
-use crate::error::{Error, Result};
+use crate::error::{invalid, Error, Result};
 pub use file_samples::{FileSamples, STREAM_THRESHOLD_BYTES};
 pub use world::{Space, WorldTransform};
 
@@ -205,6 +205,37 @@ pub struct GpuEncoding {
 }
 
 impl GpuEncoding {
+    /// How samples of `voxel_type` are stored in a 3D image.
+    pub fn of(voxel_type: VoxelType) -> Self {
+        use ash::vk::Format;
+        match voxel_type {
+            VoxelType::U8 => GpuEncoding {
+                format: Format::R16_UNORM,
+                texel_bytes: 2,
+                scale: 1.0 / 255.0,
+                offset: 0.0,
+            },
+            VoxelType::U16 => GpuEncoding {
+                format: Format::R16_UNORM,
+                texel_bytes: 2,
+                scale: 1.0 / 65535.0,
+                offset: 0.0,
+            },
+            VoxelType::I16 => GpuEncoding {
+                format: Format::R16_UNORM,
+                texel_bytes: 2,
+                scale: 1.0 / 65535.0,
+                offset: 32768.0 / 65535.0,
+            },
+            VoxelType::F32 => GpuEncoding {
+                format: Format::R32_SFLOAT,
+                texel_bytes: 4,
+                scale: 1.0,
+                offset: 0.0,
+            },
+        }
+    }
+
     /// A data-unit value (an iso value, say) in the units the kernel sees.
     pub fn to_gpu(&self, value: f64) -> f32 {
         (self.scale * value + self.offset) as f32
@@ -345,33 +376,7 @@ impl Volume {
 
     /// How this volume's samples are stored on the GPU.
     pub fn encoding(&self) -> GpuEncoding {
-        use ash::vk::Format;
-        match self.voxel_type() {
-            VoxelType::U8 => GpuEncoding {
-                format: Format::R16_UNORM,
-                texel_bytes: 2,
-                scale: 1.0 / 255.0,
-                offset: 0.0,
-            },
-            VoxelType::U16 => GpuEncoding {
-                format: Format::R16_UNORM,
-                texel_bytes: 2,
-                scale: 1.0 / 65535.0,
-                offset: 0.0,
-            },
-            VoxelType::I16 => GpuEncoding {
-                format: Format::R16_UNORM,
-                texel_bytes: 2,
-                scale: 1.0 / 65535.0,
-                offset: 32768.0 / 65535.0,
-            },
-            VoxelType::F32 => GpuEncoding {
-                format: Format::R32_SFLOAT,
-                texel_bytes: 4,
-                scale: 1.0,
-                offset: 0.0,
-            },
-        }
+        GpuEncoding::of(self.voxel_type())
     }
 
     /// Like [`encode_into`](Self::encode_into) for whole rows (`first` starts a row), each
@@ -386,24 +391,38 @@ impl Volume {
         Ok(())
     }
 
-    /// Writes the samples `x0..x0 + n` of row (y, z) in the GPU encoding, `n` from
-    /// `out`'s length; `mirrored`: of the volume mirrored along x (x counted from the
-    /// row's end), as the GPU stores a mirrored volume.
+    /// Writes the samples `x0..x0 + n` of row (y, z), `n` from `out`'s length, in the GPU
+    /// encoding or (`raw_u8`, 8-bit data only) as the bytes they are; `mirrored`: of the
+    /// volume mirrored along x (x counted from the row's end), as the GPU stores a
+    /// mirrored volume.
     pub(crate) fn encode_row(
         &self,
         [x0, y, z]: [u32; 3],
         mirrored: bool,
+        raw_u8: bool,
         out: &mut [u8],
     ) -> Result<()> {
         let [nx, ny, _] = self.dims.map(|d| d as usize);
-        let texel = self.encoding().texel_bytes as usize;
+        let texel = if raw_u8 {
+            1
+        } else {
+            self.encoding().texel_bytes as usize
+        };
         let n = out.len() / texel;
         let row = (z as usize * ny + y as usize) * nx;
-        if !mirrored {
-            return self.encode_into(row + x0 as usize, out);
+        let first = if mirrored {
+            row + nx - x0 as usize - n
+        } else {
+            row + x0 as usize
+        };
+        if raw_u8 {
+            self.data.copy_u8_into(first, out)?;
+        } else {
+            self.encode_into(first, out)?;
         }
-        self.encode_into(row + nx - x0 as usize - n, out)?;
-        reverse_texels(out, texel);
+        if mirrored {
+            reverse_texels(out, texel);
+        }
         Ok(())
     }
 
@@ -467,6 +486,23 @@ impl VoxelData {
                 };
                 f.read(first as u64, out.len() / texel)?
                     .encode_into(0, out)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Copies 8-bit samples `first..first + out.len()` as they are.
+    pub(crate) fn copy_u8_into(&self, first: usize, out: &mut [u8]) -> Result<()> {
+        match self {
+            VoxelData::U8(v) => out.copy_from_slice(&v[first..first + out.len()]),
+            VoxelData::File(f) if f.voxel_type() == VoxelType::U8 => {
+                f.read_raw_into(first as u64, out)?;
+            }
+            other => {
+                return Err(invalid(
+                    "sample copy",
+                    format!("{} samples are not 8-bit", other.voxel_type().name()),
+                ))
             }
         }
         Ok(())
