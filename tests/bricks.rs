@@ -181,3 +181,96 @@ fn bricked_volumes_render_the_single_image_bytes() {
     drop((single, bricked));
     v.finish();
 }
+
+/// Raw and NRRD files read while uploading (streamed): the same bytes as the volume held
+/// in memory, bricked or as one image, and with the x axis mirrored by the file's world.
+#[test]
+fn streamed_files_render_what_memory_renders() {
+    use isocast::volume::{raw::Endian, RawOptions};
+    let v = Validated::new();
+    let dir = common::scratch_dir("bricks-stream");
+    // 16-bit big-endian raw.
+    let noise16 = noise([37, 29, 23]);
+    let VoxelData::U16(samples) = &noise16.data else {
+        unreachable!()
+    };
+    let raw_path = dir.join("noise_37x29x23_uint16.raw");
+    let bytes: Vec<u8> = samples.iter().flat_map(|s| s.to_be_bytes()).collect();
+    std::fs::write(&raw_path, bytes).unwrap();
+    // 8-bit NRRD whose world mirrors x (the GPU stores such a volume mirrored).
+    let bytes8: Vec<u8> = samples.iter().map(|&s| (s >> 8) as u8).collect();
+    let mut nrrd = b"NRRD0004\ntype: uint8\ndimension: 3\nsizes: 37 29 23\nencoding: raw\nspace: right-anterior-superior\nspace directions: (-1,0,0) (0,1,0) (0,0,1)\nspace origin: (36,0,0)\n\n".to_vec();
+    nrrd.extend_from_slice(&bytes8);
+    let nrrd_path = dir.join("noise8.nrrd");
+    std::fs::write(&nrrd_path, nrrd).unwrap();
+    let streaming = RawOptions {
+        endian: Endian::Big,
+        stream: true,
+        ..Default::default()
+    };
+    let in_memory = RawOptions {
+        stream: false,
+        ..streaming
+    };
+    let mut single = Renderer::new(v.ctx()).unwrap();
+    let mut bricked = Renderer::new(v.ctx()).unwrap();
+    let bricks = VolumeOptions {
+        brick_cells: Some(4),
+        ..Default::default()
+    };
+    for (path, iso) in [(&raw_path, 30000.0), (&nrrd_path, 120.0)] {
+        let streamed = isocast::volume::load_file(path, &streaming).unwrap();
+        let held = isocast::volume::load_file(path, &in_memory).unwrap();
+        assert!(
+            matches!(streamed.data, VoxelData::File(_)),
+            "{path:?} is streamed"
+        );
+        assert!(!matches!(held.data, VoxelData::File(_)));
+        assert_eq!(streamed.value_range(), held.value_range());
+        assert_eq!(streamed.world, held.world);
+        for (view, camera) in cameras(held.extent(), 4.0).into_iter().take(3) {
+            for (method, normals) in [
+                (Method::Parker, Normals::Gradient),
+                (Method::Neubauer, Normals::Central4),
+            ] {
+                let settings = RenderSettings {
+                    width: 41,
+                    height: 37,
+                    iso,
+                    method,
+                    normals,
+                    ..Default::default()
+                };
+                let software = RenderSettings {
+                    filter: Filter::Software,
+                    ..settings
+                };
+                let what = format!("{path:?} {view} {method:?} {normals:?}");
+                single.set_volume(&held).unwrap();
+                let reference = single.render(&camera, &software).unwrap();
+                let hardware = single.render(&camera, &settings).unwrap();
+                single.set_volume(&streamed).unwrap();
+                let one_image = single.render(&camera, &settings).unwrap();
+                assert_eq!(one_image.rgba, hardware.rgba, "{what}: streamed image");
+                bricked.set_volume_with(&streamed, &bricks).unwrap();
+                let from_file = bricked.render(&camera, &settings).unwrap();
+                bricked.set_volume_with(&held, &bricks).unwrap();
+                let from_memory = bricked.render(&camera, &settings).unwrap();
+                for frame in [&from_file, &from_memory] {
+                    assert_eq!(frame.rgba, reference.rgba, "{what}: bricked RGBA");
+                    assert!(
+                        frame
+                            .depth
+                            .iter()
+                            .zip(&reference.depth)
+                            .all(|(a, b)| a.to_bits() == b.to_bits()),
+                        "{what}: bricked depth"
+                    );
+                }
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    drop((single, bricked));
+    v.finish();
+}
