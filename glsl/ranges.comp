@@ -96,6 +96,36 @@ void main() {
     float vmin = 1.0 / 0.0;
     float vmax = -1.0 / 0.0;
     HOME_BRICK(lo);
+#ifdef BRICKED_VOLUME
+    if (((BRICK_SHIFTS >> 15u) & 3u) == BRICK_SAMPLES_U8) {
+        // 8-bit bricks: min/max of the bytes, a word (4 samples) per load, decoded once.
+        uint bmin = 255u, bmax = 0u;
+        BrickWords words = BrickWords(home.address);
+        ivec3 l = lo - home.origin;
+        uint n = uint(hi.x - lo.x);
+        for (int z = l.z; z <= hi.z - home.origin.z; ++z) {
+            for (int y = l.y; y <= hi.y - home.origin.y; ++y) {
+                uint first = uint(l.x + home.size.x * (y + home.size.y * z));
+                uint last = first + n;
+                for (uint w = first >> 2u; w <= last >> 2u; ++w) {
+                    uint word = words.word[w];
+                    for (uint b = 0u; b < 4u; ++b) {
+                        uint i = 4u * w + b;
+                        if (i >= first && i <= last) {
+                            uint v = (word >> (8u * b)) & 0xffu;
+                            bmin = min(bmin, v);
+                            bmax = max(bmax, v);
+                        }
+                    }
+                }
+            }
+        }
+        vmin = float(bmin * 257u) * (1.0 / 65535.0);
+        vmax = float(bmax * 257u) * (1.0 / 65535.0);
+        store(PC.first + entry.x + PC.grid.x * (entry.y + PC.grid.y * entry.z), vmin, vmax);
+        return;
+    }
+#endif
     for (int z = lo.z; z <= hi.z; ++z) {
         for (int y = lo.y; y <= hi.y; ++y) {
             for (int x = lo.x; x <= hi.x; ++x) {

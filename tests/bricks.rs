@@ -124,6 +124,9 @@ fn bricked_volumes_render_the_single_image_bytes() {
         single.set_volume(volume).unwrap();
         let options = VolumeOptions {
             brick_cells: Some(*brick),
+            // Both ways of filling bricks: in place (lavapipe's memory is the host's) and
+            // through staging copies (a discrete GPU's).
+            staged_brick_upload: name.starts_with("noise"),
             ..Default::default()
         };
         let stats = bricked.set_volume_with(volume, &options).unwrap();

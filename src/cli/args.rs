@@ -89,18 +89,31 @@ impl VolumeArgs {
         }
     }
 
-    /// The volume and an iso value that suits it.
-    pub fn load(&self) -> Result<(Volume, f32)> {
+    /// The volume and an iso value that suits it: a built-in's own, or the Otsu threshold
+    /// of a file's histogram, computed (one pass over the samples) only when called for.
+    pub fn load(&self) -> Result<(Volume, DefaultIso)> {
         if let Some(path) = &self.volume {
             let mut volume = load(path, &self.raw.raw_options(), self.series.as_deref())?;
             if self.world == WorldArg::Index {
                 volume.use_index_space();
             }
-            let iso = summarize(&volume, 16).suggested_iso as f32;
-            return Ok((volume, iso));
+            return Ok((volume, DefaultIso(None)));
         }
         let builtin = self.builtin.unwrap_or(Builtin::Bucky);
-        Ok((builtin.volume(), builtin.default_iso()))
+        Ok((builtin.volume(), DefaultIso(Some(builtin.default_iso()))))
+    }
+}
+
+/// The iso value a volume is rendered at without `--iso`: known, or suggested from its
+/// histogram when asked for.
+#[derive(Clone, Copy, Debug)]
+pub struct DefaultIso(Option<f32>);
+
+impl DefaultIso {
+    /// The value for `volume` (the one it came with from [`VolumeArgs::load`]).
+    pub fn for_volume(self, volume: &Volume) -> f32 {
+        self.0
+            .unwrap_or_else(|| summarize(volume, 16).suggested_iso as f32)
     }
 }
 
@@ -263,12 +276,12 @@ pub struct ShadingArgs {
 }
 
 impl ShadingArgs {
-    /// The validated render settings; `default_iso` is used when `--iso` is not given.
-    pub fn settings(&self, default_iso: f32) -> Result<RenderSettings> {
+    /// The validated render settings; `default_iso` is called when `--iso` is not given.
+    pub fn settings(&self, default_iso: impl FnOnce() -> f32) -> Result<RenderSettings> {
         let settings = RenderSettings {
             width: self.width,
             height: self.height,
-            iso: self.iso.unwrap_or(default_iso),
+            iso: self.iso.unwrap_or_else(default_iso),
             method: self.method,
             bisections: self.bisections,
             normals: self.normals,

@@ -406,7 +406,7 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
         return composite_accuracy(args);
     }
     let (volume, default_iso) = args.volume.load()?;
-    let iso = args.iso.unwrap_or(default_iso);
+    let iso = args.iso.unwrap_or_else(|| default_iso.for_volume(&volume));
     let camera = args.camera.camera_for(&volume);
     let base = RenderSettings {
         width: args.width,

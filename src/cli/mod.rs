@@ -315,7 +315,7 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     policy.check(&outputs)?;
     let (volume, default_iso) = args.volume.load()?;
-    let mut settings = args.shading.settings(default_iso)?;
+    let mut settings = args.shading.settings(|| default_iso.for_volume(&volume))?;
     settings.output_normals = args.normals_out.is_some();
     if let Some(PixelArg([x, y])) = args.pick {
         if x >= settings.width || y >= settings.height {
@@ -438,7 +438,7 @@ fn render(args: RenderArgs) -> Result<()> {
             "normals": settings.normals,
             // Bricks are always filtered in software.
             "filter": if stats.bricks.is_some() { crate::Filter::Software } else { settings.filter },
-            "bricks": stats.bricks,
+            "upload": stats,
             "range_test": settings.range_test,
             "skipping": settings.skipping,
             "width": settings.width,

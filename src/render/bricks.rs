@@ -108,6 +108,24 @@ impl BrickBox {
     pub fn samples(&self) -> u64 {
         self.size.iter().map(|&s| u64::from(s)).product()
     }
+
+    /// Bytes of one z-slice of the brick at `texel` bytes per sample.
+    fn slice_bytes(&self, texel: usize) -> usize {
+        self.size[0] as usize * self.size[1] as usize * texel
+    }
+
+    /// Copies the brick's rows of a volume z-slice (`nx` samples per row) to the start of
+    /// `out`, x fastest.
+    fn copy_rows(&self, slice: &[u8], nx: usize, texel: usize, out: &mut [u8]) {
+        let row = self.size[0] as usize * texel;
+        for (y, dst) in out[..self.slice_bytes(texel)]
+            .chunks_exact_mut(row)
+            .enumerate()
+        {
+            let src = ((self.origin[1] as usize + y) * nx + self.origin[0] as usize) * texel;
+            dst.copy_from_slice(&slice[src..src + row]);
+        }
+    }
 }
 
 impl BrickLayout {
@@ -262,15 +280,19 @@ pub(crate) struct GpuBricks {
 }
 
 impl GpuBricks {
-    /// Allocates the bricks of `layout` and fills each through a staging buffer of at most
-    /// [`STAGING_BYTES`] (or one z-slice of a brick): `fill(brick, z, out)` writes z-slice
-    /// `z` of the brick's samples, x fastest, encoded as `layout.samples`.
+    /// Allocates the bricks of `layout` and fills them a layer of bricks (the bricks that
+    /// share a z range) at a time through a staging buffer of at most [`STAGING_BYTES`]
+    /// (or one z-slice of a layer): `fill(z, slice)` writes z-slice `z` of the whole
+    /// volume, x fastest, encoded as `layout.samples`, and each brick copies its rows from
+    /// it. A file is so read a slice per call, once. `staged`: through staging copies
+    /// even where the host can write the device's memory in place.
     pub fn upload(
         device: &Arc<Device>,
         commands: &mut Commands,
         timeout: Duration,
         layout: BrickLayout,
-        mut fill: impl FnMut(&BrickBox, u32, &mut [u8]) -> Result<()>,
+        staged: bool,
+        mut fill: impl FnMut(u32, &mut [u8]) -> Result<()>,
     ) -> Result<Self> {
         if !device.device_addresses {
             return Err(Error::MissingFeature {
@@ -278,66 +300,49 @@ impl GpuBricks {
                 what: "bufferDeviceAddress enabled on isocast's own context (bricked volumes read their bricks through it)".into(),
             });
         }
-        let texel_bytes = layout.samples.bytes();
+        let started = std::time::Instant::now();
+        let texel = layout.samples.bytes() as usize;
+        let nx = layout.dims[0] as usize;
         let boxes: Vec<BrickBox> = (0..layout.count()).map(|i| layout.brick(i)).collect();
-        let largest_slice = boxes
-            .iter()
-            .map(|b| u64::from(b.size[0]) * u64::from(b.size[1]) * texel_bytes)
-            .max()
-            .unwrap_or(4);
-        let staging_bytes = STAGING_BYTES.max(largest_slice + 4);
-        let mut staging = Buffer::new(
-            device,
-            "brick staging",
-            staging_bytes,
-            vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::CpuToGpu,
-        )?;
+        let per_layer = (layout.grid[0] * layout.grid[1]) as usize;
+        // Where the host can map device memory the bricks are written in place.
+        let in_place = device.info.host_visible_device_memory && !staged;
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER
             | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS
             | vk::BufferUsageFlags::TRANSFER_DST;
+        let location = if in_place {
+            MemoryLocation::CpuToGpu
+        } else {
+            MemoryLocation::GpuOnly
+        };
         let mut bricks = Vec::with_capacity(boxes.len());
         let mut bytes = 0;
         for (index, b) in boxes.iter().enumerate() {
-            let size = brick_bytes(b.samples(), texel_bytes);
+            let size = brick_bytes(b.samples(), texel as u64);
             let name = format!("brick {index} at {:?}", b.origin);
-            let buffer = Buffer::new(device, &name, size, usage, MemoryLocation::GpuOnly)?;
-            let slice = (u64::from(b.size[0]) * u64::from(b.size[1]) * texel_bytes) as usize;
-            let slices_per_chunk = (staging_bytes as usize / slice).clamp(1, b.size[2] as usize);
-            let mut z0 = 0;
-            while z0 < b.size[2] {
-                let z1 = (z0 + slices_per_chunk as u32).min(b.size[2]);
-                let chunk = slice * (z1 - z0) as usize;
-                {
-                    let out = &mut staging.mapped_mut()[..chunk];
-                    for (z, dst) in (z0..z1).zip(out.chunks_exact_mut(slice)) {
-                        fill(b, z, dst)?;
+            bricks.push(Buffer::new(device, &name, size, usage, location)?);
+            bytes += size;
+        }
+        let mut slice = vec![0u8; nx * layout.dims[1] as usize * texel];
+        if in_place {
+            for (layer, layer_bricks) in boxes.chunks(per_layer).zip(bricks.chunks_mut(per_layer)) {
+                for z in 0..layer[0].size[2] {
+                    fill(layer[0].origin[2] + z, &mut slice)?;
+                    for (b, buffer) in layer.iter().zip(layer_bricks.iter_mut()) {
+                        let at = z as usize * b.slice_bytes(texel);
+                        b.copy_rows(&slice, nx, texel, &mut buffer.mapped_mut()[at..]);
                     }
                 }
-                // A copy of whole words; the odd 16-bit sample at the end pads.
-                let copy = if z1 == b.size[2] {
-                    size - u64::from(z0) * slice as u64
-                } else {
-                    chunk as u64
-                };
-                let cmd = commands.begin()?;
-                record_copy_to(
-                    device,
-                    cmd,
-                    &staging,
-                    &buffer,
-                    u64::from(z0) * slice as u64,
-                    copy,
-                );
-                if z1 == b.size[2] {
-                    barrier::buffer(device, cmd, &buffer, TRANSFER_WRITE, COMPUTE_READ);
-                }
-                // The staging memory is rewritten next round.
-                commands.submit_and_wait(timeout)?;
-                z0 = z1;
             }
-            bytes += size;
-            bricks.push(buffer);
+        } else {
+            Self::upload_staged(
+                device,
+                (commands, timeout),
+                &layout,
+                &bricks,
+                &mut slice,
+                &mut fill,
+            )?;
         }
         let mut table = Buffer::new(
             device,
@@ -348,12 +353,87 @@ impl GpuBricks {
         )?;
         let addresses: Vec<u64> = bricks.iter().map(Buffer::device_address).collect();
         table.mapped_mut()[..8 * addresses.len()].copy_from_slice(bytemuck::cast_slice(&addresses));
+        let seconds = started.elapsed().as_secs_f64();
+        log::info!(
+            "{} bricks, {bytes} bytes, filled in {seconds:.2} s ({:.0} MB/s)",
+            bricks.len(),
+            bytes as f64 / seconds / 1e6
+        );
         Ok(Self {
             layout,
             _bricks: bricks,
             table,
             bytes,
         })
+    }
+
+    /// Fills `bricks` through a staging buffer of at most [`STAGING_BYTES`] (or one
+    /// z-slice of a layer), a layer of bricks at a time: each brick's slices of a chunk,
+    /// then one submission of their copies.
+    fn upload_staged(
+        device: &Arc<Device>,
+        (commands, timeout): (&mut Commands, Duration),
+        layout: &BrickLayout,
+        bricks: &[Buffer],
+        slice: &mut [u8],
+        fill: &mut impl FnMut(u32, &mut [u8]) -> Result<()>,
+    ) -> Result<()> {
+        let texel = layout.samples.bytes() as usize;
+        let nx = layout.dims[0] as usize;
+        let boxes: Vec<BrickBox> = (0..layout.count()).map(|i| layout.brick(i)).collect();
+        let per_layer = (layout.grid[0] * layout.grid[1]) as usize;
+        let layer_slice: usize = boxes[..per_layer]
+            .iter()
+            .map(|b| b.slice_bytes(texel))
+            .sum();
+        let staging_bytes = STAGING_BYTES.max(layer_slice as u64 + 4);
+        let mut staging = Buffer::new(
+            device,
+            "brick staging",
+            staging_bytes,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
+        for (layer, layer_bricks) in boxes.chunks(per_layer).zip(bricks.chunks(per_layer)) {
+            let depth = layer[0].size[2];
+            let slices_per_chunk = (staging_bytes as usize / layer_slice).clamp(1, depth as usize);
+            let mut z0 = 0;
+            while z0 < depth {
+                let z1 = (z0 + slices_per_chunk as u32).min(depth);
+                let chunk = (z1 - z0) as usize;
+                // Staging: each brick's slices z0..z1, brick after brick.
+                for z in z0..z1 {
+                    fill(layer[0].origin[2] + z, slice)?;
+                    let mut at = 0;
+                    for b in layer {
+                        let dst = at + (z - z0) as usize * b.slice_bytes(texel);
+                        b.copy_rows(slice, nx, texel, &mut staging.mapped_mut()[dst..]);
+                        at += b.slice_bytes(texel) * chunk;
+                    }
+                }
+                let cmd = commands.begin()?;
+                let mut at = 0;
+                for (b, buffer) in layer.iter().zip(layer_bricks) {
+                    let brick_slice = b.slice_bytes(texel) as u64;
+                    let offset = u64::from(z0) * brick_slice;
+                    // Whole words: the last copy pads to the buffer's end.
+                    let copy = if z1 == depth {
+                        buffer.size() - offset
+                    } else {
+                        brick_slice * chunk as u64
+                    };
+                    record_copy_to(device, cmd, &staging, at, buffer, offset, copy);
+                    if z1 == depth {
+                        barrier::buffer(device, cmd, buffer, TRANSFER_WRITE, COMPUTE_READ);
+                    }
+                    at += brick_slice * chunk as u64;
+                }
+                // The staging memory is rewritten next round.
+                commands.submit_and_wait(timeout)?;
+                z0 = z1;
+            }
+        }
+        Ok(())
     }
 
     /// The table's device address, as the kernels' `uvec2` (low word first).

@@ -79,6 +79,9 @@ pub struct VolumeOptions {
     /// The most bytes one brick may take when the split is chosen (default
     /// [`DEFAULT_BRICK_BYTES`], capped by `maxMemoryAllocationSize`).
     pub brick_bytes: u64,
+    /// Fill bricks through a staging buffer and copies even where the host can write the
+    /// device's memory in place (the path of a discrete GPU; tests take it on lavapipe).
+    pub staged_brick_upload: bool,
 }
 
 impl Default for VolumeOptions {
@@ -89,6 +92,7 @@ impl Default for VolumeOptions {
             macrocell_cells: None,
             brick_cells: None,
             brick_bytes: DEFAULT_BRICK_BYTES,
+            staged_brick_upload: false,
         }
     }
 }

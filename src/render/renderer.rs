@@ -170,13 +170,19 @@ impl Renderer {
         let frame = VolumeFrame::new(volume)?;
         let device = self.ctx.device.clone();
         let encoding = volume.encoding();
+        let layout = storage_layout(volume.dims, volume.voxel_type(), options, &device.info)?;
         let image_bytes = volume.sample_count() as u64 * encoding.texel_bytes;
-        let heap = device.info.device_local_heap_bytes;
-        if heap > 0 && image_bytes > heap {
+        let stored_bytes = layout.map_or(image_bytes, |l| l.bytes());
+        let budget = device.info.memory_budget_bytes;
+        if budget > 0 && stored_bytes > budget {
+            let what = match layout {
+                Some(l) => format!("volume in {} bricks, bytes", l.count()),
+                None => "volume image size in bytes".into(),
+            };
             return Err(Error::OverLimit {
-                what: "volume image size in bytes".into(),
-                value: image_bytes,
-                limit: heap,
+                what: format!("{what} (budget: {})", device.info.memory_budget_source),
+                value: stored_bytes,
+                limit: budget,
             });
         }
         self.drop_volume()?;
@@ -185,67 +191,62 @@ impl Renderer {
             volume.name, volume.dims[0], volume.dims[1], volume.dims[2]
         );
         let timeout = self.submitter.timeout;
-        let (image, image_bytes) =
-            match storage_layout(volume.dims, volume.voxel_type(), options, &device.info)? {
-                None => {
-                    let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
-                    let slice = volume.dims[0] as usize * volume.dims[1] as usize;
-                    image.upload(
-                        self.submitter.commands(),
-                        encoding.texel_bytes,
-                        timeout,
-                        |z0, _z1, out| {
-                            if frame.mirrored_x() {
-                                volume.encode_mirrored_x_into(z0 as usize * slice, out)
-                            } else {
-                                volume.encode_into(z0 as usize * slice, out)
-                            }
-                        },
-                    )?;
-                    (VolumeImage::Owned(image), image_bytes)
-                }
-                Some(layout) => {
-                    let mirrored = frame.mirrored_x();
-                    let raw_u8 = layout.samples == BrickSamples::U8;
-                    let bricks = GpuBricks::upload(
-                        &device,
-                        self.submitter.commands(),
-                        timeout,
-                        layout,
-                        |brick, z, out| {
-                            let row = out.len() / brick.size[1] as usize;
-                            for (y, dst) in (0..brick.size[1]).zip(out.chunks_exact_mut(row)) {
-                                let [x0, y0, z0] = brick.origin;
-                                volume.encode_row([x0, y0 + y, z0 + z], mirrored, raw_u8, dst)?;
-                            }
-                            Ok(())
-                        },
-                    )?;
-                    let placeholder = Image3d::new(
-                        &device,
-                        "bricked volume placeholder",
-                        [2; 3],
-                        encoding.format,
-                    )?;
-                    placeholder.upload(
-                        self.submitter.commands(),
-                        encoding.texel_bytes,
-                        timeout,
-                        |_, _, out| {
-                            out.fill(0);
-                            Ok(())
-                        },
-                    )?;
-                    let bytes = bricks.bytes;
-                    (
-                        VolumeImage::Bricked {
-                            bricks,
-                            placeholder,
-                        },
-                        bytes,
-                    )
-                }
-            };
+        let (image, image_bytes) = match layout {
+            None => {
+                let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
+                let slice = volume.dims[0] as usize * volume.dims[1] as usize;
+                image.upload(
+                    self.submitter.commands(),
+                    encoding.texel_bytes,
+                    timeout,
+                    |z0, _z1, out| {
+                        if frame.mirrored_x() {
+                            volume.encode_mirrored_x_into(z0 as usize * slice, out)
+                        } else {
+                            volume.encode_into(z0 as usize * slice, out)
+                        }
+                    },
+                )?;
+                (VolumeImage::Owned(image), image_bytes)
+            }
+            Some(layout) => {
+                let mirrored = frame.mirrored_x();
+                let raw_u8 = layout.samples == BrickSamples::U8;
+                let bricks = GpuBricks::upload(
+                    &device,
+                    self.submitter.commands(),
+                    timeout,
+                    layout,
+                    options.staged_brick_upload,
+                    |z, slice| {
+                        volume.encode_rows([0, 0, z], volume.dims[1], mirrored, raw_u8, slice)
+                    },
+                )?;
+                let placeholder = Image3d::new(
+                    &device,
+                    "bricked volume placeholder",
+                    [2; 3],
+                    encoding.format,
+                )?;
+                placeholder.upload(
+                    self.submitter.commands(),
+                    encoding.texel_bytes,
+                    timeout,
+                    |_, _, out| {
+                        out.fill(0);
+                        Ok(())
+                    },
+                )?;
+                let bytes = bricks.bytes;
+                (
+                    VolumeImage::Bricked {
+                        bricks,
+                        placeholder,
+                    },
+                    bytes,
+                )
+            }
+        };
         self.frame = frame;
         let gpu = GpuVolume::build(
             &self.ctx,

@@ -122,7 +122,7 @@ pub fn run(args: ViewArgs) -> Result<()> {
         volume_args.volume = Some(file.clone());
     }
     let (volume, default_iso) = volume_args.load()?;
-    let settings = args.shading.settings(default_iso)?;
+    let settings = args.shading.settings(|| default_iso.for_volume(&volume))?;
     let outcome = app::run(app::Options {
         volume,
         settings,

@@ -43,6 +43,43 @@ pub struct DeviceInfo {
     /// Whether the device can give shaders buffer device addresses (Vulkan 1.2's
     /// `bufferDeviceAddress`): bricked volumes are read through them.
     pub buffer_device_address: bool,
+    /// Whether the largest device-local heap can be mapped by the host (a memory type
+    /// device-local, host-visible and coherent on it: lavapipe, integrated GPUs, full
+    /// resizable BAR); bricks are then written in place, without staging copies.
+    pub host_visible_device_memory: bool,
+    /// Bytes a volume may keep on the device ([`memory_budget`]).
+    pub memory_budget_bytes: u64,
+    /// Where `memory_budget_bytes` comes from, for messages.
+    pub memory_budget_source: &'static str,
+}
+
+/// The device memory isocast may fill: the largest device-local heap's budget under
+/// VK_EXT_memory_budget where the device has it (`budget`), else the heap's size. A CPU
+/// device's memory is the host's (lavapipe 22.3 advertises a fixed 2 GiB heap, which it
+/// does not enforce), so there the host's available memory counts when it is larger.
+pub fn memory_budget(
+    device_type: vk::PhysicalDeviceType,
+    heap_bytes: u64,
+    budget: Option<u64>,
+    host_available: Option<u64>,
+) -> (u64, &'static str) {
+    if let Some(b) = budget.filter(|&b| b > 0) {
+        return (b, "VK_EXT_memory_budget");
+    }
+    match host_available {
+        Some(host) if device_type == vk::PhysicalDeviceType::CPU && host > heap_bytes => {
+            (host, "the host's available memory (a CPU device)")
+        }
+        _ => (heap_bytes, "the device-local heap's size"),
+    }
+}
+
+/// MemAvailable from /proc/meminfo, in bytes (Linux).
+fn host_available_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 impl DeviceInfo {
@@ -126,12 +163,39 @@ pub(crate) fn describe(
         compute_family(instance, pd).map_or(0, |(_, f)| f.timestamp_valid_bits);
     // SAFETY: `pd` came from this instance.
     let memory = unsafe { instance.get_physical_device_memory_properties(pd) };
-    let device_local_heap_bytes = memory.memory_heaps[..memory.memory_heap_count as usize]
+    let local_heaps = || {
+        (0..memory.memory_heap_count as usize).filter(|&i| {
+            memory.memory_heaps[i]
+                .flags
+                .contains(vk::MemoryHeapFlags::DEVICE_LOCAL)
+        })
+    };
+    let largest_heap = local_heaps().max_by_key(|&i| memory.memory_heaps[i].size);
+    let device_local_heap_bytes = largest_heap.map_or(0, |i| memory.memory_heaps[i].size);
+    let mappable = vk::MemoryPropertyFlags::DEVICE_LOCAL
+        | vk::MemoryPropertyFlags::HOST_VISIBLE
+        | vk::MemoryPropertyFlags::HOST_COHERENT;
+    let host_visible_device_memory = memory.memory_types[..memory.memory_type_count as usize]
         .iter()
-        .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
-        .map(|h| h.size)
-        .max()
-        .unwrap_or(0);
+        .any(|t| {
+            Some(t.heap_index as usize) == largest_heap && t.property_flags.contains(mappable)
+        });
+    let budget = largest_heap
+        .filter(|_| has_extension(instance, pd, ash::ext::memory_budget::NAME))
+        .map(|heap| {
+            let mut budget = vk::PhysicalDeviceMemoryBudgetPropertiesEXT::default();
+            let mut memory2 = vk::PhysicalDeviceMemoryProperties2::default().push_next(&mut budget);
+            // SAFETY: `pd` came from this instance and supports VK_EXT_memory_budget, whose
+            // struct may then extend the (core 1.1) query.
+            unsafe { instance.get_physical_device_memory_properties2(pd, &mut memory2) };
+            budget.heap_budget[heap]
+        });
+    let (memory_budget_bytes, memory_budget_source) = memory_budget(
+        props.device_type,
+        device_local_heap_bytes,
+        budget,
+        host_available_bytes(),
+    );
     let limits = props.limits;
     DeviceInfo {
         index,
@@ -149,7 +213,20 @@ pub(crate) fn describe(
         device_local_heap_bytes,
         max_memory_allocation_size,
         buffer_device_address,
+        memory_budget_bytes,
+        memory_budget_source,
+        host_visible_device_memory,
     }
+}
+
+/// Whether `pd` offers the device extension `name`.
+fn has_extension(instance: &ash::Instance, pd: vk::PhysicalDevice, name: &std::ffi::CStr) -> bool {
+    // SAFETY: `pd` came from this instance.
+    let extensions = unsafe { instance.enumerate_device_extension_properties(pd) };
+    extensions.is_ok_and(|list| {
+        list.iter()
+            .any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == name))
+    })
 }
 
 /// The queue families of `pd`.
@@ -216,6 +293,25 @@ pub(crate) fn pick(infos: &[DeviceInfo], wanted: Option<&str>) -> Result<usize> 
 mod tests {
     use super::*;
 
+    #[test]
+    fn the_budget_is_the_extension_s_then_a_cpu_device_s_host_memory_then_the_heap() {
+        let (cpu, gpu) = (
+            vk::PhysicalDeviceType::CPU,
+            vk::PhysicalDeviceType::DISCRETE_GPU,
+        );
+        assert_eq!(
+            memory_budget(gpu, 8 << 30, Some(6 << 30), Some(20 << 30)).0,
+            6 << 30
+        );
+        assert_eq!(memory_budget(gpu, 8 << 30, None, Some(20 << 30)).0, 8 << 30);
+        assert_eq!(
+            memory_budget(cpu, 2 << 30, None, Some(20 << 30)).0,
+            20 << 30
+        );
+        assert_eq!(memory_budget(cpu, 2 << 30, None, Some(1 << 30)).0, 2 << 30);
+        assert_eq!(memory_budget(cpu, 2 << 30, None, None).0, 2 << 30);
+    }
+
     fn info(index: usize, name: &str, device_type: vk::PhysicalDeviceType) -> DeviceInfo {
         DeviceInfo {
             index,
@@ -233,6 +329,9 @@ mod tests {
             device_local_heap_bytes: 1 << 30,
             max_memory_allocation_size: 1 << 31,
             buffer_device_address: true,
+            memory_budget_bytes: 1 << 30,
+            host_visible_device_memory: false,
+            memory_budget_source: "the device-local heap's size",
         }
     }
 

@@ -147,22 +147,26 @@ pub(crate) fn record_copy(
     record_copy_range(device, cmd, src, 0, dst, size);
 }
 
-/// Records a copy of `size` bytes from `src` at `src_offset` to the start of `dst`.
-/// Records a copy of `size` bytes from the start of `src` to `dst_offset` in `dst`.
+/// Records a copy of `size` bytes from `src` at `src_offset` to `dst` at `dst_offset`.
 pub(crate) fn record_copy_to(
     device: &Device,
     cmd: vk::CommandBuffer,
     src: &Buffer,
+    src_offset: u64,
     dst: &Buffer,
     dst_offset: u64,
     size: u64,
 ) {
-    let region = vk::BufferCopy::default().dst_offset(dst_offset).size(size);
-    // SAFETY: `cmd` is recording; the range lies inside both buffers, which have the
+    let region = vk::BufferCopy::default()
+        .src_offset(src_offset)
+        .dst_offset(dst_offset)
+        .size(size);
+    // SAFETY: `cmd` is recording; the ranges lie inside both buffers, which have the
     // TRANSFER_SRC / TRANSFER_DST usages.
     unsafe { device.raw.cmd_copy_buffer(cmd, src.raw, dst.raw, &[region]) };
 }
 
+/// Records a copy of `size` bytes from `src` at `src_offset` to the start of `dst`.
 pub(crate) fn record_copy_range(
     device: &Device,
     cmd: vk::CommandBuffer,

@@ -136,10 +136,7 @@ impl FileSamples {
         let mut first = 0;
         while first < self.count {
             let n = CHUNK_SAMPLES.min(self.count - first) as usize;
-            let chunk = self.read(first, n)?;
-            for i in 0..n {
-                f(chunk.get(i));
-            }
+            self.read(first, n)?.for_each_in_memory(&mut f);
             first += n as u64;
         }
         Ok(())

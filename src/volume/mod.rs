@@ -391,13 +391,15 @@ impl Volume {
         Ok(())
     }
 
-    /// Writes the samples `x0..x0 + n` of row (y, z), `n` from `out`'s length, in the GPU
-    /// encoding or (`raw_u8`, 8-bit data only) as the bytes they are; `mirrored`: of the
-    /// volume mirrored along x (x counted from the row's end), as the GPU stores a
-    /// mirrored volume.
-    pub(crate) fn encode_row(
+    /// Writes the samples `x0..x0 + n` of `rows` rows from (y, z) on, `n` from `out`'s
+    /// length, in the GPU encoding or (`raw_u8`, 8-bit data only) as the bytes they are;
+    /// `mirrored`: of the volume mirrored along x (x counted from the row's end), as the
+    /// GPU stores a mirrored volume. A file's rows are read in one call where they are
+    /// most of what they span (whole rows: a slice), else row by row.
+    pub(crate) fn encode_rows(
         &self,
         [x0, y, z]: [u32; 3],
+        rows: u32,
         mirrored: bool,
         raw_u8: bool,
         out: &mut [u8],
@@ -408,20 +410,41 @@ impl Volume {
         } else {
             self.encoding().texel_bytes as usize
         };
-        let n = out.len() / texel;
+        let rows = rows.max(1) as usize;
+        let n = out.len() / texel / rows;
         let row = (z as usize * ny + y as usize) * nx;
         let first = if mirrored {
             row + nx - x0 as usize - n
         } else {
             row + x0 as usize
         };
-        if raw_u8 {
-            self.data.copy_u8_into(first, out)?;
-        } else {
-            self.encode_into(first, out)?;
+        if let (VoxelData::File(f), true, true) = (&self.data, raw_u8, n == nx) {
+            // Whole rows of 8-bit samples: the file's bytes are the output's.
+            f.read_raw_into(first as u64, out)?;
+            if mirrored {
+                out.chunks_exact_mut(nx).for_each(|row| row.reverse());
+            }
+            return Ok(());
         }
-        if mirrored {
-            reverse_texels(out, texel);
+        // The samples the rows span, read at once; in memory, the volume itself.
+        let span;
+        let (source, offset) = match &self.data {
+            VoxelData::File(f) if rows > 1 && 2 * n >= nx => {
+                span = f.read(first as u64, (rows - 1) * nx + n)?;
+                (&span, 0)
+            }
+            data => (data, first),
+        };
+        for (r, dst) in out.chunks_exact_mut(n * texel).enumerate() {
+            let at = offset + r * nx;
+            if raw_u8 {
+                source.copy_u8_into(at, dst)?;
+            } else {
+                source.encode_into(at, dst)?;
+            }
+            if mirrored {
+                reverse_texels(dst, texel);
+            }
         }
         Ok(())
     }
@@ -551,7 +574,18 @@ impl VoxelData {
                     log::error!("{e}");
                 }
             }
-            _ => (0..self.len()).for_each(|i| f(self.get(i))),
+            _ => self.for_each_in_memory(&mut f),
+        }
+    }
+
+    /// [`for_each`](Self::for_each) over samples held in memory (a file's: none).
+    pub(crate) fn for_each_in_memory(&self, f: &mut impl FnMut(f64)) {
+        match self {
+            Self::U8(v) => v.iter().for_each(|&x| f(f64::from(x))),
+            Self::U16(v) => v.iter().for_each(|&x| f(f64::from(x))),
+            Self::I16(v) => v.iter().for_each(|&x| f(f64::from(x))),
+            Self::F32(v) => v.iter().for_each(|&x| f(f64::from(x))),
+            Self::File(_) => {}
         }
     }
 }
