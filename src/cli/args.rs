@@ -444,9 +444,8 @@ impl From<Switch> for bool {
     }
 }
 
-/// Warns when no cell of the volume contains the iso value.
-pub fn warn_if_iso_outside(volume: &Volume, iso: f32) {
-    let (lo, hi) = volume.value_range();
+/// Warns when no cell of a volume whose samples span `[lo, hi]` contains the iso value.
+pub fn warn_if_iso_outside([lo, hi]: [f64; 2], iso: f32) {
     if f64::from(iso) < lo || f64::from(iso) > hi {
         eprintln!(
             "warning: iso {iso} is outside the volume's range [{lo}, {hi}]: no surface can be hit"

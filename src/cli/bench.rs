@@ -417,7 +417,8 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
         ..RenderSettings::default()
     };
     base.validate()?;
-    super::args::warn_if_iso_outside(&volume, iso);
+    let (lo, hi) = volume.value_range();
+    super::args::warn_if_iso_outside([lo, hi], iso);
     let exact = reference::render_clipped(
         &volume,
         &camera,
@@ -489,8 +490,9 @@ fn composite_accuracy(args: AccuracyArgs) -> Result<()> {
         ..RenderSettings::default()
     };
     base.validate()?;
+    let (lo, hi) = volume.value_range();
     for s in &list {
-        super::args::warn_if_iso_outside(&volume, s.iso);
+        super::args::warn_if_iso_outside([lo, hi], s.iso);
     }
     let exact = reference::render_composite(&volume, &camera, &base)?;
     let (ctx, mut renderer) = accuracy_renderer(&volume, &args.volume.volume_options())?;

@@ -334,7 +334,7 @@ fn render(args: RenderArgs) -> Result<()> {
         .set_volume_with(&volume, &args.volume.volume_options())
         .with_context(|| format!("uploading {}", volume.name))?;
     for surface in settings.surface_list() {
-        args::warn_if_iso_outside(&volume, surface.iso);
+        args::warn_if_iso_outside(stats.value_range, surface.iso);
     }
     let interrupted = output::interrupt_flag();
     let bar = (frames > 1).then(|| indicatif::ProgressBar::new(u64::from(frames)));

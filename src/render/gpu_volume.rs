@@ -169,6 +169,9 @@ pub struct VolumeStats {
     pub distance_sections: u32,
     /// The brick layout of a bricked volume (`None`: one 3D image).
     pub bricks: Option<BrickLayout>,
+    /// Smallest and largest sample in data units, from the GPU's macrocell level (no
+    /// pass over the samples on the host).
+    pub value_range: [f64; 2],
     /// GPU time of the two min/max kernels (cells and macrocells).
     #[cfg_attr(
         feature = "serde",
@@ -457,6 +460,7 @@ impl GpuVolume {
             distance_bytes: distance.bytes(),
             distance_sections: distance.section_count(),
             bricks: bricked.map(|b| b.layout),
+            value_range: level_range(&macro_words, packed16).map(|v| encoding.to_data(v)),
             minmax_gpu_time,
             upload_wall_time: started.elapsed(),
         };
@@ -657,4 +661,23 @@ impl GpuVolume {
             })
             .collect()
     }
+}
+
+/// Smallest and largest value of a min/max level's entries, in GPU units (packed16: min |
+/// max << 16 in 16-bit unorm; else two f32 words per entry).
+fn level_range(words: &[u32], packed16: bool) -> [f32; 2] {
+    let mut range = [f32::INFINITY, f32::NEG_INFINITY];
+    let mut add = |lo: f32, hi: f32| {
+        range = [range[0].min(lo), range[1].max(hi)];
+    };
+    if packed16 {
+        for &w in words {
+            add((w & 0xffff) as f32 / 65535.0, (w >> 16) as f32 / 65535.0);
+        }
+    } else {
+        for pair in words.chunks_exact(2) {
+            add(f32::from_bits(pair[0]), f32::from_bits(pair[1]));
+        }
+    }
+    range
 }
