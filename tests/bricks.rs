@@ -135,7 +135,10 @@ fn bricked_volumes_render_the_single_image_bytes() {
         let (lo, hi) = volume.value_range();
         let [gpu_lo, gpu_hi] = stats.value_range;
         let slack = 1e-5 * (hi - lo).max(1.0);
-        assert!((gpu_lo - lo).abs() <= slack && (gpu_hi - hi).abs() <= slack, "{name}: range [{gpu_lo}, {gpu_hi}], samples [{lo}, {hi}]");
+        assert!(
+            (gpu_lo - lo).abs() <= slack && (gpu_hi - hi).abs() <= slack,
+            "{name}: range [{gpu_lo}, {gpu_hi}], samples [{lo}, {hi}]"
+        );
         assert!(layout.count() > 1, "{name}: {} bricks", layout.count());
         for (view, camera) in cameras(volume.extent(), *brick as f32) {
             for method in Method::ALL {

@@ -133,7 +133,7 @@ impl BrickLayout {
     /// `dims` samples, stored as `samples`.
     pub fn new(dims: [u32; 3], brick_cells: [u32; 3], samples: BrickSamples) -> Result<Self> {
         for &c in &brick_cells {
-            if !c.is_power_of_two() || c < 1 << MIN_BRICK_SHIFT || c > 1 << 30 {
+            if !c.is_power_of_two() || !(1 << MIN_BRICK_SHIFT..=1 << 30).contains(&c) {
                 return Err(invalid(
                     "brick size",
                     format!("{c} cells must be a power of two of at least 4"),
