@@ -106,7 +106,7 @@ fn bricked_volumes_render_the_single_image_bytes() {
         .iter()
         .map(|b| (b.name().to_string(), b.volume(), b.default_iso(), 8))
         .collect();
-    volumes.push(("noise".into(), noise([37, 29, 23]), 0.5, 4));
+    volumes.push(("noise".into(), noise([37, 29, 23]), 32768.0, 4));
     // 8-bit data: bricks keep its bytes and decode them as the image's widened texels.
     let noise8 = noise([21, 34, 19]);
     let VoxelData::U16(samples) = &noise8.data else {
@@ -283,5 +283,120 @@ fn streamed_files_render_what_memory_renders() {
     }
     let _ = std::fs::remove_dir_all(&dir);
     drop((single, bricked));
+    v.finish();
+}
+
+/// Several surfaces (one transparent) and a clip plane with caps plus a crop box, camera
+/// outside and inside: the composite kernel on bricks gives one image's software-filtered
+/// bytes too.
+#[test]
+fn bricked_surfaces_and_clipping_render_the_single_image_bytes() {
+    use isocast::{Clip, ClipPlane, CropBox, Surface, Surfaces};
+    let v = Validated::new();
+    let volume = noise([37, 29, 23]);
+    let mut single = Renderer::new(v.ctx()).unwrap();
+    let mut bricked = Renderer::new(v.ctx()).unwrap();
+    single.set_volume(&volume).unwrap();
+    let options = VolumeOptions {
+        brick_cells: Some(4),
+        ..Default::default()
+    };
+    bricked.set_volume_with(&volume, &options).unwrap();
+    let surfaces = Surfaces::new(&[
+        Surface {
+            iso: 20000.0,
+            color: [0.3, 0.6, 0.9],
+            opacity: 0.4,
+        },
+        Surface::opaque(45000.0, [0.9, 0.5, 0.2]),
+    ])
+    .unwrap();
+    let plane = ClipPlane::new([0.6, 0.0, 0.8], 20.0);
+    let crop = CropBox {
+        lo: [2.0, 3.0, 1.0],
+        hi: [33.0, 25.0, 21.0],
+    };
+    let mut cases = 0;
+    for clip in [Clip::none(), Clip::new(&[plane], Some(crop), true).unwrap()] {
+        for (view, camera) in cameras(volume.extent(), 4.0).into_iter().take(3) {
+            for method in [Method::Parker, Method::Neubauer] {
+                let settings = RenderSettings {
+                    width: 45,
+                    height: 39,
+                    method,
+                    normals: Normals::Central2,
+                    surfaces,
+                    clip,
+                    output_surface_depths: true,
+                    ..Default::default()
+                };
+                let software = RenderSettings {
+                    filter: Filter::Software,
+                    ..settings
+                };
+                let a = single.render(&camera, &software).unwrap();
+                let b = bricked.render(&camera, &settings).unwrap();
+                let what = format!("{view} {method:?} clip {}", clip.is_active());
+                assert_eq!(a.rgba, b.rgba, "{what}: RGBA bytes differ");
+                assert!(
+                    a.depth
+                        .iter()
+                        .zip(&b.depth)
+                        .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{what}: depth bytes differ"
+                );
+                assert!(a.hit_count() > 0, "{what}: nothing hit");
+                cases += 1;
+            }
+        }
+    }
+    eprintln!("{cases} composite and clipped cases identical");
+    drop((single, bricked));
+    v.finish();
+}
+
+/// A volume longer than the device's 3D images on one axis is bricked without being
+/// asked, and renders the same bytes whatever the split.
+#[test]
+fn volumes_over_the_image_limit_are_bricked_and_the_split_does_not_show() {
+    let v = Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    let limit = v.ctx().info().max_image_dimension_3d;
+    let volume = noise([limit + 5, 6, 5]);
+    let stats = renderer.set_volume(&volume).unwrap();
+    let layout = stats
+        .bricks
+        .expect("an axis over the image limit is bricked");
+    assert!(layout.count() > 1);
+    // Facing the middle of the long axis, where the automatic split cuts it.
+    let middle = volume.extent()[0] * 0.5;
+    let camera = Camera {
+        eye: Vec3::new(middle, -12.0, 2.0),
+        look_at: Vec3::new(middle + 3.0, 2.5, 2.0),
+        up: Vec3::Z,
+        fov_y_deg: 50.0,
+    };
+    let settings = RenderSettings {
+        width: 80,
+        height: 24,
+        iso: 32768.0,
+        method: Method::Parker,
+        ..Default::default()
+    };
+    let automatic = renderer.render(&camera, &settings).unwrap();
+    assert!(automatic.hit_count() > 0);
+    let options = VolumeOptions {
+        brick_cells: Some(8),
+        ..Default::default()
+    };
+    renderer.set_volume_with(&volume, &options).unwrap();
+    let forced = renderer.render(&camera, &settings).unwrap();
+    assert_eq!(automatic.rgba, forced.rgba);
+    assert!(automatic
+        .depth
+        .iter()
+        .zip(&forced.depth)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    drop(renderer);
     v.finish();
 }

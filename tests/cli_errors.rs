@@ -67,10 +67,20 @@ fn bad_files_are_refused_with_the_reason() {
         ],
         "unknown voxel type",
     );
+    // An axis over maxImageDimension3D is bricked now (tests/bricks.rs); a brick size
+    // that is no power of two is still refused.
     let big = write(&dir, "big_5000x2x2_uint8.raw", &vec![7u8; 20_000]);
     assert_error(
-        &["render", "--volume", &big, "--out", &out],
-        "over the device limit",
+        &[
+            "render",
+            "--volume",
+            &big,
+            "--brick-cells",
+            "6",
+            "--out",
+            &out,
+        ],
+        "power of two",
     );
     let mut gz = b"NRRD0004\ntype: uchar\nsizes: 4 4 4\nencoding: gzip\n\n".to_vec();
     gz.extend_from_slice(&[0x1f, 0x8b, 8, 0, 0, 0, 0, 0, 0, 3, 1, 2]);

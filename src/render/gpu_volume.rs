@@ -460,7 +460,15 @@ impl GpuVolume {
             distance_bytes: distance.bytes(),
             distance_sections: distance.section_count(),
             bricks: bricked.map(|b| b.layout),
-            value_range: level_range(&macro_words, packed16).map(|v| encoding.to_data(v)),
+            // 16-bit unorm holds integer data: its range is whole numbers.
+            value_range: level_range(&macro_words, packed16).map(|v| {
+                let data = encoding.to_data(v);
+                if packed16 {
+                    data.round()
+                } else {
+                    data
+                }
+            }),
             minmax_gpu_time,
             upload_wall_time: started.elapsed(),
         };
