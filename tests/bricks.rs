@@ -17,19 +17,8 @@ use isocast::{
 /// centre pixel's ray runs along a brick edge (x and y on brick planes), the row through it
 /// in a brick face, one looking along z and one along x.
 fn cameras(extent: [f32; 3], brick: f32) -> Vec<(&'static str, Camera)> {
-    let center = Vec3::from(extent) * 0.5;
-    vec![
-        ("outside", Camera::orbit(extent, -60.0, 25.0, 40.0)),
-        ("below", Camera::orbit(extent, 140.0, -50.0, 30.0)),
-        (
-            "inside",
-            Camera {
-                eye: center * Vec3::new(0.4, 0.5, 0.6),
-                look_at: center * 1.5,
-                up: Vec3::Z,
-                fov_y_deg: 70.0,
-            },
-        ),
+    let mut cameras = common::outside_below_inside(extent);
+    cameras.extend([
         (
             "along a brick edge (z)",
             Camera {
@@ -48,7 +37,8 @@ fn cameras(extent: [f32; 3], brick: f32) -> Vec<(&'static str, Camera)> {
                 fov_y_deg: 60.0,
             },
         ),
-    ]
+    ]);
+    cameras
 }
 
 /// White noise in [0, 1], 16-bit.
@@ -86,6 +76,17 @@ fn depth_difference(a: &Frame, b: &Frame) -> (f32, usize) {
         }
     }
     (max, disagree)
+}
+
+/// Asserts two frames hold the same depth and RGBA bytes.
+fn assert_same_bytes(a: &Frame, b: &Frame, what: &str) {
+    assert_eq!(a.rgba, b.rgba, "{what}: RGBA bytes differ");
+    let same = a
+        .depth
+        .iter()
+        .zip(&b.depth)
+        .all(|(x, y)| x.to_bits() == y.to_bits());
+    assert!(same, "{what}: depth bytes differ");
 }
 
 fn max_channel_difference(a: &Frame, b: &Frame) -> u8 {
@@ -163,14 +164,7 @@ fn bricked_volumes_render_the_single_image_bytes() {
                         let a = single.render(&camera, &software).unwrap();
                         let what =
                             format!("{name} {view} {method:?} {normals:?} skipping {skipping}");
-                        assert!(
-                            a.depth
-                                .iter()
-                                .zip(&b.depth)
-                                .all(|(x, y)| x.to_bits() == y.to_bits()),
-                            "{what}: depth bytes differ"
-                        );
-                        assert_eq!(a.rgba, b.rgba, "{what}: RGBA bytes differ");
+                        assert_same_bytes(&a, &b, &what);
                         identical += 1;
                         if method == Method::Neubauer && normals == Normals::Central2 {
                             // The sampler's filter against the software one: rounding only.
@@ -267,17 +261,12 @@ fn streamed_files_render_what_memory_renders() {
                 let from_file = bricked.render(&camera, &settings).unwrap();
                 bricked.set_volume_with(&held, &bricks).unwrap();
                 let from_memory = bricked.render(&camera, &settings).unwrap();
-                for frame in [&from_file, &from_memory] {
-                    assert_eq!(frame.rgba, reference.rgba, "{what}: bricked RGBA");
-                    assert!(
-                        frame
-                            .depth
-                            .iter()
-                            .zip(&reference.depth)
-                            .all(|(a, b)| a.to_bits() == b.to_bits()),
-                        "{what}: bricked depth"
-                    );
-                }
+                assert_same_bytes(
+                    &from_file,
+                    &reference,
+                    &format!("{what}, bricked from the file"),
+                );
+                assert_same_bytes(&from_memory, &reference, &format!("{what}, bricked"));
             }
         }
     }
@@ -337,14 +326,7 @@ fn bricked_surfaces_and_clipping_render_the_single_image_bytes() {
                 let a = single.render(&camera, &software).unwrap();
                 let b = bricked.render(&camera, &settings).unwrap();
                 let what = format!("{view} {method:?} clip {}", clip.is_active());
-                assert_eq!(a.rgba, b.rgba, "{what}: RGBA bytes differ");
-                assert!(
-                    a.depth
-                        .iter()
-                        .zip(&b.depth)
-                        .all(|(x, y)| x.to_bits() == y.to_bits()),
-                    "{what}: depth bytes differ"
-                );
+                assert_same_bytes(&a, &b, &what);
                 assert!(a.hit_count() > 0, "{what}: nothing hit");
                 cases += 1;
             }
@@ -391,12 +373,7 @@ fn volumes_over_the_image_limit_are_bricked_and_the_split_does_not_show() {
     };
     renderer.set_volume_with(&volume, &options).unwrap();
     let forced = renderer.render(&camera, &settings).unwrap();
-    assert_eq!(automatic.rgba, forced.rgba);
-    assert!(automatic
-        .depth
-        .iter()
-        .zip(&forced.depth)
-        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert_same_bytes(&automatic, &forced, "automatic split against 8-cell bricks");
     drop(renderer);
     v.finish();
 }

@@ -9,30 +9,18 @@ use isocast::{Builtin, Camera, Method, RenderSettings, Renderer, VolumeOptions};
 
 fn cameras(extent: [f32; 3]) -> Vec<(&'static str, Camera)> {
     let center = Vec3::from(extent) * 0.5;
-    vec![
-        ("outside", Camera::orbit(extent, -60.0, 25.0, 40.0)),
-        ("below", Camera::orbit(extent, 140.0, -50.0, 30.0)),
-        // Inside the box, looking across it: rays start inside the volume.
-        (
-            "inside",
-            Camera {
-                eye: center * Vec3::new(0.4, 0.5, 0.6),
-                look_at: center * 1.5,
-                up: Vec3::Z,
-                fov_y_deg: 70.0,
-            },
-        ),
-        // Axis-aligned view: rays parallel to two grid planes at the image center.
-        (
-            "axis",
-            Camera {
-                eye: center + Vec3::new(0.0, 0.0, extent[2] * 2.0),
-                look_at: center,
-                up: Vec3::Y,
-                fov_y_deg: 40.0,
-            },
-        ),
-    ]
+    let mut cameras = common::outside_below_inside(extent);
+    // Axis-aligned view: rays parallel to two grid planes at the image center.
+    cameras.push((
+        "axis",
+        Camera {
+            eye: center + Vec3::new(0.0, 0.0, extent[2] * 2.0),
+            look_at: center,
+            up: Vec3::Y,
+            fov_y_deg: 40.0,
+        },
+    ));
+    cameras
 }
 
 #[test]

@@ -69,3 +69,24 @@ pub fn f32_volume(
     }
     isocast::Volume::new(name, dims, [1.0; 3], isocast::VoxelData::F32(data)).unwrap()
 }
+
+/// Three views of a volume of `extent`: from outside, from below, and from inside the box
+/// looking across it (rays start inside the volume).
+pub fn outside_below_inside(extent: [f32; 3]) -> Vec<(&'static str, isocast::Camera)> {
+    use glam::Vec3;
+    use isocast::Camera;
+    let center = Vec3::from(extent) * 0.5;
+    vec![
+        ("outside", Camera::orbit(extent, -60.0, 25.0, 40.0)),
+        ("below", Camera::orbit(extent, 140.0, -50.0, 30.0)),
+        (
+            "inside",
+            Camera {
+                eye: center * Vec3::new(0.4, 0.5, 0.6),
+                look_at: center * 1.5,
+                up: Vec3::Z,
+                fov_y_deg: 70.0,
+            },
+        ),
+    ]
+}
