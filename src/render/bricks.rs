@@ -13,7 +13,7 @@ use std::time::Duration;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::gpu_volume::VolumeOptions;
+use super::gpu_volume::{range_entries, VolumeOptions};
 use super::kernel_ids::values;
 use crate::error::{invalid, Error, Result};
 use crate::vk::barrier::{self, COMPUTE_READ, TRANSFER_WRITE};
@@ -128,17 +128,23 @@ impl BrickBox {
     }
 }
 
+/// An error unless `cells` is a usable brick edge: a power of two of at least 4.
+pub(crate) fn check_brick_cells(cells: u32) -> Result<()> {
+    if cells.is_power_of_two() && (1 << MIN_BRICK_SHIFT..=1 << 30).contains(&cells) {
+        return Ok(());
+    }
+    Err(invalid(
+        "brick size",
+        format!("{cells} cells must be a power of two of at least 4"),
+    ))
+}
+
 impl BrickLayout {
     /// Bricks of `brick_cells` cells per edge (powers of two, at least 4) over a volume of
     /// `dims` samples, stored as `samples`.
     pub fn new(dims: [u32; 3], brick_cells: [u32; 3], samples: BrickSamples) -> Result<Self> {
         for &c in &brick_cells {
-            if !c.is_power_of_two() || !(1 << MIN_BRICK_SHIFT..=1 << 30).contains(&c) {
-                return Err(invalid(
-                    "brick size",
-                    format!("{c} cells must be a power of two of at least 4"),
-                ));
-            }
+            check_brick_cells(c)?;
         }
         if dims.iter().any(|&d| d < 2) {
             return Err(invalid(
@@ -232,11 +238,17 @@ pub fn storage_layout(
 ) -> Result<Option<BrickLayout>> {
     let encoding = GpuEncoding::of(voxel_type);
     let samples = BrickSamples::for_voxel_type(voxel_type);
-    let packed16 = encoding.format == vk::Format::R16_UNORM;
-    let entry_bytes = if packed16 { 4 } else { 8 };
+    let (_, entry_bytes) = range_entries(&encoding);
     let max_range = u64::from(info.max_storage_buffer_range);
+    // The macrocell size the build will take: a brick edge must hold whole macrocells.
     let macro_size = options.macro_size(dims, entry_bytes, max_range);
     if let Some(cells) = options.brick_cells {
+        if cells % macro_size != 0 {
+            return Err(invalid(
+                "brick size",
+                format!("{cells} cells must be a multiple of the macrocell size {macro_size}"),
+            ));
+        }
         return BrickLayout::new(dims, [cells; 3], samples).map(Some);
     }
     let image_bytes = dims.iter().map(|&d| u64::from(d)).product::<u64>() * encoding.texel_bytes;

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::bricks::{BrickLayout, GpuBricks, DEFAULT_BRICK_BYTES};
+use super::bricks::{check_brick_cells, BrickLayout, GpuBricks, DEFAULT_BRICK_BYTES};
 use super::gpu_layout::RangesPush;
 use super::kernels::Kernels;
 use super::skip::distance::{BuildShare, BuildWork};
@@ -108,21 +108,8 @@ impl VolumeOptions {
                 ));
             }
         }
-        if let Some(cells) = self.brick_cells {
-            if !cells.is_power_of_two() || cells < 4 {
-                return Err(invalid(
-                    "brick size",
-                    format!("{cells} cells must be a power of two of at least 4"),
-                ));
-            }
-            if let Some(m) = self.macrocell_cells.filter(|m| cells % m != 0) {
-                return Err(invalid(
-                    "brick size",
-                    format!("{cells} cells must be a multiple of the macrocell size {m}"),
-                ));
-            }
-        }
-        Ok(())
+        // Multiples of the macrocell size: checked where that size is known (bricks.rs).
+        self.brick_cells.map_or(Ok(()), check_brick_cells)
     }
 
     /// The macrocell edge (cells) for a volume of `dims` samples: the option, or
@@ -145,6 +132,13 @@ impl VolumeOptions {
         }
         size
     }
+}
+
+/// How the min/max levels store an entry for samples in `encoding`: 16-bit data packs
+/// min | max into one word (`true`, 4 bytes); f32 data takes two words.
+pub(crate) fn range_entries(encoding: &GpuEncoding) -> (bool, u64) {
+    let packed16 = encoding.format == vk::Format::R16_UNORM;
+    (packed16, if packed16 { 4 } else { 8 })
 }
 
 /// What an upload built on the GPU, for the record.
@@ -225,7 +219,7 @@ impl VolumeImage {
 pub(crate) struct BrickRefs {
     /// The brick table's device address, low word first.
     pub table: [u32; 2],
-    /// log2 of the cells per brick edge, 5 bits per axis, and bit 15 for f32 samples.
+    /// The kernels' `brick_shifts` word ([`BrickLayout::shifts_word`]).
     pub shifts: u32,
     pub layout: BrickLayout,
 }
@@ -298,22 +292,10 @@ impl GpuVolume {
         let device = ctx.device.clone();
         let sampler = Sampler::linear_clamp(&device)?;
         let bricked = image.brick_refs();
-        // 16-bit data packs min | max into one word per entry; f32 data takes two.
-        let packed16 = encoding.format == vk::Format::R16_UNORM;
-        let entry_bytes = if packed16 { 4 } else { 8 };
+        let (packed16, entry_bytes) = range_entries(&encoding);
         let max_range = u64::from(device.info.max_storage_buffer_range);
+        // The size bricks.rs::storage_layout chose the bricks for: they hold whole macrocells.
         let macro_size = options.macro_size(dims, entry_bytes, max_range);
-        if let Some(b) =
-            bricked.filter(|b| b.layout.brick_cells.iter().any(|c| c % macro_size != 0))
-        {
-            return Err(invalid(
-                "brick size",
-                format!(
-                    "{:?} cells must be multiples of the macrocell size {macro_size}",
-                    b.layout.brick_cells
-                ),
-            ));
-        }
         let macro_dims = dims.map(|d| (d - 1).div_ceil(macro_size));
         let cells = dims.map(|d| d - 1);
         let count = |g: [u32; 3]| g.iter().map(|&c| u64::from(c)).product::<u64>();

@@ -194,17 +194,14 @@ impl Renderer {
         let (image, image_bytes) = match layout {
             None => {
                 let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
-                let slice = volume.dims[0] as usize * volume.dims[1] as usize;
+                let mirrored = frame.mirrored_x();
+                let rows = |z0: u32, z1: u32| (z1 - z0) * volume.dims[1];
                 image.upload(
                     self.submitter.commands(),
                     encoding.texel_bytes,
                     timeout,
-                    |z0, _z1, out| {
-                        if frame.mirrored_x() {
-                            volume.encode_mirrored_x_into(z0 as usize * slice, out)
-                        } else {
-                            volume.encode_into(z0 as usize * slice, out)
-                        }
+                    |z0, z1, out| {
+                        volume.encode_rows([0, 0, z0], rows(z0, z1), mirrored, false, out)
                     },
                 )?;
                 (VolumeImage::Owned(image), image_bytes)

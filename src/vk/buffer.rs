@@ -175,8 +175,5 @@ pub(crate) fn record_copy_range(
     dst: &Buffer,
     size: u64,
 ) {
-    let region = vk::BufferCopy::default().src_offset(src_offset).size(size);
-    // SAFETY: `cmd` is recording; the range lies inside both buffers, which have the
-    // TRANSFER_SRC / TRANSFER_DST usages.
-    unsafe { device.raw.cmd_copy_buffer(cmd, src.raw, dst.raw, &[region]) };
+    record_copy_to(device, cmd, src, src_offset, dst, 0, size);
 }

@@ -379,18 +379,6 @@ impl Volume {
         GpuEncoding::of(self.voxel_type())
     }
 
-    /// Like [`encode_into`](Self::encode_into) for whole rows (`first` starts a row), each
-    /// row written in reverse order: the volume mirrored along x.
-    pub(crate) fn encode_mirrored_x_into(&self, first: usize, out: &mut [u8]) -> Result<()> {
-        let row = self.dims[0] as usize;
-        let texel = self.encoding().texel_bytes as usize;
-        for (r, dst) in out.chunks_exact_mut(row * texel).enumerate() {
-            self.encode_into(first + r * row, dst)?;
-            reverse_texels(dst, texel);
-        }
-        Ok(())
-    }
-
     /// Writes the samples `x0..x0 + n` of `rows` rows from (y, z) on, `n` from `out`'s
     /// length, in the GPU encoding or (`raw_u8`, 8-bit data only) as the bytes they are;
     /// `mirrored`: of the volume mirrored along x (x counted from the row's end), as the
