@@ -106,7 +106,7 @@ CellSearch start_cell(Ray r, ivec3 cell, float t_in, float t_out, uint mask, ino
     cs.cell = cell;
     cs.t_in = t_in;
     cs.t_out = t_out;
-    if (NEEDS_CORNERS) {
+    if (needs_corners()) {
         fetch_corners(cell, cs.c);
     }
     cs.piece = -1;

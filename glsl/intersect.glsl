@@ -7,9 +7,21 @@
 
 #include "cubic.glsl"
 
-// Corners are needed by the software trilinear, by Parker's cubic and by gradient normals.
-const bool NEEDS_CORNERS = METHOD == METHOD_NEUBAUER_SOFT || METHOD == METHOD_PARKER
-                           || NORMALS == NORMALS_GRADIENT;
+// The sampling methods evaluate the candidate cell's own trilinear from its corners:
+// neubauer-soft always, midpoint and Neubauer when filtering is in software anyway (there
+// a filtered sample costs the cell's 8 corner loads, and a bricked one its brick lookup
+// too, so the cell's corners are loaded once for its test and every refinement step).
+// (Functions, not spec-constant expressions: glslang's optimizer loses the ids of a nested
+// && inside ||. After specialization the driver folds them all the same.)
+bool cell_samples() {
+    return METHOD == METHOD_NEUBAUER_SOFT
+           || (FILTER_IN_SOFTWARE && (METHOD == METHOD_NEUBAUER || METHOD == METHOD_MIDPOINT));
+}
+
+// Corners are needed by the cell's own trilinear, by Parker's cubic and by gradient normals.
+bool needs_corners() {
+    return cell_samples() || METHOD == METHOD_PARKER || NORMALS == NORMALS_GRADIENT;
+}
 
 // A cell known to hold a crossing, and the bracket around its first root.
 struct Bracket {
@@ -26,7 +38,7 @@ struct Bracket {
 // f(t) along the ray, by the method's sampling path.
 float sample_value(Ray r, ivec3 cell, float c[8], float t) {
     vec3 p = r.origin + r.dir * t;
-    if (METHOD == METHOD_NEUBAUER_SOFT) {
+    if (cell_samples()) {
         return trilinear(c, clamp(p - vec3(cell), 0.0, 1.0));
     }
     return sample_filtered(p);
@@ -158,7 +170,7 @@ bool parker_bracket(Ray r, float d[8], vec3 qa, float len, inout Bracket br, ino
 bool bracket_cell(Ray r, ivec3 cell, float t_in, float t_out, inout Bracket br, inout uint samples, inout float side) {
     br.cell = cell;
     br.t_in = t_in;
-    if (NEEDS_CORNERS) {
+    if (needs_corners()) {
         fetch_corners(cell, br.c);
     }
     if (METHOD == METHOD_PARKER) {

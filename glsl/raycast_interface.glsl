@@ -30,6 +30,11 @@ layout(constant_id = SPEC_RAYCAST_RAY_LIMIT) const bool RAY_LIMIT = false;
 layout(constant_id = SPEC_RAYCAST_PICK) const bool PICK = false;
 // Filtered samples in software from the cell's corners (a bricked volume always is).
 layout(constant_id = SPEC_RAYCAST_SOFTWARE_FILTER) const bool SOFTWARE_FILTER = false;
+#ifdef BRICKED_VOLUME
+#define FILTER_IN_SOFTWARE true
+#else
+#define FILTER_IN_SOFTWARE SOFTWARE_FILTER
+#endif
 
 // std140; every vec3 row is completed by a scalar of its own name.
 layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
