@@ -134,8 +134,10 @@ pub enum Filter {
     /// The 3D image's sampler (linear filtering: the GPU's own weights and rounding).
     #[default]
     Hardware,
-    /// The trilinear interpolant of the cell's 8 fetched corners, in f32. A bricked
-    /// volume is always filtered this way, and gives the same bytes as one image with it.
+    /// The trilinear interpolant of the cell's 8 fetched corners, in f32 (midpoint and
+    /// Neubauer then sample their candidate cell's own interpolant, as neubauer-soft
+    /// does, with its corners loaded once). A bricked volume is always filtered this way,
+    /// and gives the same bytes as one image with it.
     Software,
 }
 
