@@ -16,7 +16,7 @@
 use anyhow::{bail, Context as _, Result};
 use ash::vk;
 use isocast::render::HostTarget;
-use isocast::{Builtin, Camera, Context, RenderSettings, Renderer};
+use isocast::{Builtin, Camera, Context, HostFeatures, RenderSettings, Renderer, VolumeOptions};
 
 #[path = "embed/host.rs"]
 mod host;
@@ -207,11 +207,21 @@ fn record_frame(
 
 /// Runs the host application: `settings.width`×`settings.height` of `builtin` from `camera`.
 pub fn run(builtin: Builtin, camera: &Camera, settings: &RenderSettings) -> Result<HostResult> {
+    run_with(builtin, &VolumeOptions::default(), camera, settings)
+}
+
+/// `run` with the volume uploaded with `options` (for example forced into bricks).
+pub fn run_with(
+    builtin: Builtin,
+    options: &VolumeOptions,
+    camera: &Camera,
+    settings: &RenderSettings,
+) -> Result<HostResult> {
     host::clear_validation_messages();
     let (rgba, depth, gpu_ms) = {
         let instance = HostInstance::new()?;
         let device = HostDevice::new(&instance)?;
-        render_on_host(&instance, &device, builtin, camera, settings)?
+        render_on_host(&instance, &device, builtin, options, camera, settings)?
         // Every owner drops here, in reverse order, on success and on error alike.
     };
     Ok(HostResult {
@@ -228,6 +238,7 @@ fn render_on_host(
     instance: &HostInstance,
     device: &HostDevice<'_>,
     builtin: Builtin,
+    options: &VolumeOptions,
     camera: &Camera,
     settings: &RenderSettings,
 ) -> Result<(Vec<u8>, Vec<f32>, Option<f64>)> {
@@ -250,19 +261,21 @@ fn render_on_host(
     let fence = Owned::new(raw, fence, ash::Device::destroy_fence);
 
     // SAFETY: the host's handles are valid, belong together and outlive `ctx` and the
-    // renderer (both drop before the owners above); this host submits only from this thread.
+    // renderer (both drop before the owners above); this host submits only from this
+    // thread; bufferDeviceAddress is claimed only where HostDevice enabled it.
     let ctx = unsafe {
-        Context::from_raw(
+        Context::from_raw_with_features(
             instance.entry.clone(),
             instance.raw.clone(),
             device.physical,
             raw.clone(),
             device.family,
             0,
+            HostFeatures::default().buffer_device_address(device.device_addresses),
         )
     }?;
     let mut renderer = Renderer::new(&ctx)?;
-    renderer.set_volume(&builtin.volume())?;
+    renderer.set_volume_with(&builtin.volume(), options)?;
 
     // SAFETY: the command buffer is in the initial state.
     unsafe { raw.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default()) }?;

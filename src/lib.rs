@@ -47,6 +47,6 @@ pub use render::{
     Camera, CapFace, Clip, ClipFace, ClipPlane, CropBox, Filter, Frame, Light, Method, Normals,
     Pick, PickHit, RangeTest, RenderSettings, Renderer, Surface, Surfaces, VolumeOptions,
 };
-pub use vk::{Context, ContextOptions};
+pub use vk::{Context, ContextOptions, HostFeatures};
 pub use volume::builtin::Builtin;
 pub use volume::{Volume, VoxelData, VoxelType};

@@ -9,7 +9,9 @@ mod common;
 
 use std::sync::Mutex;
 
-use isocast::{Builtin, Camera, Method, RenderSettings, Renderer, Surface, Surfaces};
+use isocast::{
+    Builtin, Camera, Method, RenderSettings, Renderer, Surface, Surfaces, VolumeOptions,
+};
 
 /// The host counts validation messages in one static list: one host at a time.
 static HOST: Mutex<()> = Mutex::new(());
@@ -73,6 +75,63 @@ fn recording_into_a_host_command_buffer_matches_render() {
         }
         assert_eq!(frame.rgba, host.rgba, "{method:?}: colour differs");
         assert!(frame.hit_count() > 1000);
+    }
+}
+
+/// Bricked volumes on a host's device (bufferDeviceAddress enabled by the host): the
+/// recorded frame equals `render` of the same bricks on isocast's own device.
+#[test]
+fn recording_a_bricked_volume_matches_render() {
+    let _host = HOST.lock().unwrap_or_else(|p| p.into_inner());
+    let builtin = Builtin::Torus;
+    let volume = builtin.volume();
+    let camera = Camera::framing(volume.extent());
+    let options = VolumeOptions {
+        brick_cells: Some(8),
+        ..Default::default()
+    };
+    let transparent = Surfaces::new(&[Surface {
+        iso: builtin.default_iso(),
+        color: [0.3, 0.6, 0.9],
+        opacity: 0.5,
+    }])
+    .unwrap();
+    for (method, surfaces, skipping) in [
+        (Method::Neubauer, Surfaces::default(), true),
+        (Method::Parker, Surfaces::default(), false),
+        (Method::Parker, transparent, true),
+    ] {
+        let settings = RenderSettings {
+            width: 96,
+            height: 72,
+            iso: builtin.default_iso(),
+            method,
+            surfaces,
+            skipping,
+            ..Default::default()
+        };
+        let host = embed::run_with(builtin, &options, &camera, &settings).unwrap();
+        assert!(
+            host.validation_messages.is_empty(),
+            "validation: {:?}",
+            host.validation_messages
+        );
+
+        let v = common::Validated::new();
+        let mut renderer = Renderer::new(v.ctx()).unwrap();
+        let stats = renderer.set_volume_with(&volume, &options).unwrap();
+        assert!(stats.bricks.is_some_and(|b| b.count() > 1));
+        let frame = renderer.render(&camera, &settings).unwrap();
+        drop(renderer);
+        v.finish();
+        for (i, (a, b)) in frame.depth.iter().zip(&host.depth).enumerate() {
+            assert!(
+                a == b || (a.is_infinite() && b.is_infinite()),
+                "{method:?} bricked: depth differs at pixel {i}: {a} vs {b}"
+            );
+        }
+        assert_eq!(frame.rgba, host.rgba, "{method:?} bricked: colour differs");
+        assert!(frame.hit_count() > 500);
     }
 }
 

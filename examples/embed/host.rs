@@ -139,6 +139,8 @@ pub struct HostDevice<'i> {
     pub family: u32,
     pub raw: ash::Device,
     pub queue: vk::Queue,
+    /// `bufferDeviceAddress` was enabled.
+    pub device_addresses: bool,
 }
 
 impl<'i> HostDevice<'i> {
@@ -168,7 +170,22 @@ impl<'i> HostDevice<'i> {
         let queues = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(family)
             .queue_priorities(&priorities)];
-        let info = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
+        // Buffer device addresses where the device has them: isocast's bricked volumes use
+        // them (and the host tells isocast so, `Context::from_raw_with_features`).
+        let mut supported12 = vk::PhysicalDeviceVulkan12Features::default();
+        let mut supported = vk::PhysicalDeviceFeatures2::default().push_next(&mut supported12);
+        // SAFETY: `physical` came from this instance; the chain is valid.
+        unsafe {
+            instance
+                .raw
+                .get_physical_device_features2(physical, &mut supported)
+        };
+        let device_addresses = supported12.buffer_device_address == vk::TRUE;
+        let mut features12 =
+            vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(device_addresses);
+        let info = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queues)
+            .push_next(&mut features12);
         // SAFETY: valid create info for a physical device of this instance.
         let raw = unsafe { instance.raw.create_device(physical, &info, None) }
             .context("creating the host's device")?;
@@ -180,6 +197,7 @@ impl<'i> HostDevice<'i> {
             family,
             raw,
             queue,
+            device_addresses,
         })
     }
 

@@ -240,11 +240,11 @@ impl Context {
     ///
     /// Requirements: the physical device supports Vulkan 1.2 and the device was created
     /// with API version ≥ 1.2 from `instance`; `queue_family` supports compute and
-    /// `queue_index` was requested in it. No extension or feature beyond core is needed
-    /// (bricked volumes, which need `bufferDeviceAddress`, are refused on such a context).
-    /// Timestamps are used when the family has `timestampValidBits > 0`. isocast names
-    /// no objects on a host's device and counts no validation messages: the host's own
-    /// messenger hears them.
+    /// `queue_index` was requested in it. No extension or feature beyond core is needed;
+    /// bricked volumes need `bufferDeviceAddress`, which this constructor assumes off
+    /// (`from_raw_with_features` says the host enabled it). Timestamps are used when the
+    /// family has `timestampValidBits > 0`. isocast names no objects on a host's device
+    /// and counts no validation messages: the host's own messenger hears them.
     ///
     /// # Safety
     /// - `entry`, `instance`, `physical` and `device` are valid and belong together, and
@@ -259,6 +259,35 @@ impl Context {
         device: ash::Device,
         queue_family: u32,
         queue_index: u32,
+    ) -> Result<Self> {
+        // SAFETY: the caller's contract is this function's; no feature is claimed.
+        unsafe {
+            Self::from_raw_with_features(
+                entry,
+                instance,
+                physical,
+                device,
+                queue_family,
+                queue_index,
+                HostFeatures::default(),
+            )
+        }
+    }
+
+    /// `from_raw` on a device the host created with the optional `features` enabled,
+    /// which isocast may then use (`bufferDeviceAddress`: bricked volumes).
+    ///
+    /// # Safety
+    /// As `from_raw`, and every feature claimed in `features` was enabled when `device`
+    /// was created.
+    pub unsafe fn from_raw_with_features(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        physical: vk::PhysicalDevice,
+        device: ash::Device,
+        queue_family: u32,
+        queue_index: u32,
+        features: HostFeatures,
     ) -> Result<Self> {
         let (physicals, _) = adapter::enumerate(&instance)?;
         let index = physicals.iter().position(|&p| p == physical).unwrap_or(0);
@@ -289,7 +318,8 @@ impl Context {
         };
         // SAFETY: the queue was requested at device creation (caller's contract).
         let queue = unsafe { device.get_device_queue(queue_family, queue_index) };
-        let allocator = make_allocator(&instance, &device, physical, false)?;
+        let device_addresses = features.buffer_device_address;
+        let allocator = make_allocator(&instance, &device, physical, device_addresses)?;
         Ok(Self {
             device: Arc::new(Device {
                 raw: device,
@@ -302,7 +332,7 @@ impl Context {
                 names: None,
                 report: None,
                 owned: None,
-                device_addresses: false,
+                device_addresses,
                 _entry: entry,
             }),
         })
@@ -321,6 +351,24 @@ impl Context {
     /// The validation layer's counts, when validation is on.
     pub fn validation(&self) -> Option<Arc<ValidationReport>> {
         self.device.report.clone()
+    }
+}
+
+/// Optional device features a host enabled on its own device (`Context::from_raw_with_features`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct HostFeatures {
+    /// `VkPhysicalDeviceVulkan12Features::bufferDeviceAddress` is enabled: bricked
+    /// volumes can be rendered.
+    pub buffer_device_address: bool,
+}
+
+impl HostFeatures {
+    /// These features with `bufferDeviceAddress` set as given.
+    pub fn buffer_device_address(self, enabled: bool) -> Self {
+        Self {
+            buffer_device_address: enabled,
+        }
     }
 }
 

@@ -25,5 +25,5 @@ pub(crate) mod timer;
 pub use adapter::{list_devices, DeviceInfo};
 pub use commands::DEFAULT_TIMEOUT;
 pub use debug::ValidationReport;
-pub use device::{Context, ContextOptions};
+pub use device::{Context, ContextOptions, HostFeatures};
 pub use image::STAGING_BYTES;
