@@ -11,7 +11,10 @@ BUILD_PACKAGES := cmake python3 g++ ninja-build fonts-dejavu-core
 # xvfb: tests/view.rs runs `isocast view` on a virtual X display; winit loads the X
 # libraries below at run time (dlopen), which nothing else here pulls in.
 VIEW_PACKAGES := libxkbcommon-x11-0 libxcursor1 libxi6 libxrandr2 libx11-xcb1
-TEST_PACKAGES := vulkan-validationlayers xvfb $(VIEW_PACKAGES)
+# The `mpi` feature (tests/distributed.rs under mpirun): Open MPI, and libclang for the
+# bindings rsmpi generates against its headers.
+MPI_PACKAGES := openmpi-bin libopenmpi-dev libclang-dev
+TEST_PACKAGES := vulkan-validationlayers xvfb $(VIEW_PACKAGES) $(MPI_PACKAGES)
 
 .PHONY: demo test deps test-deps bench check embedder-deps
 
@@ -39,10 +42,11 @@ demo: deps
 # the benchmark's and the viewer's window crates.
 CLI_ONLY_CRATES := clap indicatif plotters ctrlc env_logger serde_json winit ash-window raw-window-handle
 
-# ISOCAST_VIEW_TEST=required: the viewer test fails instead of skipping when Xvfb cannot run.
+# ISOCAST_VIEW_TEST / ISOCAST_MPI_TEST=required: the viewer and MPI tests fail instead of
+# skipping when Xvfb or mpirun cannot run.
 test: test-deps embedder-deps
-	ISOCAST_VALIDATION=1 ISOCAST_VIEW_TEST=required $(CARGO) test --release --all-targets -- --test-threads=2
-	ISOCAST_VALIDATION=1 $(CARGO) test --release --doc
+	ISOCAST_VALIDATION=1 ISOCAST_VIEW_TEST=required ISOCAST_MPI_TEST=required $(CARGO) test --release --all-targets --features mpi -- --test-threads=2
+	ISOCAST_VALIDATION=1 $(CARGO) test --release --doc --features mpi
 
 # The library as an embedder takes it: builds without default features (with the example
 # embedders copy), and its normal dependency tree names none of the CLI/benchmark crates.

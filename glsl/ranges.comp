@@ -32,6 +32,12 @@ layout(push_constant) uniform Push {
     uvec2 brick_table;     // a bricked volume's brick table (device address, bricks.glsl)
     uint brick_shifts;     // and log2 of its cells per brick edge, 5 bits per axis
     uint pad;
+    // The cells this volume owns, first and last (all of them, or a part's,
+    // src/render/parts.rs): entries outside hold no value (their bricks may be absent).
+    ivec3 part_cell_lo;
+    uint pad1;
+    ivec3 part_cell_hi;
+    uint pad2;
 } PC;
 
 #ifdef BRICKED_VOLUME
@@ -52,13 +58,22 @@ layout(push_constant) uniform Push {
 #define FETCH(c) texelFetch(volume_tex, c, 0).r
 #endif
 
+// An empty range (vmin > vmax: no owned samples) holds no iso value: packed, min 65535
+// above max 0.
 void store(int i, float vmin, float vmax) {
     if (PACKED16) {
-        R.word[i] = uint(round(vmin * 65535.0)) | (uint(round(vmax * 65535.0)) << 16u);
+        R.word[i] = vmin > vmax ? 0xffffu
+                                : uint(round(vmin * 65535.0)) | (uint(round(vmax * 65535.0)) << 16u);
     } else {
         R.word[2 * i] = floatBitsToUint(vmin);
         R.word[2 * i + 1] = floatBitsToUint(vmax);
     }
+}
+
+// Whether a cell is one of the owned ones (a part's entries are whole bricks, and bricks
+// whole entries, so an entry's first cell decides for all of it).
+bool owned(ivec3 cell) {
+    return all(greaterThanEqual(cell, PC.part_cell_lo)) && all(lessThanEqual(cell, PC.part_cell_hi));
 }
 
 void main() {
@@ -66,6 +81,15 @@ void main() {
     if (CELL_LEVEL) {
         ivec3 cell = ivec3(4 * entry.x, entry.y, entry.z);
         if (any(greaterThanEqual(cell, PC.grid))) {
+            return;
+        }
+        if (!owned(cell)) {
+            int row = PC.grid.x * (cell.y + PC.grid.y * cell.z);
+            for (int i = 0; i < 4; ++i) {
+                if (cell.x + i < PC.grid.x) {
+                    store(PC.first + row + cell.x + i, 1.0 / 0.0, -1.0 / 0.0);
+                }
+            }
             return;
         }
         // Min and max of each texel column (x, y..y+1, z..z+1) for x = cell.x .. cell.x + 4.
@@ -95,6 +119,10 @@ void main() {
     ivec3 hi = min(lo + PC.cells_per_entry, PC.dims - 1);
     float vmin = 1.0 / 0.0;
     float vmax = -1.0 / 0.0;
+    if (!owned(lo)) {
+        store(PC.first + entry.x + PC.grid.x * (entry.y + PC.grid.y * entry.z), vmin, vmax);
+        return;
+    }
     HOME_BRICK(lo);
 #ifdef BRICKED_VOLUME
     if (((BRICK_SHIFTS >> 15u) & 3u) == BRICK_SAMPLES_U8) {

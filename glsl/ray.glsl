@@ -283,3 +283,24 @@ vec3 exit_cap_gradient(Ray r, Entry e) {
     }
     return -volume_exit_axis(r) * sign(r.dir);
 }
+
+// A part of a split volume (PART): whether index position p lies in the part's box of
+// owned cells (a point on a face shared by two parts lies in both; rounding allowed).
+bool in_part(vec3 p) {
+    const float slack = 1e-4;
+    return all(greaterThanEqual(p, vec3(P.part_cell_lo) - slack))
+           && all(lessThanEqual(p, vec3(P.part_cell_hi + 1) + slack));
+}
+
+// Whether the ray enters the part's box after it enters the kept region (through a face
+// inside the volume) at a value clearly inside the object. Within a small margin of the
+// iso value the part traces on: the earlier part then finds the same crossing first, or
+// none is there.
+bool enters_part_inside(Ray r, Entry e) {
+    vec2 span = intersect_box(r, vec3(P.part_cell_lo), vec3(P.part_cell_hi + 1));
+    if (!(span.x > e.t && span.x <= min(span.y, e.t_far))) {
+        return false;
+    }
+    float margin = 1e-4 * max(abs(iso_value()), 1e-2);
+    return value_at(r.origin + r.dir * span.x) - iso_value() > margin;
+}

@@ -66,11 +66,21 @@ void main() {
         bool found = false;
         // A ray entering the volume at or above the iso value hits its box there (ray.glsl).
         bool cap = false;
-        float t_cap;
-        vec3 g_cap;
+        float t_cap = INF;
+        vec3 g_cap = vec3(0.0);
         if (all(greaterThanEqual(P.dims, ivec3(2)))) {
             Entry e = volume_entry(r);
-            cap = starts_inside(r, e, t_cap, g_cap);
+            bool entered_inside = false;
+            if (PART) {
+                // The whole volume's cap is this part's where the part holds its point
+                // (elsewhere its samples may not be stored); a ray entering the part
+                // through an inner face inside the object crossed into it in an earlier
+                // part, which has that hit.
+                cap = in_part(r.origin + r.dir * e.t) && starts_inside(r, e, t_cap, g_cap);
+                entered_inside = enters_part_inside(r, e);
+            } else {
+                cap = starts_inside(r, e, t_cap, g_cap);
+            }
             hit_face = cap ? e.clip_in : -2;
             vec2 span = intersect_box(r, P.box_lo, P.box_hi);
             if (RAY_LIMIT) {
@@ -83,7 +93,7 @@ void main() {
                 t_enter = max(t_enter, e.t);
                 span.y = min(span.y, e.t_far);
             }
-            if (!cap && t_enter <= span.y) {
+            if (!cap && !entered_inside && t_enter <= span.y) {
                 found = traverse(r, t_enter, span.y, br, st);
             }
         }

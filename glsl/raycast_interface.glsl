@@ -30,6 +30,9 @@ layout(constant_id = SPEC_RAYCAST_RAY_LIMIT) const bool RAY_LIMIT = false;
 layout(constant_id = SPEC_RAYCAST_PICK) const bool PICK = false;
 // Filtered samples in software from the cell's corners (a bricked volume always is).
 layout(constant_id = SPEC_RAYCAST_SOFTWARE_FILTER) const bool SOFTWARE_FILTER = false;
+// The volume is one part of a split one (src/render/parts.rs): rays walk only the part's
+// cells, and a cap or hit at the part's faces is drawn only where the whole volume has one.
+layout(constant_id = SPEC_RAYCAST_PART) const bool PART = false;
 #ifdef BRICKED_VOLUME
 #define FILTER_IN_SOFTWARE true
 #else
@@ -99,6 +102,12 @@ layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
     uvec2 brick_table;
     uint brick_shifts;
     uint pad11;
+    // A part of a split volume (PART, src/render/parts.rs): the cells it owns, first and
+    // last (inclusive); the whole volume's cells otherwise.
+    ivec3 part_cell_lo;
+    uint pad12;
+    ivec3 part_cell_hi;
+    uint pad13;
 } P;
 
 // The volume's image (a bricked volume's samples are in its bricks instead, bricks.glsl).

@@ -109,6 +109,7 @@ struct Walk {
     vec3 stp;
     vec3 ahead;   // a cell's exit plane is at cell + ahead
     bvec3 still;
+    vec3 lo;      // the cells walked: the volume's, or a part's (PART)
     vec3 hi;
     vec3 pos;     // the current cell, as a float vector (exact integers)
     float t_in;   // where the ray enters it
@@ -124,11 +125,33 @@ Walk start_walk(Ray r, float t_enter, float t_leave) {
     w.stp = sign(r.dir);
     w.ahead = max(w.stp, vec3(0.0));
     w.still = equal(w.stp, vec3(0.0));
-    w.hi = vec3(P.dims - 2);
-    w.pos = clamp(floor(r.origin + r.dir * t_enter), vec3(0.0), w.hi);
+    w.lo = PART ? vec3(P.part_cell_lo) : vec3(0.0);
+    w.hi = PART ? vec3(P.part_cell_hi) : vec3(P.dims - 2);
+    w.pos = clamp(floor(r.origin + r.dir * t_enter), w.lo, w.hi);
     w.t_in = t_enter;
     w.t_leave = t_leave;
     w.steps = 2 * (P.dims.x + P.dims.y + P.dims.z) + 2;
+    if (PART) {
+        // A ray that lies in a plane of cell faces (still along an axis) walks, in the
+        // whole volume, the cells on the upper side of the plane (floor): where those
+        // are not the part's, the part has none of the ray's cells.
+        vec3 whole = clamp(floor(r.origin + r.dir * t_enter), vec3(0.0), vec3(P.dims - 2));
+        uvec3 outside = uvec3(lessThan(whole, w.lo)) | uvec3(greaterThan(whole, w.hi));
+        if (any(bvec3(outside & uvec3(w.still)))) {
+            w.steps = 0;
+        }
+        // The cell the whole volume's walk is in at t_enter, by the walk's own plane
+        // times: the point at t_enter can round across a plane the walk crosses just
+        // before it (entering at an edge). Along each moving axis: past the cell's exit
+        // plane, one on; before its entry plane, one back.
+        vec3 t_lo = (w.pos - r.origin) * w.inv_d;
+        vec3 t_hi = (w.pos + 1.0 - r.origin) * w.inv_d;
+        vec3 t_entry = mix(t_hi, t_lo, bvec3(w.ahead));
+        vec3 t_exit = mix(t_lo, t_hi, bvec3(w.ahead));
+        vec3 on = mix(vec3(0.0), w.stp, lessThanEqual(t_exit, vec3(t_enter)));
+        vec3 back = mix(vec3(0.0), w.stp, greaterThan(t_entry, vec3(t_enter)));
+        w.pos = clamp(w.pos + mix(on - back, vec3(0.0), w.still), w.lo, w.hi);
+    }
     // The octant's section of the distance map (all rays read section 0 of a one-section
     // map): bit a of the octant is set when the ray moves backwards along axis a.
     uint octant = (r.dir.x < 0.0 ? 1u : 0u) | (r.dir.y < 0.0 ? 2u : 0u) | (r.dir.z < 0.0 ? 4u : 0u);
@@ -180,7 +203,7 @@ bool next_candidate(Ray r, inout Walk w, out ivec3 found_cell, out float found_i
         }
         w.pos = next;
         w.t_in = t_out;
-        done = any(lessThan(w.pos, vec3(0.0))) || any(greaterThan(w.pos, w.hi)) || t_out >= w.t_leave;
+        done = any(lessThan(w.pos, w.lo)) || any(greaterThan(w.pos, w.hi)) || t_out >= w.t_leave;
         if (candidate || done) {
             break;
         }

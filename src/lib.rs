@@ -46,6 +46,7 @@ pub use error::{Error, Result};
 pub use render::{
     Camera, CapFace, Clip, ClipFace, ClipPlane, CropBox, Filter, Frame, Light, Method, Normals,
     Pick, PickHit, RangeTest, RenderSettings, Renderer, Surface, Surfaces, VolumeOptions,
+    VolumePart,
 };
 pub use vk::{Context, ContextOptions, HostFeatures};
 pub use volume::builtin::Builtin;

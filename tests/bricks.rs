@@ -41,28 +41,6 @@ fn cameras(extent: [f32; 3], brick: f32) -> Vec<(&'static str, Camera)> {
     cameras
 }
 
-/// White noise in [0, 1], 16-bit.
-fn noise(dims: [u32; 3]) -> Volume {
-    let mut state = 0x2545_f491_u32;
-    let count = dims.iter().product::<u32>() as usize;
-    let data = (0..count)
-        .map(|_| {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            (state >> 16) as u16
-        })
-        .collect();
-    Volume::new("noise", dims, [1.0; 3], VoxelData::U16(data)).unwrap()
-}
-
-fn real_dataset() -> Option<(Volume, f32)> {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/datasets/nucleon_41x41x41_uint8.raw");
-    let volume = isocast::volume::load_file(&path, &Default::default()).ok()?;
-    Some((volume, 140.0))
-}
-
 /// Largest |Δ| between two depth images (equal infinities count 0) and how many pixels
 /// differ in hit/miss.
 fn depth_difference(a: &Frame, b: &Frame) -> (f32, usize) {
@@ -76,17 +54,6 @@ fn depth_difference(a: &Frame, b: &Frame) -> (f32, usize) {
         }
     }
     (max, disagree)
-}
-
-/// Asserts two frames hold the same depth and RGBA bytes.
-fn assert_same_bytes(a: &Frame, b: &Frame, what: &str) {
-    assert_eq!(a.rgba, b.rgba, "{what}: RGBA bytes differ");
-    let same = a
-        .depth
-        .iter()
-        .zip(&b.depth)
-        .all(|(x, y)| x.to_bits() == y.to_bits());
-    assert!(same, "{what}: depth bytes differ");
 }
 
 fn max_channel_difference(a: &Frame, b: &Frame) -> u8 {
@@ -107,16 +74,16 @@ fn bricked_volumes_render_the_single_image_bytes() {
         .iter()
         .map(|b| (b.name().to_string(), b.volume(), b.default_iso(), 8))
         .collect();
-    volumes.push(("noise".into(), noise([37, 29, 23]), 32768.0, 4));
+    volumes.push(("noise".into(), common::noise([37, 29, 23]), 32768.0, 4));
     // 8-bit data: bricks keep its bytes and decode them as the image's widened texels.
-    let noise8 = noise([21, 34, 19]);
+    let noise8 = common::noise([21, 34, 19]);
     let VoxelData::U16(samples) = &noise8.data else {
         unreachable!()
     };
     let bytes = samples.iter().map(|&s| (s >> 8) as u8).collect();
     let noise8 = Volume::new("noise8", noise8.dims, [1.0; 3], VoxelData::U8(bytes)).unwrap();
     volumes.push(("noise8".into(), noise8, 128.0, 4));
-    if let Some((volume, iso)) = real_dataset() {
+    if let Some((volume, iso)) = common::real_dataset() {
         volumes.push(("nucleon".into(), volume, iso, 16));
     }
     let mut identical = 0;
@@ -164,7 +131,7 @@ fn bricked_volumes_render_the_single_image_bytes() {
                         let a = single.render(&camera, &software).unwrap();
                         let what =
                             format!("{name} {view} {method:?} {normals:?} skipping {skipping}");
-                        assert_same_bytes(&a, &b, &what);
+                        common::assert_same_bytes(&a, &b, &what);
                         identical += 1;
                         if method == Method::Neubauer && normals == Normals::Central2 {
                             // The sampler's filter against the software one: rounding only.
@@ -195,7 +162,7 @@ fn streamed_files_render_what_memory_renders() {
     let v = Validated::new();
     let dir = common::scratch_dir("bricks-stream");
     // 16-bit big-endian raw.
-    let noise16 = noise([37, 29, 23]);
+    let noise16 = common::noise([37, 29, 23]);
     let VoxelData::U16(samples) = &noise16.data else {
         unreachable!()
     };
@@ -261,12 +228,12 @@ fn streamed_files_render_what_memory_renders() {
                 let from_file = bricked.render(&camera, &settings).unwrap();
                 bricked.set_volume_with(&held, &bricks).unwrap();
                 let from_memory = bricked.render(&camera, &settings).unwrap();
-                assert_same_bytes(
+                common::assert_same_bytes(
                     &from_file,
                     &reference,
                     &format!("{what}, bricked from the file"),
                 );
-                assert_same_bytes(&from_memory, &reference, &format!("{what}, bricked"));
+                common::assert_same_bytes(&from_memory, &reference, &format!("{what}, bricked"));
             }
         }
     }
@@ -282,7 +249,7 @@ fn streamed_files_render_what_memory_renders() {
 fn bricked_surfaces_and_clipping_render_the_single_image_bytes() {
     use isocast::{Clip, ClipPlane, CropBox, Surface, Surfaces};
     let v = Validated::new();
-    let volume = noise([37, 29, 23]);
+    let volume = common::noise([37, 29, 23]);
     let mut single = Renderer::new(v.ctx()).unwrap();
     let mut bricked = Renderer::new(v.ctx()).unwrap();
     single.set_volume(&volume).unwrap();
@@ -326,7 +293,7 @@ fn bricked_surfaces_and_clipping_render_the_single_image_bytes() {
                 let a = single.render(&camera, &software).unwrap();
                 let b = bricked.render(&camera, &settings).unwrap();
                 let what = format!("{view} {method:?} clip {}", clip.is_active());
-                assert_same_bytes(&a, &b, &what);
+                common::assert_same_bytes(&a, &b, &what);
                 assert!(a.hit_count() > 0, "{what}: nothing hit");
                 cases += 1;
             }
@@ -344,7 +311,7 @@ fn volumes_over_the_image_limit_are_bricked_and_the_split_does_not_show() {
     let v = Validated::new();
     let mut renderer = Renderer::new(v.ctx()).unwrap();
     let limit = v.ctx().info().max_image_dimension_3d;
-    let volume = noise([limit + 5, 6, 5]);
+    let volume = common::noise([limit + 5, 6, 5]);
     let stats = renderer.set_volume(&volume).unwrap();
     let layout = stats
         .bricks
@@ -373,7 +340,7 @@ fn volumes_over_the_image_limit_are_bricked_and_the_split_does_not_show() {
     };
     renderer.set_volume_with(&volume, &options).unwrap();
     let forced = renderer.render(&camera, &settings).unwrap();
-    assert_same_bytes(&automatic, &forced, "automatic split against 8-cell bricks");
+    common::assert_same_bytes(&automatic, &forced, "automatic split against 8-cell bricks");
     drop(renderer);
     v.finish();
 }

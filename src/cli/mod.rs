@@ -3,6 +3,8 @@
 
 mod args;
 mod bench;
+#[cfg(feature = "mpi")]
+mod distributed;
 mod output;
 
 use std::path::PathBuf;
@@ -102,6 +104,12 @@ pub struct RenderArgs {
     /// --json, as each frame's "pick").
     #[arg(long, value_name = "X,Y")]
     pub pick: Option<PixelArg>,
+    /// Sort-last rendering over MPI (feature `mpi`; run under `mpirun -np N`): each rank
+    /// stores and renders one part of a k-d split of the volume (bricks of --brick-cells,
+    /// default the largest of 32, 16, 8, 4 that gives each rank one), and rank 0 writes
+    /// the depth-composited image. Opaque surfaces; one frame.
+    #[arg(long)]
+    pub distributed: bool,
 }
 
 /// `OUT.png` → `OUT_0007.png`.
@@ -288,7 +296,24 @@ fn devices() -> Result<()> {
     Ok(())
 }
 
+/// Refuses an output whose extension names no format isocast writes.
+fn check_output_extensions(outputs: &[PathBuf]) -> Result<()> {
+    for path in outputs.iter().filter_map(|p| p.extension()) {
+        let ext = path.to_string_lossy().to_ascii_lowercase();
+        if !matches!(ext.as_str(), "png" | "npy" | "exr") {
+            bail!("output extension .{ext} is not supported (png for images, npy or exr for depth, npy for normals)");
+        }
+    }
+    Ok(())
+}
+
 fn render(args: RenderArgs) -> Result<()> {
+    if args.distributed {
+        #[cfg(feature = "mpi")]
+        return distributed::render(args);
+        #[cfg(not(feature = "mpi"))]
+        bail!("--distributed needs isocast built with the `mpi` feature (cargo build --release --features mpi; Open MPI and libclang: README, distributed rendering)");
+    }
     let policy = OutputPolicy { force: args.force };
     let frames = args.orbit.unwrap_or(1);
     if args.orbit == Some(0) {
@@ -307,12 +332,7 @@ fn render(args: RenderArgs) -> Result<()> {
         outputs.extend(args.depth.as_ref().map(|p| name(p, i)));
         outputs.extend(args.normals_out.as_ref().map(|p| name(p, i)));
     }
-    for path in outputs.iter().filter_map(|p| p.extension()) {
-        let ext = path.to_string_lossy().to_ascii_lowercase();
-        if !matches!(ext.as_str(), "png" | "npy" | "exr") {
-            bail!("output extension .{ext} is not supported (png for images, npy or exr for depth, npy for normals)");
-        }
-    }
+    check_output_extensions(&outputs)?;
     policy.check(&outputs)?;
     let (volume, default_iso) = args.volume.load()?;
     let mut settings = args.shading.settings(|| default_iso.for_volume(&volume))?;

@@ -225,6 +225,14 @@ impl BrickLayout {
             .map(|i| brick_bytes(self.brick(i).samples(), self.samples.bytes()))
             .sum()
     }
+
+    /// Bytes of the bricks marked in `present` (one flag per brick).
+    pub fn bytes_of(&self, present: &[bool]) -> u64 {
+        (0..self.count())
+            .filter(|&i| present[i])
+            .map(|i| brick_bytes(self.brick(i).samples(), self.samples.bytes()))
+            .sum()
+    }
 }
 
 /// How a volume of `dims` samples of `voxel_type` is stored on a device: one 3D image
@@ -242,7 +250,10 @@ pub fn storage_layout(
     let max_range = u64::from(info.max_storage_buffer_range);
     // The macrocell size the build will take: a brick edge must hold whole macrocells.
     let macro_size = options.macro_size(dims, entry_bytes, max_range);
-    if let Some(cells) = options.brick_cells {
+    if let Some(part) = &options.part {
+        part.validate(dims)?;
+    }
+    if let Some(cells) = options.part.map(|p| p.brick_cells).or(options.brick_cells) {
         if cells % macro_size != 0 {
             return Err(invalid(
                 "brick size",
@@ -284,10 +295,10 @@ fn brick_bytes(samples: u64, texel_bytes: u64) -> u64 {
 /// addresses.
 pub(crate) struct GpuBricks {
     pub layout: BrickLayout,
-    /// Read by the kernels through `table`; kept alive here.
-    _bricks: Vec<Buffer>,
+    /// Read by the kernels through `table`; kept alive here (`None`: not stored).
+    _bricks: Vec<Option<Buffer>>,
     table: Buffer,
-    /// Bytes of all bricks.
+    /// Bytes of the stored bricks.
     pub bytes: u64,
 }
 
@@ -297,13 +308,15 @@ impl GpuBricks {
     /// (or one z-slice of a layer): `fill(z, slice)` writes z-slice `z` of the whole
     /// volume, x fastest, encoded as `layout.samples`, and each brick copies its rows from
     /// it. A file is so read a slice per call, once. `staged`: through staging copies
-    /// even where the host can write the device's memory in place.
+    /// even where the host can write the device's memory in place. `present`: only these
+    /// bricks are stored (a part of a split volume, parts.rs; the others' table entries
+    /// are 0 and no kernel reads them), and only their slices are filled.
     pub fn upload(
         device: &Arc<Device>,
         commands: &mut Commands,
         timeout: Duration,
         layout: BrickLayout,
-        staged: bool,
+        (staged, present): (bool, Option<&[bool]>),
         mut fill: impl FnMut(u32, &mut [u8]) -> Result<()>,
     ) -> Result<Self> {
         if !device.device_addresses {
@@ -330,19 +343,28 @@ impl GpuBricks {
         let mut bricks = Vec::with_capacity(boxes.len());
         let mut bytes = 0;
         for (index, b) in boxes.iter().enumerate() {
+            if present.is_some_and(|p| !p[index]) {
+                bricks.push(None);
+                continue;
+            }
             let size = brick_bytes(b.samples(), texel as u64);
             let name = format!("brick {index} at {:?}", b.origin);
-            bricks.push(Buffer::new(device, &name, size, usage, location)?);
+            bricks.push(Some(Buffer::new(device, &name, size, usage, location)?));
             bytes += size;
         }
         let mut slice = vec![0u8; nx * layout.dims[1] as usize * texel];
         if in_place {
             for (layer, layer_bricks) in boxes.chunks(per_layer).zip(bricks.chunks_mut(per_layer)) {
+                if layer_bricks.iter().all(Option::is_none) {
+                    continue;
+                }
                 for z in 0..layer[0].size[2] {
                     fill(layer[0].origin[2] + z, &mut slice)?;
                     for (b, buffer) in layer.iter().zip(layer_bricks.iter_mut()) {
-                        let at = z as usize * b.slice_bytes(texel);
-                        b.copy_rows(&slice, nx, texel, &mut buffer.mapped_mut()[at..]);
+                        if let Some(buffer) = buffer {
+                            let at = z as usize * b.slice_bytes(texel);
+                            b.copy_rows(&slice, nx, texel, &mut buffer.mapped_mut()[at..]);
+                        }
                     }
                 }
             }
@@ -363,11 +385,15 @@ impl GpuBricks {
             vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
             MemoryLocation::CpuToGpu,
         )?;
-        let addresses: Vec<u64> = bricks.iter().map(Buffer::device_address).collect();
+        let addresses: Vec<u64> = bricks
+            .iter()
+            .map(|b| b.as_ref().map_or(0, Buffer::device_address))
+            .collect();
         table.mapped_mut()[..8 * addresses.len()].copy_from_slice(bytemuck::cast_slice(&addresses));
         let seconds = started.elapsed().as_secs_f64();
         log::info!(
-            "{} bricks, {bytes} bytes, filled in {seconds:.2} s ({:.0} MB/s)",
+            "{} of {} bricks, {bytes} bytes, filled in {seconds:.2} s ({:.0} MB/s)",
+            bricks.iter().flatten().count(),
             bricks.len(),
             bytes as f64 / seconds / 1e6
         );
@@ -386,7 +412,7 @@ impl GpuBricks {
         device: &Arc<Device>,
         (commands, timeout): (&mut Commands, Duration),
         layout: &BrickLayout,
-        bricks: &[Buffer],
+        bricks: &[Option<Buffer>],
         slice: &mut [u8],
         fill: &mut impl FnMut(u32, &mut [u8]) -> Result<()>,
     ) -> Result<()> {
@@ -398,6 +424,8 @@ impl GpuBricks {
             .iter()
             .map(|b| b.slice_bytes(texel))
             .sum();
+        // (Absent bricks keep their place in the staging layout: simpler, and a part's
+        // layers are few.)
         let staging_bytes = STAGING_BYTES.max(layer_slice as u64 + 4);
         let mut staging = Buffer::new(
             device,
@@ -407,6 +435,9 @@ impl GpuBricks {
             MemoryLocation::CpuToGpu,
         )?;
         for (layer, layer_bricks) in boxes.chunks(per_layer).zip(bricks.chunks(per_layer)) {
+            if layer_bricks.iter().all(Option::is_none) {
+                continue;
+            }
             let depth = layer[0].size[2];
             let slices_per_chunk = (staging_bytes as usize / layer_slice).clamp(1, depth as usize);
             let mut z0 = 0;
@@ -427,6 +458,10 @@ impl GpuBricks {
                 let mut at = 0;
                 for (b, buffer) in layer.iter().zip(layer_bricks) {
                     let brick_slice = b.slice_bytes(texel) as u64;
+                    let Some(buffer) = buffer else {
+                        at += brick_slice * chunk as u64;
+                        continue;
+                    };
                     let offset = u64::from(z0) * brick_slice;
                     // Whole words: the last copy pads to the buffer's end.
                     let copy = if z1 == depth {

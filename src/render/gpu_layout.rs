@@ -65,6 +65,10 @@ pub(crate) struct RaycastParams {
     pub brick_table: [u32; 2],
     pub brick_shifts: u32,
     pub pad11: u32,
+    pub part_cell_lo: [i32; 3],
+    pub pad12: u32,
+    pub part_cell_hi: [i32; 3],
+    pub pad13: u32,
 }
 
 /// glsl/raycast_interface.glsl `Pick` (std430): the picked pixel's first hit.
@@ -90,6 +94,10 @@ pub(crate) struct RangesPush {
     pub brick_table: [u32; 2],
     pub brick_shifts: u32,
     pub pad: u32,
+    pub part_cell_lo: [i32; 3],
+    pub pad1: u32,
+    pub part_cell_hi: [i32; 3],
+    pub pad2: u32,
 }
 
 /// glsl/distance.comp `Push` (std430).
@@ -212,7 +220,8 @@ mod tests {
             distance_section_words, box_lo, pad0, box_hi, pad1, inv_dims, pad2, image_size,
             rect_lo, rect_hi, pad3, origin_lo, pad4, cam_corner_lo, pad5, cam_step_x_lo, pad6,
             cam_step_y_lo, pad7, inv_spacing_lo, pad8, surface_rgba, surface_iso, surface_count,
-            alpha_stop, pad9, clip, clip_count, clip_caps, pad10, brick_table, brick_shifts, pad11);
+            alpha_stop, pad9, clip, clip_count, clip_caps, pad10, brick_table, brick_shifts, pad11,
+            part_cell_lo, pad12, part_cell_hi, pad13);
         check(glsl, "uniform Params {", rust, size_of::<RaycastParams>());
         assert_eq!(size_of::<RaycastParams>() % 16, 0);
     }
@@ -228,7 +237,7 @@ mod tests {
     fn ranges_push_matches_the_glsl_block() {
         let glsl = include_str!("../../glsl/ranges.comp");
         let rust = rust_layout!(RangesPush: dims, first, grid, cells_per_entry,
-            brick_table, brick_shifts, pad);
+            brick_table, brick_shifts, pad, part_cell_lo, pad1, part_cell_hi, pad2);
         check(glsl, "uniform Push {", rust, size_of::<RangesPush>());
     }
 

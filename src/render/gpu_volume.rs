@@ -11,6 +11,7 @@ use gpu_allocator::MemoryLocation;
 use super::bricks::{check_brick_cells, BrickLayout, GpuBricks, DEFAULT_BRICK_BYTES};
 use super::gpu_layout::RangesPush;
 use super::kernels::Kernels;
+use super::parts::VolumePart;
 use super::skip::distance::{BuildShare, BuildWork};
 use super::skip::{DistanceMap, GpuIsos, OCTANTS};
 use super::submit::Submitter;
@@ -82,6 +83,9 @@ pub struct VolumeOptions {
     /// Fill bricks through a staging buffer and copies even where the host can write the
     /// device's memory in place (the path of a discrete GPU; tests take it on lavapipe).
     pub staged_brick_upload: bool,
+    /// Store and render only this part of the volume (sort-last rendering, parts.rs): its
+    /// bricks of `part.brick_cells` and their neighbours; rays walk only its cells.
+    pub part: Option<VolumePart>,
 }
 
 impl Default for VolumeOptions {
@@ -93,6 +97,7 @@ impl Default for VolumeOptions {
             brick_cells: None,
             brick_bytes: DEFAULT_BRICK_BYTES,
             staged_brick_upload: false,
+            part: None,
         }
     }
 }
@@ -243,6 +248,8 @@ pub(crate) struct VolumeLayout {
     pub brick_size: u32,
     /// The storage bricks of a bricked volume (not the skipping level's bricks above).
     pub bricked: Option<BrickRefs>,
+    /// The part of a split volume this is (parts.rs).
+    pub part: Option<VolumePart>,
 }
 
 /// One frame's active macrocells (`GpuVolume::active_macrocells`), as boxes.
@@ -343,6 +350,11 @@ impl GpuVolume {
             MemoryLocation::GpuToCpu,
         )?;
         kernels.ensure_ranges(packed16, bricked.is_some())?;
+        // The cells whose ranges are kept: a part's own (the rest read as empty, so no
+        // structure built from them finds a candidate there), else all.
+        let owned = options
+            .part
+            .map_or([[0; 3], cells.map(|c| c - 1)], |p| p.cell_range());
         let cmd = submitter.begin()?;
         if let Some(timer) = submitter.timer() {
             timer.record_start(cmd);
@@ -361,7 +373,9 @@ impl GpuVolume {
                     cells_per_entry: size as i32,
                     brick_table: bricked.map_or([0; 2], |b| b.table),
                     brick_shifts: bricked.map_or(0, |b| b.shifts),
-                    pad: 0,
+                    part_cell_lo: owned[0].map(|c| c as i32),
+                    part_cell_hi: owned[1].map(|c| c as i32),
+                    ..Default::default()
                 };
                 // The cell level takes 4 cells along x per invocation.
                 let is_cells = size == 1;
@@ -472,6 +486,7 @@ impl GpuVolume {
                 brick_dims,
                 brick_size,
                 bricked,
+                part: options.part,
             },
             stats,
         })
@@ -627,9 +642,19 @@ impl GpuVolume {
     }
 
     /// Whether each macrocell is on the volume's boundary with a sample at or above `iso`
-    /// (within the kernel's slack): where a ray may enter the object through the box.
+    /// (within the kernel's slack): where a ray may enter the object through the box. A
+    /// part's own faces count too: the object inside a part is bounded by its surface
+    /// there and by those faces, so together they cover every ray that can reach a cap
+    /// in the part (a clip plane's cap inside the object).
     fn cap_macrocells(&self, iso: &GpuIsos) -> Vec<bool> {
         let m = self.layout.macro_dims;
+        let size = self.layout.macro_size;
+        let on_part_face = |c: [u32; 3]| {
+            self.layout.part.is_some_and(|p| {
+                let owned = (0..3).all(|a| (p.lo[a]..p.hi[a]).contains(&(c[a] * size)));
+                owned && (0..3).any(|a| c[a] * size == p.lo[a] || (c[a] + 1) * size >= p.hi[a])
+            })
+        };
         let count = m.iter().product::<u32>() as usize;
         (0..count)
             .map(|i| {
@@ -638,7 +663,7 @@ impl GpuVolume {
                     (i as u32 / m[0]) % m[1],
                     i as u32 / (m[0] * m[1]),
                 ];
-                let boundary = (0..3).any(|a| c[a] == 0 || c[a] + 1 == m[a]);
+                let boundary = (0..3).any(|a| c[a] == 0 || c[a] + 1 == m[a]) || on_part_face(c);
                 let iso = iso.lowest();
                 let max_reaches = if self.packed16 {
                     (self.macro_words[i] >> 16) as f32 >= iso.bounds16[1]

@@ -37,6 +37,8 @@ pub(crate) mod raycast {
     /// Samples between texels are the software trilinear interpolant of the cell's
     /// corners, not the sampler's (settings.rs `Filter`; always for bricked volumes).
     pub const SOFTWARE_FILTER: u32 = 15;
+    /// The volume is one part of a split volume (parts.rs): rays walk only its cells.
+    pub const PART: u32 = 16;
 }
 
 /// Ids of glsl/ranges.comp's constants.
@@ -73,6 +75,7 @@ pub(crate) const TABLES: &[SpecTable] = &[
             ("RAY_LIMIT", raycast::RAY_LIMIT),
             ("PICK", raycast::PICK),
             ("SOFTWARE_FILTER", raycast::SOFTWARE_FILTER),
+            ("PART", raycast::PART),
         ],
     },
     SpecTable {

@@ -109,6 +109,8 @@ pub(crate) struct Variant {
     /// The volume is bricked (bricks.rs): the kernel built with BRICKED_VOLUME.
     bricked: bool,
     software_filter: bool,
+    /// The volume is one part of a split volume (parts.rs).
+    part: bool,
 }
 
 impl Variant {
@@ -138,6 +140,7 @@ impl Variant {
             pick: false,
             bricked: false,
             software_filter: settings.filter == Filter::Software,
+            part: false,
         }
     }
 
@@ -148,6 +151,11 @@ impl Variant {
             software_filter: self.software_filter || bricked,
             ..self
         }
+    }
+
+    /// This variant for a part of a split volume or a whole one.
+    pub fn with_part(self, part: bool) -> Self {
+        Self { part, ..self }
     }
 
     /// Whether the kernel writes each surface's first crossing (else the host fills
@@ -171,7 +179,7 @@ impl Variant {
         }
     }
 
-    fn constants(&self) -> [(u32, u32); 16] {
+    fn constants(&self) -> [(u32, u32); 17] {
         [
             (spec::METHOD, method_value(self.method)),
             (spec::NORMALS, normals_value(self.normals)),
@@ -189,6 +197,7 @@ impl Variant {
             (spec::RAY_LIMIT, u32::from(self.ray_limit)),
             (spec::PICK, u32::from(self.pick)),
             (spec::SOFTWARE_FILTER, u32::from(self.software_filter)),
+            (spec::PART, u32::from(self.part)),
         ]
     }
 }

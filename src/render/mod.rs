@@ -19,6 +19,7 @@ pub mod host;
 pub mod host_depth;
 pub(crate) mod kernel_ids;
 pub(crate) mod kernels;
+pub mod parts;
 pub mod pick;
 pub(crate) mod plan;
 #[doc(hidden)]
@@ -39,6 +40,7 @@ pub use gpu_volume::{
 };
 pub use host::{HostTarget, RECORD_SLOTS};
 pub use host_depth::{DepthCompositor, HostProjection};
+pub use parts::{composite_nearest, keep_nearest, VolumePart};
 pub use pick::{CapFace, Pick, PickHit};
 pub use renderer::Renderer;
 pub use settings::{Filter, Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};

@@ -10,6 +10,7 @@ use super::gpu_layout::RaycastParams;
 use super::gpu_volume::{ActiveMacrocells, GpuVolume};
 use super::kernel_ids::{MAX_CLIP_FACES, MAX_SURFACES};
 use super::kernels::{Kernels, Variant};
+use super::parts::VolumePart;
 use super::settings::{Light, RangeTest, RenderSettings};
 use super::skip::distance::BuildWork;
 use super::skip::GpuIsos;
@@ -103,6 +104,9 @@ impl Planner<'_> {
         };
         let volume = &*self.volume;
         let layout = volume.layout;
+        if let Some(part) = layout.part {
+            check_part_frame(&part, settings, composite)?;
+        }
         // The boxes of the active macrocells, found once for the clip box and the culling.
         let culls = skipping && settings.range_test != RangeTest::EntryExit;
         let macrocells = if culls {
@@ -125,6 +129,15 @@ impl Planner<'_> {
             })
         } else {
             Some([[0; 3], layout.dims.map(|d| d - 1)])
+        };
+        // A part's rays walk its own cells only (the active macrocells are its own).
+        let traced = match layout.part {
+            Some(part) => traced.and_then(|[lo, hi]| {
+                let lo = [0, 1, 2].map(|a| lo[a].max(part.lo[a]));
+                let hi = [0, 1, 2].map(|a| hi[a].min(part.hi[a]));
+                (0..3).all(|a| lo[a] <= hi[a]).then_some([lo, hi])
+            }),
+            None => traced,
         };
         let spacing = DVec3::from(layout.spacing.map(f64::from));
         let world = |c: [u32; 3]| DVec3::from(c.map(f64::from)) * spacing;
@@ -183,7 +196,8 @@ impl Planner<'_> {
             tiles.is_some(),
             composite,
         )
-        .with_bricks(volume.layout.bricked.is_some());
+        .with_bricks(volume.layout.bricked.is_some())
+        .with_part(volume.layout.part.is_some());
         self.kernels.ensure_raycast(variant)?;
         let tile_count = tiles.as_ref().map_or(0, |t| t.len() as u32);
         let surfaces: Vec<Surface> = order.iter().map(|(_, s)| *s).collect();
@@ -258,6 +272,10 @@ impl FrameParams<'_> {
         let spacing = DVec3::from(v.spacing.map(f64::from));
         let inv_spacing = DVec3::ONE / spacing;
         let origin = b.eye / spacing;
+        // The cells rays walk (first, last): a part's, else all.
+        let owned = v
+            .part
+            .map_or([[0; 3], v.dims.map(|d| d - 2)], |p| p.cell_range());
         let (w, h) = (f64::from(s.width), f64::from(s.height));
         let corner = b.forward - b.right + b.up;
         let step_x = b.right * (2.0 / w);
@@ -330,7 +348,32 @@ impl FrameParams<'_> {
             clip_caps: u32::from(s.clip.caps),
             brick_table: v.bricked.map_or([0; 2], |b| b.table),
             brick_shifts: v.bricked.map_or(0, |b| b.shifts),
+            part_cell_lo: signed(owned[0]),
+            part_cell_hi: signed(owned[1]),
             ..Default::default()
         }
     }
+}
+
+/// What a part of a split volume can render: the single-surface kernel (opaque surfaces,
+/// capped cuts), with normals that reach no further than its neighbour bricks.
+fn check_part_frame(part: &VolumePart, settings: &RenderSettings, composite: bool) -> Result<()> {
+    if composite {
+        return Err(crate::error::invalid(
+            "volume part",
+            "a part renders opaque surfaces only (transparent surfaces and uncapped cuts need ordered compositing, not built)",
+        ));
+    }
+    // Central differences reach 2 steps from a hit in the part's cells, plus a cell.
+    let reach = 2.0 * settings.normal_step + 1.0;
+    if reach > part.brick_cells as f32 {
+        return Err(crate::error::invalid(
+            "volume part",
+            format!(
+                "normal step {} reaches past the neighbour bricks ({} cells)",
+                settings.normal_step, part.brick_cells
+            ),
+        ));
+    }
+    Ok(())
 }

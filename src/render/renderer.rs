@@ -171,8 +171,13 @@ impl Renderer {
         let device = self.ctx.device.clone();
         let encoding = volume.encoding();
         let layout = storage_layout(volume.dims, volume.voxel_type(), options, &device.info)?;
+        // A part stores its own bricks and their neighbours only.
+        let present = layout.and_then(|l| Some(options.part?.present_bricks(&l)));
         let image_bytes = volume.sample_count() as u64 * encoding.texel_bytes;
-        let stored_bytes = layout.map_or(image_bytes, |l| l.bytes());
+        let stored_bytes = layout.map_or(image_bytes, |l| match &present {
+            Some(p) => l.bytes_of(p),
+            None => l.bytes(),
+        });
         let budget = device.info.memory_budget_bytes;
         if budget > 0 && stored_bytes > budget {
             let what = match layout {
@@ -214,7 +219,7 @@ impl Renderer {
                     self.submitter.commands(),
                     timeout,
                     layout,
-                    options.staged_brick_upload,
+                    (options.staged_brick_upload, present.as_deref()),
                     |z, slice| {
                         volume.encode_rows([0, 0, z], volume.dims[1], mirrored, raw_u8, slice)
                     },
@@ -280,6 +285,12 @@ impl Renderer {
         let started = Instant::now();
         options.validate()?;
         check_grid(dims, spacing)?;
+        if options.part.is_some() {
+            return Err(crate::error::invalid(
+                "volume part",
+                "a part of a split volume is stored as bricks, not the host's image",
+            ));
+        }
         self.drop_volume()?;
         self.frame = VolumeFrame::IDENTITY;
         let gpu = GpuVolume::build(

@@ -90,3 +90,49 @@ pub fn outside_below_inside(extent: [f32; 3]) -> Vec<(&'static str, isocast::Cam
         ),
     ]
 }
+
+/// White noise in [0, 1], 16-bit.
+pub fn noise(dims: [u32; 3]) -> isocast::Volume {
+    let mut state = 0x2545_f491_u32;
+    let count = dims.iter().product::<u32>() as usize;
+    let data = (0..count)
+        .map(|_| {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            (state >> 16) as u16
+        })
+        .collect();
+    isocast::Volume::new("noise", dims, [1.0; 3], isocast::VoxelData::U16(data)).unwrap()
+}
+
+/// The nucleon CT (../shared/datasets) and its iso value, when present.
+pub fn real_dataset() -> Option<(isocast::Volume, f32)> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/datasets/nucleon_41x41x41_uint8.raw");
+    let volume = isocast::volume::load_file(&path, &Default::default()).ok()?;
+    Some((volume, 140.0))
+}
+
+/// Asserts two frames hold the same depth and RGBA bytes; on a difference, says how many
+/// pixels differ and shows the first.
+pub fn assert_same_bytes(a: &isocast::Frame, b: &isocast::Frame, what: &str) {
+    let differs = |i: usize| {
+        a.depth[i].to_bits() != b.depth[i].to_bits()
+            || a.rgba[4 * i..4 * i + 4] != b.rgba[4 * i..4 * i + 4]
+    };
+    let pixels: Vec<usize> = (0..a.depth.len()).filter(|&i| differs(i)).collect();
+    if let Some(&i) = pixels.first() {
+        panic!(
+            "{what}: {} of {} pixels differ; first at ({}, {}): depth {} vs {}, RGBA {:?} vs {:?}",
+            pixels.len(),
+            a.depth.len(),
+            i as u32 % a.width,
+            i as u32 / a.width,
+            a.depth[i],
+            b.depth[i],
+            &a.rgba[4 * i..4 * i + 4],
+            &b.rgba[4 * i..4 * i + 4]
+        );
+    }
+}

@@ -1,0 +1,401 @@
+//! `isocast render --distributed` (feature `mpi`): sort-last rendering over MPI. Rank r of
+//! N holds part r of a k-d split of the volume (render/parts.rs: its bricks and their
+//! neighbours, read from the file and uploaded on their own), ray casts it for the whole
+//! camera, and the ranks' colour and depth are composited by nearest depth in a binary
+//! tree onto rank 0, which writes the outputs. Opaque surfaces only: the parts' nearest
+//! hits are the whole volume's, byte for byte.
+
+use std::time::Instant;
+
+use anyhow::{anyhow, bail, Result};
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+
+use super::output::{write_atomically, OutputPolicy};
+use super::{tile_culling_from_env, RenderArgs};
+use crate::render::{keep_nearest, Frame, Renderer, VolumePart};
+use crate::vk::{list_devices, Context, ContextOptions};
+
+const ROOT: i32 = 0;
+
+/// Cells per brick edge of the parts when `--brick-cells` is not given: halved (down to
+/// 4) until the volume has a brick per rank.
+const DEFAULT_PART_BRICK_CELLS: u32 = 32;
+
+/// One rank's figures, gathered on rank 0 (f64s, so one gather carries them).
+#[derive(Clone, Copy, Debug, Default)]
+struct RankFigures {
+    device_index: f64,
+    stored_bytes: f64,
+    render_gpu_ms: f64,
+    render_wall_ms: f64,
+    composite_ms: f64,
+    bytes_sent: f64,
+    peak_rss_bytes: f64,
+}
+
+const FIGURES: usize = 7;
+
+impl RankFigures {
+    fn to_array(self) -> [f64; FIGURES] {
+        [
+            self.device_index,
+            self.stored_bytes,
+            self.render_gpu_ms,
+            self.render_wall_ms,
+            self.composite_ms,
+            self.bytes_sent,
+            self.peak_rss_bytes,
+        ]
+    }
+
+    fn from_slice(v: &[f64]) -> Self {
+        Self {
+            device_index: v[0],
+            stored_bytes: v[1],
+            render_gpu_ms: v[2],
+            render_wall_ms: v[3],
+            composite_ms: v[4],
+            bytes_sent: v[5],
+            peak_rss_bytes: v[6],
+        }
+    }
+}
+
+/// Runs one distributed frame. A rank that fails ends the job: every phase closes with
+/// all ranks agreeing whether each succeeded, rank 0 reports the failures, and the other
+/// ranks exit non-zero without a message of their own.
+pub(super) fn render(mut args: RenderArgs) -> Result<()> {
+    let universe = mpi::initialize().ok_or_else(|| anyhow!("MPI was initialized already"))?;
+    let world = universe.world();
+    let outcome = run(&world, &mut args);
+    if outcome.is_err() && world.rank() != ROOT {
+        drop(universe);
+        std::process::exit(1);
+    }
+    outcome
+}
+
+fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
+    let (rank, size) = (world.rank(), world.size());
+    let prepared = agree(world, prepare(world, args), "loading the parts")?;
+    let Prepared {
+        ctx,
+        mut renderer,
+        parts,
+        camera,
+        settings,
+        stored_bytes,
+        device_index,
+        volume_name,
+        dims,
+    } = prepared;
+    let started = Instant::now();
+    let frame = renderer
+        .render(&camera, &settings)
+        .map_err(anyhow::Error::from);
+    let render_wall = started.elapsed();
+    let mut frame = agree(world, frame, "rendering")?;
+    let started = Instant::now();
+    let sent = composite_onto_root(world, &mut frame);
+    let composite = started.elapsed();
+    let bytes_sent = agree(world, sent, "compositing")?;
+    let figures = RankFigures {
+        device_index: device_index as f64,
+        stored_bytes: stored_bytes as f64,
+        render_gpu_ms: frame.gpu_time.map_or(f64::NAN, |d| d.as_secs_f64() * 1e3),
+        render_wall_ms: render_wall.as_secs_f64() * 1e3,
+        composite_ms: composite.as_secs_f64() * 1e3,
+        bytes_sent: bytes_sent as f64,
+        peak_rss_bytes: peak_rss_bytes().unwrap_or(f64::NAN),
+    };
+    let root = world.process_at_rank(ROOT);
+    if rank != ROOT {
+        root.gather_into(&figures.to_array()[..]);
+        return Ok(());
+    }
+    let mut all = vec![0f64; FIGURES * size as usize];
+    root.gather_into_root(&figures.to_array()[..], &mut all[..]);
+    let figures: Vec<RankFigures> = all.chunks(FIGURES).map(RankFigures::from_slice).collect();
+    write_atomically(&args.out, |path| Ok(frame.save_png(path)?))?;
+    if let Some(depth) = &args.depth {
+        let exr = depth
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+        write_atomically(depth, |p| {
+            if exr {
+                frame.save_depth_exr(p)?;
+            } else {
+                frame.save_depth_npy(p)?;
+            }
+            Ok(())
+        })?;
+    }
+    let composite_ms = figures.iter().map(|f| f.composite_ms).fold(0.0, f64::max);
+    if args.json {
+        let ranks: Vec<serde_json::Value> = figures
+            .iter()
+            .zip(&parts)
+            .enumerate()
+            .map(|(r, (f, part))| {
+                serde_json::json!({
+                    "rank": r,
+                    "cells": [part.lo, part.hi],
+                    "device_index": f.device_index as u64,
+                    "stored_bytes": f.stored_bytes as u64,
+                    "render_gpu_ms": finite(f.render_gpu_ms),
+                    "render_wall_ms": f.render_wall_ms,
+                    "composite_ms": f.composite_ms,
+                    "bytes_sent": f.bytes_sent as u64,
+                    "peak_rss_bytes": finite(f.peak_rss_bytes).map(|b| b as u64),
+                })
+            })
+            .collect();
+        let record = serde_json::json!({
+            "volume": volume_name,
+            "dims": dims,
+            "out": args.out,
+            "ranks": size,
+            "brick_cells": parts[0].brick_cells,
+            "surfaces": settings.surface_list(),
+            "method": settings.method,
+            "bisections": settings.bisections,
+            "normals": settings.normals,
+            "filter": crate::Filter::Software,
+            "width": settings.width,
+            "height": settings.height,
+            "hits": frame.hit_count(),
+            "composite_ms": composite_ms,
+            "device": ctx.info().name,
+            "parts": ranks,
+        });
+        println!("{}", serde_json::to_string_pretty(&record)?);
+    } else {
+        let slowest = figures.iter().map(|f| f.render_wall_ms).fold(0.0, f64::max);
+        eprintln!(
+            "wrote {} ({}x{}, {} hits) — {size} ranks, slowest render {slowest:.2} ms, compositing {composite_ms:.2} ms (rank 0: {})",
+            args.out.display(),
+            frame.width,
+            frame.height,
+            frame.hit_count(),
+            ctx.info().describe()
+        );
+    }
+    Ok(())
+}
+
+/// What each rank holds before the frame.
+struct Prepared {
+    ctx: Context,
+    renderer: Renderer,
+    parts: Vec<VolumePart>,
+    camera: crate::render::Camera,
+    settings: crate::render::RenderSettings,
+    stored_bytes: u64,
+    device_index: usize,
+    volume_name: String,
+    dims: [u32; 3],
+}
+
+fn prepare(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<Prepared> {
+    let (rank, size) = (world.rank(), world.size());
+    if args.orbit.is_some() || args.pick.is_some() || args.normals_out.is_some() {
+        bail!("--distributed renders one frame of colour and depth (not --orbit, --pick or --normals-out)");
+    }
+    if rank == ROOT {
+        let outputs: Vec<_> = std::iter::once(args.out.clone())
+            .chain(args.depth.clone())
+            .collect();
+        super::check_output_extensions(&outputs)?;
+        OutputPolicy { force: args.force }.check(&outputs)?;
+    }
+    // Raw samples stay in their file: each rank reads only the bricks it stores.
+    args.volume.raw.stream = true;
+    let (volume, default_iso) = args.volume.load()?;
+    let settings = args.shading.settings(|| default_iso.for_volume(&volume))?;
+    let parts = split(volume.dims, size as usize, args.volume.brick_cells)?;
+    let part = parts[rank as usize];
+    let camera = args.camera.camera_for(&volume);
+    let mut options = ContextOptions::from_env();
+    let device_index = choose_device(&mut options)?;
+    let ctx = Context::new(&options)?;
+    let mut renderer = Renderer::new(&ctx)?;
+    renderer.set_tile_culling(tile_culling_from_env());
+    let volume_options = crate::render::VolumeOptions {
+        brick_cells: Some(part.brick_cells),
+        part: Some(part),
+        ..args.volume.volume_options()
+    };
+    let stats = renderer
+        .set_volume_with(&volume, &volume_options)
+        .map_err(|e| {
+            anyhow!(
+                "uploading part {:?}..{:?} of {}: {e}",
+                part.lo,
+                part.hi,
+                volume.name
+            )
+        })?;
+    let device_index = device_index.unwrap_or(ctx.info().index);
+    Ok(Prepared {
+        ctx,
+        renderer,
+        parts,
+        camera,
+        settings,
+        stored_bytes: stats.image_bytes,
+        device_index,
+        volume_name: volume.name.clone(),
+        dims: volume.dims,
+    })
+}
+
+/// The split for `ranks`: bricks of `--brick-cells`, or the largest default that gives
+/// every rank at least one brick.
+fn split(dims: [u32; 3], ranks: usize, brick_cells: Option<u32>) -> Result<Vec<VolumePart>> {
+    if let Some(cells) = brick_cells {
+        return Ok(VolumePart::split(dims, ranks, cells)?);
+    }
+    let mut cells = DEFAULT_PART_BRICK_CELLS;
+    loop {
+        match VolumePart::split(dims, ranks, cells) {
+            Ok(parts) => return Ok(parts),
+            Err(e) if cells <= 4 => return Err(e.into()),
+            Err(_) => cells /= 2,
+        }
+    }
+}
+
+/// One device per rank on a node: without `ISOCAST_DEVICE`, the node-local rank (Open
+/// MPI's `OMPI_COMM_WORLD_LOCAL_RANK`) picks among the node's GPUs in turn (all devices
+/// where it has none). Returns the index chosen, `None` where the default pick stands.
+fn choose_device(options: &mut ContextOptions) -> Result<Option<usize>> {
+    if options.device.is_some() {
+        return Ok(None);
+    }
+    let Some(local_rank) = std::env::var("OMPI_COMM_WORLD_LOCAL_RANK")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    else {
+        return Ok(None);
+    };
+    let devices = list_devices()?;
+    let gpus: Vec<usize> = devices
+        .iter()
+        .filter(|d| d.device_type != ash::vk::PhysicalDeviceType::CPU)
+        .map(|d| d.index)
+        .collect();
+    let pool: Vec<usize> = if gpus.is_empty() {
+        devices.iter().map(|d| d.index).collect()
+    } else {
+        gpus
+    };
+    let Some(&index) = pool.get(local_rank % pool.len().max(1)) else {
+        bail!("no Vulkan device");
+    };
+    options.device = Some(index.to_string());
+    Ok(Some(index))
+}
+
+/// Binary-tree depth compositing onto rank 0. In round k, each rank that is an odd
+/// multiple of 2^k sends its colour and depth (8 bytes a pixel) to the rank 2^k below,
+/// which keeps the nearer hit per pixel; a tie keeps the receiver's (the lower ranks'),
+/// so the result is `composite_nearest` of the frames in rank order. Returns the bytes
+/// this rank sent.
+fn composite_onto_root(world: &SimpleCommunicator, frame: &mut Frame) -> Result<u64> {
+    let (rank, size) = (world.rank(), world.size());
+    let pixels = frame.depth.len();
+    let mut step = 1;
+    while step < size {
+        if rank % (2 * step) == step {
+            let payload = pack(frame);
+            world.process_at_rank(rank - step).send(&payload[..]);
+            return Ok(payload.len() as u64);
+        }
+        if rank + step < size {
+            let (payload, _) = world.process_at_rank(rank + step).receive_vec::<u8>();
+            if payload.len() != 8 * pixels {
+                bail!(
+                    "rank {} sent {} bytes, not the {} of {pixels} pixels",
+                    rank + step,
+                    payload.len(),
+                    8 * pixels
+                );
+            }
+            let (depth_bytes, rgba) = payload.split_at(4 * pixels);
+            let depth: Vec<f32> = depth_bytes
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect();
+            keep_nearest(&mut frame.rgba, &mut frame.depth, rgba, &depth);
+        }
+        step *= 2;
+    }
+    Ok(0)
+}
+
+/// A frame's depth (little-endian f32) then its RGBA bytes.
+fn pack(frame: &Frame) -> Vec<u8> {
+    let mut out = Vec::with_capacity(8 * frame.depth.len());
+    for d in &frame.depth {
+        out.extend_from_slice(&d.to_le_bytes());
+    }
+    out.extend_from_slice(&frame.rgba);
+    out
+}
+
+/// Every rank passes its outcome of a phase; all learn which ranks failed (one
+/// all-gather of a flag each). On a failure each failed rank sends its message to rank 0
+/// and every rank returns an error, rank 0's naming each failed rank with its message.
+fn agree<T>(world: &SimpleCommunicator, outcome: Result<T>, phase: &str) -> Result<T> {
+    let failed = u8::from(outcome.is_err());
+    let mut flags = vec![0u8; world.size() as usize];
+    world.all_gather_into(&failed, &mut flags[..]);
+    if flags.iter().all(|&f| f == 0) {
+        return outcome;
+    }
+    let rank = world.rank();
+    let message = match &outcome {
+        Ok(_) => String::new(),
+        Err(e) => format!("{e:#}"),
+    };
+    if rank != ROOT {
+        if failed == 1 {
+            world.process_at_rank(ROOT).send(message.as_bytes());
+        }
+        bail!("{phase} failed on another rank");
+    }
+    let reports: Vec<String> = flags
+        .iter()
+        .enumerate()
+        .filter(|(_, &f)| f == 1)
+        .map(|(r, _)| {
+            let text = if r as i32 == ROOT {
+                message.clone()
+            } else {
+                let (bytes, _) = world.process_at_rank(r as i32).receive_vec::<u8>();
+                String::from_utf8_lossy(&bytes).into_owned()
+            };
+            format!("rank {r}: {text}")
+        })
+        .collect();
+    bail!(
+        "{phase} failed on {} of {} ranks — {}",
+        reports.len(),
+        world.size(),
+        reports.join("; ")
+    )
+}
+
+/// The process's peak resident memory (Linux `VmHWM`): on lavapipe it counts the
+/// device memory too.
+fn peak_rss_bytes() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0)
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}

@@ -1,0 +1,222 @@
+//! Sort-last rendering of a split volume: a volume cut into parts (a k-d split along
+//! whole bricks), each part uploaded on its own (its bricks and one layer of neighbour
+//! bricks for the samples its normals reach, nothing else) and ray cast for the whole
+//! camera, and the parts' frames composited by depth.
+//!
+//! Every part renders in the whole volume's index space (its rays, cells and samples are
+//! the whole volume's, bricks.rs), walks only the cells it owns, and draws a cap only
+//! where the whole volume has one in its box. So each opaque hit is found by the part
+//! that owns its cell, with the whole volume's arithmetic, and the nearest hit over the
+//! parts is the whole volume's hit, byte for byte (against one image, or bricks, filtered
+//! in software: the parts' bricks always are).
+
+use crate::error::{Error, Result};
+use crate::render::bricks::BrickLayout;
+use crate::render::frame::Frame;
+
+/// The cells one part of a split volume owns, `[lo, hi)` per axis, in bricks of
+/// `brick_cells` cells per edge (its faces are brick faces or the volume's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct VolumePart {
+    /// First owned cell along x, y and z.
+    pub lo: [u32; 3],
+    /// One past the last owned cell.
+    pub hi: [u32; 3],
+    /// Cells per brick edge of the part's storage (a power of two, at least 4).
+    pub brick_cells: u32,
+}
+
+impl VolumePart {
+    /// A k-d split of a volume of `dims` samples into `parts` boxes of whole bricks of
+    /// `brick_cells`: the longest side (in bricks) is cut in proportion to the parts on
+    /// each side, recursively. Part order is the split's (row-major neither guaranteed nor
+    /// needed: compositing takes the nearest hit).
+    pub fn split(dims: [u32; 3], parts: usize, brick_cells: u32) -> Result<Vec<Self>> {
+        crate::render::bricks::check_brick_cells(brick_cells)?;
+        if dims.iter().any(|&d| d < 2) || parts == 0 {
+            return Err(invalid(format!(
+                "cannot split {dims:?} samples into {parts} parts"
+            )));
+        }
+        let cells = dims.map(|d| d - 1);
+        let grid = cells.map(|c| c.div_ceil(brick_cells));
+        let bricks = grid.iter().map(|&g| g as usize).product::<usize>();
+        if parts > bricks {
+            return Err(invalid(format!(
+                "{parts} parts of a volume of {bricks} bricks of {brick_cells} cells: at most one part per brick"
+            )));
+        }
+        let mut boxes = Vec::with_capacity(parts);
+        split_bricks([[0; 3], grid], parts, &mut boxes);
+        Ok(boxes
+            .into_iter()
+            .map(|[lo, hi]| Self {
+                lo: lo.map(|b| b * brick_cells),
+                hi: [0, 1, 2].map(|a| (hi[a] * brick_cells).min(cells[a])),
+                brick_cells,
+            })
+            .collect())
+    }
+
+    /// Checks the part against a volume of `dims` samples: inside it, not empty, its
+    /// faces on brick faces.
+    pub fn validate(&self, dims: [u32; 3]) -> Result<()> {
+        crate::render::bricks::check_brick_cells(self.brick_cells)?;
+        let cells = dims.map(|d| d.saturating_sub(1));
+        for a in 0..3 {
+            let (lo, hi) = (self.lo[a], self.hi[a]);
+            let on_face = |c: u32| c % self.brick_cells == 0 || c == cells[a];
+            if lo >= hi || hi > cells[a] || !on_face(lo) || !on_face(hi) {
+                return Err(invalid(format!(
+                    "part cells {:?}..{:?} of a volume of {cells:?} cells: each axis must be a non-empty range of whole {}-cell bricks",
+                    self.lo, self.hi, self.brick_cells
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The kernels' owned cells, first and last (inclusive).
+    pub(crate) fn cell_range(&self) -> [[u32; 3]; 2] {
+        [self.lo, self.hi.map(|h| h - 1)]
+    }
+
+    /// Which bricks of `layout` the part stores: its own and those next to them (the
+    /// samples its normals and cap values reach across its faces; a brick is at least 4
+    /// cells, and central differences reach 2 normal steps).
+    pub(crate) fn present_bricks(&self, layout: &BrickLayout) -> Vec<bool> {
+        let size = layout.brick_cells;
+        let lo = [0, 1, 2].map(|a| (self.lo[a] / size[a]).saturating_sub(1));
+        let hi = [0, 1, 2].map(|a| ((self.hi[a] - 1) / size[a] + 1).min(layout.grid[a] - 1));
+        (0..layout.count())
+            .map(|i| {
+                let origin = layout.brick(i).origin;
+                (0..3).all(|a| {
+                    let b = origin[a] / size[a];
+                    (lo[a]..=hi[a]).contains(&b)
+                })
+            })
+            .collect()
+    }
+}
+
+/// Splits `[lo, hi)` (in bricks) into `parts` boxes.
+fn split_bricks(b: [[u32; 3]; 2], parts: usize, out: &mut Vec<[[u32; 3]; 2]>) {
+    if parts == 1 {
+        out.push(b);
+        return;
+    }
+    let [lo, hi] = b;
+    let axis = (0..3).max_by_key(|&a| (hi[a] - lo[a], 2 - a)).unwrap_or(0);
+    let left = parts / 2;
+    let len = hi[axis] - lo[axis];
+    // In proportion to the parts, each side at least as many bricks as parts it gets
+    // (the total was checked; a side short along this axis splits along another).
+    let cut = (u64::from(len) * left as u64 / parts as u64) as u32;
+    let cut = cut.clamp(1, len - 1);
+    let mut first = b;
+    first[1][axis] = lo[axis] + cut;
+    let mut second = b;
+    second[0][axis] = lo[axis] + cut;
+    split_bricks(first, left, out);
+    split_bricks(second, parts - left, out);
+}
+
+/// The nearest hit over the parts' frames of one camera: per pixel, the colour and depth
+/// of the frame whose depth is smallest (the first such frame on a tie), the background
+/// where none hit. Times are the largest part's.
+pub fn composite_nearest(frames: &[Frame]) -> Result<Frame> {
+    let first = frames
+        .first()
+        .ok_or_else(|| invalid("no frames to composite".into()))?;
+    if let Some(f) = frames
+        .iter()
+        .find(|f| (f.width, f.height) != (first.width, first.height))
+    {
+        return Err(invalid(format!(
+            "frames of {}x{} and {}x{} pixels",
+            first.width, first.height, f.width, f.height
+        )));
+    }
+    let mut out = Frame {
+        counters: None,
+        normals: None,
+        surface_depths: None,
+        surface_crossings: None,
+        gpu_time: frames.iter().filter_map(|f| f.gpu_time).max(),
+        wall_time: frames.iter().map(|f| f.wall_time).max().unwrap_or_default(),
+        ..first.clone()
+    };
+    for f in &frames[1..] {
+        keep_nearest(&mut out.rgba, &mut out.depth, &f.rgba, &f.depth);
+    }
+    Ok(out)
+}
+
+/// Per pixel, keeps the nearer of two hits: where `depth` is strictly smaller than
+/// `near_depth`, its pixel's colour and depth replace `near`'s (a tie keeps `near`'s, so
+/// compositing parts in a fixed order gives the same bytes however it is grouped).
+/// `rgba` holds 4 bytes per depth value, as [`Frame::rgba`].
+pub fn keep_nearest(near_rgba: &mut [u8], near_depth: &mut [f32], rgba: &[u8], depth: &[f32]) {
+    for (i, &d) in depth.iter().enumerate() {
+        if d < near_depth[i] {
+            near_depth[i] = d;
+            near_rgba[4 * i..4 * i + 4].copy_from_slice(&rgba[4 * i..4 * i + 4]);
+        }
+    }
+}
+
+fn invalid(why: String) -> Error {
+    crate::error::invalid("volume part", why)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::bricks::BrickSamples;
+
+    #[test]
+    fn a_split_covers_every_cell_once_along_brick_faces() {
+        for (dims, parts, brick) in [
+            ([257u32, 257, 257], 3usize, 32u32),
+            ([41, 41, 41], 4, 8),
+            ([100, 20, 9], 7, 4),
+            ([9, 9, 9], 8, 4),
+        ] {
+            let split = VolumePart::split(dims, parts, brick).unwrap();
+            assert_eq!(split.len(), parts);
+            let cells = dims.map(|d| d - 1);
+            let mut owner = vec![0u32; cells.iter().map(|&c| c as usize).product()];
+            for p in &split {
+                p.validate(dims).unwrap();
+                for z in p.lo[2]..p.hi[2] {
+                    for y in p.lo[1]..p.hi[1] {
+                        for x in p.lo[0]..p.hi[0] {
+                            owner[(x + cells[0] * (y + cells[1] * z)) as usize] += 1;
+                        }
+                    }
+                }
+            }
+            assert!(owner.iter().all(|&n| n == 1), "{dims:?} into {parts}");
+        }
+        assert!(VolumePart::split([9, 9, 9], 9, 4).is_err());
+    }
+
+    #[test]
+    fn a_part_stores_its_bricks_and_their_neighbours() {
+        let layout = BrickLayout::new([33, 17, 9], [8, 8, 8], BrickSamples::U8).unwrap();
+        let part = VolumePart {
+            lo: [8, 0, 0],
+            hi: [16, 8, 8],
+            brick_cells: 8,
+        };
+        let present = part.present_bricks(&layout);
+        let stored: Vec<[u32; 3]> = (0..layout.count())
+            .filter(|&i| present[i])
+            .map(|i| layout.brick(i).origin)
+            .collect();
+        // x bricks 0..=2, y bricks 0..=1, z brick 0.
+        assert_eq!(stored.len(), 6, "{stored:?}");
+        assert!(stored.iter().all(|o| o[0] <= 16 && o[1] <= 8 && o[2] == 0));
+    }
+}

@@ -1,0 +1,255 @@
+//! `isocast render --distributed` under `mpirun` (feature `mpi`): for 1 to 4 ranks, the
+//! composited image and depth equal the single-process render byte for byte (the same
+//! bricks, filtered in software), and a rank that fails ends the job with one message.
+//! Skipped where `mpirun` is missing, unless ISOCAST_MPI_TEST=required (`make test`).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// How long one `mpirun` may take before the test calls it a hang.
+const MPIRUN_TIMEOUT_S: &str = "300";
+
+fn mpirun_available() -> bool {
+    let found = Command::new("mpirun").arg("--version").output().is_ok();
+    if !found && std::env::var("ISOCAST_MPI_TEST").as_deref() == Ok("required") {
+        panic!("mpirun is required here (ISOCAST_MPI_TEST=required): install openmpi-bin");
+    }
+    if !found {
+        eprintln!("skipping the MPI tests: mpirun is not installed");
+    }
+    found
+}
+
+fn isocast() -> &'static str {
+    env!("CARGO_BIN_EXE_isocast")
+}
+
+/// `isocast args` in one process, validation on.
+fn single(args: &[String]) -> Output {
+    Command::new(isocast())
+        .args(args)
+        .env("ISOCAST_VALIDATION", "1")
+        .output()
+        .expect("running isocast")
+}
+
+/// `mpirun -np ranks isocast render --distributed args`, validation on in every rank,
+/// under a timeout (a hang fails the test instead of stalling it).
+fn distributed(ranks: usize, args: &[String]) -> Output {
+    let mut command = Command::new("timeout");
+    command.args([MPIRUN_TIMEOUT_S, "mpirun"]);
+    command.args(mpirun_flags());
+    command.args([
+        "-np",
+        &ranks.to_string(),
+        "-x",
+        "ISOCAST_VALIDATION=1",
+        isocast(),
+    ]);
+    command.arg("render").arg("--distributed").args(args);
+    command.output().expect("running mpirun")
+}
+
+/// Root may run Open MPI only when asked; ranks beyond the cores are allowed.
+fn mpirun_flags() -> Vec<&'static str> {
+    vec![
+        "--allow-run-as-root",
+        "--oversubscribe",
+        "--bind-to",
+        "none",
+    ]
+}
+
+fn assert_ran(out: &Output, what: &str) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{what}: {:?}\n{stderr}", out.status);
+    assert!(!stderr.contains("validation"), "{what}: {stderr}");
+}
+
+fn strings(args: &[&str]) -> Vec<String> {
+    args.iter().map(|s| s.to_string()).collect()
+}
+
+/// Renders `args` in one process and on 1..=4 ranks; the PNG and depth files must be
+/// the same bytes.
+fn check_all_rank_counts(dir: &Path, name: &str, args: &[String]) {
+    let outputs = |tag: &str| -> (PathBuf, PathBuf) {
+        (
+            dir.join(format!("{name}-{tag}.png")),
+            dir.join(format!("{name}-{tag}.npy")),
+        )
+    };
+    let with_outputs = |(png, npy): &(PathBuf, PathBuf)| -> Vec<String> {
+        let mut all = args.to_vec();
+        all.extend(strings(&[
+            "--out",
+            png.to_str().unwrap(),
+            "--depth",
+            npy.to_str().unwrap(),
+        ]));
+        all
+    };
+    let whole = outputs("single");
+    let mut render = strings(&["render"]);
+    render.extend(with_outputs(&whole));
+    assert_ran(&single(&render), &format!("{name}: single process"));
+    let png = std::fs::read(&whole.0).unwrap();
+    let npy = std::fs::read(&whole.1).unwrap();
+    let depth_hits = npy
+        .chunks_exact(4)
+        .filter(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]).is_finite())
+        .count();
+    assert!(
+        depth_hits > 100,
+        "{name}: only {depth_hits} pixels hit; the case tests little"
+    );
+    for ranks in 1..=4 {
+        let parts = outputs(&format!("np{ranks}"));
+        let out = distributed(ranks, &with_outputs(&parts));
+        assert_ran(&out, &format!("{name}: {ranks} ranks"));
+        assert!(
+            std::fs::read(&parts.0).unwrap() == png,
+            "{name}: {ranks} ranks: the image differs from one process's"
+        );
+        assert!(
+            std::fs::read(&parts.1).unwrap() == npy,
+            "{name}: {ranks} ranks: the depth differs from one process's"
+        );
+    }
+}
+
+/// The noise volume of the in-process tests as a little-endian u16 raw file.
+fn noise_file(dir: &Path, dims: [u32; 3]) -> PathBuf {
+    let volume = common::noise(dims);
+    let isocast::VoxelData::U16(samples) = &volume.data else {
+        unreachable!("noise is u16")
+    };
+    let bytes: Vec<u8> = samples.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let path = dir.join("noise.raw");
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+#[test]
+fn distributed_renders_equal_one_process_byte_for_byte() {
+    if !mpirun_available() {
+        return;
+    }
+    let dir = common::scratch_dir("distributed");
+    let size = ["--width", "96", "--height", "80"];
+    // Bucky: bricks of 8 split it through cells where the surface crosses.
+    let mut bucky = strings(&["--builtin", "bucky", "--brick-cells", "8"]);
+    bucky.extend(strings(&size));
+    check_all_rank_counts(&dir, "bucky", &bucky);
+    // Bucky, camera inside the volume, Parker with gradient normals.
+    let mut inside = bucky.clone();
+    inside.extend(strings(&[
+        "--eye",
+        "10,14,16",
+        "--look-at",
+        "40,30,20",
+        "--method",
+        "parker",
+        "--normals",
+        "gradient",
+    ]));
+    check_all_rank_counts(&dir, "bucky-inside", &inside);
+    // White noise (a surface in nearly every cell), from a raw file every rank reads its
+    // bricks of; the eye inside, where rays start in the object (caps), across parts.
+    let dims = [37, 29, 23];
+    let noise = noise_file(&dir, dims);
+    let mut noise_args = strings(&[
+        "--volume",
+        noise.to_str().unwrap(),
+        "--dims",
+        "37,29,23",
+        "--type",
+        "u16",
+        "--iso",
+        "30000",
+        "--brick-cells",
+        "4",
+    ]);
+    noise_args.extend(strings(&size));
+    check_all_rank_counts(&dir, "noise", &noise_args);
+    let mut noise_inside = noise_args.clone();
+    noise_inside.extend(strings(&[
+        "--eye",
+        "18,14,11",
+        "--look-at",
+        "0,0,0",
+        "--fov",
+        "80",
+    ]));
+    check_all_rank_counts(&dir, "noise-inside", &noise_inside);
+    // A real CT where present.
+    let bonsai = Path::new("../shared/datasets/bonsai_256x256x256_uint8.raw");
+    if bonsai.exists() {
+        let args = strings(&[
+            "--volume",
+            bonsai.to_str().unwrap(),
+            "--iso",
+            "40",
+            "--brick-cells",
+            "32",
+            "--width",
+            "128",
+            "--height",
+            "128",
+        ]);
+        check_all_rank_counts(&dir, "bonsai", &args);
+    }
+}
+
+#[test]
+fn a_rank_that_fails_ends_the_job_with_one_message_from_rank_0() {
+    if !mpirun_available() {
+        return;
+    }
+    let dir = common::scratch_dir("distributed-failure");
+    let out = dir.join("never.png");
+    // Rank 1 of 3 is given a file that does not exist (an MPMD launch: one command per
+    // rank group).
+    let common_args = [
+        "render",
+        "--distributed",
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let mut command = Command::new("timeout");
+    command
+        .args([MPIRUN_TIMEOUT_S, "mpirun"])
+        .args(mpirun_flags());
+    command
+        .args(["-np", "1", isocast()])
+        .args(common_args)
+        .args(["--builtin", "sphere"]);
+    command.arg(":");
+    command
+        .args(["-np", "1", isocast()])
+        .args(common_args)
+        .args(["--volume", "/nonexistent/part.nrrd"]);
+    command.arg(":");
+    command
+        .args(["-np", "1", isocast()])
+        .args(common_args)
+        .args(["--builtin", "sphere"]);
+    let result = command.output().expect("running mpirun");
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_ne!(result.status.code(), Some(124), "the job hung: {stderr}");
+    assert!(!result.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let reports: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(reports.len(), 1, "one message, from rank 0: {stderr}");
+    assert!(
+        reports[0].contains("rank 1:") && reports[0].contains("/nonexistent/part.nrrd"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "rank 0 wrote an image of a failed job");
+}

@@ -1,0 +1,180 @@
+//! Sort-last rendering in one process: a volume split into 1 to 4 parts (k-d, whole
+//! bricks), each uploaded on its own (its bricks and their neighbours only) and ray cast
+//! for the whole camera, composited by nearest depth, gives the bytes of the whole volume
+//! rendered at once (one image filtered in software, as bricks are): every method and
+//! normals mode, skipping on and off, cameras outside and inside, a capped cut.
+
+mod common;
+
+use common::Validated;
+use glam::Vec3;
+use isocast::render::composite_nearest;
+use isocast::{
+    Builtin, Camera, Clip, ClipPlane, Filter, Method, Normals, RenderSettings, Renderer, Volume,
+    VolumeOptions, VolumePart,
+};
+
+/// The parts' renderers, one per part (a part's upload is its own), and a whole one.
+struct Split {
+    whole: Renderer,
+    parts: Vec<Renderer>,
+}
+
+impl Split {
+    fn new(v: &Validated) -> Self {
+        Self {
+            whole: Renderer::new(v.ctx()).unwrap(),
+            parts: (0..4).map(|_| Renderer::new(v.ctx()).unwrap()).collect(),
+        }
+    }
+
+    /// Uploads `volume` whole and as `parts`; returns the bytes each part stores.
+    fn upload(&mut self, volume: &Volume, parts: &[VolumePart]) -> Vec<u64> {
+        self.whole.set_volume(volume).unwrap();
+        parts
+            .iter()
+            .zip(&mut self.parts)
+            .map(|(part, renderer)| {
+                let options = VolumeOptions {
+                    part: Some(*part),
+                    ..Default::default()
+                };
+                let stats = renderer.set_volume_with(volume, &options).unwrap();
+                stats.image_bytes
+            })
+            .collect()
+    }
+
+    /// Renders the view whole and composited from `count` parts; asserts equal bytes.
+    fn check(&mut self, count: usize, camera: &Camera, settings: &RenderSettings, what: &str) {
+        let software = RenderSettings {
+            filter: Filter::Software,
+            ..*settings
+        };
+        let whole = self.whole.render(camera, &software).unwrap();
+        let frames: Vec<_> = self.parts[..count]
+            .iter_mut()
+            .map(|r| r.render(camera, settings).unwrap())
+            .collect();
+        let composite = composite_nearest(&frames).unwrap();
+        common::assert_same_bytes(&whole, &composite, what);
+    }
+}
+
+fn cameras(extent: [f32; 3]) -> Vec<(&'static str, Camera)> {
+    let mut cameras = common::outside_below_inside(extent);
+    let center = Vec3::from(extent) * 0.5;
+    // Along the first split plane (the longest axis's middle, near enough), from inside.
+    cameras.push((
+        "along a split face, inside",
+        Camera {
+            eye: center * Vec3::new(1.0, 1.0, 0.3),
+            look_at: center * Vec3::new(1.0, 1.0, 1.7),
+            up: Vec3::Y,
+            fov_y_deg: 75.0,
+        },
+    ));
+    cameras
+}
+
+#[test]
+fn parts_composited_by_depth_render_the_whole_volume_bytes() {
+    let v = Validated::new();
+    let mut split = Split::new(&v);
+    let mut volumes: Vec<(String, Volume, f32, u32)> = Builtin::ALL
+        .iter()
+        .map(|b| (b.name().to_string(), b.volume(), b.default_iso(), 8))
+        .collect();
+    volumes.push(("noise".into(), common::noise([37, 29, 23]), 32768.0, 4));
+    if let Some((volume, iso)) = common::real_dataset() {
+        volumes.push(("nucleon".into(), volume, iso, 8));
+    }
+    let mut cases = 0;
+    for (name, volume, iso, brick) in &volumes {
+        let mut all_bricks = None;
+        for count in 1..=4 {
+            let parts = VolumePart::split(volume.dims, count, *brick).unwrap();
+            let stored = split.upload(volume, &parts);
+            // One part stores every brick; more store fewer each.
+            let all = *all_bricks.get_or_insert(stored[0]);
+            assert!(
+                count == 1 || stored.iter().all(|&b| b < all),
+                "{name}: {count} parts store {stored:?} bytes, the whole volume {all}"
+            );
+            for (view, camera) in cameras(volume.extent()) {
+                // Every method and normals mode for 3 parts; the others one pair each.
+                let methods: &[Method] = if count == 3 {
+                    &Method::ALL
+                } else {
+                    &[Method::Parker]
+                };
+                for &method in methods {
+                    let normals: &[Normals] = if count == 3 {
+                        &[Normals::Central2, Normals::Central4, Normals::Gradient]
+                    } else {
+                        &[Normals::Central4]
+                    };
+                    for &normals in normals {
+                        for skipping in [false, true] {
+                            let settings = RenderSettings {
+                                width: 57,
+                                height: 43,
+                                iso: *iso,
+                                method,
+                                normals,
+                                skipping,
+                                bisections: 10,
+                                ..Default::default()
+                            };
+                            let what = format!(
+                                "{name} in {count} parts, {view}, {method:?} {normals:?} skipping {skipping}"
+                            );
+                            split.check(count, &camera, &settings, &what);
+                            cases += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{cases} composited frames identical to the whole volume's");
+    drop(split);
+    v.finish();
+}
+
+/// A capped cut through the parts' shared faces, the camera outside and inside: each cap
+/// pixel is drawn by the part holding its point, once.
+#[test]
+fn capped_cuts_across_parts_render_the_whole_volume_bytes() {
+    let v = Validated::new();
+    let mut split = Split::new(&v);
+    let volume = Builtin::Sphere.volume();
+    let extent = volume.extent();
+    let center = Vec3::from(extent) * 0.5;
+    // An oblique plane through the middle (where the split faces are).
+    let normal = Vec3::new(1.0, 0.4, 0.2).normalize();
+    let plane = ClipPlane::new(normal.into(), normal.dot(center));
+    let clip = Clip::new(&[plane], None, true).unwrap();
+    for count in [2, 3, 4] {
+        let parts = VolumePart::split(volume.dims, count, 8).unwrap();
+        split.upload(&volume, &parts);
+        for (view, camera) in cameras(extent) {
+            for skipping in [false, true] {
+                let settings = RenderSettings {
+                    width: 61,
+                    height: 45,
+                    iso: Builtin::Sphere.default_iso(),
+                    method: Method::Parker,
+                    normals: Normals::Central2,
+                    skipping,
+                    clip,
+                    ..Default::default()
+                };
+                let what = format!("sphere cut, {count} parts, {view}, skipping {skipping}");
+                split.check(count, &camera, &settings, &what);
+            }
+        }
+    }
+    drop(split);
+    v.finish();
+}
