@@ -305,19 +305,20 @@ pub(crate) struct GpuBricks {
 impl GpuBricks {
     /// Allocates the bricks of `layout` and fills them a layer of bricks (the bricks that
     /// share a z range) at a time through a staging buffer of at most [`STAGING_BYTES`]
-    /// (or one z-slice of a layer): `fill(z, slice)` writes z-slice `z` of the whole
-    /// volume, x fastest, encoded as `layout.samples`, and each brick copies its rows from
-    /// it. A file is so read a slice per call, once. `staged`: through staging copies
-    /// even where the host can write the device's memory in place. `present`: only these
-    /// bricks are stored (a part of a split volume, parts.rs; the others' table entries
-    /// are 0 and no kernel reads them), and only their slices are filled.
+    /// (or one z-slice of a layer): `fill(z, y, rows, out)` writes rows `y..y + rows` of
+    /// z-slice `z` of the whole volume, x fastest, encoded as `layout.samples`, and each
+    /// brick copies its rows from the slice. A file is so read a slice per call, once.
+    /// `staged`: through staging copies even where the host can write the device's memory
+    /// in place. `present`: only these bricks are stored (a part of a split volume,
+    /// parts.rs; the others' table entries are 0 and no kernel reads them), and only the
+    /// slices and rows they hold are filled (read from a file).
     pub fn upload(
         device: &Arc<Device>,
         commands: &mut Commands,
         timeout: Duration,
         layout: BrickLayout,
         (staged, present): (bool, Option<&[bool]>),
-        mut fill: impl FnMut(u32, &mut [u8]) -> Result<()>,
+        mut fill: impl FnMut(u32, u32, u32, &mut [u8]) -> Result<()>,
     ) -> Result<Self> {
         if !device.device_addresses {
             return Err(Error::MissingFeature {
@@ -358,8 +359,15 @@ impl GpuBricks {
                 if layer_bricks.iter().all(Option::is_none) {
                     continue;
                 }
+                let rows = present_rows(layer, layer_bricks);
                 for z in 0..layer[0].size[2] {
-                    fill(layer[0].origin[2] + z, &mut slice)?;
+                    fill_rows(
+                        &mut fill,
+                        layer[0].origin[2] + z,
+                        &rows,
+                        nx * texel,
+                        &mut slice,
+                    )?;
                     for (b, buffer) in layer.iter().zip(layer_bricks.iter_mut()) {
                         if let Some(buffer) = buffer {
                             let at = z as usize * b.slice_bytes(texel);
@@ -414,7 +422,7 @@ impl GpuBricks {
         layout: &BrickLayout,
         bricks: &[Option<Buffer>],
         slice: &mut [u8],
-        fill: &mut impl FnMut(u32, &mut [u8]) -> Result<()>,
+        fill: &mut impl FnMut(u32, u32, u32, &mut [u8]) -> Result<()>,
     ) -> Result<()> {
         let texel = layout.samples.bytes() as usize;
         let nx = layout.dims[0] as usize;
@@ -439,6 +447,7 @@ impl GpuBricks {
                 continue;
             }
             let depth = layer[0].size[2];
+            let rows = present_rows(layer, layer_bricks);
             let slices_per_chunk = (staging_bytes as usize / layer_slice).clamp(1, depth as usize);
             let mut z0 = 0;
             while z0 < depth {
@@ -446,7 +455,7 @@ impl GpuBricks {
                 let chunk = (z1 - z0) as usize;
                 // Staging: each brick's slices z0..z1, brick after brick.
                 for z in z0..z1 {
-                    fill(layer[0].origin[2] + z, slice)?;
+                    fill_rows(fill, layer[0].origin[2] + z, &rows, nx * texel, slice)?;
                     let mut at = 0;
                     for b in layer {
                         let dst = at + (z - z0) as usize * b.slice_bytes(texel);
@@ -488,6 +497,28 @@ impl GpuBricks {
         let a = self.table.device_address();
         [a as u32, (a >> 32) as u32]
     }
+}
+
+/// The rows (y, from the first to one past the last) the stored bricks of a layer read.
+fn present_rows<T>(layer: &[BrickBox], stored: &[Option<T>]) -> std::ops::Range<u32> {
+    let mut rows = u32::MAX..0;
+    for (b, _) in layer.iter().zip(stored).filter(|(_, s)| s.is_some()) {
+        rows.start = rows.start.min(b.origin[1]);
+        rows.end = rows.end.max(b.origin[1] + b.size[1]);
+    }
+    rows
+}
+
+/// Fills `rows` of z-slice `z` into their place in `slice` (rows of `row_bytes`).
+fn fill_rows(
+    fill: &mut impl FnMut(u32, u32, u32, &mut [u8]) -> Result<()>,
+    z: u32,
+    rows: &std::ops::Range<u32>,
+    row_bytes: usize,
+    slice: &mut [u8],
+) -> Result<()> {
+    let out = &mut slice[rows.start as usize * row_bytes..rows.end as usize * row_bytes];
+    fill(z, rows.start, rows.end - rows.start, out)
 }
 
 #[cfg(test)]

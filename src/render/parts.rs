@@ -107,7 +107,9 @@ fn split_bricks(b: [[u32; 3]; 2], parts: usize, out: &mut Vec<[[u32; 3]; 2]>) {
         return;
     }
     let [lo, hi] = b;
-    let axis = (0..3).max_by_key(|&a| (hi[a] - lo[a], 2 - a)).unwrap_or(0);
+    // Ties cut z before y before x: a part of whole slices, or of whole rows, is a few
+    // contiguous ranges of a file (bricks.rs reads only the rows its bricks hold).
+    let axis = (0..3).max_by_key(|&a| (hi[a] - lo[a], a)).unwrap_or(0);
     let left = parts / 2;
     let len = hi[axis] - lo[axis];
     // In proportion to the parts, each side at least as many bricks as parts it gets

@@ -220,9 +220,7 @@ impl Renderer {
                     timeout,
                     layout,
                     (options.staged_brick_upload, present.as_deref()),
-                    |z, slice| {
-                        volume.encode_rows([0, 0, z], volume.dims[1], mirrored, raw_u8, slice)
-                    },
+                    |z, y, rows, out| volume.encode_rows([0, y, z], rows, mirrored, raw_u8, out),
                 )?;
                 let placeholder = Image3d::new(
                     &device,
