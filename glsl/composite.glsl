@@ -245,17 +245,6 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
     if (all(greaterThanEqual(P.dims, ivec3(2)))) {
         Entry e = volume_entry(r);
         if (e.t <= e.t_far) {
-            float f0 = entry_value(r, e);
-            vec3 g_entry = entry_cap_gradient(r, e);
-            uint mask = 0u;
-            for (int i = 0; i < surface_count(); ++i) {
-                if (inside_surface(f0, i)) {
-                    mask |= 1u << uint(i);
-                    if (e.t <= t_limit && entry_capped(e)) {
-                        add_crossing(acc, r, i, e.t, g_entry, e.clip_in);
-                    }
-                }
-            }
             // The walk over the traced box: outside it no cell holds an iso value, so the
             // mask is the same at its entry as at the volume's.
             vec2 span = intersect_box(r, P.box_lo, P.box_hi);
@@ -264,6 +253,32 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
                 span.y = min(span.y, e.t_far);
             }
             float t_enter = max(span.x, e.t);
+            // A part (PART) draws the caps whose points it holds. Where the ray enters the
+            // kept region in another part, the surfaces it is inside of are read where it
+            // enters this part, clearly inside only: an earlier part then has the ray's
+            // first crossing, and this part's hits are behind it.
+            bool entry_here = !PART || in_part(r.origin + r.dir * e.t);
+            bool exit_here = !PART || in_part(r.origin + r.dir * e.t_far);
+            float f0;
+            if (entry_here) {
+                f0 = entry_value(r, e);
+            } else {
+                vec2 part = intersect_box(r, vec3(P.part_cell_lo), vec3(P.part_cell_hi + 1));
+                float t_part = max(part.x, e.t);
+                f0 = t_part <= min(part.y, e.t_far) ? value_at(r.origin + r.dir * t_part) : 0.0;
+            }
+            vec3 g_entry = entry_cap_gradient(r, e);
+            uint mask = 0u;
+            for (int i = 0; i < surface_count(); ++i) {
+                bool inside = entry_here ? inside_surface(f0, i)
+                                         : f0 - surface_iso(i) > part_margin(surface_iso(i));
+                if (inside) {
+                    mask |= 1u << uint(i);
+                    if (entry_here && e.t <= t_limit && entry_capped(e)) {
+                        add_crossing(acc, r, i, e.t, g_entry, e.clip_in);
+                    }
+                }
+            }
             if (t_enter <= span.y) {
                 Walk w = start_walk(r, t_enter, span.y);
                 CellSearch cs;
@@ -309,7 +324,7 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
             }
             vec3 g_exit = exit_cap_gradient(r, e);
             for (int j = surface_count() - 1; j >= 0; --j) {
-                if (in_mask(mask, j) && e.t_far <= t_limit && exit_capped(e)) {
+                if (exit_here && in_mask(mask, j) && e.t_far <= t_limit && exit_capped(e)) {
                     add_crossing(acc, r, j, e.t_far, g_exit, e.clip_out);
                 }
             }

@@ -292,6 +292,12 @@ bool in_part(vec3 p) {
            && all(lessThanEqual(p, vec3(P.part_cell_hi + 1) + slack));
 }
 
+// How far above an iso value a part's entry value must be to count as inside the object
+// (rounding between the parts' evaluations of the same point is far smaller).
+float part_margin(float iso) {
+    return 1e-4 * max(abs(iso), 1e-2);
+}
+
 // Whether the ray enters the part's box after it enters the kept region (through a face
 // inside the volume) at a value clearly inside the object. Within a small margin of the
 // iso value the part traces on: the earlier part then finds the same crossing first, or
@@ -301,6 +307,5 @@ bool enters_part_inside(Ray r, Entry e) {
     if (!(span.x > e.t && span.x <= min(span.y, e.t_far))) {
         return false;
     }
-    float margin = 1e-4 * max(abs(iso_value()), 1e-2);
-    return value_at(r.origin + r.dir * span.x) - iso_value() > margin;
+    return value_at(r.origin + r.dir * span.x) - iso_value() > part_margin(iso_value());
 }

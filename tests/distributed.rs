@@ -156,6 +156,19 @@ fn distributed_renders_equal_one_process_byte_for_byte() {
         "gradient",
     ]));
     check_all_rank_counts(&dir, "bucky-inside", &inside);
+    // Two opaque surfaces (the compositing kernel), the inner one seen through an uncapped
+    // oblique cut.
+    let mut nested = bucky.clone();
+    nested.extend(strings(&[
+        "--surface",
+        "60:0.9,0.3,0.2",
+        "--surface",
+        "140",
+        "--clip=-0.6,-0.8,0,-22",
+        "--caps",
+        "off",
+    ]));
+    check_all_rank_counts(&dir, "bucky-surfaces-cut", &nested);
     // White noise (a surface in nearly every cell), from a raw file every rank reads its
     // bricks of; the eye inside, where rays start in the object (caps), across parts.
     let dims = [37, 29, 23];

@@ -10,8 +10,8 @@ use common::Validated;
 use glam::Vec3;
 use isocast::render::composite_nearest;
 use isocast::{
-    Builtin, Camera, Clip, ClipPlane, Filter, Method, Normals, RenderSettings, Renderer, Volume,
-    VolumeOptions, VolumePart,
+    Builtin, Camera, Clip, ClipPlane, Filter, Method, Normals, RenderSettings, Renderer, Surface,
+    Surfaces, Volume, VolumeOptions, VolumePart,
 };
 
 /// The parts' renderers, one per part (a part's upload is its own), and a whole one.
@@ -175,6 +175,88 @@ fn capped_cuts_across_parts_render_the_whole_volume_bytes() {
             }
         }
     }
+    drop(split);
+    v.finish();
+}
+
+/// Several opaque surfaces (the compositing kernel) and uncapped cuts, across parts: the
+/// nearest crossing of any surface over the parts is the whole volume's; a part refuses a
+/// transparent surface.
+#[test]
+fn several_opaque_surfaces_and_uncapped_cuts_across_parts_render_the_whole_volume_bytes() {
+    let v = Validated::new();
+    let mut split = Split::new(&v);
+    let noise = common::noise([37, 29, 23]);
+    let noise_surfaces = Surfaces::new(&[
+        Surface::opaque(20000.0, [0.9, 0.3, 0.2]),
+        Surface::opaque(32768.0, [0.2, 0.8, 0.3]),
+        Surface::opaque(45000.0, [0.3, 0.4, 0.9]),
+    ])
+    .unwrap();
+    let ml = Builtin::MarschnerLobb.volume();
+    let ml_surfaces = Surfaces::new(&[
+        Surface::opaque(0.3, [0.9, 0.3, 0.2]),
+        Surface::opaque(0.6, [0.2, 0.8, 0.3]),
+    ])
+    .unwrap();
+    let cut = |extent: [f32; 3]| {
+        let center = Vec3::from(extent) * 0.5;
+        let normal = Vec3::new(-0.3, 1.0, 0.5).normalize();
+        Clip::new(
+            &[ClipPlane::new(normal.into(), normal.dot(center))],
+            None,
+            false,
+        )
+        .unwrap()
+    };
+    let mut cases = 0;
+    for (name, volume, surfaces, brick) in [
+        ("noise", &noise, noise_surfaces, 4),
+        ("marschner-lobb", &ml, ml_surfaces, 8),
+    ] {
+        for count in [2, 3, 4] {
+            let parts = VolumePart::split(volume.dims, count, brick).unwrap();
+            split.upload(volume, &parts);
+            for (view, camera) in cameras(volume.extent()) {
+                for method in [Method::Parker, Method::Midpoint] {
+                    for clip in [Clip::default(), cut(volume.extent())] {
+                        for skipping in [false, true] {
+                            let settings = RenderSettings {
+                                width: 53,
+                                height: 41,
+                                surfaces,
+                                method,
+                                normals: Normals::Central2,
+                                skipping,
+                                clip,
+                                ..Default::default()
+                            };
+                            let what = format!("{name} in {count} parts, {view}, {method:?}, caps {} clip {}, skipping {skipping}", clip.caps, clip.faces().len());
+                            split.check(count, &camera, &settings, &what);
+                            cases += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{cases} composited frames identical to the whole volume's");
+    // A transparent surface is refused with a message, not rendered wrong.
+    let transparent = RenderSettings {
+        surfaces: Surfaces::new(&[Surface {
+            opacity: 0.5,
+            ..Surface::opaque(0.3, [1.0; 3])
+        }])
+        .unwrap(),
+        ..Default::default()
+    };
+    let error = split.parts[0]
+        .render(&Camera::framing(ml.extent()), &transparent)
+        .unwrap_err();
+    assert!(
+        error.to_string().contains("opaque surfaces only"),
+        "{error}"
+    );
     drop(split);
     v.finish();
 }

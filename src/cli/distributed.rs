@@ -2,8 +2,8 @@
 //! N holds part r of a k-d split of the volume (render/parts.rs: its bricks and their
 //! neighbours, read from the file and uploaded on their own), ray casts it for the whole
 //! camera, and the ranks' colour and depth are composited by nearest depth in a binary
-//! tree onto rank 0, which writes the outputs. Opaque surfaces only: the parts' nearest
-//! hits are the whole volume's, byte for byte.
+//! tree onto rank 0, which writes the outputs. Opaque surfaces only (one or several): the
+//! parts' nearest hits are the whole volume's, byte for byte.
 
 use std::time::Instant;
 

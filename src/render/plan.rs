@@ -105,7 +105,7 @@ impl Planner<'_> {
         let volume = &*self.volume;
         let layout = volume.layout;
         if let Some(part) = layout.part {
-            check_part_frame(&part, settings, composite)?;
+            check_part_frame(&part, settings)?;
         }
         // The boxes of the active macrocells, found once for the clip box and the culling.
         let culls = skipping && settings.range_test != RangeTest::EntryExit;
@@ -355,13 +355,14 @@ impl FrameParams<'_> {
     }
 }
 
-/// What a part of a split volume can render: the single-surface kernel (opaque surfaces,
-/// capped cuts), with normals that reach no further than its neighbour bricks.
-fn check_part_frame(part: &VolumePart, settings: &RenderSettings, composite: bool) -> Result<()> {
-    if composite {
+/// What a part of a split volume can render: opaque surfaces (the nearest hit over the
+/// parts is the whole volume's; transparent ones would need the parts' fragments composited
+/// in order), with normals that reach no further than its neighbour bricks.
+fn check_part_frame(part: &VolumePart, settings: &RenderSettings) -> Result<()> {
+    if settings.surface_list().iter().any(|s| !s.is_opaque()) {
         return Err(crate::error::invalid(
             "volume part",
-            "a part renders opaque surfaces only (transparent surfaces and uncapped cuts need ordered compositing, not built)",
+            "a part renders opaque surfaces only (transparent ones need ordered compositing of the parts, not built)",
         ));
     }
     // Central differences reach 2 steps from a hit in the part's cells, plus a cell.
