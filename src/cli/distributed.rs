@@ -119,17 +119,7 @@ fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
     let figures: Vec<RankFigures> = all.chunks(FIGURES).map(RankFigures::from_slice).collect();
     write_atomically(&args.out, |path| Ok(frame.save_png(path)?))?;
     if let Some(depth) = &args.depth {
-        let exr = depth
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-        write_atomically(depth, |p| {
-            if exr {
-                frame.save_depth_exr(p)?;
-            } else {
-                frame.save_depth_npy(p)?;
-            }
-            Ok(())
-        })?;
+        super::write_depth(&frame, depth)?;
     }
     let composite_ms = figures.iter().map(|f| f.composite_ms).fold(0.0, f64::max);
     if args.json {

@@ -296,6 +296,21 @@ fn devices() -> Result<()> {
     Ok(())
 }
 
+/// Writes a frame's depth to `path`: OpenEXR for `.exr`, else NumPy.
+fn write_depth(frame: &crate::render::Frame, path: &std::path::Path) -> Result<()> {
+    let exr = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    write_atomically(path, |p| {
+        if exr {
+            frame.save_depth_exr(p)?;
+        } else {
+            frame.save_depth_npy(p)?;
+        }
+        Ok(())
+    })
+}
+
 /// Refuses an output whose extension names no format isocast writes.
 fn check_output_extensions(outputs: &[PathBuf]) -> Result<()> {
     for path in outputs.iter().filter_map(|p| p.extension()) {
@@ -380,18 +395,7 @@ fn render(args: RenderArgs) -> Result<()> {
         let out = name(&args.out, i);
         write_atomically(&out, |path| Ok(frame.save_png(path)?))?;
         if let Some(depth) = &args.depth {
-            let path = name(depth, i);
-            let exr = path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-            write_atomically(&path, |p| {
-                if exr {
-                    frame.save_depth_exr(p)?;
-                } else {
-                    frame.save_depth_npy(p)?;
-                }
-                Ok(())
-            })?;
+            write_depth(&frame, &name(depth, i))?;
         }
         if let Some(normals) = &args.normals_out {
             write_atomically(&name(normals, i), |p| Ok(frame.save_normals_npy(p)?))?;

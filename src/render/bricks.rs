@@ -500,13 +500,15 @@ impl GpuBricks {
 }
 
 /// The rows (y, from the first to one past the last) the stored bricks of a layer read.
+/// (Called for layers that store a brick.)
 fn present_rows<T>(layer: &[BrickBox], stored: &[Option<T>]) -> std::ops::Range<u32> {
-    let mut rows = u32::MAX..0;
-    for (b, _) in layer.iter().zip(stored).filter(|(_, s)| s.is_some()) {
-        rows.start = rows.start.min(b.origin[1]);
-        rows.end = rows.end.max(b.origin[1] + b.size[1]);
-    }
-    rows
+    let present = || layer.iter().zip(stored).filter(|(_, s)| s.is_some());
+    let first = present().map(|(b, _)| b.origin[1]).min().unwrap_or(0);
+    let end = present()
+        .map(|(b, _)| b.origin[1] + b.size[1])
+        .max()
+        .unwrap_or(0);
+    first..end
 }
 
 /// Fills `rows` of z-slice `z` into their place in `slice` (rows of `row_bytes`).
