@@ -14,7 +14,7 @@ fn main() -> ExitCode {
     match isocast::cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", isocast::cli::error_line(&e));
             ExitCode::FAILURE
         }
     }

@@ -347,7 +347,7 @@ fn agree<T>(world: &SimpleCommunicator, outcome: Result<T>, phase: &str) -> Resu
     let rank = world.rank();
     let message = match &outcome {
         Ok(_) => String::new(),
-        Err(e) => format!("{e:#}"),
+        Err(e) => super::error_line(e),
     };
     if rank != ROOT {
         if failed == 1 {
@@ -355,7 +355,7 @@ fn agree<T>(world: &SimpleCommunicator, outcome: Result<T>, phase: &str) -> Resu
         }
         bail!("{phase} failed on another rank");
     }
-    let reports: Vec<String> = flags
+    let reports: Vec<(usize, String)> = flags
         .iter()
         .enumerate()
         .filter(|(_, &f)| f == 1)
@@ -366,14 +366,22 @@ fn agree<T>(world: &SimpleCommunicator, outcome: Result<T>, phase: &str) -> Resu
                 let (bytes, _) = world.process_at_rank(r as i32).receive_vec::<u8>();
                 String::from_utf8_lossy(&bytes).into_owned()
             };
-            format!("rank {r}: {text}")
+            (r, text)
         })
         .collect();
+    let size = world.size() as usize;
+    // The same message from every rank (a bad flag, a split that cannot be made) once.
+    if reports.len() == size && reports.iter().all(|(_, m)| *m == reports[0].1) {
+        bail!("{phase} failed on every rank: {}", reports[0].1);
+    }
+    let lines: Vec<String> = reports
+        .iter()
+        .map(|(r, text)| format!("rank {r}: {text}"))
+        .collect();
     bail!(
-        "{phase} failed on {} of {} ranks — {}",
+        "{phase} failed on {} of {size} ranks — {}",
         reports.len(),
-        world.size(),
-        reports.join("; ")
+        lines.join("; ")
     )
 }
 

@@ -296,6 +296,20 @@ fn devices() -> Result<()> {
     Ok(())
 }
 
+/// An error and its causes on one line, each cause once: a library error that shows its
+/// source in its own message (`Error::Io`) is not followed by the source again.
+pub fn error_line(e: &anyhow::Error) -> String {
+    let mut line = e.to_string();
+    for cause in e.chain().skip(1) {
+        let text = cause.to_string();
+        if !line.ends_with(&text) {
+            line.push_str(": ");
+            line.push_str(&text);
+        }
+    }
+    line
+}
+
 /// Writes a frame's depth to `path`: OpenEXR for `.exr`, else NumPy.
 fn write_depth(frame: &crate::render::Frame, path: &std::path::Path) -> Result<()> {
     let exr = path
