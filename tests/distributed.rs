@@ -266,3 +266,54 @@ fn a_rank_that_fails_ends_the_job_with_one_message_from_rank_0() {
     );
     assert!(!out.exists(), "rank 0 wrote an image of a failed job");
 }
+
+/// Each rank reads only its part of a raw file: the slices and rows its bricks (and their
+/// neighbours) hold: for 2 ranks (a z cut) under 3/4 of the file each, for 4 (z and y
+/// cuts) under half.
+#[test]
+fn each_rank_reads_only_its_part_of_the_file() {
+    if !mpirun_available() {
+        return;
+    }
+    let dir = common::scratch_dir("distributed-reads");
+    let n = 128usize;
+    let bytes: Vec<u8> = (0..n * n * n)
+        .map(|i| ((i % n) * 7 + (i / n % n) * 13 + (i / (n * n)) * 29) as u8)
+        .collect();
+    let path = dir.join("ramp_128x128x128_uint8.raw");
+    std::fs::write(&path, &bytes).unwrap();
+    for (ranks, limit) in [(2, 0.75), (4, 0.5)] {
+        let out = dir.join(format!("ramp-{ranks}.png"));
+        let args = strings(&[
+            "--volume",
+            path.to_str().unwrap(),
+            "--iso",
+            "128",
+            "--brick-cells",
+            "16",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let run = distributed(ranks, &args);
+        assert_ran(&run, &format!("{ranks} ranks, --json"));
+        let record: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        let read: Vec<u64> = record["parts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["file_bytes_read"].as_u64().unwrap())
+            .collect();
+        assert_eq!(read.len(), ranks);
+        let most = (bytes.len() as f64 * limit) as u64;
+        assert!(
+            read.iter().all(|&b| b > 0 && b < most),
+            "{ranks} ranks read {read:?} bytes of a {}-byte file (limit {most})",
+            bytes.len()
+        );
+    }
+}

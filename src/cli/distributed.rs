@@ -27,6 +27,7 @@ const DEFAULT_PART_BRICK_CELLS: u32 = 32;
 struct RankFigures {
     device_index: f64,
     stored_bytes: f64,
+    file_bytes_read: f64,
     render_gpu_ms: f64,
     render_wall_ms: f64,
     composite_ms: f64,
@@ -34,13 +35,14 @@ struct RankFigures {
     peak_rss_bytes: f64,
 }
 
-const FIGURES: usize = 7;
+const FIGURES: usize = 8;
 
 impl RankFigures {
     fn to_array(self) -> [f64; FIGURES] {
         [
             self.device_index,
             self.stored_bytes,
+            self.file_bytes_read,
             self.render_gpu_ms,
             self.render_wall_ms,
             self.composite_ms,
@@ -53,11 +55,12 @@ impl RankFigures {
         Self {
             device_index: v[0],
             stored_bytes: v[1],
-            render_gpu_ms: v[2],
-            render_wall_ms: v[3],
-            composite_ms: v[4],
-            bytes_sent: v[5],
-            peak_rss_bytes: v[6],
+            file_bytes_read: v[2],
+            render_gpu_ms: v[3],
+            render_wall_ms: v[4],
+            composite_ms: v[5],
+            bytes_sent: v[6],
+            peak_rss_bytes: v[7],
         }
     }
 }
@@ -86,6 +89,7 @@ fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
         camera,
         settings,
         stored_bytes,
+        file_bytes_read,
         device_index,
         volume_name,
         dims,
@@ -103,6 +107,7 @@ fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
     let figures = RankFigures {
         device_index: device_index as f64,
         stored_bytes: stored_bytes as f64,
+        file_bytes_read: file_bytes_read as f64,
         render_gpu_ms: frame.gpu_time.map_or(f64::NAN, |d| d.as_secs_f64() * 1e3),
         render_wall_ms: render_wall.as_secs_f64() * 1e3,
         composite_ms: composite.as_secs_f64() * 1e3,
@@ -133,6 +138,7 @@ fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
                     "cells": [part.lo, part.hi],
                     "device_index": f.device_index as u64,
                     "stored_bytes": f.stored_bytes as u64,
+                    "file_bytes_read": f.file_bytes_read as u64,
                     "render_gpu_ms": finite(f.render_gpu_ms),
                     "render_wall_ms": f.render_wall_ms,
                     "composite_ms": f.composite_ms,
@@ -182,6 +188,8 @@ struct Prepared {
     camera: crate::render::Camera,
     settings: crate::render::RenderSettings,
     stored_bytes: u64,
+    /// Bytes read from the volume's file (samples left in their file only).
+    file_bytes_read: u64,
     device_index: usize,
     volume_name: String,
     dims: [u32; 3],
@@ -234,6 +242,10 @@ fn prepare(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<Prepared
         camera,
         settings,
         stored_bytes: stats.image_bytes,
+        file_bytes_read: match &volume.data {
+            crate::VoxelData::File(f) => f.bytes_read(),
+            _ => 0,
+        },
         device_index,
         volume_name: volume.name.clone(),
         dims: volume.dims,

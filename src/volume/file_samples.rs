@@ -4,6 +4,7 @@
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use super::raw::Endian;
@@ -27,6 +28,9 @@ pub struct FileSamples {
     count: u64,
     voxel_type: VoxelType,
     endian: Endian,
+    /// Bytes read from the file so far, by this value and its clones (what a part of a
+    /// split volume reads, parts.rs).
+    bytes_read: Arc<AtomicU64>,
 }
 
 impl PartialEq for FileSamples {
@@ -78,7 +82,20 @@ impl FileSamples {
             count,
             voxel_type,
             endian,
+            bytes_read: Arc::default(),
         })
+    }
+
+    /// Bytes read from the file so far (by this value and its clones).
+    pub fn bytes_read(&self) -> u64 {
+        self.bytes_read.load(Ordering::Relaxed)
+    }
+
+    fn read_at(&self, out: &mut [u8], offset: u64) -> std::io::Result<()> {
+        read_exact_at(&self.file, out, offset)?;
+        self.bytes_read
+            .fetch_add(out.len() as u64, Ordering::Relaxed);
+        Ok(())
     }
 
     /// The sample type.
@@ -100,16 +117,15 @@ impl FileSamples {
     pub fn read(&self, first: u64, n: usize) -> Result<VoxelData> {
         let bytes = self.voxel_type.bytes();
         let mut raw = vec![0u8; n * bytes];
-        read_exact_at(&self.file, &mut raw, self.offset + first * bytes as u64).map_err(|e| {
-            Error::Io {
+        self.read_at(&mut raw, self.offset + first * bytes as u64)
+            .map_err(|e| Error::Io {
                 context: format!(
                     "reading samples {first}..{} of {}",
                     first + n as u64,
                     self.path.display()
                 ),
                 source: e,
-            }
-        })?;
+            })?;
         Ok(super::raw::decode_samples(
             &raw,
             self.voxel_type,
@@ -121,14 +137,15 @@ impl FileSamples {
     /// them (8-bit samples: their values; no decoding, no copy).
     pub(crate) fn read_raw_into(&self, first: u64, out: &mut [u8]) -> Result<()> {
         let bytes = self.voxel_type.bytes() as u64;
-        read_exact_at(&self.file, out, self.offset + first * bytes).map_err(|e| Error::Io {
-            context: format!(
-                "reading samples {first}..{} of {}",
-                first + out.len() as u64 / bytes,
-                self.path.display()
-            ),
-            source: e,
-        })
+        self.read_at(out, self.offset + first * bytes)
+            .map_err(|e| Error::Io {
+                context: format!(
+                    "reading samples {first}..{} of {}",
+                    first + out.len() as u64 / bytes,
+                    self.path.display()
+                ),
+                source: e,
+            })
     }
 
     /// Calls `f` with every sample in order, reading the file in chunks.
