@@ -62,7 +62,7 @@ embedder-deps:
 bench: deps
 	$(CARGO) bench --bench bisections
 
-check:
+check: test-deps
 	$(CARGO) fmt --check
 	$(CARGO) clippy --release --all-targets --all-features -- -D warnings
 	$(CARGO) clippy --release --lib --no-default-features -- -D warnings

@@ -284,12 +284,18 @@ vec3 exit_cap_gradient(Ray r, Entry e) {
     return -volume_exit_axis(r) * sign(r.dir);
 }
 
-// A part of a split volume (PART): whether index position p lies in the part's box of
-// owned cells (a point on a face shared by two parts lies in both; rounding allowed).
+// A part of a split volume (PART): whether a cap's point p (index position) is the
+// part's to draw. Within half a cell of the part's box: a point near a face two parts
+// share is then both's, and both draw the same cap from the same samples (their
+// neighbour bricks hold them), so the composite is the same either way, whatever the
+// rounding of p. On the volume's own faces the box is open: p can round past them.
 bool in_part(vec3 p) {
-    const float slack = 1e-4;
-    return all(greaterThanEqual(p, vec3(P.part_cell_lo) - slack))
-           && all(lessThanEqual(p, vec3(P.part_cell_hi + 1) + slack));
+    const float slack = 0.5;
+    bvec3 above = greaterThanEqual(p, vec3(P.part_cell_lo) - slack);
+    bvec3 below = lessThanEqual(p, vec3(P.part_cell_hi + 1) + slack);
+    above = bvec3(uvec3(above) | uvec3(equal(P.part_cell_lo, ivec3(0))));
+    below = bvec3(uvec3(below) | uvec3(equal(P.part_cell_hi + 1, P.dims - 1)));
+    return all(above) && all(below);
 }
 
 // How far above an iso value a part's entry value must be to count as inside the object

@@ -265,6 +265,41 @@ fn a_rank_that_fails_ends_the_job_with_one_message_from_rank_0() {
         "{stderr}"
     );
     assert!(!out.exists(), "rank 0 wrote an image of a failed job");
+    // Ranks given different image sizes stop before exchanging frames.
+    let mut command = Command::new("timeout");
+    command
+        .args([MPIRUN_TIMEOUT_S, "mpirun"])
+        .args(mpirun_flags());
+    let sized = |width: &'static str| {
+        let out = out.to_str().unwrap().to_string();
+        [
+            "render",
+            "--distributed",
+            "--builtin",
+            "sphere",
+            "--height",
+            "32",
+            "--width",
+            width,
+        ]
+        .map(String::from)
+        .into_iter()
+        .chain(["--out".to_string(), out])
+        .collect::<Vec<String>>()
+    };
+    command
+        .args(["-np", "2", isocast()])
+        .args(sized("32"))
+        .arg(":");
+    command.args(["-np", "1", isocast()]).args(sized("33"));
+    let result = command.output().expect("running mpirun");
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_ne!(result.status.code(), Some(124), "the job hung: {stderr}");
+    assert!(!result.status.success(), "{stderr}");
+    let reports: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(reports.len(), 1, "one message, from rank 0: {stderr}");
+    assert!(reports[0].contains("ranks disagree"), "{stderr}");
+    assert!(!out.exists(), "rank 0 wrote an image of a failed job");
 }
 
 /// Each rank reads only its part of a raw file: the slices and rows its bricks (and their

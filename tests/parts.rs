@@ -52,6 +52,10 @@ impl Split {
             ..*settings
         };
         let whole = self.whole.render(camera, &software).unwrap();
+        assert!(
+            whole.depth.iter().any(|d| d.is_finite()),
+            "{what}: no ray hits; the case tests nothing"
+        );
         let frames: Vec<_> = self.parts[..count]
             .iter_mut()
             .map(|r| r.render(camera, settings).unwrap())
@@ -61,12 +65,12 @@ impl Split {
     }
 }
 
-fn cameras(extent: [f32; 3]) -> Vec<(&'static str, Camera)> {
+fn cameras(volume: &Volume, parts: &[VolumePart]) -> Vec<(&'static str, Camera)> {
+    let extent = volume.extent();
     let mut cameras = common::outside_below_inside(extent);
     let center = Vec3::from(extent) * 0.5;
-    // Along the first split plane (the longest axis's middle, near enough), from inside.
     cameras.push((
-        "along a split face, inside",
+        "inside, looking along z",
         Camera {
             eye: center * Vec3::new(1.0, 1.0, 0.3),
             look_at: center * Vec3::new(1.0, 1.0, 1.7),
@@ -74,6 +78,30 @@ fn cameras(extent: [f32; 3]) -> Vec<(&'static str, Camera)> {
             fov_y_deg: 75.0,
         },
     ));
+    // In the first split's plane: the middle row of rays lies in the face two parts share.
+    let first_cut = parts
+        .get(1)
+        .and_then(|p| (0..3).find(|&a| p.lo[a] != 0).map(|a| (a, p.lo[a])));
+    if let Some((axis, cell)) = first_cut {
+        let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
+        let mut eye = center;
+        eye[axis] = cell as f32 * volume.spacing[axis];
+        let mut look_at = eye;
+        eye[u] = extent[u] * 0.1;
+        look_at[u] = extent[u] * 0.9;
+        look_at[w] = extent[w] * 0.6;
+        let mut up = Vec3::ZERO;
+        up[axis] = 1.0;
+        cameras.push((
+            "in a split plane",
+            Camera {
+                eye,
+                look_at,
+                up,
+                fov_y_deg: 60.0,
+            },
+        ));
+    }
     cameras
 }
 
@@ -101,7 +129,7 @@ fn parts_composited_by_depth_render_the_whole_volume_bytes() {
                 count == 1 || stored.iter().all(|&b| b < all),
                 "{name}: {count} parts store {stored:?} bytes, the whole volume {all}"
             );
-            for (view, camera) in cameras(volume.extent()) {
+            for (view, camera) in cameras(volume, &parts) {
                 // Every method and normals mode for 3 parts; the others one pair each.
                 let methods: &[Method] = if count == 3 {
                     &Method::ALL
@@ -158,7 +186,7 @@ fn capped_cuts_across_parts_render_the_whole_volume_bytes() {
     for count in [2, 3, 4] {
         let parts = VolumePart::split(volume.dims, count, 8).unwrap();
         split.upload(&volume, &parts);
-        for (view, camera) in cameras(extent) {
+        for (view, camera) in cameras(&volume, &parts) {
             for skipping in [false, true] {
                 let settings = RenderSettings {
                     width: 61,
@@ -217,7 +245,7 @@ fn several_opaque_surfaces_and_uncapped_cuts_across_parts_render_the_whole_volum
         for count in [2, 3, 4] {
             let parts = VolumePart::split(volume.dims, count, brick).unwrap();
             split.upload(volume, &parts);
-            for (view, camera) in cameras(volume.extent()) {
+            for (view, camera) in cameras(volume, &parts) {
                 for method in [Method::Parker, Method::Midpoint] {
                     for clip in [Clip::default(), cut(volume.extent())] {
                         for skipping in [false, true] {

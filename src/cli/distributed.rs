@@ -70,6 +70,13 @@ impl RankFigures {
 /// ranks exit non-zero without a message of their own.
 pub(super) fn render(mut args: RenderArgs) -> Result<()> {
     let universe = mpi::initialize().ok_or_else(|| anyhow!("MPI was initialized already"))?;
+    // A panicking rank would finalize MPI on unwinding and leave the others in a
+    // collective: it aborts the job instead, after the panic's message.
+    let report = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        report(info);
+        SimpleCommunicator::world().abort(101);
+    }));
     let world = universe.world();
     let outcome = run(&world, &mut args);
     if outcome.is_err() && world.rank() != ROOT {
@@ -82,6 +89,23 @@ pub(super) fn render(mut args: RenderArgs) -> Result<()> {
 fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
     let (rank, size) = (world.rank(), world.size());
     let prepared = agree(world, prepare(world, args), "loading the parts")?;
+    // The ranks must render the same frame of the same volume (an MPMD launch can give
+    // them different flags): checked before any frame is exchanged.
+    let shape = [
+        prepared.settings.width,
+        prepared.settings.height,
+        prepared.dims[0],
+        prepared.dims[1],
+        prepared.dims[2],
+    ];
+    let mut shapes = vec![[0u32; 5]; size as usize];
+    world.all_gather_into(&shape[..], &mut shapes.as_flattened_mut()[..]);
+    if let Some(r) = shapes.iter().position(|s| *s != shape) {
+        bail!(
+            "ranks disagree on the frame or volume: rank {rank} has {}x{} pixels of {:?} samples, rank {r} {}x{} of {:?}",
+            shape[0], shape[1], &shape[2..], shapes[r][0], shapes[r][1], &shapes[r][2..]
+        );
+    }
     let Prepared {
         ctx,
         mut renderer,
@@ -211,7 +235,17 @@ fn prepare(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<Prepared
     args.volume.raw.stream = true;
     let (volume, default_iso) = args.volume.load()?;
     let settings = args.shading.settings(|| default_iso.for_volume(&volume))?;
-    let parts = split(volume.dims, size as usize, args.volume.brick_cells)?;
+    let macro_cells = args
+        .volume
+        .volume_options()
+        .macrocell_cells
+        .unwrap_or_else(|| crate::render::macrocell_cells_for(volume.dims));
+    let parts = split(
+        volume.dims,
+        size as usize,
+        args.volume.brick_cells,
+        macro_cells,
+    )?;
     let part = parts[rank as usize];
     let camera = args.camera.camera_for(&volume);
     let mut options = ContextOptions::from_env();
@@ -253,16 +287,23 @@ fn prepare(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<Prepared
 }
 
 /// The split for `ranks`: bricks of `--brick-cells`, or the largest default that gives
-/// every rank at least one brick.
-fn split(dims: [u32; 3], ranks: usize, brick_cells: Option<u32>) -> Result<Vec<VolumePart>> {
+/// every rank at least one brick, down to the macrocell size (bricks hold whole
+/// macrocells) or 4.
+fn split(
+    dims: [u32; 3],
+    ranks: usize,
+    brick_cells: Option<u32>,
+    macro_cells: u32,
+) -> Result<Vec<VolumePart>> {
     if let Some(cells) = brick_cells {
         return Ok(VolumePart::split(dims, ranks, cells)?);
     }
-    let mut cells = DEFAULT_PART_BRICK_CELLS;
+    let smallest = macro_cells.next_power_of_two().max(4);
+    let mut cells = DEFAULT_PART_BRICK_CELLS.max(smallest);
     loop {
         match VolumePart::split(dims, ranks, cells) {
             Ok(parts) => return Ok(parts),
-            Err(e) if cells <= 4 => return Err(e.into()),
+            Err(e) if cells <= smallest => return Err(e.into()),
             Err(_) => cells /= 2,
         }
     }
@@ -307,22 +348,29 @@ fn choose_device(options: &mut ContextOptions) -> Result<Option<usize>> {
 fn composite_onto_root(world: &SimpleCommunicator, frame: &mut Frame) -> Result<u64> {
     let (rank, size) = (world.rank(), world.size());
     let pixels = frame.depth.len();
+    let mut mismatch = None;
     let mut step = 1;
+    let mut sent = 0;
     while step < size {
         if rank % (2 * step) == step {
             let payload = pack(frame);
             world.process_at_rank(rank - step).send(&payload[..]);
-            return Ok(payload.len() as u64);
+            sent = payload.len() as u64;
+            break;
         }
         if rank + step < size {
             let (payload, _) = world.process_at_rank(rank + step).receive_vec::<u8>();
             if payload.len() != 8 * pixels {
-                bail!(
+                // Not merged, but the tree goes on (the parent waits for this rank's
+                // frame); `agree` then ends the job.
+                mismatch.get_or_insert(format!(
                     "rank {} sent {} bytes, not the {} of {pixels} pixels",
                     rank + step,
                     payload.len(),
                     8 * pixels
-                );
+                ));
+                step *= 2;
+                continue;
             }
             let (depth_bytes, rgba) = payload.split_at(4 * pixels);
             let depth: Vec<f32> = depth_bytes
@@ -333,7 +381,10 @@ fn composite_onto_root(world: &SimpleCommunicator, frame: &mut Frame) -> Result<
         }
         step *= 2;
     }
-    Ok(0)
+    match mismatch {
+        Some(why) => bail!(why),
+        None => Ok(sent),
+    }
 }
 
 /// A frame's depth (little-endian f32) then its RGBA bytes.

@@ -110,12 +110,18 @@ fn split_bricks(b: [[u32; 3]; 2], parts: usize, out: &mut Vec<[[u32; 3]; 2]>) {
     // Ties cut z before y before x: a part of whole slices, or of whole rows, is a few
     // contiguous ranges of a file (bricks.rs reads only the rows its bricks hold).
     let axis = (0..3).max_by_key(|&a| (hi[a] - lo[a], a)).unwrap_or(0);
-    let left = parts / 2;
     let len = hi[axis] - lo[axis];
-    // In proportion to the parts, each side at least as many bricks as parts it gets
-    // (the total was checked; a side short along this axis splits along another).
-    let cut = (u64::from(len) * left as u64 / parts as u64) as u32;
+    // In proportion to the parts; then each side gets no more parts than it has bricks
+    // (the total was checked, so some count between the two bounds fits both sides).
+    let cut = (u64::from(len) * (parts / 2) as u64 / parts as u64) as u32;
     let cut = cut.clamp(1, len - 1);
+    let across: usize = (0..3)
+        .filter(|&a| a != axis)
+        .map(|a| (hi[a] - lo[a]) as usize)
+        .product();
+    let left = (parts / 2)
+        .min(cut as usize * across)
+        .max(parts.saturating_sub((len - cut) as usize * across));
     let mut first = b;
     first[1][axis] = lo[axis] + cut;
     let mut second = b;
@@ -184,6 +190,8 @@ mod tests {
             ([41, 41, 41], 4, 8),
             ([100, 20, 9], 7, 4),
             ([9, 9, 9], 8, 4),
+            ([13, 13, 5], 8, 4),
+            ([97, 97, 33], 8, 32),
         ] {
             let split = VolumePart::split(dims, parts, brick).unwrap();
             assert_eq!(split.len(), parts);
@@ -202,6 +210,15 @@ mod tests {
             assert!(owner.iter().all(|&n| n == 1), "{dims:?} into {parts}");
         }
         assert!(VolumePart::split([9, 9, 9], 9, 4).is_err());
+        // Every count up to one part per brick, on small grids of uneven sides.
+        for dims in [[13u32, 13, 5], [17, 9, 5], [9, 5, 21]] {
+            let bricks: usize = dims.iter().map(|&d| (d - 1).div_ceil(4) as usize).product();
+            for parts in 1..=bricks {
+                let split = VolumePart::split(dims, parts, 4).unwrap();
+                assert_eq!(split.len(), parts, "{dims:?} into {parts}");
+                split.iter().for_each(|p| p.validate(dims).unwrap());
+            }
+        }
     }
 
     #[test]
