@@ -4,6 +4,7 @@
 //! Skipped where `mpirun` is missing, unless ISOCAST_MPI_TEST=required (`make test`).
 
 mod common;
+mod writers;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -169,6 +170,41 @@ fn distributed_renders_equal_one_process_byte_for_byte() {
         "off",
     ]));
     check_all_rank_counts(&dir, "bucky-surfaces-cut", &nested);
+    // An oblique, mirrored world grid (NRRD space directions): parts split the index
+    // grid, the camera is in world (patient) coordinates.
+    let turn = glam::DMat3::from_rotation_z(0.4) * glam::DMat3::from_rotation_x(0.6);
+    let axes = turn
+        * glam::DMat3::from_diagonal(glam::DVec3::new(1.0, 1.0, -1.0))
+        * glam::DMat3::from_diagonal(glam::DVec3::new(0.9, 1.2, 1.6));
+    let dims = [33u32, 29, 25];
+    let mut samples = Vec::new();
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                let p = glam::DVec3::new(f64::from(i), f64::from(j), f64::from(k));
+                let d = (p - glam::DVec3::new(15.0, 13.0, 11.0)).length();
+                let ripple = 3.0 * (0.7 * p.x).sin() * (0.5 * p.y).cos();
+                samples.push((1000.0 - 90.0 * (d + ripple)) as i16);
+            }
+        }
+    }
+    let grid = writers::Grid {
+        dims,
+        samples,
+        origin: glam::DVec3::new(-30.5, 12.25, 48.0),
+        axes,
+    };
+    let oblique = writers::nrrd(&dir, &grid);
+    let mut oblique_args = strings(&[
+        "--volume",
+        oblique.to_str().unwrap(),
+        "--iso",
+        "0",
+        "--brick-cells",
+        "8",
+    ]);
+    oblique_args.extend(strings(&size));
+    check_all_rank_counts(&dir, "oblique-world", &oblique_args);
     // White noise (a surface in nearly every cell), from a raw file every rank reads its
     // bricks of; the eye inside, where rays start in the object (caps), across parts.
     let dims = [37, 29, 23];
