@@ -341,60 +341,36 @@ fn choose_device(options: &mut ContextOptions) -> Result<Option<usize>> {
 }
 
 /// Binary-tree depth compositing onto rank 0. In round k, each rank that is an odd
-/// multiple of 2^k sends its colour and depth (8 bytes a pixel) to the rank 2^k below,
-/// which keeps the nearer hit per pixel; a tie keeps the receiver's (the lower ranks'),
-/// so the result is `composite_nearest` of the frames in rank order. Returns the bytes
-/// this rank sent.
+/// multiple of 2^k sends its depth and colour (8 bytes a pixel, two messages straight
+/// from the frame) to the rank 2^k below, which keeps the nearer hit per pixel; a tie
+/// keeps the receiver's (the lower ranks'), so the result is `composite_nearest` of the
+/// frames in rank order. Every rank has the same image size (checked before), so the
+/// receive buffers are sized once. Returns the bytes this rank sent.
 fn composite_onto_root(world: &SimpleCommunicator, frame: &mut Frame) -> Result<u64> {
     let (rank, size) = (world.rank(), world.size());
     let pixels = frame.depth.len();
-    let mut mismatch = None;
+    let (mut depth, mut rgba) = (Vec::new(), Vec::new());
     let mut step = 1;
-    let mut sent = 0;
     while step < size {
         if rank % (2 * step) == step {
-            let payload = pack(frame);
-            world.process_at_rank(rank - step).send(&payload[..]);
-            sent = payload.len() as u64;
-            break;
+            let parent = world.process_at_rank(rank - step);
+            parent.send(&frame.depth[..]);
+            parent.send(&frame.rgba[..]);
+            return Ok((4 * frame.depth.len() + frame.rgba.len()) as u64);
         }
         if rank + step < size {
-            let (payload, _) = world.process_at_rank(rank + step).receive_vec::<u8>();
-            if payload.len() != 8 * pixels {
-                // Not merged, but the tree goes on (the parent waits for this rank's
-                // frame); `agree` then ends the job.
-                mismatch.get_or_insert(format!(
-                    "rank {} sent {} bytes, not the {} of {pixels} pixels",
-                    rank + step,
-                    payload.len(),
-                    8 * pixels
-                ));
-                step *= 2;
-                continue;
+            if depth.is_empty() {
+                depth = vec![0f32; pixels];
+                rgba = vec![0u8; 4 * pixels];
             }
-            let (depth_bytes, rgba) = payload.split_at(4 * pixels);
-            let depth: Vec<f32> = depth_bytes
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect();
-            keep_nearest(&mut frame.rgba, &mut frame.depth, rgba, &depth);
+            let child = world.process_at_rank(rank + step);
+            child.receive_into(&mut depth[..]);
+            child.receive_into(&mut rgba[..]);
+            keep_nearest(&mut frame.rgba, &mut frame.depth, &rgba, &depth);
         }
         step *= 2;
     }
-    match mismatch {
-        Some(why) => bail!(why),
-        None => Ok(sent),
-    }
-}
-
-/// A frame's depth (little-endian f32) then its RGBA bytes.
-fn pack(frame: &Frame) -> Vec<u8> {
-    let mut out = Vec::with_capacity(8 * frame.depth.len());
-    for d in &frame.depth {
-        out.extend_from_slice(&d.to_le_bytes());
-    }
-    out.extend_from_slice(&frame.rgba);
-    out
+    Ok(0)
 }
 
 /// Every rank passes its outcome of a phase; all learn which ranks failed (one
