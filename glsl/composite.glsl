@@ -229,7 +229,7 @@ float refine_flip(Ray r, CellSearch cs, Flip f, inout uint samples) {
 // The whole ray: caps where it enters the box inside objects, the crossings cell by
 // cell, caps where it leaves the box inside objects; composited over the background.
 // Crossings beyond t_limit (the host's geometry, depth compositing) are not composited.
-void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float depth, out vec3 first_g, out int first_surface, out int first_face, inout Stats st) {
+void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out vec4 premultiplied, out float depth, out vec3 first_g, out int first_surface, out int first_face, inout Stats st) {
     Composite acc;
     acc.rgb = vec3(0.0);
     acc.alpha = 0.0;
@@ -253,12 +253,14 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
                 span.y = min(span.y, e.t_far);
             }
             float t_enter = max(span.x, e.t);
-            // A part (PART) draws the caps whose points it holds. Where the ray enters the
+            // A part (PART) draws the caps in its cells. Where the ray enters the
             // kept region in another part, the surfaces it is inside of are read where it
             // enters this part, clearly inside only: an earlier part then has the ray's
             // first crossing, and this part's hits are behind it.
-            bool entry_here = !PART || in_part(r.origin + r.dir * e.t);
-            bool exit_here = !PART || in_part(r.origin + r.dir * e.t_far);
+            // (Each cap is drawn by the one part whose cell the whole walk is in there:
+            // transparent caps must not be composited twice.)
+            bool entry_here = !PART || part_owns(whole_walk_cell(r, e.t, false));
+            bool exit_here = !PART || part_owns(whole_walk_cell(r, e.t_far, true));
             float f0;
             if (entry_here) {
                 f0 = entry_value(r, e);
@@ -335,6 +337,7 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out float 
             SD.depth[acc.pixel * uint(2 * MAX_SURFACES) + uint(MAX_SURFACES + i)] = float(acc.counts[i >> 2][i & 3]);
         }
     }
+    premultiplied = vec4(acc.rgb, acc.alpha);
     color = vec4(acc.rgb + (1.0 - acc.alpha) * P.background.rgb, acc.alpha + (1.0 - acc.alpha) * P.background.a);
     depth = acc.depth;
     first_g = acc.first_g;

@@ -51,6 +51,7 @@ void main() {
     Ray r = camera_ray(pixel);
     Stats st = Stats(0u, 0u, 0u, 0u);
     vec4 color = P.background;
+    vec4 premultiplied = vec4(0.0);
     float depth = INF;
     vec3 g = vec3(0.0);
     bool hit = false;
@@ -59,7 +60,7 @@ void main() {
     // Depth compositing: the ray ends at the host's geometry.
     float t_limit = RAY_LIMIT ? imageLoad(ray_limit, ivec2(pixel)).r : INF;
     if (COMPOSITE) {
-        composite_ray(r, pixel, t_limit, color, depth, g, hit_surface, hit_face, st);
+        composite_ray(r, pixel, t_limit, color, premultiplied, depth, g, hit_surface, hit_face, st);
         hit = depth < INF;
     } else {
         Bracket br;
@@ -117,6 +118,7 @@ void main() {
         hit = found || cap;
         if (hit) {
             color = vec4(phong(g, r.dir_world), 1.0);
+            premultiplied = color;
         }
     }
     if (PICK) {
@@ -126,6 +128,9 @@ void main() {
         PK.kind = !hit ? PICK_MISS : (hit_face == -2 ? PICK_SURFACE : PICK_CAP);
         PK.surface = hit_surface;
         PK.face = hit_face;
+    }
+    if (WRITE_PREMULTIPLIED) {
+        imageStore(out_normal, ivec2(pixel), premultiplied);
     }
     if (WRITE_NORMALS) {
         float len = length(g);

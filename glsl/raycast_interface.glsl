@@ -33,6 +33,9 @@ layout(constant_id = SPEC_RAYCAST_SOFTWARE_FILTER) const bool SOFTWARE_FILTER = 
 // The volume is one part of a split one (src/render/parts.rs): rays walk only the part's
 // cells, and a cap or hit at the part's faces is drawn only where the whole volume has one.
 layout(constant_id = SPEC_RAYCAST_PART) const bool PART = false;
+// The float target (out_normal) holds the colour premultiplied by its opacity, before the
+// background (what ordered compositing of a split volume's parts takes).
+layout(constant_id = SPEC_RAYCAST_WRITE_PREMULTIPLIED) const bool WRITE_PREMULTIPLIED = false;
 #ifdef BRICKED_VOLUME
 #define FILTER_IN_SOFTWARE true
 #else

@@ -118,6 +118,34 @@ struct Walk {
     uint section; // first word of the distance map section of the ray's octant
 };
 
+// A part of a split volume (PART): the cell the whole volume's walk is in at t (just
+// after t, or with `before` just before it), decided by the walk's own plane times, so
+// every part computes the same cell from the same floats. The point at t can round across
+// a plane the walk crosses at about t (entering at an edge, running along a face): along
+// each moving axis the cell moves on where its exit plane is already passed and back
+// where its entry plane is not yet reached. A ray lying in a plane of cell faces (still
+// along an axis) is in the cells above it (floor), as in the walk.
+vec3 whole_walk_cell(Ray r, float t, bool before) {
+    vec3 stp = sign(r.dir);
+    bvec3 up = greaterThan(r.dir, vec3(0.0));
+    bvec3 still = equal(r.dir, vec3(0.0));
+    vec3 inv = safe_inverse(r.dir);
+    vec3 cell = clamp(floor(r.origin + r.dir * t), vec3(0.0), vec3(P.dims - 2));
+    vec3 t_lo = (cell - r.origin) * inv;
+    vec3 t_hi = (cell + 1.0 - r.origin) * inv;
+    vec3 t_entry = mix(t_hi, t_lo, up);
+    vec3 t_exit = mix(t_lo, t_hi, up);
+    bvec3 passed = before ? lessThan(t_exit, vec3(t)) : lessThanEqual(t_exit, vec3(t));
+    bvec3 ahead = before ? greaterThanEqual(t_entry, vec3(t)) : greaterThan(t_entry, vec3(t));
+    vec3 moved = mix(vec3(0.0), stp, passed) - mix(vec3(0.0), stp, ahead);
+    return clamp(cell + mix(moved, vec3(0.0), still), vec3(0.0), vec3(P.dims - 2));
+}
+
+// Whether a cell is one of the part's.
+bool part_owns(vec3 cell) {
+    return all(greaterThanEqual(cell, vec3(P.part_cell_lo))) && all(lessThanEqual(cell, vec3(P.part_cell_hi)));
+}
+
 Walk start_walk(Ray r, float t_enter, float t_leave) {
     Walk w;
     w.inv_d = safe_inverse(r.dir);
@@ -132,25 +160,13 @@ Walk start_walk(Ray r, float t_enter, float t_leave) {
     w.t_leave = t_leave;
     w.steps = 2 * (P.dims.x + P.dims.y + P.dims.z) + 2;
     if (PART) {
-        // A ray that lies in a plane of cell faces (still along an axis) walks, in the
-        // whole volume, the cells on the upper side of the plane (floor): where those
-        // are not the part's, the part has none of the ray's cells.
-        vec3 whole = clamp(floor(r.origin + r.dir * t_enter), vec3(0.0), vec3(P.dims - 2));
-        uvec3 outside = uvec3(lessThan(whole, w.lo)) | uvec3(greaterThan(whole, w.hi));
-        if (any(bvec3(outside & uvec3(w.still)))) {
+        // Where the whole volume's walk is in another part at t_enter, it does not come
+        // into this one: the part has none of the ray's cells.
+        vec3 whole = whole_walk_cell(r, t_enter, false);
+        if (!part_owns(whole)) {
             w.steps = 0;
         }
-        // The cell the whole volume's walk is in at t_enter, by the walk's own plane
-        // times: the point at t_enter can round across a plane the walk crosses just
-        // before it (entering at an edge). Along each moving axis: past the cell's exit
-        // plane, one on; before its entry plane, one back.
-        vec3 t_lo = (w.pos - r.origin) * w.inv_d;
-        vec3 t_hi = (w.pos + 1.0 - r.origin) * w.inv_d;
-        vec3 t_entry = mix(t_hi, t_lo, bvec3(w.ahead));
-        vec3 t_exit = mix(t_lo, t_hi, bvec3(w.ahead));
-        vec3 on = mix(vec3(0.0), w.stp, lessThanEqual(t_exit, vec3(t_enter)));
-        vec3 back = mix(vec3(0.0), w.stp, greaterThan(t_entry, vec3(t_enter)));
-        w.pos = clamp(w.pos + mix(on - back, vec3(0.0), w.still), w.lo, w.hi);
+        w.pos = clamp(whole, w.lo, w.hi);
     }
     // The octant's section of the distance map (all rays read section 0 of a one-section
     // map): bit a of the octant is set when the ray moves backwards along axis a.

@@ -121,6 +121,55 @@ fn check_all_rank_counts(dir: &Path, name: &str, args: &[String]) {
     }
 }
 
+/// Renders transparent surfaces in one process and on 1..=4 ranks: the depth files must
+/// be the same bytes, the images within 1/255 per channel (the kernel's stop at opacity
+/// 0.995 cannot be carried across ranks, and the ranks' colours are composited in f32).
+fn check_transparent_rank_counts(dir: &Path, name: &str, args: &[String]) {
+    let run = |tag: &str, ranks: Option<usize>| -> (image::RgbaImage, Vec<u8>) {
+        let png = dir.join(format!("{name}-{tag}.png"));
+        let npy = dir.join(format!("{name}-{tag}.npy"));
+        let mut all = args.to_vec();
+        all.extend(strings(&[
+            "--out",
+            png.to_str().unwrap(),
+            "--depth",
+            npy.to_str().unwrap(),
+        ]));
+        let out = match ranks {
+            None => {
+                let mut render = strings(&["render"]);
+                render.extend(all);
+                single(&render)
+            }
+            Some(n) => distributed(n, &all),
+        };
+        assert_ran(&out, &format!("{name}: {tag}"));
+        (
+            image::open(&png).unwrap().to_rgba8(),
+            std::fs::read(&npy).unwrap(),
+        )
+    };
+    let (image, depth) = run("single", None);
+    for ranks in 1..=4 {
+        let (theirs, their_depth) = run(&format!("np{ranks}"), Some(ranks));
+        assert!(
+            their_depth == depth,
+            "{name}: {ranks} ranks: the depth differs from one process's"
+        );
+        let worst = image
+            .as_raw()
+            .iter()
+            .zip(theirs.as_raw())
+            .map(|(a, b)| a.abs_diff(*b))
+            .max()
+            .unwrap_or(0);
+        assert!(
+            worst <= 1,
+            "{name}: {ranks} ranks: a channel differs by {worst}/255"
+        );
+    }
+}
+
 /// The noise volume of the in-process tests as a little-endian u16 raw file.
 fn noise_file(dir: &Path, dims: [u32; 3]) -> PathBuf {
     let volume = common::noise(dims);
@@ -170,6 +219,15 @@ fn distributed_renders_equal_one_process_byte_for_byte() {
         "off",
     ]));
     check_all_rank_counts(&dir, "bucky-surfaces-cut", &nested);
+    // A transparent outer surface over an opaque inner one: composited in view order.
+    let mut transparent = bucky.clone();
+    transparent.extend(strings(&[
+        "--surface",
+        "60:0.3,0.6,0.9:0.4",
+        "--surface",
+        "140",
+    ]));
+    check_transparent_rank_counts(&dir, "bucky-transparent", &transparent);
     // An oblique, mirrored world grid (NRRD space directions): parts split the index
     // grid, the camera is in world (patient) coordinates.
     let turn = glam::DMat3::from_rotation_z(0.4) * glam::DMat3::from_rotation_x(0.6);

@@ -2,13 +2,14 @@
 //! bricks), each uploaded on its own (its bricks and their neighbours only) and ray cast
 //! for the whole camera, composited by nearest depth, gives the bytes of the whole volume
 //! rendered at once (one image filtered in software, as bricks are): every method and
-//! normals mode, skipping on and off, cameras outside and inside, a capped cut.
+//! normals mode, skipping on and off, cameras outside and inside, a capped cut; and
+//! transparent surfaces composited in view order, within 1/255.
 
 mod common;
 
 use common::Validated;
 use glam::Vec3;
-use isocast::render::composite_nearest;
+use isocast::render::{composite_in_view_order, composite_nearest, eye_index, view_order};
 use isocast::{
     Builtin, Camera, Clip, ClipPlane, Filter, Method, Normals, RenderSettings, Renderer, Surface,
     Surfaces, Volume, VolumeOptions, VolumePart,
@@ -209,7 +210,7 @@ fn capped_cuts_across_parts_render_the_whole_volume_bytes() {
 
 /// Several opaque surfaces (the compositing kernel) and uncapped cuts, across parts: the
 /// nearest crossing of any surface over the parts is the whole volume's; a part refuses a
-/// transparent surface.
+/// transparent surface unless asked for premultiplied colour.
 #[test]
 fn several_opaque_surfaces_and_uncapped_cuts_across_parts_render_the_whole_volume_bytes() {
     let v = Validated::new();
@@ -282,9 +283,126 @@ fn several_opaque_surfaces_and_uncapped_cuts_across_parts_render_the_whole_volum
         .render(&Camera::framing(ml.extent()), &transparent)
         .unwrap_err();
     assert!(
-        error.to_string().contains("opaque surfaces only"),
+        error.to_string().contains("output_premultiplied"),
         "{error}"
     );
+    drop(split);
+    v.finish();
+}
+
+/// Transparent surfaces across parts: each part composites its own crossings
+/// (premultiplied, no background), and the parts' colours composite front to back in the
+/// split's view order. The depth (the first crossing) is the whole volume's exactly; the
+/// colour within 1/255 (what the whole kernel's stop at opacity 0.995 drops, and rounding).
+#[test]
+fn transparent_surfaces_across_parts_composite_in_view_order_within_1_255() {
+    let v = Validated::new();
+    let mut split = Split::new(&v);
+    let centre = glam::DVec3::splat(20.0);
+    let spheres = common::f32_volume("nested spheres", [41, 41, 41], |p| {
+        16.0 - (p - centre).length()
+    });
+    let transparent = |iso: f32, color: [f32; 3], opacity: f32| Surface {
+        opacity,
+        ..Surface::opaque(iso, color)
+    };
+    let nested = Surfaces::new(&[
+        transparent(0.0, [0.3, 0.6, 0.9], 0.4),
+        Surface::opaque(8.0, [0.9, 0.5, 0.2]),
+    ])
+    .unwrap();
+    let noise = common::noise([37, 29, 23]);
+    let shells = Surfaces::new(&[
+        transparent(20000.0, [0.9, 0.3, 0.2], 0.3),
+        transparent(32768.0, [0.2, 0.8, 0.3], 0.5),
+        transparent(45000.0, [0.3, 0.4, 0.9], 0.35),
+    ])
+    .unwrap();
+    let (mut cases, mut worst, mut off_pixels) = (0, 0u8, 0usize);
+    for (name, volume, surfaces, brick) in [
+        ("nested spheres", &spheres, nested, 8),
+        ("noise", &noise, shells, 4),
+    ] {
+        for count in [2, 3, 4] {
+            let parts = VolumePart::split(volume.dims, count, brick).unwrap();
+            split.upload(volume, &parts);
+            for (view, camera) in cameras(volume, &parts) {
+                let order = view_order(
+                    volume.dims,
+                    count,
+                    brick,
+                    eye_index(volume, &camera).unwrap(),
+                )
+                .unwrap();
+                for method in [Method::Parker, Method::Midpoint] {
+                    for skipping in [false, true] {
+                        let settings = RenderSettings {
+                            width: 53,
+                            height: 41,
+                            surfaces,
+                            method,
+                            normals: Normals::Central2,
+                            skipping,
+                            filter: Filter::Software,
+                            ..Default::default()
+                        };
+                        let what = format!(
+                            "{name} in {count} parts, {view}, {method:?}, skipping {skipping}"
+                        );
+                        let whole = split.whole.render(&camera, &settings).unwrap();
+                        let premultiplied = RenderSettings {
+                            output_premultiplied: true,
+                            ..settings
+                        };
+                        let frames: Vec<_> = split.parts[..count]
+                            .iter_mut()
+                            .map(|r| r.render(&camera, &premultiplied).unwrap())
+                            .collect();
+                        let composite =
+                            composite_in_view_order(&frames, &order, settings.background).unwrap();
+                        assert!(
+                            whole.depth.iter().any(|d| d.is_finite()),
+                            "{what}: no ray hits"
+                        );
+                        for (i, (a, b)) in whole.depth.iter().zip(&composite.depth).enumerate() {
+                            assert_eq!(
+                                a.to_bits(),
+                                b.to_bits(),
+                                "{what}: depth differs at pixel {i}: {a} vs {b}"
+                            );
+                        }
+                        for (i, (a, b)) in whole.rgba.iter().zip(&composite.rgba).enumerate() {
+                            let d = a.abs_diff(*b);
+                            if d > 1 {
+                                let px = i / 4;
+                                for (k, f) in frames.iter().enumerate() {
+                                    eprintln!(
+                                        "part {k} {:?}..{:?}: depth {} premult {:?} rgba {:?}",
+                                        parts[k].lo,
+                                        parts[k].hi,
+                                        f.depth[px],
+                                        f.premultiplied.as_ref().unwrap()[px],
+                                        &f.rgba[4 * px..4 * px + 4]
+                                    );
+                                }
+                                eprintln!("order {order:?} whole {:?} depth {} composite {:?}; camera {camera:?}", &whole.rgba[4*px..4*px+4], whole.depth[px], &composite.rgba[4*px..4*px+4]);
+                            }
+                            assert!(
+                                d <= 1,
+                                "{what}: pixel {} channel {} differs by {d}/255",
+                                i / 4,
+                                i % 4
+                            );
+                            worst = worst.max(d);
+                            off_pixels += usize::from(d > 0);
+                        }
+                        cases += 1;
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{cases} transparent composites: largest RGBA difference {worst}/255, {off_pixels} channels off by one");
     drop(split);
     v.finish();
 }

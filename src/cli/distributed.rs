@@ -2,8 +2,9 @@
 //! N holds part r of a k-d split of the volume (render/parts.rs: its bricks and their
 //! neighbours, read from the file and uploaded on their own), ray casts it for the whole
 //! camera, and the ranks' colour and depth are composited by nearest depth in a binary
-//! tree onto rank 0, which writes the outputs. Opaque surfaces only (one or several): the
-//! parts' nearest hits are the whole volume's, byte for byte.
+//! tree onto rank 0, which writes the outputs. Opaque surfaces: the parts' nearest hits
+//! are the whole volume's, byte for byte. Transparent ones: the ranks' premultiplied
+//! colours composite front to back in the split's view order (within 1/255).
 
 use std::time::Instant;
 
@@ -13,7 +14,7 @@ use mpi::traits::*;
 
 use super::output::{write_atomically, OutputPolicy};
 use super::{tile_culling_from_env, RenderArgs};
-use crate::render::{keep_nearest, Frame, Renderer, VolumePart};
+use crate::render::{keep_nearest, over_background, Frame, Renderer, VolumePart};
 use crate::vk::{list_devices, Context, ContextOptions};
 
 const ROOT: i32 = 0;
@@ -66,8 +67,8 @@ impl RankFigures {
 }
 
 /// Runs one distributed frame. A rank that fails ends the job: every phase closes with
-/// all ranks agreeing whether each succeeded, rank 0 reports the failures, and the other
-/// ranks exit non-zero without a message of their own.
+/// all ranks agreeing whether each succeeded, rank 0 reports the failures, and every rank
+/// exits 1 (the others without a message of their own).
 pub(super) fn render(mut args: RenderArgs) -> Result<()> {
     let universe = mpi::initialize().ok_or_else(|| anyhow!("MPI was initialized already"))?;
     // A panicking rank would finalize MPI on unwinding and leave the others in a
@@ -79,11 +80,18 @@ pub(super) fn render(mut args: RenderArgs) -> Result<()> {
     }));
     let world = universe.world();
     let outcome = run(&world, &mut args);
-    if outcome.is_err() && world.rank() != ROOT {
+    if let (Err(e), ROOT) = (&outcome, world.rank()) {
+        eprintln!("error: {}", super::error_line(e));
+    }
+    // No rank exits before rank 0 has reported: mpirun ends the whole job at the first
+    // non-zero exit. (Every rank gets here: a failure before this point is agreed on by
+    // all ranks, and one after it, writing the outputs, is rank 0's alone.)
+    world.barrier();
+    if outcome.is_err() {
         drop(universe);
         std::process::exit(1);
     }
-    outcome
+    Ok(())
 }
 
 fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
@@ -117,6 +125,7 @@ fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
         device_index,
         volume_name,
         dims,
+        view_order,
     } = prepared;
     let started = Instant::now();
     let frame = renderer
@@ -125,7 +134,10 @@ fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
     let render_wall = started.elapsed();
     let mut frame = agree(world, frame, "rendering")?;
     let started = Instant::now();
-    let sent = composite_onto_root(world, &mut frame);
+    let sent = match &view_order {
+        None => composite_onto_root(world, &mut frame),
+        Some(order) => composite_in_order_onto_root(world, order, &mut frame, settings.background),
+    };
     let composite = started.elapsed();
     let bytes_sent = agree(world, sent, "compositing")?;
     let figures = RankFigures {
@@ -217,6 +229,9 @@ struct Prepared {
     device_index: usize,
     volume_name: String,
     dims: [u32; 3],
+    /// With transparent surfaces: the ranks front to back from the eye (their colours
+    /// composite in this order); `None`: opaque, the nearest hit wins.
+    view_order: Option<Vec<usize>>,
 }
 
 fn prepare(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<Prepared> {
@@ -234,7 +249,9 @@ fn prepare(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<Prepared
     // Raw samples stay in their file: each rank reads only the bricks it stores.
     args.volume.raw.stream = true;
     let (volume, default_iso) = args.volume.load()?;
-    let settings = args.shading.settings(|| default_iso.for_volume(&volume))?;
+    let mut settings = args.shading.settings(|| default_iso.for_volume(&volume))?;
+    let transparent = settings.surface_list().iter().any(|s| !s.is_opaque());
+    settings.output_premultiplied = transparent;
     let macro_cells = args
         .volume
         .volume_options()
@@ -283,6 +300,15 @@ fn prepare(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<Prepared
         device_index,
         volume_name: volume.name.clone(),
         dims: volume.dims,
+        view_order: match transparent {
+            true => Some(crate::render::view_order(
+                volume.dims,
+                size as usize,
+                part.brick_cells,
+                crate::render::eye_index(&volume, &camera)?,
+            )?),
+            false => None,
+        },
     })
 }
 
@@ -371,6 +397,87 @@ fn composite_onto_root(world: &SimpleCommunicator, frame: &mut Frame) -> Result<
         step *= 2;
     }
     Ok(0)
+}
+
+/// Front-to-back compositing of transparent parts onto rank 0: the same tree as
+/// `composite_onto_root`, over positions in the view order instead of ranks, so each
+/// receiver holds the parts in front of its sender's; it composites the sender's
+/// premultiplied colour behind its own (16 bytes a pixel) and keeps the nearer depth (4
+/// more). Position 0 then sends the result to rank 0 where it is another rank, and rank 0
+/// blends the background. Returns the bytes this rank sent.
+fn composite_in_order_onto_root(
+    world: &SimpleCommunicator,
+    order: &[usize],
+    frame: &mut Frame,
+    background: [f32; 4],
+) -> Result<u64> {
+    let rank = world.rank() as usize;
+    let size = order.len();
+    let position = order
+        .iter()
+        .position(|&r| r == rank)
+        .ok_or_else(|| anyhow!("rank {rank} is not in the view order {order:?}"))?;
+    let pixels = frame.depth.len();
+    let mut colour: Vec<f32> = frame
+        .premultiplied
+        .take()
+        .ok_or_else(|| anyhow!("the frame has no premultiplied colour"))?
+        .into_iter()
+        .flatten()
+        .collect();
+    let (mut their_colour, mut their_depth) = (Vec::new(), Vec::new());
+    let mut sent = 0;
+    let mut step = 1;
+    let mut holds_result = true;
+    while step < size {
+        if position % (2 * step) == step {
+            let front = world.process_at_rank(order[position - step] as i32);
+            front.send(&colour[..]);
+            front.send(&frame.depth[..]);
+            sent += (4 * colour.len() + 4 * pixels) as u64;
+            holds_result = false;
+            break;
+        }
+        if position + step < size {
+            if their_depth.is_empty() {
+                their_colour = vec![0f32; 4 * pixels];
+                their_depth = vec![0f32; pixels];
+            }
+            let behind = world.process_at_rank(order[position + step] as i32);
+            behind.receive_into(&mut their_colour[..]);
+            behind.receive_into(&mut their_depth[..]);
+            for (f, b) in colour.chunks_exact_mut(4).zip(their_colour.chunks_exact(4)) {
+                let through = 1.0 - f[3];
+                for ch in 0..4 {
+                    f[ch] += through * b[ch];
+                }
+            }
+            for (d, &b) in frame.depth.iter_mut().zip(&their_depth) {
+                *d = d.min(b);
+            }
+        }
+        step *= 2;
+    }
+    // The result is at position 0: to rank 0 if that is another rank.
+    if holds_result && order[0] != 0 {
+        let root = world.process_at_rank(ROOT);
+        root.send(&colour[..]);
+        root.send(&frame.depth[..]);
+        sent += (4 * colour.len() + 4 * pixels) as u64;
+    }
+    if rank == 0 {
+        if order[0] != 0 {
+            let first = world.process_at_rank(order[0] as i32);
+            first.receive_into(&mut colour[..]);
+            first.receive_into(&mut frame.depth[..]);
+        }
+        let premultiplied: Vec<[f32; 4]> = colour
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect();
+        frame.rgba = over_background(&premultiplied, background);
+    }
+    Ok(sent)
 }
 
 /// Every rank passes its outcome of a phase; all learn which ranks failed (one

@@ -107,7 +107,8 @@ pub struct RenderArgs {
     /// Sort-last rendering over MPI (feature `mpi`; run under `mpirun -np N`): each rank
     /// stores and renders one part of a k-d split of the volume (bricks of --brick-cells,
     /// default the largest of 32, 16, 8, 4 that gives each rank one), and rank 0 writes
-    /// the depth-composited image. Opaque surfaces (one or several, caps or not); one frame.
+    /// the composited image: opaque surfaces by nearest depth, transparent ones front to
+    /// back in view order. One frame.
     #[arg(long)]
     pub distributed: bool,
 }

@@ -50,6 +50,9 @@ pub struct Frame {
     /// With `surface_depths`: per pixel, how many crossings of each surface the composite
     /// used (in and out; up to where the ray's opacity ran out), same layout.
     pub surface_crossings: Option<Vec<u32>>,
+    /// With `output_premultiplied`: per pixel, the colour before the background,
+    /// premultiplied by its opacity (r, g, b, alpha; zero for a miss).
+    pub premultiplied: Option<Vec<[f32; 4]>>,
 }
 
 impl Frame {

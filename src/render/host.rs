@@ -120,8 +120,12 @@ impl HostRecording {
 
     /// Checks what only the host path requires of the settings and target.
     pub fn check(target: &HostTarget, settings: &RenderSettings) -> Result<()> {
-        if settings.counters || settings.output_normals || settings.output_surface_depths {
-            return Err(invalid("settings", "counters, output_normals and output_surface_depths are not available when recording into a host command buffer"));
+        if settings.counters
+            || settings.output_normals
+            || settings.output_surface_depths
+            || settings.output_premultiplied
+        {
+            return Err(invalid("settings", "counters, output_normals, output_surface_depths and output_premultiplied are not available when recording into a host command buffer"));
         }
         if (target.width, target.height) != (settings.width, settings.height) {
             return Err(invalid(

@@ -39,6 +39,8 @@ pub(crate) mod raycast {
     pub const SOFTWARE_FILTER: u32 = 15;
     /// The volume is one part of a split volume (parts.rs): rays walk only its cells.
     pub const PART: u32 = 16;
+    /// The float target holds each pixel's colour premultiplied, before the background.
+    pub const WRITE_PREMULTIPLIED: u32 = 17;
 }
 
 /// Ids of glsl/ranges.comp's constants.
@@ -76,6 +78,7 @@ pub(crate) const TABLES: &[SpecTable] = &[
             ("PICK", raycast::PICK),
             ("SOFTWARE_FILTER", raycast::SOFTWARE_FILTER),
             ("PART", raycast::PART),
+            ("WRITE_PREMULTIPLIED", raycast::WRITE_PREMULTIPLIED),
         ],
     },
     SpecTable {

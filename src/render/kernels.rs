@@ -111,6 +111,7 @@ pub(crate) struct Variant {
     software_filter: bool,
     /// The volume is one part of a split volume (parts.rs).
     part: bool,
+    premultiplied_out: bool,
 }
 
 impl Variant {
@@ -141,6 +142,7 @@ impl Variant {
             bricked: false,
             software_filter: settings.filter == Filter::Software,
             part: false,
+            premultiplied_out: settings.output_premultiplied,
         }
     }
 
@@ -179,7 +181,7 @@ impl Variant {
         }
     }
 
-    fn constants(&self) -> [(u32, u32); 17] {
+    fn constants(&self) -> [(u32, u32); 18] {
         [
             (spec::METHOD, method_value(self.method)),
             (spec::NORMALS, normals_value(self.normals)),
@@ -198,6 +200,7 @@ impl Variant {
             (spec::PICK, u32::from(self.pick)),
             (spec::SOFTWARE_FILTER, u32::from(self.software_filter)),
             (spec::PART, u32::from(self.part)),
+            (spec::WRITE_PREMULTIPLIED, u32::from(self.premultiplied_out)),
         ]
     }
 }

@@ -40,7 +40,10 @@ pub use gpu_volume::{
 };
 pub use host::{HostTarget, RECORD_SLOTS};
 pub use host_depth::{DepthCompositor, HostProjection};
-pub use parts::{composite_nearest, keep_nearest, VolumePart};
+pub use parts::{
+    composite_behind, composite_in_view_order, composite_nearest, eye_index, keep_nearest,
+    over_background, view_order, VolumePart,
+};
 pub use pick::{CapFace, Pick, PickHit};
 pub use renderer::Renderer;
 pub use settings::{Filter, Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};

@@ -5,14 +5,18 @@
 //!
 //! Every part renders in the whole volume's index space (its rays, cells and samples are
 //! the whole volume's, bricks.rs), walks only the cells it owns, and draws a cap only
-//! where the whole volume has one in its box. So each opaque hit is found by the part
+//! where the whole volume has one in its cells. So each opaque hit is found by the part
 //! that owns its cell, with the whole volume's arithmetic, and the nearest hit over the
 //! parts is the whole volume's hit, byte for byte (against one image, or bricks, filtered
-//! in software: the parts' bricks always are).
+//! in software: the parts' bricks always are). Transparent crossings are each found by
+//! one part too, and the parts' premultiplied colours composite in view order.
 
 use crate::error::{Error, Result};
 use crate::render::bricks::BrickLayout;
+use crate::render::camera::Camera;
 use crate::render::frame::Frame;
+use crate::render::world::VolumeFrame;
+use crate::volume::Volume;
 
 /// The cells one part of a split volume owns, `[lo, hi)` per axis, in bricks of
 /// `brick_cells` cells per edge (its faces are brick faces or the volume's).
@@ -106,6 +110,14 @@ fn split_bricks(b: [[u32; 3]; 2], parts: usize, out: &mut Vec<[[u32; 3]; 2]>) {
         out.push(b);
         return;
     }
+    let (first, second, left) = cut(b, parts);
+    split_bricks(first, left, out);
+    split_bricks(second, parts - left, out);
+}
+
+/// How `split_bricks` cuts box `b` (in bricks) of `parts` parts: the two halves and the
+/// parts the first gets.
+fn cut(b: [[u32; 3]; 2], parts: usize) -> ([[u32; 3]; 2], [[u32; 3]; 2], usize) {
     let [lo, hi] = b;
     // Ties cut z before y before x: a part of whole slices, or of whole rows, is a few
     // contiguous ranges of a file (bricks.rs reads only the rows its bricks hold).
@@ -126,8 +138,148 @@ fn split_bricks(b: [[u32; 3]; 2], parts: usize, out: &mut Vec<[[u32; 3]; 2]>) {
     first[1][axis] = lo[axis] + cut;
     let mut second = b;
     second[0][axis] = lo[axis] + cut;
-    split_bricks(first, left, out);
-    split_bricks(second, parts - left, out);
+    (first, second, left)
+}
+
+/// The parts of `VolumePart::split(dims, parts, brick_cells)` front to back as seen
+/// from `eye` (index position in the volume's kernel frame, [`eye_index`]): at each cut
+/// of the k-d split the side holding the eye comes first, so a part can only be hidden
+/// by parts before it. Transparent frames composite in this order
+/// ([`composite_in_view_order`]).
+pub fn view_order(
+    dims: [u32; 3],
+    parts: usize,
+    brick_cells: u32,
+    eye: [f64; 3],
+) -> Result<Vec<usize>> {
+    VolumePart::split(dims, parts, brick_cells)?;
+    let grid = dims.map(|d| (d - 1).div_ceil(brick_cells));
+    let mut order = Vec::with_capacity(parts);
+    view_order_of([[0; 3], grid], parts, 0, brick_cells, eye, &mut order);
+    Ok(order)
+}
+
+fn view_order_of(
+    b: [[u32; 3]; 2],
+    parts: usize,
+    first_index: usize,
+    brick_cells: u32,
+    eye: [f64; 3],
+    out: &mut Vec<usize>,
+) {
+    if parts == 1 {
+        out.push(first_index);
+        return;
+    }
+    let (first, second, left) = cut(b, parts);
+    let axis = (0..3).find(|&a| first[1][a] != b[1][a]).unwrap_or(0);
+    let plane = f64::from(first[1][axis] * brick_cells);
+    let near_first = (first, left, first_index);
+    let near_second = (second, parts - left, first_index + left);
+    let (near, far) = if eye[axis] < plane {
+        (near_first, near_second)
+    } else {
+        (near_second, near_first)
+    };
+    view_order_of(near.0, near.1, near.2, brick_cells, eye, out);
+    view_order_of(far.0, far.1, far.2, brick_cells, eye, out);
+}
+
+/// The camera's eye as an index position in `volume`'s kernel frame (where parts are
+/// defined: sample (i, j, k) at index (i, j, k), after any mirrored upload).
+pub fn eye_index(volume: &Volume, camera: &Camera) -> Result<[f64; 3]> {
+    let frame = VolumeFrame::new(volume)?;
+    let p = frame.point_to_frame(camera.eye.as_dvec3());
+    let spacing = volume.spacing.map(f64::from);
+    Ok([p.x / spacing[0], p.y / spacing[1], p.z / spacing[2]])
+}
+
+/// The parts' frames of one camera composited front to back in `order`
+/// ([`view_order`]), each rendered with `output_premultiplied`: per pixel the parts'
+/// premultiplied colours under the over operator, then the background, as the whole
+/// volume's kernel blends it; the depth is the nearest. The kernel's stop at opacity
+/// [`ALPHA_STOP`](crate::render::surfaces::ALPHA_STOP) cannot be carried across parts,
+/// so colours may differ from the whole volume's by the light that stop drops (at most
+/// 1 − 0.995 of the pixel) and by rounding.
+pub fn composite_in_view_order(
+    frames: &[Frame],
+    order: &[usize],
+    background: [f32; 4],
+) -> Result<Frame> {
+    let first = frames
+        .first()
+        .ok_or_else(|| invalid("no frames to composite".into()))?;
+    if order.len() != frames.len() || (0..frames.len()).any(|k| !order.contains(&k)) {
+        return Err(invalid(format!(
+            "order {order:?} is not an order of {} frames",
+            frames.len()
+        )));
+    }
+    let mut layers = Vec::with_capacity(frames.len());
+    for &k in order {
+        let f = &frames[k];
+        if (f.width, f.height) != (first.width, first.height) {
+            return Err(invalid(format!(
+                "frames of {}x{} and {}x{} pixels",
+                first.width, first.height, f.width, f.height
+            )));
+        }
+        let colours = f
+            .premultiplied
+            .as_ref()
+            .ok_or_else(|| invalid("a frame was rendered without output_premultiplied".into()))?;
+        layers.push(colours);
+    }
+    let pixels = first.depth.len();
+    let mut acc = vec![[0.0f32; 4]; pixels];
+    for layer in &layers {
+        composite_behind(&mut acc, layer);
+    }
+    let rgba = over_background(&acc, background);
+    let depth = (0..pixels)
+        .map(|i| {
+            frames
+                .iter()
+                .map(|f| f.depth[i])
+                .fold(f32::INFINITY, f32::min)
+        })
+        .collect();
+    Ok(Frame {
+        rgba,
+        depth,
+        counters: None,
+        normals: None,
+        surface_depths: None,
+        surface_crossings: None,
+        premultiplied: None,
+        gpu_time: frames.iter().filter_map(|f| f.gpu_time).max(),
+        wall_time: frames.iter().map(|f| f.wall_time).max().unwrap_or_default(),
+        ..first.clone()
+    })
+}
+
+/// Per pixel, composites premultiplied colour `behind` under `front` (the over operator,
+/// front to back): `front += (1 - front.alpha) * behind`.
+pub fn composite_behind(front: &mut [[f32; 4]], behind: &[[f32; 4]]) {
+    for (f, b) in front.iter_mut().zip(behind) {
+        let through = 1.0 - f[3];
+        for ch in 0..4 {
+            f[ch] += through * b[ch];
+        }
+    }
+}
+
+/// Premultiplied colours over `background`, as RGBA8 (the kernel's blend and its unorm
+/// rounding).
+pub fn over_background(premultiplied: &[[f32; 4]], background: [f32; 4]) -> Vec<u8> {
+    let unorm = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+    premultiplied
+        .iter()
+        .flat_map(|c| {
+            let through = 1.0 - c[3];
+            [0, 1, 2, 3].map(|ch| unorm(c[ch] + through * background[ch]))
+        })
+        .collect()
 }
 
 /// The nearest hit over the parts' frames of one camera: per pixel, the colour and depth
@@ -151,6 +303,7 @@ pub fn composite_nearest(frames: &[Frame]) -> Result<Frame> {
         normals: None,
         surface_depths: None,
         surface_crossings: None,
+        premultiplied: None,
         gpu_time: frames.iter().filter_map(|f| f.gpu_time).max(),
         wall_time: frames.iter().map(|f| f.wall_time).max().unwrap_or_default(),
         ..first.clone()

@@ -359,10 +359,10 @@ impl FrameParams<'_> {
 /// parts is the whole volume's; transparent ones would need the parts' fragments composited
 /// in order), with normals that reach no further than its neighbour bricks.
 fn check_part_frame(part: &VolumePart, settings: &RenderSettings) -> Result<()> {
-    if settings.surface_list().iter().any(|s| !s.is_opaque()) {
+    if !settings.output_premultiplied && settings.surface_list().iter().any(|s| !s.is_opaque()) {
         return Err(crate::error::invalid(
             "volume part",
-            "a part renders opaque surfaces only (transparent ones need ordered compositing of the parts, not built)",
+            "a part renders transparent surfaces only with output_premultiplied (their frames are composited in view order: parts::composite_in_view_order)",
         ));
     }
     // Central differences reach 2 steps from a hit in the part's cells, plus a cell.

@@ -215,6 +215,11 @@ pub struct RenderSettings {
     pub output_surface_depths: bool,
     /// Clip planes, crop box and caps (world coordinates); the default cuts nothing.
     pub clip: Clip,
+    /// Also write and read back each pixel's colour before the background is blended in,
+    /// premultiplied by its opacity, in f32 (`Frame::premultiplied`): what compositing
+    /// the parts of a split volume in view order needs (parts.rs). Not with
+    /// `output_normals` (they share the float target).
+    pub output_premultiplied: bool,
 }
 
 impl Default for RenderSettings {
@@ -244,6 +249,7 @@ impl Default for RenderSettings {
             surfaces: Surfaces::default(),
             output_surface_depths: false,
             clip: Clip::none(),
+            output_premultiplied: false,
         }
     }
 }
@@ -269,6 +275,12 @@ impl RenderSettings {
     pub fn validate(&self) -> Result<()> {
         self.surfaces.validate()?;
         self.clip.validate()?;
+        if self.output_normals && self.output_premultiplied {
+            return Err(invalid(
+                "settings",
+                "output_normals and output_premultiplied share one target: ask for one",
+            ));
+        }
         if !self.iso.is_finite() {
             return Err(invalid(
                 "iso value",

@@ -156,7 +156,7 @@ impl Targets {
         if clipped {
             self.color.record_clear(cmd, settings.background);
             self.depth.record_clear(cmd, [f32::INFINITY; 4]);
-            if settings.output_normals {
+            if settings.output_normals || settings.output_premultiplied {
                 self.normal.record_clear(cmd, [0.0; 4]);
             }
             for image in self.images() {
@@ -175,7 +175,8 @@ impl Targets {
     /// Records the copies of what the dispatch wrote into the host-visible buffers.
     pub fn record_readback(&self, cmd: vk::CommandBuffer, settings: &RenderSettings) {
         let device = &self.device;
-        let written: &[&Image2d] = if settings.output_normals {
+        let float_target = settings.output_normals || settings.output_premultiplied;
+        let written: &[&Image2d] = if float_target {
             &[&self.color, &self.depth, &self.normal]
         } else {
             &[&self.color, &self.depth]
@@ -192,7 +193,7 @@ impl Targets {
         }
         self.color.record_copy_to(cmd, &self.color_readback);
         self.depth.record_copy_to(cmd, &self.depth_readback);
-        if settings.output_normals {
+        if float_target {
             self.normal.record_copy_to(cmd, &self.normal_readback);
         }
         for buffer in [
@@ -237,10 +238,20 @@ impl Targets {
                 hits: w(5),
             }
         });
+        let float_values = || -> Vec<f32> {
+            bytemuck::pod_collect_to_vec(&self.normal_readback.mapped()[..pixels * 16])
+        };
         let normals = settings.output_normals.then(|| {
-            let values: Vec<f32> =
-                bytemuck::pod_collect_to_vec(&self.normal_readback.mapped()[..pixels * 16]);
-            values.chunks_exact(4).map(|n| [n[0], n[1], n[2]]).collect()
+            float_values()
+                .chunks_exact(4)
+                .map(|n| [n[0], n[1], n[2]])
+                .collect()
+        });
+        let premultiplied = settings.output_premultiplied.then(|| {
+            float_values()
+                .chunks_exact(4)
+                .map(|c| [c[0], c[1], c[2], c[3]])
+                .collect()
         });
         // Per pixel, each listed surface's first crossing and crossing count, in the
         // settings' list order. Without the composite kernel the one traced surface's is
@@ -282,6 +293,7 @@ impl Targets {
             normals,
             surface_depths,
             surface_crossings,
+            premultiplied,
         }
     }
 }
