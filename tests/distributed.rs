@@ -73,31 +73,36 @@ fn strings(args: &[&str]) -> Vec<String> {
     args.iter().map(|s| s.to_string()).collect()
 }
 
+/// Renders `args` to `dir/NAME-TAG.png` and `.npy` in one process (`ranks` None) or
+/// on `ranks` ranks; returns the two files' bytes.
+fn render_files(
+    dir: &Path,
+    name: &str,
+    tag: &str,
+    ranks: Option<usize>,
+    args: &[String],
+) -> (Vec<u8>, Vec<u8>) {
+    let png = dir.join(format!("{name}-{tag}.png"));
+    let npy = dir.join(format!("{name}-{tag}.npy"));
+    let mut all = args.to_vec();
+    all.extend(strings(&[
+        "--out",
+        png.to_str().unwrap(),
+        "--depth",
+        npy.to_str().unwrap(),
+    ]));
+    let out = match ranks {
+        None => single(&[strings(&["render"]), all].concat()),
+        Some(n) => distributed(n, &all),
+    };
+    assert_ran(&out, &format!("{name}: {tag}"));
+    (std::fs::read(&png).unwrap(), std::fs::read(&npy).unwrap())
+}
+
 /// Renders `args` in one process and on 1..=4 ranks; the PNG and depth files must be
 /// the same bytes.
 fn check_all_rank_counts(dir: &Path, name: &str, args: &[String]) {
-    let outputs = |tag: &str| -> (PathBuf, PathBuf) {
-        (
-            dir.join(format!("{name}-{tag}.png")),
-            dir.join(format!("{name}-{tag}.npy")),
-        )
-    };
-    let with_outputs = |(png, npy): &(PathBuf, PathBuf)| -> Vec<String> {
-        let mut all = args.to_vec();
-        all.extend(strings(&[
-            "--out",
-            png.to_str().unwrap(),
-            "--depth",
-            npy.to_str().unwrap(),
-        ]));
-        all
-    };
-    let whole = outputs("single");
-    let mut render = strings(&["render"]);
-    render.extend(with_outputs(&whole));
-    assert_ran(&single(&render), &format!("{name}: single process"));
-    let png = std::fs::read(&whole.0).unwrap();
-    let npy = std::fs::read(&whole.1).unwrap();
+    let (png, npy) = render_files(dir, name, "single", None, args);
     let depth_hits = npy
         .chunks_exact(4)
         .filter(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]).is_finite())
@@ -107,15 +112,14 @@ fn check_all_rank_counts(dir: &Path, name: &str, args: &[String]) {
         "{name}: only {depth_hits} pixels hit; the case tests little"
     );
     for ranks in 1..=4 {
-        let parts = outputs(&format!("np{ranks}"));
-        let out = distributed(ranks, &with_outputs(&parts));
-        assert_ran(&out, &format!("{name}: {ranks} ranks"));
+        let (their_png, their_npy) =
+            render_files(dir, name, &format!("np{ranks}"), Some(ranks), args);
         assert!(
-            std::fs::read(&parts.0).unwrap() == png,
+            their_png == png,
             "{name}: {ranks} ranks: the image differs from one process's"
         );
         assert!(
-            std::fs::read(&parts.1).unwrap() == npy,
+            their_npy == npy,
             "{name}: {ranks} ranks: the depth differs from one process's"
         );
     }
@@ -125,41 +129,19 @@ fn check_all_rank_counts(dir: &Path, name: &str, args: &[String]) {
 /// be the same bytes, the images within 1/255 per channel (the kernel's stop at opacity
 /// 0.995 cannot be carried across ranks, and the ranks' colours are composited in f32).
 fn check_transparent_rank_counts(dir: &Path, name: &str, args: &[String]) {
-    let run = |tag: &str, ranks: Option<usize>| -> (image::RgbaImage, Vec<u8>) {
-        let png = dir.join(format!("{name}-{tag}.png"));
-        let npy = dir.join(format!("{name}-{tag}.npy"));
-        let mut all = args.to_vec();
-        all.extend(strings(&[
-            "--out",
-            png.to_str().unwrap(),
-            "--depth",
-            npy.to_str().unwrap(),
-        ]));
-        let out = match ranks {
-            None => {
-                let mut render = strings(&["render"]);
-                render.extend(all);
-                single(&render)
-            }
-            Some(n) => distributed(n, &all),
-        };
-        assert_ran(&out, &format!("{name}: {tag}"));
-        (
-            image::open(&png).unwrap().to_rgba8(),
-            std::fs::read(&npy).unwrap(),
-        )
-    };
-    let (image, depth) = run("single", None);
+    let decode = |png: &[u8]| image::load_from_memory(png).unwrap().to_rgba8().into_raw();
+    let (png, npy) = render_files(dir, name, "single", None, args);
+    let image = decode(&png);
     for ranks in 1..=4 {
-        let (theirs, their_depth) = run(&format!("np{ranks}"), Some(ranks));
+        let (their_png, their_npy) =
+            render_files(dir, name, &format!("np{ranks}"), Some(ranks), args);
         assert!(
-            their_depth == depth,
+            their_npy == npy,
             "{name}: {ranks} ranks: the depth differs from one process's"
         );
         let worst = image
-            .as_raw()
             .iter()
-            .zip(theirs.as_raw())
+            .zip(&decode(&their_png))
             .map(|(a, b)| a.abs_diff(*b))
             .max()
             .unwrap_or(0);

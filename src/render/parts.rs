@@ -206,47 +206,46 @@ pub fn composite_in_view_order(
     order: &[usize],
     background: [f32; 4],
 ) -> Result<Frame> {
-    let first = frames
-        .first()
-        .ok_or_else(|| invalid("no frames to composite".into()))?;
+    let mut out = combined(frames)?;
     if order.len() != frames.len() || (0..frames.len()).any(|k| !order.contains(&k)) {
         return Err(invalid(format!(
             "order {order:?} is not an order of {} frames",
             frames.len()
         )));
     }
-    let mut layers = Vec::with_capacity(frames.len());
+    let mut acc = vec![[0.0f32; 4]; out.depth.len()];
     for &k in order {
-        let f = &frames[k];
-        if (f.width, f.height) != (first.width, first.height) {
-            return Err(invalid(format!(
-                "frames of {}x{} and {}x{} pixels",
-                first.width, first.height, f.width, f.height
-            )));
-        }
-        let colours = f
+        let colours = frames[k]
             .premultiplied
             .as_ref()
             .ok_or_else(|| invalid("a frame was rendered without output_premultiplied".into()))?;
-        layers.push(colours);
+        composite_behind(&mut acc, colours);
     }
-    let pixels = first.depth.len();
-    let mut acc = vec![[0.0f32; 4]; pixels];
-    for layer in &layers {
-        composite_behind(&mut acc, layer);
+    out.rgba = over_background(&acc, background);
+    for f in &frames[1..] {
+        for (d, &e) in out.depth.iter_mut().zip(&f.depth) {
+            *d = d.min(e);
+        }
     }
-    let rgba = over_background(&acc, background);
-    let depth = (0..pixels)
-        .map(|i| {
-            frames
-                .iter()
-                .map(|f| f.depth[i])
-                .fold(f32::INFINITY, f32::min)
-        })
-        .collect();
+    Ok(out)
+}
+
+/// The first of `frames` (all of one size) as the start of their composite: its colour
+/// and depth, no per-pixel extras, the largest part's times.
+fn combined(frames: &[Frame]) -> Result<Frame> {
+    let first = frames
+        .first()
+        .ok_or_else(|| invalid("no frames to composite".into()))?;
+    if let Some(f) = frames
+        .iter()
+        .find(|f| (f.width, f.height) != (first.width, first.height))
+    {
+        return Err(invalid(format!(
+            "frames of {}x{} and {}x{} pixels",
+            first.width, first.height, f.width, f.height
+        )));
+    }
     Ok(Frame {
-        rgba,
-        depth,
         counters: None,
         normals: None,
         surface_depths: None,
@@ -286,28 +285,7 @@ pub fn over_background(premultiplied: &[[f32; 4]], background: [f32; 4]) -> Vec<
 /// of the frame whose depth is smallest (the first such frame on a tie), the background
 /// where none hit. Times are the largest part's.
 pub fn composite_nearest(frames: &[Frame]) -> Result<Frame> {
-    let first = frames
-        .first()
-        .ok_or_else(|| invalid("no frames to composite".into()))?;
-    if let Some(f) = frames
-        .iter()
-        .find(|f| (f.width, f.height) != (first.width, first.height))
-    {
-        return Err(invalid(format!(
-            "frames of {}x{} and {}x{} pixels",
-            first.width, first.height, f.width, f.height
-        )));
-    }
-    let mut out = Frame {
-        counters: None,
-        normals: None,
-        surface_depths: None,
-        surface_crossings: None,
-        premultiplied: None,
-        gpu_time: frames.iter().filter_map(|f| f.gpu_time).max(),
-        wall_time: frames.iter().map(|f| f.wall_time).max().unwrap_or_default(),
-        ..first.clone()
-    };
+    let mut out = combined(frames)?;
     for f in &frames[1..] {
         keep_nearest(&mut out.rgba, &mut out.depth, &f.rgba, &f.depth);
     }
