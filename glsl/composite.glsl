@@ -265,9 +265,7 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out vec4 p
             if (entry_here) {
                 f0 = entry_value(r, e);
             } else {
-                vec2 part = intersect_box(r, vec3(P.part_cell_lo), vec3(P.part_cell_hi + 1));
-                float t_part = max(part.x, e.t);
-                f0 = t_part <= min(part.y, e.t_far) ? value_at(r.origin + r.dir * t_part) : 0.0;
+                part_entry_value(r, e, f0);
             }
             vec3 g_entry = entry_cap_gradient(r, e);
             uint mask = 0u;

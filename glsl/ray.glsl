@@ -284,34 +284,24 @@ vec3 exit_cap_gradient(Ray r, Entry e) {
     return -volume_exit_axis(r) * sign(r.dir);
 }
 
-// A part of a split volume (PART): whether a cap's point p (index position) is the
-// part's to draw. Within half a cell of the part's box: a point near a face two parts
-// share is then both's, and both draw the same cap from the same samples (their
-// neighbour bricks hold them), so the composite is the same either way, whatever the
-// rounding of p. On the volume's own faces the box is open: p can round past them.
-bool in_part(vec3 p) {
-    const float slack = 0.5;
-    bvec3 above = greaterThanEqual(p, vec3(P.part_cell_lo) - slack);
-    bvec3 below = lessThanEqual(p, vec3(P.part_cell_hi + 1) + slack);
-    above = bvec3(uvec3(above) | uvec3(equal(P.part_cell_lo, ivec3(0))));
-    below = bvec3(uvec3(below) | uvec3(equal(P.part_cell_hi + 1, P.dims - 1)));
-    return all(above) && all(below);
-}
-
 // How far above an iso value a part's entry value must be to count as inside the object
 // (rounding between the parts' evaluations of the same point is far smaller).
 float part_margin(float iso) {
     return 1e-4 * max(abs(iso), 1e-2);
 }
 
-// Whether the ray enters the part's box after it enters the kept region (through a face
-// inside the volume) at a value clearly inside the object. Within a small margin of the
-// iso value the part traces on: the earlier part then finds the same crossing first, or
-// none is there.
-bool enters_part_inside(Ray r, Entry e) {
+// A part (PART) whose cells the ray enters after the kept region's entry (which another
+// part owns): the value where it enters the part's box, in `f`; false where the ray does
+// not meet the part inside the kept region. Which surfaces the ray is inside of there is
+// read from it, clearly inside only (`part_margin`): within the margin of an iso value
+// the part traces on, and an earlier part finds the same crossing first, or none is there.
+bool part_entry_value(Ray r, Entry e, out float f) {
     vec2 span = intersect_box(r, vec3(P.part_cell_lo), vec3(P.part_cell_hi + 1));
-    if (!(span.x > e.t && span.x <= min(span.y, e.t_far))) {
+    float t = max(span.x, e.t);
+    f = 0.0;
+    if (t > min(span.y, e.t_far)) {
         return false;
     }
-    return value_at(r.origin + r.dir * span.x) - iso_value() > part_margin(iso_value());
+    f = value_at(r.origin + r.dir * t);
+    return true;
 }

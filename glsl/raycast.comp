@@ -73,12 +73,15 @@ void main() {
             Entry e = volume_entry(r);
             bool entered_inside = false;
             if (PART) {
-                // The whole volume's cap is this part's where the part holds its point
-                // (elsewhere its samples may not be stored); a ray entering the part
-                // through an inner face inside the object crossed into it in an earlier
-                // part, which has that hit.
-                cap = in_part(r.origin + r.dir * e.t) && starts_inside(r, e, t_cap, g_cap);
-                entered_inside = enters_part_inside(r, e);
+                // The whole volume's cap is the part's whose cell the whole walk is in
+                // there (elsewhere its samples may not be stored); a ray entering the part
+                // later inside the object crossed into it in an earlier part, which has
+                // that hit.
+                bool entry_here = part_owns(whole_walk_cell(r, e.t, false));
+                cap = entry_here && starts_inside(r, e, t_cap, g_cap);
+                float f;
+                entered_inside = !entry_here && part_entry_value(r, e, f)
+                                 && f - iso_value() > part_margin(iso_value());
             } else {
                 cap = starts_inside(r, e, t_cap, g_cap);
             }

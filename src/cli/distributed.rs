@@ -14,7 +14,10 @@ use mpi::traits::*;
 
 use super::output::{write_atomically, OutputPolicy};
 use super::{tile_culling_from_env, RenderArgs};
-use crate::render::{keep_nearest, over_background, Frame, Renderer, VolumePart};
+use crate::render::{
+    composite_behind, keep_nearest, keep_nearest_depth, over_background, Frame, Renderer,
+    VolumePart,
+};
 use crate::vk::{list_devices, Context, ContextOptions};
 
 const ROOT: i32 = 0;
@@ -418,13 +421,11 @@ fn composite_in_order_onto_root(
         .position(|&r| r == rank)
         .ok_or_else(|| anyhow!("rank {rank} is not in the view order {order:?}"))?;
     let pixels = frame.depth.len();
-    let mut colour: Vec<f32> = frame
+    let mut colour: Vec<[f32; 4]> = frame
         .premultiplied
         .take()
-        .ok_or_else(|| anyhow!("the frame has no premultiplied colour"))?
-        .into_iter()
-        .flatten()
-        .collect();
+        .ok_or_else(|| anyhow!("the frame has no premultiplied colour"))?;
+    // Colours travel as the f32s they are ([f32; 4] is plain data).
     let (mut their_colour, mut their_depth) = (Vec::new(), Vec::new());
     let mut sent = 0;
     let mut step = 1;
@@ -432,50 +433,39 @@ fn composite_in_order_onto_root(
     while step < size {
         if position % (2 * step) == step {
             let front = world.process_at_rank(order[position - step] as i32);
-            front.send(&colour[..]);
+            front.send(bytemuck::cast_slice::<_, f32>(&colour));
             front.send(&frame.depth[..]);
-            sent += (4 * colour.len() + 4 * pixels) as u64;
+            sent += (16 * colour.len() + 4 * pixels) as u64;
             holds_result = false;
             break;
         }
         if position + step < size {
             if their_depth.is_empty() {
-                their_colour = vec![0f32; 4 * pixels];
+                their_colour = vec![[0f32; 4]; pixels];
                 their_depth = vec![0f32; pixels];
             }
             let behind = world.process_at_rank(order[position + step] as i32);
-            behind.receive_into(&mut their_colour[..]);
+            behind.receive_into(bytemuck::cast_slice_mut::<_, f32>(&mut their_colour));
             behind.receive_into(&mut their_depth[..]);
-            for (f, b) in colour.chunks_exact_mut(4).zip(their_colour.chunks_exact(4)) {
-                let through = 1.0 - f[3];
-                for ch in 0..4 {
-                    f[ch] += through * b[ch];
-                }
-            }
-            for (d, &b) in frame.depth.iter_mut().zip(&their_depth) {
-                *d = d.min(b);
-            }
+            composite_behind(&mut colour, &their_colour);
+            keep_nearest_depth(&mut frame.depth, &their_depth);
         }
         step *= 2;
     }
     // The result is at position 0: to rank 0 if that is another rank.
     if holds_result && order[0] != 0 {
         let root = world.process_at_rank(ROOT);
-        root.send(&colour[..]);
+        root.send(bytemuck::cast_slice::<_, f32>(&colour));
         root.send(&frame.depth[..]);
-        sent += (4 * colour.len() + 4 * pixels) as u64;
+        sent += (16 * colour.len() + 4 * pixels) as u64;
     }
     if rank == 0 {
         if order[0] != 0 {
             let first = world.process_at_rank(order[0] as i32);
-            first.receive_into(&mut colour[..]);
+            first.receive_into(bytemuck::cast_slice_mut::<_, f32>(&mut colour));
             first.receive_into(&mut frame.depth[..]);
         }
-        let premultiplied: Vec<[f32; 4]> = colour
-            .chunks_exact(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect();
-        frame.rgba = over_background(&premultiplied, background);
+        frame.rgba = over_background(&colour, background);
     }
     Ok(sent)
 }

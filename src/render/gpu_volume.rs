@@ -352,9 +352,7 @@ impl GpuVolume {
         kernels.ensure_ranges(packed16, bricked.is_some())?;
         // The cells whose ranges are kept: a part's own (the rest read as empty, so no
         // structure built from them finds a candidate there), else all.
-        let owned = options
-            .part
-            .map_or([[0; 3], cells.map(|c| c - 1)], |p| p.cell_range());
+        let owned = VolumePart::owned_cells(options.part, dims);
         let cmd = submitter.begin()?;
         if let Some(timer) = submitter.timer() {
             timer.record_start(cmd);

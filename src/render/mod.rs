@@ -42,7 +42,7 @@ pub use host::{HostTarget, RECORD_SLOTS};
 pub use host_depth::{DepthCompositor, HostProjection};
 pub use parts::{
     composite_behind, composite_in_view_order, composite_nearest, eye_index, keep_nearest,
-    over_background, view_order, VolumePart,
+    keep_nearest_depth, over_background, view_order, VolumePart,
 };
 pub use pick::{CapFace, Pick, PickHit};
 pub use renderer::Renderer;

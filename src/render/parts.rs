@@ -85,6 +85,12 @@ impl VolumePart {
         [self.lo, self.hi.map(|h| h - 1)]
     }
 
+    /// The cells a volume of `dims` samples renders, first and last (inclusive): `part`'s
+    /// own, else all of them.
+    pub(crate) fn owned_cells(part: Option<Self>, dims: [u32; 3]) -> [[u32; 3]; 2] {
+        part.map_or([[0; 3], dims.map(|d| d - 2)], |p| p.cell_range())
+    }
+
     /// Which bricks of `layout` the part stores: its own and those next to them (the
     /// samples its normals and cap values reach across its faces; a brick is at least 4
     /// cells, and central differences reach 2 normal steps).
@@ -223,9 +229,7 @@ pub fn composite_in_view_order(
     }
     out.rgba = over_background(&acc, background);
     for f in &frames[1..] {
-        for (d, &e) in out.depth.iter_mut().zip(&f.depth) {
-            *d = d.min(e);
-        }
+        keep_nearest_depth(&mut out.depth, &f.depth);
     }
     Ok(out)
 }
@@ -265,6 +269,13 @@ pub fn composite_behind(front: &mut [[f32; 4]], behind: &[[f32; 4]]) {
         for ch in 0..4 {
             f[ch] += through * b[ch];
         }
+    }
+}
+
+/// Per pixel, the nearer of two depths (the first crossing of transparent frames).
+pub fn keep_nearest_depth(near: &mut [f32], depth: &[f32]) {
+    for (n, &d) in near.iter_mut().zip(depth) {
+        *n = n.min(d);
     }
 }
 

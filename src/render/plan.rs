@@ -273,9 +273,7 @@ impl FrameParams<'_> {
         let inv_spacing = DVec3::ONE / spacing;
         let origin = b.eye / spacing;
         // The cells rays walk (first, last): a part's, else all.
-        let owned = v
-            .part
-            .map_or([[0; 3], v.dims.map(|d| d - 2)], |p| p.cell_range());
+        let owned = VolumePart::owned_cells(v.part, v.dims);
         let (w, h) = (f64::from(s.width), f64::from(s.height));
         let corner = b.forward - b.right + b.up;
         let step_x = b.right * (2.0 / w);
@@ -356,8 +354,9 @@ impl FrameParams<'_> {
 }
 
 /// What a part of a split volume can render: opaque surfaces (the nearest hit over the
-/// parts is the whole volume's; transparent ones would need the parts' fragments composited
-/// in order), with normals that reach no further than its neighbour bricks.
+/// parts is the whole volume's), transparent ones only as premultiplied colour (composited
+/// in view order by the caller), with normals that reach no further than its neighbour
+/// bricks.
 fn check_part_frame(part: &VolumePart, settings: &RenderSettings) -> Result<()> {
     if !settings.output_premultiplied && settings.surface_list().iter().any(|s| !s.is_opaque()) {
         return Err(crate::error::invalid(
