@@ -68,24 +68,36 @@ bool cell_holds(Ray r, ivec3 cell, float t_in, float t_out) {
     return range_holds(corner_range(cell));
 }
 
-// Chessboard distance (cells) from `cell` to the nearest candidate cell the ray can reach,
-// or a lower bound of it: 0 for a candidate (distance.comp built the map for this iso
-// value). `section` is the first word of the map section of the ray's octant.
-int cell_distance(ivec3 cell, uint section) {
+// What the skipping traversal knows at a cell: whether it is a candidate (or may be one),
+// and how many cells past it along each axis, in the ray's direction `stp`, hold none:
+// the ray leaves that box without meeting a candidate.
+struct Leap {
+    bool candidate;
+    vec3 reach;
+};
+
+// From the per-cell map: the cell's chessboard distance d (cells) to the nearest candidate
+// the ray can reach, or a lower bound of it (distance.comp built the map for this iso
+// value); the cube of cells closer than d. `section` is the first word of the map section
+// of the ray's octant.
+Leap cell_leap(ivec3 cell, uint section, vec3 stp) {
     if (DISTANCE_CELLS) {
         ivec3 cells = P.dims - 1;
         uint w = DIST.word[section + (cell.x >> 2) + ((cells.x + 3) >> 2) * (cell.y + cells.y * cell.z)];
-        return int((w >> (8u * uint(cell.x & 3))) & 0xffu);
+        int d = int((w >> (8u * uint(cell.x & 3))) & 0xffu);
+        return Leap(d == 0, vec3(float(max(d - 1, 0))));
     }
     // Without the per-cell map (over maxStorageBufferRange, or not yet built for this iso
     // value): the bound of the brick level (P.macro_cells, P.macro_dims and MD are the
-    // bricks', host-computed per iso value), and the corner test inside active bricks. A
-    // candidate D >= 1 bricks away is in a brick D away along some axis, so at least
-    // (D - 1) S cells plus the cell's distance to its own brick's face on that side: the
-    // nearest face, or at D = 1 the nearest face with an active brick across it (the
-    // flags above the distance byte, src/render/skip/distance.rs).
+    // bricks', host-computed per iso value), and inside active bricks their candidate
+    // bits (or the corners). A candidate D >= 1 bricks away is in a brick D away along
+    // some axis, so at least (D - 1) S cells plus the cell's distance to its own brick's
+    // face on that side: the nearest face, or at D = 1 the nearest face with an active
+    // brick across it (the flags above the distance byte, src/render/skip/bricks.rs).
     ivec3 m = min(cell / P.macro_cells, P.macro_dims - 1);
-    uint word = MD.d[m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z)];
+    int brick = m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z);
+    uvec4 bw = MD.brick[brick];
+    uint word = bw.x;
     int d_macro = int(word & 0xffu);
     ivec3 l = cell - m * P.macro_cells;
     ivec3 up = ivec3(P.macro_cells) - l;   // cells to the next macrocell along +a
@@ -95,15 +107,29 @@ int cell_distance(ivec3 cell, uint section) {
     bvec3 flag_down = d_macro == 1 ? notEqual(faces & 2u, uvec3(0u)) : bvec3(true);
     ivec3 near = min(mix(ivec3(255), up, flag_up), mix(ivec3(255), down, flag_down));
     int face = min(near.x, min(near.y, near.z));
+    Leap outside = Leap(false, vec3(float(min(255, (d_macro - 1) * P.macro_cells + face) - 1)));
+    if (BRICK_MASKS) {
+        // The cell's bit, and its 2-cell block's: a block without a candidate is left at
+        // once (its cells past this one along each axis). S = 4: the block's 8 bits lie in
+        // one word, at e.x + 4 e.y + {0, 1, 4, 5, 16, 17, 20, 21} for its first cell e;
+        // S = 2: the brick is the block.
+        int k = l.x + P.macro_cells * (l.y + P.macro_cells * l.z);
+        bool holds = (((k < 32 ? bw.y : bw.z) >> uint(k & 31)) & 1u) != 0u;
+        ivec3 e = l & ~1;
+        uint block_bits = P.macro_cells == 4 ? (e.z < 2 ? bw.y : bw.z) & (0x00330033u << uint(e.x + 4 * e.y)) : bw.y;
+        vec3 first = vec3(l & 1);
+        Leap out_of_block = Leap(false, mix(first, 1.0 - first, greaterThan(stp, vec3(0.0))));
+        return d_macro > 0 ? outside : (block_bits == 0u ? out_of_block : Leap(holds, vec3(0.0)));
+    }
     bool holds = range_holds(corner_range(cell));
-    return d_macro > 0 ? min(255, (d_macro - 1) * P.macro_cells + face) : (holds ? 0 : 1);
+    return d_macro > 0 ? outside : Leap(holds, vec3(0.0));
 }
 
 // A ray's walk over the cells from t_enter to t_leave, resumable: each next_candidate
 // stops at one candidate cell and hands it over with its segment [t_in, t_out].
 // Plain: every cell, each tested by `cell_holds`. Skipping: from each cell, leap to where
-// the ray leaves the cube of cells closer than the cell's distance (none of them is a
-// candidate); stop only at candidates.
+// the ray leaves the box of cells `cell_leap` knows hold no candidate; stop only at
+// candidates.
 struct Walk {
     vec3 inv_d;
     vec3 stp;
@@ -186,16 +212,17 @@ bool next_candidate(Ray r, inout Walk w, out ivec3 found_cell, out float found_i
     found_out = w.t_in;
     for (int i = 0; i < w.steps; ++i) {
         ivec3 cell = ivec3(w.pos);
-        int d = SKIPPING ? cell_distance(cell, w.section) : 0;
-        float rad = float(max(d - 1, 0));
-        // Where the ray leaves the cube of cells within rad of pos (the cell when 0).
-        vec3 t_next = (w.pos + w.ahead + w.stp * rad - r.origin) * w.inv_d;
+        Leap leap = SKIPPING ? cell_leap(cell, w.section, w.stp) : Leap(true, vec3(0.0));
+        vec3 reach = leap.reach;
+        // Where the ray leaves the box of cells up to reach past pos (the cell when 0).
+        vec3 t_next = (w.pos + w.ahead + w.stp * reach - r.origin) * w.inv_d;
         t_next = mix(t_next, vec3(INF), w.still);
         float t_out = min(min(t_next.x, t_next.y), min(t_next.z, w.t_leave));
-        st.cells_visited += rad == 0.0 ? 1u : 0u;
-        st.leaps += rad == 0.0 ? 0u : 1u;
+        bool one_cell = all(equal(reach, vec3(0.0)));
+        st.cells_visited += one_cell ? 1u : 0u;
+        st.leaps += one_cell ? 0u : 1u;
         bool test = SKIPPING && RANGE_TEST != RANGE_ENTRY_EXIT;
-        candidate = d == 0 && t_out >= w.t_in && (test || cell_holds(r, cell, w.t_in, t_out));
+        candidate = leap.candidate && t_out >= w.t_in && (test || cell_holds(r, cell, w.t_in, t_out));
         found_cell = cell;
         found_in = w.t_in;
         found_out = t_out;
@@ -207,7 +234,7 @@ bool next_candidate(Ray r, inout Walk w, out ivec3 found_cell, out float found_i
             // meets before t_out, and those met exactly at t_out only when their axis is
             // lower (ties step the lowest axis first). The position at t_out is within
             // rounding of the truth, so only the plane nearest it needs deciding. (For
-            // rad 0 this is the plain step.)
+            // reach 0 this is the plain step.)
             bvec3 lower = lessThan(vec3(0.0, 1.0, 2.0), vec3(dot(vec3(exit_axis), vec3(0.0, 1.0, 2.0))));
             vec3 q = floor(r.origin + r.dir * t_out + 0.5);
             vec3 t_q = (q - r.origin) * w.inv_d;
@@ -215,7 +242,7 @@ bool next_candidate(Ray r, inout Walk w, out ivec3 found_cell, out float found_i
             // Moving up, plane q leads from cell q - 1 into q; moving down, from q into q - 1.
             next = mix(q - w.ahead, q - w.ahead + w.stp, crossed);
             next = mix(next, w.pos, w.still);
-            next = mix(next, w.pos + w.stp * (rad + 1.0), exit_axis);
+            next = mix(next, w.pos + w.stp * (reach + 1.0), exit_axis);
         }
         w.pos = next;
         w.t_in = t_out;

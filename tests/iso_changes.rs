@@ -2,12 +2,17 @@
 //! per-cell distance map fits the frame's share of the build), the frames while the map
 //! is built slice by slice, and the steady frame once it is complete give the same bytes
 //! as each other and as the plain traversal, through iso values changed in sequence,
-//! mid-build and back. (tests/skipping.rs checks the macrocell-only traversal alone.)
+//! mid-build and back; and frames that leap by the brick level alone (its candidate bits,
+//! no per-cell map) give the plain traversal's bytes. (tests/skipping.rs checks the
+//! macrocell-only traversal alone.)
 
 mod common;
 
 use common::Validated;
-use isocast::{Builtin, Camera, Frame, Method, RenderSettings, Renderer, Volume, VoxelData};
+use isocast::{
+    Builtin, Camera, Frame, Method, RenderSettings, Renderer, Surface, Surfaces, Volume,
+    VolumeOptions, VoxelData,
+};
 use rand::{Rng, SeedableRng};
 
 /// 8-bit white noise: every cell a candidate somewhere, many in every macrocell.
@@ -133,5 +138,94 @@ fn deferred_and_eager_builds_give_the_same_frames_while_the_view_turns() {
     }
     drop(deferred);
     drop(eager);
+    v.finish();
+}
+
+/// What every frame reads until a new iso value's per-cell map is built, on its own: the
+/// brick level with its candidate bits (bricks of 2 cells for small volumes, 4 for 8-cell
+/// macrocells), against the plain traversal, byte for byte: built-ins, white noise, one
+/// and three surfaces, cameras outside, below and inside.
+#[test]
+fn leaping_by_the_brick_level_alone_gives_the_plain_traversals_bytes() {
+    let v = Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    let mut volumes: Vec<(Volume, [f32; 3])> = [Builtin::Bucky, Builtin::MarschnerLobb]
+        .iter()
+        .map(|b| {
+            let volume = b.volume();
+            let (lo, hi) = volume.value_range();
+            let (lo, hi) = (lo as f32, hi as f32);
+            (
+                volume,
+                [b.default_iso(), lo + 0.3 * (hi - lo), lo + 0.7 * (hi - lo)],
+            )
+        })
+        .collect();
+    volumes.push((white_noise(40), [60.0, 128.0, 200.0]));
+    for (volume, isos) in &volumes {
+        for macrocell in [None, Some(8)] {
+            let options = VolumeOptions {
+                distance_cells: false,
+                macrocell_cells: macrocell,
+                ..Default::default()
+            };
+            renderer.set_volume_with(volume, &options).unwrap();
+            for (camera_name, camera) in common::outside_below_inside(volume.extent()) {
+                for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {
+                    let base = RenderSettings {
+                        width: 96,
+                        height: 72,
+                        method,
+                        bisections: 6,
+                        ..Default::default()
+                    };
+                    let mut frames: Vec<(String, RenderSettings)> = isos
+                        .iter()
+                        .map(|&iso| (format!("iso {iso}"), RenderSettings { iso, ..base }))
+                        .collect();
+                    // Three opaque surfaces at once (the composite kernel's traversal).
+                    let colors = [[0.9, 0.3, 0.2], [0.2, 0.8, 0.3], [0.3, 0.4, 0.9]];
+                    let three: Vec<Surface> = isos
+                        .iter()
+                        .zip(colors)
+                        .map(|(&iso, color)| Surface {
+                            iso,
+                            color,
+                            opacity: 1.0,
+                        })
+                        .collect();
+                    frames.push((
+                        "three surfaces".into(),
+                        RenderSettings {
+                            surfaces: Surfaces::new(&three).unwrap(),
+                            ..base
+                        },
+                    ));
+                    for (name, settings) in frames {
+                        let what = format!(
+                            "{} macrocell {macrocell:?} {camera_name} {method:?} {name}",
+                            volume.name
+                        );
+                        let skipping = renderer.render(&camera, &settings).unwrap();
+                        let plain = renderer
+                            .render(
+                                &camera,
+                                &RenderSettings {
+                                    skipping: false,
+                                    ..settings
+                                },
+                            )
+                            .unwrap();
+                        assert!(
+                            plain.hit_count() > 0 || camera_name == "inside",
+                            "{what}: nothing hit"
+                        );
+                        assert_same(&what, &skipping, &plain);
+                    }
+                }
+            }
+        }
+    }
+    drop(renderer);
     v.finish();
 }

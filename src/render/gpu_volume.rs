@@ -63,6 +63,12 @@ pub struct VolumeOptions {
     /// skipping takes each cell's macrocell bound and tests cells of active macrocells by
     /// their corners.
     pub cell_ranges: bool,
+    /// Build the per-cell distance map at each iso value (default true). Without it every
+    /// frame leaps by the brick level, as frames do until the map is built: cells of
+    /// active bricks are tested by the bricks' candidate bits where the per-cell ranges
+    /// are stored (else by their corners). Saves the map's memory (a byte per cell) and
+    /// its build, at the cost of slower frames.
+    pub distance_cells: bool,
     /// The most device memory the per-cell distance map's octant sections may take
     /// (default [`OCTANT_MAP_BUDGET`]; 0: never). With them the map has one section per
     /// octant of ray directions, counting only the candidate cells a ray of that octant
@@ -92,6 +98,7 @@ impl Default for VolumeOptions {
     fn default() -> Self {
         Self {
             cell_ranges: true,
+            distance_cells: true,
             octant_map_budget: OCTANT_MAP_BUDGET,
             macrocell_cells: None,
             brick_cells: None,
@@ -278,6 +285,10 @@ pub(crate) struct GpuVolume {
     macro_words: Vec<u32>,
     /// The brick level, stored the same way.
     brick_words: Vec<u32>,
+    /// The per-cell level brick by brick (each brick's S³ entries, x fastest, entries
+    /// past the grid empty), for the bricks' candidate bits at each new iso value: where
+    /// the cell level exists and a brick's bits fit two words (S ≤ 4).
+    brick_cells: Option<Vec<u32>>,
     pub layout: VolumeLayout,
     pub stats: VolumeStats,
 }
@@ -418,14 +429,26 @@ impl GpuVolume {
             &macro_readback.mapped()[..(coarse_count * entry_bytes) as usize],
         );
         let brick_words = macro_words.split_off((macro_count * entry_bytes / 4) as usize);
+        let brick_cells = if cell_level && matches!(brick_size, 2 | 4) {
+            Some(read_brick_cells(
+                ctx,
+                submitter,
+                &ranges,
+                (cells, entry_bytes),
+                (brick_dims, brick_size),
+            )?)
+        } else {
+            None
+        };
         let (distance_cell_bytes, _) = DistanceMap::sizes(cells, macro_count);
         // The per-cell map's build reads the image where the cell level is absent, so a
         // bricked volume without the cell level leaps by the brick level's bounds instead.
         let distance_cells = options.cell_ranges
+            && options.distance_cells
             && distance_cell_bytes <= max_range
             && (cell_level || bricked.is_none());
-        if !distance_cells {
-            log::info!("per-cell distances ({distance_cell_bytes} bytes) exceed maxStorageBufferRange ({max_range}): cells take their macrocell's bound");
+        if !distance_cells && options.distance_cells {
+            log::info!("per-cell distances ({distance_cell_bytes} bytes) exceed maxStorageBufferRange ({max_range}): cells take their brick's bound");
         }
         // Octant sections where all of them fit one binding and the memory budget.
         let octant_bytes = u64::from(OCTANTS) * distance_cell_bytes;
@@ -475,6 +498,7 @@ impl GpuVolume {
             cell_level,
             macro_words,
             brick_words,
+            brick_cells,
             layout: VolumeLayout {
                 dims,
                 spacing,
@@ -518,7 +542,9 @@ impl GpuVolume {
             let started = Instant::now();
             let active = self.macrocells_holding(iso);
             let bricks = self.holding(&self.brick_words, iso);
-            self.distance.write_macro_level(&active, &bricks, iso);
+            let masks = self.brick_masks(&bricks, iso);
+            self.distance
+                .write_macro_level(&active, &bricks, masks.as_deref(), iso);
             log::debug!(
                 "macrocell and brick levels for a new iso value: {:.1} ms",
                 started.elapsed().as_secs_f64() * 1e3
@@ -595,6 +621,41 @@ impl GpuVolume {
     /// ranges.
     pub fn macrocells_holding(&self, iso: &GpuIsos) -> Vec<bool> {
         self.holding(&self.macro_words, iso)
+    }
+
+    /// Whether frames without the per-cell map test cells of active bricks by the bricks'
+    /// candidate bits.
+    pub fn has_brick_masks(&self) -> bool {
+        self.brick_cells.is_some()
+    }
+
+    /// Each brick's candidate bits for `iso` (bit lx + S (ly + S lz) of the cell at
+    /// (lx, ly, lz) in it, low word first), tested as the per-cell distance build tests
+    /// cell ranges; inactive bricks (`bricks`) have none.
+    fn brick_masks(&self, bricks: &[bool], iso: &GpuIsos) -> Option<Vec<[u32; 2]>> {
+        let words = self.brick_cells.as_ref()?;
+        let size = self.layout.brick_size as usize;
+        let per_entry = if self.packed16 { 1 } else { 2 };
+        let stride = size * size * size * per_entry;
+        let masks = bricks
+            .iter()
+            .zip(words.chunks_exact(stride))
+            .map(|(&active, cells)| {
+                let mut mask = [0u32; 2];
+                if active {
+                    for (k, entry) in cells.chunks_exact(per_entry).enumerate() {
+                        let holds = if self.packed16 {
+                            iso.in_packed_range(entry[0])
+                        } else {
+                            iso.in_float_range(f32::from_bits(entry[0]), f32::from_bits(entry[1]))
+                        };
+                        mask[k / 32] |= u32::from(holds) << (k % 32);
+                    }
+                }
+                mask
+            })
+            .collect();
+        Some(masks)
     }
 
     /// Whether each range of a level (`words` as the kernel stores them) holds `iso`.
@@ -674,6 +735,59 @@ impl GpuVolume {
             })
             .collect()
     }
+}
+
+/// Reads the per-cell level (the first `cells` entries of `ranges`, `entry_bytes` each)
+/// back and regroups it brick by brick: each brick's S³ entries, x fastest, those past the
+/// grid empty (they hold no iso value).
+fn read_brick_cells(
+    ctx: &Context,
+    submitter: &mut Submitter,
+    ranges: &Buffer,
+    (cells, entry_bytes): ([u32; 3], u64),
+    (brick_dims, size): ([u32; 3], u32),
+) -> Result<Vec<u32>> {
+    let count = cells.iter().map(|&c| u64::from(c)).product::<u64>();
+    let bytes = count * entry_bytes;
+    let readback = Buffer::new(
+        &ctx.device,
+        "cell range readback",
+        bytes,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )?;
+    let cmd = submitter.begin()?;
+    record_copy_range(&ctx.device, cmd, ranges, 0, &readback, bytes);
+    barrier::buffer(&ctx.device, cmd, &readback, TRANSFER_WRITE, HOST_READ);
+    submitter.submit_and_wait()?;
+    let words: &[u32] = bytemuck::cast_slice(&readback.mapped()[..bytes as usize]);
+    let per_entry = (entry_bytes / 4) as usize;
+    let empty: &[u32] = if per_entry == 1 {
+        &[0xffff]
+    } else {
+        &[f32::INFINITY.to_bits(), f32::NEG_INFINITY.to_bits()]
+    };
+    let [cx, cy, cz] = cells.map(|c| c as usize);
+    let s = size as usize;
+    let mut out = Vec::with_capacity(
+        brick_dims.iter().map(|&b| b as usize).product::<usize>() * s * s * s * per_entry,
+    );
+    for bz in 0..brick_dims[2] as usize {
+        for by in 0..brick_dims[1] as usize {
+            for bx in 0..brick_dims[0] as usize {
+                for k in 0..s * s * s {
+                    let (x, y, z) = (bx * s + k % s, by * s + (k / s) % s, bz * s + k / (s * s));
+                    if x < cx && y < cy && z < cz {
+                        let i = (x + cx * (y + cy * z)) * per_entry;
+                        out.extend_from_slice(&words[i..i + per_entry]);
+                    } else {
+                        out.extend_from_slice(empty);
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// Smallest and largest value of a min/max level's entries, in GPU units (packed16: min |

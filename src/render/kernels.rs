@@ -112,6 +112,8 @@ pub(crate) struct Variant {
     /// The volume is one part of a split volume (parts.rs).
     part: bool,
     premultiplied_out: bool,
+    /// Skipping without the per-cell map reads the bricks' candidate bits.
+    brick_masks: bool,
 }
 
 impl Variant {
@@ -143,6 +145,16 @@ impl Variant {
             software_filter: settings.filter == Filter::Software,
             part: false,
             premultiplied_out: settings.output_premultiplied,
+            brick_masks: false,
+        }
+    }
+
+    /// This variant with the bricks' candidate bits where it skips without the per-cell
+    /// map and the volume has them (`available`).
+    pub fn with_brick_masks(self, available: bool) -> Self {
+        Self {
+            brick_masks: available && self.skipping && !self.distance_cells,
+            ..self
         }
     }
 
@@ -181,7 +193,7 @@ impl Variant {
         }
     }
 
-    fn constants(&self) -> [(u32, u32); 18] {
+    fn constants(&self) -> [(u32, u32); 19] {
         [
             (spec::METHOD, method_value(self.method)),
             (spec::NORMALS, normals_value(self.normals)),
@@ -201,6 +213,7 @@ impl Variant {
             (spec::SOFTWARE_FILTER, u32::from(self.software_filter)),
             (spec::PART, u32::from(self.part)),
             (spec::WRITE_PREMULTIPLIED, u32::from(self.premultiplied_out)),
+            (spec::BRICK_MASKS, u32::from(self.brick_masks)),
         ]
     }
 }

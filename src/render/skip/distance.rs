@@ -211,7 +211,8 @@ impl DistanceMap {
             )
         };
         let macro_distance = host_map("macrocell distances", macro_bytes)?;
-        let brick_distance = host_map("brick distances", count(brick_dims) * 4)?;
+        // Per brick its distance word, its candidate bits (two words) and a spare word.
+        let brick_distance = host_map("brick distances", count(brick_dims) * 16)?;
         let cells = if with_cells {
             let map = |name: &str, bytes: u64| {
                 Buffer::new(
@@ -350,9 +351,16 @@ impl DistanceMap {
     }
 
     /// Writes the macrocell and brick maps for `active` and `bricks` (one flag per
-    /// macrocell or brick whose range holds `iso`, x fastest), dropping every per-cell
-    /// section and abandoning the build in progress. No pending work may read the maps.
-    pub fn write_macro_level(&mut self, active: &[bool], bricks: &[bool], iso: &GpuIsos) {
+    /// macrocell or brick whose range holds `iso`, x fastest), each brick with its
+    /// candidate bits `masks` where given, dropping every per-cell section and abandoning
+    /// the build in progress. No pending work may read the maps.
+    pub fn write_macro_level(
+        &mut self,
+        active: &[bool],
+        bricks: &[bool],
+        masks: Option<&[[u32; 2]]>,
+        iso: &GpuIsos,
+    ) {
         self.built_for = Some(*iso);
         self.built_sections = 0;
         self.cursor = BuildCursor::new(self.cell_dims[2]);
@@ -361,7 +369,15 @@ impl DistanceMap {
         self.candidates = None;
         let distances = chessboard_distances(active, self.macro_dims);
         self.macro_distance.write(bytemuck::cast_slice(&distances));
-        let words = brick_words(bricks, self.brick_dims);
+        // One uvec4 per brick: its word, its candidate bits, a spare word.
+        let words: Vec<[u32; 4]> = brick_words(bricks, self.brick_dims)
+            .into_iter()
+            .enumerate()
+            .map(|(i, word)| {
+                let [lo, hi] = masks.map_or([0; 2], |m| m[i]);
+                [word, lo, hi, 0]
+            })
+            .collect();
         self.brick_distance.write(bytemuck::cast_slice(&words));
     }
 
