@@ -13,7 +13,7 @@ use super::gpu_layout::RangesPush;
 use super::kernels::Kernels;
 use super::parts::VolumePart;
 use super::skip::distance::{BuildShare, BuildWork};
-use super::skip::{DistanceMap, GpuIsos, OCTANTS};
+use super::skip::{BrickCellRanges, DistanceMap, GpuIsos, OCTANTS};
 use super::submit::Submitter;
 use crate::error::{invalid, Error, Result};
 use crate::vk::barrier::{
@@ -285,10 +285,9 @@ pub(crate) struct GpuVolume {
     macro_words: Vec<u32>,
     /// The brick level, stored the same way.
     brick_words: Vec<u32>,
-    /// The per-cell level brick by brick (each brick's S³ entries, x fastest, entries
-    /// past the grid empty), for the bricks' candidate bits at each new iso value: where
-    /// the cell level exists and a brick's bits fit two words (S ≤ 4).
-    brick_cells: Option<Vec<u32>>,
+    /// The per-cell level brick by brick, for the bricks' candidate bits at each new iso
+    /// value: where the cell level exists and a brick's bits fit two words (S ≤ 4).
+    brick_cells: Option<BrickCellRanges>,
     pub layout: VolumeLayout,
     pub stats: VolumeStats,
 }
@@ -430,11 +429,11 @@ impl GpuVolume {
         );
         let brick_words = macro_words.split_off((macro_count * entry_bytes / 4) as usize);
         let brick_cells = if cell_level && matches!(brick_size, 2 | 4) {
-            Some(read_brick_cells(
+            Some(BrickCellRanges::read(
                 ctx,
                 submitter,
                 &ranges,
-                (cells, entry_bytes),
+                (cells, packed16),
                 (brick_dims, brick_size),
             )?)
         } else {
@@ -542,7 +541,7 @@ impl GpuVolume {
             let started = Instant::now();
             let active = self.macrocells_holding(iso);
             let bricks = self.holding(&self.brick_words, iso);
-            let masks = self.brick_masks(&bricks, iso);
+            let masks = self.brick_cells.as_ref().map(|c| c.masks(&bricks, iso));
             self.distance
                 .write_macro_level(&active, &bricks, masks.as_deref(), iso);
             log::debug!(
@@ -629,35 +628,6 @@ impl GpuVolume {
         self.brick_cells.is_some()
     }
 
-    /// Each brick's candidate bits for `iso` (bit lx + S (ly + S lz) of the cell at
-    /// (lx, ly, lz) in it, low word first), tested as the per-cell distance build tests
-    /// cell ranges; inactive bricks (`bricks`) have none.
-    fn brick_masks(&self, bricks: &[bool], iso: &GpuIsos) -> Option<Vec<[u32; 2]>> {
-        let words = self.brick_cells.as_ref()?;
-        let size = self.layout.brick_size as usize;
-        let per_entry = if self.packed16 { 1 } else { 2 };
-        let stride = size * size * size * per_entry;
-        let masks = bricks
-            .iter()
-            .zip(words.chunks_exact(stride))
-            .map(|(&active, cells)| {
-                let mut mask = [0u32; 2];
-                if active {
-                    for (k, entry) in cells.chunks_exact(per_entry).enumerate() {
-                        let holds = if self.packed16 {
-                            iso.in_packed_range(entry[0])
-                        } else {
-                            iso.in_float_range(f32::from_bits(entry[0]), f32::from_bits(entry[1]))
-                        };
-                        mask[k / 32] |= u32::from(holds) << (k % 32);
-                    }
-                }
-                mask
-            })
-            .collect();
-        Some(masks)
-    }
-
     /// Whether each range of a level (`words` as the kernel stores them) holds `iso`.
     fn holding(&self, words: &[u32], iso: &GpuIsos) -> Vec<bool> {
         if self.packed16 {
@@ -735,59 +705,6 @@ impl GpuVolume {
             })
             .collect()
     }
-}
-
-/// Reads the per-cell level (the first `cells` entries of `ranges`, `entry_bytes` each)
-/// back and regroups it brick by brick: each brick's S³ entries, x fastest, those past the
-/// grid empty (they hold no iso value).
-fn read_brick_cells(
-    ctx: &Context,
-    submitter: &mut Submitter,
-    ranges: &Buffer,
-    (cells, entry_bytes): ([u32; 3], u64),
-    (brick_dims, size): ([u32; 3], u32),
-) -> Result<Vec<u32>> {
-    let count = cells.iter().map(|&c| u64::from(c)).product::<u64>();
-    let bytes = count * entry_bytes;
-    let readback = Buffer::new(
-        &ctx.device,
-        "cell range readback",
-        bytes,
-        vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuToCpu,
-    )?;
-    let cmd = submitter.begin()?;
-    record_copy_range(&ctx.device, cmd, ranges, 0, &readback, bytes);
-    barrier::buffer(&ctx.device, cmd, &readback, TRANSFER_WRITE, HOST_READ);
-    submitter.submit_and_wait()?;
-    let words: &[u32] = bytemuck::cast_slice(&readback.mapped()[..bytes as usize]);
-    let per_entry = (entry_bytes / 4) as usize;
-    let empty: &[u32] = if per_entry == 1 {
-        &[0xffff]
-    } else {
-        &[f32::INFINITY.to_bits(), f32::NEG_INFINITY.to_bits()]
-    };
-    let [cx, cy, cz] = cells.map(|c| c as usize);
-    let s = size as usize;
-    let mut out = Vec::with_capacity(
-        brick_dims.iter().map(|&b| b as usize).product::<usize>() * s * s * s * per_entry,
-    );
-    for bz in 0..brick_dims[2] as usize {
-        for by in 0..brick_dims[1] as usize {
-            for bx in 0..brick_dims[0] as usize {
-                for k in 0..s * s * s {
-                    let (x, y, z) = (bx * s + k % s, by * s + (k / s) % s, bz * s + k / (s * s));
-                    if x < cx && y < cy && z < cz {
-                        let i = (x + cx * (y + cy * z)) * per_entry;
-                        out.extend_from_slice(&words[i..i + per_entry]);
-                    } else {
-                        out.extend_from_slice(empty);
-                    }
-                }
-            }
-        }
-    }
-    Ok(out)
 }
 
 /// Smallest and largest value of a min/max level's entries, in GPU units (packed16: min |

@@ -3,11 +3,13 @@
 //! checked against.
 
 pub(crate) mod bricks;
+pub(crate) mod cell_masks;
 pub(crate) mod distance;
 pub(crate) mod oracle;
 pub(crate) mod range;
 pub(crate) mod schedule;
 
+pub(crate) use cell_masks::BrickCellRanges;
 pub(crate) use distance::{DistanceKernels, DistanceMap, OCTANTS};
 pub(crate) use range::GpuIsos;
 
