@@ -30,6 +30,7 @@ pub(crate) mod skip;
 pub(crate) mod submit;
 pub mod surfaces;
 pub(crate) mod targets;
+mod volume_options;
 pub mod world;
 
 pub use camera::{Camera, CameraBasis};
