@@ -233,13 +233,17 @@ impl GpuVolume {
             (0, Resource::SampledImage(image.view(), sampler.raw)),
             (1, Resource::Buffer(&ranges)),
         ]);
-        // The host keeps the macrocell level to bound each frame's rays (a few KiB), and
-        // the brick level for the leaps before the per-cell map (Bonsai: 1 MiB).
+        // The host keeps the macrocell level to bound each frame's rays (a few KiB), the
+        // brick level for the leaps before the per-cell map (Bonsai: 1 MiB) and, for the
+        // bricks' candidate bits, the cell level before them (Bonsai: 67 MB): one copy.
+        let keeps_cells = cell_level && matches!(brick_size, 2 | 4);
         let macro_offset = stored_cells * entry_bytes;
+        let readback_from = if keeps_cells { 0 } else { macro_offset };
+        let readback_bytes = macro_offset + coarse_count * entry_bytes - readback_from;
         let macro_readback = Buffer::new(
             &device,
-            "macrocell and brick readback",
-            coarse_count * entry_bytes,
+            "cell, macrocell and brick readback",
+            readback_bytes,
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
@@ -301,28 +305,21 @@ impl GpuVolume {
             &device,
             cmd,
             &ranges,
-            macro_offset,
+            readback_from,
             &macro_readback,
-            coarse_count * entry_bytes,
+            readback_bytes,
         );
         barrier::buffer(&device, cmd, &macro_readback, TRANSFER_WRITE, HOST_READ);
         submitter.submit_and_wait()?;
         let minmax_gpu_time = submitter.gpu_time()?;
-        let mut macro_words: Vec<u32> = bytemuck::pod_collect_to_vec(
-            &macro_readback.mapped()[..(coarse_count * entry_bytes) as usize],
-        );
+        let read: &[u32] =
+            bytemuck::cast_slice(&macro_readback.mapped()[..readback_bytes as usize]);
+        let (cell_words, coarse_words) =
+            read.split_at(((macro_offset - readback_from) / 4) as usize);
+        let mut macro_words = coarse_words.to_vec();
         let brick_words = macro_words.split_off((macro_count * entry_bytes / 4) as usize);
-        let brick_cells = if cell_level && matches!(brick_size, 2 | 4) {
-            Some(BrickCellRanges::read(
-                ctx,
-                submitter,
-                &ranges,
-                (cells, packed16),
-                (brick_dims, brick_size),
-            )?)
-        } else {
-            None
-        };
+        let brick_cells = keeps_cells
+            .then(|| BrickCellRanges::new(cell_words, (cells, packed16), (brick_dims, brick_size)));
         let (distance_cell_bytes, _) = DistanceMap::sizes(cells, macro_count);
         // The per-cell map's build reads the image where the cell level is absent, so a
         // bricked volume without the cell level leaps by the brick level's bounds instead.

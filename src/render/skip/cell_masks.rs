@@ -1,17 +1,10 @@
 //! The brick level's candidate bits (glsl/traversal.glsl without the per-cell map): the
-//! per-cell min/max ranges, read back once at upload and kept on the host brick by brick,
+//! per-cell min/max ranges, read back once at upload (gpu_volume.rs) and kept on the host
+//! brick by brick,
 //! and at each new iso value one bit per cell of each active brick whose range holds an
 //! iso value, tested as the per-cell distance build tests it.
 
-use ash::vk;
-use gpu_allocator::MemoryLocation;
-
 use super::range::GpuIsos;
-use crate::error::Result;
-use crate::render::submit::Submitter;
-use crate::vk::barrier::{self, HOST_READ, TRANSFER_WRITE};
-use crate::vk::buffer::{record_copy_range, Buffer};
-use crate::vk::Context;
 
 /// The per-cell level regrouped by brick: each brick's S³ entries, x fastest, those past
 /// the grid empty (they hold no iso value).
@@ -24,29 +17,14 @@ pub(crate) struct BrickCellRanges {
 }
 
 impl BrickCellRanges {
-    /// Reads the per-cell level (the first entries of `ranges`, for `cells` cells) back.
-    pub fn read(
-        ctx: &Context,
-        submitter: &mut Submitter,
-        ranges: &Buffer,
+    /// Regroups the per-cell level `words` (the cells' entries, x fastest, as the kernels
+    /// store them) of a grid of `cells` by bricks of `size` cells.
+    pub fn new(
+        words: &[u32],
         (cells, packed16): ([u32; 3], bool),
         (brick_dims, size): ([u32; 3], u32),
-    ) -> Result<Self> {
+    ) -> Self {
         let per_entry = if packed16 { 1 } else { 2 };
-        let count = cells.iter().map(|&c| c as usize).product::<usize>();
-        let bytes = (count * per_entry * 4) as u64;
-        let readback = Buffer::new(
-            &ctx.device,
-            "cell range readback",
-            bytes,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
-        let cmd = submitter.begin()?;
-        record_copy_range(&ctx.device, cmd, ranges, 0, &readback, bytes);
-        barrier::buffer(&ctx.device, cmd, &readback, TRANSFER_WRITE, HOST_READ);
-        submitter.submit_and_wait()?;
-        let words: &[u32] = bytemuck::cast_slice(&readback.mapped()[..bytes as usize]);
         let empty: &[u32] = if packed16 {
             &[0xffff]
         } else {
@@ -72,11 +50,11 @@ impl BrickCellRanges {
                 }
             }
         }
-        Ok(Self {
+        Self {
             words: out,
             size: s,
             packed16,
-        })
+        }
     }
 
     /// Each brick's candidate bits for `iso` (bit lx + S (ly + S lz) of the cell at
@@ -102,5 +80,46 @@ impl BrickCellRanges {
                 mask
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::volume::{GpuEncoding, VoxelType};
+
+    /// Every bit is the packed test of its own cell's range; cells past the grid and
+    /// inactive bricks have none.
+    #[test]
+    fn masks_hold_each_cells_own_range_test() {
+        let cells = [5u32, 6, 3];
+        let (size, brick_dims) = (4u32, [2u32, 2, 1]);
+        let count = (cells[0] * cells[1] * cells[2]) as usize;
+        let words: Vec<u32> = (0..count as u32)
+            .map(|i| {
+                let lo = (i * 37) % 200 * 256;
+                lo | (lo + (i % 5) * 4000).min(65535) << 16
+            })
+            .collect();
+        let ranges = BrickCellRanges::new(&words, (cells, true), (brick_dims, size));
+        let iso = GpuIsos::new(&GpuEncoding::of(VoxelType::U16), [12000.0f32]);
+        let bricks = [true, false, true, true];
+        let masks = ranges.masks(&bricks, &iso);
+        for (b, mask) in masks.iter().enumerate() {
+            let origin = [(b % 2) as u32 * size, (b / 2) as u32 * size, 0];
+            for k in 0..64u32 {
+                let (x, y, z) = (
+                    origin[0] + k % 4,
+                    origin[1] + (k / 4) % 4,
+                    origin[2] + k / 16,
+                );
+                let inside = x < cells[0] && y < cells[1] && z < cells[2];
+                let expected = bricks[b]
+                    && inside
+                    && iso.in_packed_range(words[(x + cells[0] * (y + cells[1] * z)) as usize]);
+                let bit = mask[(k / 32) as usize] >> (k % 32) & 1 == 1;
+                assert_eq!(bit, expected, "brick {b} cell {k}");
+            }
+        }
     }
 }
