@@ -36,8 +36,9 @@ layout(constant_id = SPEC_RAYCAST_PART) const bool PART = false;
 // The float target (out_normal) holds the colour premultiplied by its opacity, before the
 // background (what ordered compositing of a split volume's parts takes).
 layout(constant_id = SPEC_RAYCAST_WRITE_PREMULTIPLIED) const bool WRITE_PREMULTIPLIED = false;
-// Skipping without the per-cell map: the brick level comes with each active brick's
-// candidate bits (MD below), so cells inside active bricks fetch no corners.
+// Skipping without the per-cell map: the brick level comes with each brick's cells within
+// distance 2 of a candidate (MD below), so cells near a surface leap as with the per-cell
+// map and fetch no corners.
 layout(constant_id = SPEC_RAYCAST_BRICK_MASKS) const bool BRICK_MASKS = false;
 #ifdef BRICKED_VOLUME
 #define FILTER_IN_SOFTWARE true
@@ -147,11 +148,12 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_TILES) readonly buffer Tiles {
 } TL;
 
 // Skipping without the per-cell map: per brick of the brick level, host-computed per set
-// of iso values (src/render/skip/bricks.rs): its chessboard distance (bricks) to the
-// nearest active brick with face flags, and with BRICK_MASKS an active brick's candidate
-// bits, bit lx + S (ly + S lz) of the cell at (lx, ly, lz) in it (low word first).
+// of iso values, eight words: its chessboard distance (bricks) to the nearest active
+// brick with face flags (src/render/skip/bricks.rs), then with BRICK_MASKS each cell's
+// chessboard distance to a candidate, 0, 1, 2 or (at least) 3 (cell_masks.rs), 2 bits a
+// cell: cell k = lx + S (ly + S lz) at bits 2 (k % 16) of word 1 + k / 16.
 layout(std430, set = 0, binding = RAYCAST_BINDING_MACRO_DISTANCE) readonly buffer MacroDistance {
-    uvec4 brick[];
+    uint word[];
 } MD;
 
 // Composite with WRITE_SURFACE_DEPTHS: per pixel (row-major), 2 * MAX_SURFACES floats:

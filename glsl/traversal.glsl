@@ -96,8 +96,7 @@ Leap cell_leap(ivec3 cell, uint section, vec3 stp) {
     // brick across it (the flags above the distance byte, src/render/skip/bricks.rs).
     ivec3 m = min(cell / P.macro_cells, P.macro_dims - 1);
     int brick = m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z);
-    uvec4 bw = MD.brick[brick];
-    uint word = bw.x;
+    uint word = MD.word[8 * brick];
     int d_macro = int(word & 0xffu);
     ivec3 l = cell - m * P.macro_cells;
     ivec3 up = ivec3(P.macro_cells) - l;   // cells to the next macrocell along +a
@@ -107,22 +106,17 @@ Leap cell_leap(ivec3 cell, uint section, vec3 stp) {
     bvec3 flag_down = d_macro == 1 ? notEqual(faces & 2u, uvec3(0u)) : bvec3(true);
     ivec3 near = min(mix(ivec3(255), up, flag_up), mix(ivec3(255), down, flag_down));
     int face = min(near.x, min(near.y, near.z));
-    Leap outside = Leap(false, vec3(float(min(255, (d_macro - 1) * P.macro_cells + face) - 1)));
+    int bound = d_macro > 0 ? min(255, (d_macro - 1) * P.macro_cells + face) : 0;
     if (BRICK_MASKS) {
-        // The cell's bit, and its 2-cell block's: a block without a candidate is left at
-        // once (its cells past this one along each axis). S = 4: the block's 8 bits lie in
-        // one word, at e.x + 4 e.y + {0, 1, 4, 5, 16, 17, 20, 21} for its first cell e;
-        // S = 2: the brick is the block.
+        // The cell's distance to a candidate, exact up to 2, else at least 3 (2 bits, one
+        // word load); the larger of that and the brick bound.
         int k = l.x + P.macro_cells * (l.y + P.macro_cells * l.z);
-        bool holds = (((k < 32 ? bw.y : bw.z) >> uint(k & 31)) & 1u) != 0u;
-        ivec3 e = l & ~1;
-        uint block_bits = P.macro_cells == 4 ? (e.z < 2 ? bw.y : bw.z) & (0x00330033u << uint(e.x + 4 * e.y)) : bw.y;
-        vec3 first = vec3(l & 1);
-        Leap out_of_block = Leap(false, mix(first, 1.0 - first, greaterThan(stp, vec3(0.0))));
-        return d_macro > 0 ? outside : (block_bits == 0u ? out_of_block : Leap(holds, vec3(0.0)));
+        uint near = (MD.word[8 * brick + 1 + (k >> 4)] >> uint(2 * (k & 15))) & 3u;
+        int d = max(bound, int(near));
+        return Leap(d == 0, vec3(float(max(d - 1, 0))));
     }
     bool holds = range_holds(corner_range(cell));
-    return d_macro > 0 ? outside : Leap(holds, vec3(0.0));
+    return Leap(d_macro == 0 && holds, vec3(float(max(bound - 1, 0))));
 }
 
 // A ray's walk over the cells from t_enter to t_leave, resumable: each next_candidate

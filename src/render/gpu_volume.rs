@@ -12,6 +12,8 @@ use super::bricks::{BrickLayout, GpuBricks};
 use super::gpu_layout::RangesPush;
 use super::kernels::Kernels;
 use super::parts::VolumePart;
+use super::skip::bricks::brick_words;
+use super::skip::cell_masks::near_planes;
 use super::skip::distance::{BuildShare, BuildWork};
 use super::skip::{BrickCellRanges, DistanceMap, GpuIsos, OCTANTS};
 use super::submit::Submitter;
@@ -422,9 +424,23 @@ impl GpuVolume {
             let started = Instant::now();
             let active = self.macrocells_holding(iso);
             let bricks = self.holding(&self.brick_words, iso);
-            let masks = self.brick_cells.as_ref().map(|c| c.masks(&bricks, iso));
+            // The bricks' distances and their cells' near distances are independent: one
+            // each on two threads.
+            let dims = self.layout.brick_dims;
+            let (words, planes) = std::thread::scope(|scope| {
+                let planes = scope.spawn(|| {
+                    self.brick_cells
+                        .as_ref()
+                        .map(|c| near_planes(&c.masks(&bricks, iso), dims, c.brick_size()))
+                });
+                let words = brick_words(&bricks, dims);
+                let planes = planes
+                    .join()
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e));
+                (words, planes)
+            });
             self.distance
-                .write_macro_level(&active, &bricks, masks.as_deref(), iso);
+                .write_macro_level(&active, &words, planes.as_deref(), iso);
             log::debug!(
                 "macrocell and brick levels for a new iso value: {:.1} ms",
                 started.elapsed().as_secs_f64() * 1e3

@@ -58,15 +58,15 @@ impl BrickCellRanges {
     }
 
     /// Each brick's candidate bits for `iso` (bit lx + S (ly + S lz) of the cell at
-    /// (lx, ly, lz) in it, low word first); inactive bricks (`bricks`) have none.
-    pub fn masks(&self, bricks: &[bool], iso: &GpuIsos) -> Vec<[u32; 2]> {
+    /// (lx, ly, lz) in it); inactive bricks (`bricks`) have none.
+    pub fn masks(&self, bricks: &[bool], iso: &GpuIsos) -> Vec<u64> {
         let per_entry = if self.packed16 { 1 } else { 2 };
         let stride = self.size.pow(3) * per_entry;
         bricks
             .iter()
             .zip(self.words.chunks_exact(stride))
             .map(|(&active, cells)| {
-                let mut mask = [0u32; 2];
+                let mut mask = 0u64;
                 if active {
                     for (k, entry) in cells.chunks_exact(per_entry).enumerate() {
                         let holds = if self.packed16 {
@@ -74,19 +74,146 @@ impl BrickCellRanges {
                         } else {
                             iso.in_float_range(f32::from_bits(entry[0]), f32::from_bits(entry[1]))
                         };
-                        mask[k / 32] |= u32::from(holds) << (k % 32);
+                        mask |= u64::from(holds) << k;
                     }
                 }
                 mask
             })
             .collect()
     }
+
+    /// Cells per brick edge.
+    pub fn brick_size(&self) -> u32 {
+        self.size as u32
+    }
+}
+
+/// The cells within chessboard distance 0, 1 and 2 of a candidate, per brick (bits as in
+/// `masks`, which is distance 0): the candidate bits dilated by the 3 × 3 × 3 cube, one
+/// axis at a time, across brick faces, over a grid of `brick_dims` bricks of `size` cells.
+/// (A bit past the grid's edge is a cell at that distance too; no walk visits it.)
+pub(crate) fn near_planes(masks: &[u64], brick_dims: [u32; 3], size: u32) -> Vec<[u64; 3]> {
+    let s = size as usize;
+    let bits = s * s * s;
+    let full = if bits == 64 {
+        u64::MAX
+    } else {
+        (1u64 << bits) - 1
+    };
+    // Per axis: the shift of one cell, and the bits of the brick's first and last layer.
+    let layer = |axis: usize, at: usize| -> u64 {
+        (0..bits)
+            .filter(|&k| (k / s.pow(axis as u32)) % s == at)
+            .fold(0, |m, k| m | 1 << k)
+    };
+    let [nx, ny, nz] = brick_dims.map(|d| d as usize);
+    let dims = [nx, ny, nz];
+    let strides = [1, nx, nx * ny];
+    let dilate = |from: &[u64]| -> Vec<u64> {
+        let mut cur = from.to_vec();
+        let mut next = vec![0u64; cur.len()];
+        for axis in 0..3 {
+            let step = s.pow(axis as u32);
+            let far = (s - 1) * step;
+            let (first, last) = (layer(axis, 0), layer(axis, s - 1));
+            let stride = strides[axis];
+            // Runs of bricks along the axis: one per (other two coordinates).
+            let (outer, inner) = match axis {
+                0 => (ny * nz, 1),
+                1 => (nz, nx),
+                _ => (1, nx * ny),
+            };
+            for o in 0..outer {
+                for j in 0..inner {
+                    let base = o * stride * dims[axis] + j;
+                    for c in 0..dims[axis] {
+                        let i = base + c * stride;
+                        let m = cur[i];
+                        let mut out = m | ((m << step) & !first) | ((m >> step) & !last);
+                        if c > 0 {
+                            out |= (cur[i - stride] & last) >> far;
+                        }
+                        if c + 1 < dims[axis] {
+                            out |= (cur[i + stride] & first) << far;
+                        }
+                        next[i] = out & full;
+                    }
+                }
+            }
+            std::mem::swap(&mut cur, &mut next);
+        }
+        cur
+    };
+    let one = dilate(masks);
+    let two = dilate(&one);
+    masks
+        .iter()
+        .zip(one)
+        .zip(two)
+        .map(|((&m, a), b)| [m, a, b])
+        .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::volume::{GpuEncoding, VoxelType};
+
+    /// The planes hold exactly the cells within distance 0, 1 and 2 of a candidate, for
+    /// random candidates on uneven grids of 2- and 4-cell bricks.
+    #[test]
+    fn near_planes_are_the_chessboard_distances() {
+        use crate::render::skip::oracle::chessboard_distances;
+        let mut state = 99u32;
+        for (size, cells) in [(4u32, [9u32, 7, 6]), (2, [5, 8, 3]), (4, [4, 4, 4])] {
+            let brick_dims = cells.map(|c| c.div_ceil(size));
+            let count = (cells[0] * cells[1] * cells[2]) as usize;
+            let candidate: Vec<bool> = (0..count)
+                .map(|_| {
+                    state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+                    state >> 28 == 0
+                })
+                .collect();
+            let mut masks = vec![0u64; brick_dims.iter().product::<u32>() as usize];
+            let brick_of = |x: u32, y: u32, z: u32| {
+                let b = [x / size, y / size, z / size];
+                let k = x % size + size * (y % size + size * (z % size));
+                (
+                    (b[0] + brick_dims[0] * (b[1] + brick_dims[1] * b[2])) as usize,
+                    k,
+                )
+            };
+            for i in 0..count as u32 {
+                let (x, y, z) = (
+                    i % cells[0],
+                    (i / cells[0]) % cells[1],
+                    i / (cells[0] * cells[1]),
+                );
+                if candidate[i as usize] {
+                    let (b, k) = brick_of(x, y, z);
+                    masks[b] |= 1 << k;
+                }
+            }
+            let planes = near_planes(&masks, brick_dims, size);
+            let distance = chessboard_distances(&candidate, cells);
+            for i in 0..count as u32 {
+                let (x, y, z) = (
+                    i % cells[0],
+                    (i / cells[0]) % cells[1],
+                    i / (cells[0] * cells[1]),
+                );
+                let (b, k) = brick_of(x, y, z);
+                for (j, plane) in planes[b].iter().enumerate() {
+                    let within = plane >> k & 1 == 1;
+                    assert_eq!(
+                        within,
+                        distance[i as usize] <= j as u32,
+                        "size {size} cell {i} plane {j}"
+                    );
+                }
+            }
+        }
+    }
 
     /// Every bit is the packed test of its own cell's range; cells past the grid and
     /// inactive bricks have none.
@@ -117,7 +244,7 @@ mod tests {
                 let expected = bricks[b]
                     && inside
                     && iso.in_packed_range(words[(x + cells[0] * (y + cells[1] * z)) as usize]);
-                let bit = mask[(k / 32) as usize] >> (k % 32) & 1 == 1;
+                let bit = mask >> k & 1 == 1;
                 assert_eq!(bit, expected, "brick {b} cell {k}");
             }
         }

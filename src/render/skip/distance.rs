@@ -13,7 +13,6 @@ use std::sync::Arc;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::bricks::brick_words;
 use super::oracle::chessboard_distances;
 use super::range::GpuIsos;
 use super::schedule::{BuildCursor, Slice, SliceBudget};
@@ -112,7 +111,6 @@ pub(crate) struct DistanceMap {
     cell_dims: [u32; 3],
     macro_dims: [u32; 3],
     macro_size: u32,
-    brick_dims: [u32; 3],
     /// Sections of the per-cell map: 1 (all directions) or `OCTANTS`.
     sections: u32,
     /// The iso values the macrocell level holds, if written.
@@ -211,8 +209,8 @@ impl DistanceMap {
             )
         };
         let macro_distance = host_map("macrocell distances", macro_bytes)?;
-        // Per brick its distance word, its candidate bits (two words) and a spare word.
-        let brick_distance = host_map("brick distances", count(brick_dims) * 16)?;
+        // Per brick its distance word, its cells' near distances (four words), spare words.
+        let brick_distance = host_map("brick distances", count(brick_dims) * 32)?;
         let cells = if with_cells {
             let map = |name: &str, bytes: u64| {
                 Buffer::new(
@@ -261,7 +259,6 @@ impl DistanceMap {
         Ok(Self {
             macro_distance,
             brick_distance,
-            brick_dims,
             cells,
             cell_dims,
             macro_dims,
@@ -350,15 +347,16 @@ impl DistanceMap {
         self.has_cells() && self.missing_sections(octants) & !work.finished == 0
     }
 
-    /// Writes the macrocell and brick maps for `active` and `bricks` (one flag per
-    /// macrocell or brick whose range holds `iso`, x fastest), each brick with its
-    /// candidate bits `masks` where given, dropping every per-cell section and abandoning
-    /// the build in progress. No pending work may read the maps.
+    /// Writes the macrocell map for `active` (one flag per macrocell whose range holds
+    /// `iso`, x fastest) and the brick map from `bricks` (each brick's word, bricks.rs),
+    /// each brick with the bits of its cells within distance 0, 1 and 2 of a candidate
+    /// (`planes`, cell_masks.rs) where given, dropping every per-cell section and
+    /// abandoning the build in progress. No pending work may read the maps.
     pub fn write_macro_level(
         &mut self,
         active: &[bool],
-        bricks: &[bool],
-        masks: Option<&[[u32; 2]]>,
+        bricks: &[u32],
+        planes: Option<&[[u64; 3]]>,
         iso: &GpuIsos,
     ) {
         self.built_for = Some(*iso);
@@ -369,13 +367,15 @@ impl DistanceMap {
         self.candidates = None;
         let distances = chessboard_distances(active, self.macro_dims);
         self.macro_distance.write(bytemuck::cast_slice(&distances));
-        // One uvec4 per brick: its word, its candidate bits, a spare word.
-        let words: Vec<[u32; 4]> = brick_words(bricks, self.brick_dims)
-            .into_iter()
+        // Eight words per brick: its word, then 2 bits per cell (16 cells a word, cell k at
+        // bits 2 (k % 16) of word 1 + k / 16): its distance to a candidate, 0, 1, 2 or
+        // (at least) 3; then spare words.
+        let words: Vec<[u32; 8]> = bricks
+            .iter()
             .enumerate()
-            .map(|(i, word)| {
-                let [lo, hi] = masks.map_or([0; 2], |m| m[i]);
-                [word, lo, hi, 0]
+            .map(|(i, &word)| {
+                let near = planes.map_or([0; 4], |p| near_distance_words(p[i]));
+                [word, near[0], near[1], near[2], near[3], 0, 0, 0]
             })
             .collect();
         self.brick_distance.write(bytemuck::cast_slice(&words));
@@ -537,6 +537,24 @@ impl DistanceMap {
     }
 }
 
+/// A brick's cells' distances to a candidate from its planes of cells within distance 0,
+/// 1 and 2 (each within the next): 0, 1, 2 or 3 (at least), 2 bits a cell, 16 cells a
+/// word. The distance is how many planes miss the cell: its low bit is the parity of the
+/// three misses and its high bit the middle one (missing plane 1 implies missing plane 0).
+fn near_distance_words([p0, p1, p2]: [u64; 3]) -> [u32; 4] {
+    let low = !p0 ^ !p1 ^ !p2;
+    let high = !p1;
+    // The 16 bits of x at the even bit positions of a word.
+    let spread = |x: u64| -> u32 {
+        let mut v = (x & 0xffff) as u32;
+        v = (v | v << 8) & 0x00ff_00ff;
+        v = (v | v << 4) & 0x0f0f_0f0f;
+        v = (v | v << 2) & 0x3333_3333;
+        (v | v << 1) & 0x5555_5555
+    };
+    [0, 1, 2, 3].map(|w| spread(low >> (16 * w)) | spread(high >> (16 * w)) << 1)
+}
+
 /// The cells at distance 0 of a per-cell map (`map`: bytes, rows of whole words), merged
 /// into boxes (voxel-index corners): runs along x, then runs of equal runs along y.
 /// `None` when there are more than `MAX_CANDIDATE_BOXES`.
@@ -586,6 +604,25 @@ fn candidate_boxes(map: &[u8], cell_dims: [u32; 3]) -> Option<Vec<[[u32; 3]; 2]>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each cell's 2 bits are how many of the nested planes miss it.
+    #[test]
+    fn near_distance_words_count_the_planes_that_miss_each_cell() {
+        let mut state = 7u64;
+        for _ in 0..200 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let p0 = state & state >> 17;
+            let p1 = p0 | state >> 5;
+            let p2 = p1 | state.rotate_left(29);
+            let words = near_distance_words([p0, p1, p2]);
+            for k in 0..64 {
+                let misses = [p0, p1, p2].iter().filter(|p| *p >> k & 1 == 0).count() as u32;
+                assert_eq!(words[k / 16] >> (2 * (k % 16)) & 3, misses, "cell {k}");
+            }
+        }
+    }
 
     #[test]
     fn candidate_boxes_cover_exactly_the_zero_cells() {
