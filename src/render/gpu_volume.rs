@@ -405,9 +405,10 @@ impl GpuVolume {
     /// `octants`: at a new iso value, the macrocell level (on the host, once no submission
     /// reads it), abandoning the per-cell build in progress; then the per-cell sections the
     /// frame reads are queued and the frame's share of the pending build taken, to be
-    /// recorded before its dispatch (`record_distance_build`). Deferred, every frame (the
-    /// first at an iso value included) takes the budget's share, so a small map is built
-    /// whole before the first frame and a large one over several; else all of it.
+    /// recorded before its dispatch (`record_distance_build`). Deferred, every frame takes
+    /// the budget's share, so a small map is built whole before the first frame and a
+    /// large one over several (the first frame at an iso value then builds nothing); else
+    /// all of it.
     /// `standalone`: the renderer's own submission, read back after its fence.
     pub fn schedule_distance(
         &mut self,

@@ -125,6 +125,8 @@ pub(crate) struct DistanceMap {
     timer: Option<GpuTimer>,
     /// A section of this iso value's map was copied to the readback buffer.
     copied: bool,
+    /// No frame has taken its share of this iso value's build yet.
+    first_frame: bool,
     /// GPU time of the per-cell builds for the current iso value, all sections together
     /// (the standalone path's slices only: the host's are not timed).
     pub build_time: Option<std::time::Duration>,
@@ -270,6 +272,7 @@ impl DistanceMap {
             budget: SliceBudget::new(),
             timer: GpuTimer::new(device).ok(),
             copied: false,
+            first_frame: false,
             build_time: None,
             frame_time: None,
             candidates: None,
@@ -363,6 +366,7 @@ impl DistanceMap {
         self.built_sections = 0;
         self.cursor = BuildCursor::new(self.cell_dims[2]);
         self.copied = false;
+        self.first_frame = true;
         self.build_time = None;
         self.candidates = None;
         let distances = chessboard_distances(active, self.macro_dims);
@@ -394,7 +398,17 @@ impl DistanceMap {
             BuildShare::Budget => Some(self.budget.cells_for(self.frame_time)),
             BuildShare::All => None,
         };
-        let (slices, finished) = self.cursor.take(budget);
+        // The first frame at an iso value takes its share only where that completes every
+        // section it reads (a small map): else it leaps by the brick level and builds
+        // nothing, its wall time the host's levels and the frame alone.
+        let first = std::mem::take(&mut self.first_frame);
+        let mut cursor = self.cursor.clone();
+        let (slices, finished) = cursor.take(budget);
+        let wanted = self.missing_sections(octants);
+        if first && share == BuildShare::Budget && wanted & !finished != 0 {
+            return BuildWork::default();
+        }
+        self.cursor = cursor;
         let has_readback = self.cells.as_ref().is_some_and(|c| c.readback.is_some());
         let copy = (standalone && has_readback && !self.copied && finished != 0)
             .then(|| finished.trailing_zeros());
