@@ -39,7 +39,7 @@ layout(constant_id = SPEC_RAYCAST_WRITE_PREMULTIPLIED) const bool WRITE_PREMULTI
 // Skipping without the per-cell map: the brick level comes with each brick's cells within
 // distance 2 of a candidate (MD below), so cells near a surface leap as with the per-cell
 // map and fetch no corners.
-layout(constant_id = SPEC_RAYCAST_BRICK_MASKS) const bool BRICK_MASKS = false;
+layout(constant_id = SPEC_RAYCAST_NEAR_CELLS) const bool NEAR_CELLS = false;
 #ifdef BRICKED_VOLUME
 #define FILTER_IN_SOFTWARE true
 #else
@@ -149,7 +149,7 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_TILES) readonly buffer Tiles {
 
 // Skipping without the per-cell map: per brick of the brick level, host-computed per set
 // of iso values, eight words: its chessboard distance (bricks) to the nearest active
-// brick with face flags (src/render/skip/bricks.rs), then with BRICK_MASKS each cell's
+// brick with face flags (src/render/skip/bricks.rs), then with NEAR_CELLS each cell's
 // chessboard distance to a candidate, 0, 1, 2 or (at least) 3 (cell_masks.rs), 2 bits a
 // cell: cell k = lx + S (ly + S lz) at bits 2 (k % 16) of word 1 + k / 16.
 layout(std430, set = 0, binding = RAYCAST_BINDING_MACRO_DISTANCE) readonly buffer MacroDistance {

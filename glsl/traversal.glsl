@@ -107,7 +107,7 @@ Leap cell_leap(ivec3 cell, uint section, vec3 stp) {
     ivec3 near = min(mix(ivec3(255), up, flag_up), mix(ivec3(255), down, flag_down));
     int face = min(near.x, min(near.y, near.z));
     int bound = d_macro > 0 ? min(255, (d_macro - 1) * P.macro_cells + face) : 0;
-    if (BRICK_MASKS) {
+    if (NEAR_CELLS) {
         // The cell's distance to a candidate, exact up to 2, else at least 3 (2 bits, one
         // word load); the larger of that and the brick bound.
         int k = l.x + P.macro_cells * (l.y + P.macro_cells * l.z);

@@ -13,7 +13,7 @@ use super::gpu_layout::RangesPush;
 use super::kernels::Kernels;
 use super::parts::VolumePart;
 use super::skip::bricks::brick_words;
-use super::skip::cell_masks::near_planes;
+use super::skip::cell_masks::near_distances;
 use super::skip::distance::{BuildShare, BuildWork};
 use super::skip::{BrickCellRanges, DistanceMap, GpuIsos, OCTANTS};
 use super::submit::Submitter;
@@ -428,20 +428,18 @@ impl GpuVolume {
             // The bricks' distances and their cells' near distances are independent: one
             // each on two threads.
             let dims = self.layout.brick_dims;
-            let (words, planes) = std::thread::scope(|scope| {
-                let planes = scope.spawn(|| {
+            let (words, near) = std::thread::scope(|scope| {
+                let near = scope.spawn(|| {
                     self.brick_cells
                         .as_ref()
-                        .map(|c| near_planes(&c.masks(&bricks, iso), dims, c.brick_size()))
+                        .map(|c| near_distances(&c.masks(&bricks, iso), dims, c.brick_size()))
                 });
                 let words = brick_words(&bricks, dims);
-                let planes = planes
-                    .join()
-                    .unwrap_or_else(|e| std::panic::resume_unwind(e));
-                (words, planes)
+                let near = near.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+                (words, near)
             });
             self.distance
-                .write_macro_level(&active, &words, planes.as_deref(), iso);
+                .write_macro_level(&active, &words, near.as_deref(), iso);
             log::debug!(
                 "macrocell and brick levels for a new iso value: {:.1} ms",
                 started.elapsed().as_secs_f64() * 1e3
@@ -520,9 +518,9 @@ impl GpuVolume {
         self.holding(&self.macro_words, iso)
     }
 
-    /// Whether frames without the per-cell map test cells of active bricks by the bricks'
-    /// candidate bits.
-    pub fn has_brick_masks(&self) -> bool {
+    /// Whether frames without the per-cell map read their cells' near distances (else
+    /// cells of active bricks fetch their corners).
+    pub fn has_near_cells(&self) -> bool {
         self.brick_cells.is_some()
     }
 

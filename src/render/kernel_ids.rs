@@ -41,10 +41,10 @@ pub(crate) mod raycast {
     pub const PART: u32 = 16;
     /// The float target holds each pixel's colour premultiplied, before the background.
     pub const WRITE_PREMULTIPLIED: u32 = 17;
-    /// Without the per-cell map, active bricks test their cells by the brick's candidate
-    /// bits (host-computed with its distance word, src/render/skip/bricks.rs) instead of
-    /// fetching corners.
-    pub const BRICK_MASKS: u32 = 18;
+    /// Without the per-cell map, cells take their host-computed distance to a candidate up
+    /// to 2 beside the brick's word (src/render/skip/cell_masks.rs) instead of fetching
+    /// corners.
+    pub const NEAR_CELLS: u32 = 18;
 }
 
 /// Ids of glsl/ranges.comp's constants.
@@ -83,7 +83,7 @@ pub(crate) const TABLES: &[SpecTable] = &[
             ("SOFTWARE_FILTER", raycast::SOFTWARE_FILTER),
             ("PART", raycast::PART),
             ("WRITE_PREMULTIPLIED", raycast::WRITE_PREMULTIPLIED),
-            ("BRICK_MASKS", raycast::BRICK_MASKS),
+            ("NEAR_CELLS", raycast::NEAR_CELLS),
         ],
     },
     SpecTable {

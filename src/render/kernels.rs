@@ -112,8 +112,8 @@ pub(crate) struct Variant {
     /// The volume is one part of a split volume (parts.rs).
     part: bool,
     premultiplied_out: bool,
-    /// Skipping without the per-cell map reads the bricks' candidate bits.
-    brick_masks: bool,
+    /// Skipping without the per-cell map reads the cells' near distances.
+    near_cells: bool,
 }
 
 impl Variant {
@@ -145,15 +145,15 @@ impl Variant {
             software_filter: settings.filter == Filter::Software,
             part: false,
             premultiplied_out: settings.output_premultiplied,
-            brick_masks: false,
+            near_cells: false,
         }
     }
 
-    /// This variant with the bricks' candidate bits where it skips without the per-cell
+    /// This variant with the cells' near distances where it skips without the per-cell
     /// map and the volume has them (`available`).
-    pub fn with_brick_masks(self, available: bool) -> Self {
+    pub fn with_near_cells(self, available: bool) -> Self {
         Self {
-            brick_masks: available && self.skipping && !self.distance_cells,
+            near_cells: available && self.skipping && !self.distance_cells,
             ..self
         }
     }
@@ -213,7 +213,7 @@ impl Variant {
             (spec::SOFTWARE_FILTER, u32::from(self.software_filter)),
             (spec::PART, u32::from(self.part)),
             (spec::WRITE_PREMULTIPLIED, u32::from(self.premultiplied_out)),
-            (spec::BRICK_MASKS, u32::from(self.brick_masks)),
+            (spec::NEAR_CELLS, u32::from(self.near_cells)),
         ]
     }
 }

@@ -198,7 +198,7 @@ impl Planner<'_> {
         )
         .with_bricks(volume.layout.bricked.is_some())
         .with_part(volume.layout.part.is_some())
-        .with_brick_masks(volume.has_brick_masks());
+        .with_near_cells(volume.has_near_cells());
         self.kernels.ensure_raycast(variant)?;
         let tile_count = tiles.as_ref().map_or(0, |t| t.len() as u32);
         let surfaces: Vec<Surface> = order.iter().map(|(_, s)| *s).collect();

@@ -1,8 +1,8 @@
-//! The brick level's candidate bits (glsl/traversal.glsl without the per-cell map): the
+//! The brick level's near distances (glsl/traversal.glsl without the per-cell map): the
 //! per-cell min/max ranges, read back once at upload (gpu_volume.rs) and kept on the host
-//! brick by brick,
-//! and at each new iso value one bit per cell of each active brick whose range holds an
-//! iso value, tested as the per-cell distance build tests it.
+//! brick by brick; at each new iso value one candidate bit per cell of each active brick
+//! (the per-cell distance build's range test), and from those each cell's chessboard
+//! distance to a candidate up to 2, by 64-bit dilations across brick faces.
 
 use super::range::GpuIsos;
 
@@ -88,11 +88,21 @@ impl BrickCellRanges {
     }
 }
 
+/// Each brick's cells' chessboard distances to a candidate up to 2, packed as the
+/// traversal reads them: 2 bits a cell (0, 1, 2 or at least 3), cell k at bits 2 (k % 16)
+/// of word k / 16; `masks` are the candidate bits.
+pub(crate) fn near_distances(masks: &[u64], brick_dims: [u32; 3], size: u32) -> Vec<[u32; 4]> {
+    near_planes(masks, brick_dims, size)
+        .into_iter()
+        .map(near_distance_words)
+        .collect()
+}
+
 /// The cells within chessboard distance 0, 1 and 2 of a candidate, per brick (bits as in
 /// `masks`, which is distance 0): the candidate bits dilated by the 3 × 3 × 3 cube, one
 /// axis at a time, across brick faces, over a grid of `brick_dims` bricks of `size` cells.
 /// (A bit past the grid's edge is a cell at that distance too; no walk visits it.)
-pub(crate) fn near_planes(masks: &[u64], brick_dims: [u32; 3], size: u32) -> Vec<[u64; 3]> {
+fn near_planes(masks: &[u64], brick_dims: [u32; 3], size: u32) -> Vec<[u64; 3]> {
     let s = size as usize;
     let bits = s * s * s;
     let full = if bits == 64 {
@@ -154,6 +164,24 @@ pub(crate) fn near_planes(masks: &[u64], brick_dims: [u32; 3], size: u32) -> Vec
         .collect()
 }
 
+/// A brick's cells' distances to a candidate from its planes of cells within distance 0,
+/// 1 and 2 (each within the next): 0, 1, 2 or 3 (at least), 2 bits a cell, 16 cells a
+/// word. The distance is how many planes miss the cell: its low bit is the parity of the
+/// three misses and its high bit the middle one (missing plane 1 implies missing plane 0).
+fn near_distance_words([p0, p1, p2]: [u64; 3]) -> [u32; 4] {
+    let low = !p0 ^ !p1 ^ !p2;
+    let high = !p1;
+    // The 16 bits of x at the even bit positions of a word.
+    let spread = |x: u64| -> u32 {
+        let mut v = (x & 0xffff) as u32;
+        v = (v | v << 8) & 0x00ff_00ff;
+        v = (v | v << 4) & 0x0f0f_0f0f;
+        v = (v | v << 2) & 0x3333_3333;
+        (v | v << 1) & 0x5555_5555
+    };
+    [0, 1, 2, 3].map(|w| spread(low >> (16 * w)) | spread(high >> (16 * w)) << 1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -211,6 +239,25 @@ mod tests {
                         "size {size} cell {i} plane {j}"
                     );
                 }
+            }
+        }
+    }
+
+    /// Each cell's 2 bits are how many of the nested planes miss it.
+    #[test]
+    fn near_distance_words_count_the_planes_that_miss_each_cell() {
+        let mut state = 7u64;
+        for _ in 0..200 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let p0 = state & state >> 17;
+            let p1 = p0 | state >> 5;
+            let p2 = p1 | state.rotate_left(29);
+            let words = near_distance_words([p0, p1, p2]);
+            for k in 0..64 {
+                let misses = [p0, p1, p2].iter().filter(|p| *p >> k & 1 == 0).count() as u32;
+                assert_eq!(words[k / 16] >> (2 * (k % 16)) & 3, misses, "cell {k}");
             }
         }
     }

@@ -352,14 +352,14 @@ impl DistanceMap {
 
     /// Writes the macrocell map for `active` (one flag per macrocell whose range holds
     /// `iso`, x fastest) and the brick map from `bricks` (each brick's word, bricks.rs),
-    /// each brick with the bits of its cells within distance 0, 1 and 2 of a candidate
-    /// (`planes`, cell_masks.rs) where given, dropping every per-cell section and
-    /// abandoning the build in progress. No pending work may read the maps.
+    /// each brick with its cells' near distances (`near`, cell_masks.rs) where given,
+    /// dropping every per-cell section and abandoning the build in progress. No pending
+    /// work may read the maps.
     pub fn write_macro_level(
         &mut self,
         active: &[bool],
         bricks: &[u32],
-        planes: Option<&[[u64; 3]]>,
+        near: Option<&[[u32; 4]]>,
         iso: &GpuIsos,
     ) {
         self.built_for = Some(*iso);
@@ -378,7 +378,7 @@ impl DistanceMap {
             .iter()
             .enumerate()
             .map(|(i, &word)| {
-                let near = planes.map_or([0; 4], |p| near_distance_words(p[i]));
+                let near = near.map_or([0; 4], |n| n[i]);
                 [word, near[0], near[1], near[2], near[3], 0, 0, 0]
             })
             .collect();
@@ -551,24 +551,6 @@ impl DistanceMap {
     }
 }
 
-/// A brick's cells' distances to a candidate from its planes of cells within distance 0,
-/// 1 and 2 (each within the next): 0, 1, 2 or 3 (at least), 2 bits a cell, 16 cells a
-/// word. The distance is how many planes miss the cell: its low bit is the parity of the
-/// three misses and its high bit the middle one (missing plane 1 implies missing plane 0).
-fn near_distance_words([p0, p1, p2]: [u64; 3]) -> [u32; 4] {
-    let low = !p0 ^ !p1 ^ !p2;
-    let high = !p1;
-    // The 16 bits of x at the even bit positions of a word.
-    let spread = |x: u64| -> u32 {
-        let mut v = (x & 0xffff) as u32;
-        v = (v | v << 8) & 0x00ff_00ff;
-        v = (v | v << 4) & 0x0f0f_0f0f;
-        v = (v | v << 2) & 0x3333_3333;
-        (v | v << 1) & 0x5555_5555
-    };
-    [0, 1, 2, 3].map(|w| spread(low >> (16 * w)) | spread(high >> (16 * w)) << 1)
-}
-
 /// The cells at distance 0 of a per-cell map (`map`: bytes, rows of whole words), merged
 /// into boxes (voxel-index corners): runs along x, then runs of equal runs along y.
 /// `None` when there are more than `MAX_CANDIDATE_BOXES`.
@@ -618,25 +600,6 @@ fn candidate_boxes(map: &[u8], cell_dims: [u32; 3]) -> Option<Vec<[[u32; 3]; 2]>
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Each cell's 2 bits are how many of the nested planes miss it.
-    #[test]
-    fn near_distance_words_count_the_planes_that_miss_each_cell() {
-        let mut state = 7u64;
-        for _ in 0..200 {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let p0 = state & state >> 17;
-            let p1 = p0 | state >> 5;
-            let p2 = p1 | state.rotate_left(29);
-            let words = near_distance_words([p0, p1, p2]);
-            for k in 0..64 {
-                let misses = [p0, p1, p2].iter().filter(|p| *p >> k & 1 == 0).count() as u32;
-                assert_eq!(words[k / 16] >> (2 * (k % 16)) & 3, misses, "cell {k}");
-            }
-        }
-    }
 
     #[test]
     fn candidate_boxes_cover_exactly_the_zero_cells() {
