@@ -2,7 +2,7 @@
 //! SPIR-V with shaderc at build time.
 //!
 //! First writes `kernel_ids.glsl` (specialization-constant ids, enumerated values and
-//! bindings) into `OUT_DIR` from src/render/kernel_ids.rs, the table the renderer uses.
+//! bindings) into `OUT_DIR` from src/render/kernels/ids.rs, the table the renderer uses.
 //! Includes (`#include "ray.glsl"`) resolve against `glsl/`, then `OUT_DIR`; every file read is
 //! recorded for `rerun-if-changed`. A compile error fails the build with the
 //! compiler's file:line messages. The SPIR-V lands in `OUT_DIR` and is embedded
@@ -13,7 +13,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-#[path = "src/render/kernel_ids.rs"]
+#[path = "src/render/kernels/ids.rs"]
 #[allow(dead_code)] // the ids the crate uses; build.rs needs only the tables
 mod kernel_ids;
 
@@ -24,7 +24,7 @@ fn main() {
     println!("cargo:rerun-if-changed={}", glsl_dir.display());
     println!(
         "cargo:rerun-if-changed={}",
-        manifest.join("src/render/kernel_ids.rs").display()
+        manifest.join("src/render/kernels/ids.rs").display()
     );
     let header = out_dir.join("kernel_ids.glsl");
     fs::write(&header, kernel_ids::glsl_header())

@@ -16,7 +16,9 @@
 use anyhow::{bail, Context as _, Result};
 use ash::vk;
 use isocast::render::HostTarget;
-use isocast::{Builtin, Camera, Context, HostFeatures, RenderSettings, Renderer, VolumeOptions};
+use isocast::{
+    Builtin, Camera, Context, HostFeatures, HostHandles, RenderSettings, Renderer, VolumeOptions,
+};
 
 #[path = "embed/host.rs"]
 mod host;
@@ -135,6 +137,7 @@ fn record_frame(
         depth: depth.view.handle,
         width,
         height,
+        premultiplied: None,
     };
     // SAFETY: `cmd` is recording, from a pool of the context's queue family; both views
     // match `HostTarget`'s formats and sizes and are GENERAL when the commands run; the
@@ -217,99 +220,192 @@ pub fn run_with(
     camera: &Camera,
     settings: &RenderSettings,
 ) -> Result<HostResult> {
-    host::clear_validation_messages();
-    let (rgba, depth, gpu_ms) = {
-        let instance = HostInstance::new()?;
-        let device = HostDevice::new(&instance)?;
-        render_on_host(&instance, &device, builtin, options, camera, settings)?
-        // Every owner drops here, in reverse order, on success and on error alike.
-    };
-    Ok(HostResult {
-        rgba,
-        depth,
-        gpu_ms,
-        validation_messages: last_validation_messages(),
-    })
+    let frames = [(*camera, *settings)];
+    let mut results = run_in_flight(builtin, options, &frames, 1)?;
+    Ok(results.pop().expect("one frame"))
 }
 
-/// The host's frame on its own device: images, readback buffer, command buffer and fence,
-/// with isocast recorded in between.
+/// Renders `frames` (all of one size) in order with up to `in_flight` submissions pending
+/// at once, as an engine does: each frame slot has its own images, readback buffer,
+/// command buffer and fence, and a slot is waited for only when it comes round again.
+/// Each result carries the validation messages seen up to the end of the whole run.
+pub fn run_in_flight(
+    builtin: Builtin,
+    options: &VolumeOptions,
+    frames: &[(Camera, RenderSettings)],
+    in_flight: usize,
+) -> Result<Vec<HostResult>> {
+    host::clear_validation_messages();
+    let outputs = {
+        let instance = HostInstance::new()?;
+        let device = HostDevice::new(&instance)?;
+        render_on_host(&instance, &device, builtin, options, frames, in_flight)?
+        // Every owner drops here, in reverse order, on success and on error alike.
+    };
+    let messages = last_validation_messages();
+    Ok(outputs
+        .into_iter()
+        .map(|(rgba, depth, gpu_ms)| HostResult {
+            rgba,
+            depth,
+            gpu_ms,
+            validation_messages: messages.clone(),
+        })
+        .collect())
+}
+
+/// One frame slot of the host: what a frame in flight owns until its fence signals.
+struct FrameSlot<'d> {
+    color: HostImage<'d>,
+    depth: HostImage<'d>,
+    readback: Readback<'d>,
+    cmd: vk::CommandBuffer,
+    fence: Owned<'d, vk::Fence>,
+    /// The index of the frame submitted from this slot and not yet read back.
+    pending: Option<usize>,
+}
+
+type FrameOutput = (Vec<u8>, Vec<f32>, Option<f64>);
+
+/// The host's frames on its own device, with isocast recorded in between.
 fn render_on_host(
     instance: &HostInstance,
     device: &HostDevice<'_>,
     builtin: Builtin,
     options: &VolumeOptions,
-    camera: &Camera,
-    settings: &RenderSettings,
-) -> Result<(Vec<u8>, Vec<f32>, Option<f64>)> {
-    let (width, height) = (settings.width, settings.height);
+    frames: &[(Camera, RenderSettings)],
+    in_flight: usize,
+) -> Result<Vec<FrameOutput>> {
+    let Some((_, first)) = frames.first() else {
+        return Ok(Vec::new());
+    };
+    let (width, height) = (first.width, first.height);
+    if frames
+        .iter()
+        .any(|(_, s)| (s.width, s.height) != (width, height))
+    {
+        bail!("every frame must be {width}x{height}");
+    }
+    if in_flight == 0 || in_flight > isocast::render::RECORD_SLOTS {
+        bail!(
+            "frames in flight must be 1..={}",
+            isocast::render::RECORD_SLOTS
+        );
+    }
     let raw = &device.raw;
-    let color = HostImage::new(device, vk::Format::R8G8B8A8_UNORM, width, height)?;
-    let depth = HostImage::new(device, vk::Format::R32_SFLOAT, width, height)?;
-    let readback = Readback::new(device, u64::from(width) * u64::from(height) * 8)?;
-    let pool_info = vk::CommandPoolCreateInfo::default().queue_family_index(device.family);
-    // SAFETY: valid create info; destroyed by the owner (with its command buffer).
+    // Each slot's command buffer is begun again once its frame completed.
+    let pool_info = vk::CommandPoolCreateInfo::default()
+        .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER)
+        .queue_family_index(device.family);
+    // SAFETY: valid create info; destroyed by the owner (with its command buffers).
     let pool = unsafe { raw.create_command_pool(&pool_info, None) }?;
     let pool = Owned::new(raw, pool, ash::Device::destroy_command_pool);
     let alloc = vk::CommandBufferAllocateInfo::default()
         .command_pool(pool.handle)
-        .command_buffer_count(1);
-    // SAFETY: the pool belongs to this device; the buffer is freed with the pool.
-    let cmd = unsafe { raw.allocate_command_buffers(&alloc) }?[0];
-    // SAFETY: valid create info; destroyed by the owner.
-    let fence = unsafe { raw.create_fence(&vk::FenceCreateInfo::default(), None) }?;
-    let fence = Owned::new(raw, fence, ash::Device::destroy_fence);
+        .command_buffer_count(in_flight as u32);
+    // SAFETY: the pool belongs to this device; the buffers are freed with the pool.
+    let cmds = unsafe { raw.allocate_command_buffers(&alloc) }?;
+    let mut slots = Vec::with_capacity(in_flight);
+    for cmd in cmds {
+        // SAFETY: valid create info; destroyed by the owner.
+        let fence = unsafe { raw.create_fence(&vk::FenceCreateInfo::default(), None) }?;
+        slots.push(FrameSlot {
+            color: HostImage::new(device, vk::Format::R8G8B8A8_UNORM, width, height)?,
+            depth: HostImage::new(device, vk::Format::R32_SFLOAT, width, height)?,
+            readback: Readback::new(device, u64::from(width) * u64::from(height) * 8)?,
+            cmd,
+            fence: Owned::new(raw, fence, ash::Device::destroy_fence),
+            pending: None,
+        });
+    }
 
     // SAFETY: the host's handles are valid, belong together and outlive `ctx` and the
     // renderer (both drop before the owners above); this host submits only from this
     // thread; bufferDeviceAddress is claimed only where HostDevice enabled it.
     let ctx = unsafe {
-        Context::from_raw_with_features(
-            instance.entry.clone(),
-            instance.raw.clone(),
-            device.physical,
-            raw.clone(),
-            device.family,
-            0,
+        Context::from_raw(
+            HostHandles {
+                entry: instance.entry.clone(),
+                instance: instance.raw.clone(),
+                physical: device.physical,
+                device: raw.clone(),
+                queue_family: device.family,
+                queue_index: 0,
+            },
             HostFeatures::default().buffer_device_address(device.device_addresses),
         )
     }?;
     let mut renderer = Renderer::new(&ctx)?;
     renderer.set_volume_with(&builtin.volume(), options)?;
-
-    // SAFETY: the command buffer is in the initial state.
-    unsafe { raw.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default()) }?;
-    record_frame(
-        raw,
-        cmd,
-        &color,
-        &depth,
-        &readback,
-        &mut renderer,
-        camera,
-        settings,
-    )?;
-    // SAFETY: the command buffer is recording.
-    unsafe { raw.end_command_buffer(cmd) }?;
-    let cmds = [cmd];
-    let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
     // Declared after the renderer and the host's objects, so it drops (waits) before them.
     let _idle = IdleOnDrop(raw);
-    // SAFETY: the host submits to its queue from this thread only; the fence is unsignalled.
-    unsafe { raw.queue_submit(device.queue, &submit, fence.handle) }?;
-    // SAFETY: the fence belongs to this device.
-    unsafe { raw.wait_for_fences(&[fence.handle], true, 60_000_000_000) }
-        .context("waiting for the host's submission")?;
 
-    let gpu_ms = renderer.recorded_gpu_time()?.map(|d| d.as_secs_f64() * 1e3);
-    let pixels = (width * height) as usize;
-    let bytes = readback.read(raw)?;
-    let rgba = bytes[..pixels * 4].to_vec();
-    let distances = bytes[pixels * 4..]
-        .chunks_exact(4)
-        .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-        .collect();
-    Ok((rgba, distances, gpu_ms))
+    let mut outputs: Vec<Option<FrameOutput>> = vec![None; frames.len()];
+    // Waits for a slot's frame and reads it back: the only wait on the host's side.
+    let finish = |slot: &mut FrameSlot<'_>,
+                  renderer: &Renderer,
+                  outputs: &mut Vec<Option<FrameOutput>>,
+                  back: usize|
+     -> Result<()> {
+        let Some(index) = slot.pending.take() else {
+            return Ok(());
+        };
+        // SAFETY: the fence belongs to this device and was submitted with the frame.
+        unsafe { raw.wait_for_fences(&[slot.fence.handle], true, 60_000_000_000) }
+            .context("waiting for the host's submission")?;
+        // SAFETY: the fence is signalled and no submission uses it.
+        unsafe { raw.reset_fences(&[slot.fence.handle]) }?;
+        let gpu_ms = renderer
+            .recorded_gpu_time_back(back)?
+            .map(|d| d.as_secs_f64() * 1e3);
+        let pixels = (width * height) as usize;
+        let bytes = slot.readback.read(raw)?;
+        let rgba = bytes[..pixels * 4].to_vec();
+        let distances = bytes[pixels * 4..]
+            .chunks_exact(4)
+            .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        outputs[index] = Some((rgba, distances, gpu_ms));
+        Ok(())
+    };
+    for (index, (camera, settings)) in frames.iter().enumerate() {
+        let slot = &mut slots[index % in_flight];
+        // The slot's previous frame was recorded `in_flight` calls ago: `in_flight - 1`
+        // back from the last call.
+        finish(slot, &renderer, &mut outputs, in_flight - 1)?;
+        let cmd = slot.cmd;
+        // SAFETY: the command buffer's last submission completed (its fence was waited
+        // for) and its pool allows resetting it, which beginning does.
+        unsafe { raw.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default()) }?;
+        record_frame(
+            raw,
+            cmd,
+            &slot.color,
+            &slot.depth,
+            &slot.readback,
+            &mut renderer,
+            camera,
+            settings,
+        )?;
+        // SAFETY: the command buffer is recording.
+        unsafe { raw.end_command_buffer(cmd) }?;
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        // SAFETY: the host submits to its queue from this thread only; the fence is
+        // unsignalled.
+        unsafe { raw.queue_submit(device.queue, &submit, slot.fence.handle) }?;
+        slot.pending = Some(index);
+    }
+    // The frames still in flight, oldest first.
+    let last = frames.len();
+    for back in (0..in_flight.min(last)).rev() {
+        let slot = &mut slots[(last - 1 - back) % in_flight];
+        finish(slot, &renderer, &mut outputs, back)?;
+    }
+    Ok(outputs
+        .into_iter()
+        .map(|o| o.expect("every frame finished"))
+        .collect())
 }
 
 #[allow(dead_code)] // the test includes this file for `run` only

@@ -185,7 +185,7 @@ bool next_flip(Ray r, inout CellSearch cs, inout uint mask, out Flip f, inout St
         int i = up ? cs.next : count - 1 - cs.next;
         cs.next += 1;
         float iso = surface_iso(i), slack = surface_slack(i);
-        if (!(cs.lo <= iso + slack && iso - slack <= cs.hi)) {
+        if (!range_holds_iso(vec2(cs.lo, cs.hi), iso, slack)) {
             continue;
         }
         float d[8];
@@ -220,7 +220,7 @@ float refine_flip(Ray r, CellSearch cs, Flip f, inout uint samples) {
         return 0.5 * (cs.t_in + cs.t_out);
     }
     float iso = surface_iso(f.surface), slack = surface_slack(f.surface);
-    if ((cs.fa - iso >= -slack) == f.entering) {
+    if (iso_at_or_above(cs.fa - iso, slack) == f.entering) {
         return cs.t_in;
     }
     return refine_linear_crossing(r, cs.cell, cs.c, cs.t_in, cs.t_out, cs.fa - iso, cs.fb - iso, iso, slack, f.entering, samples);

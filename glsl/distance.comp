@@ -18,6 +18,7 @@
 #version 450
 
 #include "kernel_ids.glsl"
+#include "iso.glsl"
 
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 
@@ -42,7 +43,7 @@ layout(std430, set = 0, binding = 4) writeonly buffer Destination {
     uint word[];
 } DST;
 
-// Mirrors `DistancePush` in src/render/gpu_layout.rs (a test compares them).
+// Mirrors `DistancePush` in src/render/kernels/layout.rs (a test compares them).
 layout(push_constant) uniform Push {
     ivec3 cells;           // cells per axis
     int words_per_row;     // (cells.x + 3) / 4
@@ -54,9 +55,9 @@ layout(push_constant) uniform Push {
     int destination_base;  // first word of the destination's
     int iso_count;         // the frame's iso values (one per surface, equal ones once)
     int z_first;           // the first cell along z of this dispatch's slab
-    // Packed ranges: per iso value the 16-bit bounds a range [min, max] holds it within,
-    // min <= word[2i] && word[2i + 1] <= max (src/render/skip/range.rs); float ranges and
-    // corners: word[i] is the iso value in GPU units.
+    // Per iso value the bounds of the one range test (iso.glsl, src/render/skip/range.rs):
+    // [min, max] can hold it when min <= word[2i] && word[2i + 1] <= max. Packed ranges:
+    // 16-bit bounds; float ranges and corners: the iso value -/+ its slack, GPU units.
     float iso_words[DISTANCE_ISO_WORDS];
 } PC;
 
@@ -89,9 +90,7 @@ bool is_candidate(ivec3 cell) {
     bool holds = false;
     for (int i = 0; i < MAX_SURFACES; ++i) {
         if (i < PC.iso_count) {
-            holds = holds || (CELL_RANGES && PACKED16
-                ? lo <= PC.iso_words[2 * i] && PC.iso_words[2 * i + 1] <= hi
-                : lo <= PC.iso_words[i] && PC.iso_words[i] <= hi);
+            holds = holds || range_holds_bounds(vec2(lo, hi), PC.iso_words[2 * i], PC.iso_words[2 * i + 1]);
         }
     }
     return holds;

@@ -1,4 +1,4 @@
-// The host-depth passes' push block (`HostDepthPush` in src/render/gpu_layout.rs) and the
+// The host-depth passes' push block (`HostDepthPush` in src/render/kernels/layout.rs) and the
 // pixel's point at a host depth. The host's conventions: NDC x right, y down, its depth
 // z/w in [0, 1] after the divide (any projection: reversed-Z or not, the matrices say).
 

@@ -237,7 +237,7 @@ float refine_linear_crossing(Ray r, ivec3 cell, float c[8], float ta, float tb, 
         if (within_tolerance(fm)) {
             return tm;
         }
-        if ((fm >= -slack) == rising) {
+        if (iso_at_or_above(fm, slack) == rising) {
             tb = tm;
             fb = fm;
         } else {

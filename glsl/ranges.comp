@@ -23,7 +23,7 @@ layout(std430, set = 0, binding = 1) writeonly buffer Ranges {
     uint word[];
 } R;
 
-// Mirrors `RangesPush` in src/render/gpu_layout.rs (a test compares them).
+// Mirrors `RangesPush` in src/render/kernels/layout.rs (a test compares them).
 layout(push_constant) uniform Push {
     ivec3 dims;            // samples per axis
     int first;             // index of this level's first entry in the buffer

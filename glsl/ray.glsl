@@ -118,17 +118,14 @@ vec2 intersect_box(Ray r, vec3 lo, vec3 hi) {
     return vec2(t_near, t_far);
 }
 
-// The definition (README, Conventions): the object is {f >= iso}. Samples equal to the
-// iso value in data reach the kernel rounded (an 8-bit 40 is an R16 texel the sampler
-// converts to float, up to 1.2e-7 relative off the f32 iso value), so "f >= iso" is
-// f - iso >= -iso_slack(). The slack stays inside the 0.01 16-bit units the packed range
-// test of the skipping traversal allows, so both traversals see the same candidates.
+// The definition (iso.glsl) for the frame's first surface: "f >= iso" is
+// f - iso >= -iso_slack(), the slack the volume's format needs (P.iso_slack_rel).
 float iso_slack() {
-    return 1.5e-7 * abs(iso_value());
+    return iso_slack_of(iso_value(), P.iso_slack_rel);
 }
 
 bool at_or_above(float f_minus_iso) {
-    return f_minus_iso >= -iso_slack();
+    return iso_at_or_above(f_minus_iso, iso_slack());
 }
 
 // Composite: surface i of the frame's list (lowest iso value first), its iso value and
@@ -142,12 +139,12 @@ float surface_iso(int i) {
 }
 
 float surface_slack(int i) {
-    return 1.5e-7 * abs(surface_iso(i));
+    return iso_slack_of(surface_iso(i), P.iso_slack_rel);
 }
 
 // Whether value f lies in surface i's object.
 bool inside_surface(float f, int i) {
-    return f - surface_iso(i) >= -surface_slack(i);
+    return iso_at_or_above(f - surface_iso(i), surface_slack(i));
 }
 
 // Where the ray enters the kept region (the volume's box [0, dims - 1] cut by the clip

@@ -133,7 +133,7 @@ void main() {
         PK.face = hit_face;
     }
     if (WRITE_PREMULTIPLIED) {
-        imageStore(out_normal, ivec2(pixel), premultiplied);
+        imageStore(out_premultiplied, ivec2(pixel), premultiplied);
     }
     if (WRITE_NORMALS) {
         float len = length(g);

@@ -1,9 +1,10 @@
 // The ray-cast kernel's interface: specialization constants, bindings and the uniform
 // block, plus the volume-sampling helpers every include uses. Ids, enumerated values and
-// binding numbers come from kernel_ids.glsl, generated from src/render/kernel_ids.rs; the
-// uniform block mirrors `RaycastParams` in src/render/gpu_layout.rs (a test compares them).
+// binding numbers come from kernel_ids.glsl, generated from src/render/kernels/ids.rs; the
+// uniform block mirrors `RaycastParams` in src/render/kernels/layout.rs (a test compares them).
 
 #include "kernel_ids.glsl"
+#include "iso.glsl"
 
 layout(constant_id = SPEC_RAYCAST_METHOD) const int METHOD = METHOD_NEUBAUER;
 layout(constant_id = SPEC_RAYCAST_NORMALS) const int NORMALS = NORMALS_CENTRAL2;
@@ -33,8 +34,9 @@ layout(constant_id = SPEC_RAYCAST_SOFTWARE_FILTER) const bool SOFTWARE_FILTER = 
 // The volume is one part of a split one (src/render/parts.rs): rays walk only the part's
 // cells, and a cap or hit at the part's faces is drawn only where the whole volume has one.
 layout(constant_id = SPEC_RAYCAST_PART) const bool PART = false;
-// The float target (out_normal) holds the colour premultiplied by its opacity, before the
-// background (what ordered compositing of a split volume's parts takes).
+// out_premultiplied holds the colour premultiplied by its opacity, before the background
+// (what ordered compositing of a split volume's parts and compositing over a host's
+// geometry take).
 layout(constant_id = SPEC_RAYCAST_WRITE_PREMULTIPLIED) const bool WRITE_PREMULTIPLIED = false;
 // Skipping without the per-cell map: the brick level comes with each brick's cells within
 // distance 2 of a candidate (MD below), so cells near a surface leap as with the per-cell
@@ -72,7 +74,7 @@ layout(std140, set = 0, binding = RAYCAST_BINDING_PARAMS) uniform Params {
     ivec3 macro_dims;            // bricks per axis
     uint distance_section_words; // words per octant section of the distance map (0: one)
     vec3 box_lo;                 // the traced box in voxel-index units: the whole volume,
-    uint pad0;
+    float iso_slack_rel;         // the iso values' slack per unit (iso.glsl): 0 for float texels
     vec3 box_hi;                 // or with skipping the bounds of the active macrocells
     uint pad1;
     vec3 inv_dims;               // 1 / samples per axis
@@ -141,6 +143,7 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_CELL_DISTANCE) readonly buffer
 
 // Unit gradient direction (world) at each hit, for accuracy measurements.
 layout(set = 0, binding = RAYCAST_BINDING_NORMAL, rgba32f) uniform writeonly image2D out_normal;
+layout(set = 0, binding = RAYCAST_BINDING_PREMULTIPLIED, rgba32f) uniform writeonly image2D out_premultiplied;
 
 // Blocks of a tiled dispatch: x | y << 16, in 4x2-pixel units.
 layout(std430, set = 0, binding = RAYCAST_BINDING_TILES) readonly buffer Tiles {
@@ -152,9 +155,9 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_TILES) readonly buffer Tiles {
 // brick with face flags (src/render/skip/bricks.rs), then with NEAR_CELLS each cell's
 // chessboard distance to a candidate, 0, 1, 2 or (at least) 3 (cell_masks.rs), 2 bits a
 // cell: cell k = lx + S (ly + S lz) at bits 2 (k % 16) of word 1 + k / 16.
-layout(std430, set = 0, binding = RAYCAST_BINDING_MACRO_DISTANCE) readonly buffer MacroDistance {
+layout(std430, set = 0, binding = RAYCAST_BINDING_SKIP_BLOCKS) readonly buffer SkipBlocks {
     uint word[];
-} MD;
+} SB;
 
 // Composite with WRITE_SURFACE_DEPTHS: per pixel (row-major), 2 * MAX_SURFACES floats:
 // each surface's first crossing in the kernel's order (+inf, filled by the host, where
@@ -167,7 +170,7 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_SURFACE_DEPTHS) writeonly buff
 layout(set = 0, binding = RAYCAST_BINDING_RAY_LIMIT, r32f) uniform readonly image2D ray_limit;
 
 // Picking: what the dispatched pixel's ray hit first. Mirrors `PickRecord` in
-// src/render/gpu_layout.rs (a test compares them).
+// src/render/kernels/layout.rs (a test compares them).
 layout(std430, set = 0, binding = RAYCAST_BINDING_PICK) writeonly buffer Pick {
     vec3 gradient;  // the normal's gradient direction (into the object), kernel frame
     float t;        // world distance along the unit ray (+inf: a miss)

@@ -48,13 +48,11 @@ bool range_holds(vec2 range) {
     if (COMPOSITE) {
         bool holds = false;
         for (int i = 0; i < surface_count(); ++i) {
-            float iso = surface_iso(i), slack = surface_slack(i);
-            holds = holds || (range.x <= iso + slack && iso - slack <= range.y);
+            holds = holds || range_holds_iso(range, surface_iso(i), surface_slack(i));
         }
         return holds;
     }
-    float iso = iso_value(), slack = iso_slack();
-    return range.x <= iso + slack && iso - slack <= range.y;
+    return range_holds_iso(range, iso_value(), iso_slack());
 }
 
 // The paper's per-cell test: the corners' range, or the values where the ray enters and
@@ -96,7 +94,7 @@ Leap cell_leap(ivec3 cell, uint section, vec3 stp) {
     // brick across it (the flags above the distance byte, src/render/skip/bricks.rs).
     ivec3 m = min(cell / P.macro_cells, P.macro_dims - 1);
     int brick = m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z);
-    uint word = MD.word[8 * brick];
+    uint word = SB.word[8 * brick];
     int d_macro = int(word & 0xffu);
     ivec3 l = cell - m * P.macro_cells;
     ivec3 up = ivec3(P.macro_cells) - l;   // cells to the next macrocell along +a
@@ -111,7 +109,7 @@ Leap cell_leap(ivec3 cell, uint section, vec3 stp) {
         // The cell's distance to a candidate, exact up to 2, else at least 3 (2 bits, one
         // word load); the larger of that and the brick bound.
         int k = l.x + P.macro_cells * (l.y + P.macro_cells * l.z);
-        uint near = (MD.word[8 * brick + 1 + (k >> 4)] >> uint(2 * (k & 15))) & 3u;
+        uint near = (SB.word[8 * brick + 1 + (k >> 4)] >> uint(2 * (k & 15))) & 3u;
         int d = max(bound, int(near));
         return Leap(d == 0, vec3(float(max(d - 1, 0))));
     }

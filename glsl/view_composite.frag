@@ -1,9 +1,12 @@
-// isocast's hits into the host's framebuffer: its colour, and its depth converted to the
+// isocast's hits into the host's framebuffer: its premultiplied colour blended over the
+// host's pixel (C + (1 - A) host, the pipeline's blend state), so the host's geometry that
+// stopped the rays shows through transparent surfaces; and its depth converted to the
 // host's NDC depth (host_depth_out.comp) written as the fragment's depth, so that host
-// geometry drawn afterwards depth-tests against the isosurface. Misses keep the host's pixel.
+// geometry drawn afterwards depth-tests against the first crossing. Misses keep the host's
+// pixel.
 #version 450
 
-layout(set = 0, binding = 0, rgba8) uniform readonly image2D iso_color;
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D iso_premultiplied;
 layout(set = 0, binding = 1, r32f) uniform readonly image2D iso_host_depth;
 
 layout(push_constant) uniform Push {
@@ -18,6 +21,6 @@ void main() {
     if (z == PC.cleared_depth) {
         discard;
     }
-    out_color = imageLoad(iso_color, pixel);
+    out_color = imageLoad(iso_premultiplied, pixel);
     gl_FragDepth = z;
 }

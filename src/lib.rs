@@ -43,12 +43,17 @@ pub mod view;
 pub mod vk;
 pub mod volume;
 
+// The crates whose types the public API takes, so that a host names the same versions.
+pub use ash;
+pub use glam;
+
 pub use error::{Error, Result};
 pub use render::{
-    Camera, CapFace, Clip, ClipFace, ClipPlane, CropBox, Filter, Frame, Light, Method, Normals,
-    Pick, PickHit, RangeTest, RenderSettings, Renderer, Surface, Surfaces, VolumeOptions,
-    VolumePart,
+    Camera, CapFace, Clip, ClipFace, ClipPlane, CropBox, DepthCompositor, Filter, Frame,
+    FrameCounters, HostProjection, HostTarget, Light, Method, Normals, Pick, PickHit, RangeTest,
+    RenderSettings, Renderer, Surface, Surfaces, VolumeOptions, VolumePart, VolumeStats,
+    RECORD_SLOTS,
 };
-pub use vk::{Context, ContextOptions, HostFeatures};
+pub use vk::{Context, ContextOptions, DeviceInfo, HostFeatures, HostHandles};
 pub use volume::builtin::Builtin;
-pub use volume::{Volume, VoxelData, VoxelType};
+pub use volume::{GpuEncoding, Volume, VoxelData, VoxelType};

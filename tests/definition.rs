@@ -290,3 +290,73 @@ fn parker_matches_the_reference_on_the_papers_datasets_at_integer_iso() {
     drop(renderer);
     v.finish();
 }
+
+/// A block one step below the iso value is outside the object {f ≥ iso}: for float data
+/// (no sampler rounding, so no slack) and for 16-bit data (a whole texel step below),
+/// with skipping on and off alike, every method; at the block's own value it is inside,
+/// and the two traversals give the same bytes. (Before one range test, the float block
+/// one ulp pair below 1 showed with skipping off and not with skipping on.)
+#[test]
+fn a_block_one_step_below_the_iso_value_is_outside_with_skipping_on_and_off() {
+    let block = |p: glam::DVec3| {
+        (6.0..=9.0).contains(&p.x) && (7.0..=10.0).contains(&p.y) && (5.0..=8.0).contains(&p.z)
+    };
+    let below_one = 1.0_f32 - 1.19e-7;
+    let float = common::f32_volume("float block", [20; 3], |p| {
+        if block(p) {
+            f64::from(below_one)
+        } else {
+            0.0
+        }
+    });
+    let mut words = Vec::new();
+    for k in 0..20u32 {
+        for j in 0..20u32 {
+            for i in 0..20u32 {
+                let p = glam::DVec3::new(f64::from(i), f64::from(j), f64::from(k));
+                words.push(if block(p) { 999u16 } else { 0 });
+            }
+        }
+    }
+    let sixteen = Volume::new(
+        "u16 block",
+        [20; 3],
+        [1.0; 3],
+        isocast::VoxelData::U16(words),
+    )
+    .unwrap();
+    let v = Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    for (volume, outside_iso, inside_iso) in [(&float, 1.0, below_one), (&sixteen, 1000.0, 999.0)] {
+        renderer.set_volume(volume).unwrap();
+        let camera = Camera::framing(volume.extent());
+        for method in [Method::Midpoint, Method::Neubauer, Method::Parker] {
+            for (iso, hits) in [(outside_iso, false), (inside_iso, true)] {
+                let frames = [true, false].map(|skipping| {
+                    let s = RenderSettings {
+                        width: SIZE,
+                        height: SIZE,
+                        iso,
+                        method,
+                        skipping,
+                        ..Default::default()
+                    };
+                    renderer.render(&camera, &s).unwrap()
+                });
+                let what = format!("{} iso {iso} {method:?}", volume.name);
+                let count = frames[0].hit_count();
+                assert_eq!(count > 0, hits, "{what}: {count} hits with skipping on");
+                common::assert_same_bytes(&frames[0], &frames[1], &what);
+                let exact = reference::render(volume, &camera, SIZE, SIZE, f64::from(iso)).unwrap();
+                let reference_hits = exact.depth.iter().filter(|d| d.is_finite()).count();
+                assert_eq!(
+                    reference_hits > 0,
+                    hits,
+                    "{what}: the reference has {reference_hits} hits"
+                );
+            }
+        }
+    }
+    drop(renderer);
+    v.finish();
+}

@@ -156,3 +156,91 @@ fn a_host_that_fails_midway_still_destroys_everything_it_made() {
     let messages = embed::last_validation_messages();
     assert!(messages.is_empty(), "validation: {messages:?}");
 }
+
+/// Frames in flight never wait: with three frames pending at once, the iso value and the
+/// rays' octants change on every frame (each a new skip level and a new per-cell map
+/// section), and every frame still equals `render` of the same frame, with validation
+/// (synchronization included) silent.
+#[test]
+fn three_frames_in_flight_with_the_iso_value_and_octant_changing_every_frame() {
+    let _host = HOST.lock().unwrap_or_else(|p| p.into_inner());
+    let builtin = Builtin::Torus;
+    let volume = builtin.volume();
+    let extent = volume.extent();
+    let transparent = |iso| {
+        Surfaces::new(&[
+            Surface {
+                iso: iso - 2.0,
+                color: [0.3, 0.6, 0.9],
+                opacity: 0.4,
+            },
+            Surface {
+                iso,
+                color: [0.9, 0.6, 0.3],
+                opacity: 1.0,
+            },
+        ])
+        .unwrap()
+    };
+    // Eyes in turn in every octant about the volume's centre, each frame another iso value.
+    let frames: Vec<(Camera, RenderSettings)> = (0..10)
+        .map(|i| {
+            let azimuth = 45.0 + 90.0 * (i % 4) as f32;
+            let elevation = if i % 3 == 1 { -35.0 } else { 35.0 };
+            let camera = Camera::orbit(extent, azimuth, elevation, 40.0);
+            let iso = -2.0 + 0.55 * i as f32;
+            let settings = RenderSettings {
+                width: 96,
+                height: 72,
+                iso,
+                method: if i % 2 == 0 {
+                    Method::Neubauer
+                } else {
+                    Method::Parker
+                },
+                surfaces: if i % 5 == 4 {
+                    transparent(iso)
+                } else {
+                    Surfaces::default()
+                },
+                ..Default::default()
+            };
+            (camera, settings)
+        })
+        .collect();
+    let octants: std::collections::HashSet<u8> = frames
+        .iter()
+        .map(|(c, s)| c.basis(s.width, s.height).unwrap().ray_octants())
+        .collect();
+    assert!(octants.len() >= 4, "the cameras cover {octants:?}");
+    for options in [
+        VolumeOptions::default(),
+        VolumeOptions {
+            brick_cells: Some(8),
+            ..Default::default()
+        },
+    ] {
+        let host = embed::run_in_flight(builtin, &options, &frames, 3).unwrap();
+        let v = common::Validated::new();
+        let mut renderer = Renderer::new(v.ctx()).unwrap();
+        renderer.set_volume_with(&volume, &options).unwrap();
+        for (i, ((camera, settings), host)) in frames.iter().zip(&host).enumerate() {
+            assert!(
+                host.validation_messages.is_empty(),
+                "validation: {:?}",
+                host.validation_messages
+            );
+            let frame = renderer.render(camera, settings).unwrap();
+            for (p, (a, b)) in frame.depth.iter().zip(&host.depth).enumerate() {
+                assert!(
+                    a == b || (a.is_infinite() && b.is_infinite()),
+                    "frame {i} ({options:?}): depth differs at pixel {p}: {a} vs {b}"
+                );
+            }
+            assert_eq!(frame.rgba, host.rgba, "frame {i} ({options:?}): colour");
+            assert!(frame.hit_count() > 300, "frame {i} shows the torus");
+        }
+        drop(renderer);
+        v.finish();
+    }
+}

@@ -9,7 +9,8 @@ mod common;
 
 use common::Validated;
 use glam::Vec3;
-use isocast::render::{composite_in_view_order, composite_nearest, eye_index, view_order};
+use isocast::render::sort_last::{composite_in_view_order, composite_nearest};
+use isocast::render::{eye_index, view_order};
 use isocast::{
     Builtin, Camera, Clip, ClipPlane, Filter, Method, Normals, RenderSettings, Renderer, Surface,
     Surfaces, Volume, VolumeOptions, VolumePart,

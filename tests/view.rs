@@ -290,7 +290,10 @@ fn bad_view_arguments_fail_before_a_window_opens() {
     let existing = dir.join("exists.png");
     std::fs::write(&existing, b"keep").unwrap();
     let existing = existing.to_string_lossy().into_owned();
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 8] = [
+        (&["--frames", "2", "--iso-path", "10"], "FROM:TO"),
+        (&["--frames", "2", "--iso-path", "1:nan"], "FROM:TO"),
+        (&["--frames", "2", "--frame-times", &existing], "--force"),
         (&["--frames", "0"], "at least 1 frame"),
         (&["--frames", "2", "--resize", "1:0x5"], "zero side"),
         (&["--frames", "2", "--camera-path", "1,2,3,4"], "AZ,EL"),
@@ -314,4 +317,230 @@ fn bad_view_arguments_fail_before_a_window_opens() {
         assert!(stderr.contains(expected), "{args:?}: {stderr}");
     }
     assert_eq!(std::fs::read(dir.join("exists.png")).unwrap(), b"keep");
+}
+
+/// A scripted iso drag: a new iso value on every frame with two frames in flight, no
+/// validation message, and every frame's times written out (the frames' GPU times read
+/// back through the record slots).
+#[test]
+fn an_iso_drag_draws_every_frame_and_writes_its_times() {
+    let xvfb = match Xvfb::start() {
+        Ok(x) => x,
+        Err(reason)
+            if std::env::var_os("CI").is_none()
+                && std::env::var("ISOCAST_VIEW_TEST").as_deref() != Ok("required") =>
+        {
+            eprintln!("skipping the viewer test: {reason}");
+            return;
+        }
+        Err(reason) => panic!("the viewer test must run here: {reason}"),
+    };
+    let dir = common::scratch_dir("view-iso-drag");
+    let times = dir.join("times.csv");
+    let _ = std::fs::remove_file(&times);
+    let frames = 48;
+    let output = Command::new(env!("CARGO_BIN_EXE_isocast"))
+        .args([
+            "view",
+            "--builtin",
+            "bucky",
+            "--frames",
+            &frames.to_string(),
+        ])
+        .args(["--width", "160", "--height", "120", "--iso-path", "60:220"])
+        .args(["--camera-path", "-60,25;120,-30"])
+        .arg("--frame-times")
+        .arg(&times)
+        .env("DISPLAY", &xvfb.display)
+        .env("ISOCAST_VALIDATION", "1")
+        .output()
+        .expect("running isocast view");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "isocast view failed:\n{stderr}");
+    assert!(
+        !stderr.contains("validation"),
+        "validation messages:\n{stderr}"
+    );
+    drop(xvfb);
+    let csv = std::fs::read_to_string(&times).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("frame,iso,draw_ms,interval_ms,gpu_ms"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), frames, "{csv}");
+    let isos: Vec<f32> = rows.iter().map(|r| r[1].parse().unwrap()).collect();
+    assert_eq!((isos[0], isos[frames - 1]), (60.0, 220.0));
+    assert!(
+        isos.windows(2).all(|w| w[1] > w[0]),
+        "a new iso value every frame"
+    );
+    let timed = rows.iter().filter(|r| !r[4].is_empty()).count();
+    assert!(
+        timed >= frames - 2,
+        "{timed} frames with a GPU time:\n{csv}"
+    );
+    assert!(rows.iter().all(|r| r[2].parse::<f64>().unwrap() > 0.0));
+}
+
+/// A transparent surface over the host's geometry: where the first quad (drawn before the
+/// ray cast, so rays stop at it) lies behind the surface, the quad's colour shows through,
+/// `C + (1 − A) · quad`, within 1/255 of that over-composite; `C` and `A` are `render`'s
+/// premultiplied colour of the same view cut at the quad's plane (the crossings in front
+/// of the quad).
+#[test]
+fn host_geometry_shows_through_a_transparent_surface() {
+    let xvfb = match Xvfb::start() {
+        Ok(x) => x,
+        Err(reason)
+            if std::env::var_os("CI").is_none()
+                && std::env::var("ISOCAST_VIEW_TEST").as_deref() != Ok("required") =>
+        {
+            eprintln!("skipping the viewer test: {reason}");
+            return;
+        }
+        Err(reason) => panic!("the viewer test must run here: {reason}"),
+    };
+    let dir = common::scratch_dir("view-transparent");
+    let shot = dir.join("transparent.png");
+    let _ = std::fs::remove_file(&shot);
+    let (azimuth, elevation, zoom) = (-45.0, 30.0, 0.9);
+    let key = format!("{azimuth},{elevation},{zoom}");
+    let (width, height) = (200u32, 150u32);
+    let (color, opacity) = ([0.2f32, 0.8, 0.4], 0.5f32);
+    let output = Command::new(env!("CARGO_BIN_EXE_isocast"))
+        .args(["view", "--builtin", "sphere", "--quads", "--frames", "3"])
+        .args([
+            "--width",
+            &width.to_string(),
+            "--height",
+            &height.to_string(),
+        ])
+        .args(["--surface", "0:0.2,0.8,0.4:0.5"])
+        .args(["--camera-path", &format!("{key};{key}")])
+        .arg("--screenshot")
+        .arg(&shot)
+        .env("DISPLAY", &xvfb.display)
+        .env("ISOCAST_VALIDATION", "1")
+        .output()
+        .expect("running isocast view");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "isocast view failed:\n{stderr}");
+    assert!(
+        !stderr.contains("validation"),
+        "validation messages:\n{stderr}"
+    );
+    drop(xvfb);
+    let actual = image::open(&shot).unwrap().to_rgba8();
+    assert_eq!(actual.dimensions(), (width, height));
+
+    let builtin = Builtin::Sphere;
+    let volume = builtin.volume();
+    let extent = volume.extent();
+    let camera = OrbitCamera::new(azimuth, elevation, zoom).camera(extent);
+    let quads = demo_quads(extent);
+    let quad = &quads[0];
+    // The quad lies in the plane x = its corner's x; keep the eye's side of it.
+    let plane_x = quad.corner.x;
+    let side = if camera.eye.x > plane_x { -1.0 } else { 1.0 };
+    let cut = isocast::Clip::new(
+        &[isocast::ClipPlane::new([side, 0.0, 0.0], side * plane_x)],
+        None,
+        false,
+    )
+    .unwrap();
+    let surfaces = isocast::Surfaces::new(&[isocast::Surface {
+        iso: builtin.default_iso(),
+        color,
+        opacity,
+    }])
+    .unwrap();
+    let settings = RenderSettings {
+        width,
+        height,
+        iso: builtin.default_iso(),
+        surfaces,
+        output_premultiplied: true,
+        ..Default::default()
+    };
+    let v = common::Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    renderer.set_volume(&volume).unwrap();
+    let whole = renderer.render(&camera, &settings).unwrap();
+    let in_front = renderer
+        .render(
+            &camera,
+            &RenderSettings {
+                clip: cut,
+                ..settings
+            },
+        )
+        .unwrap();
+    drop(renderer);
+    v.finish();
+
+    let dims = builtin.dims().map(|n| f64::from(n - 1));
+    let centre = DVec3::from(dims) * 0.5;
+    let radius = builtin.field(centre) - f64::from(builtin.default_iso());
+    let basis = camera.basis(width, height).unwrap();
+    let eye = camera.eye.as_dvec3();
+    let project = |p: Vec3| basis.project(p.as_dvec3()).expect("in front of the eye");
+    let mut edges: Vec<(DVec2, DVec2)> = guide_lines(extent)
+        .into_iter()
+        .map(|(a, b, _)| (project(a), project(b)))
+        .collect();
+    for q in &quads {
+        let c = q.corners();
+        for i in 0..4 {
+            edges.push((project(c[i]), project(c[(i + 1) % 4])));
+        }
+    }
+    let quad_color = unorm(quad.color).map(|c| f64::from(c) / 255.0);
+    let (mut through, mut wrong) = (0, Vec::new());
+    for y in 0..height {
+        for x in 0..width {
+            let p = DVec2::new(f64::from(x), f64::from(y));
+            if edges.iter().any(|&(a, b)| segment_distance(p, a, b) < 2.5) {
+                continue;
+            }
+            let d = basis.ray_direction(x, y);
+            let (sphere, grazing) = sphere_hit(eye, d, centre, radius, 1.0);
+            let hits = [quad_hit(&quads[0], eye, d), quad_hit(&quads[1], eye, d)];
+            // Only the first quad behind the surface's near crossing, clear of both.
+            let (Some(t_sphere), Some(t_quad), None, false) = (sphere, hits[0], hits[1], grazing)
+            else {
+                continue;
+            };
+            let far = {
+                let along = (centre - eye).dot(d);
+                2.0 * along - t_sphere
+            };
+            if t_quad < t_sphere + 1.0 || (t_quad - far).abs() < 1.0 {
+                continue;
+            }
+            let c = in_front.premultiplied.as_ref().unwrap()[(y * width + x) as usize];
+            assert!(
+                c[3] > 0.4,
+                "pixel ({x}, {y}) crosses the surface in front of the quad"
+            );
+            let expected: [f64; 3] =
+                [0, 1, 2].map(|k| f64::from(c[k]) + (1.0 - f64::from(c[3])) * quad_color[k]);
+            let got = actual.get_pixel(x, y).0;
+            through += 1;
+            if (0..3).any(|k| (f64::from(got[k]) - expected[k] * 255.0).abs() > 1.0) {
+                wrong.push((x, y, got, expected.map(|e| e * 255.0)));
+            }
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "{} of {through} pixels differ from the over-composite, first: {:?}; screenshot {}",
+        wrong.len(),
+        &wrong[..wrong.len().min(6)],
+        shot.display()
+    );
+    assert!(
+        through > 200,
+        "only {through} pixels with the quad behind the surface"
+    );
+    // Elsewhere the quad is not drawn over by isocast's background.
+    assert!(whole.hit_count() > 1000);
 }

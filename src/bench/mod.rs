@@ -284,7 +284,7 @@ pub struct Record {
     pub distance_sections: u32,
     /// The volume's bricks (`None`: one 3D image).
     #[serde(default)]
-    pub bricks: Option<crate::render::bricks::BrickLayout>,
+    pub bricks: Option<crate::render::gpu_volume::bricks::BrickLayout>,
     /// Counter totals of one extra frame from camera 0, when the sweep asked for counters.
     pub counters: Option<FrameCounters>,
     /// `git rev-parse HEAD` of the checkout measured ("unknown" outside a git checkout).

@@ -14,10 +14,10 @@ use mpi::traits::*;
 
 use super::output::{write_atomically, OutputPolicy};
 use super::{tile_culling_from_env, RenderArgs};
-use crate::render::{
-    composite_behind, keep_nearest, keep_nearest_depth, over_background, Frame, Renderer,
-    VolumePart,
+use crate::render::sort_last::{
+    composite_behind, keep_nearest, keep_nearest_depth, over_background,
 };
+use crate::render::{Frame, Renderer, VolumePart};
 use crate::vk::{list_devices, Context, ContextOptions};
 
 const ROOT: i32 = 0;

@@ -262,16 +262,24 @@ fn info(args: InfoArgs) -> Result<()> {
 /// name, the brick layout (`None`: one image) and the bytes; `None` without a device.
 fn gpu_storage(
     volume: &crate::volume::Volume,
-) -> Option<(String, Option<crate::render::bricks::BrickLayout>, u64)> {
+) -> Option<(
+    String,
+    Option<crate::render::gpu_volume::bricks::BrickLayout>,
+    u64,
+)> {
     let infos = list_devices().ok()?;
     let wanted = std::env::var("ISOCAST_DEVICE").ok();
     let index = crate::vk::adapter::pick(&infos, wanted.as_deref()).ok()?;
     let info = infos.into_iter().find(|d| d.index == index)?;
     let encoding = volume.encoding();
     let options = crate::render::VolumeOptions::default();
-    let layout =
-        crate::render::bricks::storage_layout(volume.dims, volume.voxel_type(), &options, &info)
-            .ok()?;
+    let layout = crate::render::gpu_volume::bricks::storage_layout(
+        volume.dims,
+        volume.voxel_type(),
+        &options,
+        &info,
+    )
+    .ok()?;
     let bytes = match &layout {
         Some(l) => l.bytes(),
         None => volume.sample_count() as u64 * encoding.texel_bytes,
@@ -286,7 +294,7 @@ fn devices() -> Result<()> {
             "{}: {} — {}, Vulkan {}.{}, timestamps {} bits, subTexelPrecisionBits {}, maxImageDimension3D {}",
             d.index,
             d.name,
-            crate::vk::context::type_name(d.device_type),
+            crate::vk::conv::type_name(d.device_type),
             ash::vk::api_version_major(d.api_version),
             ash::vk::api_version_minor(d.api_version),
             d.timestamp_valid_bits,

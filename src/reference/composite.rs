@@ -13,7 +13,7 @@ use glam::DVec3;
 
 use super::cubic;
 use super::field::{corner_range, gradient_in, local, segment_cubic, value_in, Corners, Trilinear};
-use super::trace::{axis, cell_base, tolerance, vanishing, BoxRay, Cuts};
+use super::walk::{axis, cell_base, tolerance, vanishing, BoxRay, Cuts};
 use crate::render::{Light, RenderSettings, Surface, ALPHA_STOP};
 
 /// One crossing of one surface.

@@ -15,6 +15,7 @@ pub mod cubic;
 pub mod field;
 pub mod rays;
 pub mod trace;
+mod walk;
 
 use glam::DVec3;
 

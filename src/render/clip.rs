@@ -14,7 +14,7 @@ use glam::DVec3;
 
 use crate::error::{invalid, Result};
 
-pub use super::kernel_ids::{MAX_CLIP_FACES, MAX_CLIP_PLANES};
+pub use crate::render::kernels::ids::{MAX_CLIP_FACES, MAX_CLIP_PLANES};
 
 /// The half-space {x : normal·x ≤ offset} (world units; the normal need not be unit).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

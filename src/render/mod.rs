@@ -1,50 +1,42 @@
 //! Rendering: camera, settings, the renderer and its frames.
 //!
-//! `Renderer` (renderer.rs) composes one owner per concern: the volume on the GPU with its
-//! skipping structures (gpu_volume.rs, skip/), the kernels and their pipeline cache
-//! (kernels.rs, with the ids shared with GLSL in kernel_ids.rs and the uniform layouts in
-//! gpu_layout.rs), each frame's plan (plan.rs, cull.rs), its own output images
-//! (targets.rs), the host-recording path (host.rs, with depth compositing in
-//! host_depth.rs) and its queue work (submit.rs); a frame's several surfaces and their
-//! compositing order are in surfaces.rs.
+//! `Renderer` (renderer.rs) composes one owner per concern, each a room of its own:
+//! - gpu_volume/: the volume on the GPU (upload policy, storage bricks, ranges, options,
+//!   the parts of a split volume);
+//! - skip/: empty-space skipping for a set of iso values (the skip-block and macrocell
+//!   levels, the per-cell distance map, their CPU oracles);
+//! - frame/: one frame (the `Frame` read back, its plan, block culling, output targets);
+//! - kernels/: the pipelines and their cache, the ids shared with GLSL, the GPU layouts;
+//! - host/: the embedding path (record slots for frames in flight, depth compositing);
+//! - submit.rs: the renderer's own queue work; sort_last.rs: compositing parts' frames.
+//!
+//! Plain values (no Vulkan objects): settings, camera, clip, surfaces, world, pick.
 
-pub mod bricks;
 pub mod camera;
 pub mod clip;
-pub(crate) mod cull;
 pub mod frame;
-pub(crate) mod gpu_layout;
 pub mod gpu_volume;
 pub mod host;
-pub mod host_depth;
-pub(crate) mod kernel_ids;
 pub(crate) mod kernels;
-pub mod parts;
 pub mod pick;
-pub(crate) mod plan;
 #[doc(hidden)]
 pub mod probe;
 pub mod renderer;
 pub mod settings;
 pub(crate) mod skip;
+pub mod sort_last;
 pub(crate) mod submit;
 pub mod surfaces;
-pub(crate) mod targets;
-mod volume_options;
 pub mod world;
 
 pub use camera::{Camera, CameraBasis};
 pub use clip::{Clip, ClipFace, ClipPlane, CropBox, MAX_CLIP_PLANES};
 pub use frame::{Frame, FrameCounters};
+pub use gpu_volume::part::{eye_index, view_order, VolumePart};
 pub use gpu_volume::{
     macrocell_cells_for, VolumeOptions, VolumeStats, MACROCELL_CELLS, OCTANT_MAP_BUDGET,
 };
-pub use host::{HostTarget, RECORD_SLOTS};
-pub use host_depth::{DepthCompositor, HostProjection};
-pub use parts::{
-    composite_behind, composite_in_view_order, composite_nearest, eye_index, keep_nearest,
-    keep_nearest_depth, over_background, view_order, VolumePart,
-};
+pub use host::{DepthCompositor, HostProjection, HostTarget, RECORD_SLOTS};
 pub use pick::{CapFace, Pick, PickHit};
 pub use renderer::Renderer;
 pub use settings::{Filter, Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};

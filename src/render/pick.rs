@@ -8,11 +8,11 @@
 
 use glam::DVec3;
 
-use super::camera::CameraBasis;
-use super::clip::{Clip, ClipFace};
-use super::gpu_layout::PickRecord;
-use super::kernel_ids::values;
-use super::world::VolumeFrame;
+use crate::render::camera::CameraBasis;
+use crate::render::clip::{Clip, ClipFace};
+use crate::render::kernels::ids::values;
+use crate::render::kernels::layout::PickRecord;
+use crate::render::world::VolumeFrame;
 use crate::volume::GpuEncoding;
 
 /// Which face a cap lies on.

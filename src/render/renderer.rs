@@ -7,23 +7,22 @@ use std::time::{Duration, Instant};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::bricks::{storage_layout, BrickSamples, GpuBricks};
-use super::camera::Camera;
-use super::frame::Frame;
-use super::gpu_layout::{PickRecord, RaycastParams};
-use super::gpu_volume::{GpuVolume, VolumeImage, VolumeOptions, VolumeStats};
-use super::host::{HostRecording, HostTarget};
-use super::kernels::{Kernels, RaycastResources};
-use super::pick::{Pick, PickContext};
-use super::plan::{Plan, Planner};
-use super::settings::RenderSettings;
-use super::submit::Submitter;
-use super::targets::Targets;
-use super::world::VolumeFrame;
-use crate::error::{invalid, Error, Result};
+use crate::error::{invalid, Result};
+use crate::render::camera::Camera;
+use crate::render::frame::plan::{Plan, Planner};
+use crate::render::frame::targets::Targets;
+use crate::render::frame::Frame;
+use crate::render::gpu_volume::upload::{check_grid, Upload};
+use crate::render::gpu_volume::{GpuVolume, VolumeImage, VolumeOptions, VolumeStats};
+use crate::render::host::record::{HostRecording, HostTarget};
+use crate::render::kernels::layout::{PickRecord, RaycastParams};
+use crate::render::kernels::{Kernels, RaycastResources};
+use crate::render::pick::{Pick, PickContext};
+use crate::render::settings::RenderSettings;
+use crate::render::submit::Submitter;
+use crate::render::world::VolumeFrame;
 use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ};
 use crate::vk::buffer::Buffer;
-use crate::vk::image::Image3d;
 use crate::vk::pipeline::DescriptorSet;
 use crate::vk::Context;
 use crate::volume::{GpuEncoding, Volume};
@@ -168,85 +167,17 @@ impl Renderer {
         options.validate()?;
         check_grid(volume.dims, volume.spacing)?;
         let frame = VolumeFrame::new(volume)?;
-        let device = self.ctx.device.clone();
-        let encoding = volume.encoding();
-        let layout = storage_layout(volume.dims, volume.voxel_type(), options, &device.info)?;
-        // A part stores its own bricks and their neighbours only.
-        let present = layout.and_then(|l| Some(options.part?.present_bricks(&l)));
-        let image_bytes = volume.sample_count() as u64 * encoding.texel_bytes;
-        let stored_bytes = layout.map_or(image_bytes, |l| match &present {
-            Some(p) => l.bytes_of(p),
-            None => l.bytes(),
-        });
-        let budget = device.info.memory_budget_bytes;
-        if budget > 0 && stored_bytes > budget {
-            let what = match layout {
-                Some(l) => format!("volume in {} bricks, bytes", l.count()),
-                None => "volume image size in bytes".into(),
-            };
-            return Err(Error::OverLimit {
-                what: format!("{what} (budget: {})", device.info.memory_budget_source),
-                value: stored_bytes,
-                limit: budget,
-            });
-        }
+        let upload = Upload::plan(volume, options, &self.ctx.device.info)?;
         self.drop_volume()?;
-        let name = format!(
-            "volume {} {}x{}x{}",
-            volume.name, volume.dims[0], volume.dims[1], volume.dims[2]
-        );
         let timeout = self.submitter.timeout;
-        let (image, image_bytes) = match layout {
-            None => {
-                let image = Image3d::new(&device, &name, volume.dims, encoding.format)?;
-                let mirrored = frame.mirrored_x();
-                let rows = |z0: u32, z1: u32| (z1 - z0) * volume.dims[1];
-                image.upload(
-                    self.submitter.commands(),
-                    encoding.texel_bytes,
-                    timeout,
-                    |z0, z1, out| {
-                        volume.encode_rows([0, 0, z0], rows(z0, z1), mirrored, false, out)
-                    },
-                )?;
-                (VolumeImage::Owned(image), image_bytes)
-            }
-            Some(layout) => {
-                let mirrored = frame.mirrored_x();
-                let raw_u8 = layout.samples == BrickSamples::U8;
-                let bricks = GpuBricks::upload(
-                    &device,
-                    self.submitter.commands(),
-                    timeout,
-                    layout,
-                    (options.staged_brick_upload, present.as_deref()),
-                    |z, y, rows, out| volume.encode_rows([0, y, z], rows, mirrored, raw_u8, out),
-                )?;
-                let placeholder = Image3d::new(
-                    &device,
-                    "bricked volume placeholder",
-                    [2; 3],
-                    encoding.format,
-                )?;
-                placeholder.upload(
-                    self.submitter.commands(),
-                    encoding.texel_bytes,
-                    timeout,
-                    |_, _, out| {
-                        out.fill(0);
-                        Ok(())
-                    },
-                )?;
-                let bytes = bricks.bytes;
-                (
-                    VolumeImage::Bricked {
-                        bricks,
-                        placeholder,
-                    },
-                    bytes,
-                )
-            }
-        };
+        let (image, image_bytes) = upload.run(
+            &self.ctx.device,
+            self.submitter.commands(),
+            timeout,
+            volume,
+            frame.mirrored_x(),
+        )?;
+        let encoding = volume.encoding();
         self.frame = frame;
         let gpu = GpuVolume::build(
             &self.ctx,
@@ -399,8 +330,14 @@ impl Renderer {
         self.write_frame_inputs(plan);
         let targets = self.targets.as_ref().expect("targets ensured above");
         let cmd = self.submitter.begin()?;
-        let volume = self.volume.as_ref().expect("planned with a volume");
-        volume.record_distance_build(&self.ctx.device, &mut self.kernels, cmd, &plan.build)?;
+        let volume = self.volume.as_mut().expect("planned with a volume");
+        volume.record_distance_build(
+            &self.ctx.device,
+            &mut self.kernels,
+            cmd,
+            &plan.build,
+            self.submitter.staging(),
+        )?;
         let surface_depths = plan.variant.writes_surface_depths();
         targets.record_before_dispatch(cmd, settings, plan.clipped, surface_depths);
         let timed = readback == Readback::Frame;
@@ -442,10 +379,14 @@ impl Renderer {
     /// does, except that every pixel is dispatched (no clear: misses write the background).
     ///
     /// With skipping on, the skipping distance maps are scheduled as for `render`: at a
-    /// new iso value the macrocell level is written on the host, and the per-cell map's
-    /// slices are recorded into the host's command buffer before the ray cast of later
-    /// calls (untimed); with deferred builds off, the first call for a volume and iso
-    /// value builds the whole map with the renderer's own submission and waits for it.
+    /// new iso value the macrocell and skip-block levels are computed on the host and
+    /// their copy recorded into `cmd`, and the per-cell map's slices are recorded into the
+    /// host's command buffer before the ray cast of later calls (untimed). Submits nothing
+    /// and never blocks, except: with deferred builds off
+    /// ([`set_deferred_distance_builds`](Self::set_deferred_distance_builds)), the first
+    /// call for a volume and iso value builds the whole map in the renderer's own
+    /// submission to the context's queue and waits for that submission (not the host's);
+    /// and the first call with a new kernel variant compiles its pipeline.
     ///
     /// `timed` records timestamps around the dispatch (the same scope `render` times);
     /// read them with [`recorded_gpu_time`](Self::recorded_gpu_time) once the host's fence
@@ -469,12 +410,13 @@ impl Renderer {
     ///   queue: a call's distance-map slices are ordered after earlier calls' reads, and
     ///   later calls' reads after them, by the barriers recorded with them.
     /// - `record` may be called again while up to [`RECORD_SLOTS`] − 1 earlier submissions
-    ///   with recorded commands are pending (frames in flight), but only if the call
-    ///   rewrites no skipping structure those submissions read: with skipping on, wait for
-    ///   all of them first when the iso value or skipping setting changed since the last
-    ///   call (the host writes the macrocell level).
+    ///   with recorded commands are pending (frames in flight), with any camera, iso
+    ///   value, skipping setting or surface list: what the host writes for a frame (its
+    ///   uniform block, a new iso value's skip levels) is staged in that call's own slot and
+    ///   copied into device memory by the recorded commands, ordered after the earlier
+    ///   frames' reads by barriers recorded with them. Nothing waits.
     ///
-    /// [`RECORD_SLOTS`]: super::host::RECORD_SLOTS
+    /// [`RECORD_SLOTS`]: crate::render::host::record::RECORD_SLOTS
     pub unsafe fn record(
         &mut self,
         cmd: vk::CommandBuffer,
@@ -491,7 +433,7 @@ impl Renderer {
     /// `ray_limit` is a view of an `R32_SFLOAT` image of the target's size with `STORAGE`
     /// usage, holding per pixel the world distance along the pixel's unit ray to the host's
     /// nearest geometry (`+inf` where there is none), as
-    /// [`DepthCompositor::record_ray_limit`](super::host_depth::DepthCompositor::record_ray_limit)
+    /// [`DepthCompositor::record_ray_limit`](crate::render::host::depth::DepthCompositor::record_ray_limit)
     /// writes it from the host's depth buffer. A hit farther than the limit is a miss
     /// (background colour, depth `+inf`).
     ///
@@ -527,8 +469,14 @@ impl Renderer {
         let plan = self.plan(camera, settings, false)?;
         let variant = plan.variant.with_ray_limit(ray_limit.is_some());
         self.kernels.ensure_raycast(variant)?;
-        let volume = self.volume.as_ref().expect("planned with a volume");
-        volume.record_distance_build(&self.ctx.device, &mut self.kernels, cmd, &plan.build)?;
+        let volume = self.volume.as_mut().expect("planned with a volume");
+        volume.record_distance_build(
+            &self.ctx.device,
+            &mut self.kernels,
+            cmd,
+            &plan.build,
+            self.host.next_staging(),
+        )?;
         self.host.record(
             cmd,
             target,
@@ -551,7 +499,7 @@ impl Renderer {
 
     /// GPU time of the dispatch recorded `back` calls before the last one (0: the last),
     /// after the host's fence for that submission has signalled; `None` if it was not
-    /// timed or `back` ≥ [`RECORD_SLOTS`](super::host::RECORD_SLOTS).
+    /// timed or `back` ≥ [`RECORD_SLOTS`](crate::render::host::record::RECORD_SLOTS).
     pub fn recorded_gpu_time_back(&self, back: usize) -> Result<Option<Duration>> {
         self.host.gpu_time(back)
     }
@@ -620,11 +568,12 @@ impl Renderer {
                 cell_distance: volume.distance.cell_buffer(),
                 normal: targets.normal.view(),
                 tiles: &targets.tiles,
-                brick_distance: &volume.distance.brick_distance,
+                skip_blocks: &volume.distance.levels.blocks,
                 surface_depths: &targets.surface_depths,
                 // Never read: the standalone variants have no ray limit.
                 ray_limit: self.host.unused_ray_limit(),
                 pick: &self.pick_record,
+                premultiplied: targets.premultiplied.view(),
             }
             .write(&self.set);
             self.descriptors_dirty = false;
@@ -657,18 +606,4 @@ enum Readback {
     Frame,
     /// The pick record.
     Pick,
-}
-
-fn check_grid(dims: [u32; 3], spacing: [f32; 3]) -> Result<()> {
-    if dims.iter().any(|&d| d < 2) {
-        return Err(Error::BadVolume(format!(
-            "{dims:?} needs at least 2 samples along every axis"
-        )));
-    }
-    if spacing.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
-        return Err(Error::BadVolume(format!(
-            "spacing {spacing:?} must be positive and finite"
-        )));
-    }
-    Ok(())
 }

@@ -1,8 +1,8 @@
 //! What to render: iso value, intersection method, normals, shading and image size.
 
-use super::clip::Clip;
-use super::surfaces::{Surface, Surfaces};
 use crate::error::{invalid, Result};
+use crate::render::clip::Clip;
+use crate::render::surfaces::{Surface, Surfaces};
 
 /// Ray–isosurface intersection inside a cell.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -217,8 +217,8 @@ pub struct RenderSettings {
     pub clip: Clip,
     /// Also write and read back each pixel's colour before the background is blended in,
     /// premultiplied by its opacity, in f32 (`Frame::premultiplied`): what compositing
-    /// the parts of a split volume in view order needs (parts.rs). Not with
-    /// `output_normals` (they share the float target).
+    /// the parts of a split volume in view order needs (parts.rs), and compositing over a
+    /// host's geometry (`HostTarget::premultiplied`). Independent of the other outputs.
     pub output_premultiplied: bool,
 }
 
@@ -275,12 +275,6 @@ impl RenderSettings {
     pub fn validate(&self) -> Result<()> {
         self.surfaces.validate()?;
         self.clip.validate()?;
-        if self.output_normals && self.output_premultiplied {
-            return Err(invalid(
-                "settings",
-                "output_normals and output_premultiplied share one target: ask for one",
-            ));
-        }
         if !self.iso.is_finite() {
             return Err(invalid(
                 "iso value",

@@ -7,14 +7,18 @@ use std::time::Duration;
 use ash::vk;
 
 use crate::error::Result;
+use crate::render::skip::LevelStaging;
 use crate::vk::commands::{Commands, DEFAULT_TIMEOUT};
-use crate::vk::context::Device;
+use crate::vk::device::Device;
 use crate::vk::timer::GpuTimer;
 
 /// Records, submits and waits for the renderer's own command buffers.
 pub(crate) struct Submitter {
     commands: Commands,
     timer: Option<GpuTimer>,
+    /// Where this submitter's frames stage a new iso value's skip levels (rewritten only
+    /// when no submission is pending: every submission is waited for).
+    staging: LevelStaging,
     /// How long a submission may take before it becomes `Error::Timeout`.
     pub timeout: Duration,
 }
@@ -32,6 +36,7 @@ impl Submitter {
         Ok(Self {
             commands: Commands::new(device)?,
             timer,
+            staging: LevelStaging::default(),
             timeout: DEFAULT_TIMEOUT,
         })
     }
@@ -44,6 +49,11 @@ impl Submitter {
     /// The command buffer and fence, for uploads that stream through several submissions.
     pub fn commands(&mut self) -> &mut Commands {
         &mut self.commands
+    }
+
+    /// The staging buffer the current recording's skip-level copies read from.
+    pub fn staging(&mut self) -> &mut LevelStaging {
+        &mut self.staging
     }
 
     /// The timer whose timestamps the current recording may write.

@@ -7,8 +7,8 @@
 //! the box face included, where the lower iso value is composited first): the frame drops
 //! it, and a frame left with one opaque surface is the single-surface kernel, exactly.
 
-pub use super::kernel_ids::MAX_SURFACES;
 use crate::error::{invalid, Result};
+pub use crate::render::kernels::ids::MAX_SURFACES;
 
 /// Accumulated opacity at which a ray stops compositing: what lies behind could change a
 /// channel by at most 0.005 (1.3/255).

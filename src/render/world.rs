@@ -17,9 +17,9 @@
 
 use glam::{DMat3, DVec3, Vec3};
 
-use super::camera::Camera;
-use super::settings::{Light, RenderSettings};
 use crate::error::Result;
+use crate::render::camera::Camera;
+use crate::render::settings::{Light, RenderSettings};
 use crate::volume::Volume;
 
 /// How world coordinates map to the kernel's frame for one volume.

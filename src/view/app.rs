@@ -3,7 +3,7 @@
 //! run follows its camera path and resize schedule and closes after its last frame.
 
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 use ash::vk;
@@ -17,7 +17,7 @@ use winit::window::{Window, WindowId};
 use super::camera::{CameraPath, OrbitCamera};
 use super::frames::FRAMES_IN_FLIGHT;
 use super::viewer::{FrameInput, Screenshot, Viewer};
-use super::Resize;
+use super::{IsoPath, Resize};
 use crate::render::{Clip, ClipPlane, Method, Pick, RenderSettings, MAX_BISECTIONS};
 use crate::volume::Volume;
 
@@ -28,7 +28,21 @@ pub struct Options {
     pub quads: bool,
     pub frames: Option<u32>,
     pub camera_path: Option<CameraPath>,
+    pub iso_path: Option<IsoPath>,
     pub resizes: Vec<Resize>,
+}
+
+/// One drawn frame's times.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameTime {
+    pub iso: f32,
+    /// The host's whole draw call: waiting for the frame slot, recording, submitting,
+    /// presenting.
+    pub draw_ms: f64,
+    /// Since the previous frame's draw call returned.
+    pub interval_ms: Option<f64>,
+    /// The ray cast's GPU time, once read back.
+    pub gpu_ms: Option<f64>,
 }
 
 /// What a run drew.
@@ -38,6 +52,8 @@ pub struct Outcome {
     pub frames: u32,
     /// GPU times of the ray casts read back (all but the last frames in flight).
     pub gpu_times: Vec<Duration>,
+    /// Per drawn frame, in order.
+    pub frame_times: Vec<FrameTime>,
     pub device: String,
 }
 
@@ -64,6 +80,8 @@ pub fn run(options: Options) -> Result<Outcome> {
         screenshot: None,
         gpu_time: None,
         gpu_times: Vec::new(),
+        frame_times: Vec::new(),
+        last_drawn: None,
         device: String::new(),
     };
     event_loop
@@ -79,6 +97,7 @@ pub fn run(options: Options) -> Result<Outcome> {
         screenshot: app.screenshot,
         frames: app.drawn,
         gpu_times: app.gpu_times,
+        frame_times: app.frame_times,
         device: app.device,
     })
 }
@@ -105,6 +124,9 @@ struct App {
     screenshot: Option<Screenshot>,
     gpu_time: Option<Duration>,
     gpu_times: Vec<Duration>,
+    frame_times: Vec<FrameTime>,
+    /// When the previous draw call returned.
+    last_drawn: Option<Instant>,
     device: String,
 }
 
@@ -166,6 +188,9 @@ impl App {
             if let Some(path) = &self.options.camera_path {
                 self.camera = path.at(self.drawn, frames);
             }
+            if let Some(path) = &self.options.iso_path {
+                self.options.settings.iso = path.at(self.drawn, frames);
+            }
         }
         let wanted = self.window_size();
         let Some(viewer) = self.viewer.as_mut() else {
@@ -178,13 +203,26 @@ impl App {
             guides: self.guides,
             screenshot: last,
         };
+        let started = Instant::now();
         let Some(output) = viewer.draw(&input, wanted)? else {
             return Ok(());
         };
+        let now = Instant::now();
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        self.frame_times.push(FrameTime {
+            iso: input.settings.iso,
+            draw_ms: ms(now - started),
+            interval_ms: self.last_drawn.map(|t| ms(now - t)),
+            gpu_ms: None,
+        });
+        self.last_drawn = Some(now);
         self.drawn += 1;
-        if let Some(t) = output.gpu_time {
+        if let Some((t, frame)) = output.gpu_time {
             self.gpu_time = Some(t);
             self.gpu_times.push(t);
+            if let Some(f) = self.frame_times.get_mut(frame as usize) {
+                f.gpu_ms = Some(ms(t));
+            }
         }
         if last {
             self.screenshot = viewer.take_screenshot()?;

@@ -13,6 +13,9 @@ use super::swapchain::Swapchain;
 
 /// Frames the viewer records ahead of the GPU (at most `isocast::render::RECORD_SLOTS`).
 pub const FRAMES_IN_FLIGHT: usize = 2;
+// A frame records once its slot's previous frame completed: at most FRAMES_IN_FLIGHT - 1
+// earlier ones are pending, within what the renderer's record slots allow.
+const _: () = assert!(FRAMES_IN_FLIGHT <= crate::render::RECORD_SLOTS);
 
 /// One frame slot's synchronization and command buffer.
 pub struct FrameSync {
@@ -62,6 +65,9 @@ pub struct FrameImages {
     pub framebuffers: Vec<Owned<vk::Framebuffer>>,
     pub depth: HostImage,
     pub iso_color: HostImage,
+    /// isocast's colour premultiplied by its opacity, before the background: what the
+    /// composite pass blends over the host's pixel.
+    pub iso_premultiplied: HostImage,
     pub iso_depth: HostImage,
     pub ray_limit: HostImage,
     pub iso_host_depth: HostImage,
@@ -69,10 +75,11 @@ pub struct FrameImages {
 }
 
 impl FrameImages {
-    /// isocast's four storage images, for the frame's barriers.
-    pub fn storage_images(&self) -> [vk::Image; 4] {
+    /// isocast's five storage images, for the frame's barriers.
+    pub fn storage_images(&self) -> [vk::Image; 5] {
         [
             &self.iso_color,
+            &self.iso_premultiplied,
             &self.iso_depth,
             &self.ray_limit,
             &self.iso_host_depth,
@@ -145,12 +152,13 @@ impl SizedFrames {
                 framebuffers,
                 depth,
                 iso_color: storage(vk::Format::R8G8B8A8_UNORM)?,
+                iso_premultiplied: storage(vk::Format::R32G32B32A32_SFLOAT)?,
                 iso_depth: storage(vk::Format::R32_SFLOAT)?,
                 ray_limit: storage(vk::Format::R32_SFLOAT)?,
                 iso_host_depth: storage(vk::Format::R32_SFLOAT)?,
                 composite_set,
             };
-            let infos = [&frame.iso_color, &frame.iso_host_depth].map(|image| {
+            let infos = [&frame.iso_premultiplied, &frame.iso_host_depth].map(|image| {
                 [vk::DescriptorImageInfo::default()
                     .image_view(image.view)
                     .image_layout(vk::ImageLayout::GENERAL)]

@@ -69,6 +69,47 @@ impl std::str::FromStr for ResizeSchedule {
     }
 }
 
+/// `A:B`: the iso value moves from A to B over a scripted run's frames.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IsoPath {
+    /// The first frame's iso value (data units).
+    pub from: f32,
+    /// The last frame's iso value.
+    pub to: f32,
+}
+
+impl IsoPath {
+    /// The iso value of frame `frame` of `frames` (linear; the first frame's with one).
+    pub fn at(&self, frame: u32, frames: u32) -> f32 {
+        let t = if frames > 1 {
+            f64::from(frame) / f64::from(frames - 1)
+        } else {
+            0.0
+        };
+        (f64::from(self.from) + (f64::from(self.to) - f64::from(self.from)) * t) as f32
+    }
+}
+
+impl std::str::FromStr for IsoPath {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let bad = || format!("iso path \"{s}\" is not FROM:TO (two finite numbers)");
+        let (from, to) = s.split_once(':').ok_or_else(bad)?;
+        let number = |n: &str| {
+            n.trim()
+                .parse::<f32>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(bad)
+        };
+        Ok(Self {
+            from: number(from)?,
+            to: number(to)?,
+        })
+    }
+}
+
 /// Options of `isocast view`.
 #[derive(clap::Args, Debug)]
 pub struct ViewArgs {
@@ -95,6 +136,20 @@ pub struct ViewArgs {
     /// Scripted resizes FRAME:WxH, comma-separated: before that frame, ask for that window size.
     #[arg(long, requires = "frames")]
     pub resize: Option<ResizeSchedule>,
+    /// Scripted iso drag FROM:TO: the iso value moves linearly over --frames, a new value
+    /// every frame (not with --surface).
+    #[arg(
+        long = "iso-path",
+        requires = "frames",
+        allow_hyphen_values = true,
+        conflicts_with = "surfaces"
+    )]
+    pub iso_path: Option<IsoPath>,
+    /// Write each scripted frame's times as CSV: frame, iso, draw_ms (the host's draw call,
+    /// waits included), interval_ms (since the previous frame was presented), gpu_ms (its
+    /// ray cast; empty for the last frames in flight).
+    #[arg(long = "frame-times", requires = "frames")]
+    pub frame_times: Option<PathBuf>,
     /// Save the last frame's presented image as a PNG (with --frames).
     #[arg(long, requires = "frames")]
     pub screenshot: Option<PathBuf>,
@@ -117,6 +172,9 @@ pub fn run(args: ViewArgs) -> Result<()> {
         }
         OutputPolicy { force: args.force }.check(std::slice::from_ref(path))?;
     }
+    if let Some(path) = &args.frame_times {
+        OutputPolicy { force: args.force }.check(std::slice::from_ref(path))?;
+    }
     let mut volume_args = args.volume.clone();
     if let Some(file) = &args.file {
         volume_args.volume = Some(file.clone());
@@ -129,6 +187,7 @@ pub fn run(args: ViewArgs) -> Result<()> {
         quads: args.quads,
         frames: args.frames,
         camera_path: args.camera_path,
+        iso_path: args.iso_path,
         resizes: args.resize.map(|r| r.0).unwrap_or_default(),
     });
     let messages = gpu::validation_messages();
@@ -156,6 +215,16 @@ pub fn run(args: ViewArgs) -> Result<()> {
             times.len()
         );
     }
+    if let Some(path) = &args.frame_times {
+        write_frame_times(path, &outcome.frame_times)?;
+        let draws: Vec<f64> = outcome.frame_times.iter().map(|f| f.draw_ms).collect();
+        let [median, p95] = [0.5, 0.95].map(|q| quantile(&draws, q));
+        println!(
+            "wrote {}: draw time median {median:.2} ms, p95 {p95:.2} ms over {} frames",
+            path.display(),
+            draws.len()
+        );
+    }
     if let (Some(path), Some(shot)) = (&args.screenshot, outcome.screenshot) {
         let image = image::RgbaImage::from_raw(shot.width, shot.height, shot.rgba)
             .context("the screenshot's size")?;
@@ -167,4 +236,58 @@ pub fn run(args: ViewArgs) -> Result<()> {
         println!("wrote {} ({}x{})", path.display(), shot.width, shot.height);
     }
     Ok(())
+}
+
+/// The `q` quantile (nearest rank) of `values`; NaN for none.
+fn quantile(values: &[f64], q: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    v[rank - 1]
+}
+
+fn write_frame_times(path: &std::path::Path, frames: &[app::FrameTime]) -> Result<()> {
+    let mut csv = String::from("frame,iso,draw_ms,interval_ms,gpu_ms\n");
+    for (i, f) in frames.iter().enumerate() {
+        let optional = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.3}"));
+        csv.push_str(&format!(
+            "{i},{},{:.3},{},{}\n",
+            f.iso,
+            f.draw_ms,
+            optional(f.interval_ms),
+            optional(f.gpu_ms)
+        ));
+    }
+    crate::cli::write_atomically(path, |temp| {
+        std::fs::write(temp, &csv).with_context(|| format!("writing {}", path.display()))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn iso_paths_parse_and_interpolate() {
+        let path: IsoPath = "-10:30".parse().unwrap();
+        assert_eq!(
+            (path.at(0, 5), path.at(2, 5), path.at(4, 5)),
+            (-10.0, 10.0, 30.0)
+        );
+        assert_eq!(path.at(0, 1), -10.0);
+        for bad in ["10", "a:1", "1:inf", "1:NaN", ""] {
+            assert!(bad.parse::<IsoPath>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn quantiles_take_the_nearest_rank() {
+        let v: Vec<f64> = (1..=20).map(f64::from).collect();
+        assert_eq!(quantile(&v, 0.5), 10.0);
+        assert_eq!(quantile(&v, 0.95), 19.0);
+        assert!(quantile(&[], 0.5).is_nan());
+    }
 }

@@ -237,41 +237,29 @@ impl Scene {
         let composite_layout =
             Owned::new(raw, composite_layout, ash::Device::destroy_pipeline_layout);
 
-        let make =
-            |shaders: (&[u8], &[u8]), topology, layout, depth_compare, vertex_input: bool| {
-                graphics_pipeline(
-                    raw,
-                    before_pass.handle,
-                    layout,
-                    shaders,
-                    topology,
-                    depth_compare,
-                    vertex_input,
-                )
-            };
+        let make = |shaders: (&[u8], &[u8]), layout, desc: PipelineDesc| {
+            graphics_pipeline(raw, before_pass.handle, layout, shaders, desc)
+        };
         let geometry = (GEOMETRY_VERT, GEOMETRY_FRAG);
         Ok(Self {
             lines: make(
                 geometry,
-                vk::PrimitiveTopology::LINE_LIST,
                 geometry_layout.handle,
-                vk::CompareOp::LESS_OR_EQUAL,
-                true,
+                PipelineDesc::geometry(
+                    vk::PrimitiveTopology::LINE_LIST,
+                    vk::CompareOp::LESS_OR_EQUAL,
+                ),
             )?,
             triangles: make(
                 geometry,
-                vk::PrimitiveTopology::TRIANGLE_LIST,
                 geometry_layout.handle,
-                vk::CompareOp::LESS,
-                true,
+                PipelineDesc::geometry(vk::PrimitiveTopology::TRIANGLE_LIST, vk::CompareOp::LESS),
             )?,
             // isocast's rays already stopped at the host's geometry: its hits always win.
             composite: make(
                 (COMPOSITE_VERT, COMPOSITE_FRAG),
-                vk::PrimitiveTopology::TRIANGLE_LIST,
                 composite_layout.handle,
-                vk::CompareOp::ALWAYS,
-                false,
+                PipelineDesc::COMPOSITE,
             )?,
             composite_set_layout,
             composite_layout,
@@ -407,15 +395,50 @@ fn render_pass(
     Ok(Owned::new(device, pass, ash::Device::destroy_render_pass))
 }
 
+/// What differs between the viewer's pipelines.
+#[derive(Clone, Copy, Debug)]
+struct PipelineDesc {
+    topology: vk::PrimitiveTopology,
+    depth_compare: vk::CompareOp,
+    /// Reads the vertex buffer (the composite's full-screen triangle has none).
+    vertex_input: bool,
+    /// Blends premultiplied colour over the attachment: C + (1 − A) · host.
+    premultiplied_over: bool,
+}
+
+impl PipelineDesc {
+    /// The host's own geometry: vertices, opaque.
+    const fn geometry(topology: vk::PrimitiveTopology, depth_compare: vk::CompareOp) -> Self {
+        Self {
+            topology,
+            depth_compare,
+            vertex_input: true,
+            premultiplied_over: false,
+        }
+    }
+
+    /// isocast's frame over the host's pixels.
+    const COMPOSITE: Self = Self {
+        topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+        depth_compare: vk::CompareOp::ALWAYS,
+        vertex_input: false,
+        premultiplied_over: true,
+    };
+}
+
 fn graphics_pipeline(
     device: &ash::Device,
     pass: vk::RenderPass,
     layout: vk::PipelineLayout,
     (vert, frag): (&[u8], &[u8]),
-    topology: vk::PrimitiveTopology,
-    depth_compare: vk::CompareOp,
-    vertex_input: bool,
+    desc: PipelineDesc,
 ) -> Result<Owned<vk::Pipeline>> {
+    let PipelineDesc {
+        topology,
+        depth_compare,
+        vertex_input,
+        premultiplied_over,
+    } = desc;
     let module = |bytes: &[u8]| -> Result<Owned<vk::ShaderModule>> {
         let code = spirv(bytes)?;
         let info = vk::ShaderModuleCreateInfo::default().code(&code);
@@ -470,8 +493,19 @@ fn graphics_pipeline(
         .depth_test_enable(true)
         .depth_write_enable(true)
         .depth_compare_op(depth_compare);
-    let blend = [vk::PipelineColorBlendAttachmentState::default()
+    let mut blend = [vk::PipelineColorBlendAttachmentState::default()
         .color_write_mask(vk::ColorComponentFlags::RGBA)];
+    if premultiplied_over {
+        // C + (1 - A) · host, the over operator on premultiplied colour.
+        blend[0] = blend[0]
+            .blend_enable(true)
+            .src_color_blend_factor(vk::BlendFactor::ONE)
+            .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+            .color_blend_op(vk::BlendOp::ADD)
+            .src_alpha_blend_factor(vk::BlendFactor::ONE)
+            .dst_alpha_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+            .alpha_blend_op(vk::BlendOp::ADD);
+    }
     let blending = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);

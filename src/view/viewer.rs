@@ -25,7 +25,7 @@ use crate::render::{
     Camera, DepthCompositor, HostProjection, HostTarget, Pick, RenderSettings, Renderer,
 };
 use crate::volume::Volume;
-use crate::Context;
+use crate::{Context, HostFeatures, HostHandles};
 
 /// How long a frame's fence may take before the viewer gives up.
 const FENCE_TIMEOUT: Duration = Duration::from_secs(120);
@@ -41,8 +41,9 @@ pub struct FrameInput {
 
 /// What a drawn frame reports.
 pub struct FrameOutput {
-    /// GPU time of the ray cast of an earlier frame, now complete.
-    pub gpu_time: Option<Duration>,
+    /// GPU time of the ray cast of an earlier frame, now complete, with that frame's index
+    /// among the frames this viewer recorded (from 0).
+    pub gpu_time: Option<(Duration, u64)>,
 }
 
 /// A screenshot: tightly packed RGBA8 rows, top row first.
@@ -72,10 +73,6 @@ pub struct Viewer {
     vsync: bool,
     frame: u64,
     records: u64,
-    /// The iso value and skipping setting the skipping structures were built for, and the
-    /// ray octants frames have needed since (a new one builds a map section).
-    built_for: Option<(f32, bool)>,
-    octants_seen: u8,
     screenshot_ready: Option<u64>,
 }
 
@@ -111,12 +108,15 @@ impl Viewer {
         // and everything made from it (fields drop in order); one thread submits.
         let ctx = unsafe {
             Context::from_raw(
-                instance.entry.clone(),
-                instance.raw.clone(),
-                device.physical,
-                device.raw.clone(),
-                device.family,
-                0,
+                HostHandles {
+                    entry: instance.entry.clone(),
+                    instance: instance.raw.clone(),
+                    physical: device.physical,
+                    device: device.raw.clone(),
+                    queue_family: device.family,
+                    queue_index: 0,
+                },
+                HostFeatures::default(),
             )
         }?;
         let mut renderer = Renderer::new(&ctx)?;
@@ -148,8 +148,6 @@ impl Viewer {
             vsync,
             frame: 0,
             records: 0,
-            built_for: None,
-            octants_seen: 0,
             screenshot_ready: None,
         })
     }
@@ -221,25 +219,6 @@ impl Viewer {
         .context("waiting for a frame")
     }
 
-    /// Before a `record` that may rebuild isocast's skipping structures, waits until no
-    /// frame in flight reads them (`Renderer::record`'s contract).
-    fn wait_if_rebuilding(&mut self, input: &FrameInput, extent: vk::Extent2D) -> Result<()> {
-        let key = (input.settings.iso, input.settings.skipping);
-        let octants = input
-            .camera
-            .basis(extent.width, extent.height)?
-            .ray_octants();
-        if self.built_for != Some(key) {
-            self.device.wait_idle();
-            self.built_for = Some(key);
-            self.octants_seen = octants;
-        } else if octants & !self.octants_seen != 0 {
-            self.device.wait_idle();
-            self.octants_seen |= octants;
-        }
-        Ok(())
-    }
-
     /// Draws and presents one frame. `Ok(None)`: nothing drawn (minimised, or the swapchain
     /// was out of date and has been recreated).
     pub fn draw(
@@ -258,10 +237,10 @@ impl Viewer {
         let gpu_time = match self.sync[slot].record {
             Some(index) => self
                 .renderer
-                .recorded_gpu_time_back((self.records - 1 - index) as usize)?,
+                .recorded_gpu_time_back((self.records - 1 - index) as usize)?
+                .map(|t| (t, index)),
             None => None,
         };
-        self.wait_if_rebuilding(input, extent)?;
         let chain = self.swapchain.as_ref().expect("checked above");
         let acquired = self.sync[slot].acquired.handle;
         // SAFETY: the swapchain and semaphore belong to this device; the semaphore has no
@@ -285,6 +264,9 @@ impl Viewer {
         let mut settings = input.settings;
         settings.width = extent.width;
         settings.height = extent.height;
+        // Composited over the host's pixel (view_composite.frag): host geometry shows
+        // through transparent surfaces.
+        settings.output_premultiplied = true;
         let cmds = self.sync[slot].cmds;
         let raw = self.device.raw.clone();
         let begin = vk::CommandBufferBeginInfo::default()
@@ -513,9 +495,10 @@ impl Viewer {
             depth: frame.iso_depth.view,
             width: w,
             height: h,
+            premultiplied: Some(frame.iso_premultiplied.view),
         };
-        // SAFETY: as for the compositor above; the viewer waited for every pending frame if
-        // this call may rebuild the skipping structures (`wait_if_rebuilding`).
+        // SAFETY: as for the compositor above; at most FRAMES_IN_FLIGHT - 1 (< RECORD_SLOTS)
+        // earlier frames are pending (`wait_slot`), submitted in order to one queue.
         unsafe {
             self.renderer.record_with_ray_limit(
                 cast,
@@ -556,7 +539,7 @@ impl Viewer {
                 S::FRAGMENT_SHADER | fragment_tests | S::COLOR_ATTACHMENT_OUTPUT,
             ),
             &[
-                compute_to(frame.iso_color.image, A::SHADER_READ),
+                compute_to(frame.iso_premultiplied.image, A::SHADER_READ),
                 compute_to(frame.iso_host_depth.image, A::SHADER_READ),
                 image_barrier(
                     frame.depth.image,

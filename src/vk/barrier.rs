@@ -64,8 +64,6 @@ pub const TRANSFER_EXECUTION: Scope =
     Scope::new(vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::empty());
 /// Host reads of mapped memory after the fence.
 pub const HOST_READ: Scope = Scope::new(vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ);
-/// Host writes of mapped memory before the submission.
-pub const HOST_WRITE: Scope = Scope::new(vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_WRITE);
 
 /// Records a memory barrier over the whole buffer.
 pub(crate) fn buffer(

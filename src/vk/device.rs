@@ -241,56 +241,43 @@ impl Context {
     /// Requirements: the physical device supports Vulkan 1.2 and the device was created
     /// with API version ≥ 1.2 from `instance`; `queue_family` supports compute and
     /// `queue_index` was requested in it. No extension or feature beyond core is needed;
-    /// bricked volumes need `bufferDeviceAddress`, which this constructor assumes off
-    /// (`from_raw_with_features` says the host enabled it). Timestamps are used when the
-    /// family has `timestampValidBits > 0`. isocast names no objects on a host's device
-    /// and counts no validation messages: the host's own messenger hears them.
+    /// `features` says which optional ones the host enabled, which isocast may then use
+    /// (`bufferDeviceAddress`: bricked volumes). Timestamps are used when the family has
+    /// `timestampValidBits > 0`. isocast names no objects on a host's device and counts no
+    /// validation messages: the host's own messenger hears them. Fails with
+    /// [`Error::MissingFeature`] when `physical` is not one of `instance`'s physical
+    /// devices, or the queue does not exist or lacks compute.
     ///
     /// # Safety
-    /// - `entry`, `instance`, `physical` and `device` are valid and belong together, and
-    ///   outlive the returned context and everything made from it.
-    /// - While isocast submits (standalone `Renderer::render`, `set_volume`), no other
-    ///   thread submits to the same queue: Vulkan requires queue access to be externally
-    ///   synchronized. Work the host records with `Renderer::record` is submitted by the host.
-    pub unsafe fn from_raw(
-        entry: ash::Entry,
-        instance: ash::Instance,
-        physical: vk::PhysicalDevice,
-        device: ash::Device,
-        queue_family: u32,
-        queue_index: u32,
-    ) -> Result<Self> {
-        // SAFETY: the caller's contract is this function's; no feature is claimed.
-        unsafe {
-            Self::from_raw_with_features(
-                entry,
-                instance,
-                physical,
-                device,
-                queue_family,
-                queue_index,
-                HostFeatures::default(),
-            )
-        }
-    }
-
-    /// `from_raw` on a device the host created with the optional `features` enabled,
-    /// which isocast may then use (`bufferDeviceAddress`: bricked volumes).
-    ///
-    /// # Safety
-    /// As `from_raw`, and every feature claimed in `features` was enabled when `device`
-    /// was created.
-    pub unsafe fn from_raw_with_features(
-        entry: ash::Entry,
-        instance: ash::Instance,
-        physical: vk::PhysicalDevice,
-        device: ash::Device,
-        queue_family: u32,
-        queue_index: u32,
-        features: HostFeatures,
-    ) -> Result<Self> {
+    /// - The handles are valid and belong together, and outlive the returned context and
+    ///   everything made from it.
+    /// - Every feature claimed in `features` was enabled when `device` was created.
+    /// - While isocast submits to the queue, no other thread does: Vulkan requires queue
+    ///   access to be externally synchronized. The calls that submit to it (and block until
+    ///   that submission completes) are `Renderer::new`, `set_volume*`, `render`, `pick`,
+    ///   `finish_distance_builds`, and `record*` when deferred distance builds are off;
+    ///   `DepthCompositor::new` submits nothing. Work the host records with
+    ///   `Renderer::record` is submitted by the host.
+    pub unsafe fn from_raw(handles: HostHandles, features: HostFeatures) -> Result<Self> {
+        let HostHandles {
+            entry,
+            instance,
+            physical,
+            device,
+            queue_family,
+            queue_index,
+        } = handles;
         let (physicals, _) = adapter::enumerate(&instance)?;
-        let index = physicals.iter().position(|&p| p == physical).unwrap_or(0);
+        let index = physicals
+            .iter()
+            .position(|&p| p == physical)
+            .ok_or_else(|| Error::MissingFeature {
+                device: format!("{physical:?}"),
+                what: format!(
+                    "membership of the instance's {} physical device(s): the host's physical device is not one of them",
+                    physicals.len()
+                ),
+            })?;
         let info = adapter::describe(&instance, physical, index);
         info.check_version()?;
         let families = adapter::queue_families(&instance, physical);
@@ -354,7 +341,24 @@ impl Context {
     }
 }
 
-/// Optional device features a host enabled on its own device (`Context::from_raw_with_features`).
+/// The host application's Vulkan handles a [`Context::from_raw`] runs on.
+#[derive(Clone)]
+pub struct HostHandles {
+    /// The loader the host's instance came from.
+    pub entry: ash::Entry,
+    /// The host's instance.
+    pub instance: ash::Instance,
+    /// The physical device `device` was created on (one of `instance`'s).
+    pub physical: vk::PhysicalDevice,
+    /// The host's device.
+    pub device: ash::Device,
+    /// The queue family isocast records and submits for (with compute).
+    pub queue_family: u32,
+    /// The queue in that family isocast submits its own work to.
+    pub queue_index: u32,
+}
+
+/// Optional device features a host enabled on its own device (`Context::from_raw`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[non_exhaustive]
 pub struct HostFeatures {

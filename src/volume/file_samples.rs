@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
-use super::raw::Endian;
+use super::samples::{decode_samples, Endian};
 use super::{VoxelData, VoxelType};
 use crate::error::{Error, Result};
 
@@ -126,11 +126,7 @@ impl FileSamples {
                 ),
                 source: e,
             })?;
-        Ok(super::raw::decode_samples(
-            &raw,
-            self.voxel_type,
-            self.endian,
-        ))
+        Ok(decode_samples(&raw, self.voxel_type, self.endian))
     }
 
     /// Reads the bytes of samples `first..first + out.len() / bytes` as the file holds

@@ -4,7 +4,7 @@
 //! with flags for the faces its active neighbours lie across. Written on the host per
 //! iso value, so it is exact, cheap and never waits for the GPU.
 
-use super::distance::MAX_DISTANCE;
+use super::MAX_DISTANCE;
 
 /// A brick's word holds its distance in the low byte and, from this bit, one flag per
 /// face (bit 2a: +a, bit 2a + 1: −a) when a neighbour across that face (the 26 neighbours,

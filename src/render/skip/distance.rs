@@ -13,18 +13,21 @@ use std::sync::Arc;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
+use super::candidates::candidate_boxes;
+use super::levels::{DeviceLevels, LevelStaging, LevelWords};
 use super::oracle::chessboard_distances;
 use super::range::GpuIsos;
 use super::schedule::{BuildCursor, Slice, SliceBudget};
+use super::{CELL_CAP, OCTANTS};
 use crate::error::Result;
-use crate::render::gpu_layout::DistancePush;
-use crate::render::kernel_ids::distance as spec;
+use crate::render::kernels::ids::distance as spec;
+use crate::render::kernels::layout::DistancePush;
 use crate::shaders;
 use crate::vk::barrier::{
     self, COMPUTE_READ_WRITE, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE,
 };
 use crate::vk::buffer::{record_copy_range, Buffer};
-use crate::vk::context::Device;
+use crate::vk::device::Device;
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
 use crate::vk::timer::GpuTimer;
 
@@ -35,20 +38,9 @@ const BINDINGS: [Binding; 5] = [
     Binding::Storage,
     Binding::Storage,
 ];
-/// Octant maps: one section per octant of ray directions (bit a set: negative along a).
-pub(crate) const OCTANTS: u32 = 8;
-/// The cap R of the per-cell transforms, in cells: leaps reach at least this far from
-/// candidates where the macrocell bound is smaller.
-pub(crate) const CELL_CAP: u32 = 8;
-/// Distances are stored in bytes; larger ones are clamped (still a lower bound).
-pub(crate) const MAX_DISTANCE: u32 = 255;
 /// Per-cell maps up to this size are read back after each build, for the host to cull
 /// pixel blocks by the candidate cells themselves (Bucky's map is 76 KiB).
 const READBACK_BYTES: u64 = 1 << 20;
-/// More candidate boxes than this cost the host more per frame than finer culling saves:
-/// it then culls by macrocells.
-const MAX_CANDIDATE_BOXES: usize = 1 << 14;
-
 /// The build kernel's layout and its variants (range format × where candidates come from).
 pub(crate) struct DistanceKernels {
     layout: PipelineLayout,
@@ -102,11 +94,12 @@ struct CellMaps {
 
 /// One volume's distance maps.
 pub(crate) struct DistanceMap {
-    /// One `u32` per macrocell, x fastest.
-    pub macro_distance: Buffer,
-    /// One `u32` per brick, x fastest, with its face flags (`FACE_SHIFT`): what the
-    /// traversal leaps by without the per-cell map.
-    pub brick_distance: Buffer,
+    /// The macrocell level (one `u32` per macrocell, x fastest) and the skip-block level
+    /// (one word per block, x fastest, with its face flags (`FACE_SHIFT`): what the
+    /// traversal leaps by without the per-cell map), written only by recorded copies.
+    pub levels: DeviceLevels,
+    /// The host's words for the current iso value's levels until a frame records them.
+    pending_levels: Option<LevelWords>,
     cells: Option<CellMaps>,
     cell_dims: [u32; 3],
     macro_dims: [u32; 3],
@@ -201,18 +194,8 @@ impl DistanceMap {
         let count = |g: [u32; 3]| g.iter().map(|&d| u64::from(d)).product::<u64>();
         let macro_count = count(macro_dims);
         let (cell_bytes, macro_bytes) = Self::sizes(cell_dims, macro_count);
-        let host_map = |name: &str, bytes: u64| {
-            Buffer::new(
-                device,
-                name,
-                bytes,
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )
-        };
-        let macro_distance = host_map("macrocell distances", macro_bytes)?;
-        // Per brick its distance word, its cells' near distances (four words), spare words.
-        let brick_distance = host_map("brick distances", count(brick_dims) * 32)?;
+        // Per skip block its distance word, its cells' near distances (four words), spare words.
+        let levels = DeviceLevels::new(device, macro_bytes, count(brick_dims) * 32)?;
         let cells = if with_cells {
             let map = |name: &str, bytes: u64| {
                 Buffer::new(
@@ -233,7 +216,7 @@ impl DistanceMap {
                 set.write(&[
                     (0, Resource::SampledImage(volume.0, volume.1)),
                     (1, Resource::Buffer(ranges)),
-                    (2, Resource::Buffer(&macro_distance)),
+                    (2, Resource::Buffer(&levels.macrocells)),
                     (3, Resource::Buffer(src)),
                     (4, Resource::Buffer(dst)),
                 ]);
@@ -259,8 +242,8 @@ impl DistanceMap {
             None
         };
         Ok(Self {
-            macro_distance,
-            brick_distance,
+            levels,
+            pending_levels: None,
             cells,
             cell_dims,
             macro_dims,
@@ -289,13 +272,12 @@ impl DistanceMap {
     pub fn cell_buffer(&self) -> &Buffer {
         self.cells
             .as_ref()
-            .map_or(&self.macro_distance, |c| &c.result)
+            .map_or(&self.levels.macrocells, |c| &c.result)
     }
 
     /// Bytes on the device (the host-visible readback included).
     pub fn bytes(&self) -> u64 {
-        self.macro_distance.size()
-            + self.brick_distance.size()
+        self.levels.bytes()
             + self.cells.as_ref().map_or(0, |c| {
                 c.result.size() + c.scratch.size() + c.readback.as_ref().map_or(0, Buffer::size)
             })
@@ -353,8 +335,9 @@ impl DistanceMap {
     /// Writes the macrocell map for `active` (one flag per macrocell whose range holds
     /// `iso`, x fastest) and the brick map from `bricks` (each brick's word, bricks.rs),
     /// each brick with its cells' near distances (`near`, cell_masks.rs) where given,
-    /// dropping every per-cell section and abandoning the build in progress. No pending
-    /// work may read the maps.
+    /// dropping every per-cell section and abandoning the build in progress. The words
+    /// wait for the next frame to record their copy (`record_levels`): pending frames go
+    /// on reading the previous iso value's levels.
     pub fn write_macro_level(
         &mut self,
         active: &[bool],
@@ -369,20 +352,40 @@ impl DistanceMap {
         self.first_frame = true;
         self.build_time = None;
         self.candidates = None;
-        let distances = chessboard_distances(active, self.macro_dims);
-        self.macro_distance.write(bytemuck::cast_slice(&distances));
+        let macrocells = chessboard_distances(active, self.macro_dims);
         // Eight words per brick: its word, then 2 bits per cell (16 cells a word, cell k at
         // bits 2 (k % 16) of word 1 + k / 16): its distance to a candidate, 0, 1, 2 or
         // (at least) 3; then spare words.
-        let words: Vec<[u32; 8]> = bricks
+        let blocks = bricks
             .iter()
             .enumerate()
-            .map(|(i, &word)| {
+            .flat_map(|(i, &word)| {
                 let near = near.map_or([0; 4], |n| n[i]);
                 [word, near[0], near[1], near[2], near[3], 0, 0, 0]
             })
             .collect();
-        self.brick_distance.write(bytemuck::cast_slice(&words));
+        self.pending_levels = Some(LevelWords { macrocells, blocks });
+    }
+
+    /// Whether the current iso value's levels still wait for a frame to record them.
+    pub fn has_pending_levels(&self) -> bool {
+        self.pending_levels.is_some()
+    }
+
+    /// Records the copy of the current iso value's levels into `cmd` if no frame has yet
+    /// (before the frame's build slices and ray cast, which read them), staged in
+    /// `staging`, which the caller owns for this submission.
+    pub fn record_levels(
+        &mut self,
+        device: &Arc<Device>,
+        cmd: vk::CommandBuffer,
+        staging: &mut LevelStaging,
+    ) -> Result<()> {
+        if let Some(words) = &self.pending_levels {
+            staging.record(device, cmd, words, &self.levels)?;
+            self.pending_levels = None;
+        }
+        Ok(())
     }
 
     /// Queues the per-cell sections a frame with rays in `octants` reads and that are
@@ -548,100 +551,5 @@ impl DistanceMap {
             }
         }
         Ok(())
-    }
-}
-
-/// The cells at distance 0 of a per-cell map (`map`: bytes, rows of whole words), merged
-/// into boxes (voxel-index corners): runs along x, then runs of equal runs along y.
-/// `None` when there are more than `MAX_CANDIDATE_BOXES`.
-fn candidate_boxes(map: &[u8], cell_dims: [u32; 3]) -> Option<Vec<[[u32; 3]; 2]>> {
-    let [cx, cy, cz] = cell_dims;
-    let row_bytes = 4 * cx.div_ceil(4) as usize;
-    let mut boxes: Vec<[[u32; 3]; 2]> = Vec::new();
-    // Runs (x0, x1) of the previous row, with the box each extends.
-    let mut open: HashMap<(u32, u32), usize> = HashMap::new();
-    let mut next_open = HashMap::new();
-    for z in 0..cz {
-        open.clear();
-        for y in 0..cy {
-            let row = &map[row_bytes * (y + cy * z) as usize..][..cx as usize];
-            next_open.clear();
-            let mut x = 0;
-            while x < cx {
-                if row[x as usize] != 0 {
-                    x += 1;
-                    continue;
-                }
-                let x0 = x;
-                while x < cx && row[x as usize] == 0 {
-                    x += 1;
-                }
-                let index = match open.get(&(x0, x)) {
-                    Some(&index) => {
-                        boxes[index][1][1] = y + 1;
-                        index
-                    }
-                    None => {
-                        if boxes.len() == MAX_CANDIDATE_BOXES {
-                            return None;
-                        }
-                        boxes.push([[x0, y, z], [x, y + 1, z + 1]]);
-                        boxes.len() - 1
-                    }
-                };
-                next_open.insert((x0, x), index);
-            }
-            std::mem::swap(&mut open, &mut next_open);
-        }
-    }
-    Some(boxes)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn candidate_boxes_cover_exactly_the_zero_cells() {
-        let dims = [7u32, 5, 4];
-        let row_bytes = 4 * dims[0].div_ceil(4) as usize;
-        let mut map = vec![9u8; row_bytes * 5 * 4];
-        let mut zero = vec![false; 7 * 5 * 4];
-        let mut state = 12345u32;
-        for z in 0..4 {
-            for y in 0..5 {
-                for x in 0..7 {
-                    state = state.wrapping_mul(1664525).wrapping_add(1013904223);
-                    // Rows that repeat along y (mergeable) and random ones.
-                    let on = if z < 2 {
-                        (2..5).contains(&x)
-                    } else {
-                        state >> 30 == 0
-                    };
-                    if on {
-                        map[row_bytes * (y + 5 * z) + x] = 0;
-                        zero[x + 7 * (y + 5 * z)] = true;
-                    }
-                }
-            }
-        }
-        // Padding bytes past the row end are never candidates.
-        map[row_bytes - 1] = 0;
-        let boxes = candidate_boxes(&map, dims).unwrap();
-        let mut covered = vec![0u32; zero.len()];
-        for [lo, hi] in &boxes {
-            for z in lo[2]..hi[2] {
-                for y in lo[1]..hi[1] {
-                    for x in lo[0]..hi[0] {
-                        covered[(x + 7 * (y + 5 * z)) as usize] += 1;
-                    }
-                }
-            }
-        }
-        for (i, (&c, &z)) in covered.iter().zip(&zero).enumerate() {
-            assert_eq!(c, u32::from(z), "cell {i}");
-        }
-        // The two repeated slices merge into one box each.
-        assert_eq!(boxes.iter().filter(|b| b[0][2] < 2).count(), 2);
     }
 }

@@ -4,9 +4,9 @@
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::distance::{CELL_CAP, OCTANTS};
 use super::oracle::{chessboard_distances, octant_distances};
 use super::range::{GpuIso, GpuIsos};
+use super::{CELL_CAP, OCTANTS};
 use crate::render::gpu_volume::VolumeOptions;
 use crate::render::Renderer;
 use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE};
@@ -95,11 +95,7 @@ fn candidates(volume: &Volume, iso: f32) -> Vec<bool> {
     } else {
         bytemuck::pod_collect_to_vec(&bytes)
     };
-    let [below, above] = if packed16 {
-        iso.bounds16
-    } else {
-        [iso.value, iso.value]
-    };
+    let [below, above] = if packed16 { iso.bounds16 } else { iso.bounds };
     let [nx, ny, nz] = volume.dims.map(|d| d as usize);
     let mut out = Vec::with_capacity((nx - 1) * (ny - 1) * (nz - 1));
     for z in 0..nz - 1 {

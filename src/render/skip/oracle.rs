@@ -3,9 +3,9 @@
 
 use std::collections::VecDeque;
 
-use super::distance::MAX_DISTANCE;
+use super::MAX_DISTANCE;
 #[cfg(test)]
-use super::distance::OCTANTS;
+use super::OCTANTS;
 
 /// Exact chessboard distance from each cell of a `dims` grid to the nearest `active` one
 /// (breadth-first over the 26 neighbours: each step changes the distance by at most one,

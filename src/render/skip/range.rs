@@ -1,15 +1,32 @@
 //! The iso value as the kernels test ranges against it: converted to GPU units once per
-//! frame, with the integer bounds of the packed 16-bit range words.
+//! frame, with its slack and the bounds of the one range test (glsl/iso.glsl), for float
+//! ranges and for the integer bounds of the packed 16-bit range words.
 
-use crate::render::kernel_ids::MAX_SURFACES;
+use ash::vk;
+
+use crate::render::kernels::ids::{ISO_SLACK_UNORM, MAX_SURFACES};
 use crate::volume::GpuEncoding;
 
-/// The iso value in the units the kernels compare with: the volume's GPU encoding, and
-/// for packed 16-bit ranges the integer bounds of the range-word test.
+/// The iso values' slack per unit of magnitude for a volume in `encoding` (the kernel's
+/// `P.iso_slack_rel`): none for float texels, which the kernels read exactly, and
+/// `ISO_SLACK_UNORM` for unorm texels, which the sampler converts with rounding.
+pub(crate) fn iso_slack_rel(encoding: &GpuEncoding) -> f32 {
+    match encoding.format {
+        vk::Format::R32_SFLOAT | vk::Format::R16_SFLOAT => 0.0,
+        _ => ISO_SLACK_UNORM,
+    }
+}
+
+/// The iso value in the units the kernels compare with: the volume's GPU encoding, its
+/// slack, and the bounds of the range test for float and packed 16-bit ranges.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct GpuIso {
     /// The iso value in GPU units (`scale · iso + offset`).
     pub value: f32,
+    /// A float range `[lo, hi]` holds the iso value when
+    /// `lo <= bounds[0] && bounds[1] <= hi`: (value + slack, value − slack), each one f32
+    /// operation as glsl/iso.glsl `range_holds_iso` computes it.
+    pub bounds: [f32; 2],
     /// A packed range `[min, max]` holds the iso value when
     /// `min <= bounds16[0] && bounds16[1] <= max`.
     pub bounds16: [f32; 2],
@@ -19,15 +36,17 @@ impl GpuIso {
     /// The one conversion of a data-unit iso value to what the kernels use.
     pub fn new(encoding: &GpuEncoding, iso: f32) -> Self {
         let value = encoding.to_gpu(f64::from(iso));
+        let slack = iso_slack_rel(encoding) * value.abs();
         Self {
             value,
+            bounds: [value + slack, value - slack],
             bounds16: iso_16bit_bounds(value),
         }
     }
 
     /// Whether a float range `[lo, hi]` holds the iso value, as the kernels test it.
     pub fn in_float_range(&self, lo: f32, hi: f32) -> bool {
-        lo <= self.value && self.value <= hi
+        lo <= self.bounds[0] && self.bounds[1] <= hi
     }
 
     /// Whether a packed 16-bit range word `min | max << 16` holds the iso value: the
@@ -52,6 +71,7 @@ impl GpuIsos {
         let mut set = Self {
             isos: [GpuIso {
                 value: 0.0,
+                bounds: [0.0; 2],
                 bounds16: [0.0; 2],
             }; MAX_SURFACES],
             len: 0,
@@ -92,17 +112,13 @@ impl GpuIsos {
         self.values().any(|iso| iso.in_packed_range(word))
     }
 
-    /// The distance kernel's iso words (glsl/distance.comp `iso_words`): with packed
-    /// ranges each member's two 16-bit bounds, else each member's value.
+    /// The distance kernel's iso words (glsl/distance.comp `iso_words`): each member's
+    /// two bounds, 16-bit ones for packed ranges, else the float ones.
     pub fn push_words(&self, packed16: bool) -> (i32, [f32; 2 * MAX_SURFACES]) {
         let mut words = [0.0; 2 * MAX_SURFACES];
         for (i, iso) in self.values().enumerate() {
-            if packed16 {
-                words[2 * i] = iso.bounds16[0];
-                words[2 * i + 1] = iso.bounds16[1];
-            } else {
-                words[i] = iso.value;
-            }
+            let bounds = if packed16 { iso.bounds16 } else { iso.bounds };
+            words[2 * i..2 * i + 2].copy_from_slice(&bounds);
         }
         (self.len as i32, words)
     }
@@ -138,13 +154,12 @@ mod tests {
         let isos = (0..=65535u32)
             .step_by(7)
             .chain([32767, 32768, 32896, 65534, 65535])
-            .flat_map(|u| [u as f64, u as f64 + 0.25, u as f64 + 0.5]);
+            .flat_map(|u| [0.0, 0.25, 0.5, 0.005, 0.015, -0.005, -0.015].map(|f| u as f64 + f))
+            .filter(|iso| (0.0..=65535.0).contains(iso));
+        let unorm16 = GpuEncoding::of(crate::volume::VoxelType::U16);
         for iso in isos {
-            let iso_gpu = (iso / 65535.0) as f32;
-            let gpu = GpuIso {
-                value: iso_gpu,
-                bounds16: iso_16bit_bounds(iso_gpu),
-            };
+            // The iso value as a frame converts it, with the unorm slack.
+            let gpu = GpuIso::new(&unorm16, iso as f32);
             let near = iso as i64;
             let texels = |u: u32| [u as f32 / 65535.0, u as f32 * (1.0 / 65535.0f32)];
             for u in (near - 3).max(0)..=(near + 3).min(65535) {

@@ -6,7 +6,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::kernel_ids::{MAX_CLIP_FACES, MAX_SURFACES};
+use crate::render::kernels::ids::{MAX_CLIP_FACES, MAX_SURFACES};
 
 /// glsl/raycast_interface.glsl `Params` (std140).
 #[repr(C)]
@@ -34,7 +34,7 @@ pub(crate) struct RaycastParams {
     pub macro_dims: [i32; 3],
     pub distance_section_words: u32,
     pub box_lo: [f32; 3],
-    pub pad0: u32,
+    pub iso_slack_rel: f32,
     pub box_hi: [f32; 3],
     pub pad1: u32,
     pub inv_dims: [f32; 3],
@@ -191,7 +191,7 @@ mod tests {
 
     /// A constant of the generated header (kernel_ids.rs), by name.
     fn constant(name: &str) -> usize {
-        super::super::kernel_ids::VALUES
+        crate::render::kernels::ids::VALUES
             .iter()
             .find(|(n, _)| *n == name)
             .unwrap_or_else(|| panic!("unknown array length {name}"))
@@ -213,11 +213,11 @@ mod tests {
 
     #[test]
     fn raycast_params_match_the_glsl_block() {
-        let glsl = include_str!("../../glsl/raycast_interface.glsl");
+        let glsl = include_str!("../../../glsl/raycast_interface.glsl");
         let rust = rust_layout!(RaycastParams: origin, iso, cam_corner, tolerance,
             cam_step_x, normal_step, cam_step_y, bisections, inv_spacing, headlight, light_dir, ambient,
             diffuse, shininess, specular, macro_cells, background, dims, tile_count, macro_dims,
-            distance_section_words, box_lo, pad0, box_hi, pad1, inv_dims, pad2, image_size,
+            distance_section_words, box_lo, iso_slack_rel, box_hi, pad1, inv_dims, pad2, image_size,
             rect_lo, rect_hi, pad3, origin_lo, pad4, cam_corner_lo, pad5, cam_step_x_lo, pad6,
             cam_step_y_lo, pad7, inv_spacing_lo, pad8, surface_rgba, surface_iso, surface_count,
             alpha_stop, pad9, clip, clip_count, clip_caps, pad10, brick_table, brick_shifts, pad11,
@@ -228,14 +228,14 @@ mod tests {
 
     #[test]
     fn pick_record_matches_the_glsl_block() {
-        let glsl = include_str!("../../glsl/raycast_interface.glsl");
+        let glsl = include_str!("../../../glsl/raycast_interface.glsl");
         let rust = rust_layout!(PickRecord: gradient, t, value, kind, surface, face);
         check(glsl, "buffer Pick {", rust, size_of::<PickRecord>());
     }
 
     #[test]
     fn ranges_push_matches_the_glsl_block() {
-        let glsl = include_str!("../../glsl/ranges.comp");
+        let glsl = include_str!("../../../glsl/ranges.comp");
         let rust = rust_layout!(RangesPush: dims, first, grid, cells_per_entry,
             brick_table, brick_shifts, pad, part_cell_lo, pad1, part_cell_hi, pad2);
         check(glsl, "uniform Push {", rust, size_of::<RangesPush>());
@@ -243,7 +243,7 @@ mod tests {
 
     #[test]
     fn distance_push_matches_the_glsl_block() {
-        let glsl = include_str!("../../glsl/distance.comp");
+        let glsl = include_str!("../../../glsl/distance.comp");
         let rust = rust_layout!(DistancePush: cells, words_per_row, macro_dims, macro_cells,
             side, source_base, cap, destination_base, iso_count, z_first, iso_words);
         check(glsl, "uniform Push {", rust, size_of::<DistancePush>());
@@ -253,7 +253,7 @@ mod tests {
 
     #[test]
     fn host_depth_push_matches_the_glsl_block() {
-        let glsl = include_str!("../../glsl/host_depth.glsl");
+        let glsl = include_str!("../../../glsl/host_depth.glsl");
         let rust = rust_layout!(HostDepthPush: world_from_clip0, world_from_clip1,
             world_from_clip2, world_from_clip3, clip_z_row, clip_w_row, eye, cleared_depth, size);
         check(glsl, "uniform Push {", rust, size_of::<HostDepthPush>());

@@ -1,9 +1,9 @@
 //! What an upload builds besides the image (`VolumeOptions`), and the grid sizes of the
 //! skipping levels chosen from a volume's size.
 
-use super::bricks::{check_brick_cells, DEFAULT_BRICK_BYTES};
-use super::parts::VolumePart;
 use crate::error::{invalid, Result};
+use crate::render::gpu_volume::bricks::{check_brick_cells, DEFAULT_BRICK_BYTES};
+use crate::render::gpu_volume::part::VolumePart;
 
 /// Cells per macrocell edge of the empty-space-skipping grid for large volumes.
 pub const MACROCELL_CELLS: u32 = 8;

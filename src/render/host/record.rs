@@ -8,21 +8,22 @@ use std::time::Duration;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::gpu_layout::RaycastParams;
-use super::gpu_volume::GpuVolume;
-use super::kernels::{Kernels, RaycastResources, Variant};
-use super::plan::Plan;
-use super::submit::Submitter;
 use crate::error::{invalid, Result};
+use crate::render::frame::plan::Plan;
+use crate::render::gpu_volume::GpuVolume;
+use crate::render::kernels::layout::RaycastParams;
+use crate::render::kernels::{Kernels, RaycastResources, Variant};
 use crate::render::settings::RenderSettings;
+use crate::render::skip::LevelStaging;
+use crate::render::submit::Submitter;
 use crate::vk::barrier::{self, COMPUTE_WRITE, DISCARD_TO_GENERAL, NOTHING};
 use crate::vk::buffer::Buffer;
-use crate::vk::context::Device;
+use crate::vk::device::Device;
 use crate::vk::image::Image2d;
 use crate::vk::pipeline::DescriptorSet;
 use crate::vk::timer::GpuTimer;
 
-/// Host-owned storage images that [`Renderer::record`](super::Renderer::record) writes.
+/// Host-owned storage images that [`Renderer::record`](crate::render::Renderer::record) writes.
 #[derive(Clone, Copy, Debug)]
 pub struct HostTarget {
     /// View of an `R8G8B8A8_UNORM` storage image: the shaded colour.
@@ -33,17 +34,26 @@ pub struct HostTarget {
     pub width: u32,
     /// Height of both images in pixels.
     pub height: u32,
+    /// With `RenderSettings::output_premultiplied` (and only then): the view of an
+    /// `R32G32B32A32_SFLOAT` storage image of the same size that receives each pixel's
+    /// colour premultiplied by its opacity, before the background (zero where the ray
+    /// meets nothing before the ray limit). Composite it over the host's colour,
+    /// `C + (1 − A) · host`, to see the host's geometry through transparent surfaces.
+    pub premultiplied: Option<vk::ImageView>,
 }
 
-/// How many submissions with [`Renderer::record`](super::Renderer::record)ed commands may
+/// How many submissions with [`Renderer::record`](crate::render::Renderer::record)ed commands may
 /// be pending at once: each of that many consecutive calls has its own descriptor set,
 /// uniform buffer and timer.
 pub const RECORD_SLOTS: usize = 3;
 
-/// One recording's own descriptor set, uniform block and timer.
+/// One recording's own descriptor set, uniform block, skip-level staging and timer: what
+/// the host writes for a frame is the slot's, rewritten only when the slot comes round
+/// again, `RECORD_SLOTS` calls later, when the frame that read it has completed.
 struct HostSlot {
     set: DescriptorSet,
     params: Buffer,
+    staging: LevelStaging,
     timer: Option<GpuTimer>,
     timed: bool,
 }
@@ -53,7 +63,8 @@ pub(crate) struct HostRecording {
     /// Used in turn, `next` the one the next `record` takes.
     slots: Vec<HostSlot>,
     next: usize,
-    /// Bound where the recorded variant writes nothing: normals, counters, tiles.
+    /// Bound where the recorded variant writes nothing: normals (and premultiplied colour
+    /// without the host's image), counters, tiles.
     placeholder_image: Image2d,
     placeholder_buffer: Buffer,
     /// Bound as the ray limit when the host gives none (an r32f view is required).
@@ -93,6 +104,7 @@ impl HostRecording {
                     vk::BufferUsageFlags::UNIFORM_BUFFER,
                     MemoryLocation::CpuToGpu,
                 )?,
+                staging: LevelStaging::default(),
                 timer: GpuTimer::new(device).ok(),
                 timed: false,
             })
@@ -112,6 +124,11 @@ impl HostRecording {
         })
     }
 
+    /// The skip-level staging of the slot the next `record` takes.
+    pub fn next_staging(&mut self) -> &mut LevelStaging {
+        &mut self.slots[self.next].staging
+    }
+
     /// An r32f view nothing writes, for a ray-limit binding no variant reads (the
     /// validation layer counts a bound image as read when the kernel could read it).
     pub fn unused_ray_limit(&self) -> vk::ImageView {
@@ -120,12 +137,14 @@ impl HostRecording {
 
     /// Checks what only the host path requires of the settings and target.
     pub fn check(target: &HostTarget, settings: &RenderSettings) -> Result<()> {
-        if settings.counters
-            || settings.output_normals
-            || settings.output_surface_depths
-            || settings.output_premultiplied
-        {
-            return Err(invalid("settings", "counters, output_normals, output_surface_depths and output_premultiplied are not available when recording into a host command buffer"));
+        if settings.counters || settings.output_normals || settings.output_surface_depths {
+            return Err(invalid("settings", "counters, output_normals and output_surface_depths are not available when recording into a host command buffer"));
+        }
+        if settings.output_premultiplied != target.premultiplied.is_some() {
+            return Err(invalid(
+                "host target",
+                "output_premultiplied needs the target's premultiplied image, and that image needs output_premultiplied",
+            ));
         }
         if (target.width, target.height) != (settings.width, settings.height) {
             return Err(invalid(
@@ -164,10 +183,13 @@ impl HostRecording {
             cell_distance: volume.distance.cell_buffer(),
             normal: self.placeholder_image.view(),
             tiles: &self.placeholder_buffer,
-            brick_distance: &volume.distance.brick_distance,
+            skip_blocks: &volume.distance.levels.blocks,
             surface_depths: &self.placeholder_buffer,
             ray_limit: ray_limit.unwrap_or(self.placeholder_limit.view()),
             pick: &self.placeholder_buffer,
+            premultiplied: target
+                .premultiplied
+                .unwrap_or(self.placeholder_image.view()),
         }
         .write(&slot.set);
         slot.timed = timed && slot.timer.is_some();

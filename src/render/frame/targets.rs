@@ -8,16 +8,16 @@ use std::time::Duration;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::frame::{Frame, FrameCounters};
-use super::kernel_ids::MAX_SURFACES;
-use super::settings::RenderSettings;
 use crate::error::Result;
+use crate::render::frame::{Frame, FrameCounters};
+use crate::render::kernels::ids::MAX_SURFACES;
+use crate::render::settings::RenderSettings;
 use crate::vk::barrier::{
     self, COMPUTE_WRITE, DISCARD_TO_GENERAL, GENERAL, GENERAL_TO_TRANSFER_SRC, HOST_READ,
     TRANSFER_EXECUTION, TRANSFER_READ, TRANSFER_WRITE,
 };
 use crate::vk::buffer::{record_fill, record_fill_zero, Buffer};
-use crate::vk::context::Device;
+use crate::vk::device::Device;
 use crate::vk::image::Image2d;
 
 /// Words of the counters block (glsl/raycast_interface.glsl `Counters`).
@@ -28,9 +28,11 @@ pub(crate) struct Targets {
     pub color: Image2d,
     pub depth: Image2d,
     pub normal: Image2d,
+    pub premultiplied: Image2d,
     color_readback: Buffer,
     depth_readback: Buffer,
     normal_readback: Buffer,
+    premultiplied_readback: Buffer,
     /// Per-frame totals of counters mode.
     pub counters: Buffer,
     /// The block list of a culled dispatch (host-written each frame).
@@ -66,9 +68,14 @@ impl Targets {
             color: storage("colour target", vk::Format::R8G8B8A8_UNORM)?,
             depth: storage("depth target", vk::Format::R32_SFLOAT)?,
             normal: storage("normal target", vk::Format::R32G32B32A32_SFLOAT)?,
+            premultiplied: storage(
+                "premultiplied colour target",
+                vk::Format::R32G32B32A32_SFLOAT,
+            )?,
             color_readback: readback("colour readback", bytes)?,
             depth_readback: readback("depth readback", bytes)?,
             normal_readback: readback("normal readback", bytes * 4)?,
+            premultiplied_readback: readback("premultiplied colour readback", bytes * 4)?,
             counters: Buffer::new(
                 device,
                 "counters",
@@ -107,8 +114,8 @@ impl Targets {
             && (!surface_depths || self.surface_depths.size() >= room)
     }
 
-    fn images(&self) -> [&Image2d; 3] {
-        [&self.color, &self.depth, &self.normal]
+    fn images(&self) -> [&Image2d; 4] {
+        [&self.color, &self.depth, &self.normal, &self.premultiplied]
     }
 
     /// Records what comes before the dispatch: the images made writable (the previous
@@ -156,8 +163,11 @@ impl Targets {
         if clipped {
             self.color.record_clear(cmd, settings.background);
             self.depth.record_clear(cmd, [f32::INFINITY; 4]);
-            if settings.output_normals || settings.output_premultiplied {
+            if settings.output_normals {
                 self.normal.record_clear(cmd, [0.0; 4]);
+            }
+            if settings.output_premultiplied {
+                self.premultiplied.record_clear(cmd, [0.0; 4]);
             }
             for image in self.images() {
                 barrier::image(
@@ -175,13 +185,14 @@ impl Targets {
     /// Records the copies of what the dispatch wrote into the host-visible buffers.
     pub fn record_readback(&self, cmd: vk::CommandBuffer, settings: &RenderSettings) {
         let device = &self.device;
-        let float_target = settings.output_normals || settings.output_premultiplied;
-        let written: &[&Image2d] = if float_target {
-            &[&self.color, &self.depth, &self.normal]
-        } else {
-            &[&self.color, &self.depth]
-        };
-        for image in written {
+        let mut written = vec![&self.color, &self.depth];
+        if settings.output_normals {
+            written.push(&self.normal);
+        }
+        if settings.output_premultiplied {
+            written.push(&self.premultiplied);
+        }
+        for image in &written {
             barrier::image(
                 device,
                 cmd,
@@ -193,13 +204,18 @@ impl Targets {
         }
         self.color.record_copy_to(cmd, &self.color_readback);
         self.depth.record_copy_to(cmd, &self.depth_readback);
-        if float_target {
+        if settings.output_normals {
             self.normal.record_copy_to(cmd, &self.normal_readback);
+        }
+        if settings.output_premultiplied {
+            self.premultiplied
+                .record_copy_to(cmd, &self.premultiplied_readback);
         }
         for buffer in [
             &self.color_readback,
             &self.depth_readback,
             &self.normal_readback,
+            &self.premultiplied_readback,
         ] {
             barrier::buffer(device, cmd, buffer, TRANSFER_WRITE, HOST_READ);
         }
@@ -238,17 +254,17 @@ impl Targets {
                 hits: w(5),
             }
         });
-        let float_values = || -> Vec<f32> {
-            bytemuck::pod_collect_to_vec(&self.normal_readback.mapped()[..pixels * 16])
+        let float_values = |readback: &Buffer| -> Vec<f32> {
+            bytemuck::pod_collect_to_vec(&readback.mapped()[..pixels * 16])
         };
         let normals = settings.output_normals.then(|| {
-            float_values()
+            float_values(&self.normal_readback)
                 .chunks_exact(4)
                 .map(|n| [n[0], n[1], n[2]])
                 .collect()
         });
         let premultiplied = settings.output_premultiplied.then(|| {
-            float_values()
+            float_values(&self.premultiplied_readback)
                 .chunks_exact(4)
                 .map(|c| [c[0], c[1], c[2], c[3]])
                 .collect()

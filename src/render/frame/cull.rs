@@ -4,7 +4,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::camera::{box_corners, CameraBasis};
+use crate::render::camera::{box_corners, CameraBasis};
 
 /// The pixel block one SIMD group of 8 invocations traces in a tiled dispatch (the kernel
 /// maps each group of 8 to a 4×2 block): the unit of culling.

@@ -1,5 +1,9 @@
 //! A rendered frame: pixels, hit distances, timings, and optional counters.
 
+pub(crate) mod cull;
+pub(crate) mod plan;
+pub(crate) mod targets;
+
 use std::io::Write;
 use std::path::Path;
 use std::time::Duration;

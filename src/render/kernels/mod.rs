@@ -2,24 +2,29 @@
 //! specialization constants, built on first use), the min/max range kernels, and the one
 //! table of the ray-cast descriptor set's bindings that `render` and `record` both fill.
 
+pub(crate) mod ids;
+pub(crate) mod layout;
+
 use std::collections::HashMap;
 use std::sync::Arc;
 
 use ash::vk;
 
-use super::kernel_ids::{ranges as ranges_spec, raycast as spec, raycast_binding, values};
-use super::settings::{Filter, Method, Normals, RangeTest, RenderSettings};
-use super::skip::DistanceKernels;
 use crate::error::Result;
-use crate::render::gpu_layout::RangesPush;
+use crate::render::kernels::ids::{
+    ranges as ranges_spec, raycast as spec, raycast_binding, values,
+};
+use crate::render::kernels::layout::RangesPush;
+use crate::render::settings::{Filter, Method, Normals, RangeTest, RenderSettings};
+use crate::render::skip::DistanceKernels;
 use crate::shaders;
 use crate::vk::buffer::Buffer;
-use crate::vk::context::Device;
+use crate::vk::device::Device;
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
 use crate::vk::timer::GpuTimer;
 
 /// The ray-cast descriptor set's binding types, by binding number (kernel_ids.rs).
-const RAYCAST_LAYOUT: [(u32, Binding); 12] = [
+const RAYCAST_LAYOUT: [(u32, Binding); 13] = [
     (raycast_binding::PARAMS, Binding::Uniform),
     (raycast_binding::VOLUME, Binding::SampledImage),
     (raycast_binding::COLOR, Binding::StorageImage),
@@ -28,10 +33,11 @@ const RAYCAST_LAYOUT: [(u32, Binding); 12] = [
     (raycast_binding::CELL_DISTANCE, Binding::Storage),
     (raycast_binding::NORMAL, Binding::StorageImage),
     (raycast_binding::TILES, Binding::Storage),
-    (raycast_binding::MACRO_DISTANCE, Binding::Storage),
+    (raycast_binding::SKIP_BLOCKS, Binding::Storage),
     (raycast_binding::SURFACE_DEPTHS, Binding::Storage),
     (raycast_binding::RAY_LIMIT, Binding::StorageImage),
     (raycast_binding::PICK, Binding::Storage),
+    (raycast_binding::PREMULTIPLIED, Binding::StorageImage),
 ];
 
 const RANGES_LAYOUT: [Binding; 2] = [Binding::SampledImage, Binding::Storage];
@@ -46,12 +52,14 @@ pub(crate) struct RaycastResources<'a> {
     pub cell_distance: &'a Buffer,
     pub normal: vk::ImageView,
     pub tiles: &'a Buffer,
-    pub brick_distance: &'a Buffer,
+    pub skip_blocks: &'a Buffer,
     pub surface_depths: &'a Buffer,
     /// r32f; read only by a `with_ray_limit` variant (any r32f storage view otherwise).
     pub ray_limit: vk::ImageView,
     /// Written only by a pick variant.
     pub pick: &'a Buffer,
+    /// rgba32f; written only by a `WRITE_PREMULTIPLIED` variant.
+    pub premultiplied: vk::ImageView,
 }
 
 impl RaycastResources<'_> {
@@ -73,8 +81,8 @@ impl RaycastResources<'_> {
             (raycast_binding::NORMAL, Resource::StorageImage(self.normal)),
             (raycast_binding::TILES, Resource::Buffer(self.tiles)),
             (
-                raycast_binding::MACRO_DISTANCE,
-                Resource::Buffer(self.brick_distance),
+                raycast_binding::SKIP_BLOCKS,
+                Resource::Buffer(self.skip_blocks),
             ),
             (
                 raycast_binding::SURFACE_DEPTHS,
@@ -85,6 +93,10 @@ impl RaycastResources<'_> {
                 Resource::StorageImage(self.ray_limit),
             ),
             (raycast_binding::PICK, Resource::Buffer(self.pick)),
+            (
+                raycast_binding::PREMULTIPLIED,
+                Resource::StorageImage(self.premultiplied),
+            ),
         ]);
     }
 }
@@ -387,7 +399,7 @@ fn ordered<const N: usize>(table: &[(u32, Binding); N]) -> [Binding; N] {
 
 #[cfg(test)]
 mod tests {
-    use super::super::kernel_ids::{self, TABLES};
+    use crate::render::kernels::ids::{self as kernel_ids, TABLES};
 
     /// Every table's ids are dense from 0 and unique, and the header names each once.
     #[test]
@@ -405,7 +417,7 @@ mod tests {
         let header = kernel_ids::glsl_header();
         assert!(header.contains("#define SPEC_RAYCAST_TILED 8\n"));
         assert!(header.contains("#define METHOD_PARKER 3\n"));
-        assert!(header.contains("#define RAYCAST_BINDING_MACRO_DISTANCE 8\n"));
+        assert!(header.contains("#define RAYCAST_BINDING_SKIP_BLOCKS 8\n"));
     }
 
     /// The token after `key =` on each line of `source` that has one.
@@ -422,10 +434,10 @@ mod tests {
     #[test]
     fn kernels_use_the_generated_names() {
         for source in [
-            include_str!("../../glsl/raycast_interface.glsl"),
-            include_str!("../../glsl/raycast.comp"),
-            include_str!("../../glsl/ranges.comp"),
-            include_str!("../../glsl/distance.comp"),
+            include_str!("../../../glsl/raycast_interface.glsl"),
+            include_str!("../../../glsl/raycast.comp"),
+            include_str!("../../../glsl/ranges.comp"),
+            include_str!("../../../glsl/distance.comp"),
         ] {
             for id in
                 values_after(source, "constant_id =").chain(values_after(source, "_size_x_id ="))
@@ -433,7 +445,7 @@ mod tests {
                 assert!(id.starts_with("SPEC_"), "bare constant id {id}");
             }
         }
-        let interface = include_str!("../../glsl/raycast_interface.glsl");
+        let interface = include_str!("../../../glsl/raycast_interface.glsl");
         let bindings: Vec<_> = values_after(interface, "binding =").collect();
         assert_eq!(bindings.len(), kernel_ids::RAYCAST_BINDINGS.len());
         for binding in bindings {

@@ -1,6 +1,6 @@
 //! Depth compositing with a host's own geometry, both ways: the host's depth buffer
 //! becomes the ray cast's per-pixel ray length (rays stop where the host's geometry is
-//! nearer, [`Renderer::record_with_ray_limit`](super::Renderer::record_with_ray_limit)),
+//! nearer, [`Renderer::record_with_ray_limit`](crate::render::Renderer::record_with_ray_limit)),
 //! and isocast's hit depth becomes the host's NDC depth, which the host depth-tests its
 //! later geometry against. Two small compute passes the host records around the ray cast;
 //! they do not draw, blend or own any image.
@@ -15,12 +15,12 @@ use std::sync::Arc;
 use ash::vk;
 use glam::{Mat4, Vec4};
 
-use super::camera::Camera;
-use super::gpu_layout::HostDepthPush;
-use super::host::RECORD_SLOTS;
 use crate::error::{invalid, Result};
+use crate::render::camera::Camera;
+use crate::render::host::record::RECORD_SLOTS;
+use crate::render::kernels::layout::HostDepthPush;
 use crate::shaders;
-use crate::vk::context::Device;
+use crate::vk::device::Device;
 use crate::vk::image::Sampler;
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
 use crate::vk::Context;
@@ -128,7 +128,7 @@ impl Pass {
 }
 
 /// The two host-depth passes, recorded into the host's command buffers like
-/// [`Renderer::record`](super::Renderer::record): each of [`RECORD_SLOTS`] consecutive
+/// [`Renderer::record`](crate::render::Renderer::record): each of [`RECORD_SLOTS`] consecutive
 /// calls of a pass has its own descriptor set, so that many frames may be in flight.
 ///
 /// Drop it only once no submission with its commands is pending.
@@ -162,7 +162,7 @@ impl DepthCompositor {
     }
 
     /// Records the pass that turns the host's depth into the ray length per pixel that
-    /// [`Renderer::record_with_ray_limit`](super::Renderer::record_with_ray_limit) reads:
+    /// [`Renderer::record_with_ray_limit`](crate::render::Renderer::record_with_ray_limit) reads:
     /// the world distance from `camera.eye` to the point the host's depth shows at each
     /// pixel centre, `+inf` where it equals `projection.cleared_depth`.
     ///

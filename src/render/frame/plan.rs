@@ -4,19 +4,20 @@
 
 use glam::DVec3;
 
-use super::camera::{Camera, CameraBasis};
-use super::cull::{BlockMask, BLOCK};
-use super::gpu_layout::RaycastParams;
-use super::gpu_volume::{ActiveMacrocells, GpuVolume};
-use super::kernel_ids::{MAX_CLIP_FACES, MAX_SURFACES};
-use super::kernels::{Kernels, Variant};
-use super::parts::VolumePart;
-use super::settings::{Light, RangeTest, RenderSettings};
-use super::skip::distance::BuildWork;
-use super::skip::GpuIsos;
-use super::submit::Submitter;
-use super::surfaces::{composite_order, Surface, ALPHA_STOP};
 use crate::error::{Error, Result};
+use crate::render::camera::{Camera, CameraBasis};
+use crate::render::frame::cull::{BlockMask, BLOCK};
+use crate::render::gpu_volume::part::VolumePart;
+use crate::render::gpu_volume::{ActiveMacrocells, GpuVolume};
+use crate::render::kernels::ids::{MAX_CLIP_FACES, MAX_SURFACES};
+use crate::render::kernels::layout::RaycastParams;
+use crate::render::kernels::{Kernels, Variant};
+use crate::render::settings::{Light, RangeTest, RenderSettings};
+use crate::render::skip::distance::BuildWork;
+use crate::render::skip::range::iso_slack_rel;
+use crate::render::skip::GpuIsos;
+use crate::render::submit::Submitter;
+use crate::render::surfaces::{composite_order, Surface, ALPHA_STOP};
 use crate::vk::Context;
 
 /// Workgroups per row of a tiled dispatch (under every device's maxComputeWorkGroupCount.x).
@@ -87,10 +88,7 @@ impl Planner<'_> {
         // Before the culling, which may use the map's candidate cells.
         let build = match (skipping, self.deferred) {
             (false, _) => BuildWork::default(),
-            (true, true) => {
-                self.volume
-                    .schedule_distance(self.submitter, &iso, octants, true, clip)?
-            }
+            (true, true) => self.volume.schedule_distance(&iso, octants, true, clip)?,
             (true, false) => {
                 self.volume.ensure_distance(
                     self.ctx,
@@ -110,7 +108,7 @@ impl Planner<'_> {
         // The boxes of the active macrocells, found once for the clip box and the culling.
         let culls = skipping && settings.range_test != RangeTest::EntryExit;
         let macrocells = if culls {
-            volume.active_macrocells(&iso)
+            volume.levels.active_macrocells(&iso)
         } else {
             ActiveMacrocells::default()
         };
@@ -198,7 +196,7 @@ impl Planner<'_> {
         )
         .with_bricks(volume.layout.bricked.is_some())
         .with_part(volume.layout.part.is_some())
-        .with_near_cells(volume.has_near_cells());
+        .with_near_cells(volume.levels.has_near_cells());
         self.kernels.ensure_raycast(variant)?;
         let tile_count = tiles.as_ref().map_or(0, |t| t.len() as u32);
         let surfaces: Vec<Surface> = order.iter().map(|(_, s)| *s).collect();
@@ -349,6 +347,7 @@ impl FrameParams<'_> {
             brick_shifts: v.bricked.map_or(0, |b| b.shifts),
             part_cell_lo: signed(owned[0]),
             part_cell_hi: signed(owned[1]),
+            iso_slack_rel: iso_slack_rel(&v.encoding),
             ..Default::default()
         }
     }
@@ -362,7 +361,7 @@ fn check_part_frame(part: &VolumePart, settings: &RenderSettings) -> Result<()> 
     if !settings.output_premultiplied && settings.surface_list().iter().any(|s| !s.is_opaque()) {
         return Err(crate::error::invalid(
             "volume part",
-            "a part renders transparent surfaces only with output_premultiplied (their frames are composited in view order: parts::composite_in_view_order)",
+            "a part renders transparent surfaces only with output_premultiplied (their frames are composited in view order: sort_last::composite_in_view_order)",
         ));
     }
     // Central differences reach 2 steps from a hit in the part's cells, plus a cell.

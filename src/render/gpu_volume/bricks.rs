@@ -13,13 +13,13 @@ use std::time::Duration;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::gpu_volume::{range_entries, VolumeOptions};
-use super::kernel_ids::values;
 use crate::error::{invalid, Error, Result};
+use crate::render::gpu_volume::{range_entries, VolumeOptions};
+use crate::render::kernels::ids::values;
 use crate::vk::barrier::{self, COMPUTE_READ, TRANSFER_WRITE};
 use crate::vk::buffer::{record_copy_to, Buffer};
 use crate::vk::commands::Commands;
-use crate::vk::context::Device;
+use crate::vk::device::Device;
 use crate::vk::DeviceInfo;
 use crate::vk::STAGING_BYTES;
 use crate::volume::{GpuEncoding, VoxelType};

@@ -2,42 +2,42 @@
 //! the distance maps of empty-space skipping, built from the image at upload and (the
 //! maps) per iso value. What the next upload builds is set by `VolumeOptions`.
 
+pub mod bricks;
+mod levels;
+mod options;
+pub mod part;
+pub(crate) mod upload;
+
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use super::bricks::{BrickLayout, GpuBricks};
-use super::gpu_layout::RangesPush;
-use super::kernels::Kernels;
-use super::parts::VolumePart;
-use super::skip::bricks::brick_words;
-use super::skip::cell_masks::near_distances;
-use super::skip::distance::{BuildShare, BuildWork};
-use super::skip::{BrickCellRanges, DistanceMap, GpuIsos, OCTANTS};
-use super::submit::Submitter;
 use crate::error::{Error, Result};
+use crate::render::gpu_volume::bricks::{BrickLayout, GpuBricks};
+use crate::render::gpu_volume::part::VolumePart;
+use crate::render::kernels::layout::RangesPush;
+use crate::render::kernels::Kernels;
+use crate::render::skip::bricks::brick_words;
+use crate::render::skip::cell_masks::near_distances;
+use crate::render::skip::distance::{BuildShare, BuildWork};
+use crate::render::skip::{BrickCellRanges, DistanceMap, GpuIsos, LevelStaging, OCTANTS};
+use crate::render::submit::Submitter;
 use crate::vk::barrier::{
     self, COMPUTE_READ_WRITE, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE,
 };
 use crate::vk::buffer::{record_copy_range, Buffer};
-use crate::vk::context::Device;
+use crate::vk::device::Device;
 use crate::vk::image::{Image3d, Sampler};
 use crate::vk::pipeline::{DescriptorSet, Resource};
 use crate::vk::Context;
 use crate::volume::GpuEncoding;
 
-pub use super::volume_options::{
+pub use crate::render::gpu_volume::options::{
     brick_cells_for, macrocell_cells_for, VolumeOptions, MACROCELL_CELLS, OCTANT_MAP_BUDGET,
 };
-
-/// How the min/max levels store an entry for samples in `encoding`: 16-bit data packs
-/// min | max into one word (`true`, 4 bytes); f32 data takes two words.
-pub(crate) fn range_entries(encoding: &GpuEncoding) -> (bool, u64) {
-    let packed16 = encoding.format == vk::Format::R16_UNORM;
-    (packed16, if packed16 { 4 } else { 8 })
-}
+pub(crate) use levels::{level_range, range_entries, ActiveMacrocells, HostLevels, LevelGrid};
 
 /// What an upload built on the GPU, for the record.
 #[derive(Clone, Copy, Debug)]
@@ -131,10 +131,6 @@ pub(crate) struct VolumeLayout {
     pub spacing: [f32; 3],
     /// How the samples are stored on the GPU.
     pub encoding: GpuEncoding,
-    /// Macrocells along x, y and z.
-    pub macro_dims: [u32; 3],
-    /// Cells per macrocell edge.
-    pub macro_size: u32,
     /// Bricks along x, y and z (`brick_cells_for`).
     pub brick_dims: [u32; 3],
     /// Cells per brick edge.
@@ -143,15 +139,6 @@ pub(crate) struct VolumeLayout {
     pub bricked: Option<BrickRefs>,
     /// The part of a split volume this is (parts.rs).
     pub part: Option<VolumePart>,
-}
-
-/// One frame's active macrocells (`GpuVolume::active_macrocells`), as boxes.
-#[derive(Default)]
-pub(crate) struct ActiveMacrocells {
-    /// Every macrocell a ray can meet the surface or a cap in.
-    pub active: Vec<[[u32; 3]; 2]>,
-    /// The boundary macrocells that can show a cap.
-    pub caps: Vec<[[u32; 3]; 2]>,
 }
 
 /// A volume and everything built from it on the GPU.
@@ -164,16 +151,10 @@ pub(crate) struct GpuVolume {
     /// Read only through descriptor sets (the distance build's), which do not borrow it.
     #[allow(dead_code)]
     ranges: Buffer,
-    packed16: bool,
     /// The ranges buffer holds the per-cell level.
     cell_level: bool,
-    /// The macrocell level as the kernel stores it (one word per entry when packed, else two).
-    macro_words: Vec<u32>,
-    /// The brick level, stored the same way.
-    brick_words: Vec<u32>,
-    /// The per-cell level brick by brick, for the bricks' candidate bits at each new iso
-    /// value: where the cell level exists and a brick's bits fit two words (S ≤ 4).
-    brick_cells: Option<BrickCellRanges>,
+    /// The host's copy of the coarse levels.
+    pub levels: HostLevels,
     pub layout: VolumeLayout,
     pub stats: VolumeStats,
 }
@@ -376,17 +357,23 @@ impl GpuVolume {
             image,
             sampler,
             ranges,
-            packed16,
             cell_level,
-            macro_words,
-            brick_words,
-            brick_cells,
+            levels: HostLevels {
+                packed16,
+                macro_words,
+                brick_words,
+                brick_cells,
+                grid: LevelGrid {
+                    dims,
+                    macro_dims,
+                    macro_size,
+                    part: options.part,
+                },
+            },
             layout: VolumeLayout {
                 dims,
                 spacing,
                 encoding,
-                macro_dims,
-                macro_size,
                 brick_dims,
                 brick_size,
                 bricked,
@@ -412,7 +399,6 @@ impl GpuVolume {
     /// `standalone`: the renderer's own submission, read back after its fence.
     pub fn schedule_distance(
         &mut self,
-        submitter: &mut Submitter,
         iso: &GpuIsos,
         octants: u8,
         deferred: bool,
@@ -420,17 +406,16 @@ impl GpuVolume {
     ) -> Result<BuildWork> {
         let new_iso = !self.distance.holds_iso(iso);
         if new_iso {
-            // An earlier frame may still read the maps.
-            submitter.wait_idle()?;
             let started = Instant::now();
-            let active = self.macrocells_holding(iso);
-            let bricks = self.holding(&self.brick_words, iso);
+            let active = self.levels.macrocells_holding(iso);
+            let bricks = self.levels.bricks_holding(iso);
             // The bricks' distances and their cells' near distances are independent: one
             // each on two threads.
             let dims = self.layout.brick_dims;
             let (words, near) = std::thread::scope(|scope| {
                 let near = scope.spawn(|| {
-                    self.brick_cells
+                    self.levels
+                        .brick_cells
                         .as_ref()
                         .map(|c| near_distances(&c.masks(&bricks, iso), dims, c.brick_size()))
                 });
@@ -453,15 +438,19 @@ impl GpuVolume {
         Ok(self.distance.take_build(octants, share, standalone))
     }
 
-    /// Records `work` (from `schedule_distance`) into `cmd`.
+    /// Records into `cmd` the copy of a new iso value's skip levels (staged in `staging`,
+    /// which the caller owns for this submission) if no frame has yet, then `work` (from
+    /// `schedule_distance`).
     pub fn record_distance_build(
-        &self,
+        &mut self,
         device: &Arc<Device>,
         kernels: &mut Kernels,
         cmd: vk::CommandBuffer,
         work: &BuildWork,
+        staging: &mut LevelStaging,
     ) -> Result<()> {
-        let formats = (self.packed16, self.cell_level);
+        self.distance.record_levels(device, cmd, staging)?;
+        let formats = (self.levels.packed16, self.cell_level);
         self.distance
             .record_build(device, &mut kernels.distance, cmd, formats, work)
     }
@@ -477,7 +466,7 @@ impl GpuVolume {
         iso: &GpuIsos,
         octants: u8,
     ) -> Result<()> {
-        let work = self.schedule_distance(submitter, iso, octants, false, true)?;
+        let work = self.schedule_distance(iso, octants, false, true)?;
         self.run_distance_build(ctx, submitter, kernels, work)
     }
 
@@ -504,120 +493,11 @@ impl GpuVolume {
         kernels: &mut Kernels,
         work: BuildWork,
     ) -> Result<()> {
-        if !work.is_empty() {
+        if !work.is_empty() || self.distance.has_pending_levels() {
             let cmd = submitter.begin()?;
-            self.record_distance_build(&ctx.device, kernels, cmd, &work)?;
+            self.record_distance_build(&ctx.device, kernels, cmd, &work, submitter.staging())?;
             submitter.submit_and_wait()?;
         }
         self.distance.complete_build(&work, true)
     }
-
-    /// Whether each macrocell's range holds `iso` (x fastest), tested as the GPU tests
-    /// ranges.
-    pub fn macrocells_holding(&self, iso: &GpuIsos) -> Vec<bool> {
-        self.holding(&self.macro_words, iso)
-    }
-
-    /// Whether frames without the per-cell map read their cells' near distances (else
-    /// cells of active bricks fetch their corners).
-    pub fn has_near_cells(&self) -> bool {
-        self.brick_cells.is_some()
-    }
-
-    /// Whether each range of a level (`words` as the kernel stores them) holds `iso`.
-    fn holding(&self, words: &[u32], iso: &GpuIsos) -> Vec<bool> {
-        if self.packed16 {
-            words.iter().map(|&w| iso.in_packed_range(w)).collect()
-        } else {
-            words
-                .chunks_exact(2)
-                .map(|w| iso.in_float_range(f32::from_bits(w[0]), f32::from_bits(w[1])))
-                .collect()
-        }
-    }
-
-    /// The boxes (voxel-index corners) of the macrocells a ray can meet the surface in at
-    /// `iso`, and among them those that only show a cap. A macrocell is active when its
-    /// range holds the iso value or it is a boundary macrocell that can show a cap (a ray
-    /// entering the volume at or above the iso value hits its box face there,
-    /// glsl/ray.glsl), so that the clip box and the culling keep caps.
-    pub fn active_macrocells(&self, iso: &GpuIsos) -> ActiveMacrocells {
-        let holding = self.macrocells_holding(iso);
-        let caps = self.cap_macrocells(iso);
-        let boxes = |keep: &dyn Fn(usize) -> bool| -> Vec<[[u32; 3]; 2]> {
-            (0..holding.len())
-                .filter(|&i| keep(i))
-                .map(|i| self.macrocell_box(i as u32))
-                .collect()
-        };
-        ActiveMacrocells {
-            active: boxes(&|i| holding[i] || caps[i]),
-            caps: boxes(&|i| caps[i]),
-        }
-    }
-
-    /// Macrocell `index`'s box in voxel-index corners.
-    fn macrocell_box(&self, index: u32) -> [[u32; 3]; 2] {
-        let dims = self.layout.dims;
-        let [mx, my, _] = self.layout.macro_dims;
-        let size = self.layout.macro_size;
-        let m = [index % mx, (index / mx) % my, index / (mx * my)];
-        let lo = m.map(|c| c * size);
-        [lo, [0, 1, 2].map(|a| (lo[a] + size).min(dims[a] - 1))]
-    }
-
-    /// Whether each macrocell is on the volume's boundary with a sample at or above `iso`
-    /// (within the kernel's slack): where a ray may enter the object through the box. A
-    /// part's own faces count too: the object inside a part is bounded by its surface
-    /// there and by those faces, so together they cover every ray that can reach a cap
-    /// in the part (a clip plane's cap inside the object).
-    fn cap_macrocells(&self, iso: &GpuIsos) -> Vec<bool> {
-        let m = self.layout.macro_dims;
-        let size = self.layout.macro_size;
-        let on_part_face = |c: [u32; 3]| {
-            self.layout.part.is_some_and(|p| {
-                let owned = (0..3).all(|a| (p.lo[a]..p.hi[a]).contains(&(c[a] * size)));
-                owned && (0..3).any(|a| c[a] * size == p.lo[a] || (c[a] + 1) * size >= p.hi[a])
-            })
-        };
-        let count = m.iter().product::<u32>() as usize;
-        (0..count)
-            .map(|i| {
-                let c = [
-                    i as u32 % m[0],
-                    (i as u32 / m[0]) % m[1],
-                    i as u32 / (m[0] * m[1]),
-                ];
-                let boundary = (0..3).any(|a| c[a] == 0 || c[a] + 1 == m[a]) || on_part_face(c);
-                let iso = iso.lowest();
-                let max_reaches = if self.packed16 {
-                    (self.macro_words[i] >> 16) as f32 >= iso.bounds16[1]
-                } else {
-                    let hi = f64::from(f32::from_bits(self.macro_words[2 * i + 1]));
-                    let iso = f64::from(iso.value);
-                    hi >= iso - 2e-7 * iso.abs()
-                };
-                boundary && max_reaches
-            })
-            .collect()
-    }
-}
-
-/// Smallest and largest value of a min/max level's entries, in GPU units (packed16: min |
-/// max << 16 in 16-bit unorm; else two f32 words per entry).
-fn level_range(words: &[u32], packed16: bool) -> [f32; 2] {
-    let mut range = [f32::INFINITY, f32::NEG_INFINITY];
-    let mut add = |lo: f32, hi: f32| {
-        range = [range[0].min(lo), range[1].max(hi)];
-    };
-    if packed16 {
-        for &w in words {
-            add((w & 0xffff) as f32 / 65535.0, (w >> 16) as f32 / 65535.0);
-        }
-    } else {
-        for pair in words.chunks_exact(2) {
-            add(f32::from_bits(pair[0]), f32::from_bits(pair[1]));
-        }
-    }
-    range
 }

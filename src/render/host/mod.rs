@@ -1,0 +1,9 @@
+//! The embedding path: a host application records isocast's ray cast into its own
+//! command buffers (record.rs: one slot per frame in flight, each owning what the host
+//! writes for it) and composites it with its own geometry by depth (depth.rs).
+
+pub mod depth;
+pub mod record;
+
+pub use depth::{DepthCompositor, HostProjection};
+pub use record::{HostTarget, RECORD_SLOTS};
