@@ -71,6 +71,9 @@ pub struct FrameImages {
     pub iso_depth: HostImage,
     pub ray_limit: HostImage,
     pub iso_host_depth: HostImage,
+    /// The host's colour as drawn before the ray cast (copied from the swapchain image),
+    /// what isocast's premultiplied colour composites over.
+    pub host_color: HostImage,
     pub composite_set: vk::DescriptorSet,
 }
 
@@ -99,7 +102,7 @@ impl SizedFrames {
         let raw = &device.raw;
         let sizes = [vk::DescriptorPoolSize::default()
             .ty(vk::DescriptorType::STORAGE_IMAGE)
-            .descriptor_count(2 * FRAMES_IN_FLIGHT as u32)];
+            .descriptor_count(3 * FRAMES_IN_FLIGHT as u32)];
         let info = vk::DescriptorPoolCreateInfo::default()
             .max_sets(FRAMES_IN_FLIGHT as u32)
             .pool_sizes(&sizes);
@@ -156,14 +159,26 @@ impl SizedFrames {
                 iso_depth: storage(vk::Format::R32_SFLOAT)?,
                 ray_limit: storage(vk::Format::R32_SFLOAT)?,
                 iso_host_depth: storage(vk::Format::R32_SFLOAT)?,
+                host_color: HostImage::new(
+                    device,
+                    vk::Format::R8G8B8A8_UNORM,
+                    extent,
+                    vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_DST,
+                    COLOR_RANGE,
+                )?,
                 composite_set,
             };
-            let infos = [&frame.iso_premultiplied, &frame.iso_host_depth].map(|image| {
+            let infos = [
+                &frame.iso_premultiplied,
+                &frame.iso_host_depth,
+                &frame.host_color,
+            ]
+            .map(|image| {
                 [vk::DescriptorImageInfo::default()
                     .image_view(image.view)
                     .image_layout(vk::ImageLayout::GENERAL)]
             });
-            let writes = [0, 1].map(|b| {
+            let writes = [0, 1, 2].map(|b| {
                 vk::WriteDescriptorSet::default()
                     .dst_set(composite_set)
                     .dst_binding(b as u32)

@@ -215,7 +215,8 @@ impl Scene {
         let geometry_layout = unsafe { raw.create_pipeline_layout(&info, None) }?;
         let geometry_layout =
             Owned::new(raw, geometry_layout, ash::Device::destroy_pipeline_layout);
-        let bindings = [0, 1].map(|b| {
+        // isocast's premultiplied colour, its host depth, the host's colour before it.
+        let bindings = [0, 1, 2].map(|b| {
             vk::DescriptorSetLayoutBinding::default()
                 .binding(b)
                 .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
@@ -227,7 +228,7 @@ impl Scene {
         let set_layout = unsafe { raw.create_descriptor_set_layout(&info, None) }?;
         let composite_set_layout =
             Owned::new(raw, set_layout, ash::Device::destroy_descriptor_set_layout);
-        let composite_push = push_range(4, vk::ShaderStageFlags::FRAGMENT);
+        let composite_push = push_range(8, vk::ShaderStageFlags::FRAGMENT);
         let set_layouts = [composite_set_layout.handle];
         let info = vk::PipelineLayoutCreateInfo::default()
             .set_layouts(&set_layouts)
@@ -322,8 +323,10 @@ impl Scene {
         clip_from_world: &Mat4,
         set: vk::DescriptorSet,
         cleared_depth: f32,
+        host_bgra: bool,
     ) {
         let d = &self.device;
+        let push = [cleared_depth.to_bits(), u32::from(host_bgra)];
         // SAFETY: `cmd` is recording inside `after`; the set matches the composite layout and
         // its images are GENERAL with their writes made visible to fragment-shader reads.
         unsafe {
@@ -341,7 +344,7 @@ impl Scene {
                 self.composite_layout.handle,
                 vk::ShaderStageFlags::FRAGMENT,
                 0,
-                &cleared_depth.to_ne_bytes(),
+                bytemuck::cast_slice(&push),
             );
             d.cmd_draw(cmd, 3, 1, 0, 0);
         }
@@ -402,8 +405,6 @@ struct PipelineDesc {
     depth_compare: vk::CompareOp,
     /// Reads the vertex buffer (the composite's full-screen triangle has none).
     vertex_input: bool,
-    /// Blends premultiplied colour over the attachment: C + (1 − A) · host.
-    premultiplied_over: bool,
 }
 
 impl PipelineDesc {
@@ -413,7 +414,6 @@ impl PipelineDesc {
             topology,
             depth_compare,
             vertex_input: true,
-            premultiplied_over: false,
         }
     }
 
@@ -422,7 +422,6 @@ impl PipelineDesc {
         topology: vk::PrimitiveTopology::TRIANGLE_LIST,
         depth_compare: vk::CompareOp::ALWAYS,
         vertex_input: false,
-        premultiplied_over: true,
     };
 }
 
@@ -437,7 +436,6 @@ fn graphics_pipeline(
         topology,
         depth_compare,
         vertex_input,
-        premultiplied_over,
     } = desc;
     let module = |bytes: &[u8]| -> Result<Owned<vk::ShaderModule>> {
         let code = spirv(bytes)?;
@@ -493,19 +491,8 @@ fn graphics_pipeline(
         .depth_test_enable(true)
         .depth_write_enable(true)
         .depth_compare_op(depth_compare);
-    let mut blend = [vk::PipelineColorBlendAttachmentState::default()
+    let blend = [vk::PipelineColorBlendAttachmentState::default()
         .color_write_mask(vk::ColorComponentFlags::RGBA)];
-    if premultiplied_over {
-        // C + (1 - A) · host, the over operator on premultiplied colour.
-        blend[0] = blend[0]
-            .blend_enable(true)
-            .src_color_blend_factor(vk::BlendFactor::ONE)
-            .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
-            .color_blend_op(vk::BlendOp::ADD)
-            .src_alpha_blend_factor(vk::BlendFactor::ONE)
-            .dst_alpha_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
-            .alpha_blend_op(vk::BlendOp::ADD);
-    }
     let blending = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);

@@ -441,6 +441,67 @@ impl Viewer {
         // SAFETY: inside the render pass begun above.
         unsafe { d.cmd_end_render_pass(cmd) };
 
+        // 1b. A copy of the host's colour so far: what isocast's colour composites over.
+        record_barrier(
+            &d,
+            cmd,
+            (S::COLOR_ATTACHMENT_OUTPUT | S::FRAGMENT_SHADER, S::TRANSFER),
+            &[
+                image_barrier(
+                    swap_image,
+                    COLOR_RANGE,
+                    (L::COLOR_ATTACHMENT_OPTIMAL, L::TRANSFER_SRC_OPTIMAL),
+                    (A::COLOR_ATTACHMENT_WRITE, A::TRANSFER_READ),
+                ),
+                image_barrier(
+                    frame.host_color.image,
+                    COLOR_RANGE,
+                    (L::UNDEFINED, L::TRANSFER_DST_OPTIMAL),
+                    (A::empty(), A::TRANSFER_WRITE),
+                ),
+            ],
+            &[],
+        );
+        let layers = vk::ImageSubresourceLayers::default()
+            .aspect_mask(vk::ImageAspectFlags::COLOR)
+            .layer_count(1);
+        let whole = vk::ImageCopy::default()
+            .src_subresource(layers)
+            .dst_subresource(layers)
+            .extent(extent.into());
+        // SAFETY: both images are this device's, of size-compatible 32-bit formats, in the
+        // layouts named, with TRANSFER_SRC / TRANSFER_DST usage; the region is both whole.
+        unsafe {
+            d.cmd_copy_image(
+                cmd,
+                swap_image,
+                L::TRANSFER_SRC_OPTIMAL,
+                frame.host_color.image,
+                L::TRANSFER_DST_OPTIMAL,
+                &[whole],
+            )
+        };
+        record_barrier(
+            &d,
+            cmd,
+            (S::TRANSFER, S::COLOR_ATTACHMENT_OUTPUT | S::FRAGMENT_SHADER),
+            &[
+                image_barrier(
+                    swap_image,
+                    COLOR_RANGE,
+                    (L::TRANSFER_SRC_OPTIMAL, L::COLOR_ATTACHMENT_OPTIMAL),
+                    (A::TRANSFER_READ, color_rw),
+                ),
+                image_barrier(
+                    frame.host_color.image,
+                    COLOR_RANGE,
+                    (L::TRANSFER_DST_OPTIMAL, L::GENERAL),
+                    (A::TRANSFER_WRITE, A::SHADER_READ),
+                ),
+            ],
+            &[],
+        );
+
         // 2. Depth attachment → ray limit.
         record_barrier(
             &d,
@@ -567,6 +628,7 @@ impl Viewer {
             &clip_from_world,
             frame.composite_set,
             projection.cleared_depth,
+            self.format.format == vk::Format::B8G8R8A8_UNORM,
         );
         // SAFETY: inside the render pass begun above.
         unsafe { d.cmd_end_render_pass(cmd) };
