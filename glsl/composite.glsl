@@ -247,12 +247,8 @@ void composite_ray(Ray r, uvec2 pixel, float t_limit, out vec4 color, out vec4 p
         if (e.t <= e.t_far) {
             // The walk over the traced box: outside it no cell holds an iso value, so the
             // mask is the same at its entry as at the volume's.
-            vec2 span = intersect_box(r, P.box_lo, P.box_hi);
-            span.y = min(span.y, t_limit);
-            if (P.clip_count > 0u) {
-                span.y = min(span.y, e.t_far);
-            }
-            float t_enter = max(span.x, e.t);
+            vec2 span = ray_span(r, e, t_limit);
+            float t_enter = span.x;
             // A part (PART) draws the caps in its cells. Where the ray enters the
             // kept region in another part, the surfaces it is inside of are read where it
             // enters this part, clearly inside only: an earlier part then has the ray's

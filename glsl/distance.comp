@@ -29,17 +29,17 @@ layout(constant_id = SPEC_DISTANCE_CELL_RANGES) const bool CELL_RANGES = true;
 // every branch's body costs, taken or not).
 layout(constant_id = SPEC_DISTANCE_STAGE) const int STAGE = 0;
 
-layout(set = 0, binding = 0) uniform sampler3D volume_tex;
-layout(std430, set = 0, binding = 1) readonly buffer Ranges {
+layout(set = 0, binding = DISTANCE_BINDING_VOLUME) uniform sampler3D volume_tex;
+layout(std430, set = 0, binding = DISTANCE_BINDING_RANGES) readonly buffer Ranges {
     uint word[];
 } CR;
-layout(std430, set = 0, binding = 2) readonly buffer MacroDistance {
+layout(std430, set = 0, binding = DISTANCE_BINDING_MACRO_DISTANCE) readonly buffer MacroDistance {
     uint d[];
 } MD;
-layout(std430, set = 0, binding = 3) readonly buffer Source {
+layout(std430, set = 0, binding = DISTANCE_BINDING_SOURCE) readonly buffer Source {
     uint word[];
 } SRC;
-layout(std430, set = 0, binding = 4) writeonly buffer Destination {
+layout(std430, set = 0, binding = DISTANCE_BINDING_DESTINATION) writeonly buffer Destination {
     uint word[];
 } DST;
 

@@ -18,8 +18,8 @@ layout(constant_id = SPEC_RANGES_PACKED16) const bool PACKED16 = true;
 layout(constant_id = SPEC_RANGES_CELL_LEVEL) const bool CELL_LEVEL = false;
 
 // The volume's image (a bricked volume's samples are in its bricks instead, bricks.glsl).
-layout(set = 0, binding = 0) uniform sampler3D volume_tex;
-layout(std430, set = 0, binding = 1) writeonly buffer Ranges {
+layout(set = 0, binding = RANGES_BINDING_VOLUME) uniform sampler3D volume_tex;
+layout(std430, set = 0, binding = RANGES_BINDING_RANGES) writeonly buffer Ranges {
     uint word[];
 } R;
 

@@ -7,7 +7,12 @@
 #endif
 
 #include "raycast_interface.glsl"
+#include "df.glsl"
 #include "ray.glsl"
+#include "surface.glsl"
+#include "sample.glsl"
+#include "region.glsl"
+#include "part.glsl"
 #include "intersect.glsl"
 #include "traversal.glsl"
 #include "normals.glsl"
@@ -86,19 +91,11 @@ void main() {
                 cap = starts_inside(r, e, t_cap, g_cap);
             }
             hit_face = cap ? e.clip_in : -2;
-            vec2 span = intersect_box(r, P.box_lo, P.box_hi);
-            if (RAY_LIMIT) {
-                span.y = min(span.y, t_limit);
-            }
-            float t_enter = max(span.x, 0.0);
-            // Clipped: the kept region's span (a frame with clip faces and no caps takes
-            // the composite kernel, so a ray here never starts inside uncapped).
-            if (P.clip_count > 0u) {
-                t_enter = max(t_enter, e.t);
-                span.y = min(span.y, e.t_far);
-            }
-            if (!cap && !entered_inside && t_enter <= span.y) {
-                found = traverse(r, t_enter, span.y, br, st);
+            // (A frame with clip faces and no caps takes the composite kernel, so a ray
+            // here never starts inside uncapped.)
+            vec2 span = ray_span(r, e, t_limit);
+            if (!cap && !entered_inside && span.x <= span.y) {
+                found = traverse(r, span.x, span.y, br, st);
             }
         }
         depth = cap ? t_cap : INF;

@@ -1,7 +1,7 @@
 //! Physical devices: what isocast needs to know about one ([`DeviceInfo`]), listing them,
 //! and picking one (by index, by name, or the most capable kind).
 //!
-//! It creates no logical device (that is [`device`](super::device)).
+//! It creates no logical device (that is device.rs).
 
 use ash::vk;
 

@@ -4,7 +4,6 @@
 
 use ash::vk;
 
-use super::pipeline::Binding;
 
 /// Human-readable name of a physical device type, e.g. "discrete GPU".
 pub fn type_name(t: vk::PhysicalDeviceType) -> &'static str {
@@ -37,16 +36,6 @@ pub fn version_string(v: u32) -> String {
         vk::api_version_minor(v),
         vk::api_version_patch(v)
     )
-}
-
-/// The descriptor type of a kernel binding.
-pub(crate) fn descriptor_type(binding: Binding) -> vk::DescriptorType {
-    match binding {
-        Binding::Uniform => vk::DescriptorType::UNIFORM_BUFFER,
-        Binding::Storage => vk::DescriptorType::STORAGE_BUFFER,
-        Binding::SampledImage => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-        Binding::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
-    }
 }
 
 /// The descriptor type of a buffer from its usage: uniform if it can be one, else storage.

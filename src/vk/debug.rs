@@ -101,7 +101,7 @@ pub(crate) fn messenger_info(
 }
 
 /// A debug messenger with the report it counts into. Destroy it (drop it) before its
-/// instance: [`Instance`](super::instance::Instance) does so in its `Drop`.
+/// instance: `Instance` (instance.rs) does so in its `Drop`.
 pub(crate) struct Messenger {
     loader: ash::ext::debug_utils::Instance,
     raw: vk::DebugUtilsMessengerEXT,

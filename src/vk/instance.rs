@@ -7,7 +7,7 @@
 //!   `VK_EXT_validation_features` (what the layer of Debian 12, 1.3.239, supports; newer
 //!   layers accept it too), and a messenger counts every error and warning.
 //!
-//! It picks no physical device (that is [`adapter`](super::adapter)) and enables no
+//! It picks no physical device (that is adapter.rs) and enables no
 //! surface or present extension: isocast only computes.
 
 use std::ffi::CStr;

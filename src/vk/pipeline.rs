@@ -6,7 +6,6 @@ use std::sync::Arc;
 use ash::vk;
 
 use super::buffer::Buffer;
-use super::conv;
 use super::device::Device;
 use crate::error::{Result, VkContext};
 
@@ -17,6 +16,18 @@ pub(crate) enum Binding {
     Storage,
     SampledImage,
     StorageImage,
+}
+
+impl Binding {
+    /// The descriptor type of a kernel binding.
+    pub(crate) fn descriptor_type(self) -> vk::DescriptorType {
+        match self {
+            Binding::Uniform => vk::DescriptorType::UNIFORM_BUFFER,
+            Binding::Storage => vk::DescriptorType::STORAGE_BUFFER,
+            Binding::SampledImage => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            Binding::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
+        }
+    }
 }
 
 /// The descriptor set layout and pipeline layout shared by every variant of a kernel.
@@ -60,7 +71,7 @@ impl PipelineLayout {
             .map(|(i, b)| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(i as u32)
-                    .descriptor_type(conv::descriptor_type(*b))
+                    .descriptor_type(b.descriptor_type())
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::COMPUTE)
             })
@@ -209,7 +220,7 @@ impl DescriptorSet {
             .iter()
             .map(|b| {
                 vk::DescriptorPoolSize::default()
-                    .ty(conv::descriptor_type(*b))
+                    .ty(b.descriptor_type())
                     .descriptor_count(1)
             })
             .collect();

@@ -17,6 +17,7 @@ use gpu_allocator::MemoryLocation;
 use crate::error::{Error, Result};
 use crate::render::gpu_volume::bricks::{BrickLayout, GpuBricks};
 use crate::render::gpu_volume::part::VolumePart;
+use crate::render::kernels::ids::ranges_binding;
 use crate::render::kernels::layout::RangesPush;
 use crate::render::kernels::Kernels;
 use crate::render::skip::bricks::brick_words;
@@ -213,8 +214,11 @@ impl GpuVolume {
         )?;
         let ranges_set: DescriptorSet = kernels.ranges_set()?;
         ranges_set.write(&[
-            (0, Resource::SampledImage(image.view(), sampler.raw)),
-            (1, Resource::Buffer(&ranges)),
+            (
+                ranges_binding::VOLUME,
+                Resource::SampledImage(image.view(), sampler.raw),
+            ),
+            (ranges_binding::RANGES, Resource::Buffer(&ranges)),
         ]);
         // The host keeps the macrocell level to bound each frame's rays (a few KiB), the
         // brick level for the leaps before the per-cell map (Bonsai: 1 MiB) and, for the

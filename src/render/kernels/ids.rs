@@ -200,6 +200,42 @@ pub(crate) const RAYCAST_BINDINGS: &[(&str, u32)] = &[
     ("PREMULTIPLIED", raycast_binding::PREMULTIPLIED),
 ];
 
+/// The min/max kernel's set (glsl/ranges.comp), by binding number.
+pub(crate) mod ranges_binding {
+    pub const VOLUME: u32 = 0;
+    pub const RANGES: u32 = 1;
+}
+
+/// The distance kernel's set (glsl/distance.comp), by binding number.
+pub(crate) mod distance_binding {
+    pub const VOLUME: u32 = 0;
+    pub const RANGES: u32 = 1;
+    pub const MACRO_DISTANCE: u32 = 2;
+    pub const SOURCE: u32 = 3;
+    pub const DESTINATION: u32 = 4;
+}
+
+/// The other kernels' bindings by GLSL name: `<KERNEL>_BINDING_<NAME>`.
+pub(crate) const BINDINGS: &[(&str, &[(&str, u32)])] = &[
+    (
+        "RANGES",
+        &[
+            ("VOLUME", ranges_binding::VOLUME),
+            ("RANGES", ranges_binding::RANGES),
+        ],
+    ),
+    (
+        "DISTANCE",
+        &[
+            ("VOLUME", distance_binding::VOLUME),
+            ("RANGES", distance_binding::RANGES),
+            ("MACRO_DISTANCE", distance_binding::MACRO_DISTANCE),
+            ("SOURCE", distance_binding::SOURCE),
+            ("DESTINATION", distance_binding::DESTINATION),
+        ],
+    ),
+];
+
 /// The GLSL header: one `#define` per id, value and binding.
 #[allow(dead_code)] // used by build.rs and the crate's tests
 pub(crate) fn glsl_header() -> String {
@@ -218,6 +254,11 @@ pub(crate) fn glsl_header() -> String {
     }
     for (name, binding) in RAYCAST_BINDINGS {
         out += &format!("#define RAYCAST_BINDING_{name} {binding}\n");
+    }
+    for (kernel, bindings) in BINDINGS {
+        for (name, binding) in *bindings {
+            out += &format!("#define {kernel}_BINDING_{name} {binding}\n");
+        }
     }
     out
 }

@@ -20,7 +20,7 @@ use super::range::GpuIsos;
 use super::schedule::{BuildCursor, Slice, SliceBudget};
 use super::{CELL_CAP, OCTANTS};
 use crate::error::Result;
-use crate::render::kernels::ids::distance as spec;
+use crate::render::kernels::ids::{distance as spec, distance_binding as binding};
 use crate::render::kernels::layout::DistancePush;
 use crate::shaders;
 use crate::vk::barrier::{
@@ -214,11 +214,11 @@ impl DistanceMap {
             ];
             for (set, (src, dst)) in sets.iter().zip([(&result, &scratch), (&scratch, &result)]) {
                 set.write(&[
-                    (0, Resource::SampledImage(volume.0, volume.1)),
-                    (1, Resource::Buffer(ranges)),
-                    (2, Resource::Buffer(&levels.macrocells)),
-                    (3, Resource::Buffer(src)),
-                    (4, Resource::Buffer(dst)),
+                    (binding::VOLUME, Resource::SampledImage(volume.0, volume.1)),
+                    (binding::RANGES, Resource::Buffer(ranges)),
+                    (binding::MACRO_DISTANCE, Resource::Buffer(&levels.macrocells)),
+                    (binding::SOURCE, Resource::Buffer(src)),
+                    (binding::DESTINATION, Resource::Buffer(dst)),
                 ]);
             }
             let readback = (cell_bytes <= READBACK_BYTES)
