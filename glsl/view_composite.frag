@@ -11,10 +11,13 @@ layout(set = 0, binding = 1, r32f) uniform readonly image2D iso_host_depth;
 // A copy of the host's colour attachment as drawn before the ray cast (its bytes in the
 // swapchain's channel order).
 layout(set = 0, binding = 2, rgba8) uniform readonly image2D host_color;
+// isocast's colour of an opaque frame (every hit opaque: nothing to see through).
+layout(set = 0, binding = 3, rgba8) uniform readonly image2D iso_color;
 
 layout(push_constant) uniform Push {
     float cleared_depth;  // the host's depth clear value: where isocast's rays missed
     uint host_bgra;       // 1: host_color's bytes are B, G, R, A
+    uint over;            // 1: a frame with transparent surfaces (premultiplied over host)
 } PC;
 
 layout(location = 0) out vec4 out_color;
@@ -24,6 +27,11 @@ void main() {
     float z = imageLoad(iso_host_depth, pixel).r;
     if (z == PC.cleared_depth) {
         discard;
+    }
+    if (PC.over == 0u) {
+        out_color = imageLoad(iso_color, pixel);
+        gl_FragDepth = z;
+        return;
     }
     vec4 c = imageLoad(iso_premultiplied, pixel);
     vec4 host = imageLoad(host_color, pixel);

@@ -7,7 +7,9 @@
 use anyhow::{Context as _, Result};
 use ash::vk;
 
-use super::gpu::{HostDevice, HostImage, Owned, COLOR_RANGE, DEPTH_RANGE};
+use super::gpu::{
+    image_barrier, record_barrier, HostDevice, HostImage, Owned, COLOR_RANGE, DEPTH_RANGE,
+};
 use super::scene::{Scene, DEPTH_FORMAT};
 use super::swapchain::Swapchain;
 
@@ -91,6 +93,101 @@ impl FrameImages {
     }
 }
 
+impl FrameImages {
+    /// Records `host_color` made readable by the composite, holding a copy of the
+    /// swapchain image as drawn so far when `copy` (frames with transparent surfaces).
+    /// The swapchain image is `COLOR_ATTACHMENT_OPTIMAL` before and after.
+    pub fn record_host_color(
+        &self,
+        d: &ash::Device,
+        cmd: vk::CommandBuffer,
+        swap_image: vk::Image,
+        extent: vk::Extent2D,
+        copy: bool,
+    ) {
+        use vk::AccessFlags as A;
+        use vk::ImageLayout as L;
+        use vk::PipelineStageFlags as S;
+        let host_color = self.host_color.image;
+        if !copy {
+            // Bound to the composite, never read: only its layout matters.
+            record_barrier(
+                d,
+                cmd,
+                (S::FRAGMENT_SHADER, S::FRAGMENT_SHADER),
+                &[image_barrier(
+                    host_color,
+                    COLOR_RANGE,
+                    (L::UNDEFINED, L::GENERAL),
+                    (A::empty(), A::SHADER_READ),
+                )],
+                &[],
+            );
+            return;
+        }
+        record_barrier(
+            d,
+            cmd,
+            (S::COLOR_ATTACHMENT_OUTPUT | S::FRAGMENT_SHADER, S::TRANSFER),
+            &[
+                image_barrier(
+                    swap_image,
+                    COLOR_RANGE,
+                    (L::COLOR_ATTACHMENT_OPTIMAL, L::TRANSFER_SRC_OPTIMAL),
+                    (A::COLOR_ATTACHMENT_WRITE, A::TRANSFER_READ),
+                ),
+                image_barrier(
+                    host_color,
+                    COLOR_RANGE,
+                    (L::UNDEFINED, L::TRANSFER_DST_OPTIMAL),
+                    (A::empty(), A::TRANSFER_WRITE),
+                ),
+            ],
+            &[],
+        );
+        let layers = vk::ImageSubresourceLayers::default()
+            .aspect_mask(vk::ImageAspectFlags::COLOR)
+            .layer_count(1);
+        let whole = vk::ImageCopy::default()
+            .src_subresource(layers)
+            .dst_subresource(layers)
+            .extent(extent.into());
+        // SAFETY: both images are this device's, of size-compatible 32-bit formats, in the
+        // layouts named, with TRANSFER_SRC / TRANSFER_DST usage; the region is both whole.
+        unsafe {
+            d.cmd_copy_image(
+                cmd,
+                swap_image,
+                L::TRANSFER_SRC_OPTIMAL,
+                host_color,
+                L::TRANSFER_DST_OPTIMAL,
+                &[whole],
+            )
+        };
+        let color_rw = A::COLOR_ATTACHMENT_READ | A::COLOR_ATTACHMENT_WRITE;
+        record_barrier(
+            d,
+            cmd,
+            (S::TRANSFER, S::COLOR_ATTACHMENT_OUTPUT | S::FRAGMENT_SHADER),
+            &[
+                image_barrier(
+                    swap_image,
+                    COLOR_RANGE,
+                    (L::TRANSFER_SRC_OPTIMAL, L::COLOR_ATTACHMENT_OPTIMAL),
+                    (A::TRANSFER_READ, color_rw),
+                ),
+                image_barrier(
+                    host_color,
+                    COLOR_RANGE,
+                    (L::TRANSFER_DST_OPTIMAL, L::GENERAL),
+                    (A::TRANSFER_WRITE, A::SHADER_READ),
+                ),
+            ],
+            &[],
+        );
+    }
+}
+
 /// Every slot's images, and the pool their descriptor sets come from.
 pub struct SizedFrames {
     pub frames: Vec<FrameImages>,
@@ -102,7 +199,7 @@ impl SizedFrames {
         let raw = &device.raw;
         let sizes = [vk::DescriptorPoolSize::default()
             .ty(vk::DescriptorType::STORAGE_IMAGE)
-            .descriptor_count(3 * FRAMES_IN_FLIGHT as u32)];
+            .descriptor_count(4 * FRAMES_IN_FLIGHT as u32)];
         let info = vk::DescriptorPoolCreateInfo::default()
             .max_sets(FRAMES_IN_FLIGHT as u32)
             .pool_sizes(&sizes);
@@ -172,13 +269,14 @@ impl SizedFrames {
                 &frame.iso_premultiplied,
                 &frame.iso_host_depth,
                 &frame.host_color,
+                &frame.iso_color,
             ]
             .map(|image| {
                 [vk::DescriptorImageInfo::default()
                     .image_view(image.view)
                     .image_layout(vk::ImageLayout::GENERAL)]
             });
-            let writes = [0, 1, 2].map(|b| {
+            let writes = [0, 1, 2, 3].map(|b| {
                 vk::WriteDescriptorSet::default()
                     .dst_set(composite_set)
                     .dst_binding(b as u32)

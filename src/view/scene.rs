@@ -215,8 +215,9 @@ impl Scene {
         let geometry_layout = unsafe { raw.create_pipeline_layout(&info, None) }?;
         let geometry_layout =
             Owned::new(raw, geometry_layout, ash::Device::destroy_pipeline_layout);
-        // isocast's premultiplied colour, its host depth, the host's colour before it.
-        let bindings = [0, 1, 2].map(|b| {
+        // isocast's premultiplied colour, its host depth, the host's colour before it,
+        // isocast's colour.
+        let bindings = [0, 1, 2, 3].map(|b| {
             vk::DescriptorSetLayoutBinding::default()
                 .binding(b)
                 .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
@@ -228,7 +229,7 @@ impl Scene {
         let set_layout = unsafe { raw.create_descriptor_set_layout(&info, None) }?;
         let composite_set_layout =
             Owned::new(raw, set_layout, ash::Device::destroy_descriptor_set_layout);
-        let composite_push = push_range(8, vk::ShaderStageFlags::FRAGMENT);
+        let composite_push = push_range(12, vk::ShaderStageFlags::FRAGMENT);
         let set_layouts = [composite_set_layout.handle];
         let info = vk::PipelineLayoutCreateInfo::default()
             .set_layouts(&set_layouts)
@@ -323,10 +324,14 @@ impl Scene {
         clip_from_world: &Mat4,
         set: vk::DescriptorSet,
         cleared_depth: f32,
-        host_bgra: bool,
+        (host_bgra, over): (bool, bool),
     ) {
         let d = &self.device;
-        let push = [cleared_depth.to_bits(), u32::from(host_bgra)];
+        let push = [
+            cleared_depth.to_bits(),
+            u32::from(host_bgra),
+            u32::from(over),
+        ];
         // SAFETY: `cmd` is recording inside `after`; the set matches the composite layout and
         // its images are GENERAL with their writes made visible to fragment-shader reads.
         unsafe {

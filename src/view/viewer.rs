@@ -264,9 +264,9 @@ impl Viewer {
         let mut settings = input.settings;
         settings.width = extent.width;
         settings.height = extent.height;
-        // Composited over the host's pixel (view_composite.frag): host geometry shows
-        // through transparent surfaces.
-        settings.output_premultiplied = true;
+        // Transparent surfaces are composited over the host's pixel (view_composite.frag):
+        // host geometry shows through them.
+        settings.output_premultiplied = settings.surface_list().iter().any(|s| !s.is_opaque());
         let cmds = self.sync[slot].cmds;
         let raw = self.device.raw.clone();
         let begin = vk::CommandBufferBeginInfo::default()
@@ -441,66 +441,9 @@ impl Viewer {
         // SAFETY: inside the render pass begun above.
         unsafe { d.cmd_end_render_pass(cmd) };
 
-        // 1b. A copy of the host's colour so far: what isocast's colour composites over.
-        record_barrier(
-            &d,
-            cmd,
-            (S::COLOR_ATTACHMENT_OUTPUT | S::FRAGMENT_SHADER, S::TRANSFER),
-            &[
-                image_barrier(
-                    swap_image,
-                    COLOR_RANGE,
-                    (L::COLOR_ATTACHMENT_OPTIMAL, L::TRANSFER_SRC_OPTIMAL),
-                    (A::COLOR_ATTACHMENT_WRITE, A::TRANSFER_READ),
-                ),
-                image_barrier(
-                    frame.host_color.image,
-                    COLOR_RANGE,
-                    (L::UNDEFINED, L::TRANSFER_DST_OPTIMAL),
-                    (A::empty(), A::TRANSFER_WRITE),
-                ),
-            ],
-            &[],
-        );
-        let layers = vk::ImageSubresourceLayers::default()
-            .aspect_mask(vk::ImageAspectFlags::COLOR)
-            .layer_count(1);
-        let whole = vk::ImageCopy::default()
-            .src_subresource(layers)
-            .dst_subresource(layers)
-            .extent(extent.into());
-        // SAFETY: both images are this device's, of size-compatible 32-bit formats, in the
-        // layouts named, with TRANSFER_SRC / TRANSFER_DST usage; the region is both whole.
-        unsafe {
-            d.cmd_copy_image(
-                cmd,
-                swap_image,
-                L::TRANSFER_SRC_OPTIMAL,
-                frame.host_color.image,
-                L::TRANSFER_DST_OPTIMAL,
-                &[whole],
-            )
-        };
-        record_barrier(
-            &d,
-            cmd,
-            (S::TRANSFER, S::COLOR_ATTACHMENT_OUTPUT | S::FRAGMENT_SHADER),
-            &[
-                image_barrier(
-                    swap_image,
-                    COLOR_RANGE,
-                    (L::TRANSFER_SRC_OPTIMAL, L::COLOR_ATTACHMENT_OPTIMAL),
-                    (A::TRANSFER_READ, color_rw),
-                ),
-                image_barrier(
-                    frame.host_color.image,
-                    COLOR_RANGE,
-                    (L::TRANSFER_DST_OPTIMAL, L::GENERAL),
-                    (A::TRANSFER_WRITE, A::SHADER_READ),
-                ),
-            ],
-            &[],
-        );
+        // 1b. With transparent surfaces, a copy of the host's colour so far: what isocast's
+        // premultiplied colour composites over.
+        frame.record_host_color(&d, cmd, swap_image, extent, settings.output_premultiplied);
 
         // 2. Depth attachment → ray limit.
         record_barrier(
@@ -556,7 +499,9 @@ impl Viewer {
             depth: frame.iso_depth.view,
             width: w,
             height: h,
-            premultiplied: Some(frame.iso_premultiplied.view),
+            premultiplied: settings
+                .output_premultiplied
+                .then_some(frame.iso_premultiplied.view),
         };
         // SAFETY: as for the compositor above; at most FRAMES_IN_FLIGHT - 1 (< RECORD_SLOTS)
         // earlier frames are pending (`wait_slot`), submitted in order to one queue.
@@ -601,6 +546,7 @@ impl Viewer {
             ),
             &[
                 compute_to(frame.iso_premultiplied.image, A::SHADER_READ),
+                compute_to(frame.iso_color.image, A::SHADER_READ),
                 compute_to(frame.iso_host_depth.image, A::SHADER_READ),
                 image_barrier(
                     frame.depth.image,
@@ -628,7 +574,10 @@ impl Viewer {
             &clip_from_world,
             frame.composite_set,
             projection.cleared_depth,
-            self.format.format == vk::Format::B8G8R8A8_UNORM,
+            (
+                self.format.format == vk::Format::B8G8R8A8_UNORM,
+                settings.output_premultiplied,
+            ),
         );
         // SAFETY: inside the render pass begun above.
         unsafe { d.cmd_end_render_pass(cmd) };

@@ -4,7 +4,6 @@
 
 use ash::vk;
 
-
 /// Human-readable name of a physical device type, e.g. "discrete GPU".
 pub fn type_name(t: vk::PhysicalDeviceType) -> &'static str {
     match t {

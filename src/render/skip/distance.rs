@@ -216,7 +216,10 @@ impl DistanceMap {
                 set.write(&[
                     (binding::VOLUME, Resource::SampledImage(volume.0, volume.1)),
                     (binding::RANGES, Resource::Buffer(ranges)),
-                    (binding::MACRO_DISTANCE, Resource::Buffer(&levels.macrocells)),
+                    (
+                        binding::MACRO_DISTANCE,
+                        Resource::Buffer(&levels.macrocells),
+                    ),
                     (binding::SOURCE, Resource::Buffer(src)),
                     (binding::DESTINATION, Resource::Buffer(dst)),
                 ]);
