@@ -129,6 +129,12 @@ fn check_all_rank_counts(dir: &Path, name: &str, args: &[String]) {
 /// be the same bytes, the images within 1/255 per channel (the kernel's stop at opacity
 /// 0.995 cannot be carried across ranks, and the ranks' colours are composited in f32).
 fn check_transparent_rank_counts(dir: &Path, name: &str, args: &[String]) {
+    check_rank_counts_within(dir, name, args, 1);
+}
+
+/// Renders `args` in one process and on 1..=4 ranks: the depth files must be the same
+/// bytes, the images within `bound`/255 per channel.
+fn check_rank_counts_within(dir: &Path, name: &str, args: &[String], bound: u8) {
     let decode = |png: &[u8]| image::load_from_memory(png).unwrap().to_rgba8().into_raw();
     let (png, npy) = render_files(dir, name, "single", None, args);
     let image = decode(&png);
@@ -146,8 +152,8 @@ fn check_transparent_rank_counts(dir: &Path, name: &str, args: &[String]) {
             .max()
             .unwrap_or(0);
         assert!(
-            worst <= 1,
-            "{name}: {ranks} ranks: a channel differs by {worst}/255"
+            worst <= bound,
+            "{name}: {ranks} ranks: a channel differs by {worst}/255 (bound {bound})"
         );
     }
 }
@@ -188,6 +194,30 @@ fn distributed_renders_equal_one_process_byte_for_byte() {
         "gradient",
     ]));
     check_all_rank_counts(&dir, "bucky-inside", &inside);
+    // The same with each central-difference normal scheme: against the whole volume in
+    // bricks (filtered in software, as parts are) the same bytes.
+    for normals in ["central2", "central4"] {
+        let mut args = inside.clone();
+        let at = args.iter().position(|a| a == "gradient").unwrap();
+        args[at] = normals.into();
+        check_all_rank_counts(&dir, &format!("bucky-inside-{normals}"), &args);
+    }
+    // Against the whole volume as one hardware-filtered image (what one process renders
+    // by default): the depth is the same bytes, central differences' colours within the
+    // README's bound of 2/255 (they sample the filtered volume).
+    let one_image: Vec<String> = inside
+        .iter()
+        .filter(|a| *a != "--brick-cells" && *a != "8")
+        .cloned()
+        .map(|a| {
+            if a == "gradient" {
+                "central2".into()
+            } else {
+                a
+            }
+        })
+        .collect();
+    check_rank_counts_within(&dir, "bucky-one-image-central2", &one_image, 2);
     // Two opaque surfaces (the compositing kernel), the inner one seen through an uncapped
     // oblique cut.
     let mut nested = bucky.clone();

@@ -407,3 +407,98 @@ fn transparent_surfaces_across_parts_composite_in_view_order_within_1_255() {
     drop(split);
     v.finish();
 }
+
+/// Colour bound of central-difference normals between the whole volume as one
+/// hardware-filtered image and its parts (bricks, filtered in software), per channel /255.
+const CENTRAL_RGBA_BOUND: u8 = 2;
+/// Depth bound of Neubauer on hardware samples against its parts' software samples, in
+/// world units (voxels here).
+const SAMPLED_DEPTH_BOUND: f32 = 5e-4;
+
+/// The whole volume as renderers take it by default (one image, hardware-filtered samples)
+/// against its parts (bricks, always filtered in software), under the bounds the README
+/// states: depth from the cell's corners (Parker, midpoint, neubauer-soft) and the
+/// interpolant's own gradient are exact, so those give the same bytes; central differences
+/// sample the filtered volume, so their colour may differ by the sampler's rounding
+/// (`CENTRAL_RGBA_BOUND`, depth still exact); Neubauer samples it for the crossing too, so
+/// its depth may differ by `SAMPLED_DEPTH_BOUND`.
+#[test]
+fn parts_match_the_whole_volume_under_its_default_filter_within_the_stated_bounds() {
+    let v = Validated::new();
+    let mut split = Split::new(&v);
+    let volumes: Vec<(String, Volume, f32, u32)> = vec![
+        (
+            "marschner-lobb".into(),
+            Builtin::MarschnerLobb.volume(),
+            Builtin::MarschnerLobb.default_iso(),
+            8,
+        ),
+        (
+            "torus".into(),
+            Builtin::Torus.volume(),
+            Builtin::Torus.default_iso(),
+            8,
+        ),
+        ("noise".into(), common::noise([37, 29, 23]), 32768.0, 4),
+    ];
+    let mut worst_rgba = [0u8; 2];
+    for (name, volume, iso, brick) in &volumes {
+        let parts = VolumePart::split(volume.dims, 3, *brick).unwrap();
+        split.upload(volume, &parts);
+        for (view, camera) in cameras(volume, &parts) {
+            for method in [Method::Neubauer, Method::Parker] {
+                for normals in [Normals::Central2, Normals::Central4, Normals::Gradient] {
+                    let settings = RenderSettings {
+                        width: 57,
+                        height: 43,
+                        iso: *iso,
+                        method,
+                        normals,
+                        bisections: 10,
+                        ..Default::default()
+                    };
+                    let what = format!("{name}, {view}, {method:?} {normals:?}");
+                    let whole = split.whole.render(&camera, &settings).unwrap();
+                    let frames: Vec<_> = split.parts[..3]
+                        .iter_mut()
+                        .map(|r| r.render(&camera, &settings).unwrap())
+                        .collect();
+                    let parts = composite_nearest(&frames).unwrap();
+                    let sampled = method == Method::Neubauer;
+                    if !sampled && normals == Normals::Gradient {
+                        common::assert_same_bytes(&whole, &parts, &what);
+                        continue;
+                    }
+                    for (p, (a, b)) in whole.depth.iter().zip(&parts.depth).enumerate() {
+                        assert_eq!(
+                            a.is_finite(),
+                            b.is_finite(),
+                            "{what}: hit/miss at pixel {p}"
+                        );
+                        let bound = if sampled { SAMPLED_DEPTH_BOUND } else { 0.0 };
+                        assert!(
+                            !a.is_finite() || (a - b).abs() <= bound,
+                            "{what}: depth {a} vs {b} at pixel {p}"
+                        );
+                    }
+                    let rgba = whole
+                        .rgba
+                        .iter()
+                        .zip(&parts.rgba)
+                        .map(|(a, b)| a.abs_diff(*b))
+                        .max()
+                        .unwrap_or(0);
+                    assert!(
+                        rgba <= CENTRAL_RGBA_BOUND,
+                        "{what}: colour differs by {rgba}/255"
+                    );
+                    let k = usize::from(normals == Normals::Gradient);
+                    worst_rgba[k] = worst_rgba[k].max(rgba);
+                }
+            }
+        }
+    }
+    eprintln!("whole image vs parts: central differences' colour within {}/255, gradient (Neubauer) within {}/255", worst_rgba[0], worst_rgba[1]);
+    drop(split);
+    v.finish();
+}
