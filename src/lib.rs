@@ -38,8 +38,6 @@ pub mod error;
 pub mod reference;
 pub mod render;
 mod shaders;
-#[cfg(feature = "view")]
-pub mod view;
 pub mod vk;
 pub mod volume;
 
@@ -47,6 +45,8 @@ pub mod volume;
 pub use ash;
 pub use glam;
 
+#[cfg(feature = "view")]
+pub use cli::view;
 pub use error::{Error, Result};
 pub use render::{
     Camera, CapFace, Clip, ClipFace, ClipPlane, CropBox, DepthCompositor, Filter, Frame,

@@ -6,6 +6,9 @@ mod bench;
 #[cfg(feature = "mpi")]
 mod distributed;
 mod output;
+mod values;
+#[cfg(feature = "view")]
+pub mod view;
 
 use std::path::PathBuf;
 
@@ -66,7 +69,7 @@ pub enum Command {
     #[command(
         after_help = "Example:\n  isocast view --builtin bucky\n  isocast view --builtin sphere --quads --frames 300 --camera-path '-60,25;30,40,0.8' --screenshot view.png"
     )]
-    View(crate::view::ViewArgs),
+    View(view::ViewArgs),
 }
 
 /// Options of `isocast render`.
@@ -159,7 +162,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Accuracy(args) => bench::accuracy(args),
         Command::Bench(args) => bench::bench(args),
         #[cfg(feature = "view")]
-        Command::View(args) => crate::view::run(args),
+        Command::View(args) => view::run(args),
     }
 }
 

@@ -5,25 +5,22 @@
 use std::time::{Duration, Instant};
 
 use ash::vk;
-use gpu_allocator::MemoryLocation;
 
 use crate::error::{invalid, Result};
 use crate::render::camera::Camera;
 use crate::render::frame::plan::{Plan, Planner};
-use crate::render::frame::targets::Targets;
+use crate::render::frame::standalone::Standalone;
 use crate::render::frame::Frame;
 use crate::render::gpu_volume::upload::{check_grid, Upload};
 use crate::render::gpu_volume::{GpuVolume, VolumeImage, VolumeOptions, VolumeStats};
 use crate::render::host::record::{HostRecording, HostTarget};
-use crate::render::kernels::layout::{PickRecord, RaycastParams};
-use crate::render::kernels::{Kernels, RaycastResources};
+use crate::render::kernels::layout::PickRecord;
+use crate::render::kernels::Kernels;
 use crate::render::pick::{Pick, PickContext};
 use crate::render::settings::RenderSettings;
 use crate::render::submit::Submitter;
 use crate::render::world::VolumeFrame;
 use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ};
-use crate::vk::buffer::Buffer;
-use crate::vk::pipeline::DescriptorSet;
 use crate::vk::Context;
 use crate::volume::{GpuEncoding, Volume};
 
@@ -45,14 +42,9 @@ pub struct Renderer {
     submitter: Submitter,
     kernels: Kernels,
     host: HostRecording,
-    /// The standalone path's descriptor set and uniform buffer.
-    set: DescriptorSet,
-    params: Buffer,
-    /// Where a pick's dispatch writes its pixel's hit (host-visible).
-    pick_record: Buffer,
+    /// The standalone path's own descriptor set, uniform block, pick record and targets.
+    standalone: Standalone,
     volume: Option<GpuVolume>,
-    targets: Option<Targets>,
-    descriptors_dirty: bool,
     tile_culling: bool,
     deferred_builds: bool,
     /// How world cameras map into the kernel's frame for the current volume.
@@ -80,27 +72,11 @@ impl Renderer {
         let kernels = Kernels::new(device)?;
         let host = HostRecording::new(device, &kernels, &mut submitter)?;
         Ok(Self {
-            set: kernels.raycast_set()?,
-            params: Buffer::new(
-                device,
-                "params",
-                std::mem::size_of::<RaycastParams>() as u64,
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?,
-            pick_record: Buffer::new(
-                device,
-                "pick record",
-                std::mem::size_of::<PickRecord>() as u64,
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-                MemoryLocation::GpuToCpu,
-            )?,
+            standalone: Standalone::new(device, &kernels)?,
             submitter,
             kernels,
             host,
             volume: None,
-            targets: None,
-            descriptors_dirty: true,
             tile_culling: true,
             deferred_builds: true,
             frame: VolumeFrame::IDENTITY,
@@ -113,7 +89,7 @@ impl Renderer {
         &self.ctx
     }
 
-    /// How long a submission may take before it becomes [`Error::Timeout`].
+    /// How long a submission may take before it becomes [`Error::Timeout`](crate::Error::Timeout).
     pub fn set_timeout(&mut self, timeout: Duration) {
         self.submitter.timeout = timeout;
     }
@@ -248,10 +224,7 @@ impl Renderer {
         let (camera, settings) = (&self.frame.camera(camera), &self.frame.settings(settings));
         let plan = self.plan(camera, settings, true)?;
         let (gpu_time, wall_time) = self.submit_plan(&plan, settings, Readback::Frame)?;
-        let targets = self
-            .targets
-            .as_ref()
-            .expect("targets ensured by submit_plan");
+        let targets = self.standalone.targets();
         let surface_depths = plan.variant.writes_surface_depths();
         let mut frame = targets.read_frame(
             settings,
@@ -296,7 +269,7 @@ impl Renderer {
         self.kernels.ensure_raycast(plan.variant)?;
         self.submit_plan(&plan, &quiet, Readback::Pick)?;
         let record: PickRecord = bytemuck::pod_read_unaligned(
-            &self.pick_record.mapped()[..std::mem::size_of::<PickRecord>()],
+            &self.standalone.pick_record.mapped()[..std::mem::size_of::<PickRecord>()],
         );
         let volume = self.volume.as_ref().expect("planned with a volume");
         Ok(PickContext {
@@ -321,14 +294,17 @@ impl Renderer {
         settings: &RenderSettings,
         readback: Readback,
     ) -> Result<(Option<Duration>, Duration)> {
-        self.ensure_targets(
-            settings.width,
-            settings.height,
+        self.standalone.ensure_targets(
+            &self.ctx.device,
+            &mut self.submitter,
+            [settings.width, settings.height],
             settings.output_surface_depths,
         )?;
         self.submitter.wait_idle()?;
-        self.write_frame_inputs(plan);
-        let targets = self.targets.as_ref().expect("targets ensured above");
+        let volume = self.volume.as_ref().expect("planned with a volume");
+        self.standalone
+            .write_inputs(plan, volume, self.host.unused_ray_limit());
+        let targets = self.standalone.targets();
         let cmd = self.submitter.begin()?;
         let volume = self.volume.as_mut().expect("planned with a volume");
         volume.record_distance_build(
@@ -342,14 +318,19 @@ impl Renderer {
         targets.record_before_dispatch(cmd, settings, plan.clipped, surface_depths);
         let timed = readback == Readback::Frame;
         let timer = self.submitter.timer().filter(|_| timed);
-        self.kernels
-            .record_raycast(cmd, &self.set, timer, &plan.variant, plan.groups);
+        self.kernels.record_raycast(
+            cmd,
+            self.standalone.set(),
+            timer,
+            &plan.variant,
+            plan.groups,
+        );
         match readback {
             Readback::Frame => targets.record_readback(cmd, settings),
             Readback::Pick => barrier::buffer(
                 &self.ctx.device,
                 cmd,
-                &self.pick_record,
+                &self.standalone.pick_record,
                 COMPUTE_WRITE,
                 HOST_READ,
             ),
@@ -524,60 +505,8 @@ impl Renderer {
     fn drop_volume(&mut self) -> Result<()> {
         self.submitter.wait_idle()?;
         self.volume = None;
-        self.descriptors_dirty = true;
+        self.standalone.invalidate();
         Ok(())
-    }
-
-    fn ensure_targets(&mut self, width: u32, height: u32, surface_depths: bool) -> Result<()> {
-        if self
-            .targets
-            .as_ref()
-            .is_some_and(|t| t.fits(width, height, surface_depths))
-        {
-            return Ok(());
-        }
-        self.submitter.wait_idle()?;
-        self.targets = None;
-        self.descriptors_dirty = true;
-        self.targets = Some(Targets::new(
-            &self.ctx.device,
-            width,
-            height,
-            surface_depths,
-        )?);
-        Ok(())
-    }
-
-    /// Writes the plan's uniform block and block list, and the descriptor set when the
-    /// volume or targets changed. No submission may be pending.
-    fn write_frame_inputs(&mut self, plan: &Plan) {
-        let (Some(volume), Some(targets)) = (&self.volume, &mut self.targets) else {
-            return;
-        };
-        self.params.write(bytemuck::bytes_of(&plan.params));
-        if let Some(tiles) = &plan.tiles {
-            targets.tiles.write(bytemuck::cast_slice(tiles));
-        }
-        if self.descriptors_dirty {
-            RaycastResources {
-                params: &self.params,
-                volume: volume.sampled(),
-                color: targets.color.view(),
-                depth: targets.depth.view(),
-                counters: &targets.counters,
-                cell_distance: volume.distance.cell_buffer(),
-                normal: targets.normal.view(),
-                tiles: &targets.tiles,
-                skip_blocks: &volume.distance.levels.blocks,
-                surface_depths: &targets.surface_depths,
-                // Never read: the standalone variants have no ray limit.
-                ray_limit: self.host.unused_ray_limit(),
-                pick: &self.pick_record,
-                premultiplied: targets.premultiplied.view(),
-            }
-            .write(&self.set);
-            self.descriptors_dirty = false;
-        }
     }
 
     /// The parts of a renderer the in-crate GPU tests drive directly.

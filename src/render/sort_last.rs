@@ -6,7 +6,7 @@ use crate::error::{Error, Result};
 use crate::render::frame::Frame;
 
 /// The parts' frames of one camera composited front to back in `order`
-/// ([`view_order`]), each rendered with `output_premultiplied`: per pixel the parts'
+/// ([`view_order`](crate::render::view_order)), each rendered with `output_premultiplied`: per pixel the parts'
 /// premultiplied colours under the over operator, then the background, as the whole
 /// volume's kernel blends it; the depth is the nearest. The kernel's stop at opacity
 /// [`ALPHA_STOP`](crate::render::surfaces::ALPHA_STOP) cannot be carried across parts,

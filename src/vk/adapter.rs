@@ -47,7 +47,7 @@ pub struct DeviceInfo {
     /// device-local, host-visible and coherent on it: lavapipe, integrated GPUs, full
     /// resizable BAR); bricks are then written in place, without staging copies.
     pub host_visible_device_memory: bool,
-    /// Bytes a volume may keep on the device ([`memory_budget`]).
+    /// Bytes a volume may keep on the device (`memory_budget`).
     pub memory_budget_bytes: u64,
     /// Where `memory_budget_bytes` comes from, for messages.
     pub memory_budget_source: &'static str,

@@ -2,6 +2,7 @@
 
 pub(crate) mod cull;
 pub(crate) mod plan;
+pub(crate) mod standalone;
 pub(crate) mod targets;
 
 use std::io::Write;

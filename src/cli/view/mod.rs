@@ -13,6 +13,7 @@ pub mod camera;
 mod frames;
 mod gpu;
 pub mod scene;
+mod screenshot;
 mod swapchain;
 mod viewer;
 

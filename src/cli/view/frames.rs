@@ -4,6 +4,8 @@
 //! depth as host NDC depth, one framebuffer per swapchain image, and the composite's
 //! descriptor set.
 
+use std::time::Duration;
+
 use anyhow::{Context as _, Result};
 use ash::vk;
 
@@ -12,12 +14,29 @@ use super::gpu::{
 };
 use super::scene::{Scene, DEPTH_FORMAT};
 use super::swapchain::Swapchain;
+use crate::render::{Camera, RenderSettings};
 
 /// Frames the viewer records ahead of the GPU (at most `isocast::render::RECORD_SLOTS`).
 pub const FRAMES_IN_FLIGHT: usize = 2;
 // A frame records once its slot's previous frame completed: at most FRAMES_IN_FLIGHT - 1
 // earlier ones are pending, within what the renderer's record slots allow.
 const _: () = assert!(FRAMES_IN_FLIGHT <= crate::render::RECORD_SLOTS);
+
+/// What one frame draws.
+pub struct FrameInput {
+    pub camera: Camera,
+    pub settings: RenderSettings,
+    pub guides: bool,
+    /// Copy this frame's image to the screenshot buffer.
+    pub screenshot: bool,
+}
+
+/// What a drawn frame reports.
+pub struct FrameOutput {
+    /// GPU time of the ray cast of an earlier frame, now complete, with that frame's index
+    /// among the frames this viewer recorded (from 0).
+    pub gpu_time: Option<(Duration, u64)>,
+}
 
 /// One frame slot's synchronization and command buffer.
 pub struct FrameSync {

@@ -15,8 +15,10 @@ use winit::keyboard::{Key, ModifiersState, NamedKey};
 use winit::window::{Window, WindowId};
 
 use super::camera::{CameraPath, OrbitCamera};
+use super::frames::FrameInput;
 use super::frames::FRAMES_IN_FLIGHT;
-use super::viewer::{FrameInput, Screenshot, Viewer};
+use super::screenshot::Screenshot;
+use super::viewer::Viewer;
 use super::{IsoPath, Resize};
 use crate::render::{Clip, ClipPlane, Method, Pick, RenderSettings, MAX_BISECTIONS};
 use crate::volume::Volume;

@@ -14,12 +14,13 @@ use anyhow::{bail, Context as _, Result};
 use ash::vk;
 use glam::Mat4;
 
-use super::frames::{FrameSync, SizedFrames, FRAMES_IN_FLIGHT};
+use super::frames::{FrameInput, FrameOutput, FrameSync, SizedFrames, FRAMES_IN_FLIGHT};
 use super::gpu::{
     image_barrier, record_barrier, HostBuffer, HostDevice, HostInstance, Owned, Surface,
     COLOR_RANGE, DEPTH_RANGE,
 };
 use super::scene::Scene;
+use super::screenshot::{record_present, Screenshot};
 use super::swapchain::{pick_format, Swapchain};
 use crate::render::{
     Camera, DepthCompositor, HostProjection, HostTarget, Pick, RenderSettings, Renderer,
@@ -29,29 +30,6 @@ use crate::{Context, HostFeatures, HostHandles};
 
 /// How long a frame's fence may take before the viewer gives up.
 const FENCE_TIMEOUT: Duration = Duration::from_secs(120);
-
-/// What one frame draws.
-pub struct FrameInput {
-    pub camera: Camera,
-    pub settings: RenderSettings,
-    pub guides: bool,
-    /// Copy this frame's image to the screenshot buffer.
-    pub screenshot: bool,
-}
-
-/// What a drawn frame reports.
-pub struct FrameOutput {
-    /// GPU time of the ray cast of an earlier frame, now complete, with that frame's index
-    /// among the frames this viewer recorded (from 0).
-    pub gpu_time: Option<(Duration, u64)>,
-}
-
-/// A screenshot: tightly packed RGBA8 rows, top row first.
-pub struct Screenshot {
-    pub width: u32,
-    pub height: u32,
-    pub rgba: Vec<u8>,
-}
 
 /// The viewer's Vulkan objects. Fields drop in order after `Drop::drop` waited for the
 /// device: frame resources, scene, isocast's objects (before the context, which frees its
@@ -334,17 +312,7 @@ impl Viewer {
         let (Some(buffer), Some(chain)) = (&self.readback, &self.swapchain) else {
             bail!("the window was resized or minimised right after the screenshot frame");
         };
-        let mut rgba = buffer.read();
-        if chain.format == vk::Format::B8G8R8A8_UNORM {
-            for px in rgba.chunks_exact_mut(4) {
-                px.swap(0, 2);
-            }
-        }
-        Ok(Some(Screenshot {
-            width: chain.extent.width,
-            height: chain.extent.height,
-            rgba,
-        }))
+        Ok(Some(Screenshot::read(buffer, chain.format, chain.extent)))
     }
 
     /// The host's projection for `camera` at `extent`: standard depth (0 near, 1 far,
@@ -583,71 +551,14 @@ impl Viewer {
         unsafe { d.cmd_end_render_pass(cmd) };
 
         // 6. Screenshot and present.
-        if input.screenshot {
-            let readback = self.readback.as_ref().expect("made with the swapchain");
-            record_barrier(
-                &d,
-                cmd,
-                (S::COLOR_ATTACHMENT_OUTPUT, S::TRANSFER),
-                &[image_barrier(
-                    swap_image,
-                    COLOR_RANGE,
-                    (L::COLOR_ATTACHMENT_OPTIMAL, L::TRANSFER_SRC_OPTIMAL),
-                    (A::COLOR_ATTACHMENT_WRITE, A::TRANSFER_READ),
-                )],
-                &[],
-            );
-            let region = vk::BufferImageCopy::default()
-                .image_subresource(
-                    vk::ImageSubresourceLayers::default()
-                        .aspect_mask(vk::ImageAspectFlags::COLOR)
-                        .layer_count(1),
-                )
-                .image_extent(extent.into());
-            // SAFETY: the image is TRANSFER_SRC_OPTIMAL with TRANSFER_SRC usage; the buffer
-            // holds the whole image, tightly packed.
-            unsafe {
-                d.cmd_copy_image_to_buffer(
-                    cmd,
-                    swap_image,
-                    L::TRANSFER_SRC_OPTIMAL,
-                    readback.buffer,
-                    &[region],
-                )
-            };
-            let to_host = vk::BufferMemoryBarrier::default()
-                .src_access_mask(A::TRANSFER_WRITE)
-                .dst_access_mask(A::HOST_READ)
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .buffer(readback.buffer)
-                .size(vk::WHOLE_SIZE);
-            record_barrier(
-                &d,
-                cmd,
-                (S::TRANSFER, S::BOTTOM_OF_PIPE | S::HOST),
-                &[image_barrier(
-                    swap_image,
-                    COLOR_RANGE,
-                    (L::TRANSFER_SRC_OPTIMAL, L::PRESENT_SRC_KHR),
-                    (A::empty(), A::empty()),
-                )],
-                &[to_host],
-            );
-        } else {
-            record_barrier(
-                &d,
-                cmd,
-                (S::COLOR_ATTACHMENT_OUTPUT, S::BOTTOM_OF_PIPE),
-                &[image_barrier(
-                    swap_image,
-                    COLOR_RANGE,
-                    (L::COLOR_ATTACHMENT_OPTIMAL, L::PRESENT_SRC_KHR),
-                    (A::COLOR_ATTACHMENT_WRITE, A::empty()),
-                )],
-                &[],
-            );
-        }
+        let readback = self.readback.as_ref().expect("made with the swapchain");
+        record_present(
+            &d,
+            cmd,
+            swap_image,
+            extent,
+            input.screenshot.then_some(readback),
+        );
         Ok(())
     }
 
