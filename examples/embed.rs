@@ -17,7 +17,8 @@ use anyhow::{bail, Context as _, Result};
 use ash::vk;
 use isocast::render::HostTarget;
 use isocast::{
-    Builtin, Camera, Context, HostFeatures, HostHandles, RenderSettings, Renderer, VolumeOptions,
+    Builtin, Camera, Context, DepthCompositor, HostFeatures, HostHandles, RenderSettings, Renderer,
+    VolumeOptions,
 };
 
 #[path = "embed/host.rs"]
@@ -65,18 +66,37 @@ fn record_barrier(
     unsafe { device.cmd_pipeline_barrier(cmd, stages.0, stages.1, flags, &[], buffers, images) };
 }
 
+/// With transparent surfaces (`output_premultiplied`), isocast writes its own colour and
+/// its premultiplied colour, which `DepthCompositor::record_over_host` composites over the
+/// host's cleared image.
+struct Over<'d> {
+    iso_color: HostImage<'d>,
+    premultiplied: HostImage<'d>,
+}
+
+/// What one frame's commands write.
+struct FrameImages<'a, 'd> {
+    color: &'a HostImage<'d>,
+    depth: &'a HostImage<'d>,
+    readback: &'a Readback<'d>,
+    over: Option<(&'a Over<'d>, &'a mut DepthCompositor)>,
+}
+
 /// Everything the host records into `cmd`: clear, isocast, copy out.
-#[allow(clippy::too_many_arguments)] // the host's objects, one by one
 fn record_frame(
     device: &ash::Device,
     cmd: vk::CommandBuffer,
-    color: &HostImage<'_>,
-    depth: &HostImage<'_>,
-    readback: &Readback<'_>,
+    images: FrameImages<'_, '_>,
     renderer: &mut Renderer,
     camera: &Camera,
     settings: &RenderSettings,
 ) -> Result<()> {
+    let FrameImages {
+        color,
+        depth,
+        readback,
+        over,
+    } = images;
     let (width, height) = (settings.width, settings.height);
     let (color_image, depth_image) = (color.image.handle, depth.image.handle);
     // The host's own command before isocast's: clear its image.
@@ -132,17 +152,80 @@ fn record_frame(
             ),
         ],
     );
+    if let Some((images, _)) = &over {
+        let discard = |image| {
+            image_barrier(
+                image,
+                (vk::ImageLayout::UNDEFINED, vk::ImageLayout::GENERAL),
+                (vk::AccessFlags::empty(), vk::AccessFlags::SHADER_WRITE),
+            )
+        };
+        record_barrier(
+            device,
+            cmd,
+            (
+                vk::PipelineStageFlags::TOP_OF_PIPE,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+            ),
+            &[],
+            &[
+                discard(images.iso_color.image.handle),
+                discard(images.premultiplied.image.handle),
+            ],
+        );
+    }
     let target = HostTarget {
-        color: color.view.handle,
+        color: over
+            .as_ref()
+            .map_or(color.view.handle, |(o, _)| o.iso_color.view.handle),
         depth: depth.view.handle,
         width,
         height,
-        premultiplied: None,
+        premultiplied: over.as_ref().map(|(o, _)| o.premultiplied.view.handle),
     };
-    // SAFETY: `cmd` is recording, from a pool of the context's queue family; both views
+    // SAFETY: `cmd` is recording, from a pool of the context's queue family; the views
     // match `HostTarget`'s formats and sizes and are GENERAL when the commands run; the
     // renderer and views outlive the submission (`run` waits before dropping them).
     unsafe { renderer.record(cmd, &target, camera, settings, true) }?;
+    if let Some((images, compositor)) = over {
+        // isocast's premultiplied colour over the host's image (cleared above).
+        let premultiplied = images.premultiplied.image.handle;
+        let written = image_barrier(
+            premultiplied,
+            (vk::ImageLayout::GENERAL, vk::ImageLayout::GENERAL),
+            (vk::AccessFlags::SHADER_WRITE, vk::AccessFlags::SHADER_READ),
+        );
+        let host_color = image_barrier(
+            color_image,
+            (vk::ImageLayout::GENERAL, vk::ImageLayout::GENERAL),
+            (
+                vk::AccessFlags::SHADER_WRITE,
+                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            ),
+        );
+        record_barrier(
+            device,
+            cmd,
+            (
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+            ),
+            &[],
+            &[written, host_color],
+        );
+        // SAFETY: as for `record`; the premultiplied image is R32G32B32A32_SFLOAT and the
+        // host's R8G8B8A8_UNORM, both of the settings' size, GENERAL, alive until the
+        // submission completed.
+        unsafe {
+            compositor.record_over_host(
+                cmd,
+                images.premultiplied.view.handle,
+                color.view.handle,
+                width,
+                height,
+            )
+        }?;
+    }
     // isocast's documented postcondition: order its writes before our reads.
     let to_transfer_src = |image| {
         image_barrier(
@@ -261,6 +344,8 @@ struct FrameSlot<'d> {
     readback: Readback<'d>,
     cmd: vk::CommandBuffer,
     fence: Owned<'d, vk::Fence>,
+    /// With transparent surfaces: isocast's own colour and premultiplied colour.
+    over: Option<Over<'d>>,
     /// The index of the frame submitted from this slot and not yet read back.
     pending: Option<usize>,
 }
@@ -305,6 +390,14 @@ fn render_on_host(
         .command_buffer_count(in_flight as u32);
     // SAFETY: the pool belongs to this device; the buffers are freed with the pool.
     let cmds = unsafe { raw.allocate_command_buffers(&alloc) }?;
+    // Transparent frames composite over the host's image: every frame alike.
+    let transparent = first.output_premultiplied;
+    if frames
+        .iter()
+        .any(|(_, s)| s.output_premultiplied != transparent)
+    {
+        bail!("every frame must ask for output_premultiplied alike");
+    }
     let mut slots = Vec::with_capacity(in_flight);
     for cmd in cmds {
         // SAFETY: valid create info; destroyed by the owner.
@@ -315,6 +408,24 @@ fn render_on_host(
             readback: Readback::new(device, u64::from(width) * u64::from(height) * 8)?,
             cmd,
             fence: Owned::new(raw, fence, ash::Device::destroy_fence),
+            over: transparent
+                .then(|| -> Result<Over<'_>> {
+                    Ok(Over {
+                        iso_color: HostImage::new(
+                            device,
+                            vk::Format::R8G8B8A8_UNORM,
+                            width,
+                            height,
+                        )?,
+                        premultiplied: HostImage::new(
+                            device,
+                            vk::Format::R32G32B32A32_SFLOAT,
+                            width,
+                            height,
+                        )?,
+                    })
+                })
+                .transpose()?,
             pending: None,
         });
     }
@@ -337,6 +448,9 @@ fn render_on_host(
     }?;
     let mut renderer = Renderer::new(&ctx)?;
     renderer.set_volume_with(&builtin.volume(), options)?;
+    let mut compositor = transparent
+        .then(|| DepthCompositor::new(&ctx))
+        .transpose()?;
     // Declared after the renderer and the host's objects, so it drops (waits) before them.
     let _idle = IdleOnDrop(raw);
 
@@ -377,16 +491,13 @@ fn render_on_host(
         // SAFETY: the command buffer's last submission completed (its fence was waited
         // for) and its pool allows resetting it, which beginning does.
         unsafe { raw.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default()) }?;
-        record_frame(
-            raw,
-            cmd,
-            &slot.color,
-            &slot.depth,
-            &slot.readback,
-            &mut renderer,
-            camera,
-            settings,
-        )?;
+        let images = FrameImages {
+            color: &slot.color,
+            depth: &slot.depth,
+            readback: &slot.readback,
+            over: slot.over.as_ref().zip(compositor.as_mut()),
+        };
+        record_frame(raw, cmd, images, &mut renderer, camera, settings)?;
         // SAFETY: the command buffer is recording.
         unsafe { raw.end_command_buffer(cmd) }?;
         let cmds = [cmd];

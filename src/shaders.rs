@@ -9,6 +9,7 @@ pub(crate) const HOST_DEPTH_LIMIT: &[u8] =
     include_bytes!(concat!(env!("OUT_DIR"), "/host_depth_limit.spv"));
 pub(crate) const HOST_DEPTH_OUT: &[u8] =
     include_bytes!(concat!(env!("OUT_DIR"), "/host_depth_out.spv"));
+pub(crate) const HOST_OVER: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/host_over.spv"));
 pub(crate) const RAYCAST_BRICKED: &[u8] =
     include_bytes!(concat!(env!("OUT_DIR"), "/raycast_bricked.spv"));
 pub(crate) const RANGES_BRICKED: &[u8] =

@@ -244,3 +244,84 @@ fn three_frames_in_flight_with_the_iso_value_and_octant_changing_every_frame() {
         v.finish();
     }
 }
+
+/// Transparent surfaces over the host's own colour: isocast's premultiplied colour
+/// (`HostTarget::premultiplied`) composited over the host's cleared image by
+/// `DepthCompositor::record_over_host` gives `render`'s image with the host's colour as
+/// the background, within 1/255 (both round once), and `render`'s depth exactly.
+#[test]
+fn transparent_surfaces_composite_over_the_hosts_colour() {
+    let _host = HOST.lock().unwrap_or_else(|p| p.into_inner());
+    let builtin = Builtin::Torus;
+    let volume = builtin.volume();
+    let camera = Camera::framing(volume.extent());
+    let surfaces = Surfaces::new(&[
+        Surface {
+            iso: -1.5,
+            color: [0.3, 0.6, 0.9],
+            opacity: 0.35,
+        },
+        Surface {
+            iso: 1.0,
+            color: [0.9, 0.7, 0.2],
+            opacity: 0.6,
+        },
+    ])
+    .unwrap();
+    let settings = RenderSettings {
+        width: 120,
+        height: 90,
+        iso: builtin.default_iso(),
+        surfaces,
+        output_premultiplied: true,
+        ..Default::default()
+    };
+    let frames = [(camera, settings), (camera, settings)];
+    let host = embed::run_in_flight(builtin, &VolumeOptions::default(), &frames, 2).unwrap();
+    assert!(
+        host[0].validation_messages.is_empty(),
+        "validation: {:?}",
+        host[0].validation_messages
+    );
+    let v = common::Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    renderer.set_volume(&volume).unwrap();
+    // The host clears its image to magenta (examples/embed.rs).
+    let expected = renderer
+        .render(
+            &camera,
+            &RenderSettings {
+                background: [1.0, 0.0, 1.0, 1.0],
+                output_premultiplied: false,
+                ..settings
+            },
+        )
+        .unwrap();
+    drop(renderer);
+    v.finish();
+    let see_through = expected
+        .rgba
+        .chunks_exact(4)
+        .filter(|p| p[0] > 40 && p[2] > 40 && p[1] < 200)
+        .count();
+    assert!(
+        see_through > 500,
+        "only {see_through} pixels show the host's colour"
+    );
+    for frame in &host {
+        for (i, (a, b)) in expected.depth.iter().zip(&frame.depth).enumerate() {
+            assert!(
+                a == b || (a.is_infinite() && b.is_infinite()),
+                "depth differs at pixel {i}: {a} vs {b}"
+            );
+        }
+        let worst = expected
+            .rgba
+            .iter()
+            .zip(&frame.rgba)
+            .map(|(a, b)| a.abs_diff(*b))
+            .max()
+            .unwrap();
+        assert!(worst <= 1, "a channel differs by {worst}/255");
+    }
+}

@@ -19,10 +19,10 @@ use crate::render::gpu_volume::bricks::{BrickLayout, GpuBricks};
 use crate::render::gpu_volume::part::VolumePart;
 use crate::render::kernels::ids::ranges_binding;
 use crate::render::kernels::layout::RangesPush;
-use crate::render::kernels::Kernels;
+use crate::render::kernels::{Kernels, RangesVariant};
 use crate::render::skip::bricks::brick_words;
 use crate::render::skip::cell_masks::near_distances;
-use crate::render::skip::distance::{BuildShare, BuildWork};
+use crate::render::skip::distance::{BuildShare, BuildWork, DistanceVariant};
 use crate::render::skip::{BrickCellRanges, DistanceMap, GpuIsos, LevelStaging, OCTANTS};
 use crate::render::submit::Submitter;
 use crate::vk::barrier::{
@@ -270,7 +270,11 @@ impl GpuVolume {
                 kernels.record_ranges(
                     cmd,
                     &ranges_set,
-                    (packed16, is_cells, bricked.is_some()),
+                    RangesVariant {
+                        packed16,
+                        cell_level: is_cells,
+                        bricked: bricked.is_some(),
+                    },
                     &push,
                     invocations.map(|d| d.div_ceil(4)),
                 );
@@ -454,7 +458,10 @@ impl GpuVolume {
         staging: &mut LevelStaging,
     ) -> Result<()> {
         self.distance.record_levels(device, cmd, staging)?;
-        let formats = (self.levels.packed16, self.cell_level);
+        let formats = DistanceVariant {
+            packed16: self.levels.packed16,
+            cell_ranges: self.cell_level,
+        };
         self.distance
             .record_build(device, &mut kernels.distance, cmd, formats, work)
     }

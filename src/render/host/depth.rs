@@ -127,7 +127,8 @@ impl Pass {
     }
 }
 
-/// The two host-depth passes, recorded into the host's command buffers like
+/// The host-compositing passes (host depth → ray limit, isocast depth → host depth,
+/// isocast's premultiplied colour over the host's), recorded into the host's command buffers like
 /// [`Renderer::record`](crate::render::Renderer::record): each of [`RECORD_SLOTS`] consecutive
 /// calls of a pass has its own descriptor set, so that many frames may be in flight.
 ///
@@ -135,12 +136,13 @@ impl Pass {
 pub struct DepthCompositor {
     limit: Pass,
     to_host: Pass,
+    over: Pass,
     sampler: Sampler,
     _ctx: Context,
 }
 
 impl DepthCompositor {
-    /// Builds both passes on `ctx`'s device.
+    /// Builds the passes on `ctx`'s device (submits nothing).
     pub fn new(ctx: &Context) -> Result<Self> {
         let device = &ctx.device;
         Ok(Self {
@@ -154,6 +156,12 @@ impl DepthCompositor {
                 device,
                 "ray depth to host depth",
                 shaders::HOST_DEPTH_OUT,
+                &[Binding::StorageImage, Binding::StorageImage],
+            )?,
+            over: Pass::new(
+                device,
+                "premultiplied colour over the host's",
+                shaders::HOST_OVER,
                 &[Binding::StorageImage, Binding::StorageImage],
             )?,
             sampler: Sampler::nearest_clamp_named(device, "host depth sampler")?,
@@ -241,6 +249,57 @@ impl DepthCompositor {
             &[
                 (0, Resource::StorageImage(ray_depth)),
                 (1, Resource::StorageImage(host_depth)),
+            ],
+            &push,
+        );
+        Ok(())
+    }
+
+    /// Records the pass that composites isocast's premultiplied colour (what
+    /// [`HostTarget::premultiplied`](crate::render::HostTarget::premultiplied) receives
+    /// with `output_premultiplied`: the crossings in front of the host's geometry when the
+    /// rays stopped at it) over the host's colour, in place: `host = C + (1 − A) · host`
+    /// where `A > 0`, in f32 with one rounding, so the host's geometry shows through
+    /// transparent surfaces with their opacity. Where nothing is in front the host's pixel
+    /// is left as it is.
+    ///
+    /// Synchronization the caller provides: before, the ray cast's writes of
+    /// `premultiplied` (`COMPUTE_SHADER` / `SHADER_WRITE`) made visible to
+    /// `COMPUTE_SHADER` / `SHADER_READ`, and `host_color`'s writes (e.g. its draws,
+    /// `COLOR_ATTACHMENT_OUTPUT` / `COLOR_ATTACHMENT_WRITE`) made visible to
+    /// `COMPUTE_SHADER` / `SHADER_READ | SHADER_WRITE` in `GENERAL` layout; after, a
+    /// barrier from `COMPUTE_SHADER` / `SHADER_WRITE` to whatever reads `host_color`.
+    ///
+    /// # Safety
+    /// - `cmd` as for [`record_ray_limit`](Self::record_ray_limit).
+    /// - `premultiplied` is a view of a `width`×`height` `R32G32B32A32_SFLOAT` image and
+    ///   `host_color` of an `R8G8B8A8_UNORM` one of the same size, both with `STORAGE`
+    ///   usage and in `GENERAL` layout when the commands run.
+    /// - Until that submission has completed, the views and the compositor stay alive, and
+    ///   at most [`RECORD_SLOTS`] − 1 further calls of this method are made.
+    pub unsafe fn record_over_host(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        premultiplied: vk::ImageView,
+        host_color: vk::ImageView,
+        width: u32,
+        height: u32,
+    ) -> Result<()> {
+        if width == 0 || height == 0 {
+            return Err(invalid(
+                "host colour",
+                format!("{width}x{height} has a zero side"),
+            ));
+        }
+        let push = HostDepthPush {
+            size: [width, height],
+            ..Default::default()
+        };
+        self.over.record(
+            cmd,
+            &[
+                (0, Resource::StorageImage(premultiplied)),
+                (1, Resource::StorageImage(host_color)),
             ],
             &push,
         );

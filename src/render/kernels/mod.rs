@@ -254,13 +254,23 @@ fn range_test_value(test: RangeTest) -> u32 {
     }
 }
 
+/// One min/max pipeline (glsl/ranges.comp): what its specialization and shader depend on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) struct RangesVariant {
+    /// Samples are 16-bit unorm: entries pack min | max << 16.
+    pub packed16: bool,
+    /// The per-cell level (4 cells along x per invocation), else a coarse level.
+    pub cell_level: bool,
+    /// The volume is in storage bricks (the shader compiled with BRICKED_VOLUME).
+    pub bricked: bool,
+}
+
 /// The pipeline cache and layouts of every kernel the renderer runs.
 pub(crate) struct Kernels {
     raycast_layout: PipelineLayout,
     raycast: HashMap<Variant, ComputePipeline>,
     ranges_layout: PipelineLayout,
-    /// ranges.comp by (packed 16-bit, cell level, bricked volume).
-    ranges: HashMap<(bool, bool, bool), ComputePipeline>,
+    ranges: HashMap<RangesVariant, ComputePipeline>,
     /// The skipping distance build.
     pub distance: DistanceKernels,
     device: Arc<Device>,
@@ -339,7 +349,11 @@ impl Kernels {
     /// they are cached.
     pub fn ensure_ranges(&mut self, packed16: bool, bricked: bool) -> Result<()> {
         for cell_level in [false, true] {
-            let key = (packed16, cell_level, bricked);
+            let key = RangesVariant {
+                packed16,
+                cell_level,
+                bricked,
+            };
             if !self.ranges.contains_key(&key) {
                 let pipeline = ComputePipeline::new(
                     &self.device,
@@ -367,7 +381,7 @@ impl Kernels {
         &self,
         cmd: vk::CommandBuffer,
         set: &DescriptorSet,
-        key: (bool, bool, bool),
+        key: RangesVariant,
         push: &RangesPush,
         groups: [u32; 3],
     ) {

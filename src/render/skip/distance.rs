@@ -41,11 +41,19 @@ const BINDINGS: [Binding; 5] = [
 /// Per-cell maps up to this size are read back after each build, for the host to cull
 /// pixel blocks by the candidate cells themselves (Bucky's map is 76 KiB).
 const READBACK_BYTES: u64 = 1 << 20;
-/// The build kernel's layout and its variants (range format × where candidates come from).
+/// One variant of the distance build: where candidates come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) struct DistanceVariant {
+    /// The ranges are packed 16-bit words (else pairs of f32).
+    pub packed16: bool,
+    /// Candidates come from the per-cell ranges (else from the cells' corners).
+    pub cell_ranges: bool,
+}
+
+/// The build kernel's layout and its variants, each the four stages.
 pub(crate) struct DistanceKernels {
     layout: PipelineLayout,
-    /// Per (packed 16-bit ranges, per-cell ranges): the four stages.
-    pipelines: HashMap<(bool, bool), [ComputePipeline; 4]>,
+    pipelines: HashMap<DistanceVariant, [ComputePipeline; 4]>,
 }
 
 impl DistanceKernels {
@@ -60,8 +68,12 @@ impl DistanceKernels {
         })
     }
 
-    fn ensure(&mut self, device: &Arc<Device>, packed16: bool, cell_ranges: bool) -> Result<()> {
-        if !self.pipelines.contains_key(&(packed16, cell_ranges)) {
+    fn ensure(&mut self, device: &Arc<Device>, variant: DistanceVariant) -> Result<()> {
+        let DistanceVariant {
+            packed16,
+            cell_ranges,
+        } = variant;
+        if !self.pipelines.contains_key(&variant) {
             let stage = |stage: u32| {
                 ComputePipeline::new(
                     device,
@@ -76,7 +88,7 @@ impl DistanceKernels {
                 )
             };
             let stages = [stage(0)?, stage(1)?, stage(2)?, stage(3)?];
-            self.pipelines.insert((packed16, cell_ranges), stages);
+            self.pipelines.insert(variant, stages);
         }
         Ok(())
     }
@@ -434,15 +446,15 @@ impl DistanceMap {
         device: &Arc<Device>,
         kernels: &mut DistanceKernels,
         cmd: vk::CommandBuffer,
-        (packed16, cell_ranges): (bool, bool),
+        variant: DistanceVariant,
         work: &BuildWork,
     ) -> Result<()> {
         let (Some(cells), Some(iso), false) = (&self.cells, &self.built_for, work.is_empty())
         else {
             return Ok(());
         };
-        kernels.ensure(device, packed16, cell_ranges)?;
-        let stages = &kernels.pipelines[&(packed16, cell_ranges)];
+        kernels.ensure(device, variant)?;
+        let stages = &kernels.pipelines[&variant];
         let timer = self.timer.as_ref().filter(|_| work.timed);
         if let Some(timer) = timer {
             timer.record_start(cmd);
@@ -455,7 +467,7 @@ impl DistanceMap {
         let words_per_row = cx.div_ceil(4);
         let section_words = words_per_row * cy * cz;
         let signed = |v: [u32; 3]| v.map(|c| c as i32);
-        let (iso_count, iso_words) = iso.push_words(packed16 && cell_ranges);
+        let (iso_count, iso_words) = iso.push_words(variant.packed16 && variant.cell_ranges);
         // What every stage of every section shares: grid, iso values, cap.
         let shared = DistancePush {
             cells: signed(self.cell_dims),
