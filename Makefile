@@ -1,13 +1,16 @@
 # isocast: `make demo` renders the built-in volume to isocast.png; `make test` runs the suite.
-# One cargo profile (release) serves demo, tests and benches: shaderc is built from
-# source once per profile (a clean build took 9 minutes on 2 cores).
+# One cargo profile (release) serves demo, tests and benches. build.rs compiles the GLSL
+# with shaderc: Debian's (installed below) where present, linked by .ci/cargo; otherwise
+# shaderc is built from source once per profile (about 10 minutes on 2 cores).
 
 CARGO_TARGET_DIR ?= $(HOME)/.cache/isocast/target
 export CARGO_TARGET_DIR
-CARGO ?= cargo
+CARGO ?= sh $(CURDIR)/.ci/cargo
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 RUN_PACKAGES := libvulkan1 mesa-vulkan-drivers
-BUILD_PACKAGES := cmake python3 g++ ninja-build fonts-dejavu-core
+# libshaderc-dev glslang-dev spirv-tools: the system shaderc .ci/cargo links; cmake,
+# python3, g++ and ninja build it from source where those are missing.
+BUILD_PACKAGES := cmake python3 g++ ninja-build fonts-dejavu-core libshaderc-dev glslang-dev spirv-tools
 # xvfb: tests/view.rs runs `isocast view` on a virtual X display; winit loads the X
 # libraries below at run time (dlopen), which nothing else here pulls in.
 VIEW_PACKAGES := libxkbcommon-x11-0 libxcursor1 libxi6 libxrandr2 libx11-xcb1

@@ -16,6 +16,7 @@
 use anyhow::{bail, Context as _, Result};
 use ash::vk;
 use isocast::render::HostTarget;
+use isocast::FrameTicket;
 use isocast::{
     Builtin, Camera, Context, DepthCompositor, HostFeatures, HostHandles, RenderSettings, Renderer,
     VolumeOptions,
@@ -86,6 +87,7 @@ struct FrameImages<'a, 'd> {
 fn record_frame(
     device: &ash::Device,
     cmd: vk::CommandBuffer,
+    frame: &FrameTicket,
     images: FrameImages<'_, '_>,
     renderer: &mut Renderer,
     camera: &Camera,
@@ -185,8 +187,9 @@ fn record_frame(
     };
     // SAFETY: `cmd` is recording, from a pool of the context's queue family; the views
     // match `HostTarget`'s formats and sizes and are GENERAL when the commands run; the
-    // renderer and views outlive the submission (`run` waits before dropping them).
-    unsafe { renderer.record(cmd, &target, camera, settings, true) }?;
+    // views outlive the submission (`run` waits before dropping them), which signals
+    // `frame`.
+    unsafe { renderer.record(cmd, frame, &target, camera, settings, true) }?;
     if let Some((images, compositor)) = over {
         // isocast's premultiplied colour over the host's image (cleared above).
         let premultiplied = images.premultiplied.image.handle;
@@ -219,6 +222,7 @@ fn record_frame(
         unsafe {
             compositor.record_over_host(
                 cmd,
+                frame,
                 images.premultiplied.view.handle,
                 color.view.handle,
                 width,
@@ -443,7 +447,9 @@ fn render_on_host(
                 queue_family: device.family,
                 queue_index: 0,
             },
-            HostFeatures::default().buffer_device_address(device.device_addresses),
+            HostFeatures::default()
+                .buffer_device_address(device.device_addresses)
+                .timeline_semaphore(true),
         )
     }?;
     let mut renderer = Renderer::new(&ctx)?;
@@ -497,13 +503,22 @@ fn render_on_host(
             readback: &slot.readback,
             over: slot.over.as_ref().zip(compositor.as_mut()),
         };
-        record_frame(raw, cmd, images, &mut renderer, camera, settings)?;
+        // The frame's place on the renderer's timeline: its submission signals it.
+        let ticket = renderer.begin_frame()?;
+        record_frame(raw, cmd, &ticket, images, &mut renderer, camera, settings)?;
         // SAFETY: the command buffer is recording.
         unsafe { raw.end_command_buffer(cmd) }?;
         let cmds = [cmd];
-        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        let signal = [ticket.semaphore()];
+        let values = [ticket.value()];
+        let mut timeline =
+            vk::TimelineSemaphoreSubmitInfo::default().signal_semaphore_values(&values);
+        let submit = [vk::SubmitInfo::default()
+            .command_buffers(&cmds)
+            .signal_semaphores(&signal)
+            .push_next(&mut timeline)];
         // SAFETY: the host submits to its queue from this thread only; the fence is
-        // unsignalled.
+        // unsignalled; the ticket's value is above every value signalled before.
         unsafe { raw.queue_submit(device.queue, &submit, slot.fence.handle) }?;
         slot.pending = Some(index);
     }

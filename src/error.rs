@@ -53,6 +53,16 @@ pub enum Error {
         /// The device's limit for it.
         limit: u64,
     },
+    /// A frame recorded into a host's command buffer did not signal its
+    /// [`FrameTicket`](crate::render::FrameTicket) value in time: its submission was never
+    /// made, or did not signal the ticket's timeline semaphore.
+    #[error("the frame recorded with ticket {value} has not signalled it within {timeout:?}: submit each frame's commands signalling its FrameTicket (FrameTicket::signal_info)")]
+    FrameNotSignalled {
+        /// The ticket's timeline value.
+        value: u64,
+        /// How long isocast waited.
+        timeout: std::time::Duration,
+    },
     /// A fence wait exceeded its timeout.
     #[error("GPU work did not finish within {0:?}")]
     Timeout(std::time::Duration),

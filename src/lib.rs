@@ -50,8 +50,8 @@ pub use cli::view;
 pub use error::{Error, Result};
 pub use render::{
     Camera, CapFace, Clip, ClipFace, ClipPlane, CropBox, DepthCompositor, Filter, Frame,
-    FrameCounters, HostProjection, HostTarget, Light, Method, Normals, Pick, PickHit, RangeTest,
-    RenderSettings, Renderer, Surface, Surfaces, VolumeOptions, VolumePart, VolumeStats,
+    FrameCounters, FrameTicket, HostProjection, HostTarget, Light, Method, Normals, Pick, PickHit,
+    RangeTest, RenderSettings, Renderer, Surface, Surfaces, VolumeOptions, VolumePart, VolumeStats,
     RECORD_SLOTS,
 };
 pub use vk::{Context, ContextOptions, DeviceInfo, HostFeatures, HostHandles};

@@ -606,3 +606,66 @@ fn clipping_and_picking_from_the_command_line() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// What a newcomer types: `info --volume FILE` says what `info FILE` says; a negative
+/// iso value is `--iso -0.5`; and `isocast info FILE | head -1` (stdout's reader going
+/// away after one line) ends quietly, successfully and without a panic, for every
+/// subcommand that prints on stdout.
+#[test]
+fn info_takes_volume_negative_isos_parse_and_a_closed_pipe_ends_quietly() {
+    let dir = common::scratch_dir("cli-newcomer");
+    let file = dir.join("ramp_8x8x8_uint8.raw");
+    std::fs::write(
+        &file,
+        (0..512u32).map(|i| (i % 200) as u8).collect::<Vec<_>>(),
+    )
+    .unwrap();
+    let path = file.display().to_string();
+    let positional = isocast(&strings(&["info", &path, "--json"]));
+    let flag = isocast(&strings(&["info", "--volume", &path, "--json"]));
+    assert_eq!(positional.stdout, flag.stdout);
+
+    // The torus's field is negative inside: iso -0.5 must parse as a value.
+    let png = dir.join("negative.png");
+    let negative = strings(&[
+        "render",
+        "--builtin",
+        "torus",
+        "--iso",
+        "-0.5",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--out",
+    ]);
+    let mut args = negative.clone();
+    args.push(png.display().to_string());
+    isocast(&args);
+    assert!(png.exists());
+
+    // A reader that has gone away: every write to stdout fails with EPIPE (Rust's
+    // runtime ignores SIGPIPE), as `| head` does once it has its lines.
+    let commands: [Vec<String>; 3] = [
+        strings(&["info", &path]),
+        strings(&["info", &path, "--json"]),
+        strings(&["devices"]),
+    ];
+    for args in commands {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_isocast"))
+            .args(&args)
+            .env_remove("ISOCAST_VALIDATION")
+            .stdout(writer)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.success() && !stderr.contains("panicked"),
+            "isocast {args:?} with its reader gone: {:?}, stderr: {stderr}",
+            out.status
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

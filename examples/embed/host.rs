@@ -171,7 +171,8 @@ impl<'i> HostDevice<'i> {
             .queue_family_index(family)
             .queue_priorities(&priorities)];
         // Buffer device addresses where the device has them: isocast's bricked volumes use
-        // them (and the host tells isocast so, `Context::from_raw_with_features`).
+        // them (and the host tells isocast so, `HostFeatures`). Timeline semaphores (every
+        // Vulkan 1.2 device has them): isocast's frame tickets are one.
         let mut supported12 = vk::PhysicalDeviceVulkan12Features::default();
         let mut supported = vk::PhysicalDeviceFeatures2::default().push_next(&mut supported12);
         // SAFETY: `physical` came from this instance; the chain is valid.
@@ -181,8 +182,9 @@ impl<'i> HostDevice<'i> {
                 .get_physical_device_features2(physical, &mut supported)
         };
         let device_addresses = supported12.buffer_device_address == vk::TRUE;
-        let mut features12 =
-            vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(device_addresses);
+        let mut features12 = vk::PhysicalDeviceVulkan12Features::default()
+            .buffer_device_address(device_addresses)
+            .timeline_semaphore(true);
         let info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queues)
             .push_next(&mut features12);

@@ -13,6 +13,8 @@ fn main() -> ExitCode {
     };
     match isocast::cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of stdout went away (`isocast info FILE | head`): stop quietly.
+        Err(e) if isocast::cli::is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", isocast::cli::error_line(&e));
             ExitCode::FAILURE

@@ -203,7 +203,7 @@ pub enum WorldArg {
 #[derive(clap::Args, Debug, Clone)]
 pub struct ShadingArgs {
     /// Iso value in data units (0-255 for 8-bit data); default: the volume's suggestion.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub iso: Option<f32>,
     /// A surface: iso value, colour r,g,b in 0..=1 (default --diffuse) and opacity in
     /// (0, 1] (default 1, opaque). Repeat for several surfaces (at most 8), composited in

@@ -1,5 +1,6 @@
 //! `isocast bench` and `isocast accuracy`.
 
+use crate::cli::stdout::{say, sayln};
 use std::path::PathBuf;
 
 use anyhow::{bail, Context as _, Result};
@@ -255,10 +256,10 @@ pub fn bench(args: BenchArgs) -> Result<()> {
             records
         }
     };
-    print!("{}", report::table(&records, false));
-    print!("{}", report::parker_vs_neubauer(&records));
-    print!("{}", report::surfaces_table(&records));
-    print!("{}", report::clip_table(&records));
+    say!("{}", report::table(&records, false))?;
+    say!("{}", report::parker_vs_neubauer(&records))?;
+    say!("{}", report::surfaces_table(&records))?;
+    say!("{}", report::clip_table(&records))?;
     if let Some(path) = &args.json {
         write_atomically(path, |p| {
             Ok(std::fs::write(p, serde_json::to_string_pretty(&records)?)?)
@@ -342,7 +343,7 @@ fn iso_sweep(args: &BenchArgs, count: u32) -> Result<()> {
             records
         }
     };
-    print!("{}", iso_sweep::table(&records));
+    say!("{}", iso_sweep::table(&records))?;
     if let Some(path) = &args.json {
         write_atomically(path, |p| {
             Ok(std::fs::write(p, serde_json::to_string_pretty(&records)?)?)
@@ -367,7 +368,7 @@ pub struct AccuracyArgs {
     #[command(flatten)]
     pub camera: CameraArgs,
     /// Iso value (data units); default: the volume's suggestion.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub iso: Option<f32>,
     /// Several surfaces, as for `render` (ISO[:R,G,B[:OPACITY]], repeatable): the
     /// composite of each method against the reference composite, per surface.
@@ -449,15 +450,15 @@ pub fn accuracy(args: AccuracyArgs) -> Result<()> {
             rows.push(accuracy::row(&frame, &exact, voxel, method, n, normals));
         }
     }
-    println!(
+    sayln!(
         "{} at iso {iso}, {}x{}, {} reference hits, on {}",
         volume.name,
         args.width,
         args.height,
         exact.hit_count(),
         ctx.info().describe()
-    );
-    print!("{}", accuracy::format_table(&rows));
+    )?;
+    say!("{}", accuracy::format_table(&rows))?;
     if let Some(path) = &args.json {
         write_atomically(path, |p| {
             Ok(std::fs::write(p, serde_json::to_string_pretty(&rows)?)?)
@@ -509,15 +510,15 @@ fn composite_accuracy(args: AccuracyArgs) -> Result<()> {
             &frame, &exact, &list, voxel, method, n,
         ));
     }
-    println!(
+    sayln!(
         "{}: {} surfaces, {}x{}, gradient normals, on {}",
         volume.name,
         list.len(),
         args.width,
         args.height,
         ctx.info().describe()
-    );
-    print!("{}", accuracy::format_composite_table(&rows));
+    )?;
+    say!("{}", accuracy::format_composite_table(&rows))?;
     if let Some(path) = &args.json {
         let record = serde_json::json!({"surfaces": list, "rows": rows});
         write_atomically(path, |p| {

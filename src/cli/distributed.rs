@@ -6,6 +6,7 @@
 //! are the whole volume's, byte for byte. Transparent ones: the ranks' premultiplied
 //! colours composite front to back in the split's view order (within 1/255).
 
+use crate::cli::stdout::sayln;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Result};
@@ -204,7 +205,7 @@ fn run(world: &SimpleCommunicator, args: &mut RenderArgs) -> Result<()> {
             "device": ctx.info().name,
             "parts": ranks,
         });
-        println!("{}", serde_json::to_string_pretty(&record)?);
+        sayln!("{}", serde_json::to_string_pretty(&record)?)?;
     } else {
         let slowest = figures.iter().map(|f| f.render_wall_ms).fold(0.0, f64::max);
         eprintln!(

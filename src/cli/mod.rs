@@ -6,11 +6,13 @@ mod bench;
 #[cfg(feature = "mpi")]
 mod distributed;
 mod output;
+mod stdout;
 mod values;
 #[cfg(feature = "view")]
 pub mod view;
 
 use std::path::PathBuf;
+use stdout::sayln;
 
 use anyhow::{bail, Context as _, Result};
 use clap::{Parser, Subcommand};
@@ -20,6 +22,7 @@ pub use args::{
     VolumeArgs,
 };
 pub use output::{write_atomically, OutputPolicy};
+pub use stdout::is_broken_pipe;
 
 use crate::render::{Camera, Renderer};
 use crate::vk::{list_devices, Context, ContextOptions};
@@ -169,8 +172,16 @@ pub fn run(cli: Cli) -> Result<()> {
 /// Options of `isocast info`.
 #[derive(clap::Args, Debug)]
 pub struct InfoArgs {
+    /// The volume file (or `--volume FILE`, as the other subcommands take it).
+    #[arg(
+        value_name = "FILE",
+        required_unless_present = "volume",
+        conflicts_with = "volume"
+    )]
+    pub file: Option<PathBuf>,
     /// The volume file.
-    pub file: PathBuf,
+    #[arg(long, value_name = "FILE")]
+    pub volume: Option<PathBuf>,
     /// How to read a raw file.
     #[command(flatten)]
     pub raw: args::RawFileArgs,
@@ -183,32 +194,35 @@ pub struct InfoArgs {
 }
 
 fn info(args: InfoArgs) -> Result<()> {
-    let volume = crate::volume::load(&args.file, &args.raw.raw_options(), args.series.as_deref())?;
+    let Some(file) = args.file.as_ref().or(args.volume.as_ref()) else {
+        bail!("isocast info needs a volume file: isocast info FILE, or --volume FILE");
+    };
+    let volume = crate::volume::load(file, &args.raw.raw_options(), args.series.as_deref())?;
     let summary = crate::volume::stats::summarize(&volume, 16);
     let affine = volume.world.rows();
     let storage = gpu_storage(&volume);
     let streamed = matches!(volume.data, crate::volume::VoxelData::File(_));
     if args.json {
         let record = serde_json::json!({
-            "file": args.file, "dims": volume.dims, "type": volume.voxel_type().name(), "spacing": volume.spacing,
+            "file": file, "dims": volume.dims, "type": volume.voxel_type().name(), "spacing": volume.spacing,
             "space": volume.world.space.name(), "index_to_world": affine,
             "min": summary.min, "max": summary.max, "histogram": summary.histogram, "suggested_iso": summary.suggested_iso,
             "streamed": streamed, "gpu_storage": storage.as_ref().map(|(device, layout, bytes)| serde_json::json!({
                 "device": device, "bricks": layout, "bytes": bytes,
             })),
         });
-        println!("{}", serde_json::to_string_pretty(&record)?);
+        sayln!("{}", serde_json::to_string_pretty(&record)?)?;
         return Ok(());
     }
-    println!("{}", args.file.display());
-    println!(
+    sayln!("{}", file.display())?;
+    sayln!(
         "  dims     {} x {} x {} ({} samples)",
         volume.dims[0],
         volume.dims[1],
         volume.dims[2],
         volume.sample_count()
-    );
-    println!(
+    )?;
+    sayln!(
         "  type     {}{}",
         volume.voxel_type().name(),
         if streamed {
@@ -216,37 +230,40 @@ fn info(args: InfoArgs) -> Result<()> {
         } else {
             ""
         }
-    );
-    println!(
+    )?;
+    sayln!(
         "  spacing  {} {} {}",
-        volume.spacing[0], volume.spacing[1], volume.spacing[2]
-    );
-    println!(
+        volume.spacing[0],
+        volume.spacing[1],
+        volume.spacing[2]
+    )?;
+    sayln!(
         "  world    {} (index to world, rows of [direction x spacing | origin]):",
         volume.world.space.name()
-    );
+    )?;
     for row in affine {
-        println!(
+        sayln!(
             "           [{:>11.6} {:>11.6} {:>11.6} | {:>12.4}]",
-            row[0], row[1], row[2], row[3]
-        );
+            row[0],
+            row[1],
+            row[2],
+            row[3]
+        )?;
     }
-    println!("  range    [{}, {}]", summary.min, summary.max);
+    sayln!("  range    [{}, {}]", summary.min, summary.max)?;
     let peak = summary.histogram.iter().copied().max().unwrap_or(1).max(1);
     let bin = (summary.max - summary.min) / summary.histogram.len() as f64;
     for (i, &c) in summary.histogram.iter().enumerate() {
         let bar = "#".repeat(((c as f64 / peak as f64) * 40.0).ceil() as usize);
-        println!("  {:>12.2} {:>10} {bar}", summary.min + bin * i as f64, c);
+        sayln!("  {:>12.2} {:>10} {bar}", summary.min + bin * i as f64, c)?;
     }
-    println!(
+    sayln!(
         "  suggested iso {:.2} (Otsu threshold)",
         summary.suggested_iso
-    );
+    )?;
     match storage {
-        Some((device, None, bytes)) => {
-            println!("  on GPU   one 3D image, {bytes} bytes ({device})")
-        }
-        Some((device, Some(layout), bytes)) => println!(
+        Some((device, None, bytes)) => sayln!("  on GPU   one 3D image, {bytes} bytes ({device})")?,
+        Some((device, Some(layout), bytes)) => sayln!(
             "  on GPU   {} bricks ({} x {} x {}) of {} x {} x {} cells, {bytes} bytes ({device})",
             layout.count(),
             layout.grid[0],
@@ -255,8 +272,8 @@ fn info(args: InfoArgs) -> Result<()> {
             layout.brick_cells[0],
             layout.brick_cells[1],
             layout.brick_cells[2]
-        ),
-        None => println!("  on GPU   (no Vulkan device to ask)"),
+        )?,
+        None => sayln!("  on GPU   (no Vulkan device to ask)")?,
     }
     Ok(())
 }
@@ -293,7 +310,7 @@ fn gpu_storage(
 fn devices() -> Result<()> {
     let devices = list_devices()?;
     for d in devices {
-        println!(
+        sayln!(
             "{}: {} — {}, Vulkan {}.{}, timestamps {} bits, subTexelPrecisionBits {}, maxImageDimension3D {}",
             d.index,
             d.name,
@@ -303,7 +320,7 @@ fn devices() -> Result<()> {
             d.timestamp_valid_bits,
             d.sub_texel_precision_bits,
             d.max_image_dimension_3d
-        );
+        )?;
     }
     Ok(())
 }
@@ -431,7 +448,7 @@ fn render(args: RenderArgs) -> Result<()> {
             None => None,
         };
         if let (Some(pick), false) = (&pick, args.json) {
-            println!("{}", serde_json::to_string(pick)?);
+            sayln!("{}", serde_json::to_string(pick)?)?;
         }
         let mut record = serde_json::json!({
             "out": out,
@@ -498,7 +515,7 @@ fn render(args: RenderArgs) -> Result<()> {
             "driver": ctx.info().driver,
             "frames": records,
         });
-        println!("{}", serde_json::to_string_pretty(&record)?);
+        sayln!("{}", serde_json::to_string_pretty(&record)?)?;
     }
     Ok(())
 }

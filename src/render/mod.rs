@@ -36,7 +36,7 @@ pub use gpu_volume::part::{eye_index, view_order, VolumePart};
 pub use gpu_volume::{
     macrocell_cells_for, VolumeOptions, VolumeStats, MACROCELL_CELLS, OCTANT_MAP_BUDGET,
 };
-pub use host::{DepthCompositor, HostProjection, HostTarget, RECORD_SLOTS};
+pub use host::{DepthCompositor, FrameTicket, HostProjection, HostTarget, RECORD_SLOTS};
 pub use pick::{CapFace, Pick, PickHit};
 pub use renderer::Renderer;
 pub use settings::{Filter, Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};

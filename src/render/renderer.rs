@@ -14,6 +14,7 @@ use crate::render::frame::Frame;
 use crate::render::gpu_volume::upload::{check_grid, Upload};
 use crate::render::gpu_volume::{GpuVolume, VolumeImage, VolumeOptions, VolumeStats};
 use crate::render::host::record::{HostRecording, HostTarget};
+use crate::render::host::ticket::FrameTicket;
 use crate::render::kernels::layout::PickRecord;
 use crate::render::kernels::Kernels;
 use crate::render::pick::{Pick, PickContext};
@@ -53,12 +54,15 @@ pub struct Renderer {
 }
 
 impl Drop for Renderer {
-    /// Waits for the renderer's own submissions before its resources are destroyed (the
-    /// fields then drop in any order: nothing pending uses them). Work the host recorded
-    /// is the host's to wait for (`record`'s contract).
+    /// Waits for the renderer's own submissions and for the frames recorded into the
+    /// host's command buffers (their tickets) before its resources are destroyed (the
+    /// fields then drop in any order: nothing pending uses them).
     fn drop(&mut self) {
         if let Err(e) = self.submitter.wait_idle() {
             log::error!("waiting for the renderer's last submission: {e}");
+        }
+        if let Err(e) = self.host.wait_recorded() {
+            log::error!("waiting for the last recorded frame: {e}");
         }
     }
 }
@@ -90,8 +94,11 @@ impl Renderer {
     }
 
     /// How long a submission may take before it becomes [`Error::Timeout`](crate::Error::Timeout).
+    /// The same timeout bounds the waits for recorded frames' tickets
+    /// ([`Error::FrameNotSignalled`](crate::Error::FrameNotSignalled)).
     pub fn set_timeout(&mut self, timeout: Duration) {
         self.submitter.timeout = timeout;
+        self.host.set_timeout(timeout);
     }
 
     /// Whether skipping frames dispatch only the 4×2 pixel blocks that can see a candidate
@@ -113,6 +120,7 @@ impl Renderer {
     /// waits for it, so that the next frame at that iso value and view is a steady one.
     /// Nothing to do without a volume or before a skipping frame.
     pub fn finish_distance_builds(&mut self) -> Result<()> {
+        self.host.wait_recorded()?;
         match &mut self.volume {
             Some(volume) => {
                 volume.finish_distance(&self.ctx, &mut self.submitter, &mut self.kernels)
@@ -220,7 +228,12 @@ impl Renderer {
     }
 
     /// Renders one frame and reads it back.
+    ///
+    /// Waits first for the frames recorded into host command buffers (their tickets), as
+    /// `pick`, `finish_distance_builds` and `set_volume*` do: the standalone path
+    /// rewrites what they read.
     pub fn render(&mut self, camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
+        self.host.wait_recorded()?;
         let (camera, settings) = (&self.frame.camera(camera), &self.frame.settings(settings));
         let plan = self.plan(camera, settings, true)?;
         let (gpu_time, wall_time) = self.submit_plan(&plan, settings, Readback::Frame)?;
@@ -258,6 +271,7 @@ impl Renderer {
                 ),
             ));
         }
+        self.host.wait_recorded()?;
         let camera = self.frame.camera(camera);
         let quiet = RenderSettings {
             counters: false,
@@ -355,6 +369,17 @@ impl Renderer {
         Ok((gpu_time, wall_time))
     }
 
+    /// The next frame's ticket on this renderer's timeline: pass it to the frame's
+    /// `record*` calls (and the [`DepthCompositor`](crate::render::DepthCompositor)'s) and
+    /// signal it from the frame's submission. Waits only when the frame that used the
+    /// ticket's slot `RECORD_SLOTS` tickets earlier has not signalled yet (more frames in
+    /// flight than slots), and fails with
+    /// [`Error::FrameNotSignalled`](crate::Error::FrameNotSignalled) when it does not
+    /// within the timeout. Submits nothing.
+    pub fn begin_frame(&mut self) -> Result<FrameTicket> {
+        self.host.begin_frame()
+    }
+
     /// Records the ray-cast dispatch into the host's command buffer, writing the host's
     /// images; the host submits it. Plans the frame exactly as [`render`](Self::render)
     /// does, except that every pixel is dispatched (no clear: misses write the background).
@@ -370,8 +395,8 @@ impl Renderer {
     /// and the first call with a new kernel variant compiles its pipeline.
     ///
     /// `timed` records timestamps around the dispatch (the same scope `render` times);
-    /// read them with [`recorded_gpu_time`](Self::recorded_gpu_time) once the host's fence
-    /// has signalled. `settings.counters` and `settings.output_normals` must be off.
+    /// read them with [`recorded_gpu_time`](Self::recorded_gpu_time) (which waits for the
+    /// frame's ticket). `settings.counters` and `settings.output_normals` must be off.
     ///
     /// Synchronization the caller provides: before these commands, a barrier that makes
     /// both images `GENERAL` and orders earlier access before
@@ -385,29 +410,35 @@ impl Renderer {
     /// - `target.color` is a view of an `R8G8B8A8_UNORM` image and `target.depth` of an
     ///   `R32_SFLOAT` image, both `width`×`height` with `STORAGE` usage, and both in
     ///   `GENERAL` layout when the commands execute.
-    /// - Until that submission has completed, the renderer and the views stay alive and the
-    ///   renderer's `render`, `set_volume` and `set_volume_image` are not called.
-    /// - The recorded command buffers are submitted in the order of the calls, to one
+    /// - Until that submission has completed, the views stay alive.
+    /// - `frame` is this renderer's newest ticket ([`begin_frame`](Self::begin_frame)), one
+    ///   ray cast per ticket, and the submission of `cmd` signals it
+    ///   ([`FrameTicket::signal_info`]). The renderer keeps what a pending frame reads
+    ///   itself: a ticket's slot (uniform block, skip-level staging, descriptor set) is
+    ///   rewritten only once the frame that used it `RECORD_SLOTS` tickets earlier has
+    ///   signalled, and `render`, `pick`, `finish_distance_builds`, `set_volume*` and
+    ///   dropping the renderer wait for every recorded frame first. So `record` may be
+    ///   called every frame with up to [`RECORD_SLOTS`] − 1 earlier frames pending, with
+    ///   any camera, iso value, skipping setting or surface list, and nothing waits: what
+    ///   the host writes for a frame is staged in its slot and copied into device memory by
+    ///   the recorded commands, ordered after the earlier frames' reads by barriers
+    ///   recorded with them.
+    /// - The recorded command buffers are submitted in the order of their tickets, to one
     ///   queue: a call's distance-map slices are ordered after earlier calls' reads, and
     ///   later calls' reads after them, by the barriers recorded with them.
-    /// - `record` may be called again while up to [`RECORD_SLOTS`] − 1 earlier submissions
-    ///   with recorded commands are pending (frames in flight), with any camera, iso
-    ///   value, skipping setting or surface list: what the host writes for a frame (its
-    ///   uniform block, a new iso value's skip levels) is staged in that call's own slot and
-    ///   copied into device memory by the recorded commands, ordered after the earlier
-    ///   frames' reads by barriers recorded with them. Nothing waits.
     ///
-    /// [`RECORD_SLOTS`]: crate::render::host::record::RECORD_SLOTS
+    /// [`RECORD_SLOTS`]: crate::render::host::ticket::RECORD_SLOTS
     pub unsafe fn record(
         &mut self,
         cmd: vk::CommandBuffer,
+        frame: &FrameTicket,
         target: &HostTarget,
         camera: &Camera,
         settings: &RenderSettings,
         timed: bool,
     ) -> Result<()> {
         // SAFETY: the caller's contract is `record`'s.
-        unsafe { self.record_limited(cmd, target, None, camera, settings, timed) }
+        unsafe { self.record_limited(cmd, frame, target, None, camera, settings, timed) }
     }
 
     /// As [`record`](Self::record), with each ray ending at the host's geometry:
@@ -422,9 +453,11 @@ impl Renderer {
     /// As for [`record`](Self::record); in addition `ray_limit` is in `GENERAL` layout when
     /// the commands execute, its writes ordered before `COMPUTE_SHADER` / `SHADER_READ`,
     /// and it stays alive until the submission has completed.
+    #[allow(clippy::too_many_arguments)] // the frame, the host's images, camera and settings
     pub unsafe fn record_with_ray_limit(
         &mut self,
         cmd: vk::CommandBuffer,
+        frame: &FrameTicket,
         target: &HostTarget,
         ray_limit: vk::ImageView,
         camera: &Camera,
@@ -432,13 +465,15 @@ impl Renderer {
         timed: bool,
     ) -> Result<()> {
         // SAFETY: the caller's contract.
-        unsafe { self.record_limited(cmd, target, Some(ray_limit), camera, settings, timed) }
+        unsafe { self.record_limited(cmd, frame, target, Some(ray_limit), camera, settings, timed) }
     }
 
     /// `record` and `record_with_ray_limit`: one plan, then the host path's dispatch.
+    #[allow(clippy::too_many_arguments)] // record's and record_with_ray_limit's arguments
     unsafe fn record_limited(
         &mut self,
         cmd: vk::CommandBuffer,
+        frame: &FrameTicket,
         target: &HostTarget,
         ray_limit: Option<vk::ImageView>,
         camera: &Camera,
@@ -446,6 +481,7 @@ impl Renderer {
         timed: bool,
     ) -> Result<()> {
         HostRecording::check(target, settings)?;
+        self.host.check_ticket(frame)?;
         let (camera, settings) = (&self.frame.camera(camera), &self.frame.settings(settings));
         let plan = self.plan(camera, settings, false)?;
         let variant = plan.variant.with_ray_limit(ray_limit.is_some());
@@ -456,31 +492,33 @@ impl Renderer {
             &mut self.kernels,
             cmd,
             &plan.build,
-            self.host.next_staging(),
+            self.host.staging(frame),
         )?;
         self.host.record(
             cmd,
+            frame,
             target,
             ray_limit,
             (&plan, &variant),
             volume,
             &self.kernels,
             timed,
-        );
+        )?;
         let volume = self.volume.as_mut().expect("planned with a volume");
         volume.distance.complete_build(&plan.build, false)?;
         Ok(())
     }
 
-    /// GPU time of the last [`record`](Self::record)ed dispatch, after the host's fence
-    /// for that submission has signalled (`None` if it was not timed).
+    /// GPU time of the last [`record`](Self::record)ed dispatch (`None` if it was not
+    /// timed); waits for its frame's ticket to signal.
     pub fn recorded_gpu_time(&self) -> Result<Option<Duration>> {
         self.host.gpu_time(0)
     }
 
-    /// GPU time of the dispatch recorded `back` calls before the last one (0: the last),
-    /// after the host's fence for that submission has signalled; `None` if it was not
-    /// timed or `back` ≥ [`RECORD_SLOTS`](crate::render::host::record::RECORD_SLOTS).
+    /// GPU time of the dispatch recorded with the ticket `back` before the last recorded
+    /// one (0: that one), waiting for its frame to signal; `None` if it was not timed, that
+    /// ticket recorded nothing, or its slot has been reused (`back` ≥
+    /// [`RECORD_SLOTS`](crate::render::host::ticket::RECORD_SLOTS)).
     pub fn recorded_gpu_time_back(&self, back: usize) -> Result<Option<Duration>> {
         self.host.gpu_time(back)
     }
@@ -504,6 +542,7 @@ impl Renderer {
     /// Releases the current volume once no submission reads it.
     fn drop_volume(&mut self) -> Result<()> {
         self.submitter.wait_idle()?;
+        self.host.wait_recorded()?;
         self.volume = None;
         self.standalone.invalidate();
         Ok(())

@@ -195,8 +195,10 @@ impl Context {
             .queue_priorities(&priorities)];
         // Bricked volumes read their bricks through buffer device addresses.
         let device_addresses = info.buffer_device_address;
-        let mut features12 =
-            vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(device_addresses);
+        // Timeline semaphores (required of every Vulkan 1.2 device) guard recorded frames.
+        let mut features12 = vk::PhysicalDeviceVulkan12Features::default()
+            .buffer_device_address(device_addresses)
+            .timeline_semaphore(true);
         let device_create = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_infos)
             .push_next(&mut features12);
@@ -299,6 +301,12 @@ impl Context {
                 what: format!("queue {queue_index} in family {queue_family}"),
             });
         }
+        if !features.timeline_semaphore {
+            return Err(Error::MissingFeature {
+                device: info.name.clone(),
+                what: "timelineSemaphore enabled (VkPhysicalDeviceVulkan12Features, required of every Vulkan 1.2 device; say so with HostFeatures::timeline_semaphore): the frames isocast records are guarded by one".into(),
+            });
+        }
         let info = DeviceInfo {
             timestamp_valid_bits: family.timestamp_valid_bits,
             ..info
@@ -365,6 +373,10 @@ pub struct HostFeatures {
     /// `VkPhysicalDeviceVulkan12Features::bufferDeviceAddress` is enabled: bricked
     /// volumes can be rendered.
     pub buffer_device_address: bool,
+    /// `VkPhysicalDeviceVulkan12Features::timelineSemaphore` is enabled. Required: the
+    /// frames [`Renderer::record`](crate::render::Renderer::record) records signal a
+    /// timeline semaphore ([`FrameTicket`](crate::render::FrameTicket)).
+    pub timeline_semaphore: bool,
 }
 
 impl HostFeatures {
@@ -372,6 +384,15 @@ impl HostFeatures {
     pub fn buffer_device_address(self, enabled: bool) -> Self {
         Self {
             buffer_device_address: enabled,
+            ..self
+        }
+    }
+
+    /// These features with `timelineSemaphore` set as given.
+    pub fn timeline_semaphore(self, enabled: bool) -> Self {
+        Self {
+            timeline_semaphore: enabled,
+            ..self
         }
     }
 }

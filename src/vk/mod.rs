@@ -8,6 +8,7 @@
 //! - `conv`: pure mappings of Vulkan enums
 //! - `barrier`: named synchronization scopes and the barrier recorders
 //! - `buffer`, `image`, `pipeline`, `commands`, `timer`: the resources
+//! - `timeline`: the timeline semaphore a host's submissions of recorded frames signal
 //!
 //! Only what an application holds is public: the context and its options, the handles
 //! and features of a host's own device, device descriptions and validation counts. The
@@ -23,6 +24,7 @@ pub(crate) mod device;
 pub(crate) mod image;
 pub(crate) mod instance;
 pub(crate) mod pipeline;
+pub(crate) mod timeline;
 pub(crate) mod timer;
 
 pub use adapter::{list_devices, DeviceInfo};

@@ -221,9 +221,12 @@ impl HostDevice {
             .queue_family_index(family)
             .queue_priorities(&priorities)];
         let extensions = [ash::khr::swapchain::NAME.as_ptr()];
+        // isocast's frame tickets are a timeline semaphore (core in Vulkan 1.2).
+        let mut features12 = vk::PhysicalDeviceVulkan12Features::default().timeline_semaphore(true);
         let info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queues)
-            .enabled_extension_names(&extensions);
+            .enabled_extension_names(&extensions)
+            .push_next(&mut features12);
         // SAFETY: valid create info for a physical device of this instance.
         let raw = unsafe { instance.raw.create_device(physical, &info, None) }
             .context("creating the viewer's device")?;

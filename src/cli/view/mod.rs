@@ -17,6 +17,7 @@ mod screenshot;
 mod swapchain;
 mod viewer;
 
+use crate::cli::stdout::sayln;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context as _, Result};
@@ -209,22 +210,22 @@ pub fn run(args: ViewArgs) -> Result<()> {
             v.sort_by(f64::total_cmp);
             v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
         };
-        println!(
+        sayln!(
             "drew {} frames on {}; ray cast GPU time over {} frames: mean {mean:.2} ms, median {median:.2} ms",
             outcome.frames,
             outcome.device,
             times.len()
-        );
+        )?;
     }
     if let Some(path) = &args.frame_times {
         write_frame_times(path, &outcome.frame_times)?;
         let draws: Vec<f64> = outcome.frame_times.iter().map(|f| f.draw_ms).collect();
         let [median, p95] = [0.5, 0.95].map(|q| quantile(&draws, q));
-        println!(
+        sayln!(
             "wrote {}: draw time median {median:.2} ms, p95 {p95:.2} ms over {} frames",
             path.display(),
             draws.len()
-        );
+        )?;
     }
     if let (Some(path), Some(shot)) = (&args.screenshot, outcome.screenshot) {
         let image = image::RgbaImage::from_raw(shot.width, shot.height, shot.rgba)
@@ -234,7 +235,7 @@ pub fn run(args: ViewArgs) -> Result<()> {
                 .save_with_format(temp, image::ImageFormat::Png)
                 .with_context(|| format!("writing {}", path.display()))
         })?;
-        println!("wrote {} ({}x{})", path.display(), shot.width, shot.height);
+        sayln!("wrote {} ({}x{})", path.display(), shot.width, shot.height)?;
     }
     Ok(())
 }

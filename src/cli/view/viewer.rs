@@ -26,7 +26,7 @@ use crate::render::{
     Camera, DepthCompositor, HostProjection, HostTarget, Pick, RenderSettings, Renderer,
 };
 use crate::volume::Volume;
-use crate::{Context, HostFeatures, HostHandles};
+use crate::{Context, FrameTicket, HostFeatures, HostHandles};
 
 /// How long a frame's fence may take before the viewer gives up.
 const FENCE_TIMEOUT: Duration = Duration::from_secs(120);
@@ -94,7 +94,7 @@ impl Viewer {
                     queue_family: device.family,
                     queue_index: 0,
                 },
-                HostFeatures::default(),
+                HostFeatures::default().timeline_semaphore(true),
             )
         }?;
         let mut renderer = Renderer::new(&ctx)?;
@@ -255,7 +255,9 @@ impl Viewer {
             // SAFETY: the command buffer is in the initial state.
             unsafe { raw.begin_command_buffer(cmd, &begin) }?;
         }
-        self.record_frame(cmds, slot, image_index as usize, input, &settings)?;
+        // The frame's place on the renderer's timeline; the submission below signals it.
+        let ticket = self.renderer.begin_frame()?;
+        self.record_frame(cmds, &ticket, slot, image_index as usize, input, &settings)?;
         for &cmd in &cmds {
             // SAFETY: recording.
             unsafe { raw.end_command_buffer(cmd) }?;
@@ -266,12 +268,20 @@ impl Viewer {
         let chain = self.swapchain.as_ref().expect("checked above");
         let waits = [acquired];
         let wait_stages = [vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT];
-        let signals = [chain.rendered[image_index as usize].handle];
+        let signals = [
+            chain.rendered[image_index as usize].handle,
+            ticket.semaphore(),
+        ];
+        // The binary semaphore's value is ignored.
+        let signal_values = [0, ticket.value()];
+        let mut timeline =
+            vk::TimelineSemaphoreSubmitInfo::default().signal_semaphore_values(&signal_values);
         let submit = [vk::SubmitInfo::default()
             .wait_semaphores(&waits)
             .wait_dst_stage_mask(&wait_stages)
             .command_buffers(&cmds)
-            .signal_semaphores(&signals)];
+            .signal_semaphores(&signals)
+            .push_next(&mut timeline)];
         let fence = self.sync[slot].fence.handle;
         // SAFETY: the fence is signalled and not in use by a pending submission.
         unsafe { raw.reset_fences(&[fence]) }?;
@@ -286,7 +296,7 @@ impl Viewer {
         let swapchains = [chain.raw];
         let indices = [image_index];
         let present = vk::PresentInfoKHR::default()
-            .wait_semaphores(&signals)
+            .wait_semaphores(&signals[..1])
             .swapchains(&swapchains)
             .image_indices(&indices);
         // SAFETY: the image was acquired and its rendering submitted, signalling `signals`.
@@ -329,6 +339,7 @@ impl Viewer {
     fn record_frame(
         &mut self,
         [cmd, cast, post]: [vk::CommandBuffer; 3],
+        ticket: &FrameTicket,
         slot: usize,
         image_index: usize,
         input: &FrameInput,
@@ -437,6 +448,7 @@ impl Viewer {
         unsafe {
             self.compositor.record_ray_limit(
                 cmd,
+                ticket,
                 frame.depth.view,
                 frame.ray_limit.view,
                 camera,
@@ -476,6 +488,7 @@ impl Viewer {
         unsafe {
             self.renderer.record_with_ray_limit(
                 cast,
+                ticket,
                 &target,
                 frame.ray_limit.view,
                 camera,
@@ -497,6 +510,7 @@ impl Viewer {
         unsafe {
             self.compositor.record_depth_to_host(
                 cmd,
+                ticket,
                 frame.iso_depth.view,
                 frame.iso_host_depth.view,
                 camera,

@@ -17,12 +17,13 @@ use glam::{Mat4, Vec4};
 
 use crate::error::{invalid, Result};
 use crate::render::camera::Camera;
-use crate::render::host::record::RECORD_SLOTS;
+use crate::render::host::ticket::{wait_for_frame, FrameTicket, RECORD_SLOTS};
 use crate::render::kernels::layout::HostDepthPush;
 use crate::shaders;
 use crate::vk::device::Device;
 use crate::vk::image::Sampler;
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
+use crate::vk::timeline::Timeline;
 use crate::vk::Context;
 
 /// Workgroup edge of both passes (glsl/host_depth_*.comp).
@@ -86,10 +87,11 @@ impl HostProjection {
     }
 }
 
-/// One pass: its layout, pipeline and a descriptor set per frame in flight.
+/// One pass: its layout, pipeline and a descriptor set per frame in flight, each with the
+/// frame (timeline and ticket value) that last recorded it.
 struct Pass {
     sets: Vec<DescriptorSet>,
-    next: usize,
+    used_by: Vec<Option<(Arc<Timeline>, u64)>>,
     pipeline: ComputePipeline,
     layout: PipelineLayout,
 }
@@ -102,20 +104,36 @@ impl Pass {
             sets: (0..RECORD_SLOTS)
                 .map(|_| DescriptorSet::new(device, &layout))
                 .collect::<Result<_>>()?,
-            next: 0,
+            used_by: vec![None; RECORD_SLOTS],
             pipeline: ComputePipeline::new(device, &layout, name, spirv, &[])?,
             layout,
         })
     }
 
+    /// Records the pass for `ticket`'s frame in the frame's own set, rewritten only once
+    /// the frame that last used it has signalled; once per frame.
     fn record(
         &mut self,
         cmd: vk::CommandBuffer,
+        ticket: &FrameTicket,
         resources: &[(u32, Resource<'_>)],
         push: &HostDepthPush,
-    ) {
-        let set = &self.sets[self.next];
-        self.next = (self.next + 1) % RECORD_SLOTS;
+    ) -> Result<()> {
+        let slot = ticket.slot();
+        if let Some((timeline, value)) = &self.used_by[slot] {
+            if Arc::ptr_eq(timeline, ticket.timeline()) && *value >= ticket.value() {
+                return Err(invalid(
+                    "depth compositor",
+                    format!(
+                        "a pass was recorded twice for frame ticket {} (or for a later one): once per frame",
+                        ticket.value()
+                    ),
+                ));
+            }
+            wait_for_frame(timeline, *value)?;
+        }
+        self.used_by[slot] = Some((ticket.timeline().clone(), ticket.value()));
+        let set = &self.sets[slot];
         set.write(resources);
         let groups = [
             push.size[0].div_ceil(GROUP),
@@ -124,21 +142,39 @@ impl Pass {
         ];
         self.pipeline
             .record_dispatch(cmd, &self.layout, set, bytemuck::bytes_of(push), groups);
+        Ok(())
+    }
+
+    /// Waits for every frame that recorded this pass (before its sets are destroyed).
+    fn wait_all(&self) {
+        for (timeline, value) in self.used_by.iter().flatten() {
+            if let Err(e) = wait_for_frame(timeline, *value) {
+                log::error!("depth compositor: {e}");
+            }
+        }
     }
 }
 
 /// The host-compositing passes (host depth → ray limit, isocast depth → host depth,
 /// isocast's premultiplied colour over the host's), recorded into the host's command buffers like
-/// [`Renderer::record`](crate::render::Renderer::record): each of [`RECORD_SLOTS`] consecutive
-/// calls of a pass has its own descriptor set, so that many frames may be in flight.
-///
-/// Drop it only once no submission with its commands is pending.
+/// [`Renderer::record`](crate::render::Renderer::record), once per frame each, with the
+/// frame's [`FrameTicket`]: each of [`RECORD_SLOTS`] consecutive frames has its own
+/// descriptor set per pass, rewritten only once the frame that used it has signalled, so
+/// frames may be in flight. Dropping it waits for the frames it recorded into.
 pub struct DepthCompositor {
     limit: Pass,
     to_host: Pass,
     over: Pass,
     sampler: Sampler,
     _ctx: Context,
+}
+
+impl Drop for DepthCompositor {
+    fn drop(&mut self) {
+        for pass in [&self.limit, &self.to_host, &self.over] {
+            pass.wait_all();
+        }
+    }
 }
 
 impl DepthCompositor {
@@ -187,12 +223,15 @@ impl DepthCompositor {
     /// - `host_depth` is a depth-aspect view of a `width`×`height` depth image with
     ///   `SAMPLED` usage (e.g. `D32_SFLOAT`), `ray_limit` a view of an `R32_SFLOAT` image of
     ///   the same size with `STORAGE` usage, in the layouts above when the commands run.
-    /// - Until that submission has completed, the views and the compositor stay alive, and
-    ///   at most [`RECORD_SLOTS`] − 1 further calls of this method are made.
-    #[allow(clippy::too_many_arguments)] // the host's images and conventions, one by one
+    /// - Until that submission has completed, the views stay alive. `frame` is the
+    ///   frame's ticket, signalled by that submission: the pass's set for the frame is
+    ///   rewritten only once the frame that used it before has signalled, and the
+    ///   compositor waits for its frames when it drops.
+    #[allow(clippy::too_many_arguments)] // the frame, the host's images and conventions
     pub unsafe fn record_ray_limit(
         &mut self,
         cmd: vk::CommandBuffer,
+        frame: &FrameTicket,
         host_depth: vk::ImageView,
         ray_limit: vk::ImageView,
         camera: &Camera,
@@ -204,13 +243,13 @@ impl DepthCompositor {
         let sampler = self.sampler.raw;
         self.limit.record(
             cmd,
+            frame,
             &[
                 (0, Resource::SampledImage(host_depth, sampler)),
                 (1, Resource::StorageImage(ray_limit)),
             ],
             &push,
-        );
-        Ok(())
+        )
     }
 
     /// Records the pass that turns isocast's depth (the `R32_SFLOAT` image `record` writes:
@@ -230,12 +269,15 @@ impl DepthCompositor {
     /// - `cmd` as for [`record_ray_limit`](Self::record_ray_limit).
     /// - Both views are of `width`×`height` `R32_SFLOAT` images with `STORAGE` usage, in
     ///   `GENERAL` layout when the commands run.
-    /// - Until that submission has completed, the views and the compositor stay alive, and
-    ///   at most [`RECORD_SLOTS`] − 1 further calls of this method are made.
-    #[allow(clippy::too_many_arguments)] // the host's images and conventions, one by one
+    /// - Until that submission has completed, the views stay alive. `frame` is the
+    ///   frame's ticket, signalled by that submission: the pass's set for the frame is
+    ///   rewritten only once the frame that used it before has signalled, and the
+    ///   compositor waits for its frames when it drops.
+    #[allow(clippy::too_many_arguments)] // the frame, the host's images and conventions
     pub unsafe fn record_depth_to_host(
         &mut self,
         cmd: vk::CommandBuffer,
+        frame: &FrameTicket,
         ray_depth: vk::ImageView,
         host_depth: vk::ImageView,
         camera: &Camera,
@@ -246,13 +288,13 @@ impl DepthCompositor {
         let push = projection.push(camera, width, height)?;
         self.to_host.record(
             cmd,
+            frame,
             &[
                 (0, Resource::StorageImage(ray_depth)),
                 (1, Resource::StorageImage(host_depth)),
             ],
             &push,
-        );
-        Ok(())
+        )
     }
 
     /// Records the pass that composites isocast's premultiplied colour (what
@@ -275,11 +317,14 @@ impl DepthCompositor {
     /// - `premultiplied` is a view of a `width`×`height` `R32G32B32A32_SFLOAT` image and
     ///   `host_color` of an `R8G8B8A8_UNORM` one of the same size, both with `STORAGE`
     ///   usage and in `GENERAL` layout when the commands run.
-    /// - Until that submission has completed, the views and the compositor stay alive, and
-    ///   at most [`RECORD_SLOTS`] − 1 further calls of this method are made.
+    /// - Until that submission has completed, the views stay alive. `frame` is the
+    ///   frame's ticket, signalled by that submission: the pass's set for the frame is
+    ///   rewritten only once the frame that used it before has signalled, and the
+    ///   compositor waits for its frames when it drops.
     pub unsafe fn record_over_host(
         &mut self,
         cmd: vk::CommandBuffer,
+        frame: &FrameTicket,
         premultiplied: vk::ImageView,
         host_color: vk::ImageView,
         width: u32,
@@ -297,13 +342,13 @@ impl DepthCompositor {
         };
         self.over.record(
             cmd,
+            frame,
             &[
                 (0, Resource::StorageImage(premultiplied)),
                 (1, Resource::StorageImage(host_color)),
             ],
             &push,
-        );
-        Ok(())
+        )
     }
 }
 

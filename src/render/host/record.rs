@@ -11,6 +11,7 @@ use gpu_allocator::MemoryLocation;
 use crate::error::{invalid, Result};
 use crate::render::frame::plan::Plan;
 use crate::render::gpu_volume::GpuVolume;
+use crate::render::host::ticket::{FrameClock, FrameTicket, SlotUse, RECORD_SLOTS};
 use crate::render::kernels::layout::RaycastParams;
 use crate::render::kernels::{Kernels, RaycastResources, Variant};
 use crate::render::settings::RenderSettings;
@@ -42,14 +43,10 @@ pub struct HostTarget {
     pub premultiplied: Option<vk::ImageView>,
 }
 
-/// How many submissions with [`Renderer::record`](crate::render::Renderer::record)ed commands may
-/// be pending at once: each of that many consecutive calls has its own descriptor set,
-/// uniform buffer and timer.
-pub const RECORD_SLOTS: usize = 3;
-
 /// One recording's own descriptor set, uniform block, skip-level staging and timer: what
 /// the host writes for a frame is the slot's, rewritten only when the slot comes round
-/// again, `RECORD_SLOTS` calls later, when the frame that read it has completed.
+/// again, `RECORD_SLOTS` tickets later, once the frame that read it has signalled its
+/// ticket (`FrameClock::begin` waits for it).
 struct HostSlot {
     set: DescriptorSet,
     params: Buffer,
@@ -60,9 +57,11 @@ struct HostSlot {
 
 /// What the renderer keeps for recording into host command buffers.
 pub(crate) struct HostRecording {
-    /// Used in turn, `next` the one the next `record` takes.
+    /// One per frame in flight: a ticket's frame records into `slots[ticket.slot()]`.
     slots: Vec<HostSlot>,
-    next: usize,
+    /// Which frame last recorded into each slot, and the timeline their submissions signal.
+    used: SlotUse,
+    clock: FrameClock,
     /// Bound where the recorded variant writes nothing: normals (and premultiplied colour
     /// without the host's image), counters, tiles.
     placeholder_image: Image2d,
@@ -111,7 +110,8 @@ impl HostRecording {
         };
         Ok(Self {
             slots: (0..RECORD_SLOTS).map(slot).collect::<Result<_>>()?,
-            next: 0,
+            used: SlotUse::default(),
+            clock: FrameClock::new(device)?,
             placeholder_limit,
             placeholder_image,
             placeholder_buffer: Buffer::new(
@@ -124,9 +124,38 @@ impl HostRecording {
         })
     }
 
-    /// The skip-level staging of the slot the next `record` takes.
-    pub fn next_staging(&mut self) -> &mut LevelStaging {
-        &mut self.slots[self.next].staging
+    /// The next frame's ticket, once the frame that last used its slot has signalled.
+    pub fn begin_frame(&mut self) -> Result<FrameTicket> {
+        self.clock.begin(&self.used)
+    }
+
+    /// Waits until every frame recorded so far has signalled.
+    pub fn wait_recorded(&self) -> Result<()> {
+        self.clock.wait(self.used.newest())
+    }
+
+    pub fn set_timeout(&mut self, timeout: Duration) {
+        self.clock.set_timeout(timeout);
+    }
+
+    /// Refuses a ticket that is not this renderer's newest, or whose frame has recorded.
+    pub fn check_ticket(&self, ticket: &FrameTicket) -> Result<()> {
+        self.clock.check(ticket)?;
+        if self.used.value(ticket.slot()) >= ticket.value() {
+            return Err(invalid(
+                "frame ticket",
+                format!(
+                    "frame ticket {} has already recorded a ray cast: take a new ticket per frame",
+                    ticket.value()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The skip-level staging of `ticket`'s slot (its previous frame has signalled).
+    pub fn staging(&mut self, ticket: &FrameTicket) -> &mut LevelStaging {
+        &mut self.slots[ticket.slot()].staging
     }
 
     /// An r32f view nothing writes, for a ray-limit binding no variant reads (the
@@ -158,21 +187,23 @@ impl HostRecording {
         Ok(())
     }
 
-    /// Records `plan`'s dispatch (as `variant`, which must be ensured) into `cmd`, writing
-    /// `target`; rays end at `ray_limit` when given.
+    /// Records `plan`'s dispatch (as `variant`, which must be ensured) into `cmd` in
+    /// `ticket`'s slot (checked with `check_ticket`), writing `target`; rays end at
+    /// `ray_limit` when given.
     #[allow(clippy::too_many_arguments)] // the frame's parts, one by one
     pub fn record(
         &mut self,
         cmd: vk::CommandBuffer,
+        ticket: &FrameTicket,
         target: &HostTarget,
         ray_limit: Option<vk::ImageView>,
         (plan, variant): (&Plan, &Variant),
         volume: &GpuVolume,
         kernels: &Kernels,
         timed: bool,
-    ) {
-        let slot = &mut self.slots[self.next];
-        self.next = (self.next + 1) % RECORD_SLOTS;
+    ) -> Result<()> {
+        self.used.take(ticket, "frame ticket")?;
+        let slot = &mut self.slots[ticket.slot()];
         slot.params.write(bytemuck::bytes_of(&plan.params));
         RaycastResources {
             params: &slot.params,
@@ -195,15 +226,24 @@ impl HostRecording {
         slot.timed = timed && slot.timer.is_some();
         let timer = slot.timer.as_ref().filter(|_| slot.timed);
         kernels.record_raycast(cmd, &slot.set, timer, variant, plan.groups);
+        Ok(())
     }
 
-    /// GPU time of the dispatch recorded `back` calls before the last (0: the last), once
-    /// the host's fence for it has signalled; `None` if untimed or its slot was reused.
+    /// GPU time of the dispatch recorded `back` frame tickets before the newest recorded
+    /// one (0: that one), once its frame has signalled; `None` if untimed, not recorded or
+    /// its slot was reused.
     pub fn gpu_time(&self, back: usize) -> Result<Option<Duration>> {
-        if back >= RECORD_SLOTS {
+        let newest = self.used.newest();
+        if back as u64 >= newest {
             return Ok(None);
         }
-        let slot = &self.slots[(self.next + 2 * RECORD_SLOTS - 1 - back) % RECORD_SLOTS];
+        let value = newest - back as u64;
+        let index = ((value - 1) % RECORD_SLOTS as u64) as usize;
+        if self.used.value(index) != value {
+            return Ok(None);
+        }
+        self.clock.wait(value)?;
+        let slot = &self.slots[index];
         if !slot.timed {
             return Ok(None);
         }

@@ -1,0 +1,240 @@
+//! Frame tickets: each frame a host records isocast's commands into takes one, and its
+//! submission signals the ticket's value on the renderer's timeline semaphore. A record
+//! slot (and a compositor pass's descriptor set) is rewritten only once the frame that
+//! last used it has signalled, so frames in flight are kept safe by the renderer itself,
+//! not by a count the host promises to respect.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use ash::vk;
+
+use crate::error::{invalid, Error, Result};
+use crate::vk::device::Device;
+use crate::vk::timeline::Timeline;
+use crate::vk::DEFAULT_TIMEOUT;
+
+/// How many frames with [`Renderer::record`](crate::render::Renderer::record)ed commands may
+/// be pending at once without waiting: each of that many consecutive
+/// [`FrameTicket`]s has its own descriptor set, uniform buffer, skip-level staging and
+/// timer. With more in flight, [`Renderer::begin_frame`](crate::render::Renderer::begin_frame)
+/// waits for the oldest to signal.
+pub const RECORD_SLOTS: usize = 3;
+
+/// One frame's place on a renderer's timeline, from
+/// [`Renderer::begin_frame`](crate::render::Renderer::begin_frame). Pass it to every
+/// `record*` call of that frame (the renderer's and the
+/// [`DepthCompositor`](crate::render::DepthCompositor)'s), and signal it from the
+/// submission of the command buffers they were recorded into: add
+/// [`signal_info`](Self::signal_info) to `vkQueueSubmit2`'s signal list (or
+/// [`semaphore`](Self::semaphore) with [`value`](Self::value) through
+/// `VkTimelineSemaphoreSubmitInfo`). A frame whose ticket is never signalled makes the
+/// renderer's next use of its slot fail with
+/// [`Error::FrameNotSignalled`] after the timeout.
+#[must_use = "a frame's ticket is passed to its record calls and signalled by its submission"]
+pub struct FrameTicket {
+    /// Shared so that a compositor that recorded with the ticket can wait for the frame
+    /// when it drops, whichever of it and the renderer goes first.
+    timeline: Arc<Timeline>,
+    value: u64,
+}
+
+impl std::fmt::Debug for FrameTicket {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FrameTicket")
+            .field("semaphore", &self.timeline.handle())
+            .field("value", &self.value)
+            .finish()
+    }
+}
+
+impl FrameTicket {
+    /// The renderer's timeline semaphore.
+    pub fn semaphore(&self) -> vk::Semaphore {
+        self.timeline.handle()
+    }
+
+    /// The value the frame's submission signals (increasing by one per ticket).
+    pub fn value(&self) -> u64 {
+        self.value
+    }
+
+    /// The signal operation for `vkQueueSubmit2` (after all commands).
+    pub fn signal_info(&self) -> vk::SemaphoreSubmitInfo<'static> {
+        vk::SemaphoreSubmitInfo::default()
+            .semaphore(self.timeline.handle())
+            .value(self.value)
+            .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+    }
+
+    /// The timeline the ticket is on, for an owner that waits for the frame later.
+    pub(crate) fn timeline(&self) -> &Arc<Timeline> {
+        &self.timeline
+    }
+
+    /// The record slot (and compositor set) this frame owns.
+    pub(crate) fn slot(&self) -> usize {
+        ((self.value - 1) % RECORD_SLOTS as u64) as usize
+    }
+}
+
+/// Per slot, the ticket value of the frame that last recorded into it (0: none yet).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct SlotUse {
+    values: [u64; RECORD_SLOTS],
+}
+
+impl SlotUse {
+    /// The ticket takes its slot: refused if the slot already holds this frame or a later
+    /// one (a pass recorded twice in a frame, or a stale ticket); otherwise returns the
+    /// value the slot's previous frame signals, which must be waited for.
+    pub fn take(&mut self, ticket: &FrameTicket, what: &'static str) -> Result<u64> {
+        let slot = ticket.slot();
+        let previous = self.values[slot];
+        if previous >= ticket.value {
+            return Err(invalid(
+                what,
+                format!(
+                    "frame ticket {} was already recorded into (or a later one was): take a new ticket per frame",
+                    ticket.value
+                ),
+            ));
+        }
+        self.values[slot] = ticket.value;
+        Ok(previous)
+    }
+
+    /// The value the frame that last used `slot` signals.
+    pub fn value(&self, slot: usize) -> u64 {
+        self.values[slot]
+    }
+
+    /// The newest value recorded into any slot.
+    pub fn newest(&self) -> u64 {
+        self.values.iter().copied().max().unwrap_or(0)
+    }
+}
+
+/// A renderer's timeline: the tickets it has handed out, and waits for their frames.
+pub(crate) struct FrameClock {
+    timeline: Arc<Timeline>,
+    issued: u64,
+    timeout: Duration,
+}
+
+impl FrameClock {
+    pub fn new(device: &Arc<Device>) -> Result<Self> {
+        Ok(Self {
+            timeline: Arc::new(Timeline::new(device, "isocast recorded frames")?),
+            issued: 0,
+            timeout: DEFAULT_TIMEOUT,
+        })
+    }
+
+    /// The next frame's ticket, once the frame that used its slot `RECORD_SLOTS` tickets
+    /// earlier has signalled (with at most `RECORD_SLOTS` − 1 frames in flight, at once).
+    pub fn begin(&mut self, slots: &SlotUse) -> Result<FrameTicket> {
+        let ticket = FrameTicket {
+            timeline: self.timeline.clone(),
+            value: self.issued + 1,
+        };
+        self.wait(slots.value(ticket.slot()))?;
+        self.issued = ticket.value;
+        Ok(ticket)
+    }
+
+    /// Refuses a ticket from another renderer, or one older than the newest handed out.
+    pub fn check(&self, ticket: &FrameTicket) -> Result<()> {
+        if !Arc::ptr_eq(&ticket.timeline, &self.timeline) || ticket.value != self.issued {
+            return Err(invalid(
+                "frame ticket",
+                format!(
+                    "ticket {} is not this renderer's newest ({}): take one with begin_frame for each frame",
+                    ticket.value, self.issued
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Waits until the frame with ticket `value` has signalled.
+    pub fn wait(&self, value: u64) -> Result<()> {
+        signalled(self.timeline.wait(value, self.timeout), value)
+    }
+
+    pub fn set_timeout(&mut self, timeout: Duration) {
+        self.timeout = timeout;
+    }
+}
+
+/// Waits until the frame with ticket `value` on `timeline` has signalled: what an owner
+/// of per-slot state outside the renderer (the depth compositor's sets) waits for before
+/// rewriting it, or dropping.
+pub(crate) fn wait_for_frame(timeline: &Timeline, value: u64) -> Result<()> {
+    signalled(timeline.wait(value, DEFAULT_TIMEOUT), value)
+}
+
+fn signalled(waited: Result<()>, value: u64) -> Result<()> {
+    waited.map_err(|e| match e {
+        Error::Timeout(timeout) => Error::FrameNotSignalled { value, timeout },
+        e => e,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Context, ContextOptions};
+
+    /// Signals `value` on `ticket`'s timeline from the host, as a submission would.
+    fn signal(device: &Device, ticket: &FrameTicket) {
+        let info = vk::SemaphoreSignalInfo::default()
+            .semaphore(ticket.semaphore())
+            .value(ticket.value());
+        // SAFETY: a timeline semaphore of this device, signalled with a larger value.
+        unsafe { device.raw.signal_semaphore(&info) }.unwrap();
+    }
+
+    /// A slot is reused only once its frame signalled: with three frames recorded and
+    /// none signalled, the fourth ticket fails (in the timeout) instead of handing out
+    /// slot 0; once frame 1 signals it is handed out at once. A ticket records once, and
+    /// only the newest is taken.
+    #[test]
+    fn a_slot_is_handed_out_again_only_after_its_frame_signalled() {
+        let options = ContextOptions {
+            validation: true,
+            device: std::env::var("ISOCAST_DEVICE").ok(),
+        };
+        let ctx = Context::new(&options).expect("a Vulkan device with the validation layer");
+        let report = ctx.validation().expect("validation is on");
+        {
+            let device = &ctx.device;
+            let mut clock = FrameClock::new(device).unwrap();
+            clock.set_timeout(Duration::from_millis(50));
+            let mut slots = SlotUse::default();
+            let mut tickets = Vec::new();
+            for _ in 0..RECORD_SLOTS {
+                let ticket = clock.begin(&slots).unwrap();
+                clock.check(&ticket).unwrap();
+                slots.take(&ticket, "test").unwrap();
+                assert!(slots.take(&ticket, "test").is_err(), "recorded twice");
+                tickets.push(ticket);
+            }
+            assert!(clock.check(&tickets[0]).is_err(), "a stale ticket");
+            match clock.begin(&slots) {
+                Err(Error::FrameNotSignalled { value: 1, .. }) => {}
+                other => panic!("expected frame 1 not signalled, got {other:?}"),
+            }
+            signal(device, &tickets[0]);
+            let fourth = clock.begin(&slots).unwrap();
+            assert_eq!((fourth.value(), fourth.slot()), (4, 0));
+            for ticket in &tickets[1..] {
+                signal(device, ticket);
+            }
+            clock.wait(slots.newest()).unwrap();
+        }
+        drop(ctx);
+        let messages = report.messages();
+        assert!(messages.is_empty(), "validation: {}", messages.join("\n"));
+    }
+}
