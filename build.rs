@@ -26,6 +26,8 @@ fn main() {
         "cargo:rerun-if-changed={}",
         manifest.join("src/render/kernels/ids.rs").display()
     );
+    #[cfg(feature = "capi")]
+    write_c_header(&manifest, &out_dir);
     let header = out_dir.join("kernel_ids.glsl");
     fs::write(&header, kernel_ids::glsl_header())
         .unwrap_or_else(|e| panic!("writing {}: {e}", header.display()));
@@ -158,4 +160,46 @@ fn compile(
         Some(ext) => out_dir.join(format!("{stem}.{ext}.spv")),
     };
     fs::write(&out, artifact.as_binary_u8()).map_err(|e| format!("{}: {e}", out.display()))
+}
+
+/// `OUT_DIR/isocast.h`: the C API's header, generated from `src/capi/` by cbindgen
+/// (`tests/capi.rs` checks the committed `include/isocast.h` against it).
+#[cfg(feature = "capi")]
+fn write_c_header(manifest: &Path, out_dir: &Path) {
+    let capi = manifest.join("src/capi");
+    println!("cargo:rerun-if-changed={}", capi.display());
+    let vulkan_types = [
+        "VkInstance",
+        "VkPhysicalDevice",
+        "VkDevice",
+        "VkCommandBuffer",
+        "VkImageView",
+        "VkSemaphore",
+    ];
+    let config = cbindgen::Config {
+        language: cbindgen::Language::C,
+        header: Some(
+            "/* isocast's C API, generated from src/capi/ by cbindgen (build.rs): do not edit.\n \
+             * Status codes, last error, handles and threads: see src/capi/mod.rs and the README. */"
+                .into(),
+        ),
+        include_guard: Some("ISOCAST_H".into()),
+        cpp_compat: true,
+        no_includes: true,
+        sys_includes: vec!["stdint.h".into(), "vulkan/vulkan.h".into()],
+        documentation: true,
+        style: cbindgen::Style::Both,
+        export: cbindgen::ExportConfig {
+            exclude: vulkan_types.iter().map(|s| s.to_string()).collect(),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let header = out_dir.join("isocast.h");
+    cbindgen::Builder::new()
+        .with_config(config)
+        .with_src(capi.join("mod.rs"))
+        .generate()
+        .unwrap_or_else(|e| panic!("generating the C header: {e}"))
+        .write_to_file(&header);
 }

@@ -22,6 +22,7 @@
 //! | `bench` | `isocast::bench`: the GPU timing sweep, its records and plots (serde_json, plotters); implies `serde` | with `cli` |
 //! | `view`  | `isocast view` and `isocast::view`: the windowed viewer (winit, ash-window, raw-window-handle); implies `cli` | yes |
 //! | `serde` | `Serialize`/`Deserialize` on the settings enums, frame counters and volume summaries | with `bench` |
+//! | `capi`  | `isocast::capi`: the C API behind `include/isocast.h` (cbindgen at build time); implies `dicom` | no |
 //! | `mpi`   | `isocast render --distributed`: sort-last rendering over MPI (rsmpi; needs an MPI such as Open MPI and libclang); implies `cli` | no |
 //!
 //! With `default-features = false` the library needs only what rendering and loading
@@ -32,6 +33,8 @@
 
 #[cfg(feature = "bench")]
 pub mod bench;
+#[cfg(feature = "capi")]
+pub mod capi;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod error;

@@ -482,3 +482,39 @@ pub fn image_barrier(
         .image(image)
         .subresource_range(range)
 }
+
+/// Begins `pass` on `framebuffer` over the whole `extent`, with the viewport and scissor
+/// the viewer's pipelines take as dynamic state.
+pub fn record_begin_pass(
+    d: &ash::Device,
+    cmd: vk::CommandBuffer,
+    pass: vk::RenderPass,
+    framebuffer: vk::Framebuffer,
+    extent: vk::Extent2D,
+    clears: &[vk::ClearValue],
+) {
+    let area = vk::Rect2D {
+        offset: vk::Offset2D::default(),
+        extent,
+    };
+    let info = vk::RenderPassBeginInfo::default()
+        .render_pass(pass)
+        .framebuffer(framebuffer)
+        .render_area(area)
+        .clear_values(clears);
+    let viewport = vk::Viewport {
+        x: 0.0,
+        y: 0.0,
+        width: extent.width as f32,
+        height: extent.height as f32,
+        min_depth: 0.0,
+        max_depth: 1.0,
+    };
+    // SAFETY: `cmd` is recording outside a render pass; the framebuffer matches the pass
+    // and its images are in the layouts the pass expects (the frame's barriers).
+    unsafe {
+        d.cmd_begin_render_pass(cmd, &info, vk::SubpassContents::INLINE);
+        d.cmd_set_viewport(cmd, 0, &[viewport]);
+        d.cmd_set_scissor(cmd, 0, &[area]);
+    }
+}

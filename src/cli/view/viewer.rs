@@ -16,8 +16,8 @@ use glam::Mat4;
 
 use super::frames::{FrameInput, FrameOutput, FrameSync, SizedFrames, FRAMES_IN_FLIGHT};
 use super::gpu::{
-    image_barrier, record_barrier, HostBuffer, HostDevice, HostInstance, Owned, Surface,
-    COLOR_RANGE, DEPTH_RANGE,
+    image_barrier, record_barrier, record_begin_pass, HostBuffer, HostDevice, HostInstance, Owned,
+    Surface, COLOR_RANGE, DEPTH_RANGE,
 };
 use super::scene::Scene;
 use super::screenshot::{record_present, Screenshot};
@@ -414,7 +414,14 @@ impl Viewer {
             },
         ];
         let framebuffer = frame.framebuffers[image_index].handle;
-        self.begin_pass(cmd, self.scene.before.handle, framebuffer, extent, &clears);
+        record_begin_pass(
+            &d,
+            cmd,
+            self.scene.before.handle,
+            framebuffer,
+            extent,
+            &clears,
+        );
         self.scene
             .record_before(cmd, &clip_from_world, input.guides);
         // SAFETY: inside the render pass begun above.
@@ -550,7 +557,7 @@ impl Viewer {
         );
 
         // 5. Composite, then the geometry that depth-tests against isocast.
-        self.begin_pass(cmd, self.scene.after.handle, framebuffer, extent, &[]);
+        record_begin_pass(&d, cmd, self.scene.after.handle, framebuffer, extent, &[]);
         self.scene.record_after(
             cmd,
             &clip_from_world,
@@ -574,40 +581,5 @@ impl Viewer {
             input.screenshot.then_some(readback),
         );
         Ok(())
-    }
-
-    fn begin_pass(
-        &self,
-        cmd: vk::CommandBuffer,
-        pass: vk::RenderPass,
-        framebuffer: vk::Framebuffer,
-        extent: vk::Extent2D,
-        clears: &[vk::ClearValue],
-    ) {
-        let d = &self.device.raw;
-        let area = vk::Rect2D {
-            offset: vk::Offset2D::default(),
-            extent,
-        };
-        let info = vk::RenderPassBeginInfo::default()
-            .render_pass(pass)
-            .framebuffer(framebuffer)
-            .render_area(area)
-            .clear_values(clears);
-        let viewport = vk::Viewport {
-            x: 0.0,
-            y: 0.0,
-            width: extent.width as f32,
-            height: extent.height as f32,
-            min_depth: 0.0,
-            max_depth: 1.0,
-        };
-        // SAFETY: `cmd` is recording outside a render pass; the framebuffer matches the pass
-        // and its images are in the layouts the pass expects (the frame's barriers).
-        unsafe {
-            d.cmd_begin_render_pass(cmd, &info, vk::SubpassContents::INLINE);
-            d.cmd_set_viewport(cmd, 0, &[viewport]);
-            d.cmd_set_scissor(cmd, 0, &[area]);
-        }
     }
 }
