@@ -504,7 +504,7 @@ typedef struct IsocastVolumeDesc {
    */
   const void *data;
   /**
-   * Bytes at `data`: dims[0]·dims[1]·dims[2]·(bytes per sample).
+   * Bytes at `data`: the product of `dims` times the bytes per sample.
    */
   uint64_t data_bytes;
   /**

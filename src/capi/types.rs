@@ -166,7 +166,7 @@ pub struct IsocastVolumeDesc {
     pub spacing: [f32; 3],
     /// The samples, x fastest, native byte order.
     pub data: *const c_void,
-    /// Bytes at `data`: dims[0]·dims[1]·dims[2]·(bytes per sample).
+    /// Bytes at `data`: the product of `dims` times the bytes per sample.
     pub data_bytes: u64,
     /// 1: `index_to_world` places the samples (oblique or sheared grids included).
     pub has_index_to_world: u32,
@@ -384,7 +384,7 @@ impl IsocastSettings {
     }
 
     /// The Rust settings, every field checked.
-    pub(crate) fn to_rust(&self) -> Result<RenderSettings, Failure> {
+    pub(crate) fn to_rust(self) -> Result<RenderSettings, Failure> {
         check_size(
             "IsocastSettings",
             self.struct_size,
@@ -478,7 +478,7 @@ impl IsocastCamera {
         }
     }
 
-    pub(crate) fn to_rust(&self) -> Result<Camera, Failure> {
+    pub(crate) fn to_rust(self) -> Result<Camera, Failure> {
         check_size(
             "IsocastCamera",
             self.struct_size,
@@ -516,7 +516,7 @@ impl IsocastPick {
 }
 
 impl IsocastHostProjection {
-    pub(crate) fn to_rust(&self) -> Result<HostProjection, Failure> {
+    pub(crate) fn to_rust(self) -> Result<HostProjection, Failure> {
         check_size(
             "IsocastHostProjection",
             self.struct_size,
