@@ -621,6 +621,21 @@ int32_t isocast_compositor_record_over_host(struct IsocastCompositor *compositor
 void isocast_compositor_destroy(struct IsocastCompositor *compositor);
 
 /**
+ * The host projection a host that draws with a standard perspective (depth 0 at `near`,
+ * 1 at `far`, `LESS` test, cleared to 1) uses for `camera` at `width`×`height`: what the
+ * compositor passes need, as the Rust `HostProjection::perspective` computes it.
+ *
+ * # Safety
+ * `camera` is NULL or valid; `out` is NULL or writable.
+ */
+int32_t isocast_host_projection_perspective(const struct IsocastCamera *camera,
+                                            uint32_t width,
+                                            uint32_t height,
+                                            float near,
+                                            float far,
+                                            struct IsocastHostProjection *out);
+
+/**
  * Creates a context on a device of isocast's own (headless, no window system).
  * `device_name`: NULL for the best device, else a substring of the device's name (as
  * `isocast devices` lists them). `validation`: 1 to enable the Khronos validation layer

@@ -43,7 +43,7 @@ fn library_dir() -> Option<PathBuf> {
 
 /// Compiles `examples/c/NAME.c` (C11, warnings as errors) against the header and the
 /// shared library into the scratch folder.
-fn compile(lib: &Path, name: &str, dir: &Path) -> PathBuf {
+fn compile(lib: &Path, name: &str, dir: &Path, libs: &[&str]) -> PathBuf {
     let exe = dir.join(name);
     let source = manifest().join("examples/c").join(format!("{name}.c"));
     let out = Command::new("cc")
@@ -53,7 +53,9 @@ fn compile(lib: &Path, name: &str, dir: &Path) -> PathBuf {
         .arg(format!("-I{}", manifest().join("include").display()))
         .arg(format!("-L{}", lib.display()))
         .arg(format!("-Wl,-rpath,{}", lib.display()))
-        .args(["-lisocast", "-lm"])
+        .arg("-lisocast")
+        .args(libs)
+        .arg("-lm")
         .output()
         .expect("running cc");
     assert!(
@@ -79,6 +81,143 @@ fn run(exe: &Path, args: &[&str]) -> std::process::Output {
         String::from_utf8_lossy(&out.stderr)
     );
     out
+}
+
+/// A 24×20×16 u8 ball (255 at the centre falling to 0 at 14 cells) as a raw file named
+/// with its dims and type.
+fn write_ball(dir: &Path) -> PathBuf {
+    let path = dir.join("ball_24x20x16_uint8.raw");
+    let samples: Vec<u8> = (0..24u32 * 20 * 16)
+        .map(|i| {
+            let (x, y, z) = (i % 24, i / 24 % 20, i / 480);
+            let d =
+                ((x as f32 - 11.5).powi(2) + (y as f32 - 9.5).powi(2) + (z as f32 - 7.5).powi(2))
+                    .sqrt();
+            (255.0 * (1.0 - d / 14.0).clamp(0.0, 1.0)) as u8
+        })
+        .collect();
+    std::fs::write(&path, samples).unwrap();
+    path
+}
+
+/// The Rust library's frame of what the C hosts render: 120×96, iso 128, Parker/10,
+/// central4 normals, the framing camera at 35°.
+fn expected_frame(volume_path: &Path) -> isocast::Frame {
+    let ctx = isocast::Context::new(&ContextOptions {
+        validation: false,
+        device: std::env::var("ISOCAST_DEVICE").ok(),
+    })
+    .unwrap();
+    let mut renderer = Renderer::new(&ctx).unwrap();
+    let volume = isocast::volume::load(volume_path, &Default::default(), None).unwrap();
+    renderer.set_volume(&volume).unwrap();
+    let settings = RenderSettings {
+        width: 120,
+        height: 96,
+        iso: 128.0,
+        method: isocast::Method::Parker,
+        bisections: 10,
+        normals: isocast::Normals::Central4,
+        ..Default::default()
+    };
+    renderer
+        .render(&Camera::framing_volume(&volume, 35.0), &settings)
+        .unwrap()
+}
+
+fn floats(path: &Path) -> Vec<f32> {
+    std::fs::read(path)
+        .unwrap()
+        .chunks_exact(4)
+        .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}
+
+/// The C host that owns its Vulkan objects (examples/c/embed.c) draws a triangle with a
+/// depth buffer, records isocast through `isocast_record` with the compositor's ray
+/// limit, and composites by depth: where no triangle covers a pixel its image and depth
+/// are `render`'s bytes; where the triangle covers it, `render`'s colour where the
+/// surface is nearer than the triangle and the triangle's colour where the triangle is
+/// nearer. Under the host's own validation messenger (synchronization validation on),
+/// nothing is reported.
+#[test]
+fn the_c_vulkan_host_composites_isocast_by_depth_with_its_triangle() {
+    let Some(lib) = library_dir() else { return };
+    let dir = common::scratch_dir("capi-embed");
+    let volume_path = write_ball(&dir);
+    let exe = compile(&lib, "embed", &dir, &["-lvulkan"]);
+    let (rgba_path, depth_path, limit_path) = (
+        dir.join("out.rgba"),
+        dir.join("out.depth"),
+        dir.join("out.limit"),
+    );
+    let out = run(
+        &exe,
+        &[
+            volume_path.to_str().unwrap(),
+            "120",
+            "96",
+            rgba_path.to_str().unwrap(),
+            depth_path.to_str().unwrap(),
+            limit_path.to_str().unwrap(),
+        ],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("validation silent"), "{stdout}");
+    let frame = expected_frame(&volume_path);
+    let rgba = std::fs::read(&rgba_path).unwrap();
+    let (depth, limit) = (floats(&depth_path), floats(&limit_path));
+    // The triangle's colour (0.1, 0.8, 0.3) in UNORM, within the conversion's rounding.
+    let triangle = [0.1f32, 0.8, 0.3, 1.0].map(|c| c * 255.0);
+    let (mut open, mut surface_in_front, mut triangle_in_front) = (0, 0, 0);
+    let mut near_limit_rounding = 0;
+    for i in 0..frame.depth.len() {
+        let (got, want) = (&rgba[4 * i..4 * i + 4], &frame.rgba[4 * i..4 * i + 4]);
+        if !limit[i].is_finite() {
+            open += 1;
+            assert_eq!(got, want, "pixel {i}: no triangle, but not render's colour");
+            assert_eq!(
+                depth[i].to_bits(),
+                frame.depth[i].to_bits(),
+                "pixel {i}: depth"
+            );
+        } else if frame.depth[i] < limit[i] * (1.0 - 1e-4) {
+            surface_in_front += 1;
+            // Exact where the limit lies beyond the hit's cell (the ray's last cell is
+            // the same); within it the cut segment's cubic rounds differently: 1/255.
+            let exact = limit[i] - frame.depth[i] > 2.0;
+            let off = got
+                .iter()
+                .zip(want)
+                .map(|(a, b)| a.abs_diff(*b))
+                .max()
+                .unwrap();
+            assert!(
+                off == 0 || (!exact && off <= 1),
+                "pixel {i}: the surface is nearer (by {}), but {got:?} where render has {want:?}",
+                limit[i] - frame.depth[i]
+            );
+            if off > 0 {
+                near_limit_rounding += 1;
+            }
+        } else if frame.depth[i] > limit[i] * (1.0 + 1e-4) {
+            triangle_in_front += 1;
+            let off = got
+                .iter()
+                .zip(triangle)
+                .map(|(&g, t)| (f32::from(g) - t).abs())
+                .fold(0.0, f32::max);
+            assert!(off <= 1.0, "pixel {i}: the triangle is nearer, but {got:?}");
+        }
+    }
+    assert!(
+        open > 0 && surface_in_front > 0 && triangle_in_front > 0,
+        "the frame must show all three cases: {open} open, {surface_in_front} surface in front, {triangle_in_front} triangle in front"
+    );
+    eprintln!(
+        "{open} pixels open, {surface_in_front} with the surface in front ({near_limit_rounding} of them 1/255 off, the limit in the hit's cell), {triangle_in_front} with the triangle in front"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -124,7 +263,7 @@ fn the_c_host_renders_what_the_library_renders() {
         })
         .collect();
     std::fs::write(&volume_path, &samples).unwrap();
-    let exe = compile(&lib, "render", &dir);
+    let exe = compile(&lib, "render", &dir, &[]);
     let rgba_path = dir.join("frame.rgba");
     let depth_path = dir.join("frame.depth");
     let out = run(
@@ -140,27 +279,7 @@ fn the_c_host_renders_what_the_library_renders() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("validation silent"), "{stdout}");
 
-    let ctx = isocast::Context::new(&ContextOptions {
-        validation: false,
-        device: std::env::var("ISOCAST_DEVICE").ok(),
-    })
-    .unwrap();
-    let mut renderer = Renderer::new(&ctx).unwrap();
-    let volume = isocast::volume::load(&volume_path, &Default::default(), None).unwrap();
-    renderer.set_volume(&volume).unwrap();
-    // examples/c/render.c: iso 128, Parker/10, central4 normals, framing camera at 35°.
-    let settings = RenderSettings {
-        width: 120,
-        height: 96,
-        iso: 128.0,
-        method: isocast::Method::Parker,
-        bisections: 10,
-        normals: isocast::Normals::Central4,
-        ..Default::default()
-    };
-    let frame = renderer
-        .render(&Camera::framing_volume(&volume, 35.0), &settings)
-        .unwrap();
+    let frame = expected_frame(&volume_path);
     let rgba = std::fs::read(&rgba_path).unwrap();
     assert_eq!(rgba.len(), frame.rgba.len());
     assert!(
@@ -183,15 +302,21 @@ fn the_c_host_renders_what_the_library_renders() {
 
 /// Every entry point fed bad input (NULL pointers, wrong struct sizes, out-of-range
 /// values, a missing file, a volume whose bytes do not match its dims, a volume over the
-/// device's limit) returns the expected status and a message, and never crashes; 200
+/// device's memory budget) returns the expected status and a message, and never crashes; 200
 /// create/destroy cycles leave the resident set flat (examples/c/bad_input.c checks it
 /// and prints its figures).
 #[test]
 fn bad_input_gets_status_codes_and_no_leak() {
     let Some(lib) = library_dir() else { return };
     let dir = common::scratch_dir("capi-bad");
-    let exe = compile(&lib, "bad_input", &dir);
-    let out = run(&exe, &[dir.join("missing.nrrd").to_str().unwrap()]);
+    let exe = compile(&lib, "bad_input", &dir, &[]);
+    let out = run(
+        &exe,
+        &[
+            dir.join("missing.nrrd").to_str().unwrap(),
+            dir.to_str().unwrap(),
+        ],
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("all checks passed"), "{stdout}");
     std::fs::remove_dir_all(&dir).ok();

@@ -609,8 +609,9 @@ fn clipping_and_picking_from_the_command_line() {
 
 /// What a newcomer types: `info --volume FILE` says what `info FILE` says; a negative
 /// iso value is `--iso -0.5`; and `isocast info FILE | head -1` (stdout's reader going
-/// away after one line) ends quietly, successfully and without a panic, for every
-/// subcommand that prints on stdout.
+/// away) ends quietly, successfully and without a panic, for the subcommands that print
+/// on stdout (info, devices, render --json, accuracy; bench prints through the same
+/// writer).
 #[test]
 fn info_takes_volume_negative_isos_parse_and_a_closed_pipe_ends_quietly() {
     let dir = common::scratch_dir("cli-newcomer");
@@ -646,10 +647,32 @@ fn info_takes_volume_negative_isos_parse_and_a_closed_pipe_ends_quietly() {
 
     // A reader that has gone away: every write to stdout fails with EPIPE (Rust's
     // runtime ignores SIGPIPE), as `| head` does once it has its lines.
-    let commands: [Vec<String>; 3] = [
+    let json_png = dir.join("piped.png").display().to_string();
+    let commands: [Vec<String>; 5] = [
         strings(&["info", &path]),
         strings(&["info", &path, "--json"]),
         strings(&["devices"]),
+        strings(&[
+            "render",
+            "--builtin",
+            "sphere",
+            "--width",
+            "24",
+            "--height",
+            "16",
+            "--json",
+            "--out",
+            &json_png,
+        ]),
+        strings(&[
+            "accuracy",
+            "--builtin",
+            "sphere",
+            "--width",
+            "24",
+            "--height",
+            "16",
+        ]),
     ];
     for args in commands {
         let (reader, writer) = std::io::pipe().unwrap();

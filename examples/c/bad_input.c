@@ -2,7 +2,10 @@
  * should and a message, nothing crashes; then 200 create/render/destroy cycles, with the
  * resident set measured after 20 and after 200 (it must stay flat).
  *
- *   bad_input MISSING_FILE
+ *   bad_input MISSING_FILE SCRATCH_DIR
+ *
+ * SCRATCH_DIR receives a sparse 256 GiB raw file (no disk blocks): a volume over any
+ * device's memory budget, refused before anything is allocated.
  *
  * Prints "all checks passed" and exits 0, or names each failed check and exits 1. */
 #include <math.h>
@@ -42,8 +45,8 @@ static long resident_kib(void) {
 #define N 16
 
 int main(int argc, char **argv) {
-    if (argc != 2) {
-        fprintf(stderr, "usage: %s MISSING_FILE\n", argv[0]);
+    if (argc != 3) {
+        fprintf(stderr, "usage: %s MISSING_FILE SCRATCH_DIR\n", argv[0]);
         return 2;
     }
     const char *env = getenv("ISOCAST_VALIDATION");
@@ -200,6 +203,27 @@ int main(int argc, char **argv) {
     expect(isocast_compositor_create(ctx, &compositor), ISOCAST_OK, "compositor");
     expect(isocast_compositor_record_over_host(compositor, renderer, NULL, 0, 0, 1, 1),
            ISOCAST_ERROR_INVALID_ARGUMENT, "compositor before begin_frame");
+
+    /* A volume over the device's memory budget: a sparse raw file of 16384 x 16384 x 1024
+     * u8 samples (left in the file, read only while uploading). */
+    char big[4096];
+    snprintf(big, sizeof big, "%s/big_16384x16384x1024_uint8.raw", argv[2]);
+    FILE *f = fopen(big, "wb");
+    if (f == NULL || fseek(f, 16384L * 16384L * 1024L - 1, SEEK_SET) != 0 || fputc(0, f) == EOF ||
+        fclose(f) != 0) {
+        printf("FAILED: could not write the sparse file %s\n", big);
+        failures++;
+    } else {
+        IsocastVolume *huge = NULL;
+        expect(isocast_volume_from_file(big, &huge), ISOCAST_OK, "sparse volume file");
+        expect(isocast_renderer_set_volume(renderer, huge), ISOCAST_ERROR_OVER_LIMIT,
+               "a volume over the memory budget");
+        isocast_volume_destroy(huge);
+        remove(big);
+        /* The renderer still renders the volume it had before. */
+        expect(isocast_renderer_set_volume(renderer, volume), ISOCAST_OK, "set_volume again");
+        expect(isocast_render(renderer, &camera, &settings, &image), ISOCAST_OK, "render again");
+    }
 
     /* Destroy in an order other than creation's, and NULLs. */
     isocast_context_destroy(NULL);

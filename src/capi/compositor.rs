@@ -8,7 +8,7 @@ use super::context::IsocastContext;
 use super::renderer::IsocastRenderer;
 use super::status::{deref, deref_mut, guard, Failure};
 use super::types::{IsocastCamera, IsocastHostProjection, VkCommandBuffer, VkImageView};
-use crate::render::{DepthCompositor, FrameTicket};
+use crate::render::{DepthCompositor, FrameTicket, HostProjection};
 
 /// The compositing passes, on one context; used by one thread at a time.
 pub struct IsocastCompositor(DepthCompositor);
@@ -209,4 +209,41 @@ pub unsafe extern "C" fn isocast_compositor_destroy(compositor: *mut IsocastComp
             Ok(())
         });
     }
+}
+
+/// The host projection a host that draws with a standard perspective (depth 0 at `near`,
+/// 1 at `far`, `LESS` test, cleared to 1) uses for `camera` at `width`×`height`: what the
+/// compositor passes need, as the Rust `HostProjection::perspective` computes it.
+///
+/// # Safety
+/// `camera` is NULL or valid; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn isocast_host_projection_perspective(
+    camera: *const IsocastCamera,
+    width: u32,
+    height: u32,
+    near: f32,
+    far: f32,
+    out: *mut IsocastHostProjection,
+) -> i32 {
+    guard(|| {
+        // SAFETY: the caller's contract.
+        let camera = unsafe { deref(camera, "camera") }?.to_rust()?;
+        // SAFETY: the caller's contract.
+        let out = unsafe { deref_mut(out, "out") }?;
+        if width == 0 || height == 0 || !(near > 0.0 && far > near && far.is_finite()) {
+            return Err(Failure::invalid(format!(
+                "{width}x{height}, near {near}, far {far}: need a non-empty image and 0 < near < far"
+            )));
+        }
+        let projection = HostProjection::perspective(&camera, width, height, near, far);
+        *out = IsocastHostProjection {
+            struct_size: std::mem::size_of::<IsocastHostProjection>() as u32,
+            clip_from_world: projection.clip_from_world.to_cols_array(),
+            cleared_depth: projection.cleared_depth,
+            width,
+            height,
+        };
+        Ok(())
+    })
 }
