@@ -518,6 +518,38 @@ typedef struct IsocastVolumeDesc {
 } IsocastVolumeDesc;
 
 /**
+ * How to read a headerless raw file (`isocast_volume_from_file_with`; formats with a
+ * header ignore it), as the CLI's `--dims --type --endian --spacing` say it. Zeroed
+ * fields take the file name's (`name_256x256x128_uint8.raw`) or the defaults.
+ */
+typedef struct IsocastRawOptions {
+  /**
+   * `sizeof(IsocastRawOptions)`.
+   */
+  uint32_t struct_size;
+  /**
+   * Samples along x, y, z; all 0: from the file name.
+   */
+  uint32_t dims[3];
+  /**
+   * 1: `voxel_type` holds the sample type; 0: from the file name, else u8.
+   */
+  uint32_t has_voxel_type;
+  /**
+   * `ISOCAST_VOXEL_*` when `has_voxel_type` is 1.
+   */
+  uint32_t voxel_type;
+  /**
+   * 1: multi-byte samples are big-endian; 0: little-endian.
+   */
+  uint32_t big_endian;
+  /**
+   * Spacing (world units); all 0: the file's, or 1.
+   */
+  float spacing[3];
+} IsocastRawOptions;
+
+/**
  * What a volume is (`isocast_volume_info`).
  */
 typedef struct IsocastVolumeInfo {
@@ -840,6 +872,19 @@ int32_t isocast_volume_from_memory(const struct IsocastVolumeDesc *desc,
  * `path` is NULL or a NUL-terminated string; `out` is NULL or writable.
  */
 int32_t isocast_volume_from_file(const char *path, struct IsocastVolume **out);
+
+/**
+ * `isocast_volume_from_file` for a headerless raw file described by `raw` (dims, type,
+ * byte order, spacing, as the CLI's flags give them; NULL: from the file name). Other
+ * formats ignore `raw`. Thread-safe.
+ *
+ * # Safety
+ * `path` is NULL or a NUL-terminated string; `raw` is NULL or valid; `out` is NULL or
+ * writable.
+ */
+int32_t isocast_volume_from_file_with(const char *path,
+                                      const struct IsocastRawOptions *raw,
+                                      struct IsocastVolume **out);
 
 /**
  * What a volume is: grid, type, spacing, value range, placement.

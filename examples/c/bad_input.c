@@ -120,6 +120,40 @@ int main(int argc, char **argv) {
         failures++;
     }
 
+    /* A headerless raw file described by IsocastRawOptions, as the CLI's flags do. */
+    char plain[4096];
+    snprintf(plain, sizeof plain, "%s/plain.bin", argv[2]);
+    FILE *raw_file = fopen(plain, "wb");
+    if (raw_file == NULL || fwrite(samples, 1, sizeof samples, raw_file) != sizeof samples ||
+        fclose(raw_file) != 0) {
+        printf("FAILED: could not write %s\n", plain);
+        failures++;
+    } else {
+        IsocastVolume *from_raw = NULL;
+        IsocastRawOptions raw;
+        memset(&raw, 0, sizeof raw);
+        raw.struct_size = sizeof raw;
+        raw.dims[0] = N;
+        raw.dims[2] = N;
+        expect(isocast_volume_from_file_with(plain, &raw, &from_raw),
+               ISOCAST_ERROR_INVALID_ARGUMENT, "raw dims with a zero");
+        raw.dims[1] = N;
+        raw.has_voxel_type = 1;
+        raw.voxel_type = ISOCAST_VOXEL_U16;
+        expect(isocast_volume_from_file_with(plain, &raw, &from_raw), ISOCAST_ERROR_BAD_VOLUME,
+               "raw file too short for u16");
+        raw.voxel_type = ISOCAST_VOXEL_U8;
+        expect(isocast_volume_from_file_with(plain, &raw, &from_raw), ISOCAST_OK, "raw file");
+        IsocastVolumeInfo raw_info = {.struct_size = sizeof raw_info};
+        expect(isocast_volume_info(from_raw, &raw_info), ISOCAST_OK, "raw file info");
+        if (raw_info.max != 200.0 || raw_info.dims[1] != N) {
+            printf("FAILED raw file info: max %g, dims %u\n", raw_info.max, raw_info.dims[1]);
+            failures++;
+        }
+        isocast_volume_destroy(from_raw);
+        remove(plain);
+    }
+
     /* Renderers and frames. */
     IsocastRenderer *renderer = NULL;
     expect(isocast_renderer_create(NULL, &renderer), ISOCAST_ERROR_NULL_POINTER, "ctx NULL");

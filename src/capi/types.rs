@@ -174,6 +174,61 @@ pub struct IsocastVolumeDesc {
     pub index_to_world: [f64; 12],
 }
 
+/// How to read a headerless raw file (`isocast_volume_from_file_with`; formats with a
+/// header ignore it), as the CLI's `--dims --type --endian --spacing` say it. Zeroed
+/// fields take the file name's (`name_256x256x128_uint8.raw`) or the defaults.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IsocastRawOptions {
+    /// `sizeof(IsocastRawOptions)`.
+    pub struct_size: u32,
+    /// Samples along x, y, z; all 0: from the file name.
+    pub dims: [u32; 3],
+    /// 1: `voxel_type` holds the sample type; 0: from the file name, else u8.
+    pub has_voxel_type: u32,
+    /// `ISOCAST_VOXEL_*` when `has_voxel_type` is 1.
+    pub voxel_type: u32,
+    /// 1: multi-byte samples are big-endian; 0: little-endian.
+    pub big_endian: u32,
+    /// Spacing (world units); all 0: the file's, or 1.
+    pub spacing: [f32; 3],
+}
+
+impl IsocastRawOptions {
+    pub(crate) fn to_rust(self) -> Result<crate::volume::RawOptions, Failure> {
+        check_size(
+            "IsocastRawOptions",
+            self.struct_size,
+            std::mem::size_of::<Self>(),
+        )?;
+        let dims = match self.dims {
+            [0, 0, 0] => None,
+            d if d.contains(&0) => {
+                return Err(Failure::invalid(format!(
+                    "dims {d:?}: all zero (from the name) or all positive"
+                )))
+            }
+            d => Some(d),
+        };
+        let voxel_type = flag(self.has_voxel_type, "has_voxel_type")?
+            .then(|| voxel_type(self.voxel_type))
+            .transpose()?;
+        let endian = if flag(self.big_endian, "big_endian")? {
+            crate::volume::raw::Endian::Big
+        } else {
+            crate::volume::raw::Endian::Little
+        };
+        let spacing = (self.spacing != [0.0; 3]).then_some(self.spacing);
+        Ok(crate::volume::RawOptions {
+            dims,
+            voxel_type,
+            endian,
+            spacing,
+            stream: false,
+        })
+    }
+}
+
 /// What a volume is (`isocast_volume_info`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]

@@ -4,7 +4,9 @@ use std::ffi::{c_char, CStr};
 use std::path::Path;
 
 use super::status::{check_size, deref, deref_mut, guard, Failure};
-use super::types::{affine, voxel_type, voxel_type_code, IsocastVolumeDesc, IsocastVolumeInfo};
+use super::types::{
+    affine, voxel_type, voxel_type_code, IsocastRawOptions, IsocastVolumeDesc, IsocastVolumeInfo,
+};
 use crate::volume::{RawOptions, Volume, VoxelData, VoxelType, WorldTransform};
 
 /// A volume on the host: samples, grid and placement in the world.
@@ -109,6 +111,36 @@ pub unsafe extern "C" fn isocast_volume_from_file(
     path: *const c_char,
     out: *mut *mut IsocastVolume,
 ) -> i32 {
+    // SAFETY: the caller's contract.
+    unsafe { load_file(path, std::ptr::null(), out) }
+}
+
+/// `isocast_volume_from_file` for a headerless raw file described by `raw` (dims, type,
+/// byte order, spacing, as the CLI's flags give them; NULL: from the file name). Other
+/// formats ignore `raw`. Thread-safe.
+///
+/// # Safety
+/// `path` is NULL or a NUL-terminated string; `raw` is NULL or valid; `out` is NULL or
+/// writable.
+#[no_mangle]
+pub unsafe extern "C" fn isocast_volume_from_file_with(
+    path: *const c_char,
+    raw: *const IsocastRawOptions,
+    out: *mut *mut IsocastVolume,
+) -> i32 {
+    // SAFETY: the caller's contract.
+    unsafe { load_file(path, raw, out) }
+}
+
+/// Both file entry points.
+///
+/// # Safety
+/// As for `isocast_volume_from_file_with`.
+unsafe fn load_file(
+    path: *const c_char,
+    raw: *const IsocastRawOptions,
+    out: *mut *mut IsocastVolume,
+) -> i32 {
     guard(|| {
         // SAFETY: the caller's contract.
         let out = unsafe { deref_mut(out, "out") }?;
@@ -120,7 +152,12 @@ pub unsafe extern "C" fn isocast_volume_from_file(
         let path = unsafe { CStr::from_ptr(path) }
             .to_str()
             .map_err(|_| Failure::invalid("path is not UTF-8"))?;
-        let volume = crate::volume::load(Path::new(path), &RawOptions::default(), None)?;
+        let raw = match raw.is_null() {
+            true => RawOptions::default(),
+            // SAFETY: the caller's contract.
+            false => unsafe { deref(raw, "raw") }?.to_rust()?,
+        };
+        let volume = crate::volume::load(Path::new(path), &raw, None)?;
         *out = Box::into_raw(Box::new(IsocastVolume(volume)));
         Ok(())
     })
