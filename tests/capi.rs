@@ -125,6 +125,16 @@ fn expected_frame(volume_path: &Path) -> isocast::Frame {
         .unwrap()
 }
 
+/// Runs a C host on the ball at the frame `expected_frame` renders (120×96), writing
+/// `outputs`, and checks that the validation layer stayed silent.
+fn run_host(exe: &Path, volume: &Path, outputs: &[&Path]) {
+    let mut args = vec![volume.to_str().unwrap(), "120", "96"];
+    args.extend(outputs.iter().map(|p| p.to_str().unwrap()));
+    let out = run(exe, &args);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("validation silent"), "{stdout}");
+}
+
 fn floats(path: &Path) -> Vec<f32> {
     std::fs::read(path)
         .unwrap()
@@ -151,19 +161,7 @@ fn the_c_vulkan_host_composites_isocast_by_depth_with_its_triangle() {
         dir.join("out.depth"),
         dir.join("out.limit"),
     );
-    let out = run(
-        &exe,
-        &[
-            volume_path.to_str().unwrap(),
-            "120",
-            "96",
-            rgba_path.to_str().unwrap(),
-            depth_path.to_str().unwrap(),
-            limit_path.to_str().unwrap(),
-        ],
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("validation silent"), "{stdout}");
+    run_host(&exe, &volume_path, &[&rgba_path, &depth_path, &limit_path]);
     let frame = expected_frame(&volume_path);
     let rgba = std::fs::read(&rgba_path).unwrap();
     let (depth, limit) = (floats(&depth_path), floats(&limit_path));
@@ -251,33 +249,11 @@ fn the_header_compiles_as_cpp17() {
 fn the_c_host_renders_what_the_library_renders() {
     let Some(lib) = library_dir() else { return };
     let dir = common::scratch_dir("capi-render");
-    let volume_path = dir.join("ball_24x20x16_uint8.raw");
-    let dims = [24u32, 20, 16];
-    let samples: Vec<u8> = (0..dims.iter().product::<u32>())
-        .map(|i| {
-            let (x, y, z) = (i % 24, i / 24 % 20, i / 480);
-            let d =
-                ((x as f32 - 11.5).powi(2) + (y as f32 - 9.5).powi(2) + (z as f32 - 7.5).powi(2))
-                    .sqrt();
-            (255.0 * (1.0 - d / 14.0).clamp(0.0, 1.0)) as u8
-        })
-        .collect();
-    std::fs::write(&volume_path, &samples).unwrap();
+    let volume_path = write_ball(&dir);
     let exe = compile(&lib, "render", &dir, &[]);
     let rgba_path = dir.join("frame.rgba");
     let depth_path = dir.join("frame.depth");
-    let out = run(
-        &exe,
-        &[
-            volume_path.to_str().unwrap(),
-            "120",
-            "96",
-            rgba_path.to_str().unwrap(),
-            depth_path.to_str().unwrap(),
-        ],
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("validation silent"), "{stdout}");
+    run_host(&exe, &volume_path, &[&rgba_path, &depth_path]);
 
     let frame = expected_frame(&volume_path);
     let rgba = std::fs::read(&rgba_path).unwrap();
@@ -286,11 +262,7 @@ fn the_c_host_renders_what_the_library_renders() {
         rgba == frame.rgba,
         "the C host's RGBA differs from render's"
     );
-    let depth: Vec<f32> = std::fs::read(&depth_path)
-        .unwrap()
-        .chunks_exact(4)
-        .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-        .collect();
+    let depth = floats(&depth_path);
     let same = depth
         .iter()
         .zip(&frame.depth)

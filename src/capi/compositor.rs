@@ -8,7 +8,7 @@ use super::context::IsocastContext;
 use super::renderer::IsocastRenderer;
 use super::status::{deref, deref_mut, guard, Failure};
 use super::types::{IsocastCamera, IsocastHostProjection, VkCommandBuffer, VkImageView};
-use crate::render::{DepthCompositor, FrameTicket, HostProjection};
+use crate::render::{Camera, DepthCompositor, FrameTicket, HostProjection};
 
 /// The compositing passes, on one context; used by one thread at a time.
 pub struct IsocastCompositor(DepthCompositor);
@@ -84,11 +84,7 @@ pub unsafe extern "C" fn isocast_compositor_record_ray_limit(
         // SAFETY: the caller's contract.
         let (compositor, frame, cmd) = unsafe { parts(compositor, renderer, cmd) }?;
         // SAFETY: the caller's contract.
-        let camera = unsafe { deref(camera, "camera") }?.to_rust()?;
-        // SAFETY: the caller's contract.
-        let projection = unsafe { deref(projection, "projection") }?;
-        let (width, height) = size(projection)?;
-        let projection = projection.to_rust()?;
+        let (camera, projection, width, height) = unsafe { view_inputs(camera, projection) }?;
         let (depth, limit) = (
             view(host_depth, "host_depth")?,
             view(ray_limit, "ray_limit")?,
@@ -130,11 +126,7 @@ pub unsafe extern "C" fn isocast_compositor_record_depth_to_host(
         // SAFETY: the caller's contract.
         let (compositor, frame, cmd) = unsafe { parts(compositor, renderer, cmd) }?;
         // SAFETY: the caller's contract.
-        let camera = unsafe { deref(camera, "camera") }?.to_rust()?;
-        // SAFETY: the caller's contract.
-        let projection = unsafe { deref(projection, "projection") }?;
-        let (width, height) = size(projection)?;
-        let projection = projection.to_rust()?;
+        let (camera, projection, width, height) = unsafe { view_inputs(camera, projection) }?;
         let (ray, host) = (
             view(ray_depth, "ray_depth")?,
             view(host_depth, "host_depth")?,
@@ -185,15 +177,26 @@ pub unsafe extern "C" fn isocast_compositor_record_over_host(
     })
 }
 
-/// The image size a projection's passes cover: carried in the projection's size fields.
-fn size(projection: &IsocastHostProjection) -> Result<(u32, u32), Failure> {
-    if projection.width == 0 || projection.height == 0 {
+/// The camera, the projection and the image size it covers, checked: what the two depth
+/// passes take besides their images.
+///
+/// # Safety
+/// Pointers are NULL or valid.
+unsafe fn view_inputs(
+    camera: *const IsocastCamera,
+    projection: *const IsocastHostProjection,
+) -> Result<(Camera, HostProjection, u32, u32), Failure> {
+    // SAFETY: the caller's contract.
+    let camera = unsafe { deref(camera, "camera") }?.to_rust()?;
+    // SAFETY: the caller's contract.
+    let projection = unsafe { deref(projection, "projection") }?;
+    let (width, height) = (projection.width, projection.height);
+    if width == 0 || height == 0 {
         return Err(Failure::invalid(format!(
-            "projection size {}x{} has a zero side",
-            projection.width, projection.height
+            "projection size {width}x{height} has a zero side"
         )));
     }
-    Ok((projection.width, projection.height))
+    Ok((camera, projection.to_rust()?, width, height))
 }
 
 /// Destroys a compositor (NULL: nothing), waiting for the frames it recorded into.

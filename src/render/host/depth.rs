@@ -17,14 +17,14 @@ use glam::{Mat4, Vec4};
 
 use crate::error::{invalid, Result};
 use crate::render::camera::Camera;
-use crate::render::host::ticket::{wait_for_frame, FrameTicket, RECORD_SLOTS};
+use crate::render::host::ticket::{FrameTicket, SlotUse, RECORD_SLOTS};
 use crate::render::kernels::layout::HostDepthPush;
 use crate::shaders;
 use crate::vk::device::Device;
 use crate::vk::image::Sampler;
 use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
-use crate::vk::timeline::Timeline;
 use crate::vk::Context;
+use crate::vk::DEFAULT_TIMEOUT;
 
 /// Workgroup edge of both passes (glsl/host_depth_*.comp).
 const GROUP: u32 = 8;
@@ -91,7 +91,7 @@ impl HostProjection {
 /// frame (timeline and ticket value) that last recorded it.
 struct Pass {
     sets: Vec<DescriptorSet>,
-    used_by: Vec<Option<(Arc<Timeline>, u64)>>,
+    used: SlotUse,
     pipeline: ComputePipeline,
     layout: PipelineLayout,
 }
@@ -104,7 +104,7 @@ impl Pass {
             sets: (0..RECORD_SLOTS)
                 .map(|_| DescriptorSet::new(device, &layout))
                 .collect::<Result<_>>()?,
-            used_by: vec![None; RECORD_SLOTS],
+            used: SlotUse::default(),
             pipeline: ComputePipeline::new(device, &layout, name, spirv, &[])?,
             layout,
         })
@@ -119,20 +119,9 @@ impl Pass {
         resources: &[(u32, Resource<'_>)],
         push: &HostDepthPush,
     ) -> Result<()> {
+        self.used
+            .take(ticket, "depth compositor", DEFAULT_TIMEOUT)?;
         let slot = ticket.slot();
-        if let Some((timeline, value)) = &self.used_by[slot] {
-            if Arc::ptr_eq(timeline, ticket.timeline()) && *value >= ticket.value() {
-                return Err(invalid(
-                    "depth compositor",
-                    format!(
-                        "a pass was recorded twice for frame ticket {} (or for a later one): once per frame",
-                        ticket.value()
-                    ),
-                ));
-            }
-            wait_for_frame(timeline, *value)?;
-        }
-        self.used_by[slot] = Some((ticket.timeline().clone(), ticket.value()));
         let set = &self.sets[slot];
         set.write(resources);
         let groups = [
@@ -147,10 +136,8 @@ impl Pass {
 
     /// Waits for every frame that recorded this pass (before its sets are destroyed).
     fn wait_all(&self) {
-        for (timeline, value) in self.used_by.iter().flatten() {
-            if let Err(e) = wait_for_frame(timeline, *value) {
-                log::error!("depth compositor: {e}");
-            }
+        if let Err(e) = self.used.wait_all(DEFAULT_TIMEOUT) {
+            log::error!("depth compositor: {e}");
         }
     }
 }

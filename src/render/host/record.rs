@@ -131,7 +131,7 @@ impl HostRecording {
 
     /// Waits until every frame recorded so far has signalled.
     pub fn wait_recorded(&self) -> Result<()> {
-        self.clock.wait(self.used.newest())
+        self.used.wait_all(self.clock.timeout())
     }
 
     pub fn set_timeout(&mut self, timeout: Duration) {
@@ -141,16 +141,7 @@ impl HostRecording {
     /// Refuses a ticket that is not this renderer's newest, or whose frame has recorded.
     pub fn check_ticket(&self, ticket: &FrameTicket) -> Result<()> {
         self.clock.check(ticket)?;
-        if self.used.value(ticket.slot()) >= ticket.value() {
-            return Err(invalid(
-                "frame ticket",
-                format!(
-                    "frame ticket {} has already recorded a ray cast: take a new ticket per frame",
-                    ticket.value()
-                ),
-            ));
-        }
-        Ok(())
+        self.used.check(ticket, "frame ticket")
     }
 
     /// The skip-level staging of `ticket`'s slot (its previous frame has signalled).
@@ -202,7 +193,8 @@ impl HostRecording {
         kernels: &Kernels,
         timed: bool,
     ) -> Result<()> {
-        self.used.take(ticket, "frame ticket")?;
+        self.used
+            .take(ticket, "frame ticket", self.clock.timeout())?;
         let slot = &mut self.slots[ticket.slot()];
         slot.params.write(bytemuck::bytes_of(&plan.params));
         RaycastResources {
@@ -242,7 +234,7 @@ impl HostRecording {
         if self.used.value(index) != value {
             return Ok(None);
         }
-        self.clock.wait(value)?;
+        self.used.wait(index, self.clock.timeout())?;
         let slot = &self.slots[index];
         if !slot.timed {
             return Ok(None);

@@ -67,51 +67,78 @@ impl FrameTicket {
             .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
     }
 
-    /// The timeline the ticket is on, for an owner that waits for the frame later.
-    pub(crate) fn timeline(&self) -> &Arc<Timeline> {
-        &self.timeline
-    }
-
     /// The record slot (and compositor set) this frame owns.
     pub(crate) fn slot(&self) -> usize {
         ((self.value - 1) % RECORD_SLOTS as u64) as usize
     }
 }
 
-/// Per slot, the ticket value of the frame that last recorded into it (0: none yet).
-#[derive(Clone, Copy, Debug, Default)]
+/// Per slot, the frame (its timeline and ticket value) that last recorded into it: what
+/// both owners of per-slot state (the renderer's record slots, each compositor pass's
+/// descriptor sets) consult before rewriting a slot.
+#[derive(Default)]
 pub(crate) struct SlotUse {
-    values: [u64; RECORD_SLOTS],
+    frames: [Option<(Arc<Timeline>, u64)>; RECORD_SLOTS],
 }
 
 impl SlotUse {
-    /// The ticket takes its slot: refused if the slot already holds this frame or a later
-    /// one (a pass recorded twice in a frame, or a stale ticket); otherwise returns the
-    /// value the slot's previous frame signals, which must be waited for.
-    pub fn take(&mut self, ticket: &FrameTicket, what: &'static str) -> Result<u64> {
-        let slot = ticket.slot();
-        let previous = self.values[slot];
-        if previous >= ticket.value {
-            return Err(invalid(
-                what,
-                format!(
-                    "frame ticket {} was already recorded into (or a later one was): take a new ticket per frame",
-                    ticket.value
-                ),
-            ));
+    /// Refuses a ticket whose slot already holds its frame or a later one of the same
+    /// timeline (recorded twice in a frame, or a stale ticket).
+    pub fn check(&self, ticket: &FrameTicket, what: &'static str) -> Result<()> {
+        match &self.frames[ticket.slot()] {
+            Some((timeline, value))
+                if Arc::ptr_eq(timeline, &ticket.timeline) && *value >= ticket.value =>
+            {
+                Err(invalid(
+                    what,
+                    format!(
+                        "frame ticket {} was already recorded into (or a later one was): once per frame, a new ticket per frame",
+                        ticket.value
+                    ),
+                ))
+            }
+            _ => Ok(()),
         }
-        self.values[slot] = ticket.value;
-        Ok(previous)
     }
 
-    /// The value the frame that last used `slot` signals.
+    /// The ticket takes its slot, once checked and once the slot's previous frame has
+    /// signalled.
+    pub fn take(
+        &mut self,
+        ticket: &FrameTicket,
+        what: &'static str,
+        timeout: Duration,
+    ) -> Result<()> {
+        self.check(ticket, what)?;
+        self.wait(ticket.slot(), timeout)?;
+        self.frames[ticket.slot()] = Some((ticket.timeline.clone(), ticket.value));
+        Ok(())
+    }
+
+    /// Waits until the frame that last used `slot` has signalled (at once for none).
+    pub fn wait(&self, slot: usize, timeout: Duration) -> Result<()> {
+        match &self.frames[slot] {
+            Some((timeline, value)) => signalled(timeline.wait(*value, timeout), *value),
+            None => Ok(()),
+        }
+    }
+
+    /// Waits for every frame recorded into any slot.
+    pub fn wait_all(&self, timeout: Duration) -> Result<()> {
+        (0..RECORD_SLOTS).try_for_each(|slot| self.wait(slot, timeout))
+    }
+
+    /// The ticket value of the frame that last used `slot` (0: none).
     pub fn value(&self, slot: usize) -> u64 {
-        self.values[slot]
+        self.frames[slot].as_ref().map_or(0, |(_, value)| *value)
     }
 
-    /// The newest value recorded into any slot.
+    /// The newest ticket value recorded into any slot.
     pub fn newest(&self) -> u64 {
-        self.values.iter().copied().max().unwrap_or(0)
+        (0..RECORD_SLOTS)
+            .map(|slot| self.value(slot))
+            .max()
+            .unwrap_or(0)
     }
 }
 
@@ -138,7 +165,7 @@ impl FrameClock {
             timeline: self.timeline.clone(),
             value: self.issued + 1,
         };
-        self.wait(slots.value(ticket.slot()))?;
+        slots.wait(ticket.slot(), self.timeout)?;
         self.issued = ticket.value;
         Ok(ticket)
     }
@@ -157,21 +184,13 @@ impl FrameClock {
         Ok(())
     }
 
-    /// Waits until the frame with ticket `value` has signalled.
-    pub fn wait(&self, value: u64) -> Result<()> {
-        signalled(self.timeline.wait(value, self.timeout), value)
-    }
-
     pub fn set_timeout(&mut self, timeout: Duration) {
         self.timeout = timeout;
     }
-}
 
-/// Waits until the frame with ticket `value` on `timeline` has signalled: what an owner
-/// of per-slot state outside the renderer (the depth compositor's sets) waits for before
-/// rewriting it, or dropping.
-pub(crate) fn wait_for_frame(timeline: &Timeline, value: u64) -> Result<()> {
-    signalled(timeline.wait(value, DEFAULT_TIMEOUT), value)
+    pub fn timeout(&self) -> Duration {
+        self.timeout
+    }
 }
 
 fn signalled(waited: Result<()>, value: u64) -> Result<()> {
@@ -216,8 +235,12 @@ mod tests {
             for _ in 0..RECORD_SLOTS {
                 let ticket = clock.begin(&slots).unwrap();
                 clock.check(&ticket).unwrap();
-                slots.take(&ticket, "test").unwrap();
-                assert!(slots.take(&ticket, "test").is_err(), "recorded twice");
+                let timeout = Duration::from_millis(50);
+                slots.take(&ticket, "test", timeout).unwrap();
+                assert!(
+                    slots.take(&ticket, "test", timeout).is_err(),
+                    "recorded twice"
+                );
                 tickets.push(ticket);
             }
             assert!(clock.check(&tickets[0]).is_err(), "a stale ticket");
@@ -231,7 +254,7 @@ mod tests {
             for ticket in &tickets[1..] {
                 signal(device, ticket);
             }
-            clock.wait(slots.newest()).unwrap();
+            slots.wait_all(Duration::from_millis(50)).unwrap();
         }
         drop(ctx);
         let messages = report.messages();
