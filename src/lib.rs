@@ -59,4 +59,4 @@ pub use render::{
 };
 pub use vk::{Context, ContextOptions, DeviceInfo, HostFeatures, HostHandles};
 pub use volume::builtin::Builtin;
-pub use volume::{GpuEncoding, Volume, VoxelData, VoxelType};
+pub use volume::{GpuEncoding, TimeSeries, Volume, VoxelData, VoxelType};

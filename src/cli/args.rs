@@ -112,6 +112,9 @@ impl VolumeArgs {
 pub struct DefaultIso(Option<f32>);
 
 impl DefaultIso {
+    /// No known value: the histogram's suggestion.
+    pub const NONE: Self = Self(None);
+
     /// The value for `volume` (the one it came with from [`VolumeArgs::load`]).
     pub fn for_volume(self, volume: &Volume) -> f32 {
         self.0

@@ -6,6 +6,7 @@ mod bench;
 #[cfg(feature = "mpi")]
 mod distributed;
 mod output;
+mod series;
 mod stdout;
 mod values;
 #[cfg(feature = "view")]
@@ -99,6 +100,12 @@ pub struct RenderArgs {
     /// Render N frames of a turntable around the volume instead of one view.
     #[arg(long)]
     pub orbit: Option<u32>,
+    /// The step of a time series to render (from 0), or `all`: an image per step,
+    /// OUT_t0000.png, OUT_t0001.png, … (with --orbit, OUT_t0000_0000.png, …). The series
+    /// is a 4D NIfTI or NRRD, a file sequence (`--volume 'step_*.nrrd'`, sorted
+    /// naturally) or a multi-phase DICOM series; the next step is read while one renders.
+    #[arg(long, value_name = "T|all")]
+    pub time: Option<series::TimeArg>,
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
@@ -117,13 +124,6 @@ pub struct RenderArgs {
     /// back in view order. One frame.
     #[arg(long)]
     pub distributed: bool,
-}
-
-/// `OUT.png` → `OUT_0007.png`.
-fn numbered(path: &std::path::Path, index: u32) -> PathBuf {
-    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("frame");
-    let ext = path.extension().and_then(|s| s.to_str()).unwrap_or("png");
-    path.with_file_name(format!("{stem}_{index:04}.{ext}"))
 }
 
 /// Parses the process's arguments. `--help` and `--version` print and exit 0, and a bare
@@ -366,6 +366,9 @@ fn check_output_extensions(outputs: &[PathBuf]) -> Result<()> {
 }
 
 fn render(args: RenderArgs) -> Result<()> {
+    if args.distributed && args.time.is_some() {
+        bail!("--distributed renders one still volume: it does not take --time");
+    }
     if args.distributed {
         #[cfg(feature = "mpi")]
         return distributed::render(args);
@@ -377,22 +380,51 @@ fn render(args: RenderArgs) -> Result<()> {
     if args.orbit == Some(0) {
         bail!("--orbit needs at least 1 frame");
     }
-    let name = |path: &PathBuf, i: u32| {
-        if args.orbit.is_some() {
-            numbered(path, i)
-        } else {
-            path.clone()
+    // A series opens before the outputs are named: `--time all` numbers them by step.
+    let series = match args.time {
+        Some(time) => {
+            let series = args.volume.load_series()?;
+            let steps = time.steps(series.len())?;
+            Some((series, steps, time == series::TimeArg::All))
+        }
+        None => {
+            if args
+                .volume
+                .volume
+                .as_deref()
+                .is_some_and(series::is_pattern)
+            {
+                bail!("--volume with * or ? is a file sequence: pick a step with --time T, or --time all");
+            }
+            None
         }
     };
+    let steps: Vec<Option<usize>> = match &series {
+        Some((_, steps, _)) => steps.iter().map(|&t| Some(t)).collect(),
+        None => vec![None],
+    };
+    let numbered_steps = series.as_ref().is_some_and(|(_, _, all)| *all);
+    let name = |path: &PathBuf, step: Option<usize>, i: u32| {
+        series::frame_name(path, step.filter(|_| numbered_steps), args.orbit.map(|_| i))
+    };
     let mut outputs = Vec::new();
-    for i in 0..frames {
-        outputs.push(name(&args.out, i));
-        outputs.extend(args.depth.as_ref().map(|p| name(p, i)));
-        outputs.extend(args.normals_out.as_ref().map(|p| name(p, i)));
+    for &step in &steps {
+        for i in 0..frames {
+            outputs.push(name(&args.out, step, i));
+            outputs.extend(args.depth.as_ref().map(|p| name(p, step, i)));
+            outputs.extend(args.normals_out.as_ref().map(|p| name(p, step, i)));
+        }
     }
     check_output_extensions(&outputs)?;
     policy.check(&outputs)?;
-    let (volume, default_iso) = args.volume.load()?;
+    let (volume, default_iso) = match &series {
+        // The first step rendered stands for the series: its iso value, camera and name.
+        Some((series, steps, _)) => (
+            crate::render::series::read_step(series, steps[0])?,
+            args::DefaultIso::NONE,
+        ),
+        None => args.volume.load()?,
+    };
     let mut settings = args.shading.settings(|| default_iso.for_volume(&volume))?;
     settings.output_normals = args.normals_out.is_some();
     if let Some(PixelArg([x, y])) = args.pick {
@@ -408,18 +440,50 @@ fn render(args: RenderArgs) -> Result<()> {
     let ctx = Context::new(&ContextOptions::from_env())?;
     let mut renderer = Renderer::new(&ctx)?;
     renderer.set_tile_culling(tile_culling_from_env());
-    let stats = renderer
-        .set_volume_with(&volume, &args.volume.volume_options())
-        .with_context(|| format!("uploading {}", volume.name))?;
-    for surface in settings.surface_list() {
-        args::warn_if_iso_outside(stats.value_range, surface.iso);
-    }
+    let mut player = series.map(|(series, _, _)| {
+        crate::render::SeriesPlayer::new(series, args.volume.volume_options())
+    });
+    let mut stats = match &mut player {
+        Some(_) => None,
+        None => Some(
+            renderer
+                .set_volume_with(&volume, &args.volume.volume_options())
+                .with_context(|| format!("uploading {}", volume.name))?,
+        ),
+    };
+    let (volume_name, dims, spacing) = (volume.name.clone(), volume.dims, volume.spacing);
+    // A series' steps are read by its player; the one read here is not kept.
+    drop(volume);
     let interrupted = output::interrupt_flag();
-    let bar = (frames > 1).then(|| indicatif::ProgressBar::new(u64::from(frames)));
+    let total = frames * steps.len() as u32;
+    let bar = (total > 1).then(|| indicatif::ProgressBar::new(u64::from(total)));
     let mut records = Vec::new();
-    for i in 0..frames {
+    for (n, (step, i)) in steps
+        .iter()
+        .flat_map(|&step| (0..frames).map(move |i| (step, i)))
+        .enumerate()
+    {
         if interrupted.load(std::sync::atomic::Ordering::SeqCst) {
-            bail!("interrupted after {i} of {frames} frames (every file written is complete)");
+            bail!("interrupted after {n} of {total} frames (every file written is complete)");
+        }
+        let mut step_change = None;
+        if let (Some(player), Some(t)) = (&mut player, step) {
+            if player.time() != Some(t) {
+                let change = player
+                    .set_time(&mut renderer, t)
+                    .with_context(|| format!("uploading step {t} of {volume_name}"))?;
+                if stats.is_none() {
+                    for surface in settings.surface_list() {
+                        args::warn_if_iso_outside(change.upload.value_range, surface.iso);
+                    }
+                }
+                stats = Some(change.upload);
+                step_change = Some(change);
+            }
+        } else if n == 0 {
+            for surface in settings.surface_list() {
+                args::warn_if_iso_outside(stats.expect("uploaded").value_range, surface.iso);
+            }
         }
         let view = match args.orbit {
             // Turn the eye around the look-at point about the up axis.
@@ -435,13 +499,13 @@ fn render(args: RenderArgs) -> Result<()> {
             None => camera,
         };
         let frame = renderer.render(&view, &settings)?;
-        let out = name(&args.out, i);
+        let out = name(&args.out, step, i);
         write_atomically(&out, |path| Ok(frame.save_png(path)?))?;
         if let Some(depth) = &args.depth {
-            write_depth(&frame, &name(depth, i))?;
+            write_depth(&frame, &name(depth, step, i))?;
         }
         if let Some(normals) = &args.normals_out {
-            write_atomically(&name(normals, i), |p| Ok(frame.save_normals_npy(p)?))?;
+            write_atomically(&name(normals, step, i), |p| Ok(frame.save_normals_npy(p)?))?;
         }
         let pick = match args.pick {
             Some(PixelArg(pixel)) => Some(renderer.pick(&view, &settings, pixel)?),
@@ -459,6 +523,12 @@ fn render(args: RenderArgs) -> Result<()> {
         });
         if let Some(pick) = pick {
             record["pick"] = serde_json::to_value(pick)?;
+        }
+        if let Some(t) = step {
+            record["step"] = t.into();
+        }
+        if let Some(change) = step_change {
+            record["step_change"] = serde_json::to_value(change)?;
         }
         records.push(record);
         if let Some(bar) = &bar {
@@ -492,9 +562,9 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     if args.json {
         let record = serde_json::json!({
-            "volume": volume.name,
-            "dims": volume.dims,
-            "spacing": volume.spacing,
+            "volume": volume_name,
+            "dims": dims,
+            "spacing": spacing,
             "iso": settings.surfaces.is_empty().then_some(settings.iso),
             "surfaces": settings.surface_list(),
             "clip_planes": settings.clip.planes(),
@@ -504,7 +574,7 @@ fn render(args: RenderArgs) -> Result<()> {
             "bisections": settings.bisections,
             "normals": settings.normals,
             // Bricks are always filtered in software.
-            "filter": if stats.bricks.is_some() { crate::Filter::Software } else { settings.filter },
+            "filter": if stats.is_some_and(|s| s.bricks.is_some()) { crate::Filter::Software } else { settings.filter },
             "upload": stats,
             "range_test": settings.range_test,
             "skipping": settings.skipping,

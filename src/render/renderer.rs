@@ -11,6 +11,7 @@ use crate::render::camera::Camera;
 use crate::render::frame::plan::{Plan, Planner};
 use crate::render::frame::standalone::Standalone;
 use crate::render::frame::Frame;
+use crate::render::gpu_volume::host_ranges::{PreparedSamples, RangeShape};
 use crate::render::gpu_volume::upload::{check_grid, Upload};
 use crate::render::gpu_volume::{GpuVolume, VolumeImage, VolumeOptions, VolumeStats};
 use crate::render::host::record::{HostRecording, HostTarget};
@@ -147,6 +148,18 @@ impl Renderer {
         volume: &Volume,
         options: &VolumeOptions,
     ) -> Result<VolumeStats> {
+        self.set_volume_prepared(volume, options, None)
+    }
+
+    /// [`set_volume_with`](Self::set_volume_with), with the texels and levels of `volume`
+    /// already computed on the host (`prepared`, for this device and `options`): copied
+    /// instead of encoded and computed here.
+    pub(crate) fn set_volume_prepared(
+        &mut self,
+        volume: &Volume,
+        options: &VolumeOptions,
+        prepared: Option<PreparedSamples>,
+    ) -> Result<VolumeStats> {
         let started = Instant::now();
         options.validate()?;
         check_grid(volume.dims, volume.spacing)?;
@@ -160,6 +173,7 @@ impl Renderer {
             timeout,
             volume,
             frame.mirrored_x(),
+            prepared.as_ref(),
         )?;
         let encoding = volume.encoding();
         self.frame = frame;
@@ -171,9 +185,22 @@ impl Renderer {
             (volume.dims, volume.spacing, encoding),
             image_bytes,
             options,
+            prepared,
             started,
         )?;
         Ok(self.volume.insert(gpu).stats)
+    }
+
+    /// How a volume of `dims` samples in `encoding`, uploaded with `options`, stores its
+    /// min/max levels on this renderer's device (what a worker prepares them for).
+    pub(crate) fn range_shape(
+        &self,
+        dims: [u32; 3],
+        encoding: &GpuEncoding,
+        options: &VolumeOptions,
+    ) -> Result<RangeShape> {
+        let max_range = u64::from(self.ctx.device.info.max_storage_buffer_range);
+        RangeShape::new(dims, encoding, options, max_range)
     }
 
     /// Uses the host's own 3D image as the volume instead of uploading one, and builds
@@ -214,6 +241,7 @@ impl Renderer {
             (dims, spacing, encoding),
             0,
             options,
+            None,
             started,
         )?;
         Ok(self.volume.insert(gpu).stats)

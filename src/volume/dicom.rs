@@ -14,11 +14,12 @@ use std::path::{Path, PathBuf};
 
 use dicom_dictionary_std::tags;
 use dicom_encoding::transfer_syntax::TransferSyntaxIndex;
-use dicom_object::{DefaultDicomObject, InMemDicomObject, OpenFileOptions};
+use dicom_object::{DefaultDicomObject, OpenFileOptions};
 use dicom_pixeldata::PixelDecoder;
 use dicom_transfer_syntax_registry::TransferSyntaxRegistry;
 use glam::{DMat3, DVec3};
 
+use super::dicom_header::{int, text, SliceHeader};
 use super::world::{Space, WorldTransform};
 use super::{Volume, VoxelData};
 use crate::error::{Error, Result};
@@ -64,139 +65,6 @@ fn open(path: &Path, headers_only: bool) -> Result<DefaultDicomObject> {
             chain(&e)
         ))
     })
-}
-
-fn text(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<String> {
-    let element = obj.element_opt(tag).ok().flatten()?;
-    let value = element.to_str().ok()?;
-    let value = value.trim_end_matches(['\0', ' ']).trim();
-    (!value.is_empty()).then(|| value.to_string())
-}
-
-fn floats(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<Vec<f64>> {
-    obj.element_opt(tag).ok().flatten()?.to_multi_float64().ok()
-}
-
-fn int(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<i64> {
-    obj.element_opt(tag).ok().flatten()?.to_int::<i64>().ok()
-}
-
-/// The first item of sequence `tag` in `obj`.
-fn item(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<&InMemDicomObject> {
-    obj.element_opt(tag).ok().flatten()?.items()?.first()
-}
-
-/// What one file says about its place in a series.
-struct SliceHeader {
-    path: PathBuf,
-    series: String,
-    rows: u32,
-    columns: u32,
-    frames: u32,
-    /// Unit row direction (increasing column index) and column direction (increasing row).
-    orientation: Option<[DVec3; 2]>,
-    /// [between rows, between columns], mm.
-    pixel_spacing: Option<[f64; 2]>,
-    /// ImagePositionPatient of each frame (one for a single-frame file).
-    positions: Vec<Option<DVec3>>,
-    slice_thickness: Option<f64>,
-}
-
-fn orientation_of(values: Option<Vec<f64>>) -> Option<[DVec3; 2]> {
-    let v = values?;
-    (v.len() == 6).then(|| [DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5])])
-}
-
-fn position_of(values: Option<Vec<f64>>) -> Option<DVec3> {
-    let v = values?;
-    (v.len() == 3).then(|| DVec3::new(v[0], v[1], v[2]))
-}
-
-fn spacing_of(values: Option<Vec<f64>>) -> Option<[f64; 2]> {
-    let v = values?;
-    (v.len() == 2).then(|| [v[0], v[1]])
-}
-
-impl SliceHeader {
-    fn read(path: &Path, obj: &DefaultDicomObject) -> Result<Self> {
-        let name = path.display();
-        let rows = int(obj, tags::ROWS)
-            .ok_or_else(|| bad(format!("{name}: no Rows: not an image (no pixel data?)")))?;
-        let columns = int(obj, tags::COLUMNS)
-            .ok_or_else(|| bad(format!("{name}: no Columns: not an image (no pixel data?)")))?;
-        let frames = int(obj, tags::NUMBER_OF_FRAMES).unwrap_or(1).max(1);
-        let mut orientation = orientation_of(floats(obj, tags::IMAGE_ORIENTATION_PATIENT));
-        let mut pixel_spacing = spacing_of(floats(obj, tags::PIXEL_SPACING));
-        let mut slice_thickness =
-            floats(obj, tags::SLICE_THICKNESS).and_then(|v| v.first().copied());
-        let top = position_of(floats(obj, tags::IMAGE_POSITION_PATIENT));
-        let mut positions = vec![top];
-        if frames > 1 {
-            // Enhanced multi-frame: orientation and spacing shared, a position per frame.
-            if let Some(shared) = item(obj, tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE) {
-                if let Some(o) = item(shared, tags::PLANE_ORIENTATION_SEQUENCE) {
-                    orientation =
-                        orientation_of(floats(o, tags::IMAGE_ORIENTATION_PATIENT)).or(orientation);
-                }
-                if let Some(m) = item(shared, tags::PIXEL_MEASURES_SEQUENCE) {
-                    pixel_spacing = spacing_of(floats(m, tags::PIXEL_SPACING)).or(pixel_spacing);
-                    slice_thickness = floats(m, tags::SLICE_THICKNESS)
-                        .and_then(|v| v.first().copied())
-                        .or(slice_thickness);
-                }
-            }
-            let per_frame = obj
-                .element_opt(tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE)
-                .ok()
-                .flatten()
-                .and_then(|e| e.items());
-            positions = if let Some(items) = per_frame {
-                if let Some(o) = items
-                    .first()
-                    .and_then(|f| item(f, tags::PLANE_ORIENTATION_SEQUENCE))
-                {
-                    orientation =
-                        orientation.or(orientation_of(floats(o, tags::IMAGE_ORIENTATION_PATIENT)));
-                }
-                items
-                    .iter()
-                    .map(|f| {
-                        item(f, tags::PLANE_POSITION_SEQUENCE)
-                            .and_then(|p| position_of(floats(p, tags::IMAGE_POSITION_PATIENT)))
-                    })
-                    .collect()
-            } else if let (Some(offsets), Some(first), Some([row, column])) = (
-                floats(obj, tags::GRID_FRAME_OFFSET_VECTOR),
-                top,
-                orientation,
-            ) {
-                // RT Dose: frame offsets along the normal from the first frame's position.
-                let normal = row.cross(column);
-                offsets.iter().map(|&o| Some(first + normal * o)).collect()
-            } else {
-                return Err(bad(format!(
-                    "{name}: {frames} frames without per-frame positions (no Per-frame Functional Groups or Grid Frame Offset Vector)"
-                )));
-            };
-            if positions.len() != frames as usize {
-                return Err(bad(format!(
-                    "{name}: {frames} frames but {} frame positions",
-                    positions.len()
-                )));
-            }
-        }
-        Ok(Self {
-            path: path.to_path_buf(),
-            series: text(obj, tags::SERIES_INSTANCE_UID).unwrap_or_else(|| "(none)".into()),
-            rows: u32::try_from(rows).unwrap_or(0),
-            columns: u32::try_from(columns).unwrap_or(0),
-            frames: frames as u32,
-            orientation,
-            pixel_spacing,
-            positions,
-            slice_thickness,
-        })
-    }
 }
 
 /// Every regular file under `dir`, sorted, recursively.
@@ -280,6 +148,16 @@ fn has_preamble(path: &Path) -> bool {
 /// Loads one series from a folder, a DICOMDIR or a file; `series` picks a Series Instance
 /// UID where there are several.
 pub fn load(path: &Path, series: Option<&str>) -> Result<Volume> {
+    let (uid, slices) = series_slices(path, series)?;
+    assemble(path, &uid, &slices)
+}
+
+/// The headers of one series' files (its UID and slices) from a folder, a DICOMDIR or a
+/// file; `series` picks a Series Instance UID where there are several.
+pub(crate) fn series_slices(
+    path: &Path,
+    series: Option<&str>,
+) -> Result<(String, Vec<SliceHeader>)> {
     let mut headers = Vec::new();
     if path.is_dir() {
         let mut files = Vec::new();
@@ -338,7 +216,7 @@ pub fn load(path: &Path, series: Option<&str>) -> Result<Volume> {
         }
         None => by_series.pop_first().expect("at least one header"),
     };
-    assemble(path, &uid, slices)
+    Ok((uid, slices))
 }
 
 /// One frame to stack: its file, frame number and position along the normal.
@@ -349,7 +227,24 @@ struct Plane {
     depth: f64,
 }
 
-fn assemble(path: &Path, uid: &str, slices: Vec<SliceHeader>) -> Result<Volume> {
+/// Where a series' frames go: the planes in order along the normal, and the grid.
+pub(crate) struct Geometry {
+    planes: Vec<Plane>,
+    /// Samples along x (columns), y (rows) and z (planes).
+    pub dims: [u32; 3],
+    /// The index→world affine, LPS.
+    pub world: WorldTransform,
+}
+
+/// Assembles one series' slices into a volume (decoding every file).
+pub(crate) fn assemble(path: &Path, uid: &str, slices: &[SliceHeader]) -> Result<Volume> {
+    let geometry = geometry(uid, slices)?;
+    fill(path, slices, geometry)
+}
+
+/// Sorts and checks the slices' planes (sizes, orientation, spacing, gaps), reading no
+/// pixel data.
+pub(crate) fn geometry(uid: &str, slices: &[SliceHeader]) -> Result<Geometry> {
     let first = &slices[0];
     let name = first.path.display().to_string();
     let (rows, columns) = (first.rows, first.columns);
@@ -476,6 +371,22 @@ fn assemble(path: &Path, uid: &str, slices: Vec<SliceHeader>) -> Result<Volume> 
     );
     let world = WorldTransform::new(planes[0].position, axes, Space::Lps)
         .map_err(|e| bad(format!("series {uid}: {e}")))?;
+    let dims = [columns, rows, planes.len() as u32];
+    Ok(Geometry {
+        planes,
+        dims,
+        world,
+    })
+}
+
+/// Decodes the slices' files into the planes of `geometry`.
+fn fill(path: &Path, slices: &[SliceHeader], geometry: Geometry) -> Result<Volume> {
+    let Geometry {
+        planes,
+        dims,
+        world,
+    } = geometry;
+    let [columns, rows, _] = dims;
     let per_slice = rows as usize * columns as usize;
     let mut samples = vec![0f32; per_slice * planes.len()];
     // Decode each file once, then place its frames.
@@ -486,7 +397,6 @@ fn assemble(path: &Path, uid: &str, slices: Vec<SliceHeader>) -> Result<Volume> 
             samples[z * per_slice..][..per_slice].copy_from_slice(frame);
         }
     }
-    let dims = [columns, rows, planes.len() as u32];
     let data = narrowest(samples);
     let stem = if path.is_dir() {
         path.file_name()
@@ -545,7 +455,7 @@ fn decode_frames(path: &Path, per_slice: usize, frames: u32) -> Result<Vec<f32>>
 
 /// The samples in the smallest type that holds them exactly: i16 (Hounsfield units fit),
 /// u16, else f32.
-fn narrowest(samples: Vec<f32>) -> VoxelData {
+pub(crate) fn narrowest(samples: Vec<f32>) -> VoxelData {
     let whole = samples.iter().all(|v| v.fract() == 0.0);
     let (lo, hi) = samples
         .iter()

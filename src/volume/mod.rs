@@ -5,6 +5,10 @@
 pub mod builtin;
 #[cfg(feature = "dicom")]
 pub mod dicom;
+#[cfg(feature = "dicom")]
+mod dicom_header;
+#[cfg(feature = "dicom")]
+mod dicom_phases;
 mod encoding;
 pub mod file_samples;
 pub mod metaimage;
@@ -12,6 +16,9 @@ pub mod nifti;
 pub mod nrrd;
 pub mod raw;
 mod samples;
+mod sequence;
+pub mod series;
+mod stacked;
 pub mod stats;
 pub mod world;
 
@@ -20,6 +27,7 @@ use std::path::Path;
 
 use crate::error::{invalid, Error, Result};
 pub use file_samples::{FileSamples, STREAM_THRESHOLD_BYTES};
+pub use series::TimeSeries;
 pub use world::{Space, WorldTransform};
 
 /// How to read a headerless raw file (ignored for formats with a header).

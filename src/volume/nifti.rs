@@ -2,7 +2,9 @@
 //! u8/i16/u16/f32 samples, pixdim spacing, and the data at `vox_offset`. Scaling
 //! (`scl_slope`, `scl_inter`) is applied by converting to f32 when it is not identity.
 //! The world placement (RAS) is the sform when `sform_code` > 0, else the qform when
-//! `qform_code` > 0, else the spacing alone (NIfTI's "method 1").
+//! `qform_code` > 0, else the spacing alone (NIfTI's "method 1"). A 4D file is a time
+//! series: [`load`] refuses it (unless it holds one volume); `TimeSeries` reads its steps
+//! through [`read_header`] and [`decode_step`].
 
 use std::io::Read;
 use std::path::Path;
@@ -18,8 +20,48 @@ fn bad(what: impl Into<String>) -> Error {
     Error::BadVolume(what.into())
 }
 
-/// Parses a NIfTI-1 file already in memory (gunzipped).
-pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
+/// What a NIfTI-1 header says: the grid, how the samples are stored and where they sit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Header {
+    /// Samples along x, y and z.
+    pub dims: [u32; 3],
+    /// Volumes along the 4th axis (`dim[4]`; 1 for a 3D file).
+    pub steps: u32,
+    /// Sample type as stored (before scaling).
+    pub voxel_type: VoxelType,
+    /// Byte order of the header and samples.
+    pub endian: Endian,
+    /// pixdim[1..=3], absolute; 1 where not positive and finite.
+    pub spacing: [f32; 3],
+    /// Bytes before the first sample (`vox_offset`).
+    pub vox_offset: u64,
+    /// `scl_slope` and `scl_inter` where they are not identity: samples become f32.
+    pub scale: Option<(f32, f32)>,
+    /// The sform or qform placement, when the header has one.
+    pub world: Option<WorldTransform>,
+    /// Seconds between volumes along the 4th axis (pixdim[4] in `xyzt_units`' time unit).
+    pub step_seconds: Option<f64>,
+}
+
+impl Header {
+    /// Bytes of one 3D volume's samples.
+    pub fn step_bytes(&self) -> u64 {
+        self.dims.iter().map(|&d| u64::from(d)).product::<u64>() * self.voxel_type.bytes() as u64
+    }
+
+    /// The type of the loaded samples: f32 when scaled.
+    pub fn loaded_type(&self) -> VoxelType {
+        if self.scale.is_some() {
+            VoxelType::F32
+        } else {
+            self.voxel_type
+        }
+    }
+}
+
+/// Parses the 348-byte header at the start of `bytes` (at least 352 bytes, gunzipped).
+/// A 4th axis is read as time steps; any axis past it must be 1.
+pub fn parse_header(name: &str, bytes: &[u8]) -> Result<Header> {
     if bytes.len() < 352 {
         return Err(bad(format!(
             "{name}: {} bytes is too short for a NIfTI-1 header",
@@ -57,16 +99,21 @@ pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
     let rank = i16_at(40);
     if !(3..=7).contains(&rank) {
         return Err(bad(format!(
-            "{name}: NIfTI dim[0] = {rank}: isocast reads 3D volumes"
+            "{name}: NIfTI dim[0] = {rank}: isocast reads 3D volumes and 4D time series"
         )));
     }
-    for extra in 4..=rank as usize {
+    for extra in 5..=rank as usize {
         if i16_at(40 + 2 * extra) > 1 {
             return Err(bad(format!(
-                "{name}: NIfTI volume has {rank} dimensions; isocast reads one 3D volume"
+                "{name}: NIfTI volume has {rank} dimensions; isocast reads 3D volumes and 4D time series"
             )));
         }
     }
+    let steps = if rank >= 4 {
+        i16_at(48).max(0) as u32
+    } else {
+        1
+    };
     let dims: [u32; 3] = std::array::from_fn(|a| i16_at(42 + 2 * a).max(0) as u32);
     if dims.contains(&0) {
         return Err(bad(format!(
@@ -90,8 +137,76 @@ pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
     if !(offset >= 352.0 && offset.is_finite()) {
         return Err(bad(format!("{name}: NIfTI vox_offset {offset} is invalid")));
     }
-    let offset = offset as usize;
-    let expected = dims.iter().map(|&d| d as usize).product::<usize>() * voxel_type.bytes();
+    let (slope, inter) = (f32_at(112), f32_at(116));
+    let scale =
+        (slope != 0.0 && slope.is_finite() && inter.is_finite() && (slope != 1.0 || inter != 0.0))
+            .then_some((slope, inter));
+    let f64_at = |o: usize| f64::from(f32_at(o));
+    let world = placement(&f64_at, i16_at(252), i16_at(254), spacing)
+        .map_err(|e| bad(format!("{name}: NIfTI {e}")))?;
+    Ok(Header {
+        dims,
+        steps,
+        voxel_type,
+        endian,
+        spacing,
+        vox_offset: offset as u64,
+        scale,
+        world,
+        step_seconds: step_seconds(f64_at(92), bytes[123]),
+    })
+}
+
+/// pixdim[4] in seconds by the time bits of `xyzt_units` (none given: seconds).
+fn step_seconds(pixdim: f64, units: u8) -> Option<f64> {
+    let per_unit = match units & 0x38 {
+        0 | 8 => 1.0,
+        16 => 1e-3,
+        24 => 1e-6,
+        // Hz, ppm, rad/s: not a duration.
+        _ => return None,
+    };
+    (pixdim.is_finite() && pixdim > 0.0).then_some(pixdim * per_unit)
+}
+
+/// Decodes one 3D volume's `bytes` (exactly [`Header::step_bytes`]) as the header says:
+/// scaled to f32 when the header scales, placed by its sform or qform.
+pub fn decode_step(name: &str, header: &Header, bytes: &[u8]) -> Result<Volume> {
+    let mut volume = decode(
+        name,
+        bytes,
+        header.dims,
+        header.voxel_type,
+        header.endian,
+        header.spacing,
+    )?;
+    if let Some((slope, inter)) = header.scale {
+        let scaled: Vec<f32> = (0..volume.sample_count())
+            .map(|i| (volume.data.get(i) * f64::from(slope) + f64::from(inter)) as f32)
+            .collect();
+        volume = Volume::new(name, header.dims, header.spacing, VoxelData::F32(scaled))?;
+    }
+    if let Some(world) = header.world {
+        volume.set_world(world)?;
+    }
+    Ok(volume)
+}
+
+/// Parses a NIfTI-1 file already in memory (gunzipped). A 4D file of more than one
+/// volume is refused: it is a time series ([`crate::volume::series::TimeSeries`]).
+pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
+    let header = parse_header(name, bytes)?;
+    match header.steps {
+        1 => {}
+        0 => return Err(bad(format!("{name}: NIfTI 4D file has 0 time steps"))),
+        n => {
+            return Err(bad(format!(
+                "{name}: NIfTI file is a time series of {n} steps; open it with --time (isocast::TimeSeries)"
+            )))
+        }
+    }
+    let offset = header.vox_offset as usize;
+    let expected = header.step_bytes() as usize;
     let payload = bytes.get(offset..).unwrap_or(&[]);
     if payload.len() < expected {
         return Err(bad(format!(
@@ -99,28 +214,7 @@ pub fn parse(name: &str, bytes: &[u8]) -> Result<Volume> {
             payload.len()
         )));
     }
-    let mut volume = decode(
-        name,
-        &payload[..expected],
-        dims,
-        voxel_type,
-        endian,
-        spacing,
-    )?;
-    let (slope, inter) = (f32_at(112), f32_at(116));
-    if slope != 0.0 && slope.is_finite() && inter.is_finite() && (slope != 1.0 || inter != 0.0) {
-        let scaled: Vec<f32> = (0..volume.sample_count())
-            .map(|i| (volume.data.get(i) * f64::from(slope) + f64::from(inter)) as f32)
-            .collect();
-        volume = Volume::new(name, dims, spacing, VoxelData::F32(scaled))?;
-    }
-    let f64_at = |o: usize| f64::from(f32_at(o));
-    if let Some(world) = placement(&f64_at, i16_at(252), i16_at(254), spacing)
-        .map_err(|e| bad(format!("{name}: NIfTI {e}")))?
-    {
-        volume.set_world(world)?;
-    }
-    Ok(volume)
+    decode_step(name, &header, &payload[..expected])
 }
 
 /// The sform (rows at bytes 280, 296, 312) when `sform_code` > 0, else the qform (quatern
@@ -165,14 +259,7 @@ pub fn load(path: &Path) -> Result<Volume> {
         source: e,
     };
     let raw = std::fs::read(path).map_err(io)?;
-    let name = path
-        .file_name()
-        .and_then(|s| s.to_str())
-        .unwrap_or("volume");
-    let name = name
-        .trim_end_matches(".gz")
-        .trim_end_matches(".nii")
-        .to_string();
+    let name = stem(path);
     if raw.starts_with(&[0x1f, 0x8b]) {
         let mut bytes = Vec::new();
         flate2::read::MultiGzDecoder::new(&raw[..])
@@ -186,6 +273,46 @@ pub fn load(path: &Path) -> Result<Volume> {
         return parse(&name, &bytes);
     }
     parse(&name, &raw)
+}
+
+/// The file's name without `.nii` / `.nii.gz`.
+pub(crate) fn stem(path: &Path) -> String {
+    let name = path
+        .file_name()
+        .and_then(|s| s.to_str())
+        .unwrap_or("volume");
+    name.trim_end_matches(".gz")
+        .trim_end_matches(".nii")
+        .to_string()
+}
+
+/// Reads only the header of a `.nii` or `.nii.gz` file (gunzipping its first bytes);
+/// also says whether the file is gzip-compressed.
+pub fn read_header(path: &Path) -> Result<(Header, bool)> {
+    let io = |e| Error::Io {
+        context: format!("reading {}", path.display()),
+        source: e,
+    };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let mut magic = [0u8; 2];
+    let got = file.read(&mut magic).map_err(io)?;
+    let gzip = got == 2 && magic == [0x1f, 0x8b];
+    let file = std::fs::File::open(path).map_err(io)?;
+    let mut head = Vec::with_capacity(352);
+    let reader: Box<dyn Read> = if gzip {
+        Box::new(flate2::read::MultiGzDecoder::new(std::io::BufReader::new(
+            file,
+        )))
+    } else {
+        Box::new(file)
+    };
+    reader.take(352).read_to_end(&mut head).map_err(|e| {
+        bad(format!(
+            "{}: corrupt or truncated NIfTI header ({e})",
+            path.display()
+        ))
+    })?;
+    Ok((parse_header(&stem(path), &head)?, gzip))
 }
 
 #[cfg(test)]

@@ -72,8 +72,36 @@ fn parse_vector(text: &str) -> Result<[f64; 3]> {
         .map_err(|_| bad(format!("NRRD space direction '{text}' needs 3 components")))
 }
 
-/// Parses the header at the start of `bytes` (up to the blank line).
+/// Parses the header at the start of `bytes` (up to the blank line). A 4D header of more
+/// than one step is refused: it is a time series ([`parse_series_header`]).
 pub fn parse_header(bytes: &[u8]) -> Result<Header> {
+    let (header, steps) = parse_series_header(bytes)?;
+    if steps != 1 {
+        return Err(bad(not_3d(steps)));
+    }
+    Ok(header)
+}
+
+/// Why a 4D header of `steps` (not 1) is not one 3D volume.
+fn not_3d(steps: u32) -> String {
+    match steps {
+        0 => "NRRD 4D file has 0 time steps".to_string(),
+        n => format!(
+            "NRRD file is a time series of {n} steps; open it with --time (isocast::TimeSeries)"
+        ),
+    }
+}
+
+/// Whether a NRRD `kinds` entry names a spatial axis.
+fn is_spatial_kind(kind: &str) -> bool {
+    matches!(kind, "domain" | "space" | "???")
+}
+
+/// Parses a 3D header, or a 4D one whose last axis is not spatial (time, list, …: told by
+/// `kinds` or a `none` space direction; the last axis when neither says): the header of
+/// one step, and the number of steps (1 for 3D). Steps along another axis are
+/// interleaved in the file and refused.
+pub fn parse_series_header(bytes: &[u8]) -> Result<(Header, u32)> {
     let magic = bytes
         .get(..8)
         .ok_or_else(|| bad("not a NRRD file: too short"))?;
@@ -90,6 +118,8 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
     let mut origin = None;
     let mut space = Space::Unknown;
     let mut data_file = None;
+    let mut kinds: Option<Vec<String>> = None;
+    let mut direction_tokens: Option<Vec<String>> = None;
     let mut offset = 0usize;
     let mut first = true;
     let mut ended = false;
@@ -137,11 +167,10 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
                     .map(|s| s.parse::<u32>())
                     .collect::<std::result::Result<_, _>>()
                     .map_err(|_| bad(format!("NRRD sizes '{value}'")))?;
-                let sizes: [u32; 3] = sizes
-                    .try_into()
-                    .map_err(|_| bad(format!("NRRD sizes '{value}': isocast reads 3D volumes")))?;
-                if sizes.contains(&0) {
-                    return Err(bad(format!("NRRD sizes '{value}' contain a zero")));
+                if !(3..=4).contains(&sizes.len()) {
+                    return Err(bad(format!(
+                        "NRRD sizes '{value}': isocast reads 3D volumes and 4D time series"
+                    )));
                 }
                 dims = Some(sizes);
             }
@@ -169,24 +198,15 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
                     .map(|s| s.parse::<f32>())
                     .collect::<std::result::Result<_, _>>()
                     .map_err(|_| bad(format!("NRRD spacings '{value}'")))?;
-                spacing = Some(
-                    <[f32; 3]>::try_from(s)
-                        .map_err(|_| bad(format!("NRRD spacings '{value}' need 3 values")))?,
-                );
+                if !(3..=4).contains(&s.len()) {
+                    return Err(bad(format!("NRRD spacings '{value}' need 3 values")));
+                }
+                spacing = Some(s);
             }
             "space directions" => {
-                let vectors: Vec<&str> = value.split_whitespace().collect();
-                if vectors.len() != 3 {
-                    return Err(bad(format!(
-                        "NRRD space directions '{value}' need 3 vectors"
-                    )));
-                }
-                let columns: Vec<DVec3> = vectors
-                    .iter()
-                    .map(|v| parse_vector(v).map(DVec3::from))
-                    .collect::<Result<_>>()?;
-                directions = Some(DMat3::from_cols(columns[0], columns[1], columns[2]));
+                direction_tokens = Some(value.split_whitespace().map(String::from).collect())
             }
+            "kinds" => kinds = Some(value.split_whitespace().map(String::from).collect()),
             "space origin" => origin = Some(DVec3::from(parse_vector(value)?)),
             "space" => {
                 space = match value.to_ascii_lowercase().as_str() {
@@ -202,13 +222,61 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
     if !ended && data_file.is_none() {
         return Err(bad("NRRD header has no blank line before the data"));
     }
-    if let Some(d) = dimension {
-        if d != 3 {
-            return Err(bad(format!("NRRD dimension {d}: isocast reads 3D volumes")));
+    let voxel_type = voxel_type.ok_or_else(|| bad("NRRD header has no 'type' field"))?;
+    let sizes = dims.ok_or_else(|| bad("NRRD header has no 'sizes' field"))?;
+    let rank = dimension.unwrap_or(sizes.len() as u32);
+    if !(3..=4).contains(&rank) {
+        return Err(bad(format!(
+            "NRRD dimension {rank}: isocast reads 3D volumes and 4D time series"
+        )));
+    }
+    if sizes.len() != rank as usize {
+        return Err(bad(format!(
+            "NRRD dimension {rank} but {} sizes",
+            sizes.len()
+        )));
+    }
+    let time_axis = (rank == 4).then(|| {
+        let from_directions = direction_tokens
+            .as_ref()
+            .and_then(|t| t.iter().position(|v| v == "none"));
+        let from_kinds = kinds.as_ref().and_then(|k| {
+            k.iter()
+                .position(|k| !is_spatial_kind(&k.to_ascii_lowercase()))
+        });
+        from_directions.or(from_kinds).unwrap_or(3)
+    });
+    if let Some(axis) = time_axis.filter(|&a| a != 3) {
+        return Err(bad(format!(
+            "NRRD axis {axis} is the non-spatial (time or list) one; isocast reads steps along the last axis (reorder with `unu permute -p 1 2 3 0`)"
+        )));
+    }
+    let spatial = |v: usize| v == 3 || time_axis.is_some();
+    let dims = [sizes[0], sizes[1], sizes[2]];
+    if dims.contains(&0) {
+        return Err(bad(format!("NRRD sizes {sizes:?} contain a zero")));
+    }
+    let steps = sizes.get(3).copied().unwrap_or(1);
+    if let Some(s) = &spacing {
+        if !spatial(s.len()) {
+            return Err(bad(format!("NRRD spacings {s:?} need {rank} values")));
         }
     }
-    let voxel_type = voxel_type.ok_or_else(|| bad("NRRD header has no 'type' field"))?;
-    let dims = dims.ok_or_else(|| bad("NRRD header has no 'sizes' field"))?;
+    let spacing = spacing.map(|s| [s[0], s[1], s[2]]);
+    if let Some(tokens) = direction_tokens {
+        let vectors: Vec<&String> = tokens.iter().filter(|t| *t != "none").collect();
+        if vectors.len() != 3 || !spatial(tokens.len()) {
+            return Err(bad(format!(
+                "NRRD space directions '{}' need 3 vectors",
+                tokens.join(" ")
+            )));
+        }
+        let columns: Vec<DVec3> = vectors
+            .iter()
+            .map(|v| parse_vector(v).map(DVec3::from))
+            .collect::<Result<_>>()?;
+        directions = Some(DMat3::from_cols(columns[0], columns[1], columns[2]));
+    }
     let endian = match (endian, voxel_type) {
         (Some(e), _) => e,
         (None, VoxelType::U8) => Endian::Little,
@@ -230,7 +298,7 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
     if spacing.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
         return Err(bad(format!("NRRD spacing {spacing:?} must be positive")));
     }
-    Ok(Header {
+    let header = Header {
         voxel_type,
         dims,
         gzip,
@@ -239,7 +307,8 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header> {
         data_file,
         data_offset: offset,
         world,
-    })
+    };
+    Ok((header, steps))
 }
 
 fn expected_bytes(h: &Header) -> Result<u64> {
@@ -312,7 +381,10 @@ pub fn load(path: &Path, stream: bool) -> Result<Volume> {
         .take(HEADER_READ_BYTES)
         .read_to_end(&mut head)
         .map_err(io)?;
-    let header = parse_header(&head)?;
+    let (header, steps) = parse_series_header(&head)?;
+    if steps != 1 {
+        return Err(bad(format!("{}: {}", path.display(), not_3d(steps))));
+    }
     let name = path
         .file_stem()
         .and_then(|s| s.to_str())

@@ -3,9 +3,13 @@
 //! maps) per iso value. What the next upload builds is set by `VolumeOptions`.
 
 pub mod bricks;
+pub(crate) mod host_ranges;
 mod levels;
 mod options;
 pub mod part;
+mod ranges;
+#[cfg(test)]
+mod ranges_tests;
 pub(crate) mod upload;
 
 use std::sync::Arc;
@@ -14,21 +18,19 @@ use std::time::{Duration, Instant};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::render::gpu_volume::bricks::{BrickLayout, GpuBricks};
+use crate::render::gpu_volume::host_ranges::{PreparedSamples, RangeShape};
 use crate::render::gpu_volume::part::VolumePart;
+use crate::render::gpu_volume::ranges::KeptLevels;
 use crate::render::kernels::ids::ranges_binding;
-use crate::render::kernels::layout::RangesPush;
-use crate::render::kernels::{Kernels, RangesVariant};
+use crate::render::kernels::Kernels;
 use crate::render::skip::bricks::brick_words;
 use crate::render::skip::cell_masks::near_distances;
 use crate::render::skip::distance::{BuildShare, BuildWork, DistanceVariant};
-use crate::render::skip::{BrickCellRanges, DistanceMap, GpuIsos, LevelStaging, OCTANTS};
+use crate::render::skip::{DistanceMap, GpuIsos, LevelStaging, OCTANTS};
 use crate::render::submit::Submitter;
-use crate::vk::barrier::{
-    self, COMPUTE_READ_WRITE, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE,
-};
-use crate::vk::buffer::{record_copy_range, Buffer};
+use crate::vk::buffer::Buffer;
 use crate::vk::device::Device;
 use crate::vk::image::{Image3d, Sampler};
 use crate::vk::pipeline::{DescriptorSet, Resource};
@@ -163,6 +165,8 @@ pub(crate) struct GpuVolume {
 impl GpuVolume {
     /// Builds the min/max levels and allocates the distance maps for `image` (its
     /// contents in place). `image_bytes` is what isocast allocated for it (0: the host's).
+    /// `prepared`: the same samples' levels computed on the host, copied in instead of
+    /// running the ranges kernels (where its shape is this build's and the volume whole).
     #[allow(clippy::too_many_arguments)] // the image, its grid and where to build
     pub fn build(
         ctx: &Context,
@@ -172,44 +176,44 @@ impl GpuVolume {
         (dims, spacing, encoding): ([u32; 3], [f32; 3], GpuEncoding),
         image_bytes: u64,
         options: &VolumeOptions,
+        prepared: Option<PreparedSamples>,
         started: Instant,
     ) -> Result<Self> {
         let device = ctx.device.clone();
         let sampler = Sampler::linear_clamp(&device)?;
         let bricked = image.brick_refs();
-        let (packed16, entry_bytes) = range_entries(&encoding);
         let max_range = u64::from(device.info.max_storage_buffer_range);
         // The size bricks.rs::storage_layout chose the bricks for: they hold whole macrocells.
-        let macro_size = options.macro_size(dims, entry_bytes, max_range);
-        let macro_dims = dims.map(|d| (d - 1).div_ceil(macro_size));
-        let cells = dims.map(|d| d - 1);
-        let count = |g: [u32; 3]| g.iter().map(|&c| u64::from(c)).product::<u64>();
-        let (cell_count, macro_count) = (count(cells), count(macro_dims));
-        let brick_size = brick_cells_for(macro_size);
-        let brick_dims = cells.map(|c| c.div_ceil(brick_size));
-        let brick_count = count(brick_dims);
-        // The host's levels, read back: macrocells, then bricks.
-        let coarse_count = macro_count + brick_count;
-        // The cell level is left out when the buffer would exceed the device's limit.
-        let cell_level =
-            options.cell_ranges && (cell_count + coarse_count) * entry_bytes <= max_range;
-        let stored_cells = if cell_level { cell_count } else { 0 };
-        let range_bytes = (stored_cells + coarse_count) * entry_bytes;
-        if range_bytes > max_range {
-            return Err(Error::OverLimit {
-                what: "macrocell min/max buffer in bytes".into(),
-                value: range_bytes,
-                limit: max_range,
-            });
-        }
+        let shape = RangeShape::new(dims, &encoding, options, max_range)?;
+        let prepared = prepared.filter(|p| p.shape == shape && options.part.is_none());
+        let RangeShape {
+            packed16,
+            entry_bytes,
+            macro_size,
+            macro_dims,
+            brick_size,
+            brick_dims,
+            cell_level,
+            cells,
+            ..
+        } = shape;
+        let (cell_count, macro_count) = (shape.cell_count(), shape.macro_count());
+        let stored_cells = shape.stored_cells();
+        let range_bytes = shape.range_bytes();
         if !cell_level {
             log::info!("per-cell ranges ({} bytes) exceed maxStorageBufferRange ({max_range}): cells test their corners", cell_count * entry_bytes);
         }
+        log::debug!(
+            "samples on the device {:.1} ms after the upload began",
+            started.elapsed().as_secs_f64() * 1e3
+        );
         let ranges = Buffer::new(
             &device,
             "cell and macrocell ranges",
             range_bytes,
-            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+            vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_SRC
+                | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuOnly,
         )?;
         let ranges_set: DescriptorSet = kernels.ranges_set()?;
@@ -222,95 +226,28 @@ impl GpuVolume {
         ]);
         // The host keeps the macrocell level to bound each frame's rays (a few KiB), the
         // brick level for the leaps before the per-cell map (Bonsai: 1 MiB) and, for the
-        // bricks' candidate bits, the cell level before them (Bonsai: 67 MB): one copy.
-        let keeps_cells = cell_level && matches!(brick_size, 2 | 4);
-        let macro_offset = stored_cells * entry_bytes;
-        let readback_from = if keeps_cells { 0 } else { macro_offset };
-        let readback_bytes = macro_offset + coarse_count * entry_bytes - readback_from;
-        let macro_readback = Buffer::new(
-            &device,
-            "cell, macrocell and brick readback",
-            readback_bytes,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
-        kernels.ensure_ranges(packed16, bricked.is_some())?;
-        // The cells whose ranges are kept: a part's own (the rest read as empty, so no
-        // structure built from them finds a candidate there), else all.
-        let owned = VolumePart::owned_cells(options.part, dims);
-        let cmd = submitter.begin()?;
-        if let Some(timer) = submitter.timer() {
-            timer.record_start(cmd);
-        }
-        {
-            let levels = [
-                (cells, 1, 0),
-                (macro_dims, macro_size, stored_cells as u32),
-                (brick_dims, brick_size, (stored_cells + macro_count) as u32),
-            ];
-            for (grid, size, first) in levels.into_iter().skip(usize::from(!cell_level)) {
-                let push = RangesPush {
-                    dims: dims.map(|d| d as i32),
-                    first: first as i32,
-                    grid: grid.map(|g| g as i32),
-                    cells_per_entry: size as i32,
-                    brick_table: bricked.map_or([0; 2], |b| b.table),
-                    brick_shifts: bricked.map_or(0, |b| b.shifts),
-                    part_cell_lo: owned[0].map(|c| c as i32),
-                    part_cell_hi: owned[1].map(|c| c as i32),
-                    ..Default::default()
-                };
-                // The cell level takes 4 cells along x per invocation.
-                let is_cells = size == 1;
-                let invocations = [
-                    grid[0].div_ceil(if is_cells { 4 } else { 1 }),
-                    grid[1],
-                    grid[2],
-                ];
-                kernels.record_ranges(
-                    cmd,
-                    &ranges_set,
-                    RangesVariant {
-                        packed16,
-                        cell_level: is_cells,
-                        bricked: bricked.is_some(),
-                    },
-                    &push,
-                    invocations.map(|d| d.div_ceil(4)),
-                );
-                // The two levels write disjoint entries; the barrier also orders them
-                // before the reads.
-                barrier::buffer(
-                    &device,
-                    cmd,
-                    &ranges,
-                    COMPUTE_WRITE,
-                    COMPUTE_READ_WRITE.and(TRANSFER_READ),
-                );
-            }
-        }
-        if let Some(timer) = submitter.timer() {
-            timer.record_end(cmd);
-        }
-        record_copy_range(
-            &device,
-            cmd,
-            &ranges,
-            readback_from,
-            &macro_readback,
-            readback_bytes,
+        // bricks' candidate bits, the cell level before them (Bonsai: 67 MB).
+        let KeptLevels {
+            macro_words,
+            brick_words,
+            brick_cells,
+            gpu_time: minmax_gpu_time,
+        } = match prepared {
+            Some(prepared) => ranges::copy_prepared(&device, submitter, &ranges, prepared)?,
+            None => ranges::compute(
+                &device,
+                submitter,
+                kernels,
+                (&ranges, &ranges_set),
+                &shape,
+                bricked,
+                options.part,
+            )?,
+        };
+        log::debug!(
+            "levels built {:.1} ms after the upload began",
+            started.elapsed().as_secs_f64() * 1e3
         );
-        barrier::buffer(&device, cmd, &macro_readback, TRANSFER_WRITE, HOST_READ);
-        submitter.submit_and_wait()?;
-        let minmax_gpu_time = submitter.gpu_time()?;
-        let read: &[u32] =
-            bytemuck::cast_slice(&macro_readback.mapped()[..readback_bytes as usize]);
-        let (cell_words, coarse_words) =
-            read.split_at(((macro_offset - readback_from) / 4) as usize);
-        let mut macro_words = coarse_words.to_vec();
-        let brick_words = macro_words.split_off((macro_count * entry_bytes / 4) as usize);
-        let brick_cells = keeps_cells
-            .then(|| BrickCellRanges::new(cell_words, (cells, packed16), (brick_dims, brick_size)));
         let (distance_cell_bytes, _) = DistanceMap::sizes(cells, macro_count);
         // The per-cell map's build reads the image where the cell level is absent, so a
         // bricked volume without the cell level leaps by the brick level's bounds instead.
@@ -339,6 +276,10 @@ impl GpuVolume {
             distance_cells,
             sections,
         )?;
+        log::debug!(
+            "distance maps allocated {:.1} ms after the upload began",
+            started.elapsed().as_secs_f64() * 1e3
+        );
         let stats = VolumeStats {
             image_bytes,
             macro_bytes: macro_count * entry_bytes,
@@ -389,6 +330,12 @@ impl GpuVolume {
             },
             stats,
         })
+    }
+
+    /// The ranges buffer (cells, macrocells, bricks), for tests that read it back.
+    #[cfg(test)]
+    pub(crate) fn ranges_buffer(&self) -> &Buffer {
+        &self.ranges
     }
 
     /// The image view and sampler the kernels read the volume through.

@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use crate::error::{Error, Result};
 use crate::render::gpu_volume::bricks::{storage_layout, BrickLayout, BrickSamples, GpuBricks};
+use crate::render::gpu_volume::host_ranges::PreparedSamples;
 use crate::render::gpu_volume::{VolumeImage, VolumeOptions};
 use crate::vk::commands::Commands;
 use crate::vk::device::Device;
@@ -65,6 +66,7 @@ impl Upload {
         timeout: Duration,
         volume: &Volume,
         mirrored: bool,
+        prepared: Option<&PreparedSamples>,
     ) -> Result<(VolumeImage, u64)> {
         let encoding = volume.encoding();
         let name = format!(
@@ -74,9 +76,25 @@ impl Upload {
         let Some(layout) = self.layout else {
             let image = Image3d::new(device, &name, volume.dims, encoding.format)?;
             let rows = |z0: u32, z1: u32| (z1 - z0) * volume.dims[1];
-            image.upload(commands, encoding.texel_bytes, timeout, |z0, z1, out| {
-                volume.encode_rows([0, 0, z0], rows(z0, z1), mirrored, false, out)
-            })?;
+            // Texels encoded ahead (on a worker thread) are copied as they are.
+            let texels = prepared
+                .filter(|p| p.mirrored == mirrored)
+                .map(|p| p.texel_bytes());
+            let slice_bytes =
+                (volume.dims[0] * volume.dims[1]) as usize * encoding.texel_bytes as usize;
+            image.upload(
+                commands,
+                encoding.texel_bytes,
+                timeout,
+                |z0, z1, out| match texels {
+                    Some(t) => {
+                        let from = z0 as usize * slice_bytes;
+                        out.copy_from_slice(&t[from..from + out.len()]);
+                        Ok(())
+                    }
+                    None => volume.encode_rows([0, 0, z0], rows(z0, z1), mirrored, false, out),
+                },
+            )?;
             let bytes = volume.sample_count() as u64 * encoding.texel_bytes;
             return Ok((VolumeImage::Owned(image), bytes));
         };

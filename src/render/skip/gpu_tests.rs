@@ -15,7 +15,7 @@ use crate::{Builtin, Context, ContextOptions, Volume};
 
 /// Runs `body` with a renderer on a context with the validation layer, and fails on any
 /// validation message once both are gone.
-fn validated(body: impl FnOnce(&mut Renderer)) {
+pub(crate) fn validated(body: impl FnOnce(&mut Renderer)) {
     let options = ContextOptions {
         validation: true,
         device: std::env::var("ISOCAST_DEVICE").ok(),

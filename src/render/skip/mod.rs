@@ -17,7 +17,7 @@ pub(crate) use levels::LevelStaging;
 pub(crate) use range::GpuIsos;
 
 #[cfg(test)]
-mod gpu_tests;
+pub(crate) mod gpu_tests;
 
 /// Octant maps: one section per octant of ray directions (bit a set: negative along a).
 pub(crate) const OCTANTS: u32 = 8;
