@@ -54,8 +54,8 @@ pub use error::{Error, Result};
 pub use render::{
     Camera, CapFace, Clip, ClipFace, ClipPlane, CropBox, DepthCompositor, Filter, Frame,
     FrameCounters, FrameTicket, HostProjection, HostTarget, Light, Method, Normals, Pick, PickHit,
-    RangeTest, RenderSettings, Renderer, Surface, Surfaces, VolumeOptions, VolumePart, VolumeStats,
-    RECORD_SLOTS,
+    RangeTest, RenderSettings, Renderer, SeriesPlayer, StepChange, StepLevels, Surface, Surfaces,
+    VolumeOptions, VolumePart, VolumeStats, RECORD_SLOTS,
 };
 pub use vk::{Context, ContextOptions, DeviceInfo, HostFeatures, HostHandles};
 pub use volume::builtin::Builtin;

@@ -8,6 +8,7 @@ mod output;
 pub mod plot;
 pub mod provenance;
 pub mod report;
+pub mod time_series;
 
 pub use output::write_atomically;
 

@@ -90,6 +90,16 @@ pub struct BenchArgs {
     /// first and steady frame time per iso value).
     #[arg(long = "iso-sweep", value_name = "N")]
     pub iso_sweep: Option<u32>,
+    /// Measure a time series instead (a 4D NIfTI or NRRD, a file sequence such as
+    /// 'step_*.nrrd', a multi-phase DICOM series): per step the upload and its levels, the
+    /// first and steady frames; then playback, a frame per step, with the next step read
+    /// ahead and without, against the still frame rate (--methods and --bisections take
+    /// their first value, default neubauer 6; one camera).
+    #[arg(long = "time-series", value_name = "FILE")]
+    pub time_series: Option<PathBuf>,
+    /// The time series' iso value (default: the first step's suggested, from its histogram).
+    #[arg(long, allow_hyphen_values = true)]
+    pub iso: Option<f32>,
     /// Seed of the iso sweep's order.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -231,6 +241,9 @@ pub fn bench(args: BenchArgs) -> Result<()> {
     OutputPolicy { force: args.force }.check(&outputs)?;
     if let Some(count) = args.iso_sweep {
         return iso_sweep(&args, count);
+    }
+    if let Some(path) = &args.time_series {
+        return super::bench_series::run(&args, path);
     }
     let records: Vec<bench::Record> = match &args.from_json {
         Some(path) => {

@@ -3,6 +3,7 @@
 
 mod args;
 mod bench;
+mod bench_series;
 #[cfg(feature = "mpi")]
 mod distributed;
 mod output;
@@ -472,12 +473,14 @@ fn render(args: RenderArgs) -> Result<()> {
                 let change = player
                     .set_time(&mut renderer, t)
                     .with_context(|| format!("uploading step {t} of {volume_name}"))?;
-                if stats.is_none() {
-                    for surface in settings.surface_list() {
-                        args::warn_if_iso_outside(change.upload.value_range, surface.iso);
+                if let Some(upload) = change.upload {
+                    if stats.is_none() {
+                        for surface in settings.surface_list() {
+                            args::warn_if_iso_outside(upload.value_range, surface.iso);
+                        }
                     }
+                    stats = Some(upload);
                 }
-                stats = Some(change.upload);
                 step_change = Some(change);
             }
         } else if n == 0 {

@@ -40,7 +40,7 @@ pub use gpu_volume::{
 pub use host::{DepthCompositor, FrameTicket, HostProjection, HostTarget, RECORD_SLOTS};
 pub use pick::{CapFace, Pick, PickHit};
 pub use renderer::Renderer;
-pub use series::{SeriesPlayer, StepChange};
+pub use series::{SeriesPlayer, StepChange, StepLevels};
 pub use settings::{Filter, Light, Method, Normals, RangeTest, RenderSettings, MAX_BISECTIONS};
 pub use surfaces::{Surface, Surfaces, ALPHA_STOP, MAX_SURFACES};
 pub use world::VolumeFrame;

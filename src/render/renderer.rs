@@ -11,7 +11,7 @@ use crate::render::camera::Camera;
 use crate::render::frame::plan::{Plan, Planner};
 use crate::render::frame::standalone::Standalone;
 use crate::render::frame::Frame;
-use crate::render::gpu_volume::host_ranges::{PreparedSamples, RangeShape};
+use crate::render::gpu_volume::host_ranges::{PreparedSamples, RangeShape, Texels};
 use crate::render::gpu_volume::upload::{check_grid, Upload};
 use crate::render::gpu_volume::{GpuVolume, VolumeImage, VolumeOptions, VolumeStats};
 use crate::render::host::record::{HostRecording, HostTarget};
@@ -51,6 +51,8 @@ pub struct Renderer {
     deferred_builds: bool,
     /// How world cameras map into the kernel's frame for the current volume.
     frame: VolumeFrame,
+    /// Counts the volumes set, so a series player knows whether the volume is still its own.
+    volume_serial: u64,
     ctx: Context,
 }
 
@@ -85,6 +87,7 @@ impl Renderer {
             tile_culling: true,
             deferred_builds: true,
             frame: VolumeFrame::IDENTITY,
+            volume_serial: 0,
             ctx: ctx.clone(),
         })
     }
@@ -189,6 +192,36 @@ impl Renderer {
             started,
         )?;
         Ok(self.volume.insert(gpu).stats)
+    }
+
+    /// Which volume the renderer holds: changes with every `set_volume*`.
+    pub(crate) fn volume_serial(&self) -> u64 {
+        self.volume_serial
+    }
+
+    /// Replaces the current volume's samples by `texels` (its grid, encoding and frame),
+    /// keeping every level and skipping structure built so far: only for samples those
+    /// bound as well (a series' union levels). Frames recorded into host command buffers
+    /// keep the image they read; the new samples go to a second image once the frames
+    /// that read it last have signalled. Returns the host time taken.
+    pub(crate) fn replace_samples(&mut self, texels: &Texels) -> Result<Duration> {
+        let started = Instant::now();
+        self.submitter.wait_idle()?;
+        let volume = self
+            .volume
+            .as_mut()
+            .ok_or_else(|| invalid("renderer", "no volume: call set_volume first"))?;
+        let host = &self.host;
+        let timeout = self.submitter.timeout;
+        volume.replace_samples(
+            &self.ctx.device,
+            (self.submitter.commands(), timeout),
+            texels,
+            host.newest_recorded(),
+            |frame| host.wait_for(frame),
+        )?;
+        self.standalone.invalidate();
+        Ok(started.elapsed())
     }
 
     /// How a volume of `dims` samples in `encoding`, uploaded with `options`, stores its
@@ -569,6 +602,7 @@ impl Renderer {
 
     /// Releases the current volume once no submission reads it.
     fn drop_volume(&mut self) -> Result<()> {
+        self.volume_serial += 1;
         self.submitter.wait_idle()?;
         self.host.wait_recorded()?;
         self.volume = None;

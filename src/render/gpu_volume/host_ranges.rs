@@ -104,75 +104,140 @@ impl RangeShape {
 /// levels the host keeps from them.
 pub(crate) struct PreparedSamples {
     pub shape: RangeShape,
-    pub mirrored: bool,
-    texels: Texels,
+    pub texels: Texels,
     pub words: Vec<u32>,
     pub kept: KeptLevels,
 }
 
-/// Texels in the GPU encoding, typed so that the levels read them without a copy.
-enum Texels {
-    Unorm16(Vec<u16>),
-    Float(Vec<f32>),
+/// Texels in the GPU encoding, as the image stores them (x mirrored where the volume's
+/// frame says), typed so that the levels read them without a copy.
+#[derive(Clone)]
+pub(crate) enum Texels {
+    Unorm16 { values: Vec<u16>, mirrored: bool },
+    Float { values: Vec<f32>, mirrored: bool },
+}
+
+impl Texels {
+    /// `volume`'s samples encoded for the GPU (on the calling thread).
+    pub fn encode(volume: &Volume, mirrored: bool) -> Result<Self> {
+        let [nx, ny, nz] = volume.dims.map(|d| d as usize);
+        let (rows, count) = ((ny * nz) as u32, nx * ny * nz);
+        let origin = [0, 0, 0];
+        Ok(if volume.encoding().format == ash::vk::Format::R16_UNORM {
+            let mut values = vec![0u16; count];
+            volume.encode_rows(
+                origin,
+                rows,
+                mirrored,
+                false,
+                bytemuck::cast_slice_mut(&mut values),
+            )?;
+            Self::Unorm16 { values, mirrored }
+        } else {
+            let mut values = vec![0f32; count];
+            volume.encode_rows(
+                origin,
+                rows,
+                mirrored,
+                false,
+                bytemuck::cast_slice_mut(&mut values),
+            )?;
+            Self::Float { values, mirrored }
+        })
+    }
+
+    /// The bytes the image's upload copies.
+    pub fn bytes(&self) -> &[u8] {
+        match self {
+            Self::Unorm16 { values, .. } => bytemuck::cast_slice(values),
+            Self::Float { values, .. } => bytemuck::cast_slice(values),
+        }
+    }
+
+    pub fn mirrored(&self) -> bool {
+        match self {
+            Self::Unorm16 { mirrored, .. } | Self::Float { mirrored, .. } => *mirrored,
+        }
+    }
+
+    /// Lowers `self` to the texel-wise minimum with `other` (`lower`), or raises it to the
+    /// maximum: the bounds of several steps' samples. Both are of one grid and encoding.
+    pub fn bound_by(&mut self, other: &Self, lower: bool) {
+        match (self, other) {
+            (Self::Unorm16 { values: a, .. }, Self::Unorm16 { values: b, .. }) => {
+                bound(a, b, if lower { u16::lo } else { u16::hi })
+            }
+            (Self::Float { values: a, .. }, Self::Float { values: b, .. }) => {
+                bound(a, b, if lower { f32::lo } else { f32::hi })
+            }
+            _ => unreachable!("the steps of a series share their encoding"),
+        }
+    }
+}
+
+fn bound<T: Texel>(a: &mut [T], b: &[T], f: impl Fn(T, T) -> T) {
+    a.iter_mut().zip(b).for_each(|(x, &y)| *x = f(*x, y));
 }
 
 impl PreparedSamples {
     /// Encodes `volume`'s samples and computes its levels (all on the calling thread).
     pub fn new(volume: &Volume, shape: RangeShape, mirrored: bool) -> Result<Self> {
+        let texels = Texels::encode(volume, mirrored)?;
+        let words = level_words_within((&texels, &texels), volume.dims, &shape);
+        Ok(Self::with_words(texels, words, shape))
+    }
+
+    /// `texels` to upload with the levels of samples bounded below by `lower` and above by
+    /// `upper` texel by texel: levels that hold for every volume within those bounds (all
+    /// the steps of a series, when they are the steps' minimum and maximum).
+    pub fn bounded(
+        texels: Texels,
+        (lower, upper): (&Texels, &Texels),
+        dims: [u32; 3],
+        shape: RangeShape,
+        name: &str,
+    ) -> Self {
         let started = std::time::Instant::now();
-        let [nx, ny, nz] = volume.dims.map(|d| d as usize);
-        let (rows, count) = ((ny * nz) as u32, nx * ny * nz);
-        let (texels, words) = if shape.packed16 {
-            let mut t = vec![0u16; count];
-            volume.encode_rows(
-                [0, 0, 0],
-                rows,
-                mirrored,
-                false,
-                bytemuck::cast_slice_mut(&mut t),
-            )?;
-            let (lo, hi) = cell_extremes(&t, volume.dims);
-            let words = level_words(&lo, &hi, &shape, |w, a, b| {
-                w.push(u32::from(a) | (u32::from(b) << 16))
-            });
-            (Texels::Unorm16(t), words)
-        } else {
-            let mut t = vec![0f32; count];
-            volume.encode_rows(
-                [0, 0, 0],
-                rows,
-                mirrored,
-                false,
-                bytemuck::cast_slice_mut(&mut t),
-            )?;
-            let (lo, hi) = cell_extremes(&t, volume.dims);
-            let words = level_words(&lo, &hi, &shape, |w, a, b| {
-                w.extend([a.to_bits(), b.to_bits()])
-            });
-            (Texels::Float(t), words)
-        };
-        let cells = (shape.stored_cells() * shape.entry_bytes / 4) as usize;
-        let kept = KeptLevels::from_words(&shape, &words[..cells], &words[cells..], None);
+        let words = level_words_within((lower, upper), dims, &shape);
         log::debug!(
-            "texels and levels of {} prepared on the host in {:.1} ms",
-            volume.name,
+            "levels of {name} prepared on the host in {:.1} ms",
             started.elapsed().as_secs_f64() * 1e3
         );
-        Ok(Self {
+        Self::with_words(texels, words, shape)
+    }
+
+    fn with_words(texels: Texels, words: Vec<u32>, shape: RangeShape) -> Self {
+        let cells = (shape.stored_cells() * shape.entry_bytes / 4) as usize;
+        let kept = KeptLevels::from_words(&shape, &words[..cells], &words[cells..], None);
+        Self {
             shape,
-            mirrored,
             texels,
             words,
             kept,
-        })
-    }
-
-    /// The texels' bytes, as the image stores them.
-    pub fn texel_bytes(&self) -> &[u8] {
-        match &self.texels {
-            Texels::Unorm16(t) => bytemuck::cast_slice(t),
-            Texels::Float(t) => bytemuck::cast_slice(t),
         }
+    }
+}
+
+/// The ranges buffer's words for samples between `lower` and `upper`, texel by texel.
+fn level_words_within(
+    (lower, upper): (&Texels, &Texels),
+    dims: [u32; 3],
+    shape: &RangeShape,
+) -> Vec<u32> {
+    match (lower, upper) {
+        (Texels::Unorm16 { values: lower, .. }, Texels::Unorm16 { values: upper, .. }) => {
+            let (lo, hi) = cell_extremes(lower, upper, dims);
+            level_words(&lo, &hi, shape, |w, a, b| {
+                w.push(u32::from(a) | (u32::from(b) << 16))
+            })
+        }
+        (Texels::Float { values: lower, .. }, Texels::Float { values: upper, .. }) => {
+            let (lo, hi) = cell_extremes(lower, upper, dims);
+            level_words(&lo, &hi, shape, |w, a, b| {
+                w.extend([a.to_bits(), b.to_bits()])
+            })
+        }
+        _ => unreachable!("bounds of one encoding"),
     }
 }
 
@@ -183,9 +248,11 @@ trait Texel: Copy + Send + Sync {
 }
 
 impl Texel for u16 {
+    #[inline]
     fn lo(self, other: Self) -> Self {
         self.min(other)
     }
+    #[inline]
     fn hi(self, other: Self) -> Self {
         self.max(other)
     }
@@ -212,7 +279,7 @@ impl Texel for f32 {
 
 /// Pairs of neighbours along one axis: `rows` rows of `n` values → rows of `n - 1`, where
 /// neighbouring "values" are `stride` apart (1 along x, a row along y, a slice along z).
-fn pairwise<T: Texel>(values: &[T], f: fn(T, T) -> T, stride: usize, blocks: usize) -> Vec<T> {
+fn pairwise<T: Texel>(values: &[T], f: impl Fn(T, T) -> T, stride: usize, blocks: usize) -> Vec<T> {
     // The input is `blocks` blocks of `block` values, each block `n` runs of `stride`.
     let block = values.len() / blocks;
     let out_block = block - stride;
@@ -228,22 +295,29 @@ fn pairwise<T: Texel>(values: &[T], f: fn(T, T) -> T, stride: usize, blocks: usi
     out
 }
 
-/// Per cell, the min and max of its 8 corner texels (x fastest), by three separable passes.
-fn cell_extremes<T: Texel>(texels: &[T], dims: [u32; 3]) -> (Vec<T>, Vec<T>) {
+/// Per cell, the min of its 8 corner texels in `lower` and the max of those in `upper` (x
+/// fastest), by three separable passes each.
+fn cell_extremes<T: Texel>(lower: &[T], upper: &[T], dims: [u32; 3]) -> (Vec<T>, Vec<T>) {
     let [nx, ny, nz] = dims.map(|d| d as usize);
-    let extremes = |f: fn(T, T) -> T| {
+    // Generic over `f` (not a fn pointer) so that each pass inlines and vectorises it.
+    fn extremes<T: Texel>(
+        texels: &[T],
+        [nx, ny, nz]: [usize; 3],
+        f: impl Fn(T, T) -> T + Copy,
+    ) -> Vec<T> {
         // x: rows of nx → rows of nx - 1 (each row a block; "stride" 1 with the row's end
         // dropped), then y and z on the shrunk grid.
         let mut along_x = Vec::with_capacity((nx - 1) * ny * nz);
         for row in texels.chunks_exact(nx) {
-            along_x.extend(row.windows(2).map(|w| f(w[0], w[1])));
+            along_x.extend(row.iter().zip(&row[1..]).map(|(&a, &b)| f(a, b)));
         }
         let along_y = pairwise(&along_x, f, nx - 1, nz);
         pairwise(&along_y, f, (nx - 1) * (ny - 1), 1)
-    };
+    }
+    let n = [nx, ny, nz];
     std::thread::scope(|scope| {
-        let hi = scope.spawn(|| extremes(T::hi));
-        let lo = extremes(T::lo);
+        let hi = scope.spawn(|| extremes(upper, n, T::hi));
+        let lo = extremes(lower, n, T::lo);
         (
             lo,
             hi.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
@@ -253,7 +327,12 @@ fn cell_extremes<T: Texel>(texels: &[T], dims: [u32; 3]) -> (Vec<T>, Vec<T>) {
 
 /// The cell level's minima `lo` and maxima `hi` reduced over blocks of `size` cells per
 /// edge (the last block along an axis holds what is left): the entries of a coarse level.
-fn reduce<T: Texel>(cells: &[T], grid: [u32; 3], size: u32, f: fn(T, T) -> T) -> Vec<T> {
+fn reduce<T: Texel>(
+    cells: &[T],
+    grid: [u32; 3],
+    size: u32,
+    f: impl Fn(T, T) -> T + Copy,
+) -> Vec<T> {
     let [cx, cy, cz] = grid.map(|c| c as usize);
     let s = size as usize;
     let [gx, gy, gz] = [cx, cy, cz].map(|c| c.div_ceil(s));
@@ -320,7 +399,7 @@ mod tests {
     use super::*;
 
     /// The corner min/max of every cell, by brute force.
-    fn brute<T: Texel>(t: &[T], dims: [u32; 3], f: fn(T, T) -> T) -> Vec<T> {
+    fn brute<T: Texel>(t: &[T], dims: [u32; 3], f: impl Fn(T, T) -> T) -> Vec<T> {
         let [nx, ny, nz] = dims.map(|d| d as usize);
         let mut out = Vec::new();
         for k in 0..nz - 1 {
@@ -343,7 +422,7 @@ mod tests {
         let dims = [7u32, 5, 4];
         let n = dims.iter().product::<u32>() as usize;
         let t: Vec<u16> = (0..n as u32).map(|i| ((i * 7919) % 1013) as u16).collect();
-        let (lo, hi) = cell_extremes(&t, dims);
+        let (lo, hi) = cell_extremes(&t, &t, dims);
         assert_eq!(lo, brute(&t, dims, u16::lo));
         assert_eq!(hi, brute(&t, dims, u16::hi));
         // Blocks of 4 cells over 6x4x3 cells: 2x1x1 entries, the last x block of 2 cells.

@@ -10,6 +10,7 @@ pub mod part;
 mod ranges;
 #[cfg(test)]
 mod ranges_tests;
+mod swap;
 pub(crate) mod upload;
 
 use std::sync::Arc;
@@ -150,6 +151,8 @@ pub(crate) struct GpuVolume {
     /// descriptor sets point at the image and the ranges.
     pub distance: DistanceMap,
     image: VolumeImage,
+    /// The image a step change swapped out (swap.rs), written at the next.
+    spare: Option<swap::SpareImage>,
     sampler: Sampler,
     /// Read only through descriptor sets (the distance build's), which do not borrow it.
     #[allow(dead_code)]
@@ -304,6 +307,7 @@ impl GpuVolume {
         Ok(Self {
             distance,
             image,
+            spare: None,
             sampler,
             ranges,
             cell_level,

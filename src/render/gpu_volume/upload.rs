@@ -78,8 +78,8 @@ impl Upload {
             let rows = |z0: u32, z1: u32| (z1 - z0) * volume.dims[1];
             // Texels encoded ahead (on a worker thread) are copied as they are.
             let texels = prepared
-                .filter(|p| p.mirrored == mirrored)
-                .map(|p| p.texel_bytes());
+                .filter(|p| p.texels.mirrored() == mirrored)
+                .map(|p| p.texels.bytes());
             let slice_bytes =
                 (volume.dims[0] * volume.dims[1]) as usize * encoding.texel_bytes as usize;
             image.upload(

@@ -129,6 +129,16 @@ impl HostRecording {
         self.clock.begin(&self.used)
     }
 
+    /// The newest ticket value recorded into (0: none).
+    pub fn newest_recorded(&self) -> u64 {
+        self.used.newest()
+    }
+
+    /// Waits until the frame of ticket `value` has signalled (at once for 0).
+    pub fn wait_for(&self, value: u64) -> Result<()> {
+        self.clock.wait_for(value)
+    }
+
     /// Waits until every frame recorded so far has signalled.
     pub fn wait_recorded(&self) -> Result<()> {
         self.used.wait_all(self.clock.timeout())

@@ -188,6 +188,11 @@ impl FrameClock {
         self.timeout = timeout;
     }
 
+    /// Waits until the frame of ticket `value` has signalled (at once for 0).
+    pub fn wait_for(&self, value: u64) -> Result<()> {
+        signalled(self.timeline.wait(value, self.timeout), value)
+    }
+
     pub fn timeout(&self) -> Duration {
         self.timeout
     }

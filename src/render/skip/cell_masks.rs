@@ -34,17 +34,23 @@ impl BrickCellRanges {
         let s = size as usize;
         let bricks = brick_dims.iter().map(|&b| b as usize).product::<usize>();
         let mut out = Vec::with_capacity(bricks * s * s * s * per_entry);
+        // Row by row of each brick: whole runs of entries copied, the grid's end padded.
         for bz in 0..brick_dims[2] as usize {
             for by in 0..brick_dims[1] as usize {
                 for bx in 0..brick_dims[0] as usize {
-                    for k in 0..s * s * s {
-                        let (x, y, z) =
-                            (bx * s + k % s, by * s + (k / s) % s, bz * s + k / (s * s));
-                        if x < cx && y < cy && z < cz {
-                            let i = (x + cx * (y + cy * z)) * per_entry;
-                            out.extend_from_slice(&words[i..i + per_entry]);
-                        } else {
-                            out.extend_from_slice(empty);
+                    let x0 = bx * s;
+                    let n = s.min(cx - x0);
+                    for lz in 0..s {
+                        for ly in 0..s {
+                            let (y, z) = (by * s + ly, bz * s + lz);
+                            let run = if y < cy && z < cz { n } else { 0 };
+                            if run > 0 {
+                                let i = (x0 + cx * (y + cy * z)) * per_entry;
+                                out.extend_from_slice(&words[i..i + run * per_entry]);
+                            }
+                            for _ in run..s {
+                                out.extend_from_slice(empty);
+                            }
                         }
                     }
                 }
