@@ -2,7 +2,9 @@
 //! and gzipped), 4D NRRD (raw and gzip), a numbered NRRD sequence given as a pattern
 //! (sorted naturally) and a multi-phase DICOM series; bad series are refused with a
 //! one-line message naming the problem. Every file is written here: an analytic sphere
-//! field f = R - |p - c(t)| whose centre moves along x with the step.
+//! field f = R - |p - c(t)| whose centre moves along x with the step. Rendered, every step
+//! is its still volume's bytes (union and per-step levels, read ahead or not) and within
+//! 1e-4 voxel of the float64 reference; the command line renders one step or all.
 
 mod common;
 #[cfg(feature = "dicom")]
@@ -382,4 +384,212 @@ mod dicom {
             &["phase 1", "3 slices", "4 slices"],
         );
     }
+}
+
+// --- Rendering a series: every step exactly as its still volume, and as the reference ---
+
+mod cli_run;
+
+use isocast::reference;
+use isocast::{Camera, Method, RenderSettings, Renderer, SeriesPlayer, StepLevels};
+
+fn settings(method: Method, bisections: u32, skipping: bool) -> RenderSettings {
+    RenderSettings {
+        width: 96,
+        height: 80,
+        iso: 0.0,
+        method,
+        bisections,
+        skipping,
+        ..RenderSettings::default()
+    }
+}
+
+/// A camera that sees the sphere at every step, in the series' world.
+fn camera(series: &TimeSeries) -> Camera {
+    Camera::framing_volume(&series.step(0).unwrap(), 35.0)
+}
+
+/// With union levels and with per-step levels, read ahead or not, in play order with a
+/// step back and a jump: every frame's bytes are those of the step rendered as a volume of
+/// its own (its own levels and skipping structures), with skipping on and off.
+#[test]
+fn every_step_renders_as_its_still_volume() {
+    let dir = common::scratch_dir("series-render-still");
+    let path = dir.join("moving.nii");
+    nifti_4d(&path, STEPS, false);
+    let series = open(&path).unwrap();
+    let camera = camera(&series);
+    let v = common::Validated::new();
+    let mut player_renderer = Renderer::new(v.ctx()).unwrap();
+    let mut still_renderer = Renderer::new(v.ctx()).unwrap();
+    let order = [0usize, 1, 2, 3, 2, 0, 3];
+    for levels in [StepLevels::Union, StepLevels::PerStep] {
+        for overlap in [true, false] {
+            let mut player = SeriesPlayer::new(series.clone(), Default::default());
+            player.set_levels(levels);
+            player.set_overlap(overlap);
+            for &t in &order {
+                let change = player.set_time(&mut player_renderer, t).unwrap();
+                assert_eq!(change.step, t);
+                still_renderer.set_volume(&series.step(t).unwrap()).unwrap();
+                for (method, n) in [(Method::Neubauer, 6), (Method::Parker, 20)] {
+                    for skipping in [true, false] {
+                        let s = settings(method, n, skipping);
+                        let played = player_renderer.render(&camera, &s).unwrap();
+                        let still = still_renderer.render(&camera, &s).unwrap();
+                        let what = format!(
+                            "{levels:?} overlap {overlap} step {t} {method:?} skipping {skipping}"
+                        );
+                        assert!(played.hit_count() > 200, "{what}: too few hits");
+                        common::assert_same_bytes(&played, &still, &what);
+                    }
+                }
+            }
+            // Union levels replace samples in place after the first step; per-step
+            // levels upload every step.
+            // The jump 0 → 3 plays backward: step 2 is the one read ahead.
+            let last = player.set_time(&mut player_renderer, 2).unwrap();
+            assert_eq!(
+                last.upload.is_none(),
+                levels == StepLevels::Union,
+                "{levels:?}"
+            );
+            assert_eq!(last.prefetched, overlap, "{levels:?}");
+        }
+    }
+    drop((player_renderer, still_renderer));
+    v.finish();
+}
+
+/// Parker/20 at every step of the 4D NIfTI against the float64 reference of that step:
+/// depths within 1e-4 voxel (of the smallest spacing), hit/miss alike but for a few
+/// grazing pixels.
+#[test]
+fn each_step_is_within_a_ten_thousandth_of_a_voxel_of_the_reference() {
+    let dir = common::scratch_dir("series-render-reference");
+    let path = dir.join("moving.nii.gz");
+    nifti_4d(&path, STEPS, true);
+    let series = open(&path).unwrap();
+    let camera = camera(&series);
+    let voxel = f64::from(SPACING.iter().copied().fold(f32::INFINITY, f32::min));
+    let v = common::Validated::new();
+    let mut renderer = Renderer::new(v.ctx()).unwrap();
+    let mut player = SeriesPlayer::new(series.clone(), Default::default());
+    let s = RenderSettings {
+        width: 192,
+        height: 160,
+        ..settings(Method::Parker, 20, true)
+    };
+    for t in 0..series.len() {
+        player.set_time(&mut renderer, t).unwrap();
+        let frame = renderer.render(&camera, &s).unwrap();
+        let exact =
+            reference::render(&series.step(t).unwrap(), &camera, s.width, s.height, 0.0).unwrap();
+        let hits = exact.hit_count();
+        assert!(hits > 500, "step {t}: {hits} reference hits");
+        let (mut worst, mut disagree) = (0f64, 0);
+        for (i, &gpu) in frame.depth.iter().enumerate() {
+            let (g, e) = (f64::from(gpu), exact.depth[i]);
+            match (g.is_finite(), e.is_finite()) {
+                (true, true) => worst = worst.max((g - e).abs() / voxel),
+                (false, false) => {}
+                _ => disagree += 1,
+            }
+        }
+        eprintln!("step {t}: {hits} hits, max |dt| {worst:.2e} voxel, {disagree} hit/miss");
+        assert!(
+            worst <= 1e-4,
+            "step {t}: {worst:e} voxel from the reference"
+        );
+        assert!(
+            disagree <= hits / 200 + 2,
+            "step {t}: {disagree} hit/miss of {hits}"
+        );
+    }
+    drop((player, renderer));
+    v.finish();
+}
+
+/// `isocast render --time`: one step, every step (numbered, never overwriting without
+/// --force) equal to rendering each file as a still volume, and bad steps refused.
+#[test]
+fn the_command_line_renders_a_step_or_every_step() {
+    let dir = common::scratch_dir("series-render-cli");
+    let pattern = sequence(&dir.join("steps"), 1..=3);
+    let pattern = pattern.to_str().unwrap();
+    let out = dir.join("frame.png");
+    let out_arg = out.to_str().unwrap();
+    let size = ["--width", "64", "--height", "48", "--iso", "0"];
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", "--volume", pattern];
+        args.extend_from_slice(&size);
+        args.extend_from_slice(extra);
+        cli_run::isocast(&args)
+    };
+    let all = run(&["--time", "all", "--out", out_arg]);
+    assert_eq!(all.code, Some(0), "{}", all.stderr);
+    for t in 0..3u32 {
+        let still = dir.join(format!("still_{t}.png"));
+        let file = dir.join(format!("steps/step_{}.nrrd", t + 1));
+        let o = cli_run::isocast(
+            &[
+                &["render", "--volume", file.to_str().unwrap()][..],
+                &size,
+                &["--out", still.to_str().unwrap()],
+            ]
+            .concat(),
+        );
+        assert_eq!(o.code, Some(0), "{}", o.stderr);
+        let played = std::fs::read(dir.join(format!("frame_t000{t}.png"))).unwrap();
+        assert_eq!(played, std::fs::read(&still).unwrap(), "step {t}");
+    }
+    // One step: the file named as given; it exists now, so again without --force fails.
+    let one = run(&["--time", "2", "--out", out_arg]);
+    assert_eq!(one.code, Some(0), "{}", one.stderr);
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        std::fs::read(dir.join("frame_t0002.png")).unwrap()
+    );
+    let written = std::fs::metadata(dir.join("frame_t0001.png"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    cli_run::assert_error(
+        &[
+            &["render", "--volume", pattern][..],
+            &size,
+            &["--time", "all", "--out", out_arg],
+        ]
+        .concat(),
+        &["exists", "--force"],
+        1..=1,
+    );
+    assert_eq!(
+        std::fs::metadata(dir.join("frame_t0001.png"))
+            .unwrap()
+            .modified()
+            .unwrap(),
+        written
+    );
+    cli_run::assert_error(
+        &[
+            &["render", "--volume", pattern][..],
+            &size,
+            &["--time", "3", "--out", out_arg],
+        ]
+        .concat(),
+        &["--time 3", "0 to 2"],
+        1..=1,
+    );
+    cli_run::assert_error(
+        &[
+            &["render", "--volume", pattern][..],
+            &size,
+            &["--out", out_arg],
+        ]
+        .concat(),
+        &["file sequence", "--time"],
+        1..=1,
+    );
 }

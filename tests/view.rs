@@ -364,7 +364,10 @@ fn an_iso_drag_draws_every_frame_and_writes_its_times() {
     drop(xvfb);
     let csv = std::fs::read_to_string(&times).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("frame,iso,draw_ms,interval_ms,gpu_ms"));
+    assert_eq!(
+        lines.next(),
+        Some("frame,iso,step,draw_ms,interval_ms,gpu_ms")
+    );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), frames, "{csv}");
     let isos: Vec<f32> = rows.iter().map(|r| r[1].parse().unwrap()).collect();
@@ -373,12 +376,12 @@ fn an_iso_drag_draws_every_frame_and_writes_its_times() {
         isos.windows(2).all(|w| w[1] > w[0]),
         "a new iso value every frame"
     );
-    let timed = rows.iter().filter(|r| !r[4].is_empty()).count();
+    let timed = rows.iter().filter(|r| !r[5].is_empty()).count();
     assert!(
         timed >= frames - 2,
         "{timed} frames with a GPU time:\n{csv}"
     );
-    assert!(rows.iter().all(|r| r[2].parse::<f64>().unwrap() > 0.0));
+    assert!(rows.iter().all(|r| r[3].parse::<f64>().unwrap() > 0.0));
 }
 
 /// A transparent surface over the host's geometry: where the first quad (drawn before the
@@ -543,4 +546,87 @@ fn host_geometry_shows_through_a_transparent_surface() {
     );
     // Elsewhere the quad is not drawn over by isocast's background.
     assert!(whole.hit_count() > 1000);
+}
+
+/// A sphere of radius 6 samples moving 3 samples along x per step, as a sequence of raw
+/// 8-bit NRRD files step_0.nrrd … (f = 128 + 20 (6 − |p − c|), clamped).
+fn moving_sphere_sequence(dir: &Path, steps: u32) -> PathBuf {
+    let dims = [40u32, 24, 24];
+    for t in 0..steps {
+        let centre = DVec3::new(10.0 + 3.0 * f64::from(t), 12.0, 12.0);
+        let mut bytes = format!(
+            "NRRD0004\ntype: uint8\ndimension: 3\nsizes: {} {} {}\nencoding: raw\n\n",
+            dims[0], dims[1], dims[2]
+        )
+        .into_bytes();
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    let p = DVec3::new(f64::from(i), f64::from(j), f64::from(k));
+                    let f = 128.0 + 20.0 * (6.0 - (p - centre).length());
+                    bytes.push(f.clamp(0.0, 255.0).round() as u8);
+                }
+            }
+        }
+        std::fs::write(dir.join(format!("step_{t}.nrrd")), bytes).unwrap();
+    }
+    dir.join("step_*.nrrd")
+}
+
+/// A time series played in the window: a step per frame with frames in flight (the
+/// second image of union levels rewritten only once the frames that read it signalled),
+/// the validation layer silent, every frame's step written out, and stepping back with
+/// the keys' path (`--time` to start elsewhere, `--paused` to hold).
+#[test]
+fn a_time_series_plays_a_step_per_frame() {
+    let xvfb = match Xvfb::start() {
+        Ok(x) => x,
+        Err(reason)
+            if std::env::var_os("CI").is_none()
+                && std::env::var("ISOCAST_VIEW_TEST").as_deref() != Ok("required") =>
+        {
+            eprintln!("skipping the viewer test: {reason}");
+            return;
+        }
+        Err(reason) => panic!("the viewer test must run here: {reason}"),
+    };
+    let dir = common::scratch_dir("view-series");
+    let pattern = moving_sphere_sequence(&dir, 3);
+    let run = |times: &Path, extra: &[&str]| {
+        let output = Command::new(env!("CARGO_BIN_EXE_isocast"))
+            .args(["view", "--volume"])
+            .arg(&pattern)
+            .args([
+                "--iso", "128", "--width", "160", "--height", "120", "--frames", "8",
+            ])
+            .args(extra)
+            .arg("--frame-times")
+            .arg(times)
+            .env("DISPLAY", &xvfb.display)
+            .env("ISOCAST_VALIDATION", "1")
+            .output()
+            .expect("running isocast view");
+        let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+        assert!(output.status.success(), "isocast view failed:\n{stderr}");
+        assert!(
+            !stderr.contains("validation"),
+            "validation messages:\n{stderr}"
+        );
+        let csv = std::fs::read_to_string(times).unwrap();
+        let steps: Vec<String> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(2).unwrap().to_string())
+            .collect();
+        steps.join(" ")
+    };
+    assert_eq!(run(&dir.join("play.csv"), &[]), "0 1 2 0 1 2 0 1");
+    assert_eq!(
+        run(&dir.join("from.csv"), &["--time", "2"]),
+        "2 0 1 2 0 1 2 0"
+    );
+    assert_eq!(
+        run(&dir.join("held.csv"), &["--time", "1", "--paused"]),
+        "1 1 1 1 1 1 1 1"
+    );
 }

@@ -20,7 +20,7 @@ use super::frames::FRAMES_IN_FLIGHT;
 use super::screenshot::Screenshot;
 use super::viewer::Viewer;
 use super::{IsoPath, Resize};
-use crate::render::{Clip, ClipPlane, Method, Pick, RenderSettings, MAX_BISECTIONS};
+use crate::render::{Clip, ClipPlane, Method, Pick, RenderSettings, SeriesPlayer, MAX_BISECTIONS};
 use crate::volume::Volume;
 
 /// What `isocast view` was asked for.
@@ -32,12 +32,26 @@ pub struct Options {
     pub camera_path: Option<CameraPath>,
     pub iso_path: Option<IsoPath>,
     pub resizes: Vec<Resize>,
+    /// A time series to play (`volume` is its first step shown).
+    pub series: Option<Playback>,
+}
+
+/// A time series in the window: its player, and how it plays.
+pub struct Playback {
+    pub player: SeriesPlayer,
+    /// The step shown first.
+    pub start: usize,
+    /// Steps per second while playing (`None`: a step per frame drawn).
+    pub fps: Option<f64>,
+    pub playing: bool,
 }
 
 /// One drawn frame's times.
 #[derive(Clone, Copy, Debug)]
 pub struct FrameTime {
     pub iso: f32,
+    /// The series step drawn.
+    pub step: Option<usize>,
     /// The host's whole draw call: waiting for the frame slot, recording, submitting,
     /// presenting.
     pub draw_ms: f64,
@@ -84,6 +98,7 @@ pub fn run(options: Options) -> Result<Outcome> {
         gpu_times: Vec::new(),
         frame_times: Vec::new(),
         last_drawn: None,
+        last_step: None,
         device: String::new(),
     };
     event_loop
@@ -129,6 +144,8 @@ struct App {
     frame_times: Vec<FrameTime>,
     /// When the previous draw call returned.
     last_drawn: Option<Instant>,
+    /// When the series last changed step while playing.
+    last_step: Option<Instant>,
     device: String,
 }
 
@@ -163,9 +180,21 @@ impl App {
             let [x, y, z] = p.position;
             format!(" — picked ({x:.2}, {y:.2}, {z:.2}) value {:.3}", p.value)
         });
+        let step = self.options.series.as_ref().map_or(String::new(), |p| {
+            let n = p.player.series().len();
+            let t = p.player.time().unwrap_or(p.start);
+            let state = if p.playing { "playing" } else { "paused" };
+            format!(" — step {t}/{} ({state}, space, ←/→)", n - 1)
+        });
         format!(
-            "isocast — {} — iso {:.4} — {} ×{} — GPU {gpu} ms — {device}{picked}",
-            self.options.volume.name,
+            "isocast — {}{step} — iso {:.4} — {} ×{} — GPU {gpu} ms — {device}{picked}",
+            self.options
+                .series
+                .as_ref()
+                .map_or(self.options.volume.name.as_str(), |p| p
+                    .player
+                    .series()
+                    .name()),
             s.iso,
             s.method.name(),
             s.bisections,
@@ -195,6 +224,7 @@ impl App {
             }
         }
         let wanted = self.window_size();
+        self.advance_series(frames.is_some())?;
         let Some(viewer) = self.viewer.as_mut() else {
             return Ok(());
         };
@@ -211,8 +241,10 @@ impl App {
         };
         let now = Instant::now();
         let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let step = self.options.series.as_ref().and_then(|p| p.player.time());
         self.frame_times.push(FrameTime {
             iso: input.settings.iso,
+            step,
             draw_ms: ms(now - started),
             interval_ms: self.last_drawn.map(|t| ms(now - t)),
             gpu_ms: None,
@@ -234,6 +266,45 @@ impl App {
         if let Some(window) = &self.window {
             window.set_title(&title);
         }
+        Ok(())
+    }
+
+    /// Plays the series on: a scripted run a step per frame (after the first), an
+    /// interactive one a step per frame or at `--fps`.
+    fn advance_series(&mut self, scripted: bool) -> Result<()> {
+        let (Some(playback), Some(viewer)) = (self.options.series.as_mut(), self.viewer.as_mut())
+        else {
+            return Ok(());
+        };
+        if !playback.playing || self.drawn == 0 {
+            return Ok(());
+        }
+        let due = match (scripted, playback.fps, self.last_step) {
+            (false, Some(fps), Some(at)) => at.elapsed().as_secs_f64() >= 1.0 / fps,
+            _ => true,
+        };
+        if due {
+            let n = playback.player.series().len();
+            let t = playback
+                .player
+                .time()
+                .map_or(playback.start, |t| (t + 1) % n);
+            viewer.set_time(&mut playback.player, t)?;
+            self.last_step = Some(Instant::now());
+        }
+        Ok(())
+    }
+
+    /// Steps the series by `delta` (paused), as the arrow keys do.
+    fn step_series(&mut self, delta: isize) -> Result<()> {
+        let (Some(playback), Some(viewer)) = (self.options.series.as_mut(), self.viewer.as_mut())
+        else {
+            return Ok(());
+        };
+        playback.playing = false;
+        let n = playback.player.series().len() as isize;
+        let t = playback.player.time().unwrap_or(playback.start) as isize;
+        viewer.set_time(&mut playback.player, (t + delta).rem_euclid(n) as usize)?;
         Ok(())
     }
 
@@ -290,6 +361,23 @@ impl App {
             Key::Named(NamedKey::ArrowDown) => s.iso -= self.iso_step * coarse,
             Key::Named(NamedKey::PageUp) => s.iso += self.iso_step * 10.0,
             Key::Named(NamedKey::PageDown) => s.iso -= self.iso_step * 10.0,
+            Key::Named(NamedKey::Space) => {
+                if let Some(p) = self.options.series.as_mut() {
+                    p.playing = !p.playing;
+                    self.last_step = None;
+                }
+            }
+            Key::Named(NamedKey::ArrowRight) | Key::Named(NamedKey::ArrowLeft) => {
+                let delta = if *key == Key::Named(NamedKey::ArrowRight) {
+                    1
+                } else {
+                    -1
+                };
+                if let Err(e) = self.step_series(delta) {
+                    self.fail(event_loop, e);
+                    return;
+                }
+            }
             Key::Character(c) => match c.as_str() {
                 "q" | "Q" => event_loop.exit(),
                 "m" | "M" => {
@@ -332,12 +420,16 @@ impl ApplicationHandler for App {
             .context("creating the window")
             .map(Arc::new)
             .and_then(|window| {
-                let viewer = Viewer::new(
+                let mut viewer = Viewer::new(
                     &window,
                     &self.options.volume,
                     self.options.quads,
                     self.options.frames.is_none(),
+                    self.options.series.is_none(),
                 )?;
+                if let Some(p) = self.options.series.as_mut() {
+                    viewer.set_time(&mut p.player, p.start)?;
+                }
                 Ok((window, viewer))
             });
         match made {
@@ -425,7 +517,8 @@ impl ApplicationHandler for App {
 
     fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
         let scripted = self.options.frames.is_some();
-        if scripted || self.pending_redraws > 0 {
+        let playing = self.options.series.as_ref().is_some_and(|p| p.playing);
+        if scripted || playing || self.pending_redraws > 0 {
             self.pending_redraws = self.pending_redraws.saturating_sub(1);
             event_loop.set_control_flow(ControlFlow::Poll);
             if let Some(w) = &self.window {

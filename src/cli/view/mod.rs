@@ -147,11 +147,23 @@ pub struct ViewArgs {
         conflicts_with = "surfaces"
     )]
     pub iso_path: Option<IsoPath>,
-    /// Write each scripted frame's times as CSV: frame, iso, draw_ms (the host's draw call,
+    /// Write each scripted frame's times as CSV: frame, iso, step (of a series), draw_ms (the host's draw call,
     /// waits included), interval_ms (since the previous frame was presented), gpu_ms (its
     /// ray cast; empty for the last frames in flight).
     #[arg(long = "frame-times", requires = "frames")]
     pub frame_times: Option<PathBuf>,
+    /// The step of a time series to show first (from 0; a 4D file, a file sequence
+    /// 'step_*.nrrd' or a multi-phase DICOM series). A series plays from there: space
+    /// plays and pauses, the left and right arrows step back and forward (scripted runs:
+    /// a step per frame).
+    #[arg(long, value_name = "T")]
+    pub time: Option<usize>,
+    /// Steps per second while a series plays (default: a step every frame drawn).
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Open a series paused.
+    #[arg(long)]
+    pub paused: bool,
     /// Save the last frame's presented image as a PNG (with --frames).
     #[arg(long, requires = "frames")]
     pub screenshot: Option<PathBuf>,
@@ -181,7 +193,35 @@ pub fn run(args: ViewArgs) -> Result<()> {
     if let Some(file) = &args.file {
         volume_args.volume = Some(file.clone());
     }
-    let (volume, default_iso) = volume_args.load()?;
+    if args.fps.is_some_and(|f| !(f.is_finite() && f > 0.0)) {
+        bail!("--fps must be a positive number of steps per second");
+    }
+    let is_series = args.time.is_some()
+        || volume_args
+            .volume
+            .as_deref()
+            .is_some_and(crate::cli::series::is_pattern)
+        || volume_args.volume.as_deref().is_some_and(is_4d_file);
+    let (volume, default_iso, series) = if is_series {
+        let series = volume_args.load_series()?;
+        let start = args.time.unwrap_or(0);
+        if start >= series.len() {
+            bail!(
+                "--time {start} is past the last step ({} steps: 0 to {})",
+                series.len(),
+                series.len() - 1
+            );
+        }
+        let volume = crate::render::series::read_step(&series, start)?;
+        (
+            volume,
+            crate::cli::args::DefaultIso::NONE,
+            Some((series, start)),
+        )
+    } else {
+        let (volume, default_iso) = volume_args.load()?;
+        (volume, default_iso, None)
+    };
     let settings = args.shading.settings(|| default_iso.for_volume(&volume))?;
     let outcome = app::run(app::Options {
         volume,
@@ -191,6 +231,12 @@ pub fn run(args: ViewArgs) -> Result<()> {
         camera_path: args.camera_path,
         iso_path: args.iso_path,
         resizes: args.resize.map(|r| r.0).unwrap_or_default(),
+        series: series.map(|(series, start)| app::Playback {
+            player: crate::render::SeriesPlayer::new(series, volume_args.volume_options()),
+            start,
+            fps: args.fps,
+            playing: !args.paused,
+        }),
     });
     let messages = gpu::validation_messages();
     let outcome = outcome?;
@@ -240,6 +286,17 @@ pub fn run(args: ViewArgs) -> Result<()> {
     Ok(())
 }
 
+/// Whether `path` is a NIfTI or NRRD file of several time steps (from its header; a
+/// multi-phase DICOM series plays with `--time`).
+fn is_4d_file(path: &std::path::Path) -> bool {
+    let name = path.to_string_lossy().to_ascii_lowercase();
+    [".nii", ".nii.gz", ".nrrd", ".nhdr"]
+        .iter()
+        .any(|ext| name.ends_with(ext))
+        && crate::volume::TimeSeries::open(path, &Default::default(), None)
+            .is_ok_and(|s| s.len() > 1)
+}
+
 /// The `q` quantile (nearest rank) of `values`; NaN for none.
 fn quantile(values: &[f64], q: f64) -> f64 {
     let mut v = values.to_vec();
@@ -252,12 +309,13 @@ fn quantile(values: &[f64], q: f64) -> f64 {
 }
 
 fn write_frame_times(path: &std::path::Path, frames: &[app::FrameTime]) -> Result<()> {
-    let mut csv = String::from("frame,iso,draw_ms,interval_ms,gpu_ms\n");
+    let mut csv = String::from("frame,iso,step,draw_ms,interval_ms,gpu_ms\n");
     for (i, f) in frames.iter().enumerate() {
         let optional = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.3}"));
         csv.push_str(&format!(
-            "{i},{},{:.3},{},{}\n",
+            "{i},{},{},{:.3},{},{}\n",
             f.iso,
+            f.step.map_or(String::new(), |t| t.to_string()),
             f.draw_ms,
             optional(f.interval_ms),
             optional(f.gpu_ms)

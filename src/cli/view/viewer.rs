@@ -24,6 +24,7 @@ use super::screenshot::{record_present, Screenshot};
 use super::swapchain::{pick_format, Swapchain};
 use crate::render::{
     Camera, DepthCompositor, HostProjection, HostTarget, Pick, RenderSettings, Renderer,
+    SeriesPlayer, StepChange,
 };
 use crate::volume::Volume;
 use crate::{Context, FrameTicket, HostFeatures, HostHandles};
@@ -67,6 +68,7 @@ impl Viewer {
         volume: &Volume,
         quads: bool,
         vsync: bool,
+        upload: bool,
     ) -> Result<Self> {
         use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
         let display = window
@@ -98,9 +100,12 @@ impl Viewer {
             )
         }?;
         let mut renderer = Renderer::new(&ctx)?;
-        renderer
-            .set_volume(volume)
-            .with_context(|| format!("uploading {}", volume.name))?;
+        // A series' steps are uploaded by its player (set_time).
+        if upload {
+            renderer
+                .set_volume(volume)
+                .with_context(|| format!("uploading {}", volume.name))?;
+        }
         let compositor = DepthCompositor::new(&ctx)?;
         let scene = Scene::new(&device, format.format, volume.extent(), quads)?;
         let info = vk::CommandPoolCreateInfo::default()
@@ -128,6 +133,13 @@ impl Viewer {
             records: 0,
             screenshot_ready: None,
         })
+    }
+
+    /// Makes step `t` of the player's series the volume drawn.
+    pub fn set_time(&mut self, player: &mut SeriesPlayer, t: usize) -> Result<StepChange> {
+        player
+            .set_time(&mut self.renderer, t)
+            .with_context(|| format!("uploading step {t} of {}", player.series().name()))
     }
 
     /// What the window's pixel (`x`, `y`) shows first, as `Renderer::pick` finds it for
