@@ -198,8 +198,12 @@ fn info(args: InfoArgs) -> Result<()> {
     let Some(file) = args.file.as_ref().or(args.volume.as_ref()) else {
         bail!("isocast info needs a volume file: isocast info FILE, or --volume FILE");
     };
-    let volume = crate::volume::load(file, &args.raw.raw_options(), args.series.as_deref())?;
+    let (volume, steps) =
+        series::info_volume(file, &args.raw.raw_options(), args.series.as_deref())?;
     let summary = crate::volume::stats::summarize(&volume, 16);
+    let labels: Option<Vec<String>> = steps
+        .as_ref()
+        .map(|s| (0..s.len()).map(|t| s.step_label(t)).collect());
     let affine = volume.world.rows();
     let storage = gpu_storage(&volume);
     let streamed = matches!(volume.data, crate::volume::VoxelData::File(_));
@@ -208,6 +212,7 @@ fn info(args: InfoArgs) -> Result<()> {
             "file": file, "dims": volume.dims, "type": volume.voxel_type().name(), "spacing": volume.spacing,
             "space": volume.world.space.name(), "index_to_world": affine,
             "min": summary.min, "max": summary.max, "histogram": summary.histogram, "suggested_iso": summary.suggested_iso,
+            "steps": labels, "step_seconds": steps.as_ref().and_then(|s| s.step_seconds()),
             "streamed": streamed, "gpu_storage": storage.as_ref().map(|(device, layout, bytes)| serde_json::json!({
                 "device": device, "bricks": layout, "bytes": bytes,
             })),
@@ -216,6 +221,19 @@ fn info(args: InfoArgs) -> Result<()> {
         return Ok(());
     }
     sayln!("{}", file.display())?;
+    if let (Some(series), Some(labels)) = (&steps, &labels) {
+        let every = series
+            .step_seconds()
+            .map_or(String::new(), |s| format!(", {:.1} ms apart", s * 1e3));
+        sayln!(
+            "  steps    {} ({}{every}; the statistics below are step 0's)",
+            labels.len(),
+            series.name()
+        )?;
+        for (t, label) in labels.iter().enumerate() {
+            sayln!("    {t:>4}  {label}")?;
+        }
+    }
     sayln!(
         "  dims     {} x {} x {} ({} samples)",
         volume.dims[0],

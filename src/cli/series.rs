@@ -68,6 +68,44 @@ pub fn is_pattern(path: &Path) -> bool {
         .is_some_and(|n| n.contains(['*', '?']))
 }
 
+/// Whether `path` is a NIfTI or NRRD file of several time steps (from its header; a
+/// multi-phase DICOM series is found by opening it).
+pub fn is_4d_file(path: &Path) -> bool {
+    let name = path.to_string_lossy().to_ascii_lowercase();
+    [".nii", ".nii.gz", ".nrrd", ".nhdr"]
+        .iter()
+        .any(|ext| name.ends_with(ext))
+        && TimeSeries::open(path, &Default::default(), None).is_ok_and(|s| s.len() > 1)
+}
+
+/// The volume `isocast info` describes, and the steps' labels when `path` is a time series
+/// (a pattern, a 4D file, or what does not load as one volume but opens as a series).
+pub fn info_volume(
+    path: &Path,
+    raw: &crate::volume::RawOptions,
+    series_uid: Option<&str>,
+) -> Result<(crate::Volume, Option<TimeSeries>)> {
+    // A series where it opens as one of several steps; otherwise the volume's own error.
+    let as_series = |load_error: Option<crate::Error>| {
+        let opened = TimeSeries::open(path, raw, series_uid);
+        match (opened, load_error) {
+            (Ok(series), e) if series.len() > 1 || e.is_none() => {
+                let first = crate::render::series::read_step(&series, 0)?;
+                Ok((first, Some(series)))
+            }
+            (_, Some(e)) | (Err(e), None) => Err(e.into()),
+            (Ok(_), None) => unreachable!("matched by the first arm"),
+        }
+    };
+    if is_pattern(path) || is_4d_file(path) {
+        return as_series(None);
+    }
+    match crate::volume::load(path, raw, series_uid) {
+        Ok(volume) => Ok((volume, None)),
+        Err(e) => as_series(Some(e)),
+    }
+}
+
 /// `OUT.png` for step `step` of a series rendered whole (`--time all`) and frame `orbit`
 /// of an orbit: `OUT_t0003.png`, `OUT_t0003_0001.png`, or `OUT_0001.png` without steps.
 pub fn frame_name(path: &Path, step: Option<usize>, orbit: Option<u32>) -> PathBuf {

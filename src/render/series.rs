@@ -106,6 +106,8 @@ pub struct SeriesPlayer {
     direction: isize,
     read_ahead: Option<ReadAhead>,
     overlap: bool,
+    /// The last step's texels, once uploaded: the next step is encoded into their memory.
+    recycled: Option<Texels>,
 }
 
 impl Drop for SeriesPlayer {
@@ -128,6 +130,7 @@ impl SeriesPlayer {
             direction: 1,
             read_ahead: None,
             overlap: true,
+            recycled: None,
         }
     }
 
@@ -209,7 +212,11 @@ impl SeriesPlayer {
                 let volume = read_step(&self.series, t)?;
                 if in_place {
                     let mirrored = VolumeFrame::new(&volume)?.mirrored_x();
-                    Ready::Texels(Texels::encode(&volume, mirrored)?)
+                    Ready::Texels(Texels::encode_reusing(
+                        &volume,
+                        mirrored,
+                        self.recycled.take(),
+                    )?)
                 } else {
                     Ready::Volume(Box::new((volume, None)))
                 }
@@ -219,6 +226,7 @@ impl SeriesPlayer {
         let upload = match ready {
             Ready::Texels(texels) => {
                 renderer.replace_samples(&texels)?;
+                self.recycled = Some(texels);
                 None
             }
             Ready::Volume(ready) => {
@@ -318,6 +326,7 @@ impl SeriesPlayer {
         let step = self.next_after(self.current.unwrap_or(0));
         let series = Arc::clone(&self.series);
         let texels_only = self.levels == StepLevels::Union;
+        let reuse = self.recycled.take();
         // Levels are prepared on the host for a whole volume only (a part keeps its own
         // cells' ranges: the GPU builds those).
         let shape = match self.options.part {
@@ -327,10 +336,18 @@ impl SeriesPlayer {
         let worker = std::thread::Builder::new()
             .name(format!("isocast read-ahead {step}"))
             .spawn(move || {
+                let started = Instant::now();
                 let volume = read_step(&series, step)?;
+                let read = started.elapsed();
                 let mirrored = VolumeFrame::new(&volume)?.mirrored_x();
                 if texels_only {
-                    return Ok(Ready::Texels(Texels::encode(&volume, mirrored)?));
+                    let texels = Texels::encode_reusing(&volume, mirrored, reuse)?;
+                    log::debug!(
+                        "step {step} read in {:.1} ms, encoded in {:.1} ms",
+                        read.as_secs_f64() * 1e3,
+                        (started.elapsed() - read).as_secs_f64() * 1e3
+                    );
+                    return Ok(Ready::Texels(texels));
                 }
                 let prepared = match shape {
                     Some(shape) => Some(PreparedSamples::new(&volume, shape, mirrored)?),

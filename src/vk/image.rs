@@ -180,19 +180,42 @@ impl Image3d {
         commands: &mut Commands,
         texel_bytes: u64,
         timeout: Duration,
+        fill: impl FnMut(u32, u32, &mut [u8]) -> Result<()>,
+    ) -> Result<()> {
+        let mut staging = self.staging(texel_bytes)?;
+        self.upload_through(&mut staging, commands, texel_bytes, timeout, fill)
+    }
+
+    /// A staging buffer for [`upload_through`](Self::upload_through): at most
+    /// [`STAGING_BYTES`] (or one z-slice, if larger).
+    pub(crate) fn staging(&self, texel_bytes: u64) -> Result<Buffer> {
+        let [nx, ny, nz] = self.extent;
+        let slice_bytes = u64::from(nx) * u64::from(ny) * texel_bytes;
+        let slices_per_chunk = (STAGING_BYTES / slice_bytes).clamp(1, u64::from(nz));
+        Buffer::new(
+            &self.core.device,
+            "volume staging",
+            slice_bytes * slices_per_chunk,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )
+    }
+
+    /// [`upload`](Self::upload) through the caller's `staging` buffer (from
+    /// [`staging`](Self::staging), kept for the next upload: a time series writes a step
+    /// per frame).
+    pub(crate) fn upload_through(
+        &self,
+        staging: &mut Buffer,
+        commands: &mut Commands,
+        texel_bytes: u64,
+        timeout: Duration,
         mut fill: impl FnMut(u32, u32, &mut [u8]) -> Result<()>,
     ) -> Result<()> {
         let device = &self.core.device;
         let [nx, ny, nz] = self.extent;
         let slice_bytes = u64::from(nx) * u64::from(ny) * texel_bytes;
-        let slices_per_chunk = (STAGING_BYTES / slice_bytes).clamp(1, u64::from(nz)) as u32;
-        let mut staging = Buffer::new(
-            device,
-            "volume staging",
-            slice_bytes * u64::from(slices_per_chunk),
-            vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::CpuToGpu,
-        )?;
+        let slices_per_chunk = (staging.size() / slice_bytes).clamp(1, u64::from(nz)) as u32;
         let mut z0 = 0;
         while z0 < nz {
             let z1 = (z0 + slices_per_chunk).min(nz);

@@ -201,7 +201,10 @@ pub fn run(args: ViewArgs) -> Result<()> {
             .volume
             .as_deref()
             .is_some_and(crate::cli::series::is_pattern)
-        || volume_args.volume.as_deref().is_some_and(is_4d_file);
+        || volume_args
+            .volume
+            .as_deref()
+            .is_some_and(crate::cli::series::is_4d_file);
     let (volume, default_iso, series) = if is_series {
         let series = volume_args.load_series()?;
         let start = args.time.unwrap_or(0);
@@ -284,17 +287,6 @@ pub fn run(args: ViewArgs) -> Result<()> {
         sayln!("wrote {} ({}x{})", path.display(), shot.width, shot.height)?;
     }
     Ok(())
-}
-
-/// Whether `path` is a NIfTI or NRRD file of several time steps (from its header; a
-/// multi-phase DICOM series plays with `--time`).
-fn is_4d_file(path: &std::path::Path) -> bool {
-    let name = path.to_string_lossy().to_ascii_lowercase();
-    [".nii", ".nii.gz", ".nrrd", ".nhdr"]
-        .iter()
-        .any(|ext| name.ends_with(ext))
-        && crate::volume::TimeSeries::open(path, &Default::default(), None)
-            .is_ok_and(|s| s.len() > 1)
 }
 
 /// The `q` quantile (nearest rank) of `values`; NaN for none.

@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::render::gpu_volume::options::brick_cells_for;
 use crate::render::gpu_volume::ranges::KeptLevels;
 use crate::render::gpu_volume::{range_entries, VolumeOptions};
-use crate::volume::{GpuEncoding, Volume};
+use crate::volume::{GpuEncoding, Volume, VoxelData};
 
 /// The shape of a volume's ranges buffer: which levels it holds, their grids and entry
 /// size. The one rule for it, used by the GPU build and the host's.
@@ -118,11 +118,57 @@ pub(crate) enum Texels {
 }
 
 impl Texels {
-    /// `volume`'s samples encoded for the GPU (on the calling thread).
+    /// `volume`'s samples encoded for the GPU (on the calling thread): samples in memory by
+    /// one typed pass (what a worker does per step, so it is kept to a conversion the
+    /// compiler vectorises), a file's through [`Volume::encode_rows`].
     pub fn encode(volume: &Volume, mirrored: bool) -> Result<Self> {
-        let [nx, ny, nz] = volume.dims.map(|d| d as usize);
-        let (rows, count) = ((ny * nz) as u32, nx * ny * nz);
-        let origin = [0, 0, 0];
+        Self::encode_reusing(volume, mirrored, None)
+    }
+
+    /// [`encode`](Self::encode) into `reuse`'s memory where it is of the same kind (a step
+    /// per frame: fresh pages for every step cost more than the conversion).
+    pub fn encode_reusing(volume: &Volume, mirrored: bool, reuse: Option<Self>) -> Result<Self> {
+        let nx = volume.dims[0] as usize;
+        let rows = |values: &mut [u16]| {
+            if mirrored {
+                values.chunks_exact_mut(nx).for_each(|row| row.reverse());
+            }
+        };
+        let mut out = match reuse {
+            Some(Self::Unorm16 { values, .. }) => values,
+            _ => Vec::new(),
+        };
+        out.clear();
+        let typed = match &volume.data {
+            // As `VoxelData::encode_into`: the GPU encoding of each type.
+            VoxelData::U8(v) => {
+                out.extend(v.iter().map(|&x| u16::from(x) * 257));
+                Some(out)
+            }
+            VoxelData::U16(v) => {
+                out.extend_from_slice(v);
+                Some(out)
+            }
+            VoxelData::I16(v) => {
+                out.extend(v.iter().map(|&x| (i32::from(x) + 32768) as u16));
+                Some(out)
+            }
+            _ => None,
+        };
+        if let Some(mut values) = typed {
+            rows(&mut values);
+            return Ok(Self::Unorm16 { values, mirrored });
+        }
+        if let VoxelData::F32(v) = &volume.data {
+            let mut values = v.clone();
+            if mirrored {
+                values.chunks_exact_mut(nx).for_each(|row| row.reverse());
+            }
+            return Ok(Self::Float { values, mirrored });
+        }
+        let [_, ny, nz] = volume.dims.map(|d| d as usize);
+        let (count, origin) = (nx * ny * nz, [0, 0, 0]);
+        let rows = (ny * nz) as u32;
         Ok(if volume.encoding().format == ash::vk::Format::R16_UNORM {
             let mut values = vec![0u16; count];
             volume.encode_rows(

@@ -10,6 +10,7 @@ use std::time::Duration;
 use crate::error::{invalid, Result};
 use crate::render::gpu_volume::host_ranges::Texels;
 use crate::render::gpu_volume::{GpuVolume, VolumeImage};
+use crate::vk::buffer::Buffer;
 use crate::vk::commands::Commands;
 use crate::vk::device::Device;
 use crate::vk::image::Image3d;
@@ -19,6 +20,8 @@ use crate::vk::image::Image3d;
 pub(crate) struct SpareImage {
     image: Image3d,
     last_frame: u64,
+    /// The staging buffer the swaps write through.
+    staging: Buffer,
 }
 
 impl GpuVolume {
@@ -60,27 +63,38 @@ impl GpuVolume {
                 ),
             ));
         }
-        let image = match self.spare.take() {
+        let (image, mut staging) = match self.spare.take() {
             Some(spare) => {
                 wait_for_frame(spare.last_frame)?;
-                spare.image
+                (spare.image, spare.staging)
             }
-            None => Image3d::new(device, "volume (next step)", current.extent, format)?,
+            None => {
+                let image = Image3d::new(device, "volume (next step)", current.extent, format)?;
+                let staging = image.staging(texel_bytes)?;
+                (image, staging)
+            }
         };
         let bytes = texels.bytes();
         let slice_bytes =
             (self.layout.dims[0] * self.layout.dims[1]) as usize * texel_bytes as usize;
-        image.upload(commands, texel_bytes, timeout, |z0, _, out| {
-            let from = z0 as usize * slice_bytes;
-            out.copy_from_slice(&bytes[from..from + out.len()]);
-            Ok(())
-        })?;
+        image.upload_through(
+            &mut staging,
+            commands,
+            texel_bytes,
+            timeout,
+            |z0, _, out| {
+                let from = z0 as usize * slice_bytes;
+                out.copy_from_slice(&bytes[from..from + out.len()]);
+                Ok(())
+            },
+        )?;
         if let VolumeImage::Owned(old) =
             std::mem::replace(&mut self.image, VolumeImage::Owned(image))
         {
             self.spare = Some(SpareImage {
                 image: old,
                 last_frame: newest_frame,
+                staging,
             });
         }
         Ok(())
