@@ -243,7 +243,17 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         return iso_sweep(&args, count);
     }
     if let Some(path) = &args.time_series {
-        return super::bench_series::run(&args, path);
+        return super::bench_series::run(&super::bench_series::SeriesBench {
+            path,
+            from_json: args.from_json.as_deref(),
+            json: args.json.as_deref(),
+            method: args.methods.as_ref().and_then(|m| m.first().copied()),
+            bisections: args.bisections.as_ref().and_then(|b| b.first().copied()),
+            size: args.size.map(|s| s.0),
+            iso: args.iso,
+            repeats: args.repeats,
+            passes: args.passes,
+        });
     }
     let records: Vec<bench::Record> = match &args.from_json {
         Some(path) => {

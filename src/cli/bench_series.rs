@@ -5,7 +5,6 @@ use std::path::Path;
 
 use anyhow::{bail, Context as _, Result};
 
-use super::bench::BenchArgs;
 use super::output::write_atomically;
 use super::stdout::say;
 use crate::bench::time_series::{self, TimeSeriesConfig, TimeSeriesReport};
@@ -14,10 +13,24 @@ use crate::render::{Camera, Method};
 use crate::vk::{Context, ContextOptions};
 use crate::volume::{stats::summarize, RawOptions, TimeSeries};
 
-/// Measures the series at `path` (or reports `--from-json`), prints the table and writes
-/// the JSON asked for.
-pub fn run(args: &BenchArgs, path: &Path) -> Result<()> {
-    let report: TimeSeriesReport = match &args.from_json {
+/// The `isocast bench` flags a time series takes.
+pub struct SeriesBench<'a> {
+    pub path: &'a Path,
+    pub from_json: Option<&'a Path>,
+    pub json: Option<&'a Path>,
+    pub method: Option<Method>,
+    pub bisections: Option<u32>,
+    pub size: Option<[u32; 2]>,
+    pub iso: Option<f32>,
+    pub repeats: Option<u32>,
+    pub passes: u32,
+}
+
+/// Measures the series (or reports `--from-json`), prints the table and writes the JSON
+/// asked for.
+pub fn run(args: &SeriesBench) -> Result<()> {
+    let path = args.path;
+    let report: TimeSeriesReport = match args.from_json {
         Some(json) => {
             let text = std::fs::read_to_string(json)
                 .with_context(|| format!("reading {}", json.display()))?;
@@ -27,7 +40,7 @@ pub fn run(args: &BenchArgs, path: &Path) -> Result<()> {
         None => measure(args, path)?,
     };
     say!("{}", time_series::table(&report))?;
-    if let Some(json) = &args.json {
+    if let Some(json) = args.json {
         write_atomically(json, |p| {
             Ok(std::fs::write(p, serde_json::to_string_pretty(&report)?)?)
         })?;
@@ -35,7 +48,7 @@ pub fn run(args: &BenchArgs, path: &Path) -> Result<()> {
     Ok(())
 }
 
-fn measure(args: &BenchArgs, path: &Path) -> Result<TimeSeriesReport> {
+fn measure(args: &SeriesBench, path: &Path) -> Result<TimeSeriesReport> {
     let series = TimeSeries::open(path, &RawOptions::default(), None)?;
     if series.len() < 2 {
         bail!(
@@ -43,17 +56,9 @@ fn measure(args: &BenchArgs, path: &Path) -> Result<TimeSeriesReport> {
             path.display()
         );
     }
-    let method = args
-        .methods
-        .as_ref()
-        .and_then(|m| m.first().copied())
-        .unwrap_or(Method::Neubauer);
-    let bisections = args
-        .bisections
-        .as_ref()
-        .and_then(|b| b.first().copied())
-        .unwrap_or(6);
-    let [width, height] = args.size.map_or([500, 500], |s| [s.0[0], s.0[1]]);
+    let method = args.method.unwrap_or(Method::Neubauer);
+    let bisections = args.bisections.unwrap_or(6);
+    let [width, height] = args.size.unwrap_or([500, 500]);
     let first = read_step(&series, 0)?;
     let iso = match args.iso {
         Some(iso) => iso,

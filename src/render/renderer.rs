@@ -9,7 +9,7 @@ use ash::vk;
 use crate::error::{invalid, Result};
 use crate::render::camera::Camera;
 use crate::render::frame::plan::{Plan, Planner};
-use crate::render::frame::standalone::Standalone;
+use crate::render::frame::standalone::{Readback, Standalone};
 use crate::render::frame::Frame;
 use crate::render::gpu_volume::host_ranges::{PreparedSamples, RangeShape, Texels};
 use crate::render::gpu_volume::upload::{check_grid, Upload};
@@ -22,7 +22,6 @@ use crate::render::pick::{Pick, PickContext};
 use crate::render::settings::RenderSettings;
 use crate::render::submit::Submitter;
 use crate::render::world::VolumeFrame;
-use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ};
 use crate::vk::Context;
 use crate::volume::{GpuEncoding, Volume};
 
@@ -359,77 +358,6 @@ impl Renderer {
         .decode(&record))
     }
 
-    /// Runs a planned frame in the renderer's own submission and waits for it: the plan's
-    /// distance-map slices, the targets' clears, the ray cast, then `readback`'s copies.
-    /// Returns the dispatch's GPU time (a frame's only: a pick is not timed) and the host
-    /// time from submit to fence.
-    fn submit_plan(
-        &mut self,
-        plan: &Plan,
-        settings: &RenderSettings,
-        readback: Readback,
-    ) -> Result<(Option<Duration>, Duration)> {
-        self.standalone.ensure_targets(
-            &self.ctx.device,
-            &mut self.submitter,
-            [settings.width, settings.height],
-            settings.output_surface_depths,
-        )?;
-        self.submitter.wait_idle()?;
-        let volume = self.volume.as_ref().expect("planned with a volume");
-        self.standalone
-            .write_inputs(plan, volume, self.host.unused_ray_limit());
-        let targets = self.standalone.targets();
-        let cmd = self.submitter.begin()?;
-        let volume = self.volume.as_mut().expect("planned with a volume");
-        volume.record_distance_build(
-            &self.ctx.device,
-            &mut self.kernels,
-            cmd,
-            &plan.build,
-            self.submitter.staging(),
-        )?;
-        let surface_depths = plan.variant.writes_surface_depths();
-        targets.record_before_dispatch(cmd, settings, plan.clipped, surface_depths);
-        let timed = readback == Readback::Frame;
-        let timer = self.submitter.timer().filter(|_| timed);
-        self.kernels.record_raycast(
-            cmd,
-            self.standalone.set(),
-            timer,
-            &plan.variant,
-            plan.groups,
-        );
-        match readback {
-            Readback::Frame => targets.record_readback(cmd, settings),
-            Readback::Pick => barrier::buffer(
-                &self.ctx.device,
-                cmd,
-                &self.standalone.pick_record,
-                COMPUTE_WRITE,
-                HOST_READ,
-            ),
-        }
-        let submitted = Instant::now();
-        self.submitter.submit_and_wait()?;
-        let wall_time = submitted.elapsed();
-        let gpu_time = if timed {
-            self.submitter.gpu_time()?
-        } else {
-            None
-        };
-        let distance = &mut self
-            .volume
-            .as_mut()
-            .expect("planned with a volume")
-            .distance;
-        distance.complete_build(&plan.build, true)?;
-        if timed {
-            distance.frame_time = gpu_time;
-        }
-        Ok((gpu_time, wall_time))
-    }
-
     /// The next frame's ticket on this renderer's timeline: pass it to the frame's
     /// `record*` calls (and the [`DepthCompositor`](crate::render::DepthCompositor)'s) and
     /// signal it from the frame's submission. Waits only when the frame that used the
@@ -584,6 +512,23 @@ impl Renderer {
         self.host.gpu_time(back)
     }
 
+    /// The planned frame in the renderer's own submission (`Standalone::submit`).
+    fn submit_plan(
+        &mut self,
+        plan: &Plan,
+        settings: &RenderSettings,
+        readback: Readback,
+    ) -> Result<(Option<Duration>, Duration)> {
+        let volume = self.volume.as_mut().expect("planned with a volume");
+        self.standalone.submit(
+            &self.ctx.device,
+            (&mut self.submitter, &mut self.kernels),
+            volume,
+            self.host.unused_ray_limit(),
+            (plan, settings, readback),
+        )
+    }
+
     fn plan(&mut self, camera: &Camera, settings: &RenderSettings, clip: bool) -> Result<Plan> {
         let volume = self
             .volume
@@ -627,13 +572,4 @@ impl Renderer {
             self.volume.as_mut(),
         )
     }
-}
-
-/// What a renderer's own submission reads back after the ray cast.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Readback {
-    /// The frame's images (and the outputs the settings ask for).
-    Frame,
-    /// The pick record.
-    Pick,
 }

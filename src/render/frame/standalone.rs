@@ -3,6 +3,7 @@
 //! descriptor set rewritten when the volume or the targets change.
 
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
@@ -13,7 +14,9 @@ use crate::render::frame::targets::Targets;
 use crate::render::gpu_volume::GpuVolume;
 use crate::render::kernels::layout::{PickRecord, RaycastParams};
 use crate::render::kernels::{Kernels, RaycastResources};
+use crate::render::settings::RenderSettings;
 use crate::render::submit::Submitter;
+use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ};
 use crate::vk::buffer::Buffer;
 use crate::vk::device::Device;
 use crate::vk::pipeline::DescriptorSet;
@@ -128,4 +131,59 @@ impl Standalone {
             self.descriptors_dirty = false;
         }
     }
+
+    /// Runs a planned frame in the renderer's own submission and waits for it: the plan's
+    /// distance-map slices, the targets' clears, the ray cast, then `readback`'s copies.
+    /// Returns the dispatch's GPU time (a frame's only: a pick is not timed) and the host
+    /// time from submit to fence.
+    pub fn submit(
+        &mut self,
+        device: &Arc<Device>,
+        (submitter, kernels): (&mut Submitter, &mut Kernels),
+        volume: &mut GpuVolume,
+        unused_ray_limit: vk::ImageView,
+        (plan, settings, readback): (&Plan, &RenderSettings, Readback),
+    ) -> Result<(Option<Duration>, Duration)> {
+        self.ensure_targets(
+            device,
+            submitter,
+            [settings.width, settings.height],
+            settings.output_surface_depths,
+        )?;
+        submitter.wait_idle()?;
+        self.write_inputs(plan, volume, unused_ray_limit);
+        let targets = self.targets();
+        let cmd = submitter.begin()?;
+        volume.record_distance_build(device, kernels, cmd, &plan.build, submitter.staging())?;
+        let surface_depths = plan.variant.writes_surface_depths();
+        targets.record_before_dispatch(cmd, settings, plan.clipped, surface_depths);
+        let timed = readback == Readback::Frame;
+        let timer = submitter.timer().filter(|_| timed);
+        kernels.record_raycast(cmd, self.set(), timer, &plan.variant, plan.groups);
+        match readback {
+            Readback::Frame => targets.record_readback(cmd, settings),
+            Readback::Pick => {
+                barrier::buffer(device, cmd, &self.pick_record, COMPUTE_WRITE, HOST_READ)
+            }
+        }
+        let submitted = Instant::now();
+        submitter.submit_and_wait()?;
+        let wall_time = submitted.elapsed();
+        let gpu_time = if timed { submitter.gpu_time()? } else { None };
+        let distance = &mut volume.distance;
+        distance.complete_build(&plan.build, true)?;
+        if timed {
+            distance.frame_time = gpu_time;
+        }
+        Ok((gpu_time, wall_time))
+    }
+}
+
+/// What a renderer's own submission reads back after the ray cast.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Readback {
+    /// The frame's images (and the outputs the settings ask for).
+    Frame,
+    /// The pick record.
+    Pick,
 }

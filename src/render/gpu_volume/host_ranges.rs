@@ -5,10 +5,12 @@
 //! ranges kernels (on lavapipe those fetch every texel 2.5 times through the sampler:
 //! 0.6–1 s for Bonsai, against tens of milliseconds for the host's separable passes).
 
+use std::time::Duration;
+
 use crate::error::{Error, Result};
 use crate::render::gpu_volume::options::brick_cells_for;
-use crate::render::gpu_volume::ranges::KeptLevels;
 use crate::render::gpu_volume::{range_entries, VolumeOptions};
+use crate::render::skip::BrickCellRanges;
 use crate::volume::{GpuEncoding, Volume, VoxelData};
 
 /// The shape of a volume's ranges buffer: which levels it holds, their grids and entry
@@ -97,6 +99,50 @@ impl RangeShape {
     pub fn range_bytes(&self) -> u64 {
         (self.stored_cells() + self.coarse_count()) * self.entry_bytes
     }
+}
+
+/// The levels the host keeps, and the GPU time the kernels took (`None`: copied, or no
+/// timestamps).
+pub(crate) struct KeptLevels {
+    pub macro_words: Vec<u32>,
+    pub brick_words: Vec<u32>,
+    /// The cell level regrouped by bricks, where the bricks' candidate bits need it.
+    pub brick_cells: Option<BrickCellRanges>,
+    pub gpu_time: Option<Duration>,
+}
+
+impl KeptLevels {
+    /// The kept levels from the ranges buffer's words: its cell level (`cell_words`, empty
+    /// where the host does not keep it) and its macrocell and brick levels.
+    pub fn from_words(
+        shape: &RangeShape,
+        cell_words: &[u32],
+        coarse_words: &[u32],
+        gpu_time: Option<Duration>,
+    ) -> Self {
+        let mut macro_words = coarse_words.to_vec();
+        let brick_words =
+            macro_words.split_off((shape.macro_count() * shape.entry_bytes / 4) as usize);
+        // The bricks' candidate bits (bricks of 2 or 4 cells) need the cell level.
+        let brick_cells = (keeps_cells(shape) && !cell_words.is_empty()).then(|| {
+            BrickCellRanges::new(
+                cell_words,
+                (shape.cells, shape.packed16),
+                (shape.brick_dims, shape.brick_size),
+            )
+        });
+        Self {
+            macro_words,
+            brick_words,
+            brick_cells,
+            gpu_time,
+        }
+    }
+}
+
+/// Whether the host keeps the cell level (for the bricks' candidate bits: bricks of 2 or 4).
+pub(crate) fn keeps_cells(shape: &RangeShape) -> bool {
+    shape.cell_level && matches!(shape.brick_size, 2 | 4)
 }
 
 /// A volume's texels as the GPU stores them (x mirrored where its frame says) and the

@@ -21,9 +21,8 @@ use gpu_allocator::MemoryLocation;
 
 use crate::error::Result;
 use crate::render::gpu_volume::bricks::{BrickLayout, GpuBricks};
-use crate::render::gpu_volume::host_ranges::{PreparedSamples, RangeShape};
+use crate::render::gpu_volume::host_ranges::{KeptLevels, PreparedSamples, RangeShape};
 use crate::render::gpu_volume::part::VolumePart;
-use crate::render::gpu_volume::ranges::KeptLevels;
 use crate::render::kernels::ids::ranges_binding;
 use crate::render::kernels::Kernels;
 use crate::render::skip::bricks::brick_words;

@@ -3,18 +3,18 @@
 //! samples prepared on the host (`host_ranges.rs`), by copying their words in.
 
 use std::sync::Arc;
-use std::time::Duration;
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use crate::error::Result;
-use crate::render::gpu_volume::host_ranges::{PreparedSamples, RangeShape};
+use crate::render::gpu_volume::host_ranges::{
+    keeps_cells, KeptLevels, PreparedSamples, RangeShape,
+};
 use crate::render::gpu_volume::part::VolumePart;
 use crate::render::gpu_volume::BrickRefs;
 use crate::render::kernels::layout::RangesPush;
 use crate::render::kernels::{Kernels, RangesVariant};
-use crate::render::skip::BrickCellRanges;
 use crate::render::submit::Submitter;
 use crate::vk::barrier::{
     self, COMPUTE_READ_WRITE, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE,
@@ -22,50 +22,6 @@ use crate::vk::barrier::{
 use crate::vk::buffer::{record_copy, record_copy_range, Buffer};
 use crate::vk::device::Device;
 use crate::vk::pipeline::DescriptorSet;
-
-/// The levels the host keeps, and the GPU time the kernels took (`None`: copied, or no
-/// timestamps).
-pub(crate) struct KeptLevels {
-    pub macro_words: Vec<u32>,
-    pub brick_words: Vec<u32>,
-    /// The cell level regrouped by bricks, where the bricks' candidate bits need it.
-    pub brick_cells: Option<BrickCellRanges>,
-    pub gpu_time: Option<Duration>,
-}
-
-impl KeptLevels {
-    /// The kept levels from the ranges buffer's words: its cell level (`cell_words`, empty
-    /// where the host does not keep it) and its macrocell and brick levels.
-    pub fn from_words(
-        shape: &RangeShape,
-        cell_words: &[u32],
-        coarse_words: &[u32],
-        gpu_time: Option<Duration>,
-    ) -> Self {
-        let mut macro_words = coarse_words.to_vec();
-        let brick_words =
-            macro_words.split_off((shape.macro_count() * shape.entry_bytes / 4) as usize);
-        // The bricks' candidate bits (bricks of 2 or 4 cells) need the cell level.
-        let brick_cells = (keeps_cells(shape) && !cell_words.is_empty()).then(|| {
-            BrickCellRanges::new(
-                cell_words,
-                (shape.cells, shape.packed16),
-                (shape.brick_dims, shape.brick_size),
-            )
-        });
-        Self {
-            macro_words,
-            brick_words,
-            brick_cells,
-            gpu_time,
-        }
-    }
-}
-
-/// Whether the host keeps the cell level (for the bricks' candidate bits: bricks of 2 or 4).
-fn keeps_cells(shape: &RangeShape) -> bool {
-    shape.cell_level && matches!(shape.brick_size, 2 | 4)
-}
 
 /// Runs the ranges kernels over the volume `ranges_set` reads into `ranges` (a part keeps
 /// only its own cells' ranges: `part`), and reads back the levels the host keeps.
