@@ -4,13 +4,12 @@
 //! for the new samples included) and its steady frame (median once the per-cell map is
 //! complete). Then playback: every step once, one frame each, as the viewer plays it, with
 //! the read-ahead on and off in alternate passes, against the still frame rate of the same
-//! view.
+//! view (each step as a still volume: its own levels, steady).
 
 use std::time::{Duration, Instant};
 
 use super::{median, provenance};
 use crate::error::Result;
-use crate::render::series::read_step;
 use crate::render::{
     Camera, Method, RenderSettings, Renderer, SeriesPlayer, StepLevels, VolumeOptions,
 };
@@ -55,6 +54,9 @@ pub struct StepRecord {
     pub minmax_gpu_ms: Option<f64>,
     /// Host time of the whole `set_time`, ms.
     pub set_time_ms: f64,
+    /// GPU time of the step's per-cell distance map, built whole after its first frame, ms
+    /// (`None`: kept from an earlier step, with union levels).
+    pub distance_build_ms: Option<f64>,
     /// The first frame's ray-cast GPU time, ms.
     pub first_gpu_ms: f64,
     /// Host time from `render` being called to the first frame read back, ms.
@@ -107,7 +109,8 @@ pub struct TimeSeriesReport {
     pub steps: Vec<StepRecord>,
     /// Playback passes, in the order run.
     pub playback: Vec<PlaybackRecord>,
-    /// Median wall time of the steady frame of step 0 (the still frame), ms.
+    /// The still frame: the median over the steps of each step's steady frame as a volume
+    /// of its own (per-step levels, its per-cell map complete), wall time, ms.
     pub still_frame_ms: f64,
     /// Name of the device measured on.
     pub device: String,
@@ -148,16 +151,6 @@ pub fn run(
         let frame = renderer.render(camera, &settings)?;
         Ok((frame.gpu_time.map_or(f64::NAN, ms), ms(started.elapsed())))
     };
-    // The still frame: step 0 as a volume of its own, steady.
-    renderer.set_volume(&read_step(series, 0)?)?;
-    timed_frame(&mut renderer)?;
-    renderer.finish_distance_builds()?;
-    let mut still = Vec::new();
-    for _ in 0..config.steady_frames.max(3) {
-        still.push(timed_frame(&mut renderer)?.1);
-    }
-    let still_frame_ms = median(&mut still);
-    progress("still frame");
     let mut steps = Vec::new();
     let mut playback = Vec::new();
     for levels in [StepLevels::Union, StepLevels::PerStep] {
@@ -170,8 +163,13 @@ pub fn run(
         timed_frame(&mut renderer)?;
         for t in 0..series.len() {
             let change = player.set_time(&mut renderer, t)?;
+            let built_before = renderer.distance_build_time();
             let (first_gpu_ms, first_wall_ms) = timed_frame(&mut renderer)?;
             renderer.finish_distance_builds()?;
+            let built = renderer.distance_build_time();
+            let distance_build_ms = (change.upload.is_some() || built != built_before)
+                .then(|| built.map(ms))
+                .flatten();
             let (mut gpu, mut wall) = (Vec::new(), Vec::new());
             for _ in 0..config.steady_frames.max(1) {
                 let (g, w) = timed_frame(&mut renderer)?;
@@ -187,6 +185,7 @@ pub fn run(
                 upload_ms: change.upload.map(|u| ms(u.upload_wall_time)),
                 minmax_gpu_ms: change.upload.and_then(|u| u.minmax_gpu_time.map(ms)),
                 set_time_ms: ms(change.wall_time),
+                distance_build_ms,
                 first_gpu_ms,
                 first_wall_ms,
                 steady_gpu_ms: median(&mut gpu),
@@ -202,6 +201,14 @@ pub fn run(
             progress(&format!("{levels:?} playback pass {pass}"));
         }
     }
+    // The still frame rate of the same data: each step as a volume of its own (per-step
+    // levels) once its per-cell map is complete; the median over the steps.
+    let mut still: Vec<f64> = steps
+        .iter()
+        .filter(|s| s.levels == StepLevels::PerStep)
+        .map(|s| s.steady_wall_ms)
+        .collect();
+    let still_frame_ms = median(&mut still);
     Ok(TimeSeriesReport {
         series: series.name().to_string(),
         dims: series.dims(),
@@ -273,16 +280,17 @@ pub fn table(report: &TimeSeriesReport) -> String {
         report.device,
         report.driver
     );
-    out.push_str("levels    step  ahead  wait ms  upload ms  set_time ms  first gpu  first wall  steady gpu  steady wall\n");
+    out.push_str("levels    step  ahead  wait ms  upload ms  set_time ms  map gpu ms  first gpu  first wall  steady gpu  steady wall\n");
     for s in &report.steps {
         out.push_str(&format!(
-            "{:<8}  {:>4}  {:>5}  {:>7.1}  {:>9.1}  {:>11.1}  {:>9.1}  {:>10.1}  {:>10.1}  {:>11.1}\n",
+            "{:<8}  {:>4}  {:>5}  {:>7.1}  {:>9.1}  {:>11.1}  {:>10}  {:>9.1}  {:>10.1}  {:>10.1}  {:>11.1}\n",
             levels_name(s.levels),
             s.step,
             if s.prefetched { "yes" } else { "no" },
             s.wait_ms,
             s.upload_ms.unwrap_or(0.0),
             s.set_time_ms,
+            s.distance_build_ms.map_or("kept".to_string(), |m| format!("{m:.1}")),
             s.first_gpu_ms,
             s.first_wall_ms,
             s.steady_gpu_ms,
@@ -291,7 +299,7 @@ pub fn table(report: &TimeSeriesReport) -> String {
     }
     let still_rate = 1e3 / report.still_frame_ms;
     out.push_str(&format!(
-        "still frame: {:.1} ms wall ({still_rate:.2} frames/s)\n",
+        "still frame (each step as a volume of its own, steady; median over the steps): {:.1} ms wall ({still_rate:.2} frames/s)\n",
         report.still_frame_ms
     ));
     out.push_str("levels    playback   steps/s  of still rate  step ms  set_time ms  frame ms\n");

@@ -25,9 +25,10 @@ pub use args::{
     VolumeArgs,
 };
 pub use output::{write_atomically, OutputPolicy};
+use render::tile_culling_from_env;
 pub use render::RenderArgs;
 #[cfg(feature = "mpi")]
-use render::{check_output_extensions, tile_culling_from_env, write_depth};
+use render::{check_output_extensions, write_depth};
 pub use stdout::is_broken_pipe;
 
 use crate::vk::list_devices;

@@ -24,7 +24,7 @@ use anyhow::{bail, Context as _, Result};
 
 pub use camera::{CameraPath, OrbitCamera};
 
-use crate::cli::{OutputPolicy, ShadingArgs, VolumeArgs};
+use crate::cli::{OutputPolicy, ShadingArgs, Switch, VolumeArgs};
 
 /// One scheduled resize of `--resize`: at frame `frame`, ask for `width`×`height`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -112,6 +112,24 @@ impl std::str::FromStr for IsoPath {
     }
 }
 
+/// `--series-levels`: [`StepLevels`](crate::render::StepLevels) on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SeriesLevels {
+    /// Bounds of every step, computed once.
+    Union,
+    /// Each step's own.
+    PerStep,
+}
+
+impl From<SeriesLevels> for crate::render::StepLevels {
+    fn from(levels: SeriesLevels) -> Self {
+        match levels {
+            SeriesLevels::Union => Self::Union,
+            SeriesLevels::PerStep => Self::PerStep,
+        }
+    }
+}
+
 /// Options of `isocast view`.
 #[derive(clap::Args, Debug)]
 pub struct ViewArgs {
@@ -164,6 +182,14 @@ pub struct ViewArgs {
     /// Open a series paused.
     #[arg(long)]
     pub paused: bool,
+    /// The min/max levels a series is rendered with: union (bounds of every step, computed
+    /// once; a step change replaces the samples) or per-step (each step uploaded with its
+    /// own levels and skipping structures). Frames are exact either way.
+    #[arg(long = "series-levels", value_enum, default_value_t = SeriesLevels::Union)]
+    pub series_levels: SeriesLevels,
+    /// Read the next step of a series on a worker thread while one is drawn.
+    #[arg(long = "read-ahead", value_enum, default_value_t = Switch::On)]
+    pub read_ahead: Switch,
     /// Save the last frame's presented image as a PNG (with --frames).
     #[arg(long, requires = "frames")]
     pub screenshot: Option<PathBuf>,
@@ -234,11 +260,16 @@ pub fn run(args: ViewArgs) -> Result<()> {
         camera_path: args.camera_path,
         iso_path: args.iso_path,
         resizes: args.resize.map(|r| r.0).unwrap_or_default(),
-        series: series.map(|(series, start)| app::Playback {
-            player: crate::render::SeriesPlayer::new(series, volume_args.volume_options()),
-            start,
-            fps: args.fps,
-            playing: !args.paused,
+        series: series.map(|(series, start)| {
+            let mut player = crate::render::SeriesPlayer::new(series, volume_args.volume_options());
+            player.set_levels(args.series_levels.into());
+            player.set_overlap(args.read_ahead == Switch::On);
+            app::Playback {
+                player,
+                start,
+                fps: args.fps,
+                playing: !args.paused,
+            }
         }),
     });
     let messages = gpu::validation_messages();
