@@ -200,9 +200,10 @@ impl Renderer {
 
     /// Replaces the current volume's samples by `texels` (its grid, encoding and frame),
     /// keeping every level and skipping structure built so far: only for samples those
-    /// bound as well (a series' union levels). Frames recorded into host command buffers
-    /// keep the image they read; the new samples go to a second image once the frames
-    /// that read it last have signalled. Returns the host time taken.
+    /// bound as well (a series' union levels). The texels are staged for a second image,
+    /// copied into it by the next frame's own commands before its dispatch (`render`'s, or
+    /// the host's command buffer at `record`); frames recorded before keep the image they
+    /// read, which is rewritten only once they have signalled. Returns the host time taken.
     pub(crate) fn replace_samples(&mut self, texels: &Texels) -> Result<Duration> {
         let started = Instant::now();
         self.submitter.wait_idle()?;
@@ -211,14 +212,9 @@ impl Renderer {
             .as_mut()
             .ok_or_else(|| invalid("renderer", "no volume: call set_volume first"))?;
         let host = &self.host;
-        let timeout = self.submitter.timeout;
-        volume.replace_samples(
-            &self.ctx.device,
-            (self.submitter.commands(), timeout),
-            texels,
-            host.newest_recorded(),
-            |frame| host.wait_for(frame),
-        )?;
+        volume.replace_samples(&self.ctx.device, texels, host.newest_recorded(), |frame| {
+            host.wait_for(frame)
+        })?;
         self.standalone.invalidate();
         Ok(started.elapsed())
     }

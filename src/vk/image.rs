@@ -186,6 +186,52 @@ impl Image3d {
         self.upload_through(&mut staging, commands, texel_bytes, timeout, fill)
     }
 
+    /// Records the copy of all of `staging` (the whole image's texels, tightly packed) into
+    /// the image, its old contents discarded, ordered after earlier compute-shader reads of
+    /// it and before later ones; leaves it in `SHADER_READ_ONLY_OPTIMAL`.
+    pub(crate) fn record_fill(&self, cmd: vk::CommandBuffer, staging: &Buffer) {
+        let device = &self.core.device;
+        let [nx, ny, nz] = self.extent;
+        barrier::image(
+            device,
+            cmd,
+            self.core.raw,
+            barrier::DISCARD_TO_TRANSFER_DST,
+            barrier::COMPUTE_READ,
+            barrier::TRANSFER_WRITE,
+        );
+        let region = vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .layer_count(1),
+            )
+            .image_extent(vk::Extent3D {
+                width: nx,
+                height: ny,
+                depth: nz,
+            });
+        // SAFETY: the caller's staging buffer holds the image's texels tightly packed; the
+        // image was made TRANSFER_DST_OPTIMAL above.
+        unsafe {
+            device.raw.cmd_copy_buffer_to_image(
+                cmd,
+                staging.raw,
+                self.core.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            )
+        };
+        barrier::image(
+            device,
+            cmd,
+            self.core.raw,
+            barrier::TRANSFER_DST_TO_SHADER_READ,
+            barrier::TRANSFER_WRITE,
+            barrier::COMPUTE_READ,
+        );
+    }
+
     /// A staging buffer for [`upload_through`](Self::upload_through): at most
     /// [`STAGING_BYTES`] (or one z-slice, if larger).
     pub(crate) fn staging(&self, texel_bytes: u64) -> Result<Buffer> {

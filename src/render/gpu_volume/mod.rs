@@ -152,6 +152,10 @@ pub(crate) struct GpuVolume {
     image: VolumeImage,
     /// The image a step change swapped out (swap.rs), written at the next.
     spare: Option<swap::SpareImage>,
+    /// New samples for the current image, copied before the next frame's dispatch.
+    pending: Option<swap::PendingFill>,
+    /// The current image's staging buffer, once its copy is recorded.
+    own_staging: Option<Buffer>,
     sampler: Sampler,
     /// Read only through descriptor sets (the distance build's), which do not borrow it.
     #[allow(dead_code)]
@@ -307,6 +311,8 @@ impl GpuVolume {
             distance,
             image,
             spare: None,
+            pending: None,
+            own_staging: None,
             sampler,
             ranges,
             cell_level,
@@ -396,7 +402,8 @@ impl GpuVolume {
         Ok(self.distance.take_build(octants, share, standalone))
     }
 
-    /// Records into `cmd` the copy of a new iso value's skip levels (staged in `staging`,
+    /// Records into `cmd` the copy of new samples (a series step, swap.rs) if one is
+    /// pending, the copy of a new iso value's skip levels (staged in `staging`,
     /// which the caller owns for this submission) if no frame has yet, then `work` (from
     /// `schedule_distance`).
     pub fn record_distance_build(
@@ -407,6 +414,7 @@ impl GpuVolume {
         work: &BuildWork,
         staging: &mut LevelStaging,
     ) -> Result<()> {
+        self.record_pending_fill(cmd);
         self.distance.record_levels(device, cmd, staging)?;
         let formats = DistanceVariant {
             packed16: self.levels.packed16,

@@ -1,40 +1,46 @@
 //! New samples for a volume on the GPU without rebuilding what was built from the old ones:
 //! a time series whose min/max levels bound every step (the series' union levels,
-//! render/series.rs) changes steps by writing the step's texels into a second image and
-//! swapping it in, so that frames still in flight keep reading the image they were
-//! recorded with.
+//! render/series.rs) changes steps by writing the step's texels into the staging buffer of
+//! a second image and swapping that image in; the copy into it is recorded before the next
+//! frame's dispatch, in that frame's own command buffer (no submission or wait of its own),
+//! and frames still in flight keep reading the image they were recorded with.
 
 use std::sync::Arc;
-use std::time::Duration;
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
 
 use crate::error::{invalid, Result};
 use crate::render::gpu_volume::host_ranges::Texels;
 use crate::render::gpu_volume::{GpuVolume, VolumeImage};
 use crate::vk::buffer::Buffer;
-use crate::vk::commands::Commands;
 use crate::vk::device::Device;
 use crate::vk::image::Image3d;
 
-/// The image a volume swapped out, kept for the next swap, and the newest recorded frame
-/// that may read it.
+/// The image a volume swapped out, its staging buffer, and the newest recorded frame that
+/// may read either.
 pub(crate) struct SpareImage {
     image: Image3d,
+    staging: Buffer,
     last_frame: u64,
-    /// The staging buffer the swaps write through.
+}
+
+/// The current image's staging buffer, whose copy into it the next frame records.
+pub(crate) struct PendingFill {
     staging: Buffer,
 }
 
 impl GpuVolume {
     /// Writes `texels` (this volume's grid and encoding, mirrored as its own) into the
-    /// spare image, once `wait_for_frame(v)` returns for the newest frame `v` that read
-    /// it, and makes it the volume's image; the replaced image becomes the spare, read by
-    /// frames up to `newest_frame`. The caller keeps every level, distance map and
-    /// descriptor that depends on the samples valid for the new ones (levels that bound
-    /// both) and rewrites the descriptor sets that name the image.
+    /// spare image's staging buffer, once `wait_for_frame(v)` returns for the newest frame
+    /// `v` that read them, and makes the spare the volume's image, its copy pending for the
+    /// next frame; the replaced image becomes the spare, read by frames up to
+    /// `newest_frame`. The caller keeps every level and distance map valid for the new
+    /// samples (levels that bound both) and rewrites the descriptor sets that name the
+    /// image.
     pub fn replace_samples(
         &mut self,
         device: &Arc<Device>,
-        (commands, timeout): (&mut Commands, Duration),
         texels: &Texels,
         newest_frame: u64,
         wait_for_frame: impl FnOnce(u64) -> Result<()>,
@@ -45,22 +51,18 @@ impl GpuVolume {
                 "only a volume in one 3D image of isocast's own takes new samples in place (not bricks or the host's image)",
             ));
         };
-        let format = self.layout.encoding.format;
-        let texel_bytes = self.layout.encoding.texel_bytes;
+        let bytes = texels.bytes();
         let expected = self
             .layout
             .dims
             .iter()
             .map(|&d| u64::from(d))
             .product::<u64>()
-            * texel_bytes;
-        if texels.bytes().len() as u64 != expected {
+            * self.layout.encoding.texel_bytes;
+        if bytes.len() as u64 != expected {
             return Err(invalid(
                 "samples",
-                format!(
-                    "{} bytes of texels for a volume of {expected}",
-                    texels.bytes().len()
-                ),
+                format!("{} bytes of texels for a volume of {expected}", bytes.len()),
             ));
         }
         let (image, mut staging) = match self.spare.take() {
@@ -69,34 +71,56 @@ impl GpuVolume {
                 (spare.image, spare.staging)
             }
             None => {
+                let format = self.layout.encoding.format;
                 let image = Image3d::new(device, "volume (next step)", current.extent, format)?;
-                let staging = image.staging(texel_bytes)?;
+                let staging = Buffer::new(
+                    device,
+                    "volume step staging",
+                    expected,
+                    vk::BufferUsageFlags::TRANSFER_SRC,
+                    MemoryLocation::CpuToGpu,
+                )?;
                 (image, staging)
             }
         };
-        let bytes = texels.bytes();
-        let slice_bytes =
-            (self.layout.dims[0] * self.layout.dims[1]) as usize * texel_bytes as usize;
-        image.upload_through(
-            &mut staging,
-            commands,
-            texel_bytes,
-            timeout,
-            |z0, _, out| {
-                let from = z0 as usize * slice_bytes;
-                out.copy_from_slice(&bytes[from..from + out.len()]);
-                Ok(())
-            },
-        )?;
+        staging.mapped_mut()[..bytes.len()].copy_from_slice(bytes);
+        // The current image's staging buffer goes with it to the spare (a pending copy of
+        // the current one, never recorded, is dropped: its samples are replaced).
+        let old_staging = match self.pending.take() {
+            Some(pending) => pending.staging,
+            None => self.own_staging.take().map_or_else(
+                || {
+                    Buffer::new(
+                        device,
+                        "volume step staging",
+                        expected,
+                        vk::BufferUsageFlags::TRANSFER_SRC,
+                        MemoryLocation::CpuToGpu,
+                    )
+                },
+                Ok,
+            )?,
+        };
         if let VolumeImage::Owned(old) =
             std::mem::replace(&mut self.image, VolumeImage::Owned(image))
         {
             self.spare = Some(SpareImage {
                 image: old,
+                staging: old_staging,
                 last_frame: newest_frame,
-                staging,
             });
         }
+        self.pending = Some(PendingFill { staging });
         Ok(())
+    }
+
+    /// Records the copy of new samples into the current image, if one is pending (before
+    /// the frame's dispatch: every path that dispatches calls this first).
+    pub(crate) fn record_pending_fill(&mut self, cmd: vk::CommandBuffer) {
+        if let (Some(pending), VolumeImage::Owned(image)) = (self.pending.take(), &self.image) {
+            image.record_fill(cmd, &pending.staging);
+            // The staging buffer stays with the image: the spare's, at the next swap.
+            self.own_staging = Some(pending.staging);
+        }
     }
 }
