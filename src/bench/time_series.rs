@@ -4,12 +4,13 @@
 //! for the new samples included) and its steady frame (median once the per-cell map is
 //! complete). Then playback: every step once, one frame each, as the viewer plays it, with
 //! the read-ahead on and off in alternate passes, against the still frame rate of the same
-//! view (each step as a still volume: its own levels, steady).
+//! view (steps set as volumes of their own, steady).
 
 use std::time::{Duration, Instant};
 
 use super::{median, provenance};
 use crate::error::Result;
+use crate::render::series::read_step;
 use crate::render::{
     Camera, Method, RenderSettings, Renderer, SeriesPlayer, StepLevels, VolumeOptions,
 };
@@ -109,8 +110,8 @@ pub struct TimeSeriesReport {
     pub steps: Vec<StepRecord>,
     /// Playback passes, in the order run.
     pub playback: Vec<PlaybackRecord>,
-    /// The still frame: the median over the steps of each step's steady frame as a volume
-    /// of its own (per-step levels, its per-cell map complete), wall time, ms.
+    /// The still frame: the first, middle and last steps each set as a volume of its own
+    /// (no player), their steady frames' median wall time, ms.
     pub still_frame_ms: f64,
     /// Name of the device measured on.
     pub device: String,
@@ -201,13 +202,19 @@ pub fn run(
             progress(&format!("{levels:?} playback pass {pass}"));
         }
     }
-    // The still frame rate of the same data: each step as a volume of its own (per-step
-    // levels) once its per-cell map is complete; the median over the steps.
-    let mut still: Vec<f64> = steps
-        .iter()
-        .filter(|s| s.levels == StepLevels::PerStep)
-        .map(|s| s.steady_wall_ms)
-        .collect();
+    // The still frame rate of the same data: the first, middle and last steps each set as
+    // a volume of its own (no player, no worker beside the frames), steady; the median.
+    let mut still = Vec::new();
+    let n = series.len();
+    for t in [0, n / 2, n - 1] {
+        renderer.set_volume(&read_step(series, t)?)?;
+        timed_frame(&mut renderer)?;
+        renderer.finish_distance_builds()?;
+        for _ in 0..config.steady_frames.max(3) {
+            still.push(timed_frame(&mut renderer)?.1);
+        }
+        progress(&format!("still frame of step {t}"));
+    }
     let still_frame_ms = median(&mut still);
     Ok(TimeSeriesReport {
         series: series.name().to_string(),
@@ -299,7 +306,7 @@ pub fn table(report: &TimeSeriesReport) -> String {
     }
     let still_rate = 1e3 / report.still_frame_ms;
     out.push_str(&format!(
-        "still frame (each step as a volume of its own, steady; median over the steps): {:.1} ms wall ({still_rate:.2} frames/s)\n",
+        "still frame (the first, middle and last steps as volumes of their own, steady): {:.1} ms wall ({still_rate:.2} frames/s)\n",
         report.still_frame_ms
     ));
     out.push_str("levels    playback   steps/s  of still rate  step ms  set_time ms  frame ms\n");
