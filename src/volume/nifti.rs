@@ -39,7 +39,7 @@ pub struct Header {
     pub scale: Option<(f32, f32)>,
     /// The sform or qform placement, when the header has one.
     pub world: Option<WorldTransform>,
-    /// Seconds between volumes along the 4th axis (pixdim[4] in `xyzt_units`' time unit).
+    /// Seconds between volumes along the 4th axis (`pixdim[4]` in `xyzt_units`' time unit).
     pub step_seconds: Option<f64>,
 }
 

@@ -356,7 +356,7 @@ impl TimeSeries {
         self.header.spacing
     }
 
-    /// Seconds between steps, where the file says (NIfTI's pixdim[4] and `xyzt_units`).
+    /// Seconds between steps, where the file says (NIfTI's `pixdim[4]` and `xyzt_units`).
     pub fn step_seconds(&self) -> Option<f64> {
         self.step_seconds
     }
