@@ -22,34 +22,52 @@ struct Xvfb {
 }
 
 impl Xvfb {
-    /// Starts one, or says why it cannot run (no Xvfb binary, no free display).
+    /// Starts one, or says why it cannot run (no Xvfb binary, no free display). Tests run
+    /// in parallel: a number is claimed in this process before its server starts, and a
+    /// server that exits (another process took the number) moves on to the next one.
     fn start() -> Result<Self, String> {
-        let number = (90..400)
-            .find(|n| {
-                !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
-                    && !Path::new(&format!("/tmp/.X{n}-lock")).exists()
-            })
-            .ok_or("no free X display number in 90..400")?;
-        let display = format!(":{number}");
-        let child = Command::new("Xvfb")
-            .args([&display, "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .map_err(|e| format!("cannot start Xvfb ({e}); `make test-deps` installs it"))?;
-        let mut server = Self { child, display };
-        let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
-        let started = Instant::now();
-        while !socket.exists() {
-            if let Ok(Some(status)) = server.child.try_wait() {
-                return Err(format!("Xvfb {} exited at once: {status}", server.display));
+        static CLAIMED: std::sync::Mutex<Vec<u32>> = std::sync::Mutex::new(Vec::new());
+        for _ in 0..20 {
+            let number = {
+                let mut claimed = CLAIMED.lock().unwrap_or_else(|e| e.into_inner());
+                let number = (90..400)
+                    .find(|n| {
+                        !claimed.contains(n)
+                            && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+                            && !Path::new(&format!("/tmp/.X{n}-lock")).exists()
+                    })
+                    .ok_or("no free X display number in 90..400")?;
+                claimed.push(number);
+                number
+            };
+            let display = format!(":{number}");
+            let child = Command::new("Xvfb")
+                .args([&display, "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .map_err(|e| format!("cannot start Xvfb ({e}); `make test-deps` installs it"))?;
+            let mut server = Self { child, display };
+            let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
+            let started = Instant::now();
+            let mut exited = false;
+            while !socket.exists() {
+                if let Ok(Some(_)) = server.child.try_wait() {
+                    exited = true;
+                    break;
+                }
+                if started.elapsed() > Duration::from_secs(20) {
+                    return Err(format!("Xvfb {} did not open its socket", server.display));
+                }
+                std::thread::sleep(Duration::from_millis(50));
             }
-            if started.elapsed() > Duration::from_secs(20) {
-                return Err(format!("Xvfb {} did not open its socket", server.display));
+            // The socket may be another server's: ours must still be running.
+            std::thread::sleep(Duration::from_millis(100));
+            if !exited && matches!(server.child.try_wait(), Ok(None)) {
+                return Ok(server);
             }
-            std::thread::sleep(Duration::from_millis(50));
         }
-        Ok(server)
+        Err("Xvfb exited at once on 20 display numbers".into())
     }
 }
 
