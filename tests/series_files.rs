@@ -458,6 +458,29 @@ fn every_step_renders_as_its_still_volume() {
             assert_eq!(last.prefetched, overlap, "{levels:?}");
         }
     }
+    // A bricked volume takes new samples by a new upload: union levels fall back to each
+    // step's own, and the frames are still the still volume's.
+    let bricked = isocast::VolumeOptions {
+        brick_cells: Some(8),
+        ..Default::default()
+    };
+    let mut player = SeriesPlayer::new(series.clone(), bricked);
+    for t in [0usize, 2, 1] {
+        let change = player.set_time(&mut player_renderer, t).unwrap();
+        assert!(
+            change.upload.is_some_and(|u| u.bricks.is_some()),
+            "step {t}"
+        );
+        still_renderer
+            .set_volume_with(&series.step(t).unwrap(), &bricked)
+            .unwrap();
+        let s = settings(Method::Neubauer, 6, true);
+        let played = player_renderer.render(&camera, &s).unwrap();
+        let still = still_renderer.render(&camera, &s).unwrap();
+        common::assert_same_bytes(&played, &still, &format!("bricked step {t}"));
+    }
+    assert_eq!(player.levels(), StepLevels::PerStep);
+    drop(player);
     drop((player_renderer, still_renderer));
     v.finish();
 }
