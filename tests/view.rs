@@ -71,6 +71,25 @@ impl Xvfb {
     }
 }
 
+impl Xvfb {
+    /// A server for a viewer test, or `None` (said on stderr) where it cannot run outside
+    /// CI; `make test` (what CI runs, having installed xvfb) sets ISOCAST_VIEW_TEST=required,
+    /// and there it must.
+    fn start_or_skip() -> Option<Self> {
+        match Self::start() {
+            Ok(x) => Some(x),
+            Err(reason)
+                if std::env::var_os("CI").is_none()
+                    && std::env::var("ISOCAST_VIEW_TEST").as_deref() != Ok("required") =>
+            {
+                eprintln!("skipping the viewer test: {reason}");
+                None
+            }
+            Err(reason) => panic!("the viewer test must run here: {reason}"),
+        }
+    }
+}
+
 impl Drop for Xvfb {
     fn drop(&mut self) {
         let _ = self.child.kill();
@@ -108,17 +127,8 @@ fn unorm(c: [f32; 3]) -> [u8; 3] {
 
 #[test]
 fn the_viewer_composites_by_depth_and_matches_render() {
-    let xvfb = match Xvfb::start() {
-        Ok(x) => x,
-        // `make test` (what CI runs, having installed xvfb) sets ISOCAST_VIEW_TEST=required.
-        Err(reason)
-            if std::env::var_os("CI").is_none()
-                && std::env::var("ISOCAST_VIEW_TEST").as_deref() != Ok("required") =>
-        {
-            eprintln!("skipping the viewer test: {reason}");
-            return;
-        }
-        Err(reason) => panic!("the viewer test must run here: {reason}"),
+    let Some(xvfb) = Xvfb::start_or_skip() else {
+        return;
     };
     let dir = common::scratch_dir("view");
     let shot = dir.join("view.png");
@@ -342,16 +352,8 @@ fn bad_view_arguments_fail_before_a_window_opens() {
 /// back through the record slots).
 #[test]
 fn an_iso_drag_draws_every_frame_and_writes_its_times() {
-    let xvfb = match Xvfb::start() {
-        Ok(x) => x,
-        Err(reason)
-            if std::env::var_os("CI").is_none()
-                && std::env::var("ISOCAST_VIEW_TEST").as_deref() != Ok("required") =>
-        {
-            eprintln!("skipping the viewer test: {reason}");
-            return;
-        }
-        Err(reason) => panic!("the viewer test must run here: {reason}"),
+    let Some(xvfb) = Xvfb::start_or_skip() else {
+        return;
     };
     let dir = common::scratch_dir("view-iso-drag");
     let times = dir.join("times.csv");
@@ -409,16 +411,8 @@ fn an_iso_drag_draws_every_frame_and_writes_its_times() {
 /// of the quad).
 #[test]
 fn host_geometry_shows_through_a_transparent_surface() {
-    let xvfb = match Xvfb::start() {
-        Ok(x) => x,
-        Err(reason)
-            if std::env::var_os("CI").is_none()
-                && std::env::var("ISOCAST_VIEW_TEST").as_deref() != Ok("required") =>
-        {
-            eprintln!("skipping the viewer test: {reason}");
-            return;
-        }
-        Err(reason) => panic!("the viewer test must run here: {reason}"),
+    let Some(xvfb) = Xvfb::start_or_skip() else {
+        return;
     };
     let dir = common::scratch_dir("view-transparent");
     let shot = dir.join("transparent.png");
@@ -597,16 +591,8 @@ fn moving_sphere_sequence(dir: &Path, steps: u32) -> PathBuf {
 /// the keys' path (`--time` to start elsewhere, `--paused` to hold).
 #[test]
 fn a_time_series_plays_a_step_per_frame() {
-    let xvfb = match Xvfb::start() {
-        Ok(x) => x,
-        Err(reason)
-            if std::env::var_os("CI").is_none()
-                && std::env::var("ISOCAST_VIEW_TEST").as_deref() != Ok("required") =>
-        {
-            eprintln!("skipping the viewer test: {reason}");
-            return;
-        }
-        Err(reason) => panic!("the viewer test must run here: {reason}"),
+    let Some(xvfb) = Xvfb::start_or_skip() else {
+        return;
     };
     let dir = common::scratch_dir("view-series");
     let pattern = moving_sphere_sequence(&dir, 3);

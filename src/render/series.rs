@@ -196,8 +196,9 @@ impl SeriesPlayer {
         let in_place =
             self.levels == StepLevels::Union && self.uploaded == Some(renderer.volume_serial());
         let ahead = self.read_ahead.take();
-        let prefetched = ahead.as_ref().is_some_and(|a| a.step == t) && in_place
-            || ahead.as_ref().is_some_and(|a| a.step == t) && self.levels == StepLevels::PerStep;
+        // A worker's texels serve only an in-place change; its volume, a per-step upload.
+        let usable = in_place || self.levels == StepLevels::PerStep;
+        let prefetched = usable && ahead.as_ref().is_some_and(|a| a.step == t);
         let waiting = Instant::now();
         let ready = match ahead {
             Some(ahead) if prefetched => ahead

@@ -180,88 +180,19 @@ impl Image3d {
         commands: &mut Commands,
         texel_bytes: u64,
         timeout: Duration,
-        fill: impl FnMut(u32, u32, &mut [u8]) -> Result<()>,
-    ) -> Result<()> {
-        let mut staging = self.staging(texel_bytes)?;
-        self.upload_through(&mut staging, commands, texel_bytes, timeout, fill)
-    }
-
-    /// Records the copy of all of `staging` (the whole image's texels, tightly packed) into
-    /// the image, its old contents discarded, ordered after earlier compute-shader reads of
-    /// it and before later ones; leaves it in `SHADER_READ_ONLY_OPTIMAL`.
-    pub(crate) fn record_fill(&self, cmd: vk::CommandBuffer, staging: &Buffer) {
-        let device = &self.core.device;
-        let [nx, ny, nz] = self.extent;
-        barrier::image(
-            device,
-            cmd,
-            self.core.raw,
-            barrier::DISCARD_TO_TRANSFER_DST,
-            barrier::COMPUTE_READ,
-            barrier::TRANSFER_WRITE,
-        );
-        let region = vk::BufferImageCopy::default()
-            .image_subresource(
-                vk::ImageSubresourceLayers::default()
-                    .aspect_mask(vk::ImageAspectFlags::COLOR)
-                    .layer_count(1),
-            )
-            .image_extent(vk::Extent3D {
-                width: nx,
-                height: ny,
-                depth: nz,
-            });
-        // SAFETY: the caller's staging buffer holds the image's texels tightly packed; the
-        // image was made TRANSFER_DST_OPTIMAL above.
-        unsafe {
-            device.raw.cmd_copy_buffer_to_image(
-                cmd,
-                staging.raw,
-                self.core.raw,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &[region],
-            )
-        };
-        barrier::image(
-            device,
-            cmd,
-            self.core.raw,
-            barrier::TRANSFER_DST_TO_SHADER_READ,
-            barrier::TRANSFER_WRITE,
-            barrier::COMPUTE_READ,
-        );
-    }
-
-    /// A staging buffer for [`upload_through`](Self::upload_through): at most
-    /// [`STAGING_BYTES`] (or one z-slice, if larger).
-    pub(crate) fn staging(&self, texel_bytes: u64) -> Result<Buffer> {
-        let [nx, ny, nz] = self.extent;
-        let slice_bytes = u64::from(nx) * u64::from(ny) * texel_bytes;
-        let slices_per_chunk = (STAGING_BYTES / slice_bytes).clamp(1, u64::from(nz));
-        Buffer::new(
-            &self.core.device,
-            "volume staging",
-            slice_bytes * slices_per_chunk,
-            vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::CpuToGpu,
-        )
-    }
-
-    /// [`upload`](Self::upload) through the caller's `staging` buffer (from
-    /// [`staging`](Self::staging), kept for the next upload: a time series writes a step
-    /// per frame).
-    pub(crate) fn upload_through(
-        &self,
-        staging: &mut Buffer,
-        commands: &mut Commands,
-        texel_bytes: u64,
-        timeout: Duration,
         mut fill: impl FnMut(u32, u32, &mut [u8]) -> Result<()>,
     ) -> Result<()> {
         let device = &self.core.device;
         let [nx, ny, nz] = self.extent;
         let slice_bytes = u64::from(nx) * u64::from(ny) * texel_bytes;
-        let slices_per_chunk = (staging.size() / slice_bytes).clamp(1, u64::from(nz)) as u32;
+        let slices_per_chunk = (STAGING_BYTES / slice_bytes).clamp(1, u64::from(nz)) as u32;
+        let mut staging = Buffer::new(
+            device,
+            "volume staging",
+            slice_bytes * u64::from(slices_per_chunk),
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
         let mut z0 = 0;
         while z0 < nz {
             let z1 = (z0 + slices_per_chunk).min(nz);
@@ -282,48 +213,82 @@ impl Image3d {
                 barrier::TRANSFER_WRITE,
                 barrier::TRANSFER_WRITE,
             );
-            let region = vk::BufferImageCopy::default()
-                .image_subresource(
-                    vk::ImageSubresourceLayers::default()
-                        .aspect_mask(vk::ImageAspectFlags::COLOR)
-                        .layer_count(1),
-                )
-                .image_offset(vk::Offset3D {
-                    x: 0,
-                    y: 0,
-                    z: z0 as i32,
-                })
-                .image_extent(vk::Extent3D {
-                    width: nx,
-                    height: ny,
-                    depth: z1 - z0,
-                });
-            // SAFETY: the staging buffer holds `bytes` tightly packed texels; the image is in
-            // TRANSFER_DST_OPTIMAL.
-            unsafe {
-                device.raw.cmd_copy_buffer_to_image(
-                    cmd,
-                    staging.raw,
-                    self.core.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &[region],
-                )
-            };
+            self.record_slices(cmd, &staging, z0..z1);
             if z1 == nz {
-                barrier::image(
-                    device,
-                    cmd,
-                    self.core.raw,
-                    barrier::TRANSFER_DST_TO_SHADER_READ,
-                    barrier::TRANSFER_WRITE,
-                    barrier::COMPUTE_READ,
-                );
+                self.record_ready_for_compute(cmd);
             }
             // The staging memory is rewritten next round, so each chunk completes first.
             commands.submit_and_wait(timeout)?;
             z0 = z1;
         }
         Ok(())
+    }
+
+    /// Records the copy of all of `staging` (the whole image's texels, tightly packed) into
+    /// the image, its old contents discarded, ordered after earlier compute-shader reads of
+    /// it and before later ones; leaves it in `SHADER_READ_ONLY_OPTIMAL`.
+    pub(crate) fn record_fill(&self, cmd: vk::CommandBuffer, staging: &Buffer) {
+        barrier::image(
+            &self.core.device,
+            cmd,
+            self.core.raw,
+            barrier::DISCARD_TO_TRANSFER_DST,
+            barrier::COMPUTE_READ,
+            barrier::TRANSFER_WRITE,
+        );
+        self.record_slices(cmd, staging, 0..self.extent[2]);
+        self.record_ready_for_compute(cmd);
+    }
+
+    /// Records the copy of z-slices `slices` from the start of `staging` (tightly packed)
+    /// into the image, which is in `TRANSFER_DST_OPTIMAL` when it executes.
+    fn record_slices(
+        &self,
+        cmd: vk::CommandBuffer,
+        staging: &Buffer,
+        slices: std::ops::Range<u32>,
+    ) {
+        let [nx, ny, _] = self.extent;
+        let region = vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .layer_count(1),
+            )
+            .image_offset(vk::Offset3D {
+                x: 0,
+                y: 0,
+                z: slices.start as i32,
+            })
+            .image_extent(vk::Extent3D {
+                width: nx,
+                height: ny,
+                depth: slices.end - slices.start,
+            });
+        // SAFETY: the caller's staging buffer holds the slices' texels tightly packed and
+        // the image is in TRANSFER_DST_OPTIMAL (both by this function's contract).
+        unsafe {
+            self.core.device.raw.cmd_copy_buffer_to_image(
+                cmd,
+                staging.raw,
+                self.core.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            )
+        };
+    }
+
+    /// Records the transition of a filled image to `SHADER_READ_ONLY_OPTIMAL`, its writes
+    /// made visible to compute-shader reads.
+    fn record_ready_for_compute(&self, cmd: vk::CommandBuffer) {
+        barrier::image(
+            &self.core.device,
+            cmd,
+            self.core.raw,
+            barrier::TRANSFER_DST_TO_SHADER_READ,
+            barrier::TRANSFER_WRITE,
+            barrier::COMPUTE_READ,
+        );
     }
 }
 

@@ -164,9 +164,9 @@ pub(crate) enum Texels {
 }
 
 impl Texels {
-    /// `volume`'s samples encoded for the GPU (on the calling thread): samples in memory by
-    /// one typed pass (what a worker does per step, so it is kept to a conversion the
-    /// compiler vectorises), a file's through [`Volume::encode_rows`].
+    /// `volume`'s samples encoded for the GPU (on the calling thread), by one typed pass
+    /// (what a worker does per step, so it is kept to a conversion the compiler
+    /// vectorises); samples left in their file are read first.
     pub fn encode(volume: &Volume, mirrored: bool) -> Result<Self> {
         Self::encode_reusing(volume, mirrored, None)
     }
@@ -174,68 +174,68 @@ impl Texels {
     /// [`encode`](Self::encode) into `reuse`'s memory where it is of the same kind (a step
     /// per frame: fresh pages for every step cost more than the conversion).
     pub fn encode_reusing(volume: &Volume, mirrored: bool, reuse: Option<Self>) -> Result<Self> {
-        let nx = volume.dims[0] as usize;
-        let rows = |values: &mut [u16]| {
-            if mirrored {
-                values.chunks_exact_mut(nx).for_each(|row| row.reverse());
+        let read;
+        let data = match &volume.data {
+            VoxelData::File(samples) => {
+                read = samples.read(0, samples.len())?;
+                &read
             }
+            data => data,
         };
         let mut out = match reuse {
             Some(Self::Unorm16 { values, .. }) => values,
             _ => Vec::new(),
         };
         out.clear();
-        let typed = match &volume.data {
-            // As `VoxelData::encode_into`: the GPU encoding of each type.
+        // As `VoxelData::encode_into`: the GPU encoding of each type.
+        let texels = match data {
             VoxelData::U8(v) => {
                 out.extend(v.iter().map(|&x| u16::from(x) * 257));
-                Some(out)
+                Self::Unorm16 {
+                    values: out,
+                    mirrored,
+                }
             }
             VoxelData::U16(v) => {
                 out.extend_from_slice(v);
-                Some(out)
+                Self::Unorm16 {
+                    values: out,
+                    mirrored,
+                }
             }
             VoxelData::I16(v) => {
                 out.extend(v.iter().map(|&x| (i32::from(x) + 32768) as u16));
-                Some(out)
+                Self::Unorm16 {
+                    values: out,
+                    mirrored,
+                }
             }
-            _ => None,
+            VoxelData::F32(v) => Self::Float {
+                values: v.clone(),
+                mirrored,
+            },
+            VoxelData::File(_) => unreachable!("read into memory above"),
         };
-        if let Some(mut values) = typed {
-            rows(&mut values);
-            return Ok(Self::Unorm16 { values, mirrored });
+        Ok(texels.mirrored_along_x(volume.dims[0] as usize))
+    }
+
+    /// The texels with each row reversed where they are to be stored mirrored along x.
+    fn mirrored_along_x(mut self, nx: usize) -> Self {
+        fn reverse_rows<T>(values: &mut [T], nx: usize) {
+            values.chunks_exact_mut(nx).for_each(|row| row.reverse());
         }
-        if let VoxelData::F32(v) = &volume.data {
-            let mut values = v.clone();
-            if mirrored {
-                values.chunks_exact_mut(nx).for_each(|row| row.reverse());
-            }
-            return Ok(Self::Float { values, mirrored });
+        match &mut self {
+            Self::Unorm16 {
+                values,
+                mirrored: true,
+            } => reverse_rows(values, nx),
+            Self::Float {
+                values,
+                mirrored: true,
+            } => reverse_rows(values, nx),
+            _ => {}
         }
-        let [_, ny, nz] = volume.dims.map(|d| d as usize);
-        let (count, origin) = (nx * ny * nz, [0, 0, 0]);
-        let rows = (ny * nz) as u32;
-        Ok(if volume.encoding().format == ash::vk::Format::R16_UNORM {
-            let mut values = vec![0u16; count];
-            volume.encode_rows(
-                origin,
-                rows,
-                mirrored,
-                false,
-                bytemuck::cast_slice_mut(&mut values),
-            )?;
-            Self::Unorm16 { values, mirrored }
-        } else {
-            let mut values = vec![0f32; count];
-            volume.encode_rows(
-                origin,
-                rows,
-                mirrored,
-                false,
-                bytemuck::cast_slice_mut(&mut values),
-            )?;
-            Self::Float { values, mirrored }
-        })
+        self
     }
 
     /// The bytes the image's upload copies.

@@ -2,45 +2,20 @@
 //! read back from the GPU under the validation layer: every encoding, a mirrored volume,
 //! odd sizes, bricks.
 
-use ash::vk;
 use glam::{DMat3, DVec3};
-use gpu_allocator::MemoryLocation;
 
 use crate::render::gpu_volume::host_ranges::PreparedSamples;
 use crate::render::gpu_volume::VolumeOptions;
-use crate::render::skip::gpu_tests::validated;
+use crate::render::skip::gpu_tests::{read_back, validated};
 use crate::render::world::VolumeFrame;
 use crate::render::Renderer;
-use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE};
-use crate::vk::buffer::{record_copy, Buffer};
 use crate::volume::{Space, WorldTransform};
 use crate::{Volume, VoxelData};
 
 /// The GPU's ranges buffer for the renderer's volume, as words.
 fn gpu_words(renderer: &mut Renderer) -> Vec<u32> {
-    let (ctx, submitter, _, volume) = renderer.parts();
-    let source = volume.expect("a volume").ranges_buffer();
-    let device = &ctx.device;
-    let readback = Buffer::new(
-        device,
-        "ranges readback",
-        source.size(),
-        vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuToCpu,
-    )
-    .unwrap();
-    let cmd = submitter.begin().unwrap();
-    barrier::buffer(
-        device,
-        cmd,
-        source,
-        COMPUTE_WRITE.and(TRANSFER_WRITE),
-        TRANSFER_READ,
-    );
-    record_copy(device, cmd, source, &readback, source.size());
-    barrier::buffer(device, cmd, &readback, TRANSFER_WRITE, HOST_READ);
-    submitter.submit_and_wait().unwrap();
-    bytemuck::cast_slice(&readback.mapped()[..source.size() as usize]).to_vec()
+    // A byte vector need not be aligned for u32: copied, not cast.
+    bytemuck::pod_collect_to_vec(&read_back(renderer, |volume| volume.ranges_buffer()))
 }
 
 /// Samples that vary in every direction and repeat rarely, scaled to `0..span`.

@@ -65,6 +65,15 @@ impl GpuVolume {
                 format!("{} bytes of texels for a volume of {expected}", bytes.len()),
             ));
         }
+        let new_staging = || {
+            Buffer::new(
+                device,
+                "volume step staging",
+                expected,
+                vk::BufferUsageFlags::TRANSFER_SRC,
+                MemoryLocation::CpuToGpu,
+            )
+        };
         let (image, mut staging) = match self.spare.take() {
             Some(spare) => {
                 wait_for_frame(spare.last_frame)?;
@@ -73,33 +82,16 @@ impl GpuVolume {
             None => {
                 let format = self.layout.encoding.format;
                 let image = Image3d::new(device, "volume (next step)", current.extent, format)?;
-                let staging = Buffer::new(
-                    device,
-                    "volume step staging",
-                    expected,
-                    vk::BufferUsageFlags::TRANSFER_SRC,
-                    MemoryLocation::CpuToGpu,
-                )?;
-                (image, staging)
+                (image, new_staging()?)
             }
         };
         staging.mapped_mut()[..bytes.len()].copy_from_slice(bytes);
         // The current image's staging buffer goes with it to the spare (a pending copy of
         // the current one, never recorded, is dropped: its samples are replaced).
-        let old_staging = match self.pending.take() {
-            Some(pending) => pending.staging,
-            None => self.own_staging.take().map_or_else(
-                || {
-                    Buffer::new(
-                        device,
-                        "volume step staging",
-                        expected,
-                        vk::BufferUsageFlags::TRANSFER_SRC,
-                        MemoryLocation::CpuToGpu,
-                    )
-                },
-                Ok,
-            )?,
+        let old_staging = match (self.pending.take(), self.own_staging.take()) {
+            (Some(pending), _) => pending.staging,
+            (None, Some(own)) => own,
+            (None, None) => new_staging()?,
         };
         if let VolumeImage::Owned(old) =
             std::mem::replace(&mut self.image, VolumeImage::Owned(image))

@@ -7,7 +7,7 @@ use gpu_allocator::MemoryLocation;
 use super::oracle::{chessboard_distances, octant_distances};
 use super::range::{GpuIso, GpuIsos};
 use super::{CELL_CAP, OCTANTS};
-use crate::render::gpu_volume::VolumeOptions;
+use crate::render::gpu_volume::{GpuVolume, VolumeOptions};
 use crate::render::Renderer;
 use crate::vk::barrier::{self, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE};
 use crate::vk::buffer::{record_copy, Buffer};
@@ -30,31 +30,48 @@ pub(crate) fn validated(body: impl FnOnce(&mut Renderer)) {
     assert!(messages.is_empty(), "validation: {}", messages.join("\n"));
 }
 
-/// The per-cell distance map as the GPU built it: per section, one byte per cell, x
-/// fastest.
-fn cell_distances(renderer: &mut Renderer) -> Vec<Vec<u8>> {
+/// The contents of one of the renderer's volume's buffers (`which`), read back once its
+/// compute and transfer writes are done.
+pub(crate) fn read_back(
+    renderer: &mut Renderer,
+    which: impl FnOnce(&GpuVolume) -> &Buffer,
+) -> Vec<u8> {
     let (ctx, submitter, _, volume) = renderer.parts();
-    let volume = volume.expect("a volume");
-    let source = volume.distance.cell_buffer();
+    let source = which(volume.expect("a volume"));
     let device = &ctx.device;
     let readback = Buffer::new(
         device,
-        "distance readback",
+        "test readback",
         source.size(),
         vk::BufferUsageFlags::TRANSFER_DST,
         MemoryLocation::GpuToCpu,
     )
     .unwrap();
     let cmd = submitter.begin().unwrap();
-    // The build's last barrier covers compute reads only.
-    barrier::buffer(device, cmd, source, COMPUTE_WRITE, TRANSFER_READ);
+    // The builds' last barriers cover compute reads only.
+    barrier::buffer(
+        device,
+        cmd,
+        source,
+        COMPUTE_WRITE.and(TRANSFER_WRITE),
+        TRANSFER_READ,
+    );
     record_copy(device, cmd, source, &readback, source.size());
     barrier::buffer(device, cmd, &readback, TRANSFER_WRITE, HOST_READ);
     submitter.submit_and_wait().unwrap();
+    readback.mapped()[..source.size() as usize].to_vec()
+}
+
+/// The per-cell distance map as the GPU built it: per section, one byte per cell, x
+/// fastest.
+fn cell_distances(renderer: &mut Renderer) -> Vec<Vec<u8>> {
+    let bytes = read_back(renderer, |volume| volume.distance.cell_buffer());
+    let (_, _, _, volume) = renderer.parts();
+    let volume = volume.expect("a volume");
     let [cx, cy, cz] = volume.layout.dims.map(|d| (d - 1) as usize);
     let row = cx.div_ceil(4) * 4;
     let section_bytes = row * cy * cz;
-    readback.mapped()[..source.size() as usize]
+    bytes
         .chunks_exact(section_bytes)
         .map(|bytes| {
             let mut cells = Vec::with_capacity(cx * cy * cz);
