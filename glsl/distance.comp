@@ -19,6 +19,7 @@
 
 #include "kernel_ids.glsl"
 #include "iso.glsl"
+#include "distance_layout.glsl"
 
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 
@@ -102,7 +103,7 @@ uvec4 source_word(ivec3 w, uint cap) {
     if (any(lessThan(w, ivec3(0))) || any(greaterThanEqual(w, ivec3(PC.words_per_row, PC.cells.yz)))) {
         return uvec4(cap);
     }
-    uint v = SRC.word[PC.source_base + w.x + PC.words_per_row * (w.y + PC.cells.y * w.z)];
+    uint v = SRC.word[PC.source_base + distance_word_index(w, PC.cells)];
     return uvec4(v, v >> 8u, v >> 16u, v >> 24u) & 0xffu;
 }
 
@@ -179,5 +180,5 @@ void main() {
         v = mix(v, max(v, bound), greaterThanEqual(d_macro, uvec4(1u)));
     }
     v = mix(uvec4(255u), v, inside);
-    DST.word[PC.destination_base + g.x + PC.words_per_row * (g.y + PC.cells.y * g.z)] = v.x | (v.y << 8u) | (v.z << 16u) | (v.w << 24u);
+    DST.word[PC.destination_base + distance_word_index(g, PC.cells)] = v.x | (v.y << 8u) | (v.z << 16u) | (v.w << 24u);
 }

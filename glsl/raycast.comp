@@ -8,6 +8,7 @@
 
 #include "raycast_interface.glsl"
 #include "df.glsl"
+#include "distance_layout.glsl"
 #include "ray.glsl"
 #include "surface.glsl"
 #include "sample.glsl"

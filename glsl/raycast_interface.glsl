@@ -136,10 +136,10 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_COUNTERS) buffer Counters {
 } C;
 
 // Skipping: each cell's chessboard distance to the nearest candidate cell, one byte per
-// cell, 4 cells per word along x, rows padded to whole words (distance.comp).
-layout(std430, set = 0, binding = RAYCAST_BINDING_CELL_DISTANCE) readonly buffer Distance {
-    uint word[];
-} DIST;
+// cell, 4 cells per word along x, rows padded to whole words (distance.comp). Read as
+// texels of a word view: llvmpipe gathers a texel fetch's lanes, where it loads a
+// storage buffer's per-lane addresses one lane at a time through memory.
+layout(set = 0, binding = RAYCAST_BINDING_CELL_DISTANCE) uniform usamplerBuffer distance_words;
 
 // Unit gradient direction (world) at each hit, for accuracy measurements.
 layout(set = 0, binding = RAYCAST_BINDING_NORMAL, rgba32f) uniform writeonly image2D out_normal;
@@ -155,9 +155,8 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_TILES) readonly buffer Tiles {
 // brick with face flags (src/render/skip/bricks.rs), then with NEAR_CELLS each cell's
 // chessboard distance to a candidate, 0, 1, 2 or (at least) 3 (cell_masks.rs), 2 bits a
 // cell: cell k = lx + S (ly + S lz) at bits 2 (k % 16) of word 1 + k / 16.
-layout(std430, set = 0, binding = RAYCAST_BINDING_SKIP_BLOCKS) readonly buffer SkipBlocks {
-    uint word[];
-} SB;
+// (A word view, as the distance map's.)
+layout(set = 0, binding = RAYCAST_BINDING_SKIP_BLOCKS) uniform usamplerBuffer skip_block_words;
 
 // Composite with WRITE_SURFACE_DEPTHS: per pixel (row-major), 2 * MAX_SURFACES floats:
 // each surface's first crossing in the kernel's order (+inf, filled by the host, where

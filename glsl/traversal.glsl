@@ -80,8 +80,7 @@ struct Leap {
 // of the ray's octant.
 Leap cell_leap(ivec3 cell, uint section, vec3 stp) {
     if (DISTANCE_CELLS) {
-        ivec3 cells = P.dims - 1;
-        uint w = DIST.word[section + (cell.x >> 2) + ((cells.x + 3) >> 2) * (cell.y + cells.y * cell.z)];
+        uint w = texelFetch(distance_words, int(section) + distance_word_index(ivec3(cell.x >> 2, cell.yz), P.dims - 1)).r;
         int d = int((w >> (8u * uint(cell.x & 3))) & 0xffu);
         return Leap(d == 0, vec3(float(max(d - 1, 0))));
     }
@@ -94,7 +93,7 @@ Leap cell_leap(ivec3 cell, uint section, vec3 stp) {
     // brick across it (the flags above the distance byte, src/render/skip/bricks.rs).
     ivec3 m = min(cell / P.macro_cells, P.macro_dims - 1);
     int brick = m.x + P.macro_dims.x * (m.y + P.macro_dims.y * m.z);
-    uint word = SB.word[8 * brick];
+    uint word = texelFetch(skip_block_words, 8 * brick).r;
     int d_macro = int(word & 0xffu);
     ivec3 l = cell - m * P.macro_cells;
     ivec3 up = ivec3(P.macro_cells) - l;   // cells to the next macrocell along +a
@@ -109,7 +108,7 @@ Leap cell_leap(ivec3 cell, uint section, vec3 stp) {
         // The cell's distance to a candidate, exact up to 2, else at least 3 (2 bits, one
         // word load); the larger of that and the brick bound.
         int k = l.x + P.macro_cells * (l.y + P.macro_cells * l.z);
-        uint near = (SB.word[8 * brick + 1 + (k >> 4)] >> uint(2 * (k & 15))) & 3u;
+        uint near = (texelFetch(skip_block_words, 8 * brick + 1 + (k >> 4)).r >> uint(2 * (k & 15))) & 3u;
         int d = max(bound, int(near));
         return Leap(d == 0, vec3(float(max(d - 1, 0))));
     }

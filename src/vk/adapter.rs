@@ -36,6 +36,8 @@ pub struct DeviceInfo {
     pub max_compute_work_group_count: [u32; 3],
     /// Largest storage-buffer binding, in bytes.
     pub max_storage_buffer_range: u32,
+    /// Most texels one texel-buffer view may have (`maxTexelBufferElements`).
+    pub max_texel_buffer_elements: u32,
     /// Size of the largest device-local memory heap, in bytes (0 if none).
     pub device_local_heap_bytes: u64,
     /// Largest single memory allocation, in bytes (`maxMemoryAllocationSize`).
@@ -210,6 +212,7 @@ pub(crate) fn describe(
         max_image_dimension_3d: limits.max_image_dimension3_d,
         max_compute_work_group_count: limits.max_compute_work_group_count,
         max_storage_buffer_range: limits.max_storage_buffer_range,
+        max_texel_buffer_elements: limits.max_texel_buffer_elements,
         device_local_heap_bytes,
         max_memory_allocation_size,
         buffer_device_address,
@@ -326,6 +329,7 @@ mod tests {
             max_image_dimension_3d: 2048,
             max_compute_work_group_count: [65535; 3],
             max_storage_buffer_range: 1 << 27,
+            max_texel_buffer_elements: 1 << 27,
             device_local_heap_bytes: 1 << 30,
             max_memory_allocation_size: 1 << 31,
             buffer_device_address: true,

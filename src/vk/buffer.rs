@@ -17,6 +17,8 @@ pub struct Buffer {
     allocation: Option<Allocation>,
     size: u64,
     usage: vk::BufferUsageFlags,
+    /// With `UNIFORM_TEXEL_BUFFER` usage: a view of the whole buffer as `R32_UINT` words.
+    words: vk::BufferView,
 }
 
 impl Buffer {
@@ -43,6 +45,7 @@ impl Buffer {
             allocation: None,
             size,
             usage,
+            words: vk::BufferView::null(),
         };
         // SAFETY: `raw` is a buffer of this device.
         let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
@@ -56,7 +59,26 @@ impl Buffer {
         }
         .context(|| format!("binding memory of buffer {name}"))?;
         buffer.allocation = Some(allocation);
+        if usage.contains(vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER) {
+            let view = vk::BufferViewCreateInfo::default()
+                .buffer(raw)
+                .format(vk::Format::R32_UINT)
+                .offset(0)
+                .range(vk::WHOLE_SIZE);
+            // SAFETY: the buffer is bound and has the usage; R32_UINT texel buffers are
+            // required of every device; the view is destroyed in Drop before the buffer.
+            buffer.words = unsafe { device.raw.create_buffer_view(&view, None) }
+                .context(|| format!("creating the word view of buffer {name}"))?;
+        }
         Ok(buffer)
+    }
+
+    /// The `R32_UINT` view of a buffer made with `UNIFORM_TEXEL_BUFFER` usage: the kernels
+    /// read per-lane words through it (on llvmpipe a texel fetch is a gather, where a
+    /// storage-buffer load with a per-lane address is a scalar loop over the lanes).
+    pub(crate) fn words_view(&self) -> vk::BufferView {
+        debug_assert!(self.words != vk::BufferView::null());
+        self.words
     }
 
     /// The descriptor type the buffer binds as: uniform if it has that usage, else storage.
@@ -110,6 +132,10 @@ impl Buffer {
 
 impl Drop for Buffer {
     fn drop(&mut self) {
+        if self.words != vk::BufferView::null() {
+            // SAFETY: no pending GPU work uses the view (as for the buffer, below).
+            unsafe { self.device.raw.destroy_buffer_view(self.words, None) };
+        }
         if let Some(allocation) = self.allocation.take() {
             if let Err(e) = self.device.allocator().free(allocation) {
                 log::error!("freeing buffer memory: {e}");

@@ -16,6 +16,8 @@ pub(crate) enum Binding {
     Storage,
     SampledImage,
     StorageImage,
+    /// A buffer read as words through its texel view (`Buffer::words_view`).
+    TexelWords,
 }
 
 impl Binding {
@@ -26,6 +28,7 @@ impl Binding {
             Binding::Storage => vk::DescriptorType::STORAGE_BUFFER,
             Binding::SampledImage => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             Binding::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
+            Binding::TexelWords => vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
         }
     }
 }
@@ -201,6 +204,7 @@ pub(crate) enum Resource<'a> {
     Buffer(&'a Buffer),
     SampledImage(vk::ImageView, vk::Sampler),
     StorageImage(vk::ImageView),
+    TexelWords(&'a Buffer),
 }
 
 /// A descriptor pool holding exactly one set for a layout.
@@ -266,7 +270,16 @@ impl DescriptorSet {
                 Resource::StorageImage(view) => [vk::DescriptorImageInfo::default()
                     .image_view(view)
                     .image_layout(vk::ImageLayout::GENERAL)],
-                Resource::Buffer(_) => [vk::DescriptorImageInfo::default()],
+                Resource::Buffer(_) | Resource::TexelWords(_) => {
+                    [vk::DescriptorImageInfo::default()]
+                }
+            })
+            .collect();
+        let texel_views: Vec<[vk::BufferView; 1]> = resources
+            .iter()
+            .map(|(_, r)| match r {
+                Resource::TexelWords(b) => [b.words_view()],
+                _ => [vk::BufferView::null()],
             })
             .collect();
         let writes: Vec<vk::WriteDescriptorSet> = resources
@@ -286,6 +299,9 @@ impl DescriptorSet {
                     Resource::StorageImage(_) => w
                         .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
                         .image_info(&image_infos[i]),
+                    Resource::TexelWords(_) => w
+                        .descriptor_type(vk::DescriptorType::UNIFORM_TEXEL_BUFFER)
+                        .texel_buffer_view(&texel_views[i]),
                 }
             })
             .collect();

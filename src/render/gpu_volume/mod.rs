@@ -257,16 +257,18 @@ impl GpuVolume {
         let (distance_cell_bytes, _) = DistanceMap::sizes(cells, macro_count);
         // The per-cell map's build reads the image where the cell level is absent, so a
         // bricked volume without the cell level leaps by the brick level's bounds instead.
+        // The map is built as a storage buffer and read through a texel view of its words.
+        let map_range = max_range.min(4 * u64::from(device.info.max_texel_buffer_elements));
         let distance_cells = options.cell_ranges
             && options.distance_cells
-            && distance_cell_bytes <= max_range
+            && distance_cell_bytes <= map_range
             && (cell_level || bricked.is_none());
         if !distance_cells && options.distance_cells {
-            log::info!("per-cell distances ({distance_cell_bytes} bytes) exceed maxStorageBufferRange ({max_range}): cells take their brick's bound");
+            log::info!("per-cell distances ({distance_cell_bytes} bytes) exceed maxStorageBufferRange or 4 maxTexelBufferElements ({map_range}): cells take their brick's bound");
         }
         // Octant sections where all of them fit one binding and the memory budget.
         let octant_bytes = u64::from(OCTANTS) * distance_cell_bytes;
-        let sections = if octant_bytes <= max_range.min(options.octant_map_budget) {
+        let sections = if octant_bytes <= map_range.min(options.octant_map_budget) {
             OCTANTS
         } else {
             1

@@ -30,10 +30,10 @@ const RAYCAST_LAYOUT: [(u32, Binding); 13] = [
     (raycast_binding::COLOR, Binding::StorageImage),
     (raycast_binding::DEPTH, Binding::StorageImage),
     (raycast_binding::COUNTERS, Binding::Storage),
-    (raycast_binding::CELL_DISTANCE, Binding::Storage),
+    (raycast_binding::CELL_DISTANCE, Binding::TexelWords),
     (raycast_binding::NORMAL, Binding::StorageImage),
     (raycast_binding::TILES, Binding::Storage),
-    (raycast_binding::SKIP_BLOCKS, Binding::Storage),
+    (raycast_binding::SKIP_BLOCKS, Binding::TexelWords),
     (raycast_binding::SURFACE_DEPTHS, Binding::Storage),
     (raycast_binding::RAY_LIMIT, Binding::StorageImage),
     (raycast_binding::PICK, Binding::Storage),
@@ -76,13 +76,13 @@ impl RaycastResources<'_> {
             (raycast_binding::COUNTERS, Resource::Buffer(self.counters)),
             (
                 raycast_binding::CELL_DISTANCE,
-                Resource::Buffer(self.cell_distance),
+                Resource::TexelWords(self.cell_distance),
             ),
             (raycast_binding::NORMAL, Resource::StorageImage(self.normal)),
             (raycast_binding::TILES, Resource::Buffer(self.tiles)),
             (
                 raycast_binding::SKIP_BLOCKS,
-                Resource::Buffer(self.skip_blocks),
+                Resource::TexelWords(self.skip_blocks),
             ),
             (
                 raycast_binding::SURFACE_DEPTHS,

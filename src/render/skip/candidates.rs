@@ -3,16 +3,19 @@
 
 use std::collections::HashMap;
 
+use super::map_layout::MapLayout;
+
 /// More candidate boxes than this cost the host more per frame than finer culling saves:
 /// it then culls by macrocells.
 const MAX_CANDIDATE_BOXES: usize = 1 << 14;
 
-/// The cells at distance 0 of a per-cell map (`map`: bytes, rows of whole words), merged
+/// The cells at distance 0 of a per-cell map (`map`: a section's bytes, map_layout.rs), merged
 /// into boxes (voxel-index corners): runs along x, then runs of equal runs along y.
 /// `None` when there are more than `MAX_CANDIDATE_BOXES`.
 pub(super) fn candidate_boxes(map: &[u8], cell_dims: [u32; 3]) -> Option<Vec<[[u32; 3]; 2]>> {
     let [cx, cy, cz] = cell_dims;
-    let row_bytes = 4 * cx.div_ceil(4) as usize;
+    let layout = MapLayout::new(cell_dims);
+    let mut row = vec![0u8; cx as usize];
     let mut boxes: Vec<[[u32; 3]; 2]> = Vec::new();
     // Runs (x0, x1) of the previous row, with the box each extends.
     let mut open: HashMap<(u32, u32), usize> = HashMap::new();
@@ -20,7 +23,9 @@ pub(super) fn candidate_boxes(map: &[u8], cell_dims: [u32; 3]) -> Option<Vec<[[u
     for z in 0..cz {
         open.clear();
         for y in 0..cy {
-            let row = &map[row_bytes * (y + cy * z) as usize..][..cx as usize];
+            for (x, byte) in row.iter_mut().enumerate() {
+                *byte = map[layout.byte_index([x as u32, y, z])];
+            }
             next_open.clear();
             let mut x = 0;
             while x < cx {
@@ -60,8 +65,8 @@ mod tests {
     #[test]
     fn candidate_boxes_cover_exactly_the_zero_cells() {
         let dims = [7u32, 5, 4];
-        let row_bytes = 4 * dims[0].div_ceil(4) as usize;
-        let mut map = vec![9u8; row_bytes * 5 * 4];
+        let layout = MapLayout::new(dims);
+        let mut map = vec![9u8; 4 * layout.section_words() as usize];
         let mut zero = vec![false; 7 * 5 * 4];
         let mut state = 12345u32;
         for z in 0..4 {
@@ -75,14 +80,14 @@ mod tests {
                         state >> 30 == 0
                     };
                     if on {
-                        map[row_bytes * (y + 5 * z) + x] = 0;
+                        map[layout.byte_index([x as u32, y as u32, z as u32])] = 0;
                         zero[x + 7 * (y + 5 * z)] = true;
                     }
                 }
             }
         }
         // Padding bytes past the row end are never candidates.
-        map[row_bytes - 1] = 0;
+        map[layout.byte_index([7, 0, 0])] = 0;
         let boxes = candidate_boxes(&map, dims).unwrap();
         let mut covered = vec![0u32; zero.len()];
         for [lo, hi] in &boxes {

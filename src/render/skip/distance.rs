@@ -15,6 +15,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::candidates::candidate_boxes;
 use super::levels::{DeviceLevels, LevelStaging, LevelWords};
+use super::map_layout::MapLayout;
 use super::oracle::chessboard_distances;
 use super::range::GpuIsos;
 use super::schedule::{BuildCursor, Slice, SliceBudget};
@@ -183,8 +184,7 @@ impl DistanceMap {
     /// Bytes the maps of a volume with `cell_dims` cells and `macro_count` macrocells take:
     /// (per-cell map, macrocell map).
     pub fn sizes(cell_dims: [u32; 3], macro_count: u64) -> (u64, u64) {
-        let words =
-            u64::from(cell_dims[0].div_ceil(4)) * u64::from(cell_dims[1]) * u64::from(cell_dims[2]);
+        let words = u64::from(MapLayout::new(cell_dims).section_words());
         (words * 4, macro_count * 4)
     }
 
@@ -209,17 +209,28 @@ impl DistanceMap {
         // Per skip block its distance word, its cells' near distances (four words), spare words.
         let levels = DeviceLevels::new(device, macro_bytes, count(brick_dims) * 32)?;
         let cells = if with_cells {
-            let map = |name: &str, bytes: u64| {
+            let map = |name: &str, bytes: u64, usage: vk::BufferUsageFlags| {
                 Buffer::new(
                     device,
                     name,
                     bytes,
-                    vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+                    vk::BufferUsageFlags::STORAGE_BUFFER
+                        | vk::BufferUsageFlags::TRANSFER_SRC
+                        | usage,
                     MemoryLocation::GpuOnly,
                 )
             };
-            let result = map("cell distances", cell_bytes * u64::from(sections))?;
-            let scratch = map("cell distance scratch", cell_bytes)?;
+            // The ray-cast kernel reads the result through its word view.
+            let result = map(
+                "cell distances",
+                cell_bytes * u64::from(sections),
+                vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
+            )?;
+            let scratch = map(
+                "cell distance scratch",
+                cell_bytes,
+                vk::BufferUsageFlags::empty(),
+            )?;
             let sets = [
                 DescriptorSet::new(device, &kernels.layout)?,
                 DescriptorSet::new(device, &kernels.layout)?,
@@ -308,8 +319,7 @@ impl DistanceMap {
     /// stride between them), else 0.
     pub fn section_words(&self) -> u32 {
         if self.sections == OCTANTS {
-            let [cx, cy, cz] = self.cell_dims;
-            cx.div_ceil(4) * cy * cz
+            MapLayout::new(self.cell_dims).section_words()
         } else {
             0
         }
@@ -463,9 +473,10 @@ impl DistanceMap {
         for map in [&cells.result, &cells.scratch] {
             barrier::buffer(device, cmd, map, COMPUTE_READ_WRITE, COMPUTE_READ_WRITE);
         }
-        let [cx, cy, cz] = self.cell_dims;
-        let words_per_row = cx.div_ceil(4);
-        let section_words = words_per_row * cy * cz;
+        let [_, cy, _] = self.cell_dims;
+        let layout = MapLayout::new(self.cell_dims);
+        let words_per_row = layout.words_x();
+        let section_words = layout.section_words();
         let signed = |v: [u32; 3]| v.map(|c| c as i32);
         let (iso_count, iso_words) = iso.push_words(variant.packed16 && variant.cell_ranges);
         // What every stage of every section shares: grid, iso values, cap.

@@ -4,6 +4,7 @@
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
+use super::map_layout::MapLayout;
 use super::oracle::{chessboard_distances, octant_distances};
 use super::range::{GpuIso, GpuIsos};
 use super::{CELL_CAP, OCTANTS};
@@ -68,16 +69,16 @@ fn cell_distances(renderer: &mut Renderer) -> Vec<Vec<u8>> {
     let bytes = read_back(renderer, |volume| volume.distance.cell_buffer());
     let (_, _, _, volume) = renderer.parts();
     let volume = volume.expect("a volume");
-    let [cx, cy, cz] = volume.layout.dims.map(|d| (d - 1) as usize);
-    let row = cx.div_ceil(4) * 4;
-    let section_bytes = row * cy * cz;
+    let cell_dims = volume.layout.dims.map(|d| d - 1);
+    let layout = MapLayout::new(cell_dims);
+    let [cx, cy, cz] = cell_dims;
     bytes
-        .chunks_exact(section_bytes)
+        .chunks_exact(4 * layout.section_words() as usize)
         .map(|bytes| {
-            let mut cells = Vec::with_capacity(cx * cy * cz);
+            let mut cells = Vec::with_capacity((cx * cy * cz) as usize);
             for z in 0..cz {
                 for y in 0..cy {
-                    cells.extend_from_slice(&bytes[row * (y + cy * z)..][..cx]);
+                    cells.extend((0..cx).map(|x| bytes[layout.byte_index([x, y, z])]));
                 }
             }
             cells

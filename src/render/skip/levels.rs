@@ -47,7 +47,10 @@ impl DeviceLevels {
                 device,
                 name,
                 bytes,
-                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                // The ray-cast kernel reads them through their word views.
+                vk::BufferUsageFlags::STORAGE_BUFFER
+                    | vk::BufferUsageFlags::TRANSFER_DST
+                    | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
                 MemoryLocation::GpuOnly,
             )
         };

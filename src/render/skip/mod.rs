@@ -7,6 +7,7 @@ mod candidates;
 pub(crate) mod cell_masks;
 pub(crate) mod distance;
 pub(crate) mod levels;
+pub(crate) mod map_layout;
 pub(crate) mod oracle;
 pub(crate) mod range;
 pub(crate) mod schedule;
