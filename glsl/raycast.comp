@@ -36,6 +36,8 @@ uvec2 local_pixel() {
 }
 
 void main() {
+    // Where the ray's walk may begin (a tiled dispatch's block says how far on).
+    float t_start = 0.0;
     // Only the rectangle the volume's box projects to is dispatched; the rest was cleared.
     uvec2 pixel = gl_WorkGroupID.xy * gl_WorkGroupSize.xy + local_pixel() + P.rect_lo;
     // (A tiled dispatch lists 4x2 blocks; its workgroup size is a multiple of 4x2.)
@@ -47,7 +49,8 @@ void main() {
         if (index >= P.tile_count) {
             return;
         }
-        uint packed = TL.tile[index];
+        uint packed = TL.tile[2 * index];
+        t_start = uintBitsToFloat(TL.tile[2 * index + 1]);
         uint l = gl_LocalInvocationIndex;
         pixel = uvec2(packed & 0xffffu, packed >> 16u) * uvec2(4u, 2u) + uvec2(l & 3u, (l >> 2u) & 1u);
     }
@@ -96,7 +99,7 @@ void main() {
             // here never starts inside uncapped.)
             vec2 span = ray_span(r, e, t_limit);
             if (!cap && !entered_inside && span.x <= span.y) {
-                found = traverse(r, span.x, span.y, br, st);
+                found = traverse(r, span.x, span.y, t_start, br, st);
             }
         }
         depth = cap ? t_cap : INF;

@@ -145,7 +145,9 @@ layout(set = 0, binding = RAYCAST_BINDING_CELL_DISTANCE) uniform usamplerBuffer 
 layout(set = 0, binding = RAYCAST_BINDING_NORMAL, rgba32f) uniform writeonly image2D out_normal;
 layout(set = 0, binding = RAYCAST_BINDING_PREMULTIPLIED, rgba32f) uniform writeonly image2D out_premultiplied;
 
-// Blocks of a tiled dispatch: x | y << 16, in 4x2-pixel units.
+// Blocks of a tiled dispatch, two words each: x | y << 16 in 4x2-pixel units, and the bits
+// of the distance where the block's rays start walking (no candidate is nearer: the
+// nearest box that marked the block, src/render/frame/cull.rs).
 layout(std430, set = 0, binding = RAYCAST_BINDING_TILES) readonly buffer Tiles {
     uint tile[];
 } TL;

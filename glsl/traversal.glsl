@@ -192,6 +192,53 @@ Walk start_walk(Ray r, float t_enter, float t_leave) {
     return w;
 }
 
+// The cell the plain traversal is in just after t, where the ray crosses a plane of the
+// one-hot `axis` into the cell at `along` on that axis: along every other axis it has
+// crossed the planes it meets before t, and those met exactly at t only when their axis
+// is lower (ties step the lowest axis first). The position at t is within rounding of the
+// truth, so only the plane nearest it needs deciding.
+vec3 landing_cell(Ray r, Walk w, float t, bvec3 axis, vec3 along) {
+    bvec3 lower = lessThan(vec3(0.0, 1.0, 2.0), vec3(dot(vec3(axis), vec3(0.0, 1.0, 2.0))));
+    vec3 q = floor(r.origin + r.dir * t + 0.5);
+    vec3 t_q = (q - r.origin) * w.inv_d;
+    bvec3 crossed = bvec3(uvec3(lessThan(t_q, vec3(t))) | (uvec3(equal(t_q, vec3(t))) & uvec3(lower)));
+    // Moving up, plane q leads from cell q - 1 into q; moving down, from q into q - 1.
+    vec3 next = mix(q - w.ahead, q - w.ahead + w.stp, crossed);
+    next = mix(next, w.pos, w.still);
+    return mix(next, along, axis);
+}
+
+// Moves a fresh walk on to the ray's last crossing, at or before t, of a cell plane of
+// its fastest axis, onto the cell the plain traversal is in there: the caller knows no
+// candidate lies before t (its block's nearest box, raycast.comp), so the walk goes on
+// with the segments the plain traversal would hand over. False when the ray has left the
+// walked box by then.
+bool start_walk_at(Ray r, inout Walk w, float t) {
+    vec3 speed = abs(r.dir);
+    bool ax = speed.x >= speed.y && speed.x >= speed.z;
+    bool ay = !ax && speed.y >= speed.z;
+    bvec3 axis = bvec3(ax, ay, !ax && !ay);
+    float o = ax ? r.origin.x : (ay ? r.origin.y : r.origin.z);
+    float d = ax ? r.dir.x : (ay ? r.dir.y : r.dir.z);
+    float inv = ax ? w.inv_d.x : (ay ? w.inv_d.y : w.inv_d.z);
+    float s = sign(d);
+    // The plane the ray is at or past at t (within rounding), one back if it is not yet.
+    float p = o + d * t;
+    float k = d > 0.0 ? floor(p) : ceil(p);
+    float t_k = (k - o) * inv;
+    if (t_k > t) {
+        k -= s;
+        t_k = (k - o) * inv;
+    }
+    if (!(t_k > w.t_in)) {
+        return true;
+    }
+    // Moving up, plane k leads into cell k; moving down, into k - 1.
+    w.pos = landing_cell(r, w, t_k, axis, vec3(k) - w.ahead + w.stp);
+    w.t_in = t_k;
+    return all(greaterThanEqual(w.pos, w.lo)) && all(lessThanEqual(w.pos, w.hi)) && t_k < w.t_leave;
+}
+
 // Steps to the next candidate cell: true with the cell and its segment; false when the
 // ray leaves the box first. `done`: no cell follows the one handed over. Each call steps
 // past its cell even when it is a candidate, so a failed bracket resumes at once.
@@ -220,20 +267,8 @@ bool next_candidate(Ray r, inout Walk w, out ivec3 found_cell, out float found_i
         bvec3 exit_axis = bvec3(argmin_mask(t_next));
         vec3 next = mix(w.pos, w.pos + w.stp, exit_axis);
         if (SKIPPING) {
-            // The cell the plain traversal is in at t_out, just after crossing the exit
-            // axis's plane there: along every other axis it has crossed the planes it
-            // meets before t_out, and those met exactly at t_out only when their axis is
-            // lower (ties step the lowest axis first). The position at t_out is within
-            // rounding of the truth, so only the plane nearest it needs deciding. (For
-            // reach 0 this is the plain step.)
-            bvec3 lower = lessThan(vec3(0.0, 1.0, 2.0), vec3(dot(vec3(exit_axis), vec3(0.0, 1.0, 2.0))));
-            vec3 q = floor(r.origin + r.dir * t_out + 0.5);
-            vec3 t_q = (q - r.origin) * w.inv_d;
-            bvec3 crossed = bvec3(uvec3(lessThan(t_q, vec3(t_out))) | (uvec3(equal(t_q, vec3(t_out))) & uvec3(lower)));
-            // Moving up, plane q leads from cell q - 1 into q; moving down, from q into q - 1.
-            next = mix(q - w.ahead, q - w.ahead + w.stp, crossed);
-            next = mix(next, w.pos, w.still);
-            next = mix(next, w.pos + w.stp * (reach + 1.0), exit_axis);
+            // (For reach 0 this is the plain step.)
+            next = landing_cell(r, w, t_out, exit_axis, w.pos + w.stp * (reach + 1.0));
         }
         w.pos = next;
         w.t_in = t_out;
@@ -246,9 +281,12 @@ bool next_candidate(Ray r, inout Walk w, out ivec3 found_cell, out float found_i
 }
 
 // The single surface's first hit: stop at each candidate cell and ask the method
-// whether the surface crosses there.
-bool traverse(Ray r, float t_enter, float t_leave, inout Bracket br, inout Stats st) {
+// whether the surface crosses there. No candidate lies before t_start.
+bool traverse(Ray r, float t_enter, float t_leave, float t_start, inout Bracket br, inout Stats st) {
     Walk w = start_walk(r, t_enter, t_leave);
+    if (SKIPPING && !PART && t_start > t_enter && !start_walk_at(r, w, t_start)) {
+        return false;
+    }
     // f - iso at the last sample so far, for the one-sample cell test (intersect.glsl):
     // below the iso value, since a ray that enters the volume at or above it is a cap
     // (raycast.comp) and the cells before the clip box hold no candidate.

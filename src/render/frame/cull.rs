@@ -1,6 +1,9 @@
 //! Per-block culling: which 4×2 pixel blocks of the image can see any of a set of boxes
 //! (the cells or macrocells where the surface may be), from each box's projected
 //! silhouette. A skipping frame traces only those blocks; every other pixel is background.
+//! Each listed block also carries how far its rays may go before any of them can be in a
+//! box that marked it: the nearest such box's distance from the eye, where its rays start
+//! walking (traversal.glsl `start_walk_at`).
 
 use glam::{DVec2, DVec3};
 
@@ -14,13 +17,26 @@ pub(crate) const BLOCK: [u32; 2] = [4, 2];
 /// covers the kernel's single-precision rays, whose errors are below 1e-3 pixel here.
 const MARGIN_PX: f64 = 0.25;
 
-/// One flag per block of an image, set for the blocks that can see a marked box.
+/// How much nearer than the box a block's start is put, relative to the distance: covers
+/// the kernel's single-precision rays (about 1e-6 relative) many times over. Starting
+/// earlier costs a few steps; it changes no hit, the walk landing on the cell the plain
+/// traversal is in.
+const START_SLACK: f64 = 1e-4;
+
+/// One flag per block of an image, set for the blocks that can see a marked box, with the
+/// distance from the eye of the nearest box that marked each.
 pub(crate) struct BlockMask {
     width: u32,
     height: u32,
     blocks_per_row: u32,
     seen: Vec<bool>,
+    nearest: Vec<f64>,
 }
+
+/// The blocks a culled frame traces: per block its packed `x | y << 16` coordinates and
+/// the bits of the f32 distance (world units along the unit ray) its rays start at, the
+/// kernel's tile list.
+pub(crate) type TileList = Vec<[u32; 2]>;
 
 impl BlockMask {
     /// An empty mask for a `width`×`height` image; `None` when block coordinates would
@@ -32,6 +48,7 @@ impl BlockMask {
             height,
             blocks_per_row: tw,
             seen: vec![false; tw as usize * th as usize],
+            nearest: vec![f64::INFINITY; tw as usize * th as usize],
         })
     }
 
@@ -55,6 +72,7 @@ impl BlockMask {
         let Some((row_first, row_last)) = pixel_span(y_lo, y_hi, self.height) else {
             return true;
         };
+        let distance = basis.eye.clamp(lo, hi).distance(basis.eye);
         for y in row_first..=row_last {
             let band = (f64::from(y) - MARGIN_PX, f64::from(y) + MARGIN_PX);
             let Some((x_lo, x_hi)) = band_extent(hull, band) else {
@@ -64,21 +82,38 @@ impl BlockMask {
                 continue;
             };
             let row = (y / BLOCK[1] * self.blocks_per_row) as usize;
-            self.seen[row + (x_first / BLOCK[0]) as usize..=row + (x_last / BLOCK[0]) as usize]
-                .fill(true);
+            let blocks = row + (x_first / BLOCK[0]) as usize..=row + (x_last / BLOCK[0]) as usize;
+            self.seen[blocks.clone()].fill(true);
+            for nearest in &mut self.nearest[blocks] {
+                *nearest = nearest.min(distance);
+            }
         }
         true
     }
 
-    /// The marked blocks as packed `x | y << 16` block coordinates, row by row; `None`
-    /// when every block is marked (nothing to cull).
-    pub fn into_tiles(self) -> Option<Vec<u32>> {
+    /// The marked blocks, row by row, each with where its rays start: the nearest box's
+    /// distance less `START_SLACK`, rounded down to f32; `None` when every block is
+    /// marked (nothing to cull).
+    pub fn into_tiles(self) -> Option<TileList> {
         let tw = self.blocks_per_row;
-        let tiles: Vec<u32> = (0..self.seen.len() as u32)
+        let tiles: TileList = (0..self.seen.len() as u32)
             .filter(|&t| self.seen[t as usize])
-            .map(|t| (t % tw) | ((t / tw) << 16))
+            .map(|t| {
+                let start = self.nearest[t as usize] * (1.0 - START_SLACK);
+                [(t % tw) | ((t / tw) << 16), f32_at_most(start).to_bits()]
+            })
             .collect();
         (tiles.len() < self.seen.len()).then_some(tiles)
+    }
+}
+
+/// The largest f32 at most `x` (x ≥ 0).
+fn f32_at_most(x: f64) -> f32 {
+    let f = x as f32;
+    if f64::from(f) > x {
+        f32::from_bits(f.to_bits() - 1)
+    } else {
+        f
     }
 }
 
@@ -146,15 +181,16 @@ mod tests {
     use super::*;
     use crate::render::Camera;
 
-    /// Whether the exact ray through pixel (x, y) meets the box (slab test in f64).
-    fn ray_meets(basis: &CameraBasis, x: u32, y: u32, lo: DVec3, hi: DVec3) -> bool {
+    /// Where the exact ray through pixel (x, y) enters the box (slab test in f64, world
+    /// distance along the unit ray), if it meets it.
+    fn ray_entry(basis: &CameraBasis, x: u32, y: u32, lo: DVec3, hi: DVec3) -> Option<f64> {
         let d = basis.ray_direction(x, y);
         let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
         for a in 0..3 {
             let (o, d, l, h) = (basis.eye[a], d[a], lo[a], hi[a]);
             if d == 0.0 {
                 if o < l || o > h {
-                    return false;
+                    return None;
                 }
                 continue;
             }
@@ -162,7 +198,7 @@ mod tests {
             t0 = t0.max(ta.min(tb));
             t1 = t1.min(ta.max(tb));
         }
-        t0 <= t1
+        (t0 <= t1).then_some(t0 / d.length())
     }
 
     #[test]
@@ -186,9 +222,11 @@ mod tests {
                 for y in 0..h {
                     for x in 0..w {
                         let block = (y / BLOCK[1] * mask.blocks_per_row + x / BLOCK[0]) as usize;
-                        if ray_meets(&basis, x, y, lo, hi) {
+                        if let Some(t) = ray_entry(&basis, x, y, lo, hi) {
                             exact[block] = true;
                             assert!(mask.seen[block], "pixel {x},{y} culled: box {lo}..{hi}");
+                            // Its walk starts before the box.
+                            assert!(mask.nearest[block] <= t, "pixel {x},{y} starts past {t}");
                         }
                     }
                 }

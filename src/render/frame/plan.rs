@@ -6,7 +6,7 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::render::camera::{Camera, CameraBasis};
-use crate::render::frame::cull::{BlockMask, BLOCK};
+use crate::render::frame::cull::{BlockMask, TileList, BLOCK};
 use crate::render::gpu_volume::part::VolumePart;
 use crate::render::gpu_volume::{ActiveMacrocells, GpuVolume};
 use crate::render::kernels::ids::{MAX_CLIP_FACES, MAX_SURFACES};
@@ -32,7 +32,7 @@ pub(crate) struct Plan {
     /// image is cleared to the background first.
     pub clipped: bool,
     /// Blocks to dispatch, one SIMD group each, when culling per block pays.
-    pub tiles: Option<Vec<u32>>,
+    pub tiles: Option<TileList>,
     /// The index in the settings' surface list of each composited surface, in the
     /// kernel's order (lowest iso value first): per-surface outputs are by this order.
     pub surface_order: Vec<usize>,
@@ -222,15 +222,15 @@ impl Planner<'_> {
     }
 }
 
-/// The 4×2 pixel blocks of the image that can see one of `boxes` (world corners), as
-/// packed `x | y << 16` block coordinates; `None` when culling would not pay (a box is
+/// The 4×2 pixel blocks of the image that can see one of `boxes` (world corners), with
+/// where their rays start (cull.rs `TileList`); `None` when culling would not pay (a box is
 /// beside or behind the eye, nothing is culled, or the workgroup is not a whole number of
 /// SIMD groups of 8 that the kernel maps to blocks).
 fn culled_blocks(
     basis: &CameraBasis,
     settings: &RenderSettings,
     boxes: impl Iterator<Item = (DVec3, DVec3)>,
-) -> Option<Vec<u32>> {
+) -> Option<TileList> {
     let [wx, wy] = settings.workgroup;
     if (wx * wy) % 8 != 0 || wx % BLOCK[0] != 0 || wy % BLOCK[1] != 0 {
         return None;

@@ -83,11 +83,11 @@ impl Targets {
                 vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
                 MemoryLocation::GpuToCpu,
             )?,
-            // One word per block; `bytes` covers even 1×1 workgroups.
+            // Two words per 4×2 block (cull.rs `TileList`).
             tiles: Buffer::new(
                 device,
                 "tile list",
-                bytes,
+                8 * u64::from(width.div_ceil(4)) * u64::from(height.div_ceil(2)),
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?,
