@@ -223,7 +223,11 @@ pub fn render(args: RenderArgs) -> Result<()> {
             }
             None => camera,
         };
+        let called = std::time::Instant::now();
         let frame = renderer.render(&view, &settings)?;
+        // What a host waits for a frame: planning (culling, a new iso value's levels),
+        // the submission and the readback.
+        let frame_ms = called.elapsed().as_secs_f64() * 1e3;
         let out = name(&args.out, step, i);
         write_atomically(&out, |path| Ok(frame.save_png(path)?))?;
         if let Some(depth) = &args.depth {
@@ -243,6 +247,7 @@ pub fn render(args: RenderArgs) -> Result<()> {
             "out": out,
             "gpu_ms": frame.gpu_time.map(|d| d.as_secs_f64() * 1e3),
             "wall_ms": frame.wall_time.as_secs_f64() * 1e3,
+            "frame_ms": frame_ms,
             "hits": frame.hit_count(),
             "eye": view.eye.to_array(),
         });

@@ -273,7 +273,7 @@ impl GpuVolume {
         } else {
             1
         };
-        let distance = DistanceMap::new(
+        let mut distance = DistanceMap::new(
             &device,
             &kernels.distance,
             (image.view(), sampler.raw),
@@ -284,6 +284,7 @@ impl GpuVolume {
             distance_cells,
             sections,
         )?;
+        distance.set_host_maps(options.host_distance_maps);
         log::debug!(
             "distance maps allocated {:.1} ms after the upload began",
             started.elapsed().as_secs_f64() * 1e3
@@ -378,24 +379,38 @@ impl GpuVolume {
             // The bricks' distances and their cells' near distances are independent: one
             // each on two threads.
             let dims = self.layout.brick_dims;
-            let (words, near) = std::thread::scope(|scope| {
+            let macrocells = self.distance.macro_distances(&active);
+            // The bricks' distances and their cells' near distances are independent: one
+            // each on two threads.
+            let (words, masks_near) = std::thread::scope(|scope| {
                 let near = scope.spawn(|| {
-                    self.levels
-                        .brick_cells
-                        .as_ref()
-                        .map(|c| near_distances(&c.masks(&bricks, iso), dims, c.brick_size()))
+                    self.levels.brick_cells.as_ref().map(|c| {
+                        let masks = c.masks(&bricks, iso);
+                        let near = near_distances(&masks, dims, c.brick_size());
+                        (masks, c.brick_size(), near)
+                    })
                 });
                 let words = brick_words(&bricks, dims);
-                let near = near.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
-                (words, near)
+                (
+                    words,
+                    near.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
+                )
             });
+            let near = masks_near.as_ref().map(|(_, _, near)| &near[..]);
             self.distance
-                .write_macro_level(&active, &words, near.as_deref(), iso);
+                .write_macro_level(macrocells.clone(), (&words, near), iso);
+            // The per-cell map from the same candidate bits, on a thread of its own.
+            if let Some((masks, size, _)) = masks_near {
+                self.distance
+                    .start_host_map((masks, dims, size), macrocells);
+            }
             log::debug!(
                 "macrocell and brick levels for a new iso value: {:.1} ms",
                 started.elapsed().as_secs_f64() * 1e3
             );
         }
+        // Without deferred builds the frame waits for the host's map as for the GPU's.
+        self.distance.poll_host_map(!deferred);
         let share = if deferred {
             BuildShare::Budget
         } else {
@@ -452,6 +467,7 @@ impl GpuVolume {
         if !self.distance.has_iso() {
             return Ok(());
         }
+        self.distance.poll_host_map(true);
         let work = self.distance.take_build(0, BuildShare::All, true);
         self.run_distance_build(ctx, submitter, kernels, work)
     }

@@ -48,6 +48,11 @@ pub struct VolumeOptions {
     /// are stored (else by their corners). Saves the map's memory (a byte per cell) and
     /// its build, at the cost of slower frames.
     pub distance_cells: bool,
+    /// Compute each new iso value's per-cell map on the host, from the candidate bits it
+    /// computes for the brick level anyway (default true; skip/host_map.rs), so the first
+    /// frame at the iso value reads it; false: the GPU builds it over frames (as without
+    /// the per-cell ranges, which the host then lacks).
+    pub host_distance_maps: bool,
     /// The most device memory the per-cell distance map's octant sections may take
     /// (default [`OCTANT_MAP_BUDGET`]; 0: never). With them the map has one section per
     /// octant of ray directions, counting only the candidate cells a ray of that octant
@@ -78,6 +83,7 @@ impl Default for VolumeOptions {
         Self {
             cell_ranges: true,
             distance_cells: true,
+            host_distance_maps: true,
             octant_map_budget: OCTANT_MAP_BUDGET,
             macrocell_cells: None,
             brick_cells: None,

@@ -9,11 +9,13 @@
 
 use std::collections::HashMap;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use super::candidates::candidate_boxes;
+use super::host_map::{host_distance_map, HostMapInput};
 use super::levels::{DeviceLevels, LevelStaging, LevelWords};
 use super::map_layout::MapLayout;
 use super::oracle::chessboard_distances;
@@ -123,6 +125,10 @@ pub(crate) struct DistanceMap {
     built_for: Option<GpuIsos>,
     /// The per-cell sections built for it (bit k: section k).
     built_sections: u8,
+    /// New iso values' maps computed on the host (`set_host_maps`).
+    host_maps: bool,
+    /// The host's computation of the current iso value's map, until installed.
+    host_job: Option<HostMapJob>,
     /// The per-cell build in progress for it: sections queued, how far it got.
     cursor: BuildCursor,
     /// How many slab cells a frame's share of the build may take.
@@ -180,6 +186,12 @@ pub(crate) enum BuildShare {
     All,
 }
 
+/// A per-cell map the host computes on a thread of its own for one set of iso values.
+struct HostMapJob {
+    iso: GpuIsos,
+    thread: std::thread::JoinHandle<(Vec<u8>, Duration)>,
+}
+
 impl DistanceMap {
     /// Bytes the maps of a volume with `cell_dims` cells and `macro_count` macrocells take:
     /// (per-cell map, macrocell map).
@@ -220,11 +232,12 @@ impl DistanceMap {
                     MemoryLocation::GpuOnly,
                 )
             };
-            // The ray-cast kernel reads the result through its word view.
+            // The ray-cast kernel reads the result through its word view; a map the host
+            // computed is copied in.
             let result = map(
                 "cell distances",
                 cell_bytes * u64::from(sections),
-                vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
+                vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
             )?;
             let scratch = map(
                 "cell distance scratch",
@@ -277,6 +290,8 @@ impl DistanceMap {
             sections: if with_cells { sections } else { 1 },
             built_for: None,
             built_sections: 0,
+            host_maps: true,
+            host_job: None,
             cursor: BuildCursor::new(cell_dims[2]),
             budget: SliceBudget::new(),
             timer: GpuTimer::new(device).ok(),
@@ -365,9 +380,8 @@ impl DistanceMap {
     /// on reading the previous iso value's levels.
     pub fn write_macro_level(
         &mut self,
-        active: &[bool],
-        bricks: &[u32],
-        near: Option<&[[u32; 4]]>,
+        macrocells: Vec<u32>,
+        (bricks, near): (&[u32], Option<&[[u32; 4]]>),
         iso: &GpuIsos,
     ) {
         self.built_for = Some(*iso);
@@ -377,7 +391,7 @@ impl DistanceMap {
         self.first_frame = true;
         self.build_time = None;
         self.candidates = None;
-        let macrocells = chessboard_distances(active, self.macro_dims);
+        self.host_job = None;
         // Eight words per brick: its word, then 2 bits per cell (16 cells a word, cell k at
         // bits 2 (k % 16) of word 1 + k / 16): its distance to a candidate, 0, 1, 2 or
         // (at least) 3; then spare words.
@@ -389,7 +403,100 @@ impl DistanceMap {
                 [word, near[0], near[1], near[2], near[3], 0, 0, 0]
             })
             .collect();
-        self.pending_levels = Some(LevelWords { macrocells, blocks });
+        self.pending_levels = Some(LevelWords {
+            macrocells,
+            blocks,
+            cells: Vec::new(),
+        });
+    }
+
+    /// The macrocell level's distances for `active` (one flag per macrocell whose range
+    /// holds the iso value, x fastest).
+    pub fn macro_distances(&self, active: &[bool]) -> Vec<u32> {
+        chessboard_distances(active, self.macro_dims)
+    }
+
+    /// Whether new iso values' per-cell maps are computed on the host (where the host
+    /// holds the cells' candidate bits) rather than built on the GPU over frames.
+    pub fn set_host_maps(&mut self, enabled: bool) {
+        self.host_maps = enabled;
+    }
+
+    /// Starts computing the current iso value's per-cell map on a thread of its own, from
+    /// the candidate bits `masks` (per brick of `brick_size` cells, `brick_dims` of them)
+    /// and the macrocell distances, unless there is no per-cell map or host maps are off.
+    /// Until it is installed (`poll_host_map`) the GPU builds nothing and frames leap by
+    /// the brick level; a new iso value leaves an unfinished one to end unused.
+    pub fn start_host_map(
+        &mut self,
+        (masks, brick_dims, brick_size): (Vec<u64>, [u32; 3], u32),
+        macro_distance: Vec<u32>,
+    ) {
+        let (Some(iso), true, true) = (self.built_for, self.cells.is_some(), self.host_maps) else {
+            return;
+        };
+        let (cell_dims, macro_dims, macro_size, sections) = (
+            self.cell_dims,
+            self.macro_dims,
+            self.macro_size,
+            self.sections,
+        );
+        let thread = std::thread::spawn(move || {
+            let started = Instant::now();
+            let map = host_distance_map(&HostMapInput {
+                masks: &masks,
+                brick_dims,
+                brick_size,
+                cell_dims,
+                macro_distance: &macro_distance,
+                macro_dims,
+                macro_size,
+                cap: CELL_CAP.max(macro_size),
+                sections,
+            });
+            (map, started.elapsed())
+        });
+        self.host_job = Some(HostMapJob { iso, thread });
+    }
+
+    /// Installs the host's per-cell map once its thread has finished (with `wait`, once it
+    /// does): the next frame copies it in before its dispatch and reads it. A thread that
+    /// panicked leaves the map to the GPU build.
+    pub fn poll_host_map(&mut self, wait: bool) {
+        let Some(job) = self.host_job.take_if(|j| wait || j.thread.is_finished()) else {
+            return;
+        };
+        let (cells, time) = match job.thread.join() {
+            Ok(done) => done,
+            Err(_) => {
+                log::error!("the host's per-cell distance map failed: the GPU builds it");
+                return;
+            }
+        };
+        if self.built_for != Some(job.iso) {
+            return;
+        }
+        log::debug!(
+            "per-cell map on the host: {:.1} ms",
+            time.as_secs_f64() * 1e3
+        );
+        self.built_sections = u8::MAX;
+        self.build_time = Some(time);
+        self.copied = true;
+        let has_readback = self.cells.as_ref().is_some_and(|c| c.readback.is_some());
+        let section = 4 * MapLayout::new(self.cell_dims).section_words() as usize;
+        self.candidates = has_readback
+            .then(|| candidate_boxes(&cells[..section], self.cell_dims))
+            .flatten();
+        match &mut self.pending_levels {
+            Some(levels) => levels.cells = cells,
+            None => {
+                self.pending_levels = Some(LevelWords {
+                    cells,
+                    ..Default::default()
+                })
+            }
+        }
     }
 
     /// Whether the current iso value's levels still wait for a frame to record them.
@@ -407,7 +514,8 @@ impl DistanceMap {
         staging: &mut LevelStaging,
     ) -> Result<()> {
         if let Some(words) = &self.pending_levels {
-            staging.record(device, cmd, words, &self.levels)?;
+            let map = self.cells.as_ref().map(|c| &c.result);
+            staging.record(device, cmd, words, (&self.levels, map))?;
             self.pending_levels = None;
         }
         Ok(())
@@ -418,7 +526,8 @@ impl DistanceMap {
     /// `standalone`: the slices are timed and a finished section may be copied for the
     /// host (the standalone path, which reads both after its fence).
     pub fn take_build(&mut self, octants: u8, share: BuildShare, standalone: bool) -> BuildWork {
-        if self.cells.is_none() {
+        // (The host is computing the map: `poll_host_map` installs it.)
+        if self.cells.is_none() || self.host_job.is_some() {
             return BuildWork::default();
         }
         self.cursor.queue(self.missing_sections(octants));

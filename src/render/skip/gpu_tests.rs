@@ -153,6 +153,7 @@ fn gpu_cell_distances_are_exact_up_to_the_cap_and_never_over() {
                 let options = VolumeOptions {
                     macrocell_cells,
                     octant_map_budget: if octants { u64::MAX } else { 0 },
+                    host_distance_maps: false,
                     ..Default::default()
                 };
                 renderer.set_volume_with(&volume, &options).unwrap();
@@ -179,6 +180,41 @@ fn gpu_cell_distances_are_exact_up_to_the_cap_and_never_over() {
                             "{what} cell {i}: {g} under min({t}, {cap})"
                         );
                     }
+                }
+            }
+        }
+    });
+}
+
+/// The per-cell map the host computes at a new iso value (host_map.rs) is the GPU
+/// build's, byte for byte, in every section: one map and octant sections, chosen and
+/// fixed macrocell sizes, every built-in volume.
+#[test]
+fn host_cell_distances_are_the_gpu_builds_byte_for_byte() {
+    validated(|renderer| {
+        for builtin in Builtin::ALL {
+            let volume = builtin.volume();
+            let iso = builtin.default_iso();
+            for (macrocell_cells, octants) in [(None, true), (Some(8), true), (None, false)] {
+                let mut maps = Vec::new();
+                for host_distance_maps in [false, true] {
+                    let options = VolumeOptions {
+                        macrocell_cells,
+                        octant_map_budget: if octants { u64::MAX } else { 0 },
+                        host_distance_maps,
+                        ..Default::default()
+                    };
+                    renderer.set_volume_with(&volume, &options).unwrap();
+                    ensure_distance(renderer, iso, u8::MAX);
+                    maps.push(cell_distances(renderer));
+                }
+                assert_eq!(maps[0].len(), maps[1].len());
+                for (section, (gpu, host)) in maps[0].iter().zip(&maps[1]).enumerate() {
+                    let differing = gpu.iter().zip(host).filter(|(g, h)| g != h).count();
+                    assert_eq!(
+                        differing, 0,
+                        "{builtin:?} {macrocell_cells:?} section {section}: {differing} cells differ"
+                    );
                 }
             }
         }
@@ -214,6 +250,7 @@ fn the_packed_range_test_on_the_gpu_accepts_what_the_float_test_accepts() {
                 .unwrap();
                 let options = VolumeOptions {
                     octant_map_budget: 0,
+                    host_distance_maps: false,
                     ..Default::default()
                 };
                 renderer.set_volume_with(&volume, &options).unwrap();

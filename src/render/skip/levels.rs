@@ -13,7 +13,7 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use crate::error::Result;
-use crate::vk::barrier::{self, COMPUTE_READ, TRANSFER_WRITE};
+use crate::vk::barrier::{self, COMPUTE_READ, COMPUTE_READ_WRITE, TRANSFER_WRITE};
 use crate::vk::buffer::{record_copy_to, Buffer};
 use crate::vk::device::Device;
 
@@ -24,10 +24,12 @@ pub(crate) struct LevelWords {
     pub macrocells: Vec<u32>,
     /// Eight `u32` per skip block (x fastest): its word, its cells' near distances, spare.
     pub blocks: Vec<u32>,
+    /// The per-cell map when the host computed it (host_map.rs; empty: the GPU builds it).
+    pub cells: Vec<u8>,
 }
 
 impl LevelWords {
-    fn bytes(&self) -> u64 {
+    fn level_bytes(&self) -> u64 {
         4 * (self.macrocells.len() + self.blocks.len()) as u64
     }
 }
@@ -75,16 +77,23 @@ pub(crate) struct LevelStaging {
 }
 
 impl LevelStaging {
-    /// Stages `words` and records their copies into `levels`: after every earlier command's
-    /// reads of the levels (compute shaders), before every later one's.
+    /// Stages `words` and records their copies into `levels` (and a host-computed per-cell
+    /// map into `cell_map`): after every earlier command's reads of the levels (compute
+    /// shaders) and writes of the map (the GPU build), before every later one's.
     pub fn record(
         &mut self,
         device: &Arc<Device>,
         cmd: vk::CommandBuffer,
         words: &LevelWords,
-        levels: &DeviceLevels,
+        (levels, cell_map): (&DeviceLevels, Option<&Buffer>),
     ) -> Result<()> {
-        let bytes = words.bytes();
+        let level_bytes = words.level_bytes();
+        let cells = if cell_map.is_some() {
+            &words.cells[..]
+        } else {
+            &[]
+        };
+        let bytes = level_bytes + cells.len() as u64;
         if self.buffer.as_ref().is_none_or(|b| b.size() < bytes) {
             self.buffer = Some(Buffer::new(
                 device,
@@ -98,17 +107,32 @@ impl LevelStaging {
         let macro_bytes = 4 * words.macrocells.len() as u64;
         let mapped = staging.mapped_mut();
         mapped[..macro_bytes as usize].copy_from_slice(bytemuck::cast_slice(&words.macrocells));
-        mapped[macro_bytes as usize..bytes as usize]
+        mapped[macro_bytes as usize..level_bytes as usize]
             .copy_from_slice(bytemuck::cast_slice(&words.blocks));
+        mapped[level_bytes as usize..bytes as usize].copy_from_slice(cells);
         let staging = &*staging;
         let targets = [
             (&levels.macrocells, 0, macro_bytes),
-            (&levels.blocks, macro_bytes, bytes - macro_bytes),
+            (&levels.blocks, macro_bytes, level_bytes - macro_bytes),
         ];
-        for (target, offset, size) in targets {
+        // (A map the host finished after its iso value's levels were copied comes alone.)
+        for (target, offset, size) in targets.into_iter().filter(|t| t.2 > 0) {
             barrier::buffer(device, cmd, target, COMPUTE_READ, TRANSFER_WRITE);
             record_copy_to(device, cmd, staging, offset, target, 0, size);
             barrier::buffer(device, cmd, target, TRANSFER_WRITE, COMPUTE_READ);
+        }
+        if let (Some(map), false) = (cell_map, cells.is_empty()) {
+            barrier::buffer(device, cmd, map, COMPUTE_READ_WRITE, TRANSFER_WRITE);
+            record_copy_to(
+                device,
+                cmd,
+                staging,
+                level_bytes,
+                map,
+                0,
+                cells.len() as u64,
+            );
+            barrier::buffer(device, cmd, map, TRANSFER_WRITE, COMPUTE_READ_WRITE);
         }
         Ok(())
     }

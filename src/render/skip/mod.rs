@@ -6,6 +6,7 @@ pub(crate) mod bricks;
 mod candidates;
 pub(crate) mod cell_masks;
 pub(crate) mod distance;
+mod host_map;
 pub(crate) mod levels;
 pub(crate) mod map_layout;
 pub(crate) mod oracle;
