@@ -91,6 +91,16 @@ impl BlockMask {
         true
     }
 
+    /// Adds the marks and nearest distances of `other`, a mask of the same image.
+    pub fn merge(&mut self, other: &BlockMask) {
+        for (seen, &s) in self.seen.iter_mut().zip(&other.seen) {
+            *seen |= s;
+        }
+        for (nearest, &n) in self.nearest.iter_mut().zip(&other.nearest) {
+            *nearest = nearest.min(n);
+        }
+    }
+
     /// The marked blocks, row by row, each with where its rays start: the nearest box's
     /// distance less `START_SLACK`, rounded down to f32; `None` when every block is
     /// marked (nothing to cull).

@@ -159,13 +159,13 @@ impl Planner<'_> {
                     boxes.extend_from_slice(&macrocells.caps);
                     boxes
                 }
-                None => active.clone(),
+                None => runs_along_x(active, RUN_MACROCELLS),
             };
-            culled_blocks(
-                &basis,
-                settings,
-                boxes.iter().map(|&[lo, hi]| (world(lo), world(hi))),
-            )
+            let boxes: Vec<(DVec3, DVec3)> = boxes
+                .iter()
+                .map(|&[lo, hi]| (world(lo), world(hi)))
+                .collect();
+            culled_blocks(&basis, settings, &boxes)
         } else {
             None
         };
@@ -229,20 +229,69 @@ impl Planner<'_> {
 fn culled_blocks(
     basis: &CameraBasis,
     settings: &RenderSettings,
-    boxes: impl Iterator<Item = (DVec3, DVec3)>,
+    boxes: &[(DVec3, DVec3)],
 ) -> Option<TileList> {
     let [wx, wy] = settings.workgroup;
     if (wx * wy) % 8 != 0 || wx % BLOCK[0] != 0 || wy % BLOCK[1] != 0 {
         return None;
     }
-    let mut mask = BlockMask::new(settings.width, settings.height)?;
-    for (lo, hi) in boxes {
-        if !mask.mark_box(basis, lo, hi) {
-            return None;
-        }
+    // The boxes split between the cores (thousands of macrocells take milliseconds of a
+    // frame's host time), each part's marks merged.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let parts = cores.min(boxes.len().div_ceil(MIN_BOXES_PER_THREAD)).max(1);
+    let mark = |part: &[(DVec3, DVec3)]| {
+        let mut mask = BlockMask::new(settings.width, settings.height)?;
+        part.iter()
+            .all(|&(lo, hi)| mask.mark_box(basis, lo, hi))
+            .then_some(mask)
+    };
+    if parts == 1 {
+        return mark(boxes)?.into_tiles();
+    }
+    let masks: Vec<Option<BlockMask>> = std::thread::scope(|scope| {
+        let threads: Vec<_> = boxes
+            .chunks(boxes.len().div_ceil(parts))
+            .map(|part| scope.spawn(move || mark(part)))
+            .collect();
+        threads
+            .into_iter()
+            .map(|t| t.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    let mut masks = masks.into_iter();
+    let mut mask = masks.next()??;
+    for other in masks {
+        mask.merge(&other?);
     }
     mask.into_tiles()
 }
+
+/// The most active macrocells merged into one culling box along x: their union is a box
+/// whose silhouette is the union of theirs (the same blocks), in a quarter of the
+/// projections, at the cost of starting some blocks' rays up to that many macrocells
+/// earlier (the run's nearest distance).
+const RUN_MACROCELLS: u32 = 4;
+
+/// `boxes` (voxel-index corners, in index order, x fastest) with runs of up to `most`
+/// neighbours along x merged.
+fn runs_along_x(boxes: &[[[u32; 3]; 2]], most: u32) -> Vec<[[u32; 3]; 2]> {
+    let mut runs: Vec<([[u32; 3]; 2], u32)> = Vec::with_capacity(boxes.len());
+    for &[lo, hi] in boxes {
+        match runs.last_mut() {
+            Some(([rlo, rhi], n))
+                if *n < most && rhi[0] == lo[0] && rlo[1..] == lo[1..] && rhi[1..] == hi[1..] =>
+            {
+                rhi[0] = hi[0];
+                *n += 1;
+            }
+            _ => runs.push(([lo, hi], 1)),
+        }
+    }
+    runs.into_iter().map(|(b, _)| b).collect()
+}
+
+/// Fewer boxes than this per thread are marked on one: a thread costs tens of µs.
+const MIN_BOXES_PER_THREAD: usize = 512;
 
 /// The inputs of a frame's uniform block.
 struct FrameParams<'a> {
@@ -376,4 +425,33 @@ fn check_part_frame(part: &VolumePart, settings: &RenderSettings) -> Result<()> 
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_merge_neighbours_along_x_only_up_to_the_limit() {
+        let cell = |x: u32, y: u32| [[x, y, 0], [x + 8, y + 8, 8]];
+        let boxes = [
+            cell(0, 0),
+            cell(8, 0),
+            cell(16, 0),
+            cell(24, 0),
+            cell(32, 0),
+            cell(48, 0),
+            cell(56, 8),
+        ];
+        let runs = runs_along_x(&boxes, 4);
+        assert_eq!(
+            runs,
+            vec![
+                [[0, 0, 0], [32, 8, 8]],
+                cell(32, 0),
+                cell(48, 0),
+                cell(56, 8),
+            ]
+        );
+    }
 }
