@@ -67,17 +67,22 @@ def main():
     camera.SetFocalPoint(*centre)
     camera.SetViewUp(0.0, 0.0, 1.0)
 
-    frames = []
+    frames, drawn = [], []
     for frame in views["frames"]:
         camera.SetPosition(*frame["eye"])
         renderer.ResetCameraClippingRange()
         started = time.perf_counter()
         window.Render()
+        window.WaitForCompletion()
+        drawn.append((time.perf_counter() - started) * 1e3)
         # The pixels back on the host, as isocast's frames are.
         window.GetRGBACharPixelData(0, 0, width - 1, height - 1, 0)
         frames.append((time.perf_counter() - started) * 1e3)
+    lines = window.ReportCapabilities().splitlines()
     result = {
-        "renderer": window.ReportCapabilities().splitlines()[:4],
+        "renderer": [l.strip() for l in lines if "renderer string" in l or "version string" in l and "OpenGL" in l],
+        "drawn_ms": drawn,
+        "drawn_ms_median": statistics.median(drawn),
         "vtk": vtk.vtkVersion.GetVTKVersion(),
         "triangles": triangles,
         "extract_ms": extract_ms,

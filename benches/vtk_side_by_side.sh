@@ -39,15 +39,17 @@ out, rounds = sys.argv[1], int(sys.argv[2])
 iso = [json.load(open(f"{out}/isocast-{r}.json")) for r in range(1, rounds + 1)]
 vtk = [json.load(open(f"{out}/vtk-{r}.json")) for r in range(1, rounds + 1)]
 print(f"Bonsai iso 40, 500x500, fov 30, 20-frame orbit at a new iso value, {rounds} rounds alternated")
-print(f"isocast: {iso[0]['device']} ({iso[0]['driver']}); VTK {vtk[0]['vtk']}: {'; '.join(vtk[0]['renderer'][:3])}")
-print("round  isocast median frame ms  first frame ms  | VTK median frame ms  extract ms  first frame ms  triangles")
+print(f"isocast: {iso[0]['device']} ({iso[0]['driver']}); VTK {vtk[0]['vtk']}: {'; '.join(vtk[0]['renderer'])}")
+print("(frame: from the call to the pixels on the host; VTK drawn: Render() and WaitForCompletion() without the readback)")
+print("round  isocast median frame ms  first frame ms  | VTK median frame ms  drawn ms  extract ms  first frame ms  triangles")
 for r, (a, b) in enumerate(zip(iso, vtk), 1):
     f = [x["frame_ms"] for x in a["frames"]]
-    print(f"{r:5}  {statistics.median(f):23.1f}  {f[0]:14.1f}  | {b['frame_ms_median']:19.1f}  {b['extract_ms']:10.1f}  {b['frame_ms'][0]:14.1f}  {b['triangles']}")
+    print(f"{r:5}  {statistics.median(f):23.1f}  {f[0]:14.1f}  | {b['frame_ms_median']:19.1f}  {b['drawn_ms_median']:8.1f}  {b['extract_ms']:10.1f}  {b['frame_ms'][0]:14.1f}  {b['triangles']}")
 im = statistics.median(statistics.median(x["frame_ms"] for x in a["frames"]) for a in iso)
 vm = statistics.median(b["frame_ms_median"] for b in vtk)
 ifirst = statistics.median(a["frames"][0]["frame_ms"] for a in iso)
 vfirst = statistics.median(b["extract_ms"] + b["frame_ms"][0] for b in vtk)
-print(f"median over rounds: isocast {im:.1f} ms a frame, VTK {vm:.1f} ms: {vm / im:.2f}x")
+vd = statistics.median(b["drawn_ms_median"] for b in vtk)
+print(f"median over rounds: isocast {im:.1f} ms a frame, VTK {vm:.1f} ms: {vm / im:.2f}x (VTK drawn without its readback {vd:.1f} ms: {vd / im:.2f}x)")
 print(f"first frame at the new iso value: isocast {ifirst:.1f} ms, VTK extraction + first frame {vfirst:.1f} ms: {vfirst / ifirst:.2f}x")
 EOF
