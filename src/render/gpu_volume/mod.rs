@@ -399,10 +399,11 @@ impl GpuVolume {
             let near = masks_near.as_ref().map(|(_, _, near)| &near[..]);
             self.distance
                 .write_macro_level(macrocells.clone(), (&words, near), iso);
-            // The per-cell map from the same candidate bits, on a thread of its own.
+            // The per-cell map from the same candidate bits, on a thread of its own from
+            // the next frame.
             if let Some((masks, size, _)) = masks_near {
                 self.distance
-                    .start_host_map((masks, dims, size), macrocells);
+                    .queue_host_map((masks, dims, size), macrocells);
             }
             log::debug!(
                 "macrocell and brick levels for a new iso value: {:.1} ms",
@@ -410,7 +411,7 @@ impl GpuVolume {
             );
         }
         // Without deferred builds the frame waits for the host's map as for the GPU's.
-        self.distance.poll_host_map(!deferred);
+        self.distance.poll_host_map(!new_iso, !deferred);
         let share = if deferred {
             BuildShare::Budget
         } else {
@@ -467,7 +468,7 @@ impl GpuVolume {
         if !self.distance.has_iso() {
             return Ok(());
         }
-        self.distance.poll_host_map(true);
+        self.distance.poll_host_map(true, true);
         let work = self.distance.take_build(0, BuildShare::All, true);
         self.run_distance_build(ctx, submitter, kernels, work)
     }

@@ -129,6 +129,8 @@ pub(crate) struct DistanceMap {
     host_maps: bool,
     /// The host's computation of the current iso value's map, until installed.
     host_job: Option<HostMapJob>,
+    /// Its inputs, until a frame starts it.
+    host_queued: Option<QueuedHostMap>,
     /// The per-cell build in progress for it: sections queued, how far it got.
     cursor: BuildCursor,
     /// How many slab cells a frame's share of the build may take.
@@ -184,6 +186,15 @@ pub(crate) enum BuildShare {
     Budget,
     /// All of it (the map is complete for the frame).
     All,
+}
+
+/// What the host computes a per-cell map from, for one set of iso values.
+struct QueuedHostMap {
+    iso: GpuIsos,
+    masks: Vec<u64>,
+    brick_dims: [u32; 3],
+    brick_size: u32,
+    macro_distance: Vec<u32>,
 }
 
 /// A per-cell map the host computes on a thread of its own for one set of iso values.
@@ -292,6 +303,7 @@ impl DistanceMap {
             built_sections: 0,
             host_maps: true,
             host_job: None,
+            host_queued: None,
             cursor: BuildCursor::new(cell_dims[2]),
             budget: SliceBudget::new(),
             timer: GpuTimer::new(device).ok(),
@@ -392,6 +404,7 @@ impl DistanceMap {
         self.build_time = None;
         self.candidates = None;
         self.host_job = None;
+        self.host_queued = None;
         // Eight words per brick: its word, then 2 bits per cell (16 cells a word, cell k at
         // bits 2 (k % 16) of word 1 + k / 16): its distance to a candidate, 0, 1, 2 or
         // (at least) 3; then spare words.
@@ -422,19 +435,36 @@ impl DistanceMap {
         self.host_maps = enabled;
     }
 
-    /// Starts computing the current iso value's per-cell map on a thread of its own, from
-    /// the candidate bits `masks` (per brick of `brick_size` cells, `brick_dims` of them)
-    /// and the macrocell distances, unless there is no per-cell map or host maps are off.
-    /// Until it is installed (`poll_host_map`) the GPU builds nothing and frames leap by
-    /// the brick level; a new iso value leaves an unfinished one to end unused.
-    pub fn start_host_map(
+    /// Queues the current iso value's per-cell map for the host, from the candidate bits
+    /// `masks` (per brick of `brick_size` cells, `brick_dims` of them) and the macrocell
+    /// distances, unless there is no per-cell map or host maps are off. `poll_host_map`
+    /// starts it on a thread of its own and installs it; until then the GPU builds nothing
+    /// and frames leap by the brick level. A new iso value leaves an unfinished one to end
+    /// unused.
+    pub fn queue_host_map(
         &mut self,
         (masks, brick_dims, brick_size): (Vec<u64>, [u32; 3], u32),
         macro_distance: Vec<u32>,
     ) {
-        let (Some(iso), true, true) = (self.built_for, self.cells.is_some(), self.host_maps) else {
-            return;
-        };
+        if let (Some(iso), true, true) = (self.built_for, self.cells.is_some(), self.host_maps) {
+            self.host_queued = Some(QueuedHostMap {
+                iso,
+                masks,
+                brick_dims,
+                brick_size,
+                macro_distance,
+            });
+        }
+    }
+
+    fn start_host_map(&mut self, queued: QueuedHostMap) {
+        let QueuedHostMap {
+            iso,
+            masks,
+            brick_dims,
+            brick_size,
+            macro_distance,
+        } = queued;
         let (cell_dims, macro_dims, macro_size, sections) = (
             self.cell_dims,
             self.macro_dims,
@@ -459,10 +489,16 @@ impl DistanceMap {
         self.host_job = Some(HostMapJob { iso, thread });
     }
 
-    /// Installs the host's per-cell map once its thread has finished (with `wait`, once it
-    /// does): the next frame copies it in before its dispatch and reads it. A thread that
-    /// panicked leaves the map to the GPU build.
-    pub fn poll_host_map(&mut self, wait: bool) {
+    /// Starts the queued host map where `start` (a frame after the first at its iso value,
+    /// which so runs with every core to itself) or `wait`; installs it once its thread has
+    /// finished (with `wait`, once it does): the next frame copies it in before its
+    /// dispatch and reads it. A thread that panicked leaves the map to the GPU build.
+    pub fn poll_host_map(&mut self, start: bool, wait: bool) {
+        if start || wait {
+            if let Some(queued) = self.host_queued.take() {
+                self.start_host_map(queued);
+            }
+        }
         let Some(job) = self.host_job.take_if(|j| wait || j.thread.is_finished()) else {
             return;
         };
@@ -527,7 +563,7 @@ impl DistanceMap {
     /// host (the standalone path, which reads both after its fence).
     pub fn take_build(&mut self, octants: u8, share: BuildShare, standalone: bool) -> BuildWork {
         // (The host is computing the map: `poll_host_map` installs it.)
-        if self.cells.is_none() || self.host_job.is_some() {
+        if self.cells.is_none() || self.host_job.is_some() || self.host_queued.is_some() {
             return BuildWork::default();
         }
         self.cursor.queue(self.missing_sections(octants));

@@ -35,8 +35,7 @@ pub(crate) struct HostMapInput<'a> {
 pub(crate) fn host_distance_map(input: &HostMapInput) -> Vec<u8> {
     let layout = MapLayout::new(input.cell_dims);
     let section_bytes = 4 * layout.section_words() as usize;
-    let candidates = candidate_grid(input);
-    let near = near_rows(input);
+    let (candidates, candidate_rows) = candidate_grid(input);
     let mut out = vec![MAX_DISTANCE as u8; section_bytes * input.sections as usize];
     for (section, bytes) in out.chunks_exact_mut(section_bytes).enumerate() {
         // Octant k moves backwards along axis a when bit a of k is set: it reaches the
@@ -46,21 +45,23 @@ pub(crate) fn host_distance_map(input: &HostMapInput) -> Vec<u8> {
             (true, false) => 1,
             (true, true) => -1,
         };
-        let mut grid = transform_x(&candidates, &near, input, side(0));
-        grid = transform_rows(&grid, &near, input, 1, side(1));
-        grid = transform_rows(&grid, &near, input, 2, side(2));
+        let grid = transform_x(&candidates, &candidate_rows, input, side(0));
+        let (grid, close) = transform_rows(&grid, &candidate_rows, input, 1, side(1));
+        let (mut grid, _) = transform_rows(&grid, &close, input, 2, side(2));
         finish(&mut grid, input);
         write_layout(&grid, &layout, input.cell_dims, bytes);
     }
     out
 }
 
-/// One flag per cell (x fastest): a candidate.
-fn candidate_grid(input: &HostMapInput) -> Vec<bool> {
+/// One flag per cell (x fastest), a candidate; and one per row of cells along x (y
+/// fastest, then z), whether it holds one.
+fn candidate_grid(input: &HostMapInput) -> (Vec<bool>, Vec<bool>) {
     let [cx, cy, cz] = input.cell_dims.map(|d| d as usize);
     let [bx, by, _] = input.brick_dims.map(|d| d as usize);
     let s = input.brick_size as usize;
     let mut grid = vec![false; cx * cy * cz];
+    let mut rows = vec![false; cy * cz];
     for (brick, &mask) in input.masks.iter().enumerate().filter(|(_, &m)| m != 0) {
         let origin = [brick % bx, (brick / bx) % by, brick / (bx * by)].map(|b| b * s);
         for k in (0..s * s * s).filter(|&k| mask >> k & 1 == 1) {
@@ -71,45 +72,24 @@ fn candidate_grid(input: &HostMapInput) -> Vec<bool> {
             ];
             if c[0] < cx && c[1] < cy && c[2] < cz {
                 grid[c[0] + cx * (c[1] + cy * c[2])] = true;
+                rows[c[1] + cy * c[2]] = true;
             }
         }
     }
-    grid
-}
-
-/// Per row of cells along x (y fastest, then z): whether any of its cells is in a
-/// macrocell closer than 2 to an active one. The others are far from every candidate: their
-/// value at every stage is the cap (R ≤ S), so no stage computes them.
-fn near_rows(input: &HostMapInput) -> Vec<bool> {
-    let [_, cy, cz] = input.cell_dims.map(|d| d as usize);
-    let [mx, my, mz] = input.macro_dims.map(|d| d as usize);
-    let s = input.macro_size as usize;
-    if input.cap > input.macro_size {
-        return vec![true; cy * cz];
-    }
-    let near_macro_rows: Vec<bool> = (0..my * mz)
-        .map(|r| {
-            input.macro_distance[r * mx..(r + 1) * mx]
-                .iter()
-                .any(|&d| d < 2)
-        })
-        .collect();
-    (0..cy * cz)
-        .map(|row| {
-            let (y, z) = (row % cy, row / cy);
-            near_macro_rows[(y / s).min(my - 1) + my * (z / s).min(mz - 1)]
-        })
-        .collect()
+    (grid, rows)
 }
 
 /// Stage 1: per row, the distance to the nearest candidate along x (on the section's
-/// side), capped.
-fn transform_x(candidates: &[bool], near: &[bool], input: &HostMapInput, side: i32) -> Vec<u8> {
+/// side), capped; rows without one are the cap throughout.
+fn transform_x(candidates: &[bool], rows: &[bool], input: &HostMapInput, side: i32) -> Vec<u8> {
     let cx = input.cell_dims[0] as usize;
     let cap = input.cap as u8;
     let mut out = vec![cap; candidates.len()];
-    let rows = out.chunks_exact_mut(cx).zip(candidates.chunks_exact(cx));
-    for ((row, flags), _) in rows.zip(near).filter(|(_, &near)| near) {
+    let rows = out
+        .chunks_exact_mut(cx)
+        .zip(candidates.chunks_exact(cx))
+        .zip(rows);
+    for ((row, flags), _) in rows.filter(|(_, &has)| has) {
         // Candidates ahead (r ≥ 0): scan backwards; behind (r ≤ 0): forwards.
         if side >= 0 {
             let mut run = u32::from(cap);
@@ -137,39 +117,46 @@ fn transform_x(candidates: &[bool], near: &[bool], input: &HostMapInput, side: i
     out
 }
 
-/// Stages 2 and 3: d(c) = min over 1 ≤ r ≤ R of max(r, d(c ± r e_axis)) along y (axis 1)
-/// or z (axis 2), row by row; outside the grid the cap.
+/// Stages 2 and 3: d(c) = min over 1 ≤ r < R of max(r, d(c ± r e_axis)) along y (axis 1)
+/// or z (axis 2), row by row; outside the grid the cap. `close`: the rows of `grid` that
+/// hold a value below the cap (every other row is the cap throughout); returns the
+/// transformed grid and its rows that may (those within R of a close row).
 fn transform_rows(
     grid: &[u8],
-    near: &[bool],
+    close: &[bool],
     input: &HostMapInput,
     axis: usize,
     side: i32,
-) -> Vec<u8> {
+) -> (Vec<u8>, Vec<bool>) {
     let [cx, cy, cz] = input.cell_dims.map(|d| d as usize);
-    let (n, stride) = if axis == 1 { (cy, cx) } else { (cz, cx * cy) };
+    let (n, stride) = if axis == 1 { (cy, 1) } else { (cz, cy) };
     let mut out = grid.to_vec();
+    let mut close_out = vec![false; close.len()];
     let cap = input.cap as usize;
-    let rows = out.chunks_exact_mut(cx).enumerate().zip(near);
-    for ((start, row), _) in rows.filter(|(_, &near)| near) {
+    for (start, row) in out.chunks_exact_mut(cx).enumerate() {
         let i = if axis == 1 { start % cy } else { start / cy };
-        let base = start * cx;
+        // Row start + k stride is the row k cells on along the axis.
+        let reach = |r: usize| {
+            let ahead = (side >= 0 && i + r < n).then(|| start + r * stride);
+            let behind = (side <= 0 && i >= r).then(|| start - r * stride);
+            [ahead, behind]
+        };
+        let near =
+            close[start] || (1..cap).any(|r| reach(r).into_iter().flatten().any(|j| close[j]));
+        if !near {
+            continue;
+        }
+        close_out[start] = true;
         for r in 1..cap {
-            let mut take = |j: usize| {
-                let other = &grid[base + j * stride - i * stride..][..cx];
+            for j in reach(r).into_iter().flatten().filter(|&j| close[j]) {
+                let other = &grid[j * cx..][..cx];
                 for (v, &o) in row.iter_mut().zip(other) {
                     *v = (*v).min(o.max(r as u8));
                 }
-            };
-            if side >= 0 && i + r < n {
-                take(i + r);
-            }
-            if side <= 0 && i >= r {
-                take(i - r);
             }
         }
     }
-    out
+    (out, close_out)
 }
 
 /// The last stage's macrocell bounds: cells D ≥ 2 away the cap (no candidate within S ≥ R;
@@ -201,14 +188,17 @@ fn finish(grid: &mut [u8], input: &HostMapInput) {
     }
 }
 
-/// One section's cells into `bytes` in the map's layout.
+/// One section's cells into `bytes` in the map's layout (a word's cells past the row's
+/// end 255, as the GPU build writes them).
 fn write_layout(grid: &[u8], layout: &MapLayout, [cx, cy, cz]: [u32; 3], bytes: &mut [u8]) {
     for z in 0..cz {
         for y in 0..cy {
             let row = &grid[(cx * (y + cy * z)) as usize..][..cx as usize];
             for (wx, cells) in row.chunks(4).enumerate() {
+                let mut word = [MAX_DISTANCE as u8; 4];
+                word[..cells.len()].copy_from_slice(cells);
                 let at = 4 * layout.word_index(wx as u32, y, z);
-                bytes[at..at + cells.len()].copy_from_slice(cells);
+                bytes[at..at + 4].copy_from_slice(&word);
             }
         }
     }
