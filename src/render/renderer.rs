@@ -275,10 +275,12 @@ impl Renderer {
         Ok(self.volume.insert(gpu).stats)
     }
 
-    /// GPU time spent building the skipping distance map for the current volume and iso
-    /// value: all its sections and slices built so far together (octant sections are
-    /// built as frames first need them); `None` before the first build or without
-    /// timestamps. Slices recorded into a host's command buffer are not timed.
+    /// Time spent building the skipping distance map for the current volume and iso value:
+    /// the host's wall time where the host computed it (`VolumeOptions::host_distance_maps`,
+    /// the default where it holds the cells' ranges), else the GPU time of all its sections
+    /// and slices built so far together (octant sections are built as frames first need
+    /// them); `None` before the first build or without timestamps. Slices recorded into a
+    /// host's command buffer are not timed.
     pub fn distance_build_time(&self) -> Option<Duration> {
         self.volume.as_ref().and_then(|v| v.distance.build_time)
     }
