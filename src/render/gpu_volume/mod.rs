@@ -28,7 +28,7 @@ use crate::render::kernels::Kernels;
 use crate::render::skip::bricks::brick_words;
 use crate::render::skip::cell_masks::near_distances;
 use crate::render::skip::distance::{BuildShare, BuildWork, DistanceVariant};
-use crate::render::skip::{DistanceMap, GpuIsos, LevelStaging, OCTANTS};
+use crate::render::skip::{DistanceMap, GpuIsos, LevelStaging, MapInputs, OCTANTS};
 use crate::render::submit::Submitter;
 use crate::vk::buffer::Buffer;
 use crate::vk::device::Device;
@@ -402,8 +402,12 @@ impl GpuVolume {
             // The per-cell map from the same candidate bits, on a thread of its own from
             // the next frame.
             if let Some((masks, size, _)) = masks_near {
-                self.distance
-                    .queue_host_map((masks, dims, size), macrocells);
+                self.distance.queue_host_map(MapInputs {
+                    masks,
+                    brick_dims: dims,
+                    brick_size: size,
+                    macro_distance: macrocells,
+                });
             }
             log::debug!(
                 "macrocell and brick levels for a new iso value: {:.1} ms",

@@ -7,15 +7,15 @@
 //! distance, often far more just past a surface); sections are built when a frame first
 //! has rays in their octant.
 
-use std::collections::HashMap;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use super::candidates::candidate_boxes;
-use super::host_map::{host_distance_map, HostMapInput};
+use super::distance_kernels::DistanceKernels;
+pub(crate) use super::distance_kernels::DistanceVariant;
+use super::host_job::{HostMaps, MapGrid, MapInputs};
 use super::levels::{DeviceLevels, LevelStaging, LevelWords};
 use super::map_layout::MapLayout;
 use super::oracle::chessboard_distances;
@@ -23,80 +23,19 @@ use super::range::GpuIsos;
 use super::schedule::{BuildCursor, Slice, SliceBudget};
 use super::{CELL_CAP, OCTANTS};
 use crate::error::Result;
-use crate::render::kernels::ids::{distance as spec, distance_binding as binding};
+use crate::render::kernels::ids::distance_binding as binding;
 use crate::render::kernels::layout::DistancePush;
-use crate::shaders;
 use crate::vk::barrier::{
     self, COMPUTE_READ_WRITE, COMPUTE_WRITE, HOST_READ, TRANSFER_READ, TRANSFER_WRITE,
 };
 use crate::vk::buffer::{record_copy_range, Buffer};
 use crate::vk::device::Device;
-use crate::vk::pipeline::{Binding, ComputePipeline, DescriptorSet, PipelineLayout, Resource};
+use crate::vk::pipeline::{DescriptorSet, Resource};
 use crate::vk::timer::GpuTimer;
 
-const BINDINGS: [Binding; 5] = [
-    Binding::SampledImage,
-    Binding::Storage,
-    Binding::Storage,
-    Binding::Storage,
-    Binding::Storage,
-];
 /// Per-cell maps up to this size are read back after each build, for the host to cull
 /// pixel blocks by the candidate cells themselves (Bucky's map is 76 KiB).
 const READBACK_BYTES: u64 = 1 << 20;
-/// One variant of the distance build: where candidates come from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub(crate) struct DistanceVariant {
-    /// The ranges are packed 16-bit words (else pairs of f32).
-    pub packed16: bool,
-    /// Candidates come from the per-cell ranges (else from the cells' corners).
-    pub cell_ranges: bool,
-}
-
-/// The build kernel's layout and its variants, each the four stages.
-pub(crate) struct DistanceKernels {
-    layout: PipelineLayout,
-    pipelines: HashMap<DistanceVariant, [ComputePipeline; 4]>,
-}
-
-impl DistanceKernels {
-    pub fn new(device: &Arc<Device>) -> Result<Self> {
-        Ok(Self {
-            layout: PipelineLayout::new(
-                device,
-                &BINDINGS,
-                std::mem::size_of::<DistancePush>() as u32,
-            )?,
-            pipelines: HashMap::new(),
-        })
-    }
-
-    fn ensure(&mut self, device: &Arc<Device>, variant: DistanceVariant) -> Result<()> {
-        let DistanceVariant {
-            packed16,
-            cell_ranges,
-        } = variant;
-        if !self.pipelines.contains_key(&variant) {
-            let stage = |stage: u32| {
-                ComputePipeline::new(
-                    device,
-                    &self.layout,
-                    "distance",
-                    shaders::DISTANCE,
-                    &[
-                        (spec::PACKED16, u32::from(packed16)),
-                        (spec::CELL_RANGES, u32::from(cell_ranges)),
-                        (spec::STAGE, stage),
-                    ],
-                )
-            };
-            let stages = [stage(0)?, stage(1)?, stage(2)?, stage(3)?];
-            self.pipelines.insert(variant, stages);
-        }
-        Ok(())
-    }
-}
-
 /// The per-cell map and the scratch map the separable passes alternate with.
 struct CellMaps {
     result: Buffer,
@@ -128,9 +67,7 @@ pub(crate) struct DistanceMap {
     /// New iso values' maps computed on the host (`set_host_maps`).
     host_maps: bool,
     /// The host's computation of the current iso value's map, until installed.
-    host_job: Option<HostMapJob>,
-    /// Its inputs, until a frame starts it.
-    host_queued: Option<QueuedHostMap>,
+    host_jobs: HostMaps,
     /// The per-cell build in progress for it: sections queued, how far it got.
     cursor: BuildCursor,
     /// How many slab cells a frame's share of the build may take.
@@ -186,21 +123,6 @@ pub(crate) enum BuildShare {
     Budget,
     /// All of it (the map is complete for the frame).
     All,
-}
-
-/// What the host computes a per-cell map from, for one set of iso values.
-struct QueuedHostMap {
-    iso: GpuIsos,
-    masks: Vec<u64>,
-    brick_dims: [u32; 3],
-    brick_size: u32,
-    macro_distance: Vec<u32>,
-}
-
-/// A per-cell map the host computes on a thread of its own for one set of iso values.
-struct HostMapJob {
-    iso: GpuIsos,
-    thread: std::thread::JoinHandle<(Vec<u8>, Duration)>,
 }
 
 impl DistanceMap {
@@ -302,8 +224,7 @@ impl DistanceMap {
             built_for: None,
             built_sections: 0,
             host_maps: true,
-            host_job: None,
-            host_queued: None,
+            host_jobs: HostMaps::default(),
             cursor: BuildCursor::new(cell_dims[2]),
             budget: SliceBudget::new(),
             timer: GpuTimer::new(device).ok(),
@@ -403,8 +324,7 @@ impl DistanceMap {
         self.first_frame = true;
         self.build_time = None;
         self.candidates = None;
-        self.host_job = None;
-        self.host_queued = None;
+        self.host_jobs.clear();
         // Eight words per brick: its word, then 2 bits per cell (16 cells a word, cell k at
         // bits 2 (k % 16) of word 1 + k / 16): its distance to a candidate, 0, 1, 2 or
         // (at least) 3; then spare words.
@@ -435,81 +355,33 @@ impl DistanceMap {
         self.host_maps = enabled;
     }
 
-    /// Queues the current iso value's per-cell map for the host, from the candidate bits
-    /// `masks` (per brick of `brick_size` cells, `brick_dims` of them) and the macrocell
-    /// distances, unless there is no per-cell map or host maps are off. `poll_host_map`
-    /// starts it on a thread of its own and installs it; until then the GPU builds nothing
-    /// and frames leap by the brick level. A new iso value leaves an unfinished one to end
-    /// unused.
-    pub fn queue_host_map(
-        &mut self,
-        (masks, brick_dims, brick_size): (Vec<u64>, [u32; 3], u32),
-        macro_distance: Vec<u32>,
-    ) {
+    /// Queues the current iso value's per-cell map for the host, from `inputs` (the
+    /// brick level's candidate bits and the macrocell distances), unless there is no
+    /// per-cell map or host maps are off. `poll_host_map` starts it on a thread of its own
+    /// and installs it; until then the GPU builds nothing and frames leap by the brick
+    /// level.
+    pub fn queue_host_map(&mut self, inputs: MapInputs) {
         if let (Some(iso), true, true) = (self.built_for, self.cells.is_some(), self.host_maps) {
-            self.host_queued = Some(QueuedHostMap {
-                iso,
-                masks,
-                brick_dims,
-                brick_size,
-                macro_distance,
-            });
+            let grid = MapGrid {
+                cell_dims: self.cell_dims,
+                macro_dims: self.macro_dims,
+                macro_size: self.macro_size,
+                cap: CELL_CAP.max(self.macro_size),
+                sections: self.sections,
+            };
+            self.host_jobs.queue(iso, grid, inputs);
         }
-    }
-
-    fn start_host_map(&mut self, queued: QueuedHostMap) {
-        let QueuedHostMap {
-            iso,
-            masks,
-            brick_dims,
-            brick_size,
-            macro_distance,
-        } = queued;
-        let (cell_dims, macro_dims, macro_size, sections) = (
-            self.cell_dims,
-            self.macro_dims,
-            self.macro_size,
-            self.sections,
-        );
-        let thread = std::thread::spawn(move || {
-            let started = Instant::now();
-            let map = host_distance_map(&HostMapInput {
-                masks: &masks,
-                brick_dims,
-                brick_size,
-                cell_dims,
-                macro_distance: &macro_distance,
-                macro_dims,
-                macro_size,
-                cap: CELL_CAP.max(macro_size),
-                sections,
-            });
-            (map, started.elapsed())
-        });
-        self.host_job = Some(HostMapJob { iso, thread });
     }
 
     /// Starts the queued host map where `start` (a frame after the first at its iso value,
     /// which so runs with every core to itself) or `wait`; installs it once its thread has
     /// finished (with `wait`, once it does): the next frame copies it in before its
-    /// dispatch and reads it. A thread that panicked leaves the map to the GPU build.
+    /// dispatch and reads it.
     pub fn poll_host_map(&mut self, start: bool, wait: bool) {
-        if start || wait {
-            if let Some(queued) = self.host_queued.take() {
-                self.start_host_map(queued);
-            }
-        }
-        let Some(job) = self.host_job.take_if(|j| wait || j.thread.is_finished()) else {
+        let Some((iso, cells, time)) = self.host_jobs.poll(start, wait) else {
             return;
         };
-        let (cells, time) = match job.thread.join() {
-            Ok(done) => done,
-            Err(_) => {
-                log::error!("the host's per-cell distance map failed: the GPU builds it");
-                return;
-            }
-        };
-        if self.built_for != Some(job.iso) {
+        if self.built_for != Some(iso) {
             return;
         }
         log::debug!(
@@ -563,7 +435,7 @@ impl DistanceMap {
     /// host (the standalone path, which reads both after its fence).
     pub fn take_build(&mut self, octants: u8, share: BuildShare, standalone: bool) -> BuildWork {
         // (The host is computing the map: `poll_host_map` installs it.)
-        if self.cells.is_none() || self.host_job.is_some() || self.host_queued.is_some() {
+        if self.cells.is_none() || self.host_jobs.busy() {
             return BuildWork::default();
         }
         self.cursor.queue(self.missing_sections(octants));

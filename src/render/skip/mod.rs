@@ -6,6 +6,8 @@ pub(crate) mod bricks;
 mod candidates;
 pub(crate) mod cell_masks;
 pub(crate) mod distance;
+mod distance_kernels;
+mod host_job;
 mod host_map;
 pub(crate) mod levels;
 pub(crate) mod map_layout;
@@ -14,7 +16,9 @@ pub(crate) mod range;
 pub(crate) mod schedule;
 
 pub(crate) use cell_masks::BrickCellRanges;
-pub(crate) use distance::{DistanceKernels, DistanceMap};
+pub(crate) use distance::DistanceMap;
+pub(crate) use distance_kernels::DistanceKernels;
+pub(crate) use host_job::MapInputs;
 pub(crate) use levels::LevelStaging;
 pub(crate) use range::GpuIsos;
 
