@@ -4,6 +4,8 @@
 //! (the per-cell distance build's range test), and from those each cell's chessboard
 //! distance to a candidate up to 2, by 64-bit dilations across brick faces.
 
+use rayon::prelude::*;
+
 use super::range::GpuIsos;
 
 /// The per-cell level regrouped by brick: each brick's S³ entries, x fastest, those past
@@ -68,9 +70,10 @@ impl BrickCellRanges {
     pub fn masks(&self, bricks: &[bool], iso: &GpuIsos) -> Vec<u64> {
         let per_entry = if self.packed16 { 1 } else { 2 };
         let stride = self.size.pow(3) * per_entry;
+        // (The active bricks' cells are thousands of range tests: on every core.)
         bricks
-            .iter()
-            .zip(self.words.chunks_exact(stride))
+            .par_iter()
+            .zip(self.words.par_chunks_exact(stride))
             .map(|(&active, cells)| {
                 let mut mask = 0u64;
                 if active {
@@ -133,17 +136,14 @@ fn near_planes(masks: &[u64], brick_dims: [u32; 3], size: u32) -> Vec<[u64; 3]> 
             let far = (s - 1) * step;
             let (first, last) = (layer(axis, 0), layer(axis, s - 1));
             let stride = strides[axis];
-            // Runs of bricks along the axis: one per (other two coordinates).
-            let (outer, inner) = match axis {
-                0 => (ny * nz, 1),
-                1 => (nz, nx),
-                _ => (1, nx * ny),
-            };
-            for o in 0..outer {
-                for j in 0..inner {
-                    let base = o * stride * dims[axis] + j;
-                    for c in 0..dims[axis] {
-                        let i = base + c * stride;
+            // Bricks in memory order (whole rows along x: the neighbours along y and z are
+            // rows too), each with its neighbours before and after along the axis.
+            for z in 0..nz {
+                for y in 0..ny {
+                    let row = nx * (y + ny * z);
+                    for x in 0..nx {
+                        let i = row + x;
+                        let c = [x, y, z][axis];
                         let m = cur[i];
                         let mut out = m | ((m << step) & !first) | ((m >> step) & !last);
                         if c > 0 {
