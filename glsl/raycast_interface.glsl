@@ -136,7 +136,8 @@ layout(std430, set = 0, binding = RAYCAST_BINDING_COUNTERS) buffer Counters {
 } C;
 
 // Skipping: each cell's chessboard distance to the nearest candidate cell, one byte per
-// cell, 4 cells per word along x, rows padded to whole words (distance.comp). Read as
+// cell, 4 cells per word along x, words in blocks of 4^3 cells (distance.comp,
+// distance_layout.glsl). Read as
 // texels of a word view: llvmpipe gathers a texel fetch's lanes, where it loads a
 // storage buffer's per-lane addresses one lane at a time through memory.
 layout(set = 0, binding = RAYCAST_BINDING_CELL_DISTANCE) uniform usamplerBuffer distance_words;

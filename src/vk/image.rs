@@ -24,6 +24,13 @@ fn color_range() -> vk::ImageSubresourceRange {
         .layer_count(1)
 }
 
+/// The colour layer of mip 0, as buffer copies name it.
+fn color_layers() -> vk::ImageSubresourceLayers {
+    vk::ImageSubresourceLayers::default()
+        .aspect_mask(vk::ImageAspectFlags::COLOR)
+        .layer_count(1)
+}
+
 /// An image, its memory and its view.
 struct ImageCore {
     device: Arc<Device>,
@@ -250,11 +257,7 @@ impl Image3d {
     ) {
         let [nx, ny, _] = self.extent;
         let region = vk::BufferImageCopy::default()
-            .image_subresource(
-                vk::ImageSubresourceLayers::default()
-                    .aspect_mask(vk::ImageAspectFlags::COLOR)
-                    .layer_count(1),
-            )
+            .image_subresource(color_layers())
             .image_offset(vk::Offset3D {
                 x: 0,
                 y: 0,
@@ -374,11 +377,7 @@ impl Image2d {
     /// Records a copy of the whole image (in `TRANSFER_SRC_OPTIMAL` layout) into `buffer`.
     pub(crate) fn record_copy_to(&self, cmd: vk::CommandBuffer, buffer: &Buffer) {
         let region = vk::BufferImageCopy::default()
-            .image_subresource(
-                vk::ImageSubresourceLayers::default()
-                    .aspect_mask(vk::ImageAspectFlags::COLOR)
-                    .layer_count(1),
-            )
+            .image_subresource(color_layers())
             .image_extent(vk::Extent3D {
                 width: self.width,
                 height: self.height,

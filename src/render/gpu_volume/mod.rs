@@ -376,8 +376,6 @@ impl GpuVolume {
             let started = Instant::now();
             let active = self.levels.macrocells_holding(iso);
             let bricks = self.levels.bricks_holding(iso);
-            // The bricks' distances and their cells' near distances are independent: one
-            // each on two threads.
             let dims = self.layout.brick_dims;
             let macrocells = self.distance.macro_distances(&active);
             // The bricks' distances and their cells' near distances are independent: one

@@ -96,6 +96,21 @@ fn ensure_distance(renderer: &mut Renderer, iso: f32, octants: u8) {
         .unwrap();
 }
 
+/// Upload options for one of the map configurations the tests cover: the macrocell size
+/// (`None`: chosen), octant sections or one map, and who computes the per-cell map.
+fn map_options(
+    macrocell_cells: Option<u32>,
+    octants: bool,
+    host_distance_maps: bool,
+) -> VolumeOptions {
+    VolumeOptions {
+        macrocell_cells,
+        octant_map_budget: if octants { u64::MAX } else { 0 },
+        host_distance_maps,
+        ..Default::default()
+    }
+}
+
 /// The candidates exactly as the kernels test them: the corners' range holds the iso
 /// value (16-bit data in 16-bit units with the kernels' slack, float data exactly).
 fn candidates(volume: &Volume, iso: f32) -> Vec<bool> {
@@ -150,12 +165,7 @@ fn gpu_cell_distances_are_exact_up_to_the_cap_and_never_over() {
                 .map(|octant| octant_distances(&expected, cells, octant))
                 .collect();
             for (macrocell_cells, octants) in [(None, true), (Some(8), true), (None, false)] {
-                let options = VolumeOptions {
-                    macrocell_cells,
-                    octant_map_budget: if octants { u64::MAX } else { 0 },
-                    host_distance_maps: false,
-                    ..Default::default()
-                };
+                let options = map_options(macrocell_cells, octants, false);
                 renderer.set_volume_with(&volume, &options).unwrap();
                 // Two octants first, the rest on demand, as frames would ask for them.
                 ensure_distance(renderer, iso, 0b1000_0001);
@@ -198,12 +208,7 @@ fn host_cell_distances_are_the_gpu_builds_byte_for_byte() {
             for (macrocell_cells, octants) in [(None, true), (Some(8), true), (None, false)] {
                 let mut maps = Vec::new();
                 for host_distance_maps in [false, true] {
-                    let options = VolumeOptions {
-                        macrocell_cells,
-                        octant_map_budget: if octants { u64::MAX } else { 0 },
-                        host_distance_maps,
-                        ..Default::default()
-                    };
+                    let options = map_options(macrocell_cells, octants, host_distance_maps);
                     renderer.set_volume_with(&volume, &options).unwrap();
                     ensure_distance(renderer, iso, u8::MAX);
                     maps.push(cell_distances(renderer));
